@@ -1,0 +1,218 @@
+"""Frequency response with stability: HBM + continuation + Floquet + landmarks -> Branch.
+
+The driver on top of the layers (params -> model -> hbm -> continuation ->
+stability -> branch). The continuation sees only ``HBMProblem.residual_u``.
+"""
+
+from __future__ import annotations
+
+import math
+import time
+
+import numpy as np
+
+from . import __version__
+from .branch import Branch, BranchPoint, Event, contact_state
+from .continuation import ContinuationSettings, _tangent, continuation, correct
+from .errors import ParameterError
+from .hbm import DEFAULT_R, HBMProblem
+from . import grazing
+from .grazing import jump_levels
+from .landmarks import locate, sign_changes, test_value, test_values
+from .params import Params
+from .stability import StabilityAnalyzer
+
+
+class PointInfo:
+    """A solution u = (X, omega) with its tangent, extrema and (lazily) its stability."""
+
+    def __init__(self, ctx, u, J, tangent):
+        self.ctx, self.u, self.J, self.tangent = ctx, u, J, tangent
+        self.X, self.omega = u[:-1], float(u[-1])
+        self.min_x, self.max_x = ctx.problem.extrema(self.X)
+        self._stab = None
+
+    @property
+    def stability(self):
+        if self._stab is None:
+            p = self.ctx.problem
+            y0 = np.array([p.orbit(self.X, 0.0)[0], self.omega * p.orbit(self.X, 0.0, 1)[0]])
+            self._stab = self.ctx.analyzer.analyze(y0, self.omega)
+        return self._stab
+
+    def point(self) -> BranchPoint:
+        X = self.X
+        rms = float(np.sqrt(0.5 * np.sum(X[1:] ** 2)))  # Parseval
+        st = self.stability
+        return BranchPoint(self.omega, X.copy(), float(X[0]), rms, float(math.hypot(X[0], rms)),
+                           self.min_x, self.max_x, st.multipliers, st.stable,
+                           contact_state(self.min_x, self.max_x))
+
+
+class _Context:
+    def __init__(self, problem, analyzer, settings):
+        self.problem, self.analyzer, self.settings = problem, analyzer, settings
+
+
+def _check_range(omega_min, omega_max):
+    for name, v in (("omega_min", omega_min), ("omega_max", omega_max)):
+        if isinstance(v, bool) or not isinstance(v, (int, float, np.floating)) or not math.isfinite(v) or v <= 0:
+            raise ParameterError(name, v, "must be a finite number > 0")
+    if not omega_min < omega_max:
+        raise ParameterError("omega range", (omega_min, omega_max), "needs 0 < omega_min < omega_max")
+
+
+def frequency_response(params: Params, omega_min: float = 0.2, omega_max: float = 2.5, *,
+                       harmonics: int = DEFAULT_R, n_samples: int | None = None, aft: str = "exact",
+                       direction: str = "up", settings: ContinuationSettings | None = None,
+                       events: bool = True, progress=None) -> Branch:
+    """Period-one branch over [omega_min, omega_max] with Floquet stability and located landmarks.
+
+    direction: "up" starts at omega_min, "down" at omega_max.
+    progress(omega, n_points) is called for every accepted point.
+    """
+    _check_range(omega_min, omega_max)
+    if direction not in ("up", "down"):
+        raise ParameterError("direction", direction, 'must be "up" or "down"')
+    settings = settings or ContinuationSettings()
+    t_start = time.perf_counter()
+    problem = HBMProblem(params, R=harmonics, n_samples=n_samples, aft=aft)
+    analyzer = StabilityAnalyzer(problem.model)
+    ctx = _Context(problem, analyzer, settings)
+    w0 = omega_min if direction == "up" else omega_max
+    u0 = np.append(problem.initial_guess(w0), w0)
+    infos = []
+    skip = [False]
+
+    def on_point(u, J, t):
+        if skip[0]:  # the restart point of a continuation after a grazing passage
+            skip[0] = False
+            return
+        infos.append(PointInfo(ctx, u.copy(), J, t.copy()))
+        if progress:
+            progress(float(u[-1]), len(infos))
+
+    levels = jump_levels(problem.model)
+    nsteps = nrej = nfev = npass = 0
+    u_start, orient = u0, None
+    while True:
+        res = continuation(problem.residual_u, u_start, omega_min, omega_max,
+                           +1 if direction == "up" else -1, settings, on_point, orientation=orient)
+        nsteps, nrej, nfev = nsteps + res.nsteps, nrej + res.nrejected, nfev + res.nfev
+        if res.success or levels.size == 0 or not infos or npass >= settings.max_steps // 50:
+            break
+        # stalled: a corner at a grazing point of a discontinuity level? pass it with the gap as parameter
+        pts = grazing.passage(problem, infos[-1].u, levels, tol=settings.tol)
+        if not pts or not (omega_min <= pts[-1][-1] <= omega_max):
+            break
+        npass += 1
+        prev = infos[-1].u
+        g_prev = None
+        for u in pts:
+            _, J = problem.residual_u(u)
+            info = PointInfo(ctx, u, J, _tangent(J, u - prev, np.ones(u.size)))
+            g = grazing.closest_graze(problem, u[:-1], levels)[0]
+            info.corner = g == 0.0 or (g_prev is not None and abs(g) < 1e-9 < abs(g_prev))
+            infos.append(info)
+            prev, g_prev = u, g
+        u_start, orient = pts[-1], pts[-1] - pts[-2]
+        skip[0] = True
+    res.nsteps, res.nrejected, res.nfev = nsteps, nrej, nfev
+    t_cont = time.perf_counter()
+    points = [info.point() for info in infos]
+    t_stab = time.perf_counter()
+    evs = locate_events(ctx, infos) if events else []
+    t_ev = time.perf_counter()
+    solver = {"method": "multi-term HBM with AFT, pseudo-arclength continuation",
+              "harmonics": problem.R, "samples": problem.n_samples, "aft": aft,
+              "gauss_nodes": problem.rule.q, "newton_tol": settings.tol,
+              "floquet": "shooting-polished orbit, event-located DOP853 variational integration",
+              "floquet_rtol": analyzer.integ.rtol, "direction": direction,
+              "omega_min": omega_min, "omega_max": omega_max, "version": __version__}
+    stats = {"grazing_passages": npass, "steps": res.nsteps, "rejected": res.nrejected, "nfev": res.nfev,
+             "time_continuation_s": t_cont - t_start, "time_stability_s": t_stab - t_cont,
+             "time_events_s": t_ev - t_stab, "time_total_s": t_ev - t_start}
+    return Branch(params, solver, points, evs, res.success, res.message, stats)
+
+
+def locate_events(ctx, infos) -> list:
+    """Find sign changes of the test functions between consecutive points and locate each."""
+    prob, st = ctx.problem, ctx.settings
+    tests = [test_values(i) for i in infos]
+    w = np.ones(infos[0].u.size) if infos else None
+    out = []
+    for i in range(len(infos) - 1):
+        a, b = infos[i], infos[i + 1]
+        kinds = sign_changes(tests[i], tests[i + 1])
+        if not kinds:
+            continue
+        chord = b.u - a.u
+        d = chord / np.linalg.norm(chord)
+
+        def evaluate(tau, a=a, chord=chord, d=d):
+            up = a.u + tau * chord
+            u, J, _, ok, _ = correct(prob.residual_u, up, d, w, st.tol, 2 * st.max_newton)
+            if not ok:
+                return None
+            info = PointInfo(ctx, u, J, _tangent(J, d, w))  # oriented from a to b
+            info.tau = tau
+            return info
+
+        found = []
+        for kind in kinds:
+            info, ok = locate(kind, evaluate, a, b, tests[i][kind], tests[i + 1][kind])
+            X = info.X
+            rms = float(np.sqrt(0.5 * np.sum(X[1:] ** 2)))
+            mu = info.stability.multipliers if kind in ("period_doubling", "neimark_sacker", "fold") else None
+            tau = getattr(info, "tau", 0.0 if info is a else 1.0)
+            corner = a if getattr(a, "corner", False) else (b if getattr(b, "corner", False) else None)
+            if not ok and corner is not None:
+                # the sign change is at the corner of a grazing point: the event is that point
+                X, rms = corner.X, float(np.sqrt(0.5 * np.sum(corner.X[1:] ** 2)))
+                mu = corner.stability.multipliers if kind in ("period_doubling", "neimark_sacker", "fold") else None
+                found.append((0.0 if corner is a else 1.0,
+                              Event(kind, corner.omega, i, float(X[0]), rms, corner.min_x, mu, True,
+                                    "non-smooth: at the corner of a grazing point")))
+                continue
+            if not ok:
+                # keep it, honestly marked, at the interpolated omega
+                fa, fb = tests[i][kind], tests[i + 1][kind]
+                s = fa / (fa - fb)
+                wint = a.omega + s * (b.omega - a.omega)
+                found.append((tau, Event(kind, float(wint), i, float(X[0]), rms, info.min_x, mu, False,
+                                         "not converged: omega interpolated between points")))
+            else:
+                found.append((tau, Event(kind, info.omega, i, float(X[0]), rms, info.min_x, mu, True)))
+        found.sort(key=lambda te: te[0])  # branch order inside the interval
+        out.extend(e for _, e in found)
+    return out
+
+
+def problem_for(branch: Branch) -> HBMProblem:
+    """The HBMProblem a branch was computed with."""
+    s = branch.solver
+    return HBMProblem(branch.params, R=s["harmonics"], n_samples=s["samples"], aft=s.get("aft", "exact"))
+
+
+def solutions_at(branch: Branch, omega: float, problem: HBMProblem | None = None,
+                 analyzer: StabilityAnalyzer | None = None, tol: float = 1e-10) -> list:
+    """All period-one solutions of the branch at ``omega``, in branch order, each corrected
+    exactly onto omega (Newton from the interpolated coefficients) with its stability."""
+    from .hbm import newton
+    problem = problem or problem_for(branch)
+    analyzer = analyzer or StabilityAnalyzer(problem.model)
+    ctx = _Context(problem, analyzer, None)
+    out = []
+    pts = branch.points
+    for i in range(len(pts) - 1):
+        a, b = pts[i], pts[i + 1]
+        if not ((a.omega - omega) * (b.omega - omega) <= 0.0 and a.omega != b.omega):
+            continue
+        s = (omega - a.omega) / (b.omega - a.omega)
+        r = newton(problem, a.X + s * (b.X - a.X), omega, tol=tol)
+        if not r.success:
+            continue
+        if any(np.max(np.abs(r.X - q.X)) < 1e-7 for q in out):
+            continue  # the same solution reached from both sides of a point
+        out.append(PointInfo(ctx, np.append(r.X, omega), None, None).point())
+    return out

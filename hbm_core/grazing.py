@@ -1,0 +1,120 @@
+"""Passing grazing points of discontinuity levels, where the branch has a corner.
+
+With r_p, r_g != 1 (or drive != coast damping) the forces of Eq. (31a) jump
+across a switching level c. When an extremum of the orbit reaches c, a
+crossing of depth d lasts ~sqrt(d) and the force jump acts as an impulse
+~sqrt(d): omega - omega_graze ~ sqrt(d), the branch X(omega) has a corner,
+and the residual a sqrt(d) singularity, so Newton at prescribed omega (or on
+the arclength hyperplane) fails close to it.
+
+The passage parametrises the branch by the signed gap of that extremum
+instead: it solves S(X, omega) = 0 together with x(phi_ext) = c + gap for a
+geometric sequence of gaps down to 0 (the grazing orbit itself) and on to the
+other side, with omega free. In that parametrisation the corner is smooth.
+The continuation then restarts from the last passage point.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from . import fourier
+
+
+def jump_levels(model, n: int = 16) -> np.ndarray:
+    """Switching levels across which the forces of the model jump (not just kink)."""
+    phi = np.linspace(0, 2 * np.pi, n, endpoint=False)
+    s = model.series(phi)
+    out = []
+    for c in model.levels:
+        x = np.full(n, c)
+        v = np.linspace(-2.0, 2.0, n)
+        above = model.forces(s, x, v, model.flags(x))[0]
+        below = model.forces(s, x, v, model.flags(np.nextafter(x, -np.inf)))[0]
+        if np.max(np.abs(above - below)) > 1e-14:
+            out.append(c)
+    return np.array(out)
+
+
+def _extrema(problem, X):
+    """Phases and values of the located local extrema of x (with their kind: +1 max, -1 min)."""
+    smp = problem.exact_samples(X)
+    ph = smp.extrema_phi
+    if ph.size == 0:
+        return ph, ph, ph
+    x, _, xpp = fourier.trig_poly(ph, X, problem.R)
+    return ph, x, -np.sign(xpp)
+
+
+def closest_graze(problem, X, levels):
+    """(gap, level, phase, kind) of the extremum nearest to a jump level; gap > 0 means the
+    extremum does not cross the level (min above it, max below it)."""
+    ph, x, kind = _extrema(problem, X)
+    best = None
+    for c in levels:
+        gap = np.where(kind < 0, x - c, c - x)
+        if gap.size == 0:
+            continue
+        i = int(np.argmin(np.abs(gap)))
+        if best is None or abs(gap[i]) < abs(best[0]):
+            best = (float(gap[i]), float(c), float(ph[i]), int(kind[i]))
+    return best
+
+
+def _solve_gap(problem, u, level, kind, phase, gap, tol, max_iter=40):
+    """Newton on [S(X, omega); x(phi_e) - (level + kind_sign gap)] with phi_e the tracked extremum."""
+    n = problem.n
+    target = level + gap if kind < 0 else level - gap
+    u = u.copy()
+    for _ in range(max_iter):
+        X = u[:-1]
+        S, JX, Jw = problem.residual(X, u[-1])
+        # track the extremum near the previous phase
+        ph, x, k = _extrema(problem, X)
+        sel = np.nonzero(k == kind)[0]
+        if sel.size == 0:
+            return None, phase
+        d = np.abs(np.angle(np.exp(1j * (ph[sel] - phase))))
+        j = sel[np.argmin(d)]
+        phase = float(ph[j])
+        g = float(x[j]) - target
+        A = np.zeros((n + 1, n + 1))
+        A[:n, :n], A[:n, n] = JX, Jw
+        A[n, :n] = fourier.basis(phase, problem.R)[0]   # d x(phi_e)/dX (x' = 0 at phi_e)
+        try:
+            du = np.linalg.solve(A, -np.append(S, g))
+        except np.linalg.LinAlgError:
+            return None, phase
+        u = u + du
+        if max(np.max(np.abs(S)), abs(g)) < tol and np.max(np.abs(du)) < 1e-8:
+            return u, phase
+        if not np.all(np.isfinite(u)):
+            return None, phase
+    return None, phase
+
+
+def passage(problem, u_last, levels, tol=1e-10, max_gap=0.02, smallest=1e-10, largest=1e-3):
+    """Points through the grazing corner nearest to u_last (gap -> 0 -> the other side), or []
+    if no extremum is within ``max_gap`` of a jump level or the passage does not reach past it."""
+    if len(levels) == 0:
+        return []
+    g_last = closest_graze(problem, u_last[:-1], levels)
+    if g_last is None or abs(g_last[0]) > max_gap:
+        return []
+    gap0, level, phase, kind = g_last
+    sgn = 1.0 if gap0 >= 0 else -1.0
+    mag = abs(gap0)
+    ndown = int(np.floor(np.log10(mag / smallest))) if mag > smallest else 0
+    down = sgn * mag * 10.0 ** -np.arange(1, ndown + 1)
+    up = -sgn * 10.0 ** np.arange(np.log10(smallest), np.log10(largest) + 0.5)
+    gaps = np.concatenate((down, [0.0], up))
+    out = []
+    u = u_last.copy()
+    for gap in gaps:
+        un, phase = _solve_gap(problem, u, level, kind, phase, float(gap), tol)
+        if un is None:
+            break
+        out.append(un)
+        u = un
+    n_past = len(out) - (ndown + 1)   # points beyond the grazing orbit
+    return out if n_past >= 1 else []

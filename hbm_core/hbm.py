@@ -1,0 +1,232 @@
+"""Multi-term harmonic balance with AFT, Eqs. (32)-(47): residual, analytic Jacobian, Newton.
+
+The residual of the period-one solution ``x(phi) = E(phi) X`` (Eq. 32, phi = omega t) is
+
+    S(X, omega) = omega^2 D2 X + F[N(phi, x, omega x_phi)] + omega^2 F[e_phiphi]     (46)
+
+where F[.] are the Fourier coefficients (42)-(45) and N the forces of
+:func:`hbm_core.model.forces`. Errata applied: the mean balance is
+S1 = Fda1 + Fk1 - Fp1 - Fg1 (the paper prints +Fq1 in 46a), and the excitation
+enters as +e'' on the left, i.e. -(r omega)^2 e_r, following -e~'' on the right
+of (31a) (the paper prints +(r omega)^2 e in 46b,c).
+
+The Jacobian is analytic through the AFT: the products N_x * basis and
+N_v * basis' are assembled from 2R harmonics of N_x and N_v (Toeplitz-Hankel),
+plus, with the ``exact`` sampling rule, the boundary terms of the moving
+crossing phases where the forces jump.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from . import fourier
+from .errors import ParameterError
+from .model import E_PHIPHI, Model, forces
+from .params import Params
+
+DEFAULT_R = 24
+
+
+def default_samples(R: int, aft: str = "exact", q: int = 6) -> int:
+    """Default samples per period: exact rule, q Gauss nodes in >= 8R cells; uniform, 8R rounded to 2^k."""
+    if aft == "uniform":
+        return int(2 ** np.ceil(np.log2(max(16, 8 * R))))
+    return q * int(max(16, 4 * R))
+
+
+@dataclass
+class NewtonResult:
+    """Outcome of a Newton solve (``success`` and ``message`` as in scipy's OptimizeResult)."""
+
+    X: np.ndarray
+    omega: float
+    success: bool
+    message: str
+    nit: int
+    nfev: int
+    residual: float
+
+
+class HBMProblem:
+    """Period-one harmonic balance of Eq. (31a) for R harmonics.
+
+    Parameters
+    ----------
+    params : Params or Model
+    R : int >= 1, harmonics of the solution
+    n_samples : int > 2R, samples per period of the forces (default from R)
+    aft : "exact" (crossing-located Gauss pieces, default) or "uniform" (the paper's DFT)
+    """
+
+    def __init__(self, params, R: int = DEFAULT_R, n_samples: int | None = None,
+                 aft: str = "exact", q: int = 6):
+        model = params if isinstance(params, Model) else Model(params)
+        if isinstance(R, bool) or not isinstance(R, (int, np.integer)) or R < 1:
+            raise ParameterError("R (harmonics)", R, "must be an integer >= 1")
+        if aft not in ("exact", "uniform"):
+            raise ParameterError("aft", aft, 'must be "exact" or "uniform"')
+        if not isinstance(q, (int, np.integer)) or q < 1:
+            raise ParameterError("q (Gauss nodes per piece)", q, "must be an integer >= 1")
+        if n_samples is None:
+            n_samples = default_samples(int(R), aft, q)
+        if isinstance(n_samples, bool) or not isinstance(n_samples, (int, np.integer)) \
+                or n_samples <= 2 * R:
+            raise ParameterError("n_samples", n_samples, f"must be an integer > 2R = {2 * R}")
+        if aft == "exact" and n_samples % q:
+            raise ParameterError("n_samples", n_samples, f"must be a multiple of q = {q} for aft='exact'")
+        self.model = model
+        self.params = model.params
+        self.R = int(R)
+        self.n = 2 * self.R + 1
+        self.aft = aft
+        self.n_samples = int(n_samples)
+        self.rule = fourier.SamplingRule(model, self.R, self.n_samples, aft, q)
+        self.scale = fourier.projection_scale(self.R)
+        self.r = fourier.harmonic_numbers(self.R).astype(float)
+        self.d2 = -self.r**2
+        self.D = fourier.derivative_matrix(self.R)
+        self.assembler = fourier.ProductAssembler(self.R)
+        K = model.A.shape[1]
+        ecc = np.zeros(self.n)
+        kk = min(K, self.R)
+        ecc[1:2 * kk:2] = model.A[E_PHIPHI, :kk]
+        ecc[2:2 * kk + 1:2] = model.B[E_PHIPHI, :kk]
+        self.ecc = ecc
+        self.nfev = 0
+        self.njev = 0
+        self._exact_rule = None
+        self._cache = {}
+
+    # ------------------------------------------------------------------ residual
+    def _gamma(self, c):
+        """Coefficients (E2^T weights) -> [alpha_0..alpha_2R, beta_0..beta_2R]."""
+        return np.concatenate((c[:1], c[1::2], [0.0], c[2::2])) / np.pi
+
+    def residual(self, X, omega, jac: bool = True, samples=None):
+        """S(X, omega) and, if ``jac``, dS/dX (n, n) and dS/domega (n,)."""
+        X = np.asarray(X, dtype=float)
+        smp = self.samples(X) if samples is None else samples
+        n = self.n
+        x, xp = smp.values(X, n)
+        v = omega * xp
+        N, Nx, Nv = self.model.forces(smp.s, x, v)
+        wNv = smp.w * Nv
+        if not jac:
+            self.nfev += 1
+            return omega**2 * (self.d2 * X + self.ecc) + self.scale * smp.project(smp.w * N, n)
+        self.nfev += 1
+        self.njev += 1
+        W = smp.project(np.stack((smp.w * Nx, wNv, wNv * xp, smp.w * N), axis=1), 4 * self.R + 1)
+        S = omega**2 * (self.d2 * X + self.ecc) + self.scale * W[:n, 3]
+        JX = self.assembler.assemble(self._gamma(W[:, 0])) \
+            + omega * (self.assembler.assemble(self._gamma(W[:, 1])) @ self.D)
+        JX[np.diag_indices(n)] += omega**2 * self.d2
+        Jw = 2.0 * omega * (self.d2 * X + self.ecc) + self.scale * W[:n, 2]
+        if smp.cross_phi.size:
+            JX += self._boundary_terms(X, omega, smp)
+        return S, JX, Jw
+
+    def crossing_jumps(self, X, omega, smp):
+        """Jump N(before) - N(after), in phase order, of the forces at each located crossing,
+        and x' = dx/dphi there (for the Leibniz terms of the AFT and the saltation matrices)."""
+        m = self.model
+        c = smp.cross_level
+        below = m.flags(np.nextafter(c, -np.inf))
+        above = m.flags(c)
+        s = m.series(smp.cross_phi)
+        xp = fourier.trig_poly(smp.cross_phi, X, self.R)[1]
+        v = omega * xp
+        Nb = m.forces(s, c, v, below)[0]
+        Na = m.forces(s, c, v, above)[0]
+        # increasing x goes from below the level to above it
+        return np.where(smp.cross_dir > 0, Nb - Na, Na - Nb), xp
+
+    def _boundary_terms(self, X, omega, smp):
+        """Leibniz terms of the moving crossing phases where N jumps (exact rule):
+        d/dX int N basis = sum_crossings jump * basis(phi*) * dphi*/dX, dphi*/dX = -E(phi*)/x'(phi*)."""
+        jump, xp = self.crossing_jumps(X, omega, smp)
+        keep = jump != 0.0
+        if not np.any(keep):
+            return 0.0
+        Ek = fourier.basis(smp.cross_phi[keep], self.R)
+        coef = -jump[keep] / xp[keep]
+        return (self.scale[:, None] * Ek.T) @ (coef[:, None] * Ek)
+
+    def samples(self, X):
+        """Samples of the AFT rule for X (the last one is cached)."""
+        return self._cached(self.rule, X)
+
+    def exact_samples(self, X):
+        """Samples of the crossing-located rule (used by Floquet whatever the AFT rule)."""
+        if self.aft == "exact":
+            return self.samples(X)
+        if self._exact_rule is None:
+            self._exact_rule = fourier.SamplingRule(self.model, self.R, default_samples(self.R), "exact")
+        return self._cached(self._exact_rule, X)
+
+    def _cached(self, rule, X):
+        key = id(rule)
+        hit = self._cache.get(key)
+        if hit is not None and np.array_equal(hit[0], X):
+            return hit[1]
+        smp = rule.samples(X)
+        self._cache[key] = (np.array(X, copy=True), smp)
+        return smp
+
+    def residual_u(self, u):
+        """Continuation form: u = [X, omega] -> (S, [dS/dX | dS/domega]) (NLvib-style (R, dR))."""
+        S, JX, Jw = self.residual(u[:-1], u[-1])
+        return S, np.column_stack((JX, Jw))
+
+    # ------------------------------------------------------------------ orbit
+    def orbit(self, X, phi, deriv: int = 0):
+        return fourier.basis(phi, self.R, deriv) @ np.asarray(X)
+
+    def extrema(self, X):
+        """(min x, max x) over the period: x at the located roots of x' and at the cell edges."""
+        X = np.asarray(X, dtype=float)
+        smp = self.exact_samples(X)
+        vals = fourier.trig_poly(np.concatenate((smp.edges, smp.extrema_phi)), X, self.R)[0]
+        return float(vals.min()), float(vals.max())
+
+    def initial_guess(self, omega: float) -> np.ndarray:
+        """Static deflection plus the linear response to e'' on the contact side."""
+        X = np.zeros(self.n)
+        X[0] = self.model.static_deflection()
+        # linear single-side response: x'' + 2 zeta (1+sigma) x' + x = omega^2 r^2 e_r
+        zeta, sigma = self.params.zeta, self.params.sigma
+        for r in range(1, self.R + 1):
+            c, s = 2 * r - 1, 2 * r
+            f = -omega**2 * np.array([self.ecc[c], self.ecc[s]])
+            w = r * omega
+            a, b = 1.0 - w**2, 2 * zeta * (1 + sigma) * w
+            det = a * a + b * b
+            X[c] = (a * f[0] - b * f[1]) / det
+            X[s] = (b * f[0] + a * f[1]) / det
+        return X
+
+
+def newton(problem: HBMProblem, X0, omega: float, tol: float = 1e-10, maxiter: int = 30) -> NewtonResult:
+    """Newton-Raphson on S(X, omega) = 0 at fixed omega (Eq. 47)."""
+    X = np.array(X0, dtype=float)
+    nf0 = problem.nfev
+    res = np.inf
+    for it in range(1, maxiter + 1):
+        S, JX, _ = problem.residual(X, omega)
+        res = float(np.max(np.abs(S)))
+        if not np.isfinite(res):
+            return NewtonResult(X, omega, False, "residual is not finite", it, problem.nfev - nf0, res)
+        try:
+            dX = np.linalg.solve(JX, -S)
+        except np.linalg.LinAlgError:
+            return NewtonResult(X, omega, False, "singular Jacobian", it, problem.nfev - nf0, res)
+        X = X + dX
+        if res < tol and np.max(np.abs(dX)) < 1e3 * tol * (1 + np.max(np.abs(X))):
+            res = float(np.max(np.abs(problem.residual(X, omega, jac=False))))
+            if res < tol:
+                return NewtonResult(X, omega, True, "converged", it, problem.nfev - nf0, res)
+    return NewtonResult(X, omega, False, f"no convergence in {maxiter} iterations (|S| = {res:.2e})",
+                        maxiter, problem.nfev - nf0, res)

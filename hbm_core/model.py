@@ -1,0 +1,181 @@
+"""Eq. (31a), defined once.
+
+    x'' + 2 zeta c(x) g(x) x' + g(x)/(1+sigma) k(x) f(x)
+        = T~p lambda~_p(x) + T~g lambda~_g(x) - e~''          (31a), T~g = sigma T~p (31e)
+
+Everything is written in terms of the mesh phase ``phi`` (= omega~ t~ for a
+constant frequency) and of *region flags*: the right-hand side is smooth
+inside each region between the switching levels, so solvers that need the
+smooth extension of one region beyond its boundary (event-located
+integration, crossing-located AFT, saltation matrices) pass the flags of that
+region explicitly instead of deriving them from ``x``.
+
+The kernels :func:`series` and :func:`forces` use only array arithmetic, so
+numpy runs them on arrays of samples (HBM, Floquet) and numba compiles the
+*same source* for scalars inside the time integrator. Nothing else in the
+package evaluates the equation of motion.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from .params import Params
+
+# Rows of the series table (see Model.series): the eight mesh series of
+# Eqs. (22)-(29), then e~, de~/dphi and d2e~/dphi2 (Eq. 30).
+KD, KC, CD, CC, LPD, LPC, LGD, LGC, E, E_PHI, E_PHIPHI = range(11)
+N_ROWS = 11
+_MESH_KEYS = ("k_d", "k_c", "c_d", "c_c", "lambda_pd", "lambda_pc", "lambda_gd", "lambda_gc")
+
+# Indices of the packed scalar constants P.
+_ZETA, _SIGMA, _TP, _RK, _RDA, _RP, _RG = range(7)
+
+
+def series(mean, A, B, phi):
+    """Values of all 11 series at the phases ``phi`` (1-D array) -> (11, len(phi)).
+
+    row = mean + sum_k A[:, k-1] cos(k phi) + B[:, k-1] sin(k phi).
+    """
+    k = np.arange(1, A.shape[1] + 1).astype(np.float64)
+    arg = np.outer(k, phi)
+    return np.expand_dims(mean, 1) + A @ np.cos(arg) + B @ np.sin(arg)
+
+
+def forces(s, x, v, hi, lo, up, gp, P, Tp):
+    """Forces of Eq. (31a) except x'' and e''; x'' = -N - e''.
+
+    ``s``: series rows at the phase; ``hi, lo``: x >= 1, x < -1 (dead zone of
+    f, Eq. 31j); ``up``: x >= x_switch (c, k, lambda_p, lambda_g: 31f, h, l, m);
+    ``gp``: x >= x_switch_g (g: 31k); flags are 0.0/1.0 (or bool arrays).
+    Returns ``N, dN/dx, dN/dx'`` (derivatives inside the region).
+    """
+    sigma = P[_SIGMA]
+    dn = 1.0 - up
+    gn = 1.0 - gp
+    c = up * s[CD] + dn * (P[_RDA] * s[CC])                                   # (31f)
+    k = up * s[KD] + dn * (P[_RK] * s[KC])                                    # (31h)
+    g = (gp * (s[LPD] * s[LPD] + sigma * s[LGD] * s[LGD])                     # (31k)
+         + gn * (P[_RP] * P[_RP] * s[LPC] * s[LPC] + sigma * P[_RG] * P[_RG] * s[LGC] * s[LGC]))
+    lam_p = up * s[LPD] + dn * (P[_RP] * s[LPC])                              # (31l)
+    lam_g = up * s[LGD] + dn * (P[_RG] * s[LGC])                              # (31m)
+    f = hi * (x - 1.0) + lo * (x + 1.0)                                       # (31j)
+    kg = g * k / (1.0 + sigma)
+    damp = 2.0 * P[_ZETA] * c * g
+    N = damp * v + kg * f - Tp * (lam_p + sigma * lam_g)                      # (34)-(37)
+    return N, kg * (hi + lo), damp
+
+
+def excitation(s, omega, domega):
+    """-e~'' for the phase phi(t): e'' = omega^2 e_phiphi + omega' e_phi (Eq. 31a, erratum 46b,c)."""
+    return -(omega * omega * s[E_PHIPHI] + domega * s[E_PHI])
+
+
+def mesh_force(s, x, v, hi, lo, up, P):
+    """Dynamic mesh force W/(k_d1 b) = k(x) f(x) + 2 zeta (1+sigma) c(x) x' (restoring + damping).
+
+    From W = c(delta)(delta' - e') + k(delta) f(delta - e) of Eq. (1) and the scalings
+    (19)-(31): c_d1 omega_n / k_d1 = 2 zeta (1 + sigma).
+    """
+    dn = 1.0 - up
+    c = up * s[CD] + dn * (P[_RDA] * s[CC])
+    k = up * s[KD] + dn * (P[_RK] * s[KC])
+    f = hi * (x - 1.0) + lo * (x + 1.0)
+    return k * f + 2.0 * P[_ZETA] * (1.0 + P[_SIGMA]) * c * v
+
+
+class Model:
+    """Eq. (31a) for one parameter set: packed coefficients, levels, regions.
+
+    Attributes
+    ----------
+    mean, A, B : series table (see :func:`series`)
+    P : packed constants (zeta, sigma, Tp, r_k, r_da, r_p, r_g)
+    levels : sorted distinct switching levels of x~ (dead zone +-1, x_switch, x_switch_g)
+    region_flags : (n_levels + 1, 4) flags (hi, lo, up, gp) of each region, region r
+        being ``levels[r-1] <= x < levels[r]``
+    """
+
+    def __init__(self, params: Params):
+        self.params = params
+        p = params
+        K = max(1, p.harmonics)
+        mean = np.zeros(N_ROWS)
+        A = np.zeros((N_ROWS, K))
+        B = np.zeros((N_ROWS, K))
+        for row, key in enumerate(_MESH_KEYS):
+            mean[row] = 1.0
+            c = getattr(p, key)
+            A[row, : (len(c) + 1) // 2] = c[0::2]
+            B[row, : len(c) // 2] = c[1::2]
+        ec = p.e
+        a = np.zeros(K)
+        b = np.zeros(K)
+        a[: (len(ec) + 1) // 2] = ec[0::2]
+        b[: len(ec) // 2] = ec[1::2]
+        kk = np.arange(1, K + 1, dtype=float)
+        A[E], B[E] = a, b
+        A[E_PHI], B[E_PHI] = kk * b, -kk * a
+        A[E_PHIPHI], B[E_PHIPHI] = -kk**2 * a, -kk**2 * b
+        self.mean, self.A, self.B = mean, A, B
+        self.P = np.array([p.zeta, p.sigma, p.Tp, p.r_k, p.r_da, p.r_p, p.r_g], dtype=float)
+        self.Tp = p.Tp
+        self.levels = np.unique(np.array([-1.0, 1.0, p.x_switch, p.x_switch_g]))
+        reps = np.concatenate(([self.levels[0] - 1.0],
+                               0.5 * (self.levels[1:] + self.levels[:-1]),
+                               [self.levels[-1] + 1.0]))
+        self.region_flags = np.stack(self.flags(reps), axis=1).astype(float)
+
+    # -- evaluation helpers (all call the kernels above) -----------------------------
+    def series(self, phi):
+        return series(self.mean, self.A, self.B, np.atleast_1d(np.asarray(phi, dtype=float)))
+
+    def flags(self, x):
+        """Region flags (hi, lo, up, gp) as float arrays for the state x (Eqs. 31f-m)."""
+        x = np.asarray(x, dtype=float)
+        p = self.params
+        return ((x >= 1.0).astype(float), (x < -1.0).astype(float),
+                (x >= p.x_switch).astype(float), (x >= p.x_switch_g).astype(float))
+
+    def region(self, x):
+        """Region index of x: number of levels <= x."""
+        return np.searchsorted(self.levels, x, side="right")
+
+    def forces(self, s, x, v, flags=None, Tp=None):
+        """N, dN/dx, dN/dv at series values ``s`` (from :meth:`series`); flags from x by default."""
+        hi, lo, up, gp = self.flags(x) if flags is None else flags
+        return forces(s, x, v, hi, lo, up, gp, self.P, self.Tp if Tp is None else Tp)
+
+    def acceleration(self, phi, x, v, omega, domega=0.0, Tp=None):
+        """x~'' from Eq. (31a) at phase phi, state (x, v), frequency omega (and d omega / dt)."""
+        s = self.series(phi)
+        N = self.forces(s, x, v, Tp=Tp)[0]
+        return -N + excitation(s, omega, domega)
+
+    def mesh_force(self, phi, x, v):
+        s = self.series(phi)
+        hi, lo, up, _ = self.flags(x)
+        return mesh_force(s, x, v, hi, lo, up, self.P)
+
+    def transmission_error(self, phi, x):
+        """Dynamic transmission error delta~ = x~ + e~ (Eq. 16, x = delta - e)."""
+        return np.asarray(x) + self.series(phi)[E]
+
+    def static_deflection(self) -> float:
+        """Static equilibrium of Eq. (31a) at the mean coefficients (omega = 0)."""
+        s = self.mean.reshape(-1, 1)
+        Tp = self.Tp
+        if Tp == 0.0:
+            return 0.0
+        # Solve in the contact region the preload pushes into; forces are affine there.
+        x_try = np.array([2.0 if Tp > 0 else -2.0])
+        flags = self.flags(x_try)
+        n0 = forces(s, x_try * 0.0, 0.0, *flags, self.P, Tp)[0]
+        kx = forces(s, x_try, 0.0, *flags, self.P, Tp)[1]
+        return float((-n0 / kx)[0])
+
+    @staticmethod
+    def contact_state(x):
+        """1: drive-side contact (x >= 1), 0: separated, -1: coast-side contact (x <= -1)."""
+        x = np.asarray(x)
+        return np.where(x >= 1.0, 1, np.where(x <= -1.0, -1, 0))

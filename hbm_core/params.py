@@ -1,0 +1,203 @@
+"""The dimensionless parameter set of Eq. (31), the Table 1 preset, and TOML I/O.
+
+Fourier series are stored *after their mean*, in the paper's indexing:
+``k_d = (k_d2, k_d3, k_d4, k_d5, ...)`` means
+``k~_d(phi) = 1 + k_d2 cos(phi) + k_d3 sin(phi) + k_d4 cos(2 phi) + ...``
+(Eqs. 22-29; phi = omega~ t~ is the mesh phase). The transmission error ``e``
+has zero mean (Eq. 30, read consistently as e~_j = e_j / b for every j).
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+import os
+from dataclasses import dataclass, field
+from typing import Any, Mapping
+
+from .errors import ParameterError
+
+try:  # Python >= 3.11
+    import tomllib as _toml
+except ModuleNotFoundError:  # pragma: no cover - Python 3.10
+    import tomli as _toml
+
+#: Scalar keys, with the valid range and a one-line description.
+SCALARS: dict[str, tuple[str, str]] = {
+    "Tp": ("finite", "dimensionless pinion torque T~p (Eq. 31d); T~g = sigma T~p (31e)"),
+    "zeta": (">= 0", "damping ratio zeta (Eq. 31b)"),
+    "sigma": ("> 0", "inertia/radius ratio sigma (Eq. 31c)"),
+    "r_k": (">= 0", "coast/drive mean mesh stiffness ratio r_k (Eq. 31i)"),
+    "r_da": (">= 0", "coast/drive mean mesh damping ratio r_da (Eq. 31g)"),
+    "r_p": ("> 0", "coast/drive mean pinion rotation radius ratio r_p (Eq. 31n)"),
+    "r_g": ("> 0", "coast/drive mean gear rotation radius ratio r_g (Eq. 31o)"),
+    "x_switch": ("finite", "x~ at which c, k, lambda_p, lambda_g switch drive/coast "
+                 "(Eqs. 31f, h, l, m print 1)"),
+    "x_switch_g": ("finite", "x~ at which g switches drive/coast (Eq. 31k prints 0)"),
+}
+
+#: Fourier-series keys (coefficients after the mean, paper index 2, 3, ...).
+SERIES: dict[str, str] = {
+    "k_d": "drive-side mesh stiffness k~_d (Eq. 22)",
+    "k_c": "coast-side mesh stiffness k~_c (Eq. 23)",
+    "c_d": "drive-side mesh damping c~_d (Eq. 24)",
+    "c_c": "coast-side mesh damping c~_c (Eq. 25)",
+    "lambda_pd": "pinion drive-side rotation radius lambda~_pd (Eq. 26)",
+    "lambda_pc": "pinion coast-side rotation radius lambda~_pc (Eq. 27)",
+    "lambda_gd": "gear drive-side rotation radius lambda~_gd (Eq. 28)",
+    "lambda_gc": "gear coast-side rotation radius lambda~_gc (Eq. 29)",
+    "e": "kinematic transmission error e~ / b, zero mean (Eq. 30)",
+}
+
+KEYS = tuple(SCALARS) + tuple(SERIES)
+
+
+def _check_scalar(name: str, value: Any) -> float:
+    rule = SCALARS[name][0]
+    if isinstance(value, bool) or not isinstance(value, (int, float)):
+        raise ParameterError(name, value, f"must be a real number ({rule})")
+    v = float(value)
+    ok = math.isfinite(v) and {
+        "finite": True, ">= 0": v >= 0.0, "> 0": v > 0.0}[rule]
+    if not ok:
+        raise ParameterError(name, value, f"must be {rule} and finite" if rule != "finite"
+                             else "must be finite")
+    return v
+
+
+def _check_series(name: str, value: Any) -> tuple[float, ...]:
+    if isinstance(value, (str, bytes)) or not hasattr(value, "__iter__"):
+        raise ParameterError(name, value, "must be a list of finite real numbers "
+                             "(Fourier coefficients after the mean: cos 1, sin 1, cos 2, ...)")
+    out = []
+    for i, c in enumerate(value):
+        if isinstance(c, bool) or not isinstance(c, (int, float)) or not math.isfinite(c):
+            raise ParameterError(f"{name}[{i}]", c, "must be a finite real number")
+        out.append(float(c))
+    return tuple(out)
+
+
+@dataclass(frozen=True)
+class Params:
+    """Validated, immutable dimensionless parameters of Eq. (31a).
+
+    Construct with keywords (missing keys take the Table 1 value), or with
+    :func:`baseline`, :meth:`replace`, :func:`from_dict`, :func:`load_toml`.
+    Every value is checked; bad input raises :class:`ParameterError`.
+    """
+
+    Tp: float = 0.1
+    zeta: float = 0.03
+    sigma: float = 0.75
+    r_k: float = 1.0
+    r_da: float = 1.0
+    r_p: float = 1.0
+    r_g: float = 1.0
+    x_switch: float = 1.0
+    x_switch_g: float = 0.0
+    k_d: tuple = (-0.0405, 0.0294)
+    k_c: tuple = (-0.0405, 0.0294)
+    c_d: tuple = ()
+    c_c: tuple = ()
+    lambda_pd: tuple = (0.01, 0.0)
+    lambda_pc: tuple = (0.01, 0.0)
+    lambda_gd: tuple = (0.01, 0.0)
+    lambda_gc: tuple = (0.01, 0.0)
+    e: tuple = (0.0, -0.5)
+
+    def __post_init__(self):
+        for k in SCALARS:
+            object.__setattr__(self, k, _check_scalar(k, getattr(self, k)))
+        for k in SERIES:
+            object.__setattr__(self, k, _check_series(k, getattr(self, k)))
+
+    def replace(self, **changes) -> "Params":
+        unknown = [k for k in changes if k not in KEYS]
+        if unknown:
+            raise ParameterError(unknown[0], changes[unknown[0]],
+                                 f"unknown parameter; valid keys: {', '.join(KEYS)}")
+        return dataclasses.replace(self, **changes)
+
+    def to_dict(self) -> dict:
+        """All keys, TOML names; series as lists."""
+        d = {}
+        for k in KEYS:
+            v = getattr(self, k)
+            d[k] = list(v) if isinstance(v, tuple) else v
+        return d
+
+    @property
+    def harmonics(self) -> int:
+        """Highest harmonic present in any series."""
+        return max((len(getattr(self, k)) + 1) // 2 for k in SERIES)
+
+
+def baseline() -> Params:
+    """Table 1 of the paper: the light-load hypoid baseline."""
+    return Params()
+
+
+PRESETS = {"baseline": baseline}
+
+
+def preset(name: str) -> Params:
+    try:
+        return PRESETS[name]()
+    except KeyError:
+        raise ParameterError("preset", name, f"must be one of {', '.join(PRESETS)}") from None
+
+
+def from_dict(d: Mapping[str, Any], base: Params | None = None) -> Params:
+    """Override ``base`` (default: baseline) with the keys of ``d``; unknown keys are errors."""
+    base = baseline() if base is None else base
+    if not isinstance(d, Mapping):
+        raise ParameterError("parameters", d, "must be a table of key = value")
+    return base.replace(**dict(d))
+
+
+def load_toml(path: str | os.PathLike, base: Params | None = None) -> Params:
+    """Read a TOML parameter file; its keys override ``base`` (default: baseline).
+
+    A ``[params]`` table is accepted as well as top-level keys.
+    """
+    try:
+        with open(path, "rb") as fh:
+            data = _toml.load(fh)
+    except OSError as exc:
+        raise ParameterError("config file", str(path), f"must be a readable file ({exc.strerror})") from None
+    except _toml.TOMLDecodeError as exc:
+        raise ParameterError("config file", str(path), f"is not valid TOML: {exc}") from None
+    if set(data) == {"params"} and isinstance(data["params"], dict):
+        data = data["params"]
+    return from_dict(data, base)
+
+
+def _toml_value(v) -> str:
+    if isinstance(v, (list, tuple)):
+        return "[" + ", ".join(_toml_value(c) for c in v) + "]"
+    return repr(float(v))
+
+
+def dumps_toml(p: Params) -> str:
+    lines = ["# hbm-core dimensionless parameters (Eq. 31); series: coefficients after the mean,",
+             "# paper index 2, 3, 4, 5, ... = cos 1, sin 1, cos 2, sin 2, ..."]
+    lines += [f"{k} = {_toml_value(v)}" for k, v in p.to_dict().items()]
+    return "\n".join(lines) + "\n"
+
+
+def save_toml(p: Params, path: str | os.PathLike) -> None:
+    from .atomic import write_text
+    write_text(path, dumps_toml(p))
+
+
+def parse_assignment(text: str) -> tuple[str, Any]:
+    """Parse ``KEY=VALUE`` (``VALUE`` a TOML value, e.g. ``k_d=[-0.0405,0.0294]``)."""
+    if "=" not in text:
+        raise ParameterError("--set", text, "must be KEY=VALUE")
+    key, _, val = text.partition("=")
+    key = key.strip()
+    try:
+        value = _toml.loads(f"v = {val.strip()}")["v"]
+    except _toml.TOMLDecodeError:
+        raise ParameterError(key, val, "must be a number or a list of numbers such as [0.1, 0]") from None
+    return key, value

@@ -1,0 +1,145 @@
+"""Frequency-response figures in the paper's style (matplotlib, optional extra ``plot``).
+
+Panel (a): RMS of x - mean; panel (b): mean. Stable HBM solid, unstable
+dashed; landmarks marked; time-integration points as circles (filled: up
+sweep, open: down sweep; crosses: not period-one). A secondary axis in Hz is
+drawn when ``omega_n`` (rad/s) is given.
+"""
+
+from __future__ import annotations
+
+import io
+
+import numpy as np
+
+from .atomic import write_bytes
+from .errors import ParameterError
+
+EVENT_STYLE = {
+    "fold": ("v", "fold"),
+    "period_doubling": ("s", "period doubling"),
+    "neimark_sacker": ("D", "Neimark-Sacker"),
+    "contact_loss": ("^", "contact loss (min x = 1)"),
+    "double_sided_impact": ("*", "double-sided impact (min x = -1)"),
+}
+
+
+def _plt():
+    try:
+        import matplotlib
+        matplotlib.use("Agg")
+        import matplotlib.pyplot as plt
+    except ImportError:  # pragma: no cover
+        raise ParameterError("--plot", True, "needs matplotlib: pip install 'hbm-core[plot]'") from None
+    return plt
+
+
+def _runs(stable):
+    """Index runs of equal stability; consecutive runs share their boundary point."""
+    runs, start = [], 0
+    for i in range(1, len(stable) + 1):
+        if i == len(stable) or stable[i] != stable[start]:
+            runs.append((start, min(i + 1, len(stable)), bool(stable[start])))
+            start = i
+    return runs
+
+
+def draw_branch(ax_rms, ax_mean, branch, color="C0", label=None, events=True, lw=1.4):
+    w = branch.omega
+    rms, mean, st = branch.rms, branch.mean, branch.stable
+    first = True
+    for a, b, s in _runs(st):
+        kw = dict(color=color, lw=lw, ls="-" if s else "--")
+        ax_rms.plot(w[a:b], rms[a:b], label=label if (first and label) else None, **kw)
+        ax_mean.plot(w[a:b], mean[a:b], **kw)
+        first = False
+    if events:
+        for e in branch.events:
+            m, _ = EVENT_STYLE[e.type]
+            for ax, y in ((ax_rms, e.rms), (ax_mean, e.mean)):
+                ax.plot(e.omega, y, m, ms=6, mfc="white", mec="k", mew=1.0, zorder=5)
+
+
+def draw_sweeps(ax_rms, ax_mean, points):
+    for d, fill in (("up", True), ("down", False)):
+        pts = [p for p in points if p.direction == d]
+        if not pts:
+            continue
+        per = [p for p in pts if p.period == 1]
+        oth = [p for p in pts if p.period != 1]
+        kw = dict(ls="none", ms=5, mec="k", mew=0.8, zorder=4)
+        lab = f"time integration, {d} sweep"
+        if per:
+            ax_rms.plot([p.omega for p in per], [p.rms for p in per], "o", mfc="k" if fill else "none",
+                        label=lab + " (period one)", **kw)
+            ax_mean.plot([p.omega for p in per], [p.mean for p in per], "o", mfc="k" if fill else "none", **kw)
+        if oth:
+            ax_rms.plot([p.omega for p in oth], [p.rms for p in oth], "x", color="0.35",
+                        label=lab + " (period-n / non-periodic)", ls="none", ms=5, zorder=4)
+            ax_mean.plot([p.omega for p in oth], [p.mean for p in oth], "x", color="0.35", ls="none", ms=5,
+                         zorder=4)
+
+
+def frf_figure(branches, labels=None, sweeps=None, omega_n=None, title=None, xlim=None, zoom=None,
+               log_rms=True):
+    """Figure with panels (a) RMS and (b) mean (or, with ``zoom=(w0, w1)``, (b) the enlarged
+    RMS around the primary resonance, as in the paper's Figs. 4-7)."""
+    plt = _plt()
+    if not isinstance(branches, (list, tuple)):
+        branches = [branches]
+    fig, (ax1, ax2) = plt.subplots(2, 1, figsize=(7.5, 8.5), constrained_layout=True)
+    for i, b in enumerate(branches):
+        c = f"C{i % 10}" if len(branches) > 1 else "C0"
+        draw_branch(ax1, ax2 if zoom is None else _Null(), b, c, labels[i] if labels else None)
+        if zoom is not None:  # panel (b): the RMS again, enlarged
+            draw_branch(ax2, _Null(), b, c, None)
+    if zoom is not None:
+        ax2.set_xlim(*zoom)
+        ax2.set_ylabel("RMS of x~ - mean")
+        ax2.set_title("(b) primary resonance, enlarged", loc="left")
+    else:
+        ax2.set_ylabel("mean of x~")
+        ax2.set_title("(b) mean value", loc="left")
+    if sweeps:
+        draw_sweeps(ax1, ax2 if zoom is None else _Null(), sweeps)
+    ax1.set_ylabel("RMS of x~ - mean")
+    ax1.set_title("(a) RMS of the dynamic displacement", loc="left")
+    if log_rms:
+        ax1.set_yscale("log")
+        if zoom is not None:
+            ax2.set_yscale("log")
+    for ax in (ax1, ax2):
+        ax.set_xlabel("dimensionless mesh frequency omega~")
+        ax.grid(True, lw=0.3, alpha=0.6)
+        if xlim and not (ax is ax2 and zoom is not None):
+            ax.set_xlim(*xlim)
+        if omega_n:
+            sec = ax.secondary_xaxis("top", functions=(lambda w: w * omega_n / (2 * np.pi),
+                                                       lambda f: f * 2 * np.pi / omega_n))
+            sec.set_xlabel("mesh frequency [Hz]")
+    # legend: line styles, events, data
+    from matplotlib.lines import Line2D
+    handles, labs = ax1.get_legend_handles_labels()
+    extra = [Line2D([], [], color="k", ls="-", label="stable (HBM)"),
+             Line2D([], [], color="k", ls="--", label="unstable (HBM)")]
+    seen = {e.type for b in branches for e in b.events}
+    extra += [Line2D([], [], marker=m, ls="none", mfc="white", mec="k", label=l)
+              for t, (m, l) in EVENT_STYLE.items() if t in seen]
+    ax1.legend(handles=handles + extra, fontsize=7, loc="best", framealpha=0.85)
+    if title:
+        fig.suptitle(title, fontsize=10)
+    return fig
+
+
+class _Null:
+    """Axes stand-in that ignores drawing (to reuse draw_branch for one panel)."""
+
+    def plot(self, *a, **k):
+        return []
+
+
+def save(fig, path, dpi=130):
+    buf = io.BytesIO()
+    fig.savefig(buf, format="png", dpi=dpi)
+    write_bytes(path, buf.getvalue())
+    _plt().close(fig)

@@ -1,0 +1,93 @@
+"""Floquet stability of period-one orbits, Eqs. (49)-(50).
+
+The multipliers of an HBM orbit along the *truncated* Fourier series converge
+only like R^-3 near grazing (the time spent in contact is sensitive to the
+crossing phases). So the HBM orbit is polished first: one or two shooting
+Newton steps on the period map, (M - I) dy = -(phi_T(y) - y), using the
+event-located integrator with the variational matrix (piecewise between the
+switching levels, saltation matrices where the forces jump). The monodromy of
+that integration gives the multipliers, accurate to ~1e-9 whatever R is. Near a
+fold (M - I singular) or if the polish does not converge, the monodromy of
+one period from the HBM state itself is used and ``polished`` is False.
+
+``floquet.monodromy`` (collocation along the HBM series) is the
+paper-faithful alternative and an independent check.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from .floquet import multipliers
+from .timedomain import Integrator
+
+
+@dataclass
+class Stability:
+    multipliers: np.ndarray     # complex (2,), by decreasing modulus
+    monodromy: np.ndarray       # (2, 2)
+    stable: bool
+    y0: np.ndarray              # (x, x') at phase 0 on the periodic orbit used
+    polished: bool              # shooting converged
+    shooting_residual: float    # |phi_T(y0) - y0| before the last correction
+    nfev: int
+
+
+class StabilityAnalyzer:
+    """Monodromy of period-one orbits of one model (keeps one variational integrator)."""
+
+    def __init__(self, model, rtol: float = 1e-10, atol: float = 1e-12, max_polish: int = 3,
+                 polish_tol: float | None = None, max_correction: float = 1e-2):
+        self.model = model
+        self.integ = Integrator(model, rtol=rtol, atol=atol, variational=True)
+        self.max_polish = max_polish
+        # the period map is accurate to a few hundred rtol: the polish cannot go below that
+        self.polish_tol = 300.0 * rtol if polish_tol is None else polish_tol
+        self.max_correction = max_correction
+
+    def period_map(self, y0, omega):
+        """(phi_T(y0), M) over one mesh period from phase 0."""
+        it = self.integ
+        it.reset(0.0, float(y0[0]), float(y0[1]), 0.0, omega)
+        res = it.advance(2 * np.pi / omega, omega, wrap_phase=False)
+        if not res.success:
+            return None, None, res.nfev
+        return it.y[:2].copy(), it.monodromy, res.nfev
+
+    def analyze(self, y0, omega) -> Stability:
+        y = np.array(y0, dtype=float)
+        y_hbm = y.copy()
+        nfev = 0
+        yT, M, nf = self.period_map(y, omega)
+        nfev += nf
+        if yT is None:
+            nan = np.full(2, np.nan + 0j)
+            return Stability(nan, np.full((2, 2), np.nan), False, y, False, np.inf, nfev)
+        r = yT - y
+        res0 = float(np.max(np.abs(r)))
+        polished = res0 < self.polish_tol
+        M_use, y_use, res_use = M, y.copy(), res0
+        for _ in range(self.max_polish):
+            if polished:
+                break
+            try:
+                dy = np.linalg.solve(M - np.eye(2), -r)
+            except np.linalg.LinAlgError:
+                break
+            if not np.all(np.isfinite(dy)) or np.max(np.abs(y + dy - y_hbm)) > self.max_correction:
+                break
+            y = y + dy
+            yT, M2, nf = self.period_map(y, omega)
+            nfev += nf
+            if yT is None:
+                break
+            r = yT - y
+            res = float(np.max(np.abs(r)))
+            if res > res_use:
+                break
+            M, M_use, y_use, res_use = M2, M2, y.copy(), res
+            polished = res < self.polish_tol
+        mu = multipliers(M_use)
+        return Stability(mu, M_use, bool(np.max(np.abs(mu)) < 1.0), y_use, polished, res_use, nfev)

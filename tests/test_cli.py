@@ -1,0 +1,100 @@
+"""The hbm-core command: output schemas, exit codes, one-line errors, --help everywhere."""
+
+import csv
+import json
+import os
+import subprocess
+import sys
+
+import pytest
+
+from hbm_core.cli import main
+
+EXE = [sys.executable, "-m", "hbm_core.cli"]
+
+
+def run(*args, **kw):
+    return subprocess.run(EXE + list(args), capture_output=True, text=True, timeout=900, **kw)
+
+
+def test_frf_outputs_match_the_schema(tmp_path):
+    out = tmp_path / "o"
+    r = run("frf", "--omega-min", "0.3", "--omega-max", "1.0", "--out", str(out), "--plot", "-q")
+    assert r.returncode == 0, r.stderr
+    assert r.stdout == ""
+    doc = json.loads((out / "branch.json").read_text())
+    assert {"params", "solver", "points", "events"} <= set(doc)
+    assert set(doc["params"]) >= {"Tp", "zeta", "sigma", "r_k", "r_da", "r_p", "r_g", "k_d", "k_c", "c_d", "c_c",
+                                  "lambda_pd", "lambda_pc", "lambda_gd", "lambda_gc", "e"}
+    assert {"harmonics", "samples", "version"} <= set(doc["solver"])
+    for p in doc["points"]:
+        assert {"omega", "mean", "rms", "rms_total", "min_x", "max_x", "stable", "multipliers", "contact"} <= set(p)
+        assert p["contact"] in ("none", "single", "double")
+        assert len(p["multipliers"]) == 2 and all(len(m) == 2 for m in p["multipliers"])
+        assert isinstance(p["stable"], bool)
+        assert p["rms_total"] ** 2 == pytest.approx(p["mean"] ** 2 + p["rms"] ** 2)
+    types = [e["type"] for e in doc["events"]]
+    assert {"contact_loss", "double_sided_impact", "fold", "period_doubling"} <= set(types)
+    assert all(t in ("fold", "period_doubling", "neimark_sacker", "contact_loss", "double_sided_impact") for t in types)
+    idx = [e["index"] for e in doc["events"]]
+    assert idx == sorted(idx)  # branch order
+    rows = list(csv.DictReader(open(out / "branch.csv")))
+    assert len(rows) == len(doc["points"])
+    assert (out / "frf.png").stat().st_size > 10000
+
+
+def test_sweep_outputs_match_the_schema(tmp_path):
+    out = tmp_path / "s"
+    r = run("sweep", "--omega-min", "0.3", "--omega-max", "0.5", "--points", "3", "--direction", "both",
+            "--out", str(out), "-q")
+    assert r.returncode == 0, r.stderr
+    doc = json.loads((out / "sweep.json").read_text())
+    assert len(doc["points"]) == 6
+    for p in doc["points"]:
+        assert {"omega", "direction", "mean", "rms", "min_x", "max_x", "period"} <= set(p)
+        assert p["direction"] in ("up", "down") and p["period"] == 1
+    assert [p["direction"] for p in doc["points"]] == ["up"] * 3 + ["down"] * 3
+
+
+def test_config_and_set(tmp_path):
+    cfg = tmp_path / "p.toml"
+    cfg.write_text("r_k = 0.5\n")
+    out = tmp_path / "o"
+    assert main(["frf", "--config", str(cfg), "--set", "r_p=1.05", "--set", "k_d=[-0.081,0.0588]",
+                 "--omega-min", "0.3", "--omega-max", "0.4", "--out", str(out), "-q"]) == 0
+    doc = json.loads((out / "branch.json").read_text())
+    assert doc["params"]["r_k"] == 0.5 and doc["params"]["r_p"] == 1.05 and doc["params"]["k_d"] == [-0.081, 0.0588]
+
+
+@pytest.mark.parametrize("args,needle", [
+    (["frf", "--out", "X", "--set", "sigma=-1"], "sigma"),
+    (["frf", "--out", "X", "--set", "bogus=1"], "bogus"),
+    (["frf", "--out", "X", "--set", "k_d=[1,"], "k_d"),
+    (["frf", "--out", "X", "--config", "/nonexistent.toml"], "config"),
+    (["frf", "--out", "X", "--omega-min", "2", "--omega-max", "1"], "omega"),
+    (["frf", "--out", "X", "--omega-min", "abc"], "omega-min"),
+    (["frf", "--out", "X", "--harmonics", "0"], "R"),
+    (["sweep", "--omega-min", "1", "--omega-max", "2", "--points", "0", "--out", "X"], "points"),
+    (["frf"], "--out"),
+    (["nosuchcommand"], "nosuchcommand"),
+])
+def test_bad_input_exits_2_with_one_line(tmp_path, args, needle):
+    r = run(*args, cwd=tmp_path)
+    assert r.returncode == 2
+    lines = r.stderr.strip().splitlines()
+    assert len(lines) == 1, r.stderr
+    assert needle in lines[0]
+    assert "Traceback" not in r.stderr
+
+
+def test_malformed_toml_names_the_line(tmp_path):
+    cfg = tmp_path / "bad.toml"
+    cfg.write_text("Tp = 0.1\nzeta = = 3\n")
+    r = run("frf", "--config", str(cfg), "--out", str(tmp_path / "o"))
+    assert r.returncode == 2 and "line 2" in r.stderr and len(r.stderr.strip().splitlines()) == 1
+
+
+@pytest.mark.parametrize("cmd", [[], ["frf"], ["sweep"]])
+def test_help_everywhere(cmd):
+    r = run(*cmd, "--help")
+    assert r.returncode == 0 and "usage" in r.stdout

@@ -1,0 +1,42 @@
+"""Continuation passes the whole range for asymmetric parameters, including the grazing corners of
+discontinuous right-hand sides, and every point it returns solves the HBM equations."""
+
+import numpy as np
+import pytest
+
+import hbm_core as hc
+from hbm_core.hbm import HBMProblem
+from hbm_core.sweeps import steady_state
+from hbm_core.timedomain import Integrator
+
+
+@pytest.mark.parametrize("kw", [{"r_p": 0.85, "r_g": 0.85}, {"r_p": 1.15, "r_g": 1.15}, {"r_k": 0.25}, {"r_k": 4.0}])
+def test_full_range_without_stalling(kw):
+    p = hc.baseline().replace(**kw)
+    br = hc.frequency_response(p, 0.2, 2.5)
+    assert br.success, br.message
+    w = br.omega
+    assert w[0] == pytest.approx(0.2) and w[-1] == pytest.approx(2.5)
+    prob = HBMProblem(p, R=br.solver["harmonics"])
+    for pt in br.points:
+        assert np.max(np.abs(prob.residual(pt.X, pt.omega, jac=False))) < 1e-9
+    # every located landmark is flagged as located
+    assert all(e.located for e in br.events), [e for e in br.events if not e.located]
+    if "r_p" in kw:
+        assert br.stats["grazing_passages"] >= 1
+
+
+def test_point_past_a_grazing_corner_is_the_time_integrated_orbit():
+    """r_p = r_g = 1.15: just past the contact-loss corner (a shallow crossing where lambda_p jumps)
+    the HBM point is the periodic orbit time integration settles on."""
+    p = hc.baseline().replace(r_p=1.15, r_g=1.15)
+    br = hc.frequency_response(p, 0.45, 0.52)
+    cand = [q for q in br.points if q.stable and 0.9985 < q.min_x < 0.9995]
+    assert cand
+    q = cand[0]
+    it = Integrator(p, rtol=1e-11, atol=1e-13)
+    it.reset(0.0, None, 0.0, 0.0, q.omega)
+    sp = steady_state(it, q.omega, tol=1e-11)
+    assert sp.period == 1
+    assert sp.rms == pytest.approx(q.rms, rel=1e-4)
+    assert sp.min_x == pytest.approx(q.min_x, abs=1e-4)  # pointwise truncation error of R = 24 with a jump

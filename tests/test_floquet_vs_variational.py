@@ -1,0 +1,127 @@
+"""Floquet multipliers (Eqs. 49-50) against an independent variational integration.
+
+The reference integrates x, x', the 2x2 variational matrix and int N_v dt with scipy's
+DOP853 along the time-integrated orbit, restarting at every switching level (located by
+scipy's own events) and applying the generic saltation matrix S = I + (f+ - f-) n^T / (n.f-).
+It shares nothing with hbm_core's integrator but the equation of motion.
+"""
+
+import numpy as np
+import pytest
+from scipy.integrate import solve_ivp
+
+import hbm_core as hc
+from hbm_core.floquet import monodromy as hbm_series_monodromy
+from hbm_core.frf import solutions_at
+from hbm_core.hbm import HBMProblem
+from hbm_core.model import Model
+from hbm_core.timedomain import integrate
+
+
+def scipy_monodromy(model, y0, w):
+    T = 2 * np.pi / w
+    levels = model.levels
+
+    def region_flags(x, v):
+        r = int(np.searchsorted(levels, x, side="right"))
+        return r
+
+    def rhs_factory(r):
+        fl = tuple(model.region_flags[r])
+
+        def rhs(t, y):
+            s = model.series(w * t)
+            N, Nx, Nv = model.forces(s, np.array([y[0]]), np.array([y[1]]), fl)
+            a = -N[0] - w * w * s[10][0]
+            P = y[2:6].reshape(2, 2)
+            H = np.array([[0.0, 1.0], [-Nx[0], -Nv[0]]])
+            return np.concatenate(([y[1], a], (H @ P).ravel(), [Nv[0]]))
+        return rhs
+
+    y = np.array([y0[0], y0[1], 1, 0, 0, 1, 0.0])
+    t = 0.0
+    r = region_flags(y[0], y[1])
+    last = None  # (level index, direction) just crossed
+    while t < T:
+        evs = []
+        for j, c in enumerate(levels):
+            def ev(t, y, c=c):
+                return y[0] - c
+            ev.terminal = True
+            ev.direction = 0.0
+            if last is not None and last[0] == j:
+                ev.direction = -last[1]
+            evs.append(ev)
+        sol = solve_ivp(rhs_factory(r), (t, T), y, method="DOP853", rtol=1e-12, atol=1e-14, events=evs)
+        y = sol.y[:, -1].copy()
+        t = sol.t[-1]
+        if sol.status != 1:
+            break
+        j = next(k for k, te in enumerate(sol.t_events) if te.size)
+        d = 1.0 if y[1] > 0 else -1.0
+        y[0] = levels[j]
+        r_new = j + 1 if d > 0 else j
+        f_minus = rhs_factory(r)(t, y)[:2]
+        f_plus = rhs_factory(r_new)(t, y)[:2]
+        n = np.array([1.0, 0.0])
+        S = np.eye(2) + np.outer(f_plus - f_minus, n) / (n @ f_minus)
+        y[2:6] = (S @ y[2:6].reshape(2, 2)).ravel()
+        r, last = r_new, (j, d)
+    return y[2:6].reshape(2, 2), y[6]
+
+
+CASES = [({}, 0.3, "stable"), ({}, 0.5, "stable"), ({}, 0.7, "stable"), ({}, 2.2, "stable"),
+         ({}, 1.2, "unstable"), ({"r_p": 1.15, "r_g": 1.15}, 0.7, "stable"),
+         ({"r_p": 1.15, "r_g": 1.15, "r_da": 0.6}, 1.2, "unstable")]
+
+
+def _branch(kw, cache={}):
+    key = tuple(sorted(kw.items()))
+    if key not in cache:
+        cache[key] = hc.frequency_response(hc.baseline().replace(**kw), 0.2, 2.5)
+    return cache[key]
+
+
+@pytest.mark.parametrize("kw,w,kind", CASES)
+def test_multipliers_match_independent_variational_integration(kw, w, kind):
+    br = _branch(kw)
+    sols = solutions_at(br, w)
+    sols = [s for s in sols if s.stable == (kind == "stable")]
+    assert sols
+    sol = max(sols, key=lambda s: s.rms)
+    model = Model(br.params)
+    from hbm_core.stability import StabilityAnalyzer
+    prob = HBMProblem(br.params)
+    st = StabilityAnalyzer(model).analyze(
+        np.array([prob.orbit(sol.X, 0.0)[0], w * prob.orbit(sol.X, 0.0, 1)[0]]), w)
+    assert st.polished
+    y0 = st.y0
+    if kind == "stable":  # the orbit reached by time integration from the HBM state
+        r = integrate(br.params, y0[0], y0[1], (0, 400 * 2 * np.pi / w), omega=w, rtol=1e-12, atol=1e-14)
+        y0 = r.integrator.y[:2]
+        assert np.max(np.abs(y0 - st.y0)) < 1e-8
+    M, int_nv = scipy_monodromy(model, y0, w)
+    mu_ref = np.linalg.eigvals(M)
+    mu = sol.multipliers
+    d = max(min(abs(mu[0] - m) for m in mu_ref), min(abs(mu[1] - m) for m in mu_ref))
+    assert d < 1e-6, (mu, mu_ref)
+    assert (np.max(np.abs(mu)) < 1) == (kind == "stable")
+    # Liouville: det M = exp(-int tr H dt) = exp(-int N_v dt) (saltation matrices have det 1)
+    assert np.linalg.det(st.monodromy) == pytest.approx(np.exp(-int_nv), rel=1e-8)
+
+
+@pytest.mark.parametrize("w", [0.3, 2.2])
+def test_collocation_along_hbm_series_agrees_at_high_R(baseline_branch, w):
+    """floquet.monodromy (Gauss collocation on the AFT pieces along the Fourier series) converges to the
+    same multipliers; R = 96 orbits are accurate to ~1e-9 here."""
+    sols = solutions_at(baseline_branch, w)
+    prob = HBMProblem(baseline_branch.params, R=96)
+    from hbm_core.hbm import newton
+    for s in sols:
+        X = np.zeros(prob.n)
+        X[: s.X.size] = s.X
+        r = newton(prob, X, w)
+        fr = hbm_series_monodromy(prob, r.X, w)
+        d = np.max(np.abs(np.sort_complex(fr.multipliers) - np.sort_complex(s.multipliers)))
+        assert d < 1e-6
+        assert np.linalg.det(fr.monodromy) == pytest.approx(fr.liouville_det, rel=1e-10)

@@ -1,0 +1,57 @@
+"""The analytic AFT Jacobian (Toeplitz-Hankel products plus the Leibniz terms of moving
+crossing phases where the forces jump) equals finite differences of the residual."""
+
+import numpy as np
+import pytest
+
+import hbm_core as hc
+from hbm_core.hbm import HBMProblem
+
+
+def _fd(prob, X, w, h=1e-7):
+    JX = np.array([(prob.residual(X + h * e, w, jac=False) - prob.residual(X - h * e, w, jac=False)) / (2 * h)
+                   for e in np.eye(prob.n)]).T
+    Jw = (prob.residual(X, w + h, jac=False) - prob.residual(X, w - h, jac=False)) / (2 * h)
+    return JX, Jw
+
+
+@pytest.mark.parametrize("kw", [{}, {"r_p": 1.15, "r_g": 0.85, "r_da": 0.7, "r_k": 2.0, "c_d": (0.1, 0.05)}])
+@pytest.mark.parametrize("aft", ["exact", "uniform"])
+def test_jacobian_matches_finite_differences(baseline_branch, kw, aft):
+    p = hc.baseline().replace(**kw)
+    prob = HBMProblem(p, R=10, aft=aft)
+    # an orbit with double-sided impacts (crosses -1, 0 and 1): from the baseline branch near its peak
+    pt = max(baseline_branch.points, key=lambda q: q.rms)
+    X = np.zeros(prob.n)
+    X[:] = pt.X[:prob.n]
+    X[5] += 0.03  # off the solution: the Jacobian must hold anywhere
+    w = pt.omega
+    S, JX, Jw = prob.residual(X, w)
+    smp = prob.samples(X)
+    if aft == "exact":
+        assert smp.cross_phi.size >= 4
+    JXf, Jwf = _fd(prob, X, w)
+    scale = np.max(np.abs(JX))
+    assert np.max(np.abs(JX - JXf)) < 1e-6 * scale
+    assert np.max(np.abs(Jw - Jwf)) < 1e-6 * max(1.0, np.max(np.abs(Jw)))
+
+
+def test_dft_rule_is_the_papers_eqs_42_45():
+    """The uniform rule is the DFT of n samples: the mean and first coefficients of a sampled force."""
+    p = hc.baseline()
+    prob = HBMProblem(p, R=4, n_samples=16, aft="uniform")
+    X = np.zeros(prob.n)
+    X[0] = 1.3
+    X[1] = 0.2
+    w = 0.7
+    S = prob.residual(X, w, jac=False)
+    phi = 2 * np.pi * np.arange(16) / 16
+    x = 1.3 + 0.2 * np.cos(phi)
+    v = -0.2 * w * np.sin(phi)
+    m = prob.model
+    N = m.forces(m.series(phi), x, v)[0]
+    epp = -(-0.5) * np.sin(phi) * w**2            # e'' for e = -0.5 sin
+    F1 = np.mean(N + epp)                           # (42a)-(45a) with erratum (46a)
+    Fc1 = 2 / 16 * np.sum((N + epp) * np.cos(phi))  # (42b)
+    assert S[0] == pytest.approx(F1, abs=1e-14)
+    assert S[1] == pytest.approx(-w**2 * 0.2 + Fc1, abs=1e-14)
