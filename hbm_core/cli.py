@@ -148,6 +148,167 @@ def cmd_sweep(args):
     return 0
 
 
+# -- build-fmu ----------------------------------------------------------------------------------
+def _fmu_build():
+    try:
+        from fmu_src.build import build
+    except ImportError as exc:
+        raise ParameterError("build-fmu", str(exc), "needs the FMU extra: pip install 'hbm-core[fmu]'") from None
+    return build
+
+
+def cmd_build_fmu(args):
+    path, problems = _fmu_build()(args.out, validate=True, quiet=args.quiet)
+    return 1 if problems else 0
+
+
+# -- simulate -----------------------------------------------------------------------------------
+def _parse_start(items):
+    out = {}
+    for it in items:
+        if "=" not in it:
+            raise ParameterError("--start", it, "must be NAME=VALUE")
+        k, _, v = it.partition("=")
+        try:
+            out[k.strip()] = float(v) if v.strip().lstrip("+-").replace(".", "", 1).replace("e", "", 1).replace("-", "", 1).isdigit() else v
+        except ValueError:
+            out[k.strip()] = v
+    return out
+
+
+def cmd_simulate(args):
+    import csv
+    try:
+        from fmpy import read_model_description, simulate_fmu
+    except ImportError:
+        raise ParameterError("simulate", "fmpy", "needs the FMU extra: pip install 'hbm-core[fmu]'") from None
+    if not os.path.isfile(args.fmu):
+        raise ParameterError("FMU", args.fmu, "must be an existing .fmu file")
+    if not (args.stop_time > 0 and args.step > 0):
+        raise ParameterError("--stop-time/--step", (args.stop_time, args.step), "must be > 0")
+    md = read_model_description(args.fmu)
+    names = {v.name: v for v in md.modelVariables}
+    start = _parse_start(args.start)
+    for k in start:
+        if k not in names:
+            raise ParameterError("--start", k, "is not a variable of the FMU")
+        if names[k].type == "Integer":
+            start[k] = int(float(start[k]))
+        elif names[k].type == "Real":
+            start[k] = float(start[k])
+        elif names[k].type == "String":
+            start[k] = str(start[k])
+    inp = None
+    if args.input:
+        import numpy as _np
+        with open(args.input, newline="") as fh:
+            rows = list(csv.reader(fh))
+        head, data = rows[0], _np.array(rows[1:], dtype=float)
+        if head[0] != "time" or any(h not in names for h in head[1:]):
+            raise ParameterError("--input", args.input, "must be a CSV with a 'time' column and FMU input columns")
+        inp = _np.array([tuple(r) for r in data], dtype=[(h, "f8") for h in head])
+    outputs = [v.name for v in md.modelVariables if v.causality == "output"]
+    prog = Progress(args.quiet, "simulate")
+    res = simulate_fmu(args.fmu, start_values=start, input=inp, stop_time=args.stop_time,
+                       output_interval=args.step, step_size=args.step, output=outputs,
+                       step_finished=(lambda t, rec: (prog(f"t = {t:.4g}"), True)[1]) if prog.on else None)
+    prog.done()
+    os.makedirs(args.out, exist_ok=True)
+    from .atomic import write_text
+    cols = res.dtype.names
+    lines = [",".join(cols)] + [",".join(repr(float(r[c])) for c in cols) for r in res]
+    write_text(os.path.join(args.out, "simulation.csv"), "\n".join(lines) + "\n")
+    if args.plot:
+        from .plotting import _plt, save
+        plt = _plt()
+        fig, (a1, a2) = plt.subplots(2, 1, figsize=(8, 6), sharex=True, constrained_layout=True)
+        a1.plot(res["time"], res["x"], lw=0.8)
+        a1.axhline(1, color="0.5", lw=0.5, ls=":")
+        a1.axhline(-1, color="0.5", lw=0.5, ls=":")
+        a1.set_ylabel("x~")
+        a2.step(res["time"], res["contact"], where="post", lw=0.8)
+        a2.set_ylabel("contact")
+        a2.set_xlabel("time")
+        save(fig, os.path.join(args.out, "simulation.png"))
+    _say(args, f"{len(res)} samples; wrote {args.out}/simulation.csv" + (", simulation.png" if args.plot else ""))
+    return 0
+
+
+# -- run: the main job --------------------------------------------------------------------------
+def cmd_run(args):
+    from .atomic import write_text
+    from .frf import frequency_response, solutions_at
+    from .plotting import frf_figure, save, _plt
+    params = params_from_args(args)
+    os.makedirs(args.out, exist_ok=True)
+    t0 = time.perf_counter()
+    _say(args, "1/4 building the FMU")
+    fmu, problems = _fmu_build()(args.out, validate=True, quiet=True)
+    _say(args, f"    {fmu} (fmpy validate: {'no problems' if not problems else problems})")
+    _say(args, f"2/4 frequency response {args.omega_min}-{args.omega_max} with stability")
+    prog = Progress(args.quiet, "frf")
+    br = frequency_response(params, args.omega_min, args.omega_max,
+                            progress=lambda w, n: prog(f"omega = {w:.4f}, {n} points"))
+    prog.done()
+    br.to_json(os.path.join(args.out, "branch.json"))
+    br.to_csv(os.path.join(args.out, "branch.csv"))
+    _say(args, f"    {len(br.points)} points, {len(br.events)} landmarks in {br.stats['time_total_s']:.2f} s")
+    _say(args, f"3/4 FMU runs at omega = {args.omega}: from the HBM initialiser and from rest")
+    from fmpy import simulate_fmu
+    T = 2 * np.pi / args.omega
+    stop = args.periods * T
+    pset = {k: v for k, v in params.to_dict().items() if not isinstance(v, list) and k != "Tp"}
+    runs = {}
+    for name, init in (("hbm", "hbm"), ("rest", "rest")):
+        sv = dict(pset, init=init, omega=args.omega, Tp=params.Tp)
+        r = simulate_fmu(str(fmu), start_values=sv, stop_time=stop, output_interval=T / 100, step_size=T / 100,
+                         output=["x", "v", "dte", "mesh_force", "contact", "impacts"])
+        runs[name] = r
+        cols = r.dtype.names
+        write_text(os.path.join(args.out, f"fmu_{name}.csv"),
+                   "\n".join([",".join(cols)] + [",".join(repr(float(q[c])) for c in cols) for q in r]) + "\n")
+    sols = solutions_at(br, args.omega)
+    _say(args, "4/4 plot and summary")
+    marks = [(args.omega, float(np.std(runs[n]["x"][-101:-1])), float(np.mean(runs[n]["x"][-101:-1])), mk,
+              f"FMU from {'the HBM initialiser' if n == 'hbm' else 'rest'}, last period")
+             for n, mk in (("hbm", "D"), ("rest", "o"))]
+    fig = frf_figure(br, title=f"{args.preset}: period-one HBM (R = {br.solver['harmonics']}) and the FMU",
+                     markers=marks)
+    save(fig, os.path.join(args.out, "frf.png"))
+    plt = _plt()
+    fig, axs = plt.subplots(2, 1, figsize=(8, 5.5), sharex=True, constrained_layout=True)
+    for a, name in zip(axs, ("hbm", "rest")):
+        r = runs[name]
+        a.plot(r["time"] / T, r["x"], lw=0.7)
+        a.set_ylabel("x~")
+        a.set_title(f"FMU from {'the HBM initialiser' if name == 'hbm' else 'rest'}, omega = {args.omega}",
+                    loc="left", fontsize=9)
+    axs[-1].set_xlabel("mesh periods")
+    save(fig, os.path.join(args.out, "fmu_runs.png"))
+    # summary
+    rows = ["| landmark | omega | RMS | mean |", "|---|---|---|---|"]
+    rows += [f"| {e.type} | {e.omega:.6f} | {e.rms:.5g} | {e.mean:.5g} |" for e in br.events]
+    sol_rows = ["| solution | RMS | mean | stable | max abs(mu) |", "|---|---|---|---|---|"]
+    sol_rows += [f"| {i} | {s.rms:.6g} | {s.mean:.6g} | {s.stable} | {np.max(np.abs(s.multipliers)):.4g} |"
+                 for i, s in enumerate(sols)]
+    fmu_rows = ["| FMU start | RMS, last period | mean, last period | closest stable HBM RMS |", "|---|---|---|---|"]
+    for name in ("hbm", "rest"):
+        x = runs[name]["x"][-101:-1]
+        st = [s.rms for s in sols if s.stable]
+        near = min(st, key=lambda v: abs(v - np.std(x))) if st else float("nan")
+        fmu_rows.append(f"| {name} | {np.std(x):.6g} | {np.mean(x):.6g} | {near:.6g} |")
+    text = "\n".join([f"# hbm-core run: {args.preset}", "",
+                       f"Frequency response {args.omega_min}-{args.omega_max}: {len(br.points)} points, "
+                       f"{br.stats['time_total_s']:.2f} s ({br.message}).", "", *rows, "",
+                       f"## Period-one solutions at omega = {args.omega}", "", *sol_rows, "",
+                       f"## FMU ({args.periods} mesh periods, step T/100; RMS from 100 samples)", "", *fmu_rows, "",
+                       f"Total {time.perf_counter() - t0:.1f} s. Files: HypoidGearPair.fmu, branch.json, branch.csv, "
+                       "frf.png, fmu_runs.png, fmu_hbm.csv, fmu_rest.csv, summary.md", ""])
+    write_text(os.path.join(args.out, "summary.md"), text)
+    _say(args, text)
+    return 0 if br.success and not problems else 1
+
+
 # -- parser -------------------------------------------------------------------------------------
 def build_parser():
     p = _Parser(prog="hbm-core", description="Nonlinear dynamics of right-angle gear pairs (Eq. 31a): "
@@ -185,6 +346,38 @@ def build_parser():
     s.add_argument("--plot", action="store_true")
     _common(s)
     s.set_defaults(func=cmd_sweep)
+
+    r = sub.add_parser("run", help="the main job: build the FMU, baseline FRF with stability, FMU runs, plot, summary",
+                       description="Builds the FMU, computes the frequency response with stability, runs the FMU "
+                       "from its HBM initialiser and from rest, and writes the plot and a summary table to DIR.")
+    _param_options(r)
+    r.add_argument("--out", default="out", metavar="DIR", help="output folder (default: out)")
+    r.add_argument("--omega-min", type=_positive_float("--omega-min"), default=0.2)
+    r.add_argument("--omega-max", type=_positive_float("--omega-max"), default=2.5)
+    r.add_argument("--omega", type=_positive_float("--omega"), default=0.6,
+                   help="frequency of the FMU runs (default 0.6, in the multi-valued range)")
+    r.add_argument("--periods", type=int, default=150, help="mesh periods of each FMU run")
+    _common(r)
+    r.set_defaults(func=cmd_run)
+
+    b = sub.add_parser("build-fmu", help="build and validate the HypoidGearPair FMU",
+                       description="Builds DIR/HypoidGearPair.fmu (pythonfmu, hbm_core bundled), adds units, "
+                       "validates it with fmpy.")
+    b.add_argument("--out", default="dist", metavar="DIR")
+    _common(b)
+    b.set_defaults(func=cmd_build_fmu)
+
+    m = sub.add_parser("simulate", help="run an FMU through fmpy and write CSV (and a plot)",
+                       description="Simulates an FMU with fmpy: start values, an input CSV, stop time and step.")
+    m.add_argument("fmu", metavar="FMU.fmu")
+    m.add_argument("--start", metavar="NAME=VALUE", action="append", default=[], help="start value (repeatable)")
+    m.add_argument("--input", metavar="CSV", help="input signals: a 'time' column and FMU input columns")
+    m.add_argument("--stop-time", type=float, default=100.0)
+    m.add_argument("--step", type=float, default=0.05, help="communication step")
+    m.add_argument("--out", required=True, metavar="DIR")
+    m.add_argument("--plot", action="store_true")
+    _common(m)
+    m.set_defaults(func=cmd_simulate)
     return p
 
 

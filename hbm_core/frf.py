@@ -40,13 +40,15 @@ class PointInfo:
             self._stab = self.ctx.analyzer.analyze(y0, self.omega)
         return self._stab
 
-    def point(self) -> BranchPoint:
+    def point(self, stability: bool = True) -> BranchPoint:
         X = self.X
         rms = float(np.sqrt(0.5 * np.sum(X[1:] ** 2)))  # Parseval
-        st = self.stability
+        if stability:
+            mu, stable = self.stability.multipliers, self.stability.stable
+        else:
+            mu, stable = np.full(2, np.nan + 0j), False
         return BranchPoint(self.omega, X.copy(), float(X[0]), rms, float(math.hypot(X[0], rms)),
-                           self.min_x, self.max_x, st.multipliers, st.stable,
-                           contact_state(self.min_x, self.max_x))
+                           self.min_x, self.max_x, mu, stable, contact_state(self.min_x, self.max_x))
 
 
 class _Context:
@@ -65,10 +67,11 @@ def _check_range(omega_min, omega_max):
 def frequency_response(params: Params, omega_min: float = 0.2, omega_max: float = 2.5, *,
                        harmonics: int = DEFAULT_R, n_samples: int | None = None, aft: str = "exact",
                        direction: str = "up", settings: ContinuationSettings | None = None,
-                       events: bool = True, progress=None) -> Branch:
+                       events: bool = True, stability: bool = True, progress=None) -> Branch:
     """Period-one branch over [omega_min, omega_max] with Floquet stability and located landmarks.
 
     direction: "up" starts at omega_min, "down" at omega_max.
+    stability=False skips Floquet (and events): points then carry NaN multipliers.
     progress(omega, n_points) is called for every accepted point.
     """
     _check_range(omega_min, omega_max)
@@ -119,9 +122,9 @@ def frequency_response(params: Params, omega_min: float = 0.2, omega_max: float 
         skip[0] = True
     res.nsteps, res.nrejected, res.nfev = nsteps, nrej, nfev
     t_cont = time.perf_counter()
-    points = [info.point() for info in infos]
+    points = [info.point(stability) for info in infos]
     t_stab = time.perf_counter()
-    evs = locate_events(ctx, infos) if events else []
+    evs = locate_events(ctx, infos) if (events and stability) else []
     t_ev = time.perf_counter()
     solver = {"method": "multi-term HBM with AFT, pseudo-arclength continuation",
               "harmonics": problem.R, "samples": problem.n_samples, "aft": aft,

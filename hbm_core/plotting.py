@@ -81,9 +81,12 @@ def draw_sweeps(ax_rms, ax_mean, points):
 
 
 def frf_figure(branches, labels=None, sweeps=None, omega_n=None, title=None, xlim=None, zoom=None,
-               log_rms=True):
+               log_rms=True, markers=()):
     """Figure with panels (a) RMS and (b) mean (or, with ``zoom=(w0, w1)``, (b) the enlarged
-    RMS around the primary resonance, as in the paper's Figs. 4-7)."""
+    RMS around the primary resonance, as in the paper's Figs. 4-7).
+
+    markers: extra points (omega, rms, mean, matplotlib marker, label), e.g. FMU results.
+    """
     plt = _plt()
     if not isinstance(branches, (list, tuple)):
         branches = [branches]
@@ -102,6 +105,10 @@ def frf_figure(branches, labels=None, sweeps=None, omega_n=None, title=None, xli
         ax2.set_title("(b) mean value", loc="left")
     if sweeps:
         draw_sweeps(ax1, ax2 if zoom is None else _Null(), sweeps)
+    for w, r, m, mk, lab in markers:
+        ax1.plot([w], [r], mk, ms=8, mfc="none", mec="C3", mew=1.3, label=lab, zorder=6)
+        if zoom is None:
+            ax2.plot([w], [m], mk, ms=8, mfc="none", mec="C3", mew=1.3, zorder=6)
     ax1.set_ylabel("RMS of x~ - mean")
     ax1.set_title("(a) RMS of the dynamic displacement", loc="left")
     if log_rms:

@@ -133,6 +133,14 @@ class Integrator:
         self.counters = np.zeros(3, dtype=np.int64)
         m = self.model
         self._consts = (m.mean, m.A, m.B, m.P, m.levels, m.region_flags)
+        cap = 4096  # event buffers, reused; the kernel returns BUFFER_FULL and is called again
+        self._cross_buf = np.zeros((cap, 5))
+        self._ext_buf = np.zeros((cap, 2))
+        self._pc_buf = np.zeros((cap, 1 + self.ny))
+        self._no_eval = np.zeros(0)
+        self._no_out = np.zeros((0, self.ny))
+        self._no_ext = np.zeros((0, 2))
+        self._no_pc = np.zeros((0, 1 + self.ny))
 
     # -- state ----------------------------------------------------------------------------
     def reset(self, t: float = 0.0, x: float | None = None, v: float = 0.0, phi: float = 0.0,
@@ -206,35 +214,35 @@ class Integrator:
         pt, pw = _profile_arrays(omega, "omega", lo=0.0)
         Tp = self.model.Tp if Tp is None else Tp
         ptT, pT = _profile_arrays(Tp, "Tp")
-        # one knot vector for both profiles
-        knots = np.unique(np.concatenate((pt, ptT))) if (pt.size > 1 or ptT.size > 1) else np.array([0.0])
-        pw_k = np.interp(knots, pt, pw) if pt.size > 1 else np.full(knots.size, pw[0])
-        pT_k = np.interp(knots, ptT, pT) if ptT.size > 1 else np.full(knots.size, pT[0])
-        te = np.zeros(0) if t_eval is None else np.asarray(t_eval, dtype=float)
+        if pt.size > 1 or ptT.size > 1:  # one knot vector for both profiles
+            knots = np.unique(np.concatenate((pt, ptT)))
+            pw = np.interp(knots, pt, pw) if pt.size > 1 else np.full(knots.size, pw[0])
+            pT = np.interp(knots, ptT, pT) if ptT.size > 1 else np.full(knots.size, pT[0])
+        else:
+            knots = pt
+        te = self._no_eval if t_eval is None else np.asarray(t_eval, dtype=float)
         if te.size and (np.any(np.diff(te) < 0) or te[0] < self.t or te[-1] > t1):
             raise ParameterError("t_eval", "...", "must be sorted and inside [t, t1]")
         if wrap_phase:
             self.y[2] = np.mod(self.y[2], 2 * np.pi)
         self.y[3] = self.y[4] = 0.0
         t_start = self.t
-        out = np.zeros((te.size, self.ny))
-        cap = 4096
+        out = np.zeros((te.size, self.ny)) if te.size else self._no_out
         cross, ext, pc = [], [], []
         c0 = self.counters.copy()
         n_done = 0
+        el = self._ext_buf if extrema else self._no_ext
+        pl = self._pc_buf if poincare else self._no_pc
         while True:
-            cl = np.zeros((cap, 5))
-            el = np.zeros((cap if extrema else 0, 2))
-            pl = np.zeros((cap if poincare else 0, 1 + self.ny))
             st, t, h, reg, n_out, n_c, n_e, n_p = _kernel.integrate_kernel(
-                *self._consts, knots, pw_k, pT_k, self.y, self.t, float(t1), self.h, self.region,
+                *self._consts, knots, pw, pT, self.y, self.t, float(t1), self.h, self.region,
                 self.rtol, self.atol, self.max_step, self.max_steps, te[n_done:], out[n_done:],
-                cl, el, pl, float(phase_ref), self.counters)
+                self._cross_buf, el, pl, float(phase_ref), self.counters)
             self.t, self.h, self.region = float(t), float(h), int(reg)
             n_done += n_out
-            cross.append(cl[:n_c])
-            ext.append(el[:n_e])
-            pc.append(pl[:n_p])
+            cross.append(self._cross_buf[:n_c].copy())
+            ext.append(el[:n_e].copy())
+            pc.append(pl[:n_p].copy())
             if st != _kernel.BUFFER_FULL:
                 break
         T = self.t - t_start
@@ -247,8 +255,9 @@ class Integrator:
             mean = rms = rms_total = float("nan")
         dc = self.counters - c0
         return AdvanceResult(st == _kernel.OK, int(st), _MESSAGES[st], self.t, te[:n_done], out[:n_done, :5],
-                             np.concatenate(cross), np.concatenate(ext) if extrema else np.zeros((0, 2)),
-                             np.concatenate(pc) if poincare else np.zeros((0, 1 + self.ny)),
+                             cross[0] if len(cross) == 1 else np.concatenate(cross),
+                             np.concatenate(ext) if extrema else self._no_ext,
+                             np.concatenate(pc) if poincare else self._no_pc,
                              float(mean), rms_total, rms, int(dc[0]), int(dc[1]), int(dc[2]))
 
 

@@ -94,7 +94,42 @@ def test_malformed_toml_names_the_line(tmp_path):
     assert r.returncode == 2 and "line 2" in r.stderr and len(r.stderr.strip().splitlines()) == 1
 
 
-@pytest.mark.parametrize("cmd", [[], ["frf"], ["sweep"]])
+@pytest.mark.parametrize("cmd", [[], ["frf"], ["sweep"], ["run"], ["simulate"], ["build-fmu"]])
 def test_help_everywhere(cmd):
     r = run(*cmd, "--help")
     assert r.returncode == 0 and "usage" in r.stdout
+
+
+def test_simulate_writes_csv_and_plot(fmu_path, tmp_path):
+    inp = tmp_path / "in.csv"
+    inp.write_text("time,omega\n0,0.5\n10,0.7\n20,0.7\n")
+    r = run("simulate", fmu_path, "--start", "init=rest", "--start", "r_k=0.5", "--input", str(inp),
+            "--stop-time", "20", "--step", "0.05", "--out", str(tmp_path / "sim"), "--plot", "-q")
+    assert r.returncode == 0, r.stderr
+    rows = list(csv.DictReader(open(tmp_path / "sim" / "simulation.csv")))
+    assert len(rows) >= 400 and {"time", "x", "v", "contact", "impacts", "dte", "mesh_force"} <= set(rows[0])
+    assert (tmp_path / "sim" / "simulation.png").stat().st_size > 5000
+
+
+def test_simulate_bad_input(fmu_path, tmp_path):
+    r = run("simulate", fmu_path, "--start", "nosuch=1", "--out", str(tmp_path))
+    assert r.returncode == 2 and "nosuch" in r.stderr and len(r.stderr.strip().splitlines()) == 1
+    r = run("simulate", str(tmp_path / "none.fmu"), "--out", str(tmp_path))
+    assert r.returncode == 2 and "FMU" in r.stderr
+
+
+def test_build_fmu_command(tmp_path):
+    r = run("build-fmu", "--out", str(tmp_path))
+    assert r.returncode == 0, r.stderr
+    assert "no problems" in r.stdout and (tmp_path / "HypoidGearPair.fmu").exists()
+
+
+def test_main_job(tmp_path):
+    """The quick start's first command (after the install): hbm-core run on the baseline."""
+    r = run("run", "--out", str(tmp_path / "out"), "--periods", "60", "-q")
+    assert r.returncode == 0, r.stderr
+    for f in ("HypoidGearPair.fmu", "branch.json", "branch.csv", "frf.png", "fmu_runs.png", "fmu_hbm.csv",
+              "fmu_rest.csv", "summary.md"):
+        assert (tmp_path / "out" / f).stat().st_size > 0, f
+    text = (tmp_path / "out" / "summary.md").read_text()
+    assert "| fold |" in text and "| hbm |" in text and "| rest |" in text
