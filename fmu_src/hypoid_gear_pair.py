@@ -123,11 +123,9 @@ class HypoidGearPair(Fmi2Slave):
         self.mesh_frequency, self.pinion_torque = 0.0, 0.0
         self._reg_input("mesh_frequency", "mesh frequency (used when units = 'physical')", "rad/s")
         self._reg_input("pinion_torque", "pinion torque T_p (used when units = 'physical')", "N.m")
-        # ---- outputs -----------------------------------------------------------------------------
-        self.x = 1.175
-        self.v = self.dte = self.mesh_force = self.phase = 0.0
-        self.dte_m = self.mesh_force_N = self.time_dimless = 0.0
-        self.contact, self.impacts = 1, 0
+        # ---- outputs: read from the simulation on demand (nothing is computed for unread outputs) ---
+        self._start_outputs = {"x": 1.175, "v": 0.0, "dte": 1.175, "mesh_force": 0.0, "phase": 0.0, "dte_m": 0.0,
+                               "mesh_force_N": 0.0, "time_dimless": 0.0, "contact": 1, "impacts": 0}
         self._reg_output("x", "dynamic displacement x~ = (delta - e)/b", "1")
         self._reg_output("v", "velocity dx~/dt~", "1")
         self._reg_output("dte", "dynamic transmission error delta~ = x~ + e~", "1")
@@ -139,7 +137,8 @@ class HypoidGearPair(Fmi2Slave):
         for name, desc in (("contact", "contact state: 1 drive side (x >= 1), 0 separated, -1 coast side (x <= -1)"),
                            ("impacts", "number of impacts (entries into contact on either flank) since the start")):
             self.register_variable(Integer(name, causality=Fmi2Causality.output, variability=Fmi2Variability.discrete,
-                                           initial=Fmi2Initial.exact, description=desc))
+                                           initial=Fmi2Initial.exact, description=desc,
+                                           getter=lambda n=name: self._output(n)))
         self.init_rms = self.init_mean = 0.0
         self.init_stable = False
         for name, desc in (("init_rms", "RMS of x - mean of the HBM solution started on (init = 'hbm')"),
@@ -183,7 +182,16 @@ class HypoidGearPair(Fmi2Slave):
     def _reg_output(self, name, desc, unit):
         UNITS[name] = unit
         self.register_variable(Real(name, causality=Fmi2Causality.output, variability=Fmi2Variability.continuous,
-                                    initial=Fmi2Initial.exact, description=desc))
+                                    initial=Fmi2Initial.exact, description=desc,
+                                    getter=lambda n=name: self._output(n)))
+
+    def _output(self, name):
+        s = self._sim
+        if s is None or not s.started:
+            return self._start_outputs[name]
+        if name == "time_dimless":
+            return s.integ.t
+        return getattr(s, name)
 
     # ---- logging ------------------------------------------------------------------------------
     def _error(self, msg, pending=False, fatal_state=False):
@@ -350,21 +358,12 @@ class HypoidGearPair(Fmi2Slave):
             self._mode = "running"
             self._first_impact_logged = False
             self._double_logged = False
-            self._update_outputs()
         except (ParameterError, NoSolution) as exc:
             self._mode = "failed"
             self._error(f"initialisation failed: {exc}", fatal_state=True)
         except Exception as exc:  # internal error: still never Fatal, never a hang
             self._mode = "failed"
             self._error(f"initialisation failed (internal error): {exc!r}\n{traceback.format_exc()}", fatal_state=True)
-
-    def _update_outputs(self):
-        s = self._sim
-        self.x, self.v, self.phase = s.x, s.v, s.phase
-        self.dte, self.mesh_force = s.dte, s.mesh_force
-        self.dte_m, self.mesh_force_N = s.dte_m, s.mesh_force_N
-        self.contact, self.impacts = s.contact, s.impacts
-        self.time_dimless = s.integ.t
 
     def do_step(self, current_time, step_size):
         try:
@@ -391,7 +390,6 @@ class HypoidGearPair(Fmi2Slave):
                 self._double_logged = True
                 self.log(f"coast-side contact (double-sided impact) at t = {current_time + step_size:.10g}",
                          category="logEvents")
-            self._update_outputs()
             return True
         except Exception as exc:
             self._error(f"step discarded (internal error): {exc!r}\n{traceback.format_exc()}")
@@ -403,7 +401,8 @@ class HypoidGearPair(Fmi2Slave):
     # ---- FMU state: the registered variables and the integrator's whole state ------------------
     def _get_fmu_state(self):
         try:
-            st = {"vars": {v.name: v.getter() for v in self.vars.values()},
+            st = {"vars": {v.name: v.getter() for v in self.vars.values()
+                           if v.causality != Fmi2Causality.output},
                   "mode": self._mode, "failed": self._failed, "pending": self._pending,
                   "touched": sorted(self._touched),
                   "first_impact": getattr(self, "_first_impact_logged", False),

@@ -22,9 +22,8 @@ from scipy.integrate._ivp import dop853_coefficients as _dc
 from ._jit import jit
 from .model import excitation as _excitation_py
 from .model import forces as _forces_py
-from .model import series as _series_py
+from .model import _series_into
 
-_series = jit(_series_py)
 _forces = jit(_forces_py)
 _excitation = jit(_excitation_py)
 
@@ -65,10 +64,10 @@ def _next_knot(t, pt):
 
 
 @jit
-def _rhs(t, y, dy, reg, mean, A, B, P, rflags, pt, pw, pT, nvar, phibuf):
+def _rhs(t, y, dy, reg, mean, A, B, P, rflags, pt, pw, pT, nvar, phibuf, sbuf):
     w, dw, Tp = _profile(t, pt, pw, pT)
     phibuf[0] = y[2]
-    s = _series(mean, A, B, phibuf)[:, 0]
+    s = _series_into(sbuf, mean, A, B, phibuf)[:, 0]
     N, Nx, Nv = _forces(s, y[0], y[1], rflags[reg, 0], rflags[reg, 1], rflags[reg, 2],
                         rflags[reg, 3], P, Tp)
     dy[0] = y[1]
@@ -83,11 +82,11 @@ def _rhs(t, y, dy, reg, mean, A, B, P, rflags, pt, pw, pT, nvar, phibuf):
 
 
 @jit
-def _force_jump(t, y, reg_from, reg_to, mean, A, B, P, rflags, pt, pw, pT, phibuf):
+def _force_jump(t, y, reg_from, reg_to, mean, A, B, P, rflags, pt, pw, pT, phibuf, sbuf):
     """N(region before) - N(region after) at the state y (on a switching level)."""
     w, dw, Tp = _profile(t, pt, pw, pT)
     phibuf[0] = y[2]
-    s = _series(mean, A, B, phibuf)[:, 0]
+    s = _series_into(sbuf, mean, A, B, phibuf)[:, 0]
     Nb = _forces(s, y[0], y[1], rflags[reg_from, 0], rflags[reg_from, 1], rflags[reg_from, 2],
                  rflags[reg_from, 3], P, Tp)[0]
     Na = _forces(s, y[0], y[1], rflags[reg_to, 0], rflags[reg_to, 1], rflags[reg_to, 2],
@@ -188,6 +187,7 @@ def integrate_kernel(mean, A, B, P, levels, rflags, pt, pw, pT,
     y_tmp = np.empty(ny)
     f_new = np.empty(ny)
     phibuf = np.empty(1)
+    sbuf = np.empty((mean.shape[0], 1))
     t = t0
     n_out = 0
     n_cross = 0
@@ -198,7 +198,7 @@ def integrate_kernel(mean, A, B, P, levels, rflags, pt, pw, pT,
         for i in range(ny):
             out[n_out, i] = y[i]
         n_out += 1
-    _rhs(t, y, K[0], reg, mean, A, B, P, rflags, pt, pw, pT, nvar, phibuf)
+    _rhs(t, y, K[0], reg, mean, A, B, P, rflags, pt, pw, pT, nvar, phibuf, sbuf)
     counters[0] += 1
     if h <= 0.0:
         # Hairer's starting step on the controlled components
@@ -232,14 +232,14 @@ def integrate_kernel(mean, A, B, P, levels, rflags, pt, pw, pT,
                 for j in range(s):
                     acc += RK_A[s, j] * K[j, i]
                 y_tmp[i] = y[i] + hs * acc
-            _rhs(t + RK_C[s] * hs, y_tmp, K[s], reg, mean, A, B, P, rflags, pt, pw, pT, nvar, phibuf)
+            _rhs(t + RK_C[s] * hs, y_tmp, K[s], reg, mean, A, B, P, rflags, pt, pw, pT, nvar, phibuf, sbuf)
         for i in range(ny):
             acc = 0.0
             for j in range(12):
                 acc += RK_B[j] * K[j, i]
             y_new[i] = y[i] + hs * acc
         t_new = t_lim if last else t + hs
-        _rhs(t_new, y_new, K[12], reg, mean, A, B, P, rflags, pt, pw, pT, nvar, phibuf)
+        _rhs(t_new, y_new, K[12], reg, mean, A, B, P, rflags, pt, pw, pT, nvar, phibuf, sbuf)
         counters[0] += 12
         # error norm (scipy's DOP853 norm) on x, x' and the variational matrix
         e5 = 0.0
@@ -295,7 +295,7 @@ def integrate_kernel(mean, A, B, P, levels, rflags, pt, pw, pT,
                 for j in range(s):
                     acc += RK_A[s, j] * K[j, i]
                 y_tmp[i] = y[i] + hs * acc
-            _rhs(t + RK_C[s] * hs, y_tmp, K[s], reg, mean, A, B, P, rflags, pt, pw, pT, nvar, phibuf)
+            _rhs(t + RK_C[s] * hs, y_tmp, K[s], reg, mean, A, B, P, rflags, pt, pw, pT, nvar, phibuf, sbuf)
         counters[0] += 3
         hd = t_new - t
         _dense_coeffs(K, F, y, y_new, K[0], K[12], hd)
@@ -360,7 +360,7 @@ def integrate_kernel(mean, A, B, P, levels, rflags, pt, pw, pT,
             y_tmp[0] = lev
             if n_cross >= cross_log.shape[0]:
                 return BUFFER_FULL, t, h, reg, n_out, n_cross, n_ext, n_phase
-            jump = _force_jump(t_end, y_tmp, reg, new_reg, mean, A, B, P, rflags, pt, pw, pT, phibuf)
+            jump = _force_jump(t_end, y_tmp, reg, new_reg, mean, A, B, P, rflags, pt, pw, pT, phibuf, sbuf)
             if nvar and jump != 0.0 and y_tmp[1] != 0.0:
                 # saltation: Phi <- [[1, 0], [jump / x', 1]] Phi
                 g = jump / y_tmp[1]
@@ -376,7 +376,7 @@ def integrate_kernel(mean, A, B, P, levels, rflags, pt, pw, pT,
                 y[i] = y_tmp[i]
             reg = new_reg
             t = t_end
-            _rhs(t, y, K[0], reg, mean, A, B, P, rflags, pt, pw, pT, nvar, phibuf)
+            _rhs(t, y, K[0], reg, mean, A, B, P, rflags, pt, pw, pT, nvar, phibuf, sbuf)
             counters[0] += 1
             h = h_next
         else:

@@ -35,7 +35,7 @@ class ContinuationSettings:
     ds_max: float = 0.15
     max_steps: int = 5000
     tol: float = 1e-10
-    max_newton: int = 10
+    max_newton: int = 7
     max_angle: float = 0.3
     p_weight: float = 1.0
 
@@ -73,9 +73,15 @@ def _tangent(J, t_prev, w):
 
 
 def correct(fun, u_pred, t, w, tol, max_newton):
-    """Newton on [F(u); (w t).(u - u_pred)] = 0. Returns (u, J, nit, ok, nfev)."""
+    """Newton on [F(u); (w t).(u - u_pred)] = 0. Returns (u, J, nit, ok, nfev).
+
+    Converged when |F| < tol with an update of the size of the tolerance, or when the quadratic
+    convergence estimate of the error after the update, |du_k|^2 / |du_(k-1)|, is below tol
+    (J of the last evaluation is returned as the point's Jacobian: the update is that small).
+    """
     u = u_pred.copy()
     nfev = 0
+    d_prev = None
     for it in range(1, max_newton + 1):
         F, J = fun(u)
         nfev += 1
@@ -88,10 +94,13 @@ def correct(fun, u_pred, t, w, tol, max_newton):
         except np.linalg.LinAlgError:
             return u, J, it, False, nfev
         u = u + du
-        if np.max(np.abs(F)) < tol and np.max(np.abs(du)) < 1e3 * tol * (1.0 + np.max(np.abs(u))):
-            F, J = fun(u)
-            nfev += 1
-            return u, J, it, bool(np.max(np.abs(F)) < tol), nfev
+        fmax, dmax = np.max(np.abs(F)), np.max(np.abs(du))
+        scale = 1.0 + np.max(np.abs(u))
+        if fmax < tol and dmax < 1e3 * tol * scale:
+            return u, J, it, True, nfev
+        if d_prev is not None and fmax < 1e-5 and dmax < 0.1 * d_prev and dmax * dmax / d_prev < tol * scale:
+            return u, J, it, True, nfev
+        d_prev = dmax
     return u, J, max_newton, False, nfev
 
 
@@ -110,9 +119,7 @@ def solve_fixed(fun, u0, tol=1e-10, max_newton=30):
             return u, J, False, nfev
         u[:-1] += dy
         if np.max(np.abs(F)) < tol and np.max(np.abs(dy)) < 1e3 * tol * (1.0 + np.max(np.abs(u))):
-            F, J = fun(u)
-            nfev += 1
-            return u, J, bool(np.max(np.abs(F)) < tol), nfev
+            return u, J, True, nfev
     return u, J, False, nfev
 
 
@@ -146,12 +153,15 @@ def continuation(fun, u0, p_min, p_max, direction=+1, settings: ContinuationSett
         on_point(u, J, t)
     ds = st.ds
     cos_max = np.cos(st.max_angle)
+    kappa = np.zeros(n1)  # curvature estimate d t / d s: second-order predictor
     while res.nsteps + res.nrejected < st.max_steps:
-        u_new, J_new, nit, ok, nf = correct(fun, u + ds * t, t, w, st.tol, st.max_newton)
+        u_new, J_new, nit, ok, nf = correct(fun, u + ds * t + 0.5 * ds * ds * kappa, t, w, st.tol,
+                                            st.max_newton)
         res.nfev += nf
         if ok:
             t_new = _tangent(J_new, t, w)
-            if np.dot(t_new * w, t) < cos_max and ds > st.ds_min:
+            cos_turn = np.dot(t_new * w, t)
+            if cos_turn < cos_max and ds > st.ds_min:
                 ok = False  # turned too sharply: take a shorter step
         if not ok:
             res.nrejected += 1
@@ -160,6 +170,7 @@ def continuation(fun, u0, p_min, p_max, direction=+1, settings: ContinuationSett
                                f"(corrector did not converge)")
                 return res
             ds = max(0.5 * ds, st.ds_min)
+            kappa = 0.0 * kappa
             continue
         res.nsteps += 1
         p_new = u_new[-1]
@@ -184,8 +195,14 @@ def continuation(fun, u0, p_min, p_max, direction=+1, settings: ContinuationSett
         res.tangents.append(t_new)
         if on_point:
             on_point(u_new, J_new, t_new)
+        step = np.sqrt(np.dot((u_new - u) * w, u_new - u))
+        kappa = (t_new - t) / step if step > 0 else 0.0 * kappa
         u, t = u_new, t_new
         factor = 2.0 if nit <= 2 else (1.5 if nit <= 3 else (1.0 if nit <= 5 else 0.6))
-        ds = min(st.ds_max, ds * factor)
+        # and keep the turning angle per step near half the limit
+        angle = np.arccos(min(1.0, max(-1.0, cos_turn)))
+        if angle > 0.5 * st.max_angle:
+            factor = min(factor, 0.5 * st.max_angle / angle)
+        ds = min(st.ds_max, max(st.ds_min, ds * factor))
     res.message = f"max_steps = {st.max_steps} reached at p = {u[-1]:.8g}"
     return res

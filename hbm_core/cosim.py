@@ -15,7 +15,7 @@ import numpy as np
 
 from .errors import ParameterError
 from .initial import NoSolution, start_state
-from .model import Model, mesh_force
+from .model import E, Model, mesh_force
 from .physical import Scales
 from .timedomain import Integrator
 
@@ -38,6 +38,7 @@ class GearPairCoSim:
         self.impacts = 0
         self.started = False
         self.start_info = None
+        self._out = None
 
     # -- units --------------------------------------------------------------------------------
     def dimless_time(self, t):
@@ -74,11 +75,13 @@ class GearPairCoSim:
         if init == "rest":
             x = self.model.static_deflection() if T == self.model.Tp else Model(self.params.replace(Tp=T)).static_deflection()
             self.integ.reset(0.0, x, 0.0, phi0, w)
+            self._out = None
             msg = f"start at rest: static deflection x = {x:.8g}"
         elif init == "state":
             if x0 is None or not math.isfinite(x0) or not math.isfinite(v0):
                 raise ParameterError("x0, v0", (x0, v0), "must be finite for init = state")
             self.integ.reset(0.0, x0, v0, phi0, w)
+            self._out = None
             msg = f"start at the given state x = {x0:.8g}, v = {v0:.8g}"
         elif init == "hbm":
             if w <= 0:
@@ -86,6 +89,7 @@ class GearPairCoSim:
             p = self.params if T == self.params.Tp else self.params.replace(Tp=T)
             st = start_state(p, w, phi0, rule, harmonics, omega_range)
             self.integ.reset(0.0, st.x, st.v, st.phase, w)
+            self._out = None
             self.start_info = st
             msg = st.describe()
         else:
@@ -107,14 +111,15 @@ class GearPairCoSim:
         if abs(t_req - t_now) > 1e-9 * max(1.0, abs(t_now)) * 10:
             return False, (f"doStep from t = {t!r}, but the FMU is at t = {self.fmu_time():.12g} "
                            f"(steps must continue from the last communication point)"), 0
-        w = self.dimless_omega(omega)
-        T = self.dimless_torque(Tp)
+        w = float(self.dimless_omega(omega))
+        T = float(self.dimless_torque(Tp))
         if not (math.isfinite(w) and math.isfinite(T)):
             return False, f"non-finite input: mesh frequency {omega!r}, torque {Tp!r}", 0
         if w < 0:
             return False, f"mesh frequency {omega!r} must be >= 0", 0
         t1 = self.dimless_time(t + h)
         saved = (self.integ.t, self.integ.y.copy(), self.integ.h, self.integ.region)
+        self._out = None
         res = self.integ.advance(t1, w, T)
         if not res.success:
             self.integ.t, self.integ.y, self.integ.h, self.integ.region = saved
@@ -149,16 +154,23 @@ class GearPairCoSim:
         x = self.integ.x
         return 1 if x >= 1.0 else (-1 if x <= -1.0 else 0)
 
+    def _derived(self):
+        """(DTE, mesh force) at the current state, computed once per step on demand."""
+        if self._out is None:
+            m = self.model
+            s = m.series(np.array([self.integ.phi]))
+            hi, lo, up, _ = m.region_flags[self.integ.region]
+            self._out = (float(self.integ.x + s[E, 0]),
+                         float(mesh_force(s[:, 0], self.integ.x, self.integ.v, hi, lo, up, m.P)))
+        return self._out
+
     @property
     def dte(self) -> float:
-        return float(self.model.transmission_error(self.integ.phi, self.integ.x)[0])
+        return self._derived()[0]
 
     @property
     def mesh_force(self) -> float:
-        m = self.model
-        s = m.series(self.integ.phi)
-        hi, lo, up, _ = m.region_flags[self.integ.region]
-        return float(mesh_force(s, self.integ.x, self.integ.v, hi, lo, up, m.P)[0])
+        return self._derived()[1]
 
     @property
     def dte_m(self) -> float:
@@ -175,6 +187,7 @@ class GearPairCoSim:
         return {"integ": self.integ.get_state(), "t0": self.t0, "impacts": self.impacts, "started": self.started}
 
     def set_state(self, st: dict):
+        self._out = None
         self.integ.set_state(st["integ"])
         self.t0 = float(st["t0"])
         self.impacts = int(st["impacts"])

@@ -95,7 +95,7 @@ def monodromy(problem, X, omega, samples=None) -> FloquetResult:
     h = np.diff(smp.edges) / omega
     Phi = piece_propagators(Nx[pieces], Nv[pieces], h, q)
     mats = Phi
-    if smp.cross_phi.size:
+    if problem.has_jumps and smp.cross_phi.size:
         jump, xpc = problem.crossing_jumps(X, omega, smp)
         k = np.nonzero(jump != 0.0)[0]
         if k.size:

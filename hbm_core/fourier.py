@@ -24,31 +24,53 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from ._jit import jit
+
 
 def harmonic_numbers(R: int) -> np.ndarray:
     """Harmonic number of each coefficient: [0, 1, 1, 2, 2, ..., R, R]."""
     return np.concatenate(([0], np.repeat(np.arange(1, R + 1), 2)))
 
 
-def basis(phi, R: int, deriv: int = 0) -> np.ndarray:
-    """Basis functions (or their ``deriv``-th phase derivative) at ``phi``: (len(phi), 2R+1)."""
-    phi = np.atleast_1d(np.asarray(phi, dtype=float))
-    r = np.arange(1, R + 1, dtype=float)
-    arg = np.outer(phi, r)
-    c, s = np.cos(arg), np.sin(arg)
-    out = np.empty((phi.size, 2 * R + 1))
-    if deriv == 0:
-        out[:, 0] = 1.0
-        out[:, 1::2], out[:, 2::2] = c, s
-    elif deriv == 1:
-        out[:, 0] = 0.0
-        out[:, 1::2], out[:, 2::2] = -r * s, r * c
-    elif deriv == 2:
-        out[:, 0] = 0.0
-        out[:, 1::2], out[:, 2::2] = -r**2 * c, -r**2 * s
-    else:  # pragma: no cover
-        raise ValueError("deriv must be 0, 1 or 2")
+def basis_into(out, phi, R, deriv):
+    """out[j] = the basis (deriv 0), or its phase derivative (1, 2), at phi[j]; angle-addition recurrence."""
+    for j in range(phi.shape[0]):
+        c1 = np.cos(phi[j])
+        s1 = np.sin(phi[j])
+        ck, sk = 1.0, 0.0
+        out[j, 0] = 1.0 if deriv == 0 else 0.0
+        for r in range(1, R + 1):
+            ck, sk = ck * c1 - sk * s1, sk * c1 + ck * s1
+            if deriv == 0:
+                out[j, 2 * r - 1] = ck
+                out[j, 2 * r] = sk
+            elif deriv == 1:
+                out[j, 2 * r - 1] = -r * sk
+                out[j, 2 * r] = r * ck
+            else:
+                out[j, 2 * r - 1] = -r * r * ck
+                out[j, 2 * r] = -r * r * sk
     return out
+
+
+_basis_into = jit(basis_into)
+
+
+def basis(phi, R: int, deriv: int = 0) -> np.ndarray:
+    """Basis functions (or their ``deriv``-th phase derivative, 0-2) at ``phi``: (len(phi), 2R+1)."""
+    phi = np.ascontiguousarray(np.atleast_1d(np.asarray(phi, dtype=float)))
+    return _basis_into(np.empty((phi.size, 2 * R + 1)), phi, int(R), int(deriv))
+
+
+def basis_pair(phi, R: int):
+    """(basis up to harmonic 2R, phase derivative of the basis up to R) at phi, from one trig evaluation."""
+    E2 = basis(phi, 2 * R)
+    r = np.arange(1, R + 1, dtype=float)
+    E1 = np.empty((E2.shape[0], 2 * R + 1))
+    E1[:, 0] = 0.0
+    E1[:, 1::2] = -r * E2[:, 2:2 * R + 1:2]
+    E1[:, 2::2] = r * E2[:, 1:2 * R + 1:2]
+    return E2, E1
 
 
 def projection_scale(R: int) -> np.ndarray:
@@ -166,7 +188,7 @@ class Samples:
 class SamplingRule:
     """Builds :class:`Samples` for coefficient vectors of ``R`` harmonics of a model."""
 
-    def __init__(self, model, R: int, n_samples: int, kind: str = "exact", q: int = 6):
+    def __init__(self, model, R: int, n_samples: int, kind: str = "exact", q: int = 8):
         self.model, self.R, self.kind = model, R, kind
         self.q = 1 if kind == "uniform" else q
         self.n_samples = n_samples
@@ -184,6 +206,10 @@ class SamplingRule:
             w = np.tile(0.5 * h * gw, self.M)
             self.E_edge = basis(self.cell_edges[:-1], R)
             self.E1_edge = basis(self.cell_edges[:-1], R, 1)
+            self._a_ph = np.ascontiguousarray(self.cell_edges[:-1])
+            cap = 4 * self.M * len(model.levels) + 8
+            self._buf_phi, self._buf_lev, self._buf_dir = np.zeros(cap), np.zeros(cap), np.zeros(cap)
+            self._buf_ext = np.zeros(self.M + 1)
         self.phi_f, self.w_f = phi, w
         self.E2_f = basis(phi, 2 * R)
         self.E1_f = basis(phi, R, 1)
@@ -206,41 +232,23 @@ class SamplingRule:
         h = 2 * np.pi / M
         xe = self.E_edge @ X
         dxe = self.E1_edge @ X
-        xe_n, dxe_n = np.roll(xe, -1), np.roll(dxe, -1)
-        # 1) extrema of x: sign changes of x' inside cells (x is then monotone between breakpoints)
-        ce = np.nonzero(dxe * dxe_n < 0.0)[0]
-        ext_phi = _bracketed_root(lambda p: trig_poly(p, X, R)[1:], self.cell_edges[ce],
-                                  self.cell_edges[ce + 1], dxe[ce], tol=1e-12)
-        ext_x = basis(ext_phi, R) @ X if ext_phi.size else np.zeros(0)
-        # 2) monotone segments: cell edges and extrema, sorted
-        seg_phi = np.concatenate((self.cell_edges[:-1], ext_phi))
-        seg_x = np.concatenate((xe, ext_x))
-        order = np.argsort(seg_phi, kind="stable")
-        seg_phi, seg_x = seg_phi[order], seg_x[order]
-        seg_phi_n = np.append(seg_phi[1:], 2 * np.pi)
-        seg_x_n = np.append(seg_x[1:], seg_x[0])
-        # 3) crossings of every level on every monotone segment
-        lv = self._levels
-        da = seg_x[:, None] - lv[None, :]
-        db = seg_x_n[:, None] - lv[None, :]
-        hit = (da * db < 0.0) | ((da == 0.0) & (db != 0.0))
-        si, li = np.nonzero(hit)
+        nc, ne = _crossings(X, R, self._a_ph, h, xe, dxe, self._levels, self._buf_phi, self._buf_lev,
+                            self._buf_dir, self._buf_ext)
+        ext_phi = self._buf_ext[:ne].copy()
         e = np.zeros(0)
-        if si.size == 0:
+        if nc == 0:
             return Samples(self.phi_f, self.w_f, self.s_f, self.E2_f, self.E1_f, self._empty2,
                            self._empty1, self._pieces_f, self._edges_f, e, e, e, ext_phi)
-        level = lv[li]
-        cphi = _bracketed_root(lambda p: _shift(trig_poly(p, X, R)[:2], level),
-                               seg_phi[si], seg_phi_n[si], da[si, li])
-        cdir = np.sign(seg_x_n[si] - seg_x[si])
-        o = np.argsort(cphi)
-        cphi, level, cdir = cphi[o], level[o], cdir[o]
-        # 4) pieces: the fixed cells, with the cells that hold a crossing split at it
-        split = np.unique(np.minimum((cphi // h).astype(int), M - 1))
-        edges = np.unique(np.concatenate((self._edges_f, cphi)))
+        o = np.argsort(self._buf_phi[:nc])
+        cphi, levels, dirs = self._buf_phi[:nc][o], self._buf_lev[:nc][o], self._buf_dir[:nc][o]
+        # 3) pieces: the fixed cells, with the cells that hold a crossing split at it
+        split = np.zeros(M, bool)
+        split[np.minimum((cphi // h).astype(int), M - 1)] = True
+        edges = np.sort(np.concatenate((self._edges_f, cphi)))
+        edges = edges[np.concatenate(([True], np.diff(edges) > 0.0))]
         a, b = edges[:-1], edges[1:]
         cell = np.minimum(((0.5 * (a + b)) // h).astype(int), M - 1)
-        dyn = np.isin(cell, split)
+        dyn = split[cell]
         ad, bd = a[dyn], b[dyn]
         half = 0.5 * (bd - ad)
         phi_d = ((ad + half)[:, None] + half[:, None] * self.gx[None, :]).ravel()
@@ -253,53 +261,181 @@ class SamplingRule:
         pieces[dyn] = nf + np.arange(phi_d.size).reshape(-1, q)
         return Samples(np.concatenate((self.phi_f, phi_d)), np.concatenate((w_f, w_d)),
                        np.concatenate((self.s_f, self.model.series(phi_d)), axis=1),
-                       self.E2_f, self.E1_f, basis(phi_d, 2 * R), basis(phi_d, R, 1),
-                       pieces, edges, cphi, level, cdir, ext_phi)
+                       self.E2_f, self.E1_f, *basis_pair(phi_d, R),
+                       pieces, edges, cphi, levels, dirs, ext_phi)
+
+    def extrema(self, X):
+        """Phases of all local extrema of x (roots of x', located to round-off)."""
+        X = np.ascontiguousarray(X, dtype=float)
+        if self.kind == "uniform":
+            a_ph = np.linspace(0, 2 * np.pi, 4 * (2 * self.R + 1), endpoint=False)
+            dxe = trig_poly(a_ph, X, self.R)[1]
+        else:
+            a_ph, dxe = self._a_ph, self.E1_edge @ X
+        out = np.zeros(a_ph.size + 1)
+        n = _extrema(X, self.R, a_ph, a_ph[1] - a_ph[0], dxe, out)
+        return out[:n]
+
+
+def _trig_eval(X, R, phi, deriv):
+    """(d^deriv x / dphi^deriv, d^(deriv+1) x / dphi^(deriv+1)) at one phase (angle-addition recurrence)."""
+    c1 = np.cos(phi)
+    s1 = np.sin(phi)
+    ck, sk = 1.0, 0.0
+    f = X[0] if deriv == 0 else 0.0
+    df = 0.0
+    for r in range(1, R + 1):
+        ck, sk = ck * c1 - sk * s1, sk * c1 + ck * s1
+        a, b = X[2 * r - 1], X[2 * r]
+        v0 = a * ck + b * sk              # x_r
+        v1 = r * (b * ck - a * sk)        # x_r'
+        v2 = -r * r * v0                  # x_r''
+        if deriv == 0:
+            f += v0
+            df += v1
+        else:
+            f += v1
+            df += v2
+    return f, df
+
+
+def _refine(X, R, deriv, level, lo, hi, p, flo):
+    """Safeguarded Newton: phase in [lo, hi] where d^deriv x/dphi^deriv = level (sign change; f(lo) = flo)."""
+    for _ in range(60):
+        f, df = _trig_eval(X, R, p, deriv)
+        f -= level
+        if f == 0.0:
+            return p
+        if (f > 0.0) == (flo > 0.0):
+            lo, flo = p, f
+        else:
+            hi = p
+        a, b = min(lo, hi), max(lo, hi)
+        pn = p - f / df if df != 0.0 else 0.5 * (a + b)
+        if not (pn >= a and pn <= b):
+            pn = 0.5 * (a + b)
+        if abs(pn - p) <= 1e-15 * (1.0 + abs(p)) or b - a <= 1e-15:
+            return pn
+        p = pn
+    return p
+
+
+def _hermite1(p0, p1, m0, m1, t):
+    t2 = t * t
+    t3 = t2 * t
+    return (2 * t3 - 3 * t2 + 1) * p0 + (t3 - 2 * t2 + t) * m0 + (-2 * t3 + 3 * t2) * p1 + (t3 - t2) * m1
+
+
+def _guess(p0, p1, m0, m1):
+    """t in [0, 1] where the cell's Hermite cubic crosses 0 (p0, p1 of opposite sign)."""
+    t = p0 / (p0 - p1) if p1 != p0 else 0.5
+    for _ in range(3):
+        t2 = t * t
+        f = _hermite1(p0, p1, m0, m1, t)
+        df = (6 * t2 - 6 * t) * p0 + (3 * t2 - 4 * t + 1) * m0 + (-6 * t2 + 6 * t) * p1 + (3 * t2 - 2 * t) * m1
+        if df != 0.0:
+            t = min(1.0, max(0.0, t - f / df))
+    return t
+
+
+def crossing_kernel(X, R, a_ph, h, xe, dxe, levels, out_phi, out_lev, out_dir, out_ext):
+    """All crossings of the levels by x(phi) on the cells [a_ph[i], a_ph[i] + h] (ends xe, slopes dxe).
+
+    A cell whose slope changes sign and whose extremum comes near a level is split at the located
+    extremum, so an exit-and-return inside one cell is found too. Returns (n crossings, n extrema).
+    """
+    M = xe.shape[0]
+    n = 0
+    ne = 0
+    for i in range(M):
+        j = i + 1 if i + 1 < M else 0
+        a = a_ph[i]
+        b = a + h
+        x0, x1 = xe[i], xe[j]
+        m0, m1 = dxe[i] * h, dxe[j] * h
+        # segment ends: [a, b] or [a, e, b] with e the extremum
+        split = False
+        pe = 0.0
+        xe_ = 0.0
+        if m0 * m1 < 0.0:
+            # slope roots of the cubic: the extremum estimate
+            A = 6 * x0 + 3 * m0 - 6 * x1 + 3 * m1
+            B = -6 * x0 - 4 * m0 + 6 * x1 - 2 * m1
+            if A != 0.0:
+                d = B * B - 4 * A * m0
+                d = np.sqrt(d) if d > 0.0 else 0.0
+                t = (-B + d) / (2 * A)
+                if not (t > 0.0 and t < 1.0):
+                    t = (-B - d) / (2 * A)
+            else:
+                t = -m0 / B if B != 0.0 else 0.5
+            if not (t > 0.0 and t < 1.0):
+                t = 0.5
+            x_est = _hermite1(x0, x1, m0, m1, t)
+            reach = 0.5 * max(abs(m0), abs(m1)) + 1e-12
+            for c in levels:
+                if abs(x_est - c) < reach:
+                    split = True
+            if split:
+                pe = _refine(X, R, 1, 0.0, a, b, a + t * h, dxe[i])
+                xe_ = _trig_eval(X, R, pe, 0)[0]
+                out_ext[ne] = pe
+                ne += 1
+        for c in levels:
+            if split:
+                segs = ((a, pe, x0, xe_, m0), (pe, b, xe_, x1, 0.0))
+            else:
+                segs = ((a, b, x0, x1, m0), (b, b, x1, x1, 0.0))
+            for k in range(2):
+                lo, hi, f0, f1, mm = segs[k]
+                if hi <= lo:
+                    continue
+                g0, g1 = f0 - c, f1 - c
+                if g0 * g1 < 0.0 or (g0 == 0.0 and g1 != 0.0):
+                    if split:
+                        guess = 0.5 * (lo + hi)
+                    else:
+                        guess = lo + _guess(g0, g1, m0, m1) * h
+                    out_phi[n] = _refine(X, R, 0, c, lo, hi, guess, g0)
+                    out_lev[n] = c
+                    out_dir[n] = 1.0 if g1 > g0 else -1.0
+                    n += 1
+    return n, ne
+
+
+def extrema_kernel(X, R, a_ph, h, dxe, out):
+    """Phases of all sign changes of x' on the cells: the local extrema of x. Returns the count."""
+    M = dxe.shape[0]
+    n = 0
+    for i in range(M):
+        j = i + 1 if i + 1 < M else 0
+        if dxe[i] * dxe[j] < 0.0:
+            p0 = a_ph[i] + h * dxe[i] / (dxe[i] - dxe[j])
+            out[n] = _refine(X, R, 1, 0.0, a_ph[i], a_ph[i] + h, p0, dxe[i])
+            n += 1
+    return n
+
+
+_trig_eval = jit(_trig_eval)
+_refine = jit(_refine)
+_hermite1 = jit(_hermite1)
+_guess = jit(_guess)
+_crossings = jit(crossing_kernel)
+_extrema = jit(extrema_kernel)
+
+
+def trig_poly_into(out, phi, X, R):
+    for j in range(phi.shape[0]):
+        out[0, j], out[1, j] = _trig_eval(X, R, phi[j], 0)
+        out[2, j] = _trig_eval(X, R, phi[j], 1)[1]
+    return out
+
+
+_trig_poly_into = jit(trig_poly_into)
 
 
 def trig_poly(phi, X, R: int):
-    """x, dx/dphi, d2x/dphi2 of the coefficient vector X at phi (one trig evaluation)."""
-    r = np.arange(1, R + 1, dtype=float)
-    arg = np.outer(phi, r)
-    C, S = np.cos(arg), np.sin(arg)
-    a, b = X[1::2], X[2::2]
-    x = X[0] + C @ a + S @ b
-    xp = C @ (r * b) - S @ (r * a)
-    xpp = -(C @ (r * r * a) + S @ (r * r * b))
-    return x, xp, xpp
-
-
-def _shift(fd, level):
-    return fd[0] - level, fd[1]
-
-
-def _bracketed_root(fdf, a, b, fa, iters: int = 50, tol: float = 1e-14):
-    """Vectorised safeguarded Newton for f(phi) = 0 on [a, b] where f(a), f(b) differ in sign.
-
-    ``fdf(phi) -> (f, f')``; ``fa = f(a)``. Newton steps that leave the current
-    bracket are replaced by bisection.
-    """
-    a = np.array(a, dtype=float)
-    b = np.array(b, dtype=float)
-    if a.size == 0:
-        return a
-    fa = np.array(fa, dtype=float)
-    p = 0.5 * (a + b)
-    for _ in range(iters):
-        fp, dfp = fdf(p)
-        left = np.sign(fp) == np.sign(fa)
-        a = np.where(left, p, a)
-        fa = np.where(left, fp, fa)
-        b = np.where(left, b, p)
-        with np.errstate(divide="ignore", invalid="ignore"):
-            pn = p - fp / dfp
-        lo, hi = np.minimum(a, b), np.maximum(a, b)
-        slack = tol * (1.0 + np.abs(p))
-        bad = ~np.isfinite(pn) | (pn < lo - slack) | (pn > hi + slack)
-        pn = np.where(bad, 0.5 * (a + b), np.clip(pn, lo, hi))
-        pn = np.where(fp == 0.0, p, pn)
-        conv = np.abs(pn - p) <= slack
-        p = pn
-        if np.all(conv):
-            break
-    return p
+    """x, dx/dphi, d2x/dphi2 of the coefficient vector X at the phases phi."""
+    phi = np.ascontiguousarray(np.atleast_1d(np.asarray(phi, dtype=float)))
+    out = _trig_poly_into(np.empty((3, phi.size)), phi, np.ascontiguousarray(X, dtype=float), int(R))
+    return out[0], out[1], out[2]

@@ -169,6 +169,11 @@ def locate_events(ctx, infos) -> list:
             mu = info.stability.multipliers if kind in ("period_doubling", "neimark_sacker", "fold") else None
             tau = getattr(info, "tau", 0.0 if info is a else 1.0)
             corner = a if getattr(a, "corner", False) else (b if getattr(b, "corner", False) else None)
+            if not ok and corner is None and prob.has_jumps:
+                uc = grazing.corner_between(prob, a.u, b.u, jump_levels(prob.model), st.tol)
+                if uc is not None:
+                    _, Jc = prob.residual_u(uc)
+                    corner = PointInfo(ctx, uc, Jc, _tangent(Jc, chord, w))
             if not ok and corner is not None:
                 # the sign change is at the corner of a grazing point: the event is that point
                 X, rms = corner.X, float(np.sqrt(0.5 * np.sum(corner.X[1:] ** 2)))

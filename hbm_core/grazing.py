@@ -38,8 +38,7 @@ def jump_levels(model, n: int = 16) -> np.ndarray:
 
 def _extrema(problem, X):
     """Phases and values of the located local extrema of x (with their kind: +1 max, -1 min)."""
-    smp = problem.exact_samples(X)
-    ph = smp.extrema_phi
+    ph = (problem.rule if problem.aft == "exact" else problem._exact_rule_get()).extrema(X)
     if ph.size == 0:
         return ph, ph, ph
     x, _, xpp = fourier.trig_poly(ph, X, problem.R)
@@ -118,3 +117,16 @@ def passage(problem, u_last, levels, tol=1e-10, max_gap=0.02, smallest=1e-10, la
         u = un
     n_past = len(out) - (ndown + 1)   # points beyond the grazing orbit
     return out if n_past >= 1 else []
+
+
+def corner_between(problem, u_a, u_b, levels, tol=1e-10):
+    """The grazing orbit (gap 0) between two branch points whose extremum crosses a jump level, or None."""
+    if len(levels) == 0:
+        return None
+    ga = closest_graze(problem, u_a[:-1], levels)
+    gb = closest_graze(problem, u_b[:-1], levels)
+    if ga is None or gb is None or ga[1] != gb[1] or ga[3] != gb[3] or ga[0] * gb[0] > 0:
+        return None
+    start, info = (u_a, ga) if abs(ga[0]) <= abs(gb[0]) else (u_b, gb)
+    u, _ = _solve_gap(problem, start, info[1], info[3], info[2], 0.0, tol)
+    return u

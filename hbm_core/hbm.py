@@ -30,11 +30,13 @@ from .params import Params
 DEFAULT_R = 24
 
 
-def default_samples(R: int, aft: str = "exact", q: int = 6) -> int:
-    """Default samples per period: exact rule, q Gauss nodes in >= 8R cells; uniform, 8R rounded to 2^k."""
+def default_samples(R: int, aft: str = "exact", q: int = 8) -> int:
+    """Default samples per period. Exact rule: q = 8 Gauss nodes in each of max(16, 2R) cells, which
+    integrates the projections to ~1e-15 (residual) and ~1e-10 (Jacobian) at R = 24; uniform: 8R
+    rounded up to a power of 2."""
     if aft == "uniform":
         return int(2 ** np.ceil(np.log2(max(16, 8 * R))))
-    return q * int(max(16, 4 * R))
+    return q * int(max(16, 2 * R))
 
 
 @dataclass
@@ -62,7 +64,7 @@ class HBMProblem:
     """
 
     def __init__(self, params, R: int = DEFAULT_R, n_samples: int | None = None,
-                 aft: str = "exact", q: int = 6):
+                 aft: str = "exact", q: int = 8):
         model = params if isinstance(params, Model) else Model(params)
         if isinstance(R, bool) or not isinstance(R, (int, np.integer)) or R < 1:
             raise ParameterError("R (harmonics)", R, "must be an integer >= 1")
@@ -89,6 +91,7 @@ class HBMProblem:
         self.d2 = -self.r**2
         self.D = fourier.derivative_matrix(self.R)
         self.assembler = fourier.ProductAssembler(self.R)
+        self._diag = np.diag_indices(self.n)
         K = model.A.shape[1]
         ecc = np.zeros(self.n)
         kk = min(K, self.R)
@@ -99,6 +102,8 @@ class HBMProblem:
         self.njev = 0
         self._exact_rule = None
         self._cache = {}
+        from .grazing import jump_levels
+        self.has_jumps = jump_levels(model).size > 0   # else the Leibniz terms vanish
 
     # ------------------------------------------------------------------ residual
     def _gamma(self, c):
@@ -123,9 +128,9 @@ class HBMProblem:
         S = omega**2 * (self.d2 * X + self.ecc) + self.scale * W[:n, 3]
         JX = self.assembler.assemble(self._gamma(W[:, 0])) \
             + omega * (self.assembler.assemble(self._gamma(W[:, 1])) @ self.D)
-        JX[np.diag_indices(n)] += omega**2 * self.d2
+        JX[self._diag] += omega**2 * self.d2
         Jw = 2.0 * omega * (self.d2 * X + self.ecc) + self.scale * W[:n, 2]
-        if smp.cross_phi.size:
+        if self.has_jumps and smp.cross_phi.size:
             JX += self._boundary_terms(X, omega, smp)
         return S, JX, Jw
 
@@ -163,9 +168,12 @@ class HBMProblem:
         """Samples of the crossing-located rule (used by Floquet whatever the AFT rule)."""
         if self.aft == "exact":
             return self.samples(X)
+        return self._cached(self._exact_rule_get(), X)
+
+    def _exact_rule_get(self):
         if self._exact_rule is None:
             self._exact_rule = fourier.SamplingRule(self.model, self.R, default_samples(self.R), "exact")
-        return self._cached(self._exact_rule, X)
+        return self._exact_rule
 
     def _cached(self, rule, X):
         key = id(rule)
@@ -188,8 +196,9 @@ class HBMProblem:
     def extrema(self, X):
         """(min x, max x) over the period: x at the located roots of x' and at the cell edges."""
         X = np.asarray(X, dtype=float)
-        smp = self.exact_samples(X)
-        vals = fourier.trig_poly(np.concatenate((smp.edges, smp.extrema_phi)), X, self.R)[0]
+        rule = self.rule if self.aft == "exact" else self._exact_rule_get()
+        ph = np.concatenate((rule.cell_edges, rule.extrema(X)))
+        vals = fourier.trig_poly(ph, X, self.R)[0]
         return float(vals.min()), float(vals.max())
 
     def initial_guess(self, omega: float) -> np.ndarray:

@@ -20,6 +20,7 @@ from __future__ import annotations
 
 import numpy as np
 
+from ._jit import jit
 from .params import Params
 
 # Rows of the series table (see Model.series): the eight mesh series of
@@ -32,14 +33,33 @@ _MESH_KEYS = ("k_d", "k_c", "c_d", "c_c", "lambda_pd", "lambda_pc", "lambda_gd",
 _ZETA, _SIGMA, _TP, _RK, _RDA, _RP, _RG = range(7)
 
 
-def series(mean, A, B, phi):
-    """Values of all 11 series at the phases ``phi`` (1-D array) -> (11, len(phi)).
+def series_into(out, mean, A, B, phi):
+    """out[:, j] = all 11 series at phi[j]: mean + sum_k A[:, k-1] cos(k phi) + B[:, k-1] sin(k phi).
 
-    row = mean + sum_k A[:, k-1] cos(k phi) + B[:, k-1] sin(k phi).
+    cos(k phi), sin(k phi) by angle addition. Compiled by numba when available (see _jit.py), so the
+    time integrator evaluates one phase without temporaries and the HBM many phases in one call.
     """
-    k = np.arange(1, A.shape[1] + 1).astype(np.float64)
-    arg = np.outer(k, phi)
-    return np.expand_dims(mean, 1) + A @ np.cos(arg) + B @ np.sin(arg)
+    nr, K = A.shape
+    for j in range(phi.shape[0]):
+        c1 = np.cos(phi[j])
+        s1 = np.sin(phi[j])
+        ck, sk = c1, s1
+        for r in range(nr):
+            out[r, j] = mean[r] + A[r, 0] * ck + B[r, 0] * sk
+        for k in range(1, K):
+            ck, sk = ck * c1 - sk * s1, sk * c1 + ck * s1
+            for r in range(nr):
+                out[r, j] += A[r, k] * ck + B[r, k] * sk
+    return out
+
+
+_series_into = jit(series_into)
+
+
+def series(mean, A, B, phi):
+    """Values of all 11 series at the phases ``phi`` (1-D array) -> (11, len(phi))."""
+    phi = np.ascontiguousarray(phi, dtype=np.float64)
+    return _series_into(np.empty((mean.shape[0], phi.shape[0])), mean, A, B, phi)
 
 
 def forces(s, x, v, hi, lo, up, gp, P, Tp):
@@ -82,6 +102,9 @@ def mesh_force(s, x, v, hi, lo, up, P):
     k = up * s[KD] + dn * (P[_RK] * s[KC])
     f = hi * (x - 1.0) + lo * (x + 1.0)
     return k * f + 2.0 * P[_ZETA] * (1.0 + P[_SIGMA]) * c * v
+
+
+_forces_jit = jit(forces)   # the same source, compiled for arrays of samples (HBM, Floquet)
 
 
 class Model:
@@ -144,6 +167,10 @@ class Model:
     def forces(self, s, x, v, flags=None, Tp=None):
         """N, dN/dx, dN/dv at series values ``s`` (from :meth:`series`); flags from x by default."""
         hi, lo, up, gp = self.flags(x) if flags is None else flags
+        x = np.asarray(x, dtype=float)
+        if x.ndim == 1 and np.ndim(hi) == 1 and np.ndim(v) == 1 and x.size > 8:
+            return _forces_jit(s, x, np.asarray(v, dtype=float), hi, lo, up, gp, self.P,
+                               float(self.Tp if Tp is None else Tp))
         return forces(s, x, v, hi, lo, up, gp, self.P, self.Tp if Tp is None else Tp)
 
     def acceleration(self, phi, x, v, omega, domega=0.0, Tp=None):

@@ -66,28 +66,29 @@ class StabilityAnalyzer:
             nan = np.full(2, np.nan + 0j)
             return Stability(nan, np.full((2, 2), np.nan), False, y, False, np.inf, nfev)
         r = yT - y
-        res0 = float(np.max(np.abs(r)))
-        polished = res0 < self.polish_tol
-        M_use, y_use, res_use = M, y.copy(), res0
+        res = float(np.max(np.abs(r)))
+        M_use, y_use = M, y.copy()
+        floor = 10.0 * self.integ.rtol * (1.0 + float(np.max(np.abs(y))))
         for _ in range(self.max_polish):
-            if polished:
-                break
+            if res < floor:
+                break  # at the accuracy of the period map
             try:
                 dy = np.linalg.solve(M - np.eye(2), -r)
             except np.linalg.LinAlgError:
                 break
             if not np.all(np.isfinite(dy)) or np.max(np.abs(y + dy - y_hbm)) > self.max_correction:
-                break
-            y = y + dy
-            yT, M2, nf = self.period_map(y, omega)
+                break  # near a fold (M - I singular) or no nearby periodic orbit
+            yT2, M2, nf = self.period_map(y + dy, omega)
             nfev += nf
-            if yT is None:
+            if yT2 is None:
                 break
-            r = yT - y
-            res = float(np.max(np.abs(r)))
-            if res > res_use:
-                break
-            M, M_use, y_use, res_use = M2, M2, y.copy(), res
-            polished = res < self.polish_tol
+            r2 = yT2 - (y + dy)
+            res2 = float(np.max(np.abs(r2)))
+            if res2 >= res:
+                break  # no progress: the noise floor of the integration
+            y, r, res, M = y + dy, r2, res2, M2
+            M_use, y_use = M2, y.copy()
+        polished = res < self.polish_tol * (1.0 + float(np.max(np.abs(y))))
+        res_use = res
         mu = multipliers(M_use)
         return Stability(mu, M_use, bool(np.max(np.abs(mu)) < 1.0), y_use, polished, res_use, nfev)

@@ -15,12 +15,16 @@ from __future__ import annotations
 from dataclasses import dataclass, field
 from typing import Callable
 
+import math
+
 import numpy as np
 
 from . import _kernel
 from .errors import ParameterError
 from .model import Model, forces
 from .params import Params
+
+_TWO_PI = 2.0 * math.pi
 
 _MESSAGES = {
     _kernel.OK: "reached the end of the interval",
@@ -141,6 +145,7 @@ class Integrator:
         self._no_out = np.zeros((0, self.ny))
         self._no_ext = np.zeros((0, 2))
         self._no_pc = np.zeros((0, 1 + self.ny))
+        self._k1, self._pw1, self._pT1 = np.zeros(1), np.zeros(1), np.zeros(1)
 
     # -- state ----------------------------------------------------------------------------
     def reset(self, t: float = 0.0, x: float | None = None, v: float = 0.0, phi: float = 0.0,
@@ -209,11 +214,17 @@ class Integrator:
         t_eval : sorted times in [t, t1] at which to report the state.
         extrema : log x at every x' = 0; poincare : log the state at phi = phase_ref (mod 2 pi).
         """
-        if not np.isfinite(t1) or t1 < self.t:
+        if not math.isfinite(t1) or t1 < self.t:
             raise ParameterError("t1", t1, f"must be finite and >= the current time {self.t}")
-        pt, pw = _profile_arrays(omega, "omega", lo=0.0)
         Tp = self.model.Tp if Tp is None else Tp
-        ptT, pT = _profile_arrays(Tp, "Tp")
+        if type(omega) is float and type(Tp) is float and math.isfinite(omega) and math.isfinite(Tp) \
+                and omega >= 0.0:
+            # constant inputs (co-simulation steps): no profile arrays to build
+            self._pw1[0], self._pT1[0] = omega, Tp
+            pt, pw, ptT, pT = self._k1, self._pw1, self._k1, self._pT1
+        else:
+            pt, pw = _profile_arrays(omega, "omega", lo=0.0)
+            ptT, pT = _profile_arrays(Tp, "Tp")
         if pt.size > 1 or ptT.size > 1:  # one knot vector for both profiles
             knots = np.unique(np.concatenate((pt, ptT)))
             pw = np.interp(knots, pt, pw) if pt.size > 1 else np.full(knots.size, pw[0])
@@ -223,13 +234,13 @@ class Integrator:
         te = self._no_eval if t_eval is None else np.asarray(t_eval, dtype=float)
         if te.size and (np.any(np.diff(te) < 0) or te[0] < self.t or te[-1] > t1):
             raise ParameterError("t_eval", "...", "must be sorted and inside [t, t1]")
-        if wrap_phase:
-            self.y[2] = np.mod(self.y[2], 2 * np.pi)
+        if wrap_phase and not 0.0 <= self.y[2] < _TWO_PI:
+            self.y[2] = self.y[2] % _TWO_PI
         self.y[3] = self.y[4] = 0.0
         t_start = self.t
         out = np.zeros((te.size, self.ny)) if te.size else self._no_out
         cross, ext, pc = [], [], []
-        c0 = self.counters.copy()
+        c0 = self.counters.tolist()
         n_done = 0
         el = self._ext_buf if extrema else self._no_ext
         pl = self._pc_buf if poincare else self._no_pc
@@ -247,13 +258,14 @@ class Integrator:
                 break
         T = self.t - t_start
         if T > 0:
-            mean = self.y[3] / T
-            ms = self.y[4] / T
-            rms = float(np.sqrt(max(ms - mean * mean, 0.0)))
-            rms_total = float(np.sqrt(max(ms, 0.0)))
+            mean = float(self.y[3]) / T
+            ms = float(self.y[4]) / T
+            rms = math.sqrt(max(ms - mean * mean, 0.0))
+            rms_total = math.sqrt(max(ms, 0.0))
         else:
             mean = rms = rms_total = float("nan")
-        dc = self.counters - c0
+        c1 = self.counters.tolist()
+        dc = [c1[i] - c0[i] for i in range(3)]
         return AdvanceResult(st == _kernel.OK, int(st), _MESSAGES[st], self.t, te[:n_done], out[:n_done, :5],
                              cross[0] if len(cross) == 1 else np.concatenate(cross),
                              np.concatenate(ext) if extrema else self._no_ext,

@@ -12,5 +12,6 @@ def test_landmarks_R_vs_2R(baseline_branch):
     rep = compare_landmarks(baseline_branch, fine)
     assert rep.matched == len(baseline_branch.events) == len(fine.events) >= 8
     assert rep.max_domega < 1e-5, rep.rows
-    # and the curve itself: peak RMS
-    assert abs(np.max(baseline_branch.rms) - np.max(fine.rms)) < 1e-5 * np.max(fine.rms)
+    # and the response there (the peak RMS is the RMS at the upper fold)
+    for a, b in zip(baseline_branch.events, fine.events):
+        assert abs(a.rms - b.rms) < 1e-5 * b.rms and abs(a.mean - b.mean) < 1e-5 * abs(b.mean)
