@@ -1,4 +1,4 @@
-"""FMU cost: a whole fmpy run at a communication step of T/50 vs one continuous hbm_core integration of
+"""FMU cost: a whole fmpy run at a communication step of T/50 (--steps-per-period) vs one continuous hbm_core integration of
 the same span at the same tolerance (output at the same points); and the HBM initialisation time.
 
     python benchmarks/bench_fmu.py [--out results.json]
@@ -27,6 +27,7 @@ def main(argv=None):
     ap.add_argument("--out")
     ap.add_argument("--periods", type=int, default=200)
     ap.add_argument("--omega", type=float, default=0.6)
+    ap.add_argument("--steps-per-period", type=int, default=50)
     a = ap.parse_args(argv)
     from fmpy import extract, simulate_fmu
     from fmu_src.build import build
@@ -37,7 +38,7 @@ def main(argv=None):
     w = a.omega
     T = 2 * np.pi / w
     span = a.periods * T
-    h = T / 50
+    h = T / a.steps_per_period
     x0 = hc.Model(p).static_deflection()
     kw = dict(start_values={"init": "rest", "omega": w}, stop_time=span, step_size=h, output_interval=h,
               output=["x"])
@@ -60,9 +61,11 @@ def main(argv=None):
     # HBM initialisation (what exit_initialization_mode does for init = "hbm")
     start_state(p, w)
     t_init, t_init_med, st = best_of(lambda: start_state(p, w), 3)
-    dev = float(np.max(np.abs(np.asarray(r["x"][1:]) - res.y_eval[:, 0])))
+    n = min(len(r) - 1, res.y_eval.shape[0])
+    dev = float(np.max(np.abs(np.asarray(r["x"][1:n + 1]) - res.y_eval[:n, 0])))
+    print("compared", n, "points; last", r["x"][n], res.y_eval[n - 1, 0], file=sys.stderr)
     return report("fmu", {
-        "omega": w, "periods": a.periods, "communication_step": "T/50", "steps": int(tt.size),
+        "omega": w, "periods": a.periods, "communication_step": f"T/{a.steps_per_period}", "steps": int(tt.size),
         "fmpy_run_s": t_fmu, "continuous_hbm_core_s": t_lib, "ratio_fmu_to_continuous": t_fmu / t_lib,
         "cosim_layer_stepped_s": t_cs, "ratio_cosim_layer_to_continuous": t_cs / t_lib,
         "per_step_overhead_us": (t_fmu - t_lib) / tt.size * 1e6,

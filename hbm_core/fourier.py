@@ -62,6 +62,20 @@ def basis(phi, R: int, deriv: int = 0) -> np.ndarray:
     return _basis_into(np.empty((phi.size, 2 * R + 1)), phi, int(R), int(deriv))
 
 
+def _fft_project(vals, ncols):
+    """[sum v, sum v cos(k phi_j), sum v sin(k phi_j), ...] for uniform phi_j = 2 pi j / n, by FFT
+    (harmonics above n/2 alias exactly as the sampled cosines and sines do)."""
+    n = vals.shape[0]
+    F = np.fft.fft(vals, axis=0)
+    K = (ncols - 1) // 2
+    idx = np.arange(1, K + 1) % n
+    out = np.empty((ncols,) + vals.shape[1:])
+    out[0] = F[0].real
+    out[1::2] = F[idx].real
+    out[2::2] = -F[idx].imag
+    return out
+
+
 def basis_pair(phi, R: int):
     """(basis up to harmonic 2R, phase derivative of the basis up to R) at phi, from one trig evaluation."""
     E2 = basis(phi, 2 * R)
@@ -163,6 +177,7 @@ class Samples:
     cross_level: np.ndarray
     cross_dir: np.ndarray
     extrema_phi: np.ndarray
+    uniform: bool = False
 
     def values(self, X, n):
         """x and dx/dphi at all nodes."""
@@ -177,7 +192,12 @@ class Samples:
         return x, xp
 
     def project(self, vals, ncols):
-        """sum_nodes E2[:, :ncols]^T vals (vals: (nodes,) or (nodes, k))."""
+        """sum_nodes E2[:, :ncols]^T vals (vals: (nodes,) or (nodes, k)).
+
+        For the uniform rule this is the DFT of Eqs. (42)-(45), computed by FFT.
+        """
+        if self.uniform:
+            return _fft_project(vals, ncols)
         nf = self.E2_f.shape[0]
         out = self.E2_f[:, :ncols].T @ vals[:nf]
         if self.E2_d.shape[0]:
@@ -224,7 +244,7 @@ class SamplingRule:
         if self.kind == "uniform":
             e = np.zeros(0)
             return Samples(self.phi_f, self.w_f, self.s_f, self.E2_f, self.E1_f, self._empty2,
-                           self._empty1, self._pieces_f, self._edges_f, e, e, e, e)
+                           self._empty1, self._pieces_f, self._edges_f, e, e, e, e, True)
         return self._exact(np.asarray(X, dtype=float))
 
     def _exact(self, X):

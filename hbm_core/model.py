@@ -79,7 +79,8 @@ def forces(s, x, v, hi, lo, up, gp, P, Tp):
          + gn * (P[_RP] * P[_RP] * s[LPC] * s[LPC] + sigma * P[_RG] * P[_RG] * s[LGC] * s[LGC]))
     lam_p = up * s[LPD] + dn * (P[_RP] * s[LPC])                              # (31l)
     lam_g = up * s[LGD] + dn * (P[_RG] * s[LGC])                              # (31m)
-    f = hi * (x - 1.0) + lo * (x + 1.0)                                       # (31j)
+    # (31j); its dimensional form (18e) prints "x + b, x <= b" for the last case: it is x <= -b
+    f = hi * (x - 1.0) + lo * (x + 1.0)
     kg = g * k / (1.0 + sigma)
     damp = 2.0 * P[_ZETA] * c * g
     N = damp * v + kg * f - Tp * (lam_p + sigma * lam_g)                      # (34)-(37)

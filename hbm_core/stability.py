@@ -1,5 +1,8 @@
 """Floquet stability of period-one orbits, Eqs. (49)-(50).
 
+Erratum: the stiffness term of (49)/(50) is g/(1+sigma) k f'(x), f' the derivative of the
+backlash function (31j), not f(x); it is dN/dx of model.forces.
+
 The multipliers of an HBM orbit along the *truncated* Fourier series converge
 only like R^-3 near grazing (the time spent in contact is sensitive to the
 crossing phases). So the HBM orbit is polished first: one or two shooting

@@ -40,3 +40,11 @@ def test_point_past_a_grazing_corner_is_the_time_integrated_orbit():
     assert sp.period == 1
     assert sp.rms == pytest.approx(q.rms, rel=1e-4)
     assert sp.min_x == pytest.approx(q.min_x, abs=1e-4)  # pointwise truncation error of R = 24 with a jump
+
+
+def test_downward_continuation_finds_the_same_landmarks(baseline_branch):
+    down = hc.frequency_response(hc.baseline(), 0.2, 2.5, direction="down")
+    assert down.success and down.omega[0] == pytest.approx(2.5) and down.omega[-1] == pytest.approx(0.2)
+    up = sorted((e.type, round(e.omega, 6)) for e in baseline_branch.events)
+    dn = sorted((e.type, round(e.omega, 6)) for e in down.events)
+    assert up == dn

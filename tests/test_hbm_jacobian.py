@@ -55,3 +55,11 @@ def test_dft_rule_is_the_papers_eqs_42_45():
     Fc1 = 2 / 16 * np.sum((N + epp) * np.cos(phi))  # (42b)
     assert S[0] == pytest.approx(F1, abs=1e-14)
     assert S[1] == pytest.approx(-w**2 * 0.2 + Fc1, abs=1e-14)
+
+
+def test_fft_projection_equals_the_sampled_basis():
+    from hbm_core.fourier import _fft_project, basis
+    n, R = 16, 11  # harmonics up to 2R = 22 > n/2: aliased like the sampled basis
+    phi = 2 * np.pi * np.arange(n) / n
+    v = np.random.default_rng(2).standard_normal((n, 3))
+    np.testing.assert_allclose(_fft_project(v, 4 * R + 1), basis(phi, 2 * R).T @ v, atol=1e-12)
