@@ -309,6 +309,25 @@ def cmd_run(args):
     return 0 if br.success and not problems else 1
 
 
+# -- study --------------------------------------------------------------------------------------
+def cmd_study(args):
+    from . import studies
+    studies.get(args.name)
+    ex, close = studies.make_executor(args.workers, args.dask_scheduler)
+    prog = Progress(args.quiet, f"study {args.name}")
+    try:
+        res = studies.run(args.name, args.out, ex, harmonics=args.harmonics, resume=not args.no_resume,
+                          progress=lambda k, n, label: prog(f"{k}/{n} curves ({label})"))
+    finally:
+        close()
+        prog.done()
+    _say(args, f"{args.name}: {len(res.curves)} curves in {res.seconds:.1f} s; wrote {args.out}/{args.name}.json, "
+               f"{args.name}.png and a CSV per curve")
+    for c in res.failed:
+        print(f"hbm-core: curve {c['label']} ({c['changes']}) {c['status']}: {c['error']}", file=sys.stderr)
+    return 0 if not res.failed else 1
+
+
 # -- parser -------------------------------------------------------------------------------------
 def build_parser():
     p = _Parser(prog="hbm-core", description="Nonlinear dynamics of right-angle gear pairs (Eq. 31a): "
@@ -378,6 +397,19 @@ def build_parser():
     m.add_argument("--plot", action="store_true")
     _common(m)
     m.set_defaults(func=cmd_simulate)
+
+    y = sub.add_parser("study", help="the paper's studies fig3..fig7 (HBM branches, Fig. 3 with sweeps)",
+                       description="Runs one of the paper's studies: fig3 (baseline HBM vs time integration), "
+                       "fig4 (lambda variation), fig5 (lambda asymmetry r_p = r_g), fig6 (stiffness variation), "
+                       "fig7 (stiffness asymmetry r_k). Curves finished by an earlier run in DIR are reused.")
+    y.add_argument("name", choices=("fig3", "fig4", "fig5", "fig6", "fig7"))
+    y.add_argument("--out", required=True, metavar="DIR")
+    y.add_argument("--workers", type=int, default=1, help="local processes (default 1: serial)")
+    y.add_argument("--dask-scheduler", metavar="ADDRESS", help="run the curves on a Dask cluster (tcp://host:port)")
+    y.add_argument("--harmonics", "-R", type=int, default=None)
+    y.add_argument("--no-resume", action="store_true", help="recompute curves already in DIR/curves")
+    _common(y)
+    y.set_defaults(func=cmd_study)
     return p
 
 
@@ -388,7 +420,7 @@ def main(argv=None):
         if not getattr(args, "func", None):
             parser.print_help()
             return 2
-        if getattr(args, "harmonics", 0) is None:
+        if getattr(args, "harmonics", 0) is None and args.command != "study":
             from .hbm import DEFAULT_R
             args.harmonics = DEFAULT_R
         return args.func(args)

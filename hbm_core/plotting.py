@@ -74,9 +74,10 @@ def draw_sweeps(ax_rms, ax_mean, points):
                         label=lab + " (period one)", **kw)
             ax_mean.plot([p.omega for p in per], [p.mean for p in per], "o", mfc="k" if fill else "none", **kw)
         if oth:
-            ax_rms.plot([p.omega for p in oth], [p.rms for p in oth], "x", color="0.35",
-                        label=lab + " (period-n / non-periodic)", ls="none", ms=5, zorder=4)
-            ax_mean.plot([p.omega for p in oth], [p.mean for p in oth], "x", color="0.35", ls="none", ms=5,
+            mk = "x" if fill else "+"
+            ax_rms.plot([p.omega for p in oth], [p.rms for p in oth], mk, color="0.35",
+                        label=lab + " (period-n / non-periodic)", ls="none", ms=6, zorder=4)
+            ax_mean.plot([p.omega for p in oth], [p.mean for p in oth], mk, color="0.35", ls="none", ms=6,
                          zorder=4)
 
 
@@ -98,6 +99,9 @@ def frf_figure(branches, labels=None, sweeps=None, omega_n=None, title=None, xli
             draw_branch(ax2, _Null(), b, c, None)
     if zoom is not None:
         ax2.set_xlim(*zoom)
+        ys = np.concatenate([b.rms[(b.omega >= zoom[0]) & (b.omega <= zoom[1])] for b in branches] or [np.ones(1)])
+        if ys.size:
+            ax2.set_ylim(0.8 * ys.min(), 1.25 * ys.max())
         ax2.set_ylabel("RMS of x~ - mean")
         ax2.set_title("(b) primary resonance, enlarged", loc="left")
     else:
