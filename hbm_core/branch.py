@@ -26,7 +26,7 @@ from .params import Params, from_dict
 
 EVENT_TYPES = ("fold", "period_doubling", "neimark_sacker", "contact_loss", "double_sided_impact")
 CSV_COLUMNS = ("index", "omega", "mean", "rms", "rms_total", "min_x", "max_x", "stable",
-               "mu1_re", "mu1_im", "mu2_re", "mu2_im", "contact", "period")
+               "mu1_re", "mu1_im", "mu2_re", "mu2_im", "contact", "period", "floquet_converged", "graze_distance")
 
 
 def contact_state(min_x: float, max_x: float) -> str:
@@ -52,12 +52,15 @@ class BranchPoint:
     stable: bool
     contact: str
     period: int = 1
+    floquet_converged: bool = True   # the shooting polish reached the integrator's accuracy
+    graze_distance: float = float("nan")  # nearest distance of an extremum of x to a switching level
 
     def to_dict(self, coefficients: bool = True) -> dict:
         d = {"omega": self.omega, "mean": self.mean, "rms": self.rms, "rms_total": self.rms_total,
              "min_x": self.min_x, "max_x": self.max_x, "stable": bool(self.stable),
              "multipliers": [[float(m.real), float(m.imag)] for m in self.multipliers],
-             "contact": self.contact, "period": int(self.period)}
+             "contact": self.contact, "period": int(self.period),
+             "floquet_converged": bool(self.floquet_converged), "graze_distance": float(self.graze_distance)}
         if coefficients:
             d["coefficients"] = [float(c) for c in self.X]
         return d
@@ -66,7 +69,8 @@ class BranchPoint:
     def from_dict(cls, d: dict) -> "BranchPoint":
         mu = np.array([complex(a, b) for a, b in d["multipliers"]])
         return cls(d["omega"], np.array(d.get("coefficients", [])), d["mean"], d["rms"], d["rms_total"],
-                   d["min_x"], d["max_x"], mu, d["stable"], d["contact"], d.get("period", 1))
+                   d["min_x"], d["max_x"], mu, d["stable"], d["contact"], d.get("period", 1),
+                   d.get("floquet_converged", True), d.get("graze_distance", float("nan")))
 
 
 @dataclass
@@ -163,7 +167,7 @@ class Branch:
             m = list(p.multipliers) + [complex(np.nan)] * (2 - len(p.multipliers))
             w.writerow([i, repr(p.omega), repr(p.mean), repr(p.rms), repr(p.rms_total), repr(p.min_x),
                         repr(p.max_x), int(p.stable), repr(m[0].real), repr(m[0].imag), repr(m[1].real),
-                        repr(m[1].imag), p.contact, p.period])
+                        repr(m[1].imag), p.contact, p.period, int(p.floquet_converged), repr(p.graze_distance)])
         text = buf.getvalue()
         if path is not None:
             write_text(path, text)

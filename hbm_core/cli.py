@@ -89,7 +89,7 @@ def cmd_frf(args):
     from .frf import frequency_response
     params = params_from_args(args)
     prog = Progress(args.quiet, "frf")
-    settings = ContinuationSettings(ds_max=args.ds_max)
+    settings = ContinuationSettings(ds_max=args.ds_max, dp_max=args.dp_max)
     br = frequency_response(params, args.omega_min, args.omega_max, harmonics=args.harmonics,
                             n_samples=args.samples, aft=args.aft, direction=args.direction,
                             settings=settings, progress=lambda w, n: prog(f"omega = {w:.4f}, {n} points"))
@@ -312,20 +312,27 @@ def cmd_run(args):
 # -- study --------------------------------------------------------------------------------------
 def cmd_study(args):
     from . import studies
-    studies.get(args.name)
+    names = list(studies.STUDIES) if args.name == "all" else [args.name]
     ex, close = studies.make_executor(args.workers, args.dask_scheduler)
     prog = Progress(args.quiet, f"study {args.name}")
+    t0 = time.perf_counter()
     try:
-        res = studies.run(args.name, args.out, ex, harmonics=args.harmonics, resume=not args.no_resume,
-                          progress=lambda k, n, label: prog(f"{k}/{n} curves ({label})"))
+        results = studies.run_many(names, args.out, ex, harmonics=args.harmonics, resume=not args.no_resume,
+                                   progress=lambda k, n, label: prog(f"{k}/{n} curves ({label})"),
+                                   subdirs=args.name == "all")
     finally:
         close()
         prog.done()
-    _say(args, f"{args.name}: {len(res.curves)} curves in {res.seconds:.1f} s; wrote {args.out}/{args.name}.json, "
-               f"{args.name}.png and a CSV per curve")
-    for c in res.failed:
-        print(f"hbm-core: curve {c['label']} ({c['changes']}) {c['status']}: {c['error']}", file=sys.stderr)
-    return 0 if not res.failed else 1
+    failed = 0
+    for res in results:
+        n = res.study.name
+        where = os.path.join(args.out, n) if args.name == "all" else args.out
+        _say(args, f"{n}: {len(res.curves)} curves; wrote {where}/{n}.json, {n}.png and a CSV per curve")
+        for c in res.failed:
+            failed += 1
+            print(f"hbm-core: curve {c['label']} ({c['changes']}) {c['status']}: {c['error']}", file=sys.stderr)
+    _say(args, f"{time.perf_counter() - t0:.1f} s")
+    return 0 if not failed else 1
 
 
 # -- parser -------------------------------------------------------------------------------------
@@ -346,7 +353,9 @@ def build_parser():
     f.add_argument("--aft", choices=("exact", "uniform"), default="exact",
                    help="sampling of the forces: crossing-located pieces (default) or the paper's uniform DFT")
     f.add_argument("--direction", choices=("up", "down"), default="up")
-    f.add_argument("--ds-max", type=float, default=0.15, help="largest continuation step")
+    f.add_argument("--ds-max", type=float, default=0.15, help="largest continuation step (arclength)")
+    f.add_argument("--dp-max", type=float, default=0.02,
+                   help="largest frequency step (default 0.02: resolves super-harmonic peaks)")
     f.add_argument("--out", required=True, metavar="DIR")
     f.add_argument("--plot", action="store_true", help="also write DIR/frf.png")
     _common(f)
@@ -402,7 +411,8 @@ def build_parser():
                        description="Runs one of the paper's studies: fig3 (baseline HBM vs time integration), "
                        "fig4 (lambda variation), fig5 (lambda asymmetry r_p = r_g), fig6 (stiffness variation), "
                        "fig7 (stiffness asymmetry r_k). Curves finished by an earlier run in DIR are reused.")
-    y.add_argument("name", choices=("fig3", "fig4", "fig5", "fig6", "fig7"))
+    y.add_argument("name", choices=("fig3", "fig4", "fig5", "fig6", "fig7", "all"),
+                   help="a study, or 'all' (each into DIR/<name>)")
     y.add_argument("--out", required=True, metavar="DIR")
     y.add_argument("--workers", type=int, default=1, help="local processes (default 1: serial)")
     y.add_argument("--dask-scheduler", metavar="ADDRESS", help="run the curves on a Dask cluster (tcp://host:port)")

@@ -27,7 +27,8 @@ class ContinuationSettings:
     ds: initial step; ds_min, ds_max: bounds; max_steps: bound on accepted+rejected steps;
     tol: Newton tolerance on max|F| and on the update; max_newton: iterations per corrector;
     max_angle: largest accepted angle between successive tangents (rad);
-    p_weight: weight of the parameter in the arclength norm.
+    p_weight: weight of the parameter in the arclength norm;
+    dp_max: largest change of the parameter per step (resolution of narrow peaks).
     """
 
     ds: float = 0.02
@@ -38,9 +39,10 @@ class ContinuationSettings:
     max_newton: int = 7
     max_angle: float = 0.3
     p_weight: float = 1.0
+    dp_max: float = 0.02
 
     def __post_init__(self):
-        for name in ("ds", "ds_min", "ds_max", "tol", "max_angle", "p_weight"):
+        for name in ("ds", "ds_min", "ds_max", "tol", "max_angle", "p_weight", "dp_max"):
             v = getattr(self, name)
             if not (isinstance(v, (int, float)) and np.isfinite(v) and v > 0):
                 raise ParameterError(name, v, "must be a finite number > 0")
@@ -155,6 +157,8 @@ def continuation(fun, u0, p_min, p_max, direction=+1, settings: ContinuationSett
     cos_max = np.cos(st.max_angle)
     kappa = np.zeros(n1)  # curvature estimate d t / d s: second-order predictor
     while res.nsteps + res.nrejected < st.max_steps:
+        if abs(t[-1]) * ds > st.dp_max:
+            ds = max(st.ds_min, st.dp_max / abs(t[-1]))
         u_new, J_new, nit, ok, nf = correct(fun, u + ds * t + 0.5 * ds * ds * kappa, t, w, st.tol,
                                             st.max_newton)
         res.nfev += nf

@@ -37,6 +37,8 @@ class PointInfo:
         if self._stab is None:
             p = self.ctx.problem
             y0 = np.array([p.orbit(self.X, 0.0)[0], self.omega * p.orbit(self.X, 0.0, 1)[0]])
+            # the polish starts at this point's own HBM state: a start carried over from the neighbour
+            # can converge onto the neighbouring orbit across a fold (measured: it did)
             self._stab = self.ctx.analyzer.analyze(y0, self.omega)
         return self._stab
 
@@ -44,11 +46,17 @@ class PointInfo:
         X = self.X
         rms = float(np.sqrt(0.5 * np.sum(X[1:] ** 2)))  # Parseval
         if stability:
-            mu, stable = self.stability.multipliers, self.stability.stable
+            mu, stable, conv = self.stability.multipliers, self.stability.stable, self.stability.polished
         else:
-            mu, stable = np.full(2, np.nan + 0j), False
+            mu, stable, conv = np.full(2, np.nan + 0j), False, False
         return BranchPoint(self.omega, X.copy(), float(X[0]), rms, float(math.hypot(X[0], rms)),
-                           self.min_x, self.max_x, mu, stable, contact_state(self.min_x, self.max_x))
+                           self.min_x, self.max_x, mu, stable, contact_state(self.min_x, self.max_x),
+                           1, conv, self.graze_distance)
+
+    @property
+    def graze_distance(self) -> float:
+        g = grazing.closest_graze(self.ctx.problem, self.X, self.ctx.problem.model.levels)
+        return abs(g[0]) if g is not None else float("nan")
 
 
 class _Context:
@@ -96,6 +104,7 @@ def frequency_response(params: Params, omega_min: float = 0.2, omega_max: float 
             progress(float(u[-1]), len(infos))
 
     levels = jump_levels(problem.model)
+    seen_passages = set()
     nsteps = nrej = nfev = npass = 0
     u_start, orient = u0, None
     while True:
@@ -105,9 +114,15 @@ def frequency_response(params: Params, omega_min: float = 0.2, omega_max: float 
         if res.success or levels.size == 0 or not infos or npass >= settings.max_steps // 50:
             break
         # stalled: a corner at a grazing point of a discontinuity level? pass it with the gap as parameter
-        pts = grazing.passage(problem, infos[-1].u, levels, tol=settings.tol)
+        pts = grazing.passage(problem, infos[-1].u, levels, tol=settings.tol,
+                              u_prev=infos[-2].u if len(infos) > 1 else None)
         if not pts or not (omega_min <= pts[-1][-1] <= omega_max):
             break
+        key = (round(float(infos[-1].u[-1]), 9), round(float(pts[-1][-1]), 9))
+        if key in seen_passages:
+            res.message += " (the branch returned to a grazing corner it had passed: a closed loop)"
+            break
+        seen_passages.add(key)
         npass += 1
         prev = infos[-1].u
         g_prev = None
@@ -128,7 +143,8 @@ def frequency_response(params: Params, omega_min: float = 0.2, omega_max: float 
     t_ev = time.perf_counter()
     solver = {"method": "multi-term HBM with AFT, pseudo-arclength continuation",
               "harmonics": problem.R, "samples": problem.n_samples, "aft": aft,
-              "gauss_nodes": problem.rule.q, "newton_tol": settings.tol,
+              "gauss_nodes": problem.rule.q, "newton_tol": settings.tol, "ds_max": settings.ds_max,
+              "dp_max": settings.dp_max,
               "floquet": "shooting-polished orbit, event-located DOP853 variational integration",
               "floquet_rtol": analyzer.integ.rtol, "direction": direction,
               "omega_min": omega_min, "omega_max": omega_max, "version": __version__}

@@ -92,9 +92,14 @@ def _solve_gap(problem, u, level, kind, phase, gap, tol, max_iter=40):
     return None, phase
 
 
-def passage(problem, u_last, levels, tol=1e-10, max_gap=0.02, smallest=1e-10, largest=1e-3):
-    """Points through the grazing corner nearest to u_last (gap -> 0 -> the other side), or []
-    if no extremum is within ``max_gap`` of a jump level or the passage does not reach past it."""
+def passage(problem, u_last, levels, tol=1e-10, max_gap=0.02, smallest=1e-10, largest=1e-3, u_prev=None):
+    """Points through (or away from) the grazing corner nearest to u_last, in the direction of travel.
+
+    If the gap of the extremum was shrinking from u_prev to u_last (or u_prev is not given), the points go
+    down to the grazing orbit (gap 0) and on to the other side; if it was growing (the corner is already
+    behind), they continue away from it on the same side. [] if no extremum is within ``max_gap`` of a jump
+    level or the passage does not get beyond its start.
+    """
     if len(levels) == 0:
         return []
     g_last = closest_graze(problem, u_last[:-1], levels)
@@ -103,10 +108,22 @@ def passage(problem, u_last, levels, tol=1e-10, max_gap=0.02, smallest=1e-10, la
     gap0, level, phase, kind = g_last
     sgn = 1.0 if gap0 >= 0 else -1.0
     mag = abs(gap0)
-    ndown = int(np.floor(np.log10(mag / smallest))) if mag > smallest else 0
-    down = sgn * mag * 10.0 ** -np.arange(1, ndown + 1)
-    up = -sgn * 10.0 ** np.arange(np.log10(smallest), np.log10(largest) + 0.5)
-    gaps = np.concatenate((down, [0.0], up))
+    receding = False
+    if u_prev is not None:
+        g_prev = closest_graze(problem, u_prev[:-1], [level])
+        # the corner is behind if the gap changed sign since u_prev, or grew on this side
+        receding = g_prev is not None and g_prev[3] == kind and (
+            np.sign(g_prev[0]) != sgn or abs(g_prev[0]) < mag)
+    if receding:
+        k0 = np.floor(np.log10(max(mag, smallest))) + 1
+        gaps = sgn * 10.0 ** np.arange(k0, np.log10(largest) + 0.5)
+        need = 1
+    else:
+        ndown = int(np.floor(np.log10(mag / smallest))) if mag > smallest else 0
+        down = sgn * mag * 10.0 ** -np.arange(1, ndown + 1)
+        up = -sgn * 10.0 ** np.arange(np.log10(smallest), np.log10(largest) + 0.5)
+        gaps = np.concatenate((down, [0.0], up))
+        need = ndown + 2     # through the grazing orbit and at least one point beyond
     out = []
     u = u_last.copy()
     for gap in gaps:
@@ -115,8 +132,7 @@ def passage(problem, u_last, levels, tol=1e-10, max_gap=0.02, smallest=1e-10, la
             break
         out.append(un)
         u = un
-    n_past = len(out) - (ndown + 1)   # points beyond the grazing orbit
-    return out if n_past >= 1 else []
+    return out if len(out) >= need else []
 
 
 def corner_between(problem, u_a, u_b, levels, tol=1e-10):

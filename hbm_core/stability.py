@@ -59,9 +59,14 @@ class StabilityAnalyzer:
             return None, None, res.nfev
         return it.y[:2].copy(), it.monodromy, res.nfev
 
-    def analyze(self, y0, omega) -> Stability:
-        y = np.array(y0, dtype=float)
-        y_hbm = y.copy()
+    def analyze(self, y0, omega, guess=None) -> Stability:
+        """Polish the orbit through y0 (the HBM state at phase 0) and return its multipliers.
+
+        ``guess``: a better start for the polish (e.g. y0 plus the previous point's correction,
+        which varies smoothly along a branch); the correction is still bounded relative to y0.
+        """
+        y_hbm = np.array(y0, dtype=float)
+        y = y_hbm.copy() if guess is None else np.array(guess, dtype=float)
         nfev = 0
         yT, M, nf = self.period_map(y, omega)
         nfev += nf

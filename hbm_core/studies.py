@@ -79,6 +79,15 @@ def get(name: str) -> Study:
 
 
 # -- the work units (top level: picklable) ---------------------------------------------------------
+def signature(harmonics=None) -> str:
+    """What a cached curve depends on besides its parameters: solver settings and version."""
+    from .continuation import ContinuationSettings
+    from .hbm import DEFAULT_R
+    import dataclasses
+    return json.dumps({"version": __version__, "harmonics": harmonics or DEFAULT_R,
+                       "continuation": dataclasses.asdict(ContinuationSettings())}, sort_keys=True)
+
+
 def compute_curve(changes: dict, omega_min: float, omega_max: float, harmonics: int | None = None) -> dict:
     """One branch with stability and landmarks, as the branch.json dictionary."""
     from .frf import frequency_response
@@ -149,19 +158,36 @@ def _slug(label):
 def run(name: str, out: str, executor: Executor | None = None, harmonics: int | None = None,
         resume: bool = True, progress=None, plot: bool = True) -> StudyResult:
     """Compute a study into ``out`` (see the module docstring). Returns the StudyResult."""
-    st = get(name)
+    return run_many([name], out, executor, harmonics, resume, progress, plot, subdirs=False)[0]
+
+
+def run_many(names, out: str, executor: Executor | None = None, harmonics: int | None = None,
+             resume: bool = True, progress=None, plot: bool = True, subdirs: bool = True) -> list:
+    """Several studies at once: every curve is submitted before any is collected, so an executor with
+    several workers stays busy across studies. With ``subdirs`` each study goes to ``out/<name>``."""
     ex = executor or SerialExecutor()
-    t0 = time.perf_counter()
+    pend = [_submit(get(n), os.path.join(out, n) if subdirs else out, ex, harmonics, resume) for n in names]
+    total = sum(len(p["study"].curves) for p in pend)
+    count = [sum(len(p["records"]) for p in pend)]
+
+    def tick(label):
+        count[0] += 1
+        if progress:
+            progress(count[0], total, label)
+    return [_collect(p, tick, plot) for p in pend]
+
+
+def _submit(st: Study, out: str, ex: Executor, harmonics, resume) -> dict:
     cdir = os.path.join(out, "curves")
     os.makedirs(cdir, exist_ok=True)
-    futures = {}
-    records = {}
+    futures, records = {}, {}
+    sig = signature(harmonics)
     for c in st.curves:
         path = os.path.join(cdir, _slug(c.label) + ".json")
         if resume and os.path.exists(path):
             with open(path, encoding="utf-8") as fh:
                 rec = json.load(fh)
-            if rec.get("status") == "ok" and rec.get("harmonics") == harmonics:
+            if rec.get("status") == "ok" and rec.get("signature") == sig:
                 records[c.label] = rec
                 continue
         futures[c.label] = ex.submit(compute_curve, dict(c.changes), st.omega_min, st.omega_max, harmonics)
@@ -169,39 +195,45 @@ def run(name: str, out: str, executor: Executor | None = None, harmonics: int | 
     if st.sweeps:
         for d in ("up", "down"):
             path = os.path.join(cdir, f"sweep_{d}.json")
+            cached = None
             if resume and os.path.exists(path):
                 with open(path, encoding="utf-8") as fh:
-                    sweep_futs.append((d, None, json.load(fh)))
+                    rec = json.load(fh)
+                cached = rec["points"] if isinstance(rec, dict) and rec.get("signature") == sig else None
+            if cached is not None:
+                sweep_futs.append((d, None, cached))
             else:
                 sweep_futs.append((d, ex.submit(compute_sweep, {}, st.sweep_omegas, d), None))
-    done = len(records)
+    return {"study": st, "out": out, "cdir": cdir, "futures": futures, "records": records, "sig": sig,
+            "sweeps": sweep_futs, "t0": time.perf_counter()}
+
+
+def _collect(pend: dict, tick, plot: bool) -> StudyResult:
+    st, cdir, sig, records = pend["study"], pend["cdir"], pend["sig"], pend["records"]
     for c in st.curves:
         if c.label in records:
             continue
-        f = futures[c.label]
         try:
-            br = f.result()
+            br = pend["futures"][c.label].result()
             rec = {"label": c.label, "changes": _jsonable(c.changes), "status": "ok", "error": "",
-                   "harmonics": harmonics, "branch": br}
+                   "signature": sig, "branch": br}
         except Exception as exc:  # reported with its parameters, not lost
             rec = {"label": c.label, "changes": _jsonable(c.changes), "status": "failed",
-                   "error": f"{type(exc).__name__}: {exc}", "harmonics": harmonics, "branch": None}
+                   "error": f"{type(exc).__name__}: {exc}", "signature": sig, "branch": None}
         if rec["status"] == "ok" and not rec["branch"].get("success", True):
             rec["status"] = "incomplete"
             rec["error"] = rec["branch"].get("message", "")
         write_text(os.path.join(cdir, _slug(c.label) + ".json"), json.dumps(rec))
         records[c.label] = rec
-        done += 1
-        if progress:
-            progress(done, len(st.curves), c.label)
+        tick(c.label)
     sweeps = []
-    for d, f, data in sweep_futs:
+    for d, f, data in pend["sweeps"]:
         if data is None:
             data = f.result()
-            write_text(os.path.join(cdir, f"sweep_{d}.json"), json.dumps(data))
+            write_text(os.path.join(cdir, f"sweep_{d}.json"), json.dumps({"signature": sig, "points": data}))
         sweeps.extend(data)
-    res = StudyResult(st, [records[c.label] for c in st.curves], sweeps, time.perf_counter() - t0)
-    _write(res, out, plot)
+    res = StudyResult(st, [records[c.label] for c in st.curves], sweeps, time.perf_counter() - pend["t0"])
+    _write(res, pend["out"], plot)
     return res
 
 

@@ -42,21 +42,28 @@ class SweepPoint:
 
 
 def _detect_period(ys, tol, max_period):
-    """Smallest n with two consecutive Poincare matches y_k = y_{k-n}, provided no shorter
-    lag m < n is still shrinking (a transient spiralling into a shorter period, e.g. multipliers
-    rotating by ~2 pi / n per period, matches lag n first)."""
+    """Smallest n with two consecutive Poincare matches y_k = y_{k-n} whose shorter lags m < n are
+    those of a real period-n orbit: |y_k - y_{k-m}| the same (to 1 %) at k, k-n, k-2n, k-3n and well above
+    tol. A transient spiralling into a shorter period (multipliers rotating by ~2 pi/n per period) matches
+    lag n early, but its shorter-lag distances keep changing."""
     scale = 1.0 + np.max(np.abs(ys[-1]))
     d = lambda lag, back=0: np.max(np.abs(ys[-1 - back] - ys[-1 - back - lag]))
     for n in range(1, max_period + 1):
         if d(n) < tol * scale and d(n, 1) < tol * scale:
-            if all(d(m) > 0.9 * d(m, 2 * n) for m in range(1, n)):
-                return n
-            return 0
+            if n == 1:
+                return 1
+            if len(ys) < 4 * n + n:
+                return 0
+            for m in range(1, n):
+                v = np.array([d(m, b * n) for b in range(4)])
+                if v.min() < 100 * tol * scale or v.max() - v.min() > 0.01 * v.max():
+                    return 0
+            return n
     return 0
 
 
 def steady_state(integ: Integrator, omega: float, direction: str = "", min_periods: int = 20,
-                 max_periods: int = 4000, tol: float = 1e-10, max_period: int = 8,
+                 max_periods: int = 4000, tol: float = 1e-8, max_period: int = 8,
                  stats_periods: int = 64) -> SweepPoint:
     """Integrate at constant omega from the integrator's current state until periodic."""
     T = 2.0 * np.pi / omega
@@ -83,7 +90,7 @@ def steady_state(integ: Integrator, omega: float, direction: str = "", min_perio
         xe = np.concatenate((ex, [integ.y[0]]))
         mins.append(xe.min())
         maxs.append(xe.max())
-        if k + 1 >= max(min_periods, 4 * max_period + 2):
+        if k + 1 >= max(min_periods, 5 * max_period + 2):
             n = _detect_period(ys, tol, max_period)
             if n:
                 period = n

@@ -125,3 +125,27 @@ def test_collocation_along_hbm_series_agrees_at_high_R(baseline_branch, w):
         d = np.max(np.abs(np.sort_complex(fr.multipliers) - np.sort_complex(s.multipliers)))
         assert d < 1e-6
         assert np.linalg.det(fr.monodromy) == pytest.approx(fr.liouville_det, rel=1e-10)
+
+
+def test_stability_at_points_next_to_a_non_smooth_fold():
+    """r_p = r_g = 0.95 near the lower fold of the upper branch (double-sided corner, 0.433): every point's
+    multipliers belong to its own orbit; points reported unstable are left by time integration from the
+    polished orbit, points reported stable are kept."""
+    from hbm_core.hbm import HBMProblem
+    from hbm_core.stability import StabilityAnalyzer
+    from hbm_core.sweeps import steady_state
+    from hbm_core.timedomain import Integrator
+    p = hc.baseline().replace(r_p=0.95, r_g=0.95)
+    br = hc.frequency_response(p, 0.2, 0.9, events=False)
+    prob = HBMProblem(p)
+    near = [q for q in br.points if 0.43 < q.omega < 0.445 and q.rms > 0.9 and q.floquet_converged]
+    assert len(near) >= 6
+    for q in near:
+        y0 = np.array([prob.orbit(q.X, 0.0)[0], q.omega * prob.orbit(q.X, 0.0, 1)[0]])
+        st = StabilityAnalyzer(prob.model).analyze(y0, q.omega)
+        assert np.allclose(np.sort_complex(st.multipliers), np.sort_complex(q.multipliers), atol=1e-8)
+        it = Integrator(p, rtol=1e-10, atol=1e-12)
+        it.reset(0.0, st.y0[0], st.y0[1] * (1 + 1e-7), 0.0, q.omega)
+        sp = steady_state(it, q.omega, tol=1e-9, max_period=4)
+        stays = sp.period == 1 and abs(sp.rms - q.rms) < 1e-4 * q.rms
+        assert stays == q.stable, (q.omega, q.multipliers, sp.rms, q.rms)

@@ -47,3 +47,26 @@ def test_both_coexisting_stable_solutions_are_reached(baseline_params, baseline_
     got = sorted([up.rms, down.rms])
     ref = sorted(s.rms for s in sols)
     np.testing.assert_allclose(got, ref, rtol=1e-4)
+
+
+def test_period_detection_is_not_fooled_by_a_rotating_transient(baseline_params, baseline_branch):
+    """Just above the period doubling at 1.805 the period-one orbit is stable with multipliers near -0.8 +- 0.3i:
+    a transient rotates by ~160 degrees per period and matches lag 2 before lag 1. It is period one."""
+    from hbm_core.hbm import HBMProblem
+    from hbm_core.sweeps import steady_state
+    from hbm_core.timedomain import Integrator
+    for w in (1.85, 1.9):
+        (s,) = solutions_at(baseline_branch, w)
+        assert s.stable and abs(np.angle(s.multipliers[0])) > 2.5
+        prob = HBMProblem(baseline_params)
+        it = Integrator(baseline_params, rtol=1e-10, atol=1e-12)
+        it.reset(0.0, float(prob.orbit(s.X, 0.0)[0]), float(w * prob.orbit(s.X, 0.0, 1)[0]), 0.0, w)
+        sp = steady_state(it, w, tol=1e-9, max_period=4)
+        assert sp.period == 1
+        assert sp.rms == pytest.approx(s.rms, rel=1e-6)
+
+
+def test_a_real_period_three_is_reported_with_its_three_poincare_points(baseline_params):
+    """In the period-doubling range the sweep settles on period-3 motion at 1.5 (Fig. 3's crosses)."""
+    (sp,) = sweep(baseline_params, [1.5], "up")
+    assert sp.period == 3 and len(sp.poincare) == 3 and np.ptp(sp.poincare) > 1.0

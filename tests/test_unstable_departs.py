@@ -29,8 +29,10 @@ def _run(br, pt, periods):
 
 def test_unstable_points_depart_and_stable_points_converge(baseline_branch):
     br = baseline_branch
-    unstable = [p for p in br.points if np.max(np.abs(p.multipliers)) > 1.02]
-    stable = [p for p in br.points if np.max(np.abs(p.multipliers)) < 0.98]
+    # (points whose shooting polish did not converge - within the truncation shift of a fold - carry no
+    # reliable multipliers; they are flagged floquet_converged = False)
+    unstable = [p for p in br.points if np.max(np.abs(p.multipliers)) > 1.02 and p.floquet_converged]
+    stable = [p for p in br.points if np.max(np.abs(p.multipliers)) < 0.98 and p.floquet_converged]
     assert len(unstable) >= 10 and len(stable) >= 10
     rng = np.random.default_rng(0)
     for p in rng.choice(unstable, 12, replace=False):
