@@ -15,6 +15,7 @@ is reset or freed.
 import json
 import math
 import os
+import sys
 import traceback
 
 from pythonfmu import Boolean, DefaultExperiment, Fmi2Causality, Fmi2Initial, Fmi2Slave, Fmi2Variability, Integer, Real, String
@@ -62,6 +63,10 @@ class HypoidGearPair(Fmi2Slave):
 
     def __init__(self, **kwargs):
         super().__init__(**kwargs)
+        # pythonfmu inserts the resources folder into sys.path for every instance: keep one entry
+        res = kwargs.get("resources")
+        while res and sys.path.count(res) > 1:
+            sys.path.remove(res)
         base = _params.baseline()
         self._mode = "instantiated"       # instantiated -> initialization -> running (or failed)
         self._failed = ""                 # reason: every step is discarded

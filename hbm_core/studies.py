@@ -110,9 +110,9 @@ class SerialExecutor(Executor):
         f = Future()
         try:
             f.set_result(fn(*args, **kwargs))
+        except KeyboardInterrupt:
+            raise
         except BaseException as exc:  # noqa: BLE001 - reported with the curve, not lost
-            if isinstance(exc, KeyboardInterrupt):
-                raise
             f.set_exception(exc)
         return f
 
@@ -190,7 +190,10 @@ def _submit(st: Study, out: str, ex: Executor, harmonics, resume) -> dict:
             if rec.get("status") == "ok" and rec.get("signature") == sig:
                 records[c.label] = rec
                 continue
-        futures[c.label] = ex.submit(compute_curve, dict(c.changes), st.omega_min, st.omega_max, harmonics)
+        f = ex.submit(compute_curve, dict(c.changes), st.omega_min, st.omega_max, harmonics)
+        # saved the moment it finishes (an interrupted study keeps every finished curve)
+        f.add_done_callback(lambda f, c=c: _save(cdir, _record(c, f, sig)))
+        futures[c.label] = f
     sweep_futs = []
     if st.sweeps:
         for d in ("up", "down"):
@@ -208,23 +211,33 @@ def _submit(st: Study, out: str, ex: Executor, harmonics, resume) -> dict:
             "sweeps": sweep_futs, "t0": time.perf_counter()}
 
 
+def _record(c: Curve, f: Future, sig: str) -> dict:
+    try:
+        br = f.result()
+        rec = {"label": c.label, "changes": _jsonable(c.changes), "status": "ok", "error": "",
+               "signature": sig, "branch": br}
+    except Exception as exc:  # reported with its parameters, not lost
+        rec = {"label": c.label, "changes": _jsonable(c.changes), "status": "failed",
+               "error": f"{type(exc).__name__}: {exc}", "signature": sig, "branch": None}
+    if rec["status"] == "ok" and not rec["branch"].get("success", True):
+        rec["status"] = "incomplete"
+        rec["error"] = rec["branch"].get("message", "")
+    return rec
+
+
+def _save(cdir, rec):
+    if not (rec["status"] == "failed" and rec["error"].startswith("CancelledError")):
+        write_text(os.path.join(cdir, _slug(rec["label"]) + ".json"), json.dumps(rec))
+
+
 def _collect(pend: dict, tick, plot: bool) -> StudyResult:
-    st, cdir, sig, records = pend["study"], pend["cdir"], pend["sig"], pend["records"]
+    st, sig, records = pend["study"], pend["sig"], pend["records"]
     for c in st.curves:
         if c.label in records:
             continue
-        try:
-            br = pend["futures"][c.label].result()
-            rec = {"label": c.label, "changes": _jsonable(c.changes), "status": "ok", "error": "",
-                   "signature": sig, "branch": br}
-        except Exception as exc:  # reported with its parameters, not lost
-            rec = {"label": c.label, "changes": _jsonable(c.changes), "status": "failed",
-                   "error": f"{type(exc).__name__}: {exc}", "signature": sig, "branch": None}
-        if rec["status"] == "ok" and not rec["branch"].get("success", True):
-            rec["status"] = "incomplete"
-            rec["error"] = rec["branch"].get("message", "")
-        write_text(os.path.join(cdir, _slug(c.label) + ".json"), json.dumps(rec))
-        records[c.label] = rec
+        f = pend["futures"][c.label]
+        f.exception()  # wait (a KeyboardInterrupt here leaves the finished curves saved)
+        records[c.label] = _record(c, f, sig)
         tick(c.label)
     sweeps = []
     for d, f, data in pend["sweeps"]:
