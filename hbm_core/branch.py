@@ -111,6 +111,8 @@ class Branch:
     success: bool = True
     message: str = ""
     stats: dict = field(default_factory=dict)
+    subbranches: list = field(default_factory=list)   # period-2, -4, ... branches (period doubling)
+    origin: dict = None                               # for a sub-branch: where it was born
 
     # -- arrays ---------------------------------------------------------------------------
     def array(self, name: str) -> np.ndarray:
@@ -136,17 +138,35 @@ class Branch:
         return [e for e in self.events if e.type == kind]
 
     # -- I/O ------------------------------------------------------------------------------
+    @property
+    def period(self) -> int:
+        return int(self.solver.get("period", 1))
+
     def to_dict(self, coefficients: bool = True) -> dict:
-        return {"params": self.params.to_dict(), "solver": self.solver,
-                "success": self.success, "message": self.message, "stats": self.stats,
-                "points": [p.to_dict(coefficients) for p in self.points],
-                "events": [e.to_dict() for e in self.events]}
+        d = {"params": self.params.to_dict(), "solver": self.solver, "period": self.period,
+             "success": self.success, "message": self.message, "stats": self.stats,
+             "points": [p.to_dict(coefficients) for p in self.points],
+             "events": [e.to_dict() for e in self.events]}
+        if self.origin is not None:
+            d["origin"] = self.origin
+        if self.subbranches:
+            d["subbranches"] = [{k: v for k, v in s.to_dict(coefficients).items() if k != "params"}
+                                for s in self.subbranches]
+        return d
 
     @classmethod
-    def from_dict(cls, d: dict) -> "Branch":
-        return cls(from_dict(d["params"]), d["solver"], [BranchPoint.from_dict(p) for p in d["points"]],
-                   [Event.from_dict(e) for e in d["events"]], d.get("success", True),
-                   d.get("message", ""), d.get("stats", {}))
+    def from_dict(cls, d: dict, params: Params | None = None) -> "Branch":
+        p = from_dict(d["params"]) if "params" in d else params
+        br = cls(p, d["solver"], [BranchPoint.from_dict(q) for q in d["points"]],
+                 [Event.from_dict(e) for e in d["events"]], d.get("success", True),
+                 d.get("message", ""), d.get("stats", {}))
+        br.origin = d.get("origin")
+        br.subbranches = [cls.from_dict(s, p) for s in d.get("subbranches", [])]
+        return br
+
+    def all_branches(self):
+        """This branch and its period-n sub-branches."""
+        return [self] + list(self.subbranches)
 
     def to_json(self, path=None, coefficients: bool = True) -> str:
         text = json.dumps(_jsonable(self.to_dict(coefficients)), indent=1, allow_nan=True)

@@ -92,7 +92,8 @@ def cmd_frf(args):
     settings = ContinuationSettings(ds_max=args.ds_max, dp_max=args.dp_max)
     br = frequency_response(params, args.omega_min, args.omega_max, harmonics=args.harmonics,
                             n_samples=args.samples, aft=args.aft, direction=args.direction,
-                            settings=settings, progress=lambda w, n: prog(f"omega = {w:.4f}, {n} points"))
+                            settings=settings, period_doubling_depth=args.period_doubling_depth,
+                            progress=lambda w, n: prog(f"omega = {w:.4f}, {n} points"))
     prog.done()
     os.makedirs(args.out, exist_ok=True)
     br.to_json(os.path.join(args.out, "branch.json"))
@@ -105,6 +106,9 @@ def cmd_frf(args):
                f"{br.stats['time_total_s']:.2f} s: {br.message}")
     for e in br.events:
         _say(args, f"  {e.type:20s} omega = {e.omega:.8f}  rms = {e.rms:.6g}")
+    for sb in br.subbranches:
+        _say(args, f"  period-{sb.period} branch from the period doubling at {sb.origin['omega']:.6f}: "
+                   f"{len(sb.points)} points, omega {sb.omega.min():.4f}-{sb.omega.max():.4f} ({sb.message})")
     _say(args, f"wrote {args.out}/branch.json, branch.csv" + (", frf.png" if args.plot else ""))
     return 0 if br.success else 1
 
@@ -309,6 +313,43 @@ def cmd_run(args):
     return 0 if br.success and not problems else 1
 
 
+# -- bifurcation ----------------------------------------------------------------------------------
+def cmd_bifurcation(args):
+    from .atomic import write_text
+    from .bifurcation import diagram
+    from .frf import frequency_response
+    params = params_from_args(args)
+    if args.points < 2:
+        raise ParameterError("--points", args.points, "must be >= 2")
+    if not (0 < args.omega_min < args.omega_max) or not np.isfinite(args.omega_max):
+        raise ParameterError("omega range", (args.omega_min, args.omega_max), "needs 0 < omega-min < omega-max")
+    om = np.linspace(args.omega_min, args.omega_max, args.points)
+    prog = Progress(args.quiet, "bifurcation")
+    br = frequency_response(params, args.omega_min, args.omega_max, period_doubling_depth=args.depth,
+                            progress=lambda w, n: prog(f"HBM omega = {w:.4f}"))
+    pts = diagram(params, om, samples=args.samples, max_periods=args.max_periods,
+                  progress=lambda k, n, p: prog(f"{k}/{n} omega = {p.omega:.4f} ({p.direction}): {p.classification}"))
+    prog.done()
+    os.makedirs(args.out, exist_ok=True)
+    doc = {"params": params.to_dict(), "version": __version__, "points": [p.to_dict() for p in pts],
+           "branches": {"period_doubling_depth": args.depth, "branch": br.to_dict(coefficients=False)}}
+    write_text(os.path.join(args.out, "bifurcation.json"), json.dumps(doc, indent=1))
+    rows = ["omega,direction,period,classification,lyapunov,poincare_x"]
+    rows += [f"{p.omega!r},{p.direction},{p.period},{p.classification},{p.lyapunov!r},{v!r}"
+             for p in pts for v in p.poincare]
+    write_text(os.path.join(args.out, "bifurcation.csv"), "\n".join(rows) + "\n")
+    from .plotting import bifurcation_figure, save
+    save(bifurcation_figure([p.to_dict() for p in pts], br,
+                            title=f"{args.preset}: Poincare samples (time integration) and HBM branches"),
+         os.path.join(args.out, "bifurcation.png"))
+    counts = {}
+    for p in pts:
+        counts[p.classification] = counts.get(p.classification, 0) + 1
+    _say(args, f"{len(pts)} sweep points ({', '.join(f'{k}: {v}' for k, v in sorted(counts.items()))}); "
+               f"wrote {args.out}/bifurcation.json, bifurcation.csv, bifurcation.png")
+    return 0
+
+
 # -- study --------------------------------------------------------------------------------------
 def cmd_study(args):
     from . import studies
@@ -356,6 +397,8 @@ def build_parser():
     f.add_argument("--ds-max", type=float, default=0.15, help="largest continuation step (arclength)")
     f.add_argument("--dp-max", type=float, default=0.02,
                    help="largest frequency step (default 0.02: resolves super-harmonic peaks)")
+    f.add_argument("--period-doubling-depth", type=int, default=0, metavar="K",
+                   help="switch at every period doubling onto the period-2 branch, and so on to period 2^K")
     f.add_argument("--out", required=True, metavar="DIR")
     f.add_argument("--plot", action="store_true", help="also write DIR/frf.png")
     _common(f)
@@ -406,6 +449,22 @@ def build_parser():
     m.add_argument("--plot", action="store_true")
     _common(m)
     m.set_defaults(func=cmd_simulate)
+
+    d = sub.add_parser("bifurcation", help="bifurcation diagram: Poincare samples of time-integration sweeps "
+                       "over the HBM period-one and period-n branches",
+                       description="Up and down time-integration sweeps sampled once per mesh period, "
+                       "classified (period-n, chaotic by the largest Lyapunov exponent, non-periodic), drawn over "
+                       "the HBM branches with period doubling switched to the given depth.")
+    _param_options(d)
+    d.add_argument("--omega-min", type=_positive_float("--omega-min"), default=0.2)
+    d.add_argument("--omega-max", type=_positive_float("--omega-max"), default=2.5)
+    d.add_argument("--points", type=int, default=116, help="frequencies per sweep")
+    d.add_argument("--depth", type=int, default=2, help="period-doubling depth of the HBM branches (2: period 4)")
+    d.add_argument("--samples", type=int, default=64, help="Poincare samples of non-periodic motion")
+    d.add_argument("--max-periods", type=int, default=3000)
+    d.add_argument("--out", required=True, metavar="DIR")
+    _common(d)
+    d.set_defaults(func=cmd_bifurcation)
 
     y = sub.add_parser("study", help="the paper's studies fig3..fig7 (HBM branches, Fig. 3 with sweeps)",
                        description="Runs one of the paper's studies: fig3 (baseline HBM vs time integration), "

@@ -126,12 +126,13 @@ def solve_fixed(fun, u0, tol=1e-10, max_newton=30):
 
 
 def continuation(fun, u0, p_min, p_max, direction=+1, settings: ContinuationSettings | None = None,
-                 on_point=None, orientation=None) -> ContinuationResult:
+                 on_point=None, orientation=None, stop=None) -> ContinuationResult:
     """Follow the solution curve through u0 from p = u0[-1] in ``direction`` until p leaves [p_min, p_max].
 
     ``on_point(u, J, t)`` is called for every accepted point (its return value is ignored).
     ``orientation``: a vector the initial tangent should point along (default: increasing p
-    for direction > 0). The last point is placed exactly on the bound that was left.
+    for direction > 0). ``stop(u) -> reason or None`` ends the curve at an accepted point (success,
+    with the reason as message). The last point is placed exactly on the bound that was left.
     """
     st = settings or ContinuationSettings()
     res = ContinuationResult()
@@ -199,6 +200,10 @@ def continuation(fun, u0, p_min, p_max, direction=+1, settings: ContinuationSett
         res.tangents.append(t_new)
         if on_point:
             on_point(u_new, J_new, t_new)
+        reason = stop(u_new) if stop else None
+        if reason:
+            res.success, res.message = True, reason
+            return res
         step = np.sqrt(np.dot((u_new - u) * w, u_new - u))
         kappa = (t_new - t) / step if step > 0 else 0.0 * kappa
         u, t = u_new, t_new

@@ -88,11 +88,12 @@ def monodromy(problem, X, omega, samples=None) -> FloquetResult:
     X = np.asarray(X, dtype=float)
     smp = samples if samples is not None else problem.exact_samples(X)
     x, xp = smp.values(X, problem.n)
-    v = omega * xp
+    wf = omega / problem.period
+    v = wf * xp
     _, Nx, Nv = problem.model.forces(smp.s, x, v)
     pieces = smp.pieces
     q = pieces.shape[1]
-    h = np.diff(smp.edges) / omega
+    h = np.diff(smp.edges) / wf
     Phi = piece_propagators(Nx[pieces], Nv[pieces], h, q)
     mats = Phi
     if problem.has_jumps and smp.cross_phi.size:
@@ -100,13 +101,13 @@ def monodromy(problem, X, omega, samples=None) -> FloquetResult:
         k = np.nonzero(jump != 0.0)[0]
         if k.size:
             S = np.tile(np.eye(2), (k.size, 1, 1))
-            S[:, 1, 0] = jump[k] / (omega * xpc[k])
+            S[:, 1, 0] = jump[k] / (wf * xpc[k])
             # crossing at edges[e] lies between piece e-1 and piece e
             e = np.searchsorted(smp.edges, smp.cross_phi[k])
             mats = np.insert(Phi, e, S, axis=0)
     M = ordered_product(mats)
     mu = multipliers(M)
-    liou = float(np.exp(-np.sum(smp.w * Nv) / omega))
+    liou = float(np.exp(-np.sum(smp.w * Nv) / wf))
     return FloquetResult(M, mu, bool(np.max(np.abs(mu)) < 1.0), liou)
 
 

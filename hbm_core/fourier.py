@@ -208,8 +208,11 @@ class Samples:
 class SamplingRule:
     """Builds :class:`Samples` for coefficient vectors of ``R`` harmonics of a model."""
 
-    def __init__(self, model, R: int, n_samples: int, kind: str = "exact", q: int = 8):
+    def __init__(self, model, R: int, n_samples: int, kind: str = "exact", q: int = 8, period: int = 1):
+        """``period``: the solution's period in mesh periods; nodes are in psi = phi / period and the
+        model's series are evaluated at phi = period * psi."""
         self.model, self.R, self.kind = model, R, kind
+        self.period = period
         self.q = 1 if kind == "uniform" else q
         self.n_samples = n_samples
         if kind == "uniform":
@@ -233,7 +236,7 @@ class SamplingRule:
         self.phi_f, self.w_f = phi, w
         self.E2_f = basis(phi, 2 * R)
         self.E1_f = basis(phi, R, 1)
-        self.s_f = model.series(phi)
+        self.s_f = model.series(period * phi)
         self._empty2 = np.zeros((0, 4 * R + 1))
         self._empty1 = np.zeros((0, 2 * R + 1))
         self._pieces_f = np.arange(phi.size).reshape(self.M, self.q)
@@ -280,7 +283,7 @@ class SamplingRule:
         pieces[~dyn] = self._pieces_f[cell[~dyn]]
         pieces[dyn] = nf + np.arange(phi_d.size).reshape(-1, q)
         return Samples(np.concatenate((self.phi_f, phi_d)), np.concatenate((w_f, w_d)),
-                       np.concatenate((self.s_f, self.model.series(phi_d)), axis=1),
+                       np.concatenate((self.s_f, self.model.series(self.period * phi_d)), axis=1),
                        self.E2_f, self.E1_f, *basis_pair(phi_d, R),
                        pieces, edges, cphi, levels, dirs, ext_phi)
 

@@ -36,10 +36,10 @@ class PointInfo:
     def stability(self):
         if self._stab is None:
             p = self.ctx.problem
-            y0 = np.array([p.orbit(self.X, 0.0)[0], self.omega * p.orbit(self.X, 0.0, 1)[0]])
+            y0 = np.array([p.orbit(self.X, 0.0)[0], self.omega / p.period * p.orbit(self.X, 0.0, 1)[0]])
             # the polish starts at this point's own HBM state: a start carried over from the neighbour
             # can converge onto the neighbouring orbit across a fold (measured: it did)
-            self._stab = self.ctx.analyzer.analyze(y0, self.omega)
+            self._stab = self.ctx.analyzer.analyze(y0, self.omega, periods=p.period)
         return self._stab
 
     def point(self, stability: bool = True) -> BranchPoint:
@@ -51,7 +51,7 @@ class PointInfo:
             mu, stable, conv = np.full(2, np.nan + 0j), False, False
         return BranchPoint(self.omega, X.copy(), float(X[0]), rms, float(math.hypot(X[0], rms)),
                            self.min_x, self.max_x, mu, stable, contact_state(self.min_x, self.max_x),
-                           1, conv, self.graze_distance)
+                           self.ctx.problem.period, conv, self.graze_distance)
 
     @property
     def graze_distance(self) -> float:
@@ -72,26 +72,9 @@ def _check_range(omega_min, omega_max):
         raise ParameterError("omega range", (omega_min, omega_max), "needs 0 < omega_min < omega_max")
 
 
-def frequency_response(params: Params, omega_min: float = 0.2, omega_max: float = 2.5, *,
-                       harmonics: int = DEFAULT_R, n_samples: int | None = None, aft: str = "exact",
-                       direction: str = "up", settings: ContinuationSettings | None = None,
-                       events: bool = True, stability: bool = True, progress=None) -> Branch:
-    """Period-one branch over [omega_min, omega_max] with Floquet stability and located landmarks.
-
-    direction: "up" starts at omega_min, "down" at omega_max.
-    stability=False skips Floquet (and events): points then carry NaN multipliers.
-    progress(omega, n_points) is called for every accepted point.
-    """
-    _check_range(omega_min, omega_max)
-    if direction not in ("up", "down"):
-        raise ParameterError("direction", direction, 'must be "up" or "down"')
-    settings = settings or ContinuationSettings()
-    t_start = time.perf_counter()
-    problem = HBMProblem(params, R=harmonics, n_samples=n_samples, aft=aft)
-    analyzer = StabilityAnalyzer(problem.model)
-    ctx = _Context(problem, analyzer, settings)
-    w0 = omega_min if direction == "up" else omega_max
-    u0 = np.append(problem.initial_guess(w0), w0)
+def _trace(ctx, u_start, omega_min, omega_max, direction, orient=None, progress=None, stop=None):
+    """Continue one branch (through grazing corners) from the solution u_start. Returns (infos, res, passages)."""
+    problem, settings = ctx.problem, ctx.settings
     infos = []
     skip = [False]
 
@@ -106,10 +89,9 @@ def frequency_response(params: Params, omega_min: float = 0.2, omega_max: float 
     levels = jump_levels(problem.model)
     seen_passages = set()
     nsteps = nrej = nfev = npass = 0
-    u_start, orient = u0, None
     while True:
         res = continuation(problem.residual_u, u_start, omega_min, omega_max,
-                           +1 if direction == "up" else -1, settings, on_point, orientation=orient)
+                           +1 if direction == "up" else -1, settings, on_point, orientation=orient, stop=stop)
         nsteps, nrej, nfev = nsteps + res.nsteps, nrej + res.nrejected, nfev + res.nfev
         if res.success or levels.size == 0 or not infos or npass >= settings.max_steps // 50:
             break
@@ -136,22 +118,63 @@ def frequency_response(params: Params, omega_min: float = 0.2, omega_max: float 
         u_start, orient = pts[-1], pts[-1] - pts[-2]
         skip[0] = True
     res.nsteps, res.nrejected, res.nfev = nsteps, nrej, nfev
+    return infos, res, npass
+
+
+def _make_branch(ctx, infos, res, npass, params, events, stability, t_start, extra=None):
+    problem, settings, analyzer = ctx.problem, ctx.settings, ctx.analyzer
     t_cont = time.perf_counter()
     points = [info.point(stability) for info in infos]
     t_stab = time.perf_counter()
-    evs = locate_events(ctx, infos) if (events and stability) else []
+    evs = locate_events(ctx, infos) if (events and stability and len(infos) > 1) else []
     t_ev = time.perf_counter()
     solver = {"method": "multi-term HBM with AFT, pseudo-arclength continuation",
-              "harmonics": problem.R, "samples": problem.n_samples, "aft": aft,
+              "harmonics": problem.R, "samples": problem.n_samples, "aft": problem.aft, "period": problem.period,
               "gauss_nodes": problem.rule.q, "newton_tol": settings.tol, "ds_max": settings.ds_max,
               "dp_max": settings.dp_max,
               "floquet": "shooting-polished orbit, event-located DOP853 variational integration",
-              "floquet_rtol": analyzer.integ.rtol, "direction": direction,
-              "omega_min": omega_min, "omega_max": omega_max, "version": __version__}
+              "floquet_rtol": analyzer.integ.rtol, "version": __version__, **(extra or {})}
     stats = {"grazing_passages": npass, "steps": res.nsteps, "rejected": res.nrejected, "nfev": res.nfev,
              "time_continuation_s": t_cont - t_start, "time_stability_s": t_stab - t_cont,
              "time_events_s": t_ev - t_stab, "time_total_s": t_ev - t_start}
-    return Branch(params, solver, points, evs, res.success, res.message, stats)
+    br = Branch(params, solver, points, evs, res.success, res.message, stats)
+    br.infos = infos  # kept in memory for branch switching (not serialised)
+    return br
+
+
+def frequency_response(params: Params, omega_min: float = 0.2, omega_max: float = 2.5, *,
+                       harmonics: int = DEFAULT_R, n_samples: int | None = None, aft: str = "exact",
+                       direction: str = "up", settings: ContinuationSettings | None = None,
+                       events: bool = True, stability: bool = True, period_doubling_depth: int = 0,
+                       progress=None) -> Branch:
+    """Period-one branch over [omega_min, omega_max] with Floquet stability and located landmarks.
+
+    direction: "up" starts at omega_min, "down" at omega_max.
+    stability=False skips Floquet (and events): points then carry NaN multipliers.
+    period_doubling_depth: K > 0 switches at every located period doubling onto the period-2 branch,
+    and from those on to period 4, ..., 2^K (``Branch.subbranches``).
+    progress(omega, n_points) is called for every accepted point.
+    """
+    _check_range(omega_min, omega_max)
+    if direction not in ("up", "down"):
+        raise ParameterError("direction", direction, 'must be "up" or "down"')
+    if isinstance(period_doubling_depth, bool) or not isinstance(period_doubling_depth, (int, np.integer)) \
+            or not 0 <= period_doubling_depth <= 4:
+        raise ParameterError("period_doubling_depth", period_doubling_depth, "must be an integer 0 ... 4")
+    settings = settings or ContinuationSettings()
+    t_start = time.perf_counter()
+    problem = HBMProblem(params, R=harmonics, n_samples=n_samples, aft=aft)
+    analyzer = StabilityAnalyzer(problem.model)
+    ctx = _Context(problem, analyzer, settings)
+    w0 = omega_min if direction == "up" else omega_max
+    u0 = np.append(problem.initial_guess(w0), w0)
+    infos, res, npass = _trace(ctx, u0, omega_min, omega_max, direction, progress=progress)
+    br = _make_branch(ctx, infos, res, npass, params, events, stability, t_start,
+                      {"direction": direction, "omega_min": omega_min, "omega_max": omega_max})
+    if period_doubling_depth and stability and events:
+        from .perioddoubling import period_doubling_branches
+        br.subbranches = period_doubling_branches(ctx, br, period_doubling_depth, omega_min, omega_max, progress)
+    return br
 
 
 def locate_events(ctx, infos) -> list:
@@ -206,7 +229,9 @@ def locate_events(ctx, infos) -> list:
                 found.append((tau, Event(kind, float(wint), i, float(X[0]), rms, info.min_x, mu, False,
                                          "not converged: omega interpolated between points")))
             else:
-                found.append((tau, Event(kind, info.omega, i, float(X[0]), rms, info.min_x, mu, True)))
+                ev = Event(kind, info.omega, i, float(X[0]), rms, info.min_x, mu, True)
+                ev.info = info  # in memory: the located solution (for branch switching)
+                found.append((tau, ev))
         found.sort(key=lambda te: te[0])  # branch order inside the interval
         out.extend(e for _, e in found)
     return out

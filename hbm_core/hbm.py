@@ -4,6 +4,10 @@ The residual of the period-one solution ``x(phi) = E(phi) X`` (Eq. 32, phi = ome
 
     S(X, omega) = omega^2 D2 X + F[N(phi, x, omega x_phi)] + omega^2 F[e_phiphi]     (46)
 
+For a period-n solution (``period = n``) the same machinery runs in the subharmonic phase
+psi = phi / n: the harmonics are those of omega / n, the mesh series are evaluated at phi = n psi,
+the velocity is (omega / n) x_psi, and the excitation's harmonic r becomes harmonic n r.
+
 where F[.] are the Fourier coefficients (42)-(45) and N the forces of
 :func:`hbm_core.model.forces`. Errata applied: the mean balance is
 S1 = Fda1 + Fk1 - Fp1 - Fg1 (the paper prints +Fq1 in 46a), and the excitation
@@ -64,7 +68,7 @@ class HBMProblem:
     """
 
     def __init__(self, params, R: int = DEFAULT_R, n_samples: int | None = None,
-                 aft: str = "exact", q: int = 8):
+                 aft: str = "exact", q: int = 8, period: int = 1):
         model = params if isinstance(params, Model) else Model(params)
         if isinstance(R, bool) or not isinstance(R, (int, np.integer)) or R < 1:
             raise ParameterError("R (harmonics)", R, "must be an integer >= 1")
@@ -79,13 +83,16 @@ class HBMProblem:
             raise ParameterError("n_samples", n_samples, f"must be an integer > 2R = {2 * R}")
         if aft == "exact" and n_samples % q:
             raise ParameterError("n_samples", n_samples, f"must be a multiple of q = {q} for aft='exact'")
+        if isinstance(period, bool) or not isinstance(period, (int, np.integer)) or period < 1:
+            raise ParameterError("period", period, "must be an integer >= 1 (mesh periods per solution period)")
+        self.period = int(period)
         self.model = model
         self.params = model.params
         self.R = int(R)
         self.n = 2 * self.R + 1
         self.aft = aft
         self.n_samples = int(n_samples)
-        self.rule = fourier.SamplingRule(model, self.R, self.n_samples, aft, q)
+        self.rule = fourier.SamplingRule(model, self.R, self.n_samples, aft, q, self.period)
         self.scale = fourier.projection_scale(self.R)
         self.r = fourier.harmonic_numbers(self.R).astype(float)
         self.d2 = -self.r**2
@@ -93,10 +100,11 @@ class HBMProblem:
         self.assembler = fourier.ProductAssembler(self.R)
         self._diag = np.diag_indices(self.n)
         K = model.A.shape[1]
-        ecc = np.zeros(self.n)
-        kk = min(K, self.R)
-        ecc[1:2 * kk:2] = model.A[E_PHIPHI, :kk]
-        ecc[2:2 * kk + 1:2] = model.B[E_PHIPHI, :kk]
+        ecc = np.zeros(self.n)   # coefficients of d2e/dphi2 in the harmonics of omega / period
+        for r in range(1, K + 1):
+            k = r * self.period
+            if k <= self.R:
+                ecc[2 * k - 1], ecc[2 * k] = model.A[E_PHIPHI, r - 1], model.B[E_PHIPHI, r - 1]
         self.ecc = ecc
         self.nfev = 0
         self.njev = 0
@@ -115,21 +123,23 @@ class HBMProblem:
         X = np.asarray(X, dtype=float)
         smp = self.samples(X) if samples is None else samples
         n = self.n
+        pn = self.period
+        wf = omega / pn          # the fundamental of the solution
         x, xp = smp.values(X, n)
-        v = omega * xp
+        v = wf * xp
         N, Nx, Nv = self.model.forces(smp.s, x, v)
         wNv = smp.w * Nv
         if not jac:
             self.nfev += 1
-            return omega**2 * (self.d2 * X + self.ecc) + self.scale * smp.project(smp.w * N, n)
+            return wf**2 * self.d2 * X + omega**2 * self.ecc + self.scale * smp.project(smp.w * N, n)
         self.nfev += 1
         self.njev += 1
         W = smp.project(np.stack((smp.w * Nx, wNv, wNv * xp, smp.w * N), axis=1), 4 * self.R + 1)
-        S = omega**2 * (self.d2 * X + self.ecc) + self.scale * W[:n, 3]
+        S = wf**2 * self.d2 * X + omega**2 * self.ecc + self.scale * W[:n, 3]
         JX = self.assembler.assemble(self._gamma(W[:, 0])) \
-            + omega * (self.assembler.assemble(self._gamma(W[:, 1])) @ self.D)
-        JX[self._diag] += omega**2 * self.d2
-        Jw = 2.0 * omega * (self.d2 * X + self.ecc) + self.scale * W[:n, 2]
+            + wf * (self.assembler.assemble(self._gamma(W[:, 1])) @ self.D)
+        JX[self._diag] += wf**2 * self.d2
+        Jw = (2.0 * wf * self.d2 * X + self.scale * W[:n, 2]) / pn + 2.0 * omega * self.ecc
         if self.has_jumps and smp.cross_phi.size:
             JX += self._boundary_terms(X, omega, smp)
         return S, JX, Jw
@@ -143,7 +153,7 @@ class HBMProblem:
         above = m.flags(c)
         s = m.series(smp.cross_phi)
         xp = fourier.trig_poly(smp.cross_phi, X, self.R)[1]
-        v = omega * xp
+        v = omega / self.period * xp
         Nb = m.forces(s, c, v, below)[0]
         Na = m.forces(s, c, v, above)[0]
         # increasing x goes from below the level to above it
@@ -172,7 +182,8 @@ class HBMProblem:
 
     def _exact_rule_get(self):
         if self._exact_rule is None:
-            self._exact_rule = fourier.SamplingRule(self.model, self.R, default_samples(self.R), "exact")
+            self._exact_rule = fourier.SamplingRule(self.model, self.R, default_samples(self.R), "exact",
+                                                    period=self.period)
         return self._exact_rule
 
     def _cached(self, rule, X):

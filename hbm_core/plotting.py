@@ -24,6 +24,9 @@ EVENT_STYLE = {
 }
 
 
+PERIOD_COLORS = {1: "C0", 2: "C1", 4: "C2", 8: "C4", 16: "C5"}
+
+
 def _plt():
     try:
         import matplotlib
@@ -97,6 +100,12 @@ def frf_figure(branches, labels=None, sweeps=None, omega_n=None, title=None, xli
         draw_branch(ax1, ax2 if zoom is None else _Null(), b, c, labels[i] if labels else None)
         if zoom is not None:  # panel (b): the RMS again, enlarged
             draw_branch(ax2, _Null(), b, c, None)
+        seen = set()
+        for sb in getattr(b, "subbranches", []):   # period-n branches from period doubling
+            cs = PERIOD_COLORS.get(sb.period, "C7")
+            lab = f"period {sb.period} (HBM)" if sb.period not in seen else None
+            seen.add(sb.period)
+            draw_branch(ax1, ax2 if zoom is None else _Null(), sb, cs, lab, lw=1.1)
     if zoom is not None:
         ax2.set_xlim(*zoom)
         ys = np.concatenate([b.rms[(b.omega >= zoom[0]) & (b.omega <= zoom[1])] for b in branches] or [np.ones(1)])
@@ -147,6 +156,49 @@ class _Null:
 
     def plot(self, *a, **k):
         return []
+
+
+def bifurcation_figure(points, branch=None, title=None):
+    """Poincare samples of x (once per mesh period) against omega from time integration, over the HBM
+    branches' Poincare points (period one and period n; stable solid, unstable dashed)."""
+    plt = _plt()
+    from .bifurcation import hbm_poincare
+    fig, axs = plt.subplots(2, 1, figsize=(8, 8.5), sharex=True, constrained_layout=True)
+    for ax, d in zip(axs, ("up", "down")):
+        pts = [p for p in points if p["direction"] == d]
+        for cls, color, ms, lab in (("periodic", "k", 2.2, "time integration: periodic"),
+                                    ("chaotic", "C3", 0.9, "time integration: chaotic (lambda > 0)"),
+                                    ("non-periodic", "C4", 0.9, "time integration: non-periodic")):
+            sel = [p for p in pts if (p["classification"].startswith("period") if cls == "periodic"
+                                      else p["classification"] == cls)]
+            xs = [p["omega"] for p in sel for _ in p["poincare"]]
+            ys = [v for p in sel for v in p["poincare"]]
+            if xs:
+                ax.plot(xs, ys, "o", ms=ms, color=color, ls="none", label=lab, zorder=4)
+        if branch is not None:
+            seen = set()
+            for b in branch.all_branches():
+                pc = hbm_poincare(b)
+                if not pc:
+                    continue
+                c = PERIOD_COLORS.get(b.period, "C7")
+                w = np.array([q[0] for q in pc])
+                y = np.array([q[1] for q in pc])
+                st = np.array([q[2] for q in pc])
+                for a, e, s_ in _runs(st):
+                    for k in range(y.shape[1]):
+                        lab = (f"HBM period {b.period}" if (b.period not in seen and k == 0 and s_) else None)
+                        if lab:
+                            seen.add(b.period)
+                        ax.plot(w[a:e], y[a:e, k], color=c, lw=1.0, ls="-" if s_ else "--", label=lab, zorder=3)
+        ax.set_ylabel("x~ at phase 0 (Poincare section)")
+        ax.set_title(f"({'a' if d == 'up' else 'b'}) {d} sweep", loc="left")
+        ax.grid(True, lw=0.3, alpha=0.6)
+        ax.legend(fontsize=7, loc="upper right", markerscale=3)
+    axs[-1].set_xlabel("dimensionless mesh frequency omega~")
+    if title:
+        fig.suptitle(title, fontsize=10)
+    return fig
 
 
 def save(fig, path, dpi=130):

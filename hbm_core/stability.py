@@ -50,25 +50,26 @@ class StabilityAnalyzer:
         self.polish_tol = 300.0 * rtol if polish_tol is None else polish_tol
         self.max_correction = max_correction
 
-    def period_map(self, y0, omega):
-        """(phi_T(y0), M) over one mesh period from phase 0."""
+    def period_map(self, y0, omega, periods: int = 1):
+        """(phi_T(y0), M) over ``periods`` mesh periods from phase 0."""
         it = self.integ
         it.reset(0.0, float(y0[0]), float(y0[1]), 0.0, omega)
-        res = it.advance(2 * np.pi / omega, omega, wrap_phase=False)
+        res = it.advance(periods * 2 * np.pi / omega, omega, wrap_phase=False)
         if not res.success:
             return None, None, res.nfev
         return it.y[:2].copy(), it.monodromy, res.nfev
 
-    def analyze(self, y0, omega, guess=None) -> Stability:
+    def analyze(self, y0, omega, guess=None, periods: int = 1) -> Stability:
         """Polish the orbit through y0 (the HBM state at phase 0) and return its multipliers.
 
         ``guess``: a better start for the polish (e.g. y0 plus the previous point's correction,
         which varies smoothly along a branch); the correction is still bounded relative to y0.
+        ``periods``: the orbit's period in mesh periods (period-n solutions).
         """
         y_hbm = np.array(y0, dtype=float)
         y = y_hbm.copy() if guess is None else np.array(guess, dtype=float)
         nfev = 0
-        yT, M, nf = self.period_map(y, omega)
+        yT, M, nf = self.period_map(y, omega, periods)
         nfev += nf
         if yT is None:
             nan = np.full(2, np.nan + 0j)
@@ -86,7 +87,7 @@ class StabilityAnalyzer:
                 break
             if not np.all(np.isfinite(dy)) or np.max(np.abs(y + dy - y_hbm)) > self.max_correction:
                 break  # near a fold (M - I singular) or no nearby periodic orbit
-            yT2, M2, nf = self.period_map(y + dy, omega)
+            yT2, M2, nf = self.period_map(y + dy, omega, periods)
             nfev += nf
             if yT2 is None:
                 break
