@@ -191,7 +191,7 @@ def main(argv=None):
       "Section 2). For that estimate to put the onset at 0.8064, the excitation amplitude |e~3| would have to be "
       f"{scale_e:.3f} times Table 1's 0.5 (or the preload T~p (1 + sigma) {1 / scale_e:.2f} times larger): the "
       "quoted landmarks belong to a parameter set the paper does not list (its own Section 4.1 example converts "
-      "to sigma = 6.95 and T~p = 0.001, Section 5). The double-sided onset "
+      "to sigma = 6.95 and T~p = 0.001, Section 6). The double-sided onset "
       f"({ds:.4f}) coincides with the lower fold of the upper branch, a non-smooth fold at the grazing of x = -1, "
       "as in the paper's description (the curve turns right when double-sided impact begins). "
       f"The peak is the one landmark close to the paper's: {pw:.4f} vs 0.8439.")
@@ -404,8 +404,43 @@ def main(argv=None):
       "coast flank); r_p and r_k raise the primary resonance frequency (8, 11); r_k affects the stability of the "
       "double-sided solutions and the jump (12).")
     w("")
+    # ---------------------------------------------------------------------------------- bifurcation
+    w("## 5. Beyond period one: the baseline bifurcation diagram")
+    w("")
+    from hbm_core.bifurcation import diagram
+    from hbm_core.plotting import bifurcation_figure, save
+    deep = frequency_response(baseline(), 0.2, 2.5, period_doubling_depth=2)
+    om = np.round(np.linspace(0.2, 2.5, 116), 4)
+    dpts = [p.to_dict() for p in diagram(baseline(), om)]
+    save(bifurcation_figure(dpts, deep, title="Baseline: Poincare samples of time-integration sweeps over the "
+                                              "HBM period-1, -2 and -4 branches"), os.path.join(img, "bifurcation.png"))
+    w("![Bifurcation diagram](img/bifurcation.png)")
+    w("")
+    w("Poincare samples (x at phase 0, once per mesh period) of up and down time-integration sweeps over 116 "
+      "frequencies, each classified by its detected period or, if not periodic, by the sign of its largest "
+      "Lyapunov exponent; drawn over the HBM branches with period doubling switched to depth 2 "
+      "(`hbm-core bifurcation`, `hbm-core frf --period-doubling-depth 2`).")
+    w("")
+    w("| branch | born at (period doubling) | omega range | points | stable points |")
+    w("|---|---|---|---|---|")
+    for b in deep.all_branches():
+        org = f"{b.origin['omega']:.5f} (period {b.origin['parent_period']})" if b.origin else "-"
+        w(f"| period {b.period} | {org} | {b.omega.min():.4f} - {b.omega.max():.4f} | {len(b.points)} | "
+          f"{int(np.sum(b.stable))} |")
+    w("")
+    cls = {}
+    for p in dpts:
+        cls[p["classification"]] = cls.get(p["classification"], 0) + 1
+    w("Time integration: " + ", ".join(f"{v} x {k}" for k, v in sorted(cls.items())) + " (both sweeps). "
+      "Every stable period-2 HBM point checked matches time integration in mean, RMS and its two Poincare "
+      "points within 1e-4, and wherever the HBM has no stable period-1 or period-2 solution both sweeps show "
+      "period >= 3 or non-periodic motion (`tests/test_period_doubling.py`). The diagram also shows what the "
+      "HBM branches here do not: a period-3 motion of large amplitude between about 1.4 and 2.2 (not born from "
+      "period doubling, so not reached by branch switching), which coexists with the stable period-one branch "
+      "above 1.8, and chaotic bands inside the period-doubling range 0.66 - 1.8.")
+    w("")
     # ---------------------------------------------------------------------------------- physical
-    w("## 5. The physical example of Section 4.1 / Table 2")
+    w("## 6. The physical example of Section 4.1 / Table 2")
     w("")
     q = PAPER_SECTION_41
     phys = PhysicalParams(I_p=q["I_p"], I_g=q["I_g"], lambda_pd1=q["lambda_pd1"], lambda_pc1=q["lambda_pd1"],

@@ -77,9 +77,10 @@ def _tangent(J, t_prev, w):
 def correct(fun, u_pred, t, w, tol, max_newton):
     """Newton on [F(u); (w t).(u - u_pred)] = 0. Returns (u, J, nit, ok, nfev).
 
-    Converged when |F| < tol with an update of the size of the tolerance, or when the quadratic
-    convergence estimate of the error after the update, |du_k|^2 / |du_(k-1)|, is below tol
-    (J of the last evaluation is returned as the point's Jacobian: the update is that small).
+    Converged when |F| < tol with an update of the size of the tolerance, or when the residual after
+    the update, estimated from the observed contraction theta = |du_k| / |du_(k-1)| as theta |F_k|
+    (conservative for quadratic convergence), is below tol / 10 (J of the last evaluation is returned
+    as the point's Jacobian: the update is that small).
     """
     u = u_pred.copy()
     nfev = 0
@@ -100,7 +101,7 @@ def correct(fun, u_pred, t, w, tol, max_newton):
         scale = 1.0 + np.max(np.abs(u))
         if fmax < tol and dmax < 1e3 * tol * scale:
             return u, J, it, True, nfev
-        if d_prev is not None and fmax < 1e-5 and dmax < 0.1 * d_prev and dmax * dmax / d_prev < tol * scale:
+        if d_prev is not None and fmax < 1e-5 and dmax < 0.1 * d_prev and (dmax / d_prev) * fmax < 0.1 * tol:
             return u, J, it, True, nfev
         d_prev = dmax
     return u, J, max_newton, False, nfev

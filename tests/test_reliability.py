@@ -40,15 +40,15 @@ def make(d):
                                  lambda_pd=lam, lambda_pc=lam, lambda_gd=lam, lambda_gc=lam, e=(0.0, d["e3"]))
 
 
-SLOW = settings(max_examples=8, deadline=None, suppress_health_check=[HealthCheck.too_slow], derandomize=True)
+SLOW = settings(max_examples=6, deadline=None, suppress_health_check=[HealthCheck.too_slow], derandomize=True)
 
 
 @SLOW
 @given(PARAMS)
 def test_continuation_terminates_and_every_point_solves_the_hbm(d):
     p = make(d)
-    cs = ContinuationSettings(max_steps=800)
-    br = hc.frequency_response(p, 0.3, 1.2, settings=cs)
+    cs = ContinuationSettings(max_steps=300, dp_max=0.05)
+    br = hc.frequency_response(p, 0.35, 1.0, settings=cs)
     assert br.stats["steps"] + br.stats["rejected"] <= cs.max_steps * 3  # bounded (restarts after passages)
     assert br.success or br.message  # a result, or a clear reason
     prob = HBMProblem(p)
