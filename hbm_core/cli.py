@@ -100,7 +100,7 @@ def cmd_frf(args):
     br.to_csv(os.path.join(args.out, "branch.csv"))
     if args.plot:
         from .plotting import frf_figure, save
-        save(frf_figure(br, title=f"{args.preset}: period-one HBM, R = {args.harmonics}"),
+        save(frf_figure(br, title=f"{args.preset}: period-one HBM, R = {args.harmonics}", omega_n=args.omega_n),
              os.path.join(args.out, "frf.png"))
     _say(args, f"{len(br.points)} points, {len(br.events)} events, "
                f"{br.stats['time_total_s']:.2f} s: {br.message}")
@@ -222,7 +222,7 @@ def cmd_simulate(args):
     cols = res.dtype.names
     lines = [",".join(cols)] + [",".join(repr(float(r[c])) for c in cols) for r in res]
     write_text(os.path.join(args.out, "simulation.csv"), "\n".join(lines) + "\n")
-    if args.plot:
+    if not args.no_plot:
         from .plotting import _plt, save
         plt = _plt()
         fig, (a1, a2) = plt.subplots(2, 1, figsize=(8, 6), sharex=True, constrained_layout=True)
@@ -234,7 +234,7 @@ def cmd_simulate(args):
         a2.set_ylabel("contact")
         a2.set_xlabel("time")
         save(fig, os.path.join(args.out, "simulation.png"))
-    _say(args, f"{len(res)} samples; wrote {args.out}/simulation.csv" + (", simulation.png" if args.plot else ""))
+    _say(args, f"{len(res)} samples; wrote {args.out}/simulation.csv" + ("" if args.no_plot else ", simulation.png"))
     return 0
 
 
@@ -401,6 +401,8 @@ def build_parser():
                    help="switch at every period doubling onto the period-2 branch, and so on to period 2^K")
     f.add_argument("--out", required=True, metavar="DIR")
     f.add_argument("--plot", action="store_true", help="also write DIR/frf.png")
+    f.add_argument("--omega-n", type=float, default=None, metavar="RAD_PER_S",
+                   help="natural frequency omega_n: adds a mesh-frequency axis in Hz to the plot")
     _common(f)
     f.set_defaults(func=cmd_frf)
 
@@ -446,7 +448,7 @@ def build_parser():
     m.add_argument("--stop-time", type=float, default=100.0)
     m.add_argument("--step", type=float, default=0.05, help="communication step")
     m.add_argument("--out", required=True, metavar="DIR")
-    m.add_argument("--plot", action="store_true")
+    m.add_argument("--no-plot", action="store_true", help="write the CSV only")
     _common(m)
     m.set_defaults(func=cmd_simulate)
 

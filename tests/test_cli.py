@@ -19,7 +19,7 @@ def run(*args, **kw):
 
 def test_frf_outputs_match_the_schema(tmp_path):
     out = tmp_path / "o"
-    r = run("frf", "--omega-min", "0.3", "--omega-max", "1.0", "--out", str(out), "--plot", "-q")
+    r = run("frf", "--omega-min", "0.3", "--omega-max", "1.0", "--out", str(out), "--plot", "--omega-n", "4635", "-q")
     assert r.returncode == 0, r.stderr
     assert r.stdout == ""
     doc = json.loads((out / "branch.json").read_text())
@@ -104,7 +104,7 @@ def test_simulate_writes_csv_and_plot(fmu_path, tmp_path):
     inp = tmp_path / "in.csv"
     inp.write_text("time,omega\n0,0.5\n10,0.7\n20,0.7\n")
     r = run("simulate", fmu_path, "--start", "init=rest", "--start", "r_k=0.5", "--input", str(inp),
-            "--stop-time", "20", "--step", "0.05", "--out", str(tmp_path / "sim"), "--plot", "-q")
+            "--stop-time", "20", "--step", "0.05", "--out", str(tmp_path / "sim"), "-q")
     assert r.returncode == 0, r.stderr
     rows = list(csv.DictReader(open(tmp_path / "sim" / "simulation.csv")))
     assert len(rows) >= 400 and {"time", "x", "v", "contact", "impacts", "dte", "mesh_force"} <= set(rows[0])

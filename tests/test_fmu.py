@@ -316,6 +316,22 @@ def test_physical_units_follow_the_converter(unzipdir, tmp_path):
     assert x == pytest.approx(r.integrator.x, abs=1e-7)
 
 
+def test_physical_units_from_scale_parameters(unzipdir):
+    """units = physical with the scale parameters omega_n, b, k_d1, I_p, lambda_pd1 (no config file)."""
+    wn, b, k, Ip, lp = 4635.3, 20e-6, 1.2e8, 0.03, 0.026
+    torque_scale = b * wn**2 * Ip / lp
+    run = Runner(unzipdir, dict(units="physical", omega_n=wn, b=b, k_d1=k, I_p=Ip, lambda_pd1=lp,
+                                mesh_frequency=0.9 * wn, pinion_torque=0.1 * torque_scale, init="rest"))
+    for _ in range(50):
+        assert run.step(20.0 / wn / 50) == "ok"
+    x, tdl, dte, dte_m, f, f_n = run.get("x", "time_dimless", "dte", "dte_m", "mesh_force", "mesh_force_N")
+    run.free()
+    assert tdl == pytest.approx(20.0, rel=1e-12)
+    assert dte_m == pytest.approx(dte * b, rel=1e-12) and f_n == pytest.approx(f * k * b, rel=1e-12)
+    r = hc.integrate(hc.baseline(), hc.Model(hc.baseline()).static_deflection(), 0.0, (0, 20.0), omega=0.9)
+    assert x == pytest.approx(r.integrator.x, abs=1e-7)  # T~p = 0.1: the baseline
+
+
 # --------------------------------------------------------------------------------------------- failures
 def test_bad_parameter_is_error_then_discard(unzipdir):
     run = Runner(unzipdir, dict(sigma=-1.0))
