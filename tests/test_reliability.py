@@ -167,10 +167,17 @@ def _no_temp_files(folder):
     return bad
 
 
+def _default_sigint():
+    # A child inherits an ignored SIGINT (any shell's background job ignores it), and Python then
+    # never raises KeyboardInterrupt: give the child the default disposition, as a terminal would.
+    signal.signal(signal.SIGINT, signal.SIG_DFL)
+
+
 def test_interrupted_study_leaves_no_partial_file_and_resumes(tmp_path):
     out = tmp_path / "st"
     cmd = [sys.executable, "-m", "hbm_core.cli", "study", "fig5", "--out", str(out), "-q"]
-    pr = subprocess.Popen(cmd, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    pr = subprocess.Popen(cmd, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
+                          preexec_fn=_default_sigint)
     cdir = out / "curves"
     assert _wait_for(lambda: cdir.exists() and len(list(cdir.glob("*.json"))) >= 2, 300)
     pr.send_signal(signal.SIGINT)
@@ -193,7 +200,7 @@ def test_interrupted_study_leaves_no_partial_file_and_resumes(tmp_path):
 def test_interrupted_frf_leaves_no_partial_file(tmp_path):
     out = tmp_path / "o"
     pr = subprocess.Popen([sys.executable, "-m", "hbm_core.cli", "frf", "--out", str(out), "--dp-max", "0.002"],
-                          stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+                          stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, preexec_fn=_default_sigint)
     time.sleep(4.0)
     pr.send_signal(signal.SIGINT)
     _, err = pr.communicate(timeout=120)
