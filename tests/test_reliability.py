@@ -107,10 +107,9 @@ def test_fmu_more_bad_inputs_are_discards_not_fatal(unzipdir):
 
 
 def test_fmu_1000_lifecycles_in_one_process(unzipdir):
-    """Instantiate, initialise, step, free 1000 times. Our instances are released (counted); the process
-    memory grows by what pythonfmu 0.7 keeps per instance (it re-executes the slave module's source for
-    each instance; ~11 KB for a trivial pythonfmu slave, ~70 KB for ours, measured in docs/reliability.md),
-    and by nothing else: bounded below 150 KB per cycle."""
+    """Instantiate, initialise, step, free 1000 times: our instances are released (counted) and the
+    process does not grow (measured 0.6 KB per cycle; 63 KB while the whole slave lived in the script
+    pythonfmu re-executes per instance, see docs/reliability.md)."""
     def rss():
         with open("/proc/self/statm") as f:
             return int(f.read().split()[1]) * os.sysconf("SC_PAGE_SIZE") / 1024
@@ -130,7 +129,7 @@ def test_fmu_1000_lifecycles_in_one_process(unzipdir):
     from hbm_core.cosim import GearPairCoSim
     alive = sum(isinstance(o, GearPairCoSim) for o in gc.get_objects())
     assert alive <= 5, alive
-    assert per_cycle < 150, per_cycle
+    assert per_cycle < 10, per_cycle
     assert sys.path.count(sys.path[0]) == 1  # no sys.path entry per instance
 
 
