@@ -209,55 +209,39 @@ class GearPairSlave(Fmi2Slave):
             self._pending = msg
 
     # ---- get/set guarded against unknown value references (pythonfmu would raise -> Fatal) ---
-    def _guard(self, kind, vrs, default):
+    def _guard(self, kind, vrs):
         bad = [vr for vr in vrs if vr not in self.vars]
         if bad:
             self._error(f"{kind}: unknown value reference(s) {bad}", pending=True)
         return bad
 
-    def get_real(self, vrs):
+    def _get(self, kind, vrs, var_type, conv, default, getter):
         try:
-            if self._guard("fmi2GetReal", vrs, 0.0):
-                return [float(self.vars[v].getter()) if v in self.vars and isinstance(self.vars[v], Real) else 0.0
-                        for v in vrs]
-            return super().get_real(vrs)
+            if self._guard(kind, vrs):
+                return [conv(self.vars[v].getter()) if v in self.vars and isinstance(self.vars[v], var_type)
+                        else default for v in vrs]
+            return getter(vrs)
         except Exception as exc:
-            self._error(f"fmi2GetReal failed: {exc}", pending=True)
-            return [0.0] * len(vrs)
+            self._error(f"{kind} failed: {exc}", pending=True)
+            return [default] * len(vrs)
+
+    def get_real(self, vrs):
+        return self._get("fmi2GetReal", vrs, Real, float, 0.0, super().get_real)
 
     def get_integer(self, vrs):
-        try:
-            if self._guard("fmi2GetInteger", vrs, 0):
-                return [int(self.vars[v].getter()) if v in self.vars and isinstance(self.vars[v], Integer) else 0
-                        for v in vrs]
-            return super().get_integer(vrs)
-        except Exception as exc:
-            self._error(f"fmi2GetInteger failed: {exc}", pending=True)
-            return [0] * len(vrs)
+        return self._get("fmi2GetInteger", vrs, Integer, int, 0, super().get_integer)
 
     def get_boolean(self, vrs):
-        try:
-            if self._guard("fmi2GetBoolean", vrs, False):
-                return [False] * len(vrs)
-            return super().get_boolean(vrs)
-        except Exception as exc:
-            self._error(f"fmi2GetBoolean failed: {exc}", pending=True)
-            return [False] * len(vrs)
+        return self._get("fmi2GetBoolean", vrs, Boolean, bool, False, super().get_boolean)
 
     def get_string(self, vrs):
-        try:
-            if self._guard("fmi2GetString", vrs, ""):
-                return [""] * len(vrs)
-            return super().get_string(vrs)
-        except Exception as exc:
-            self._error(f"fmi2GetString failed: {exc}", pending=True)
-            return [""] * len(vrs)
+        return self._get("fmi2GetString", vrs, String, str, "", super().get_string)
 
     def _set(self, kind, vrs, values, setter):
         try:
             good = [(vr, val) for vr, val in zip(vrs, values) if vr in self.vars]
             if len(good) != len(vrs):
-                self._guard(kind, vrs, None)
+                self._guard(kind, vrs)
             for vr, val in good:
                 var = self.vars[vr]
                 if var.causality in (Fmi2Causality.output, Fmi2Causality.calculatedParameter) or var.setter is None:
@@ -295,13 +279,7 @@ class GearPairSlave(Fmi2Slave):
             if not os.path.isabs(path) and not os.path.exists(path) and self.resources:
                 cand = os.path.join(self.resources, path)
                 path = cand if os.path.exists(cand) else path
-            try:
-                with open(path, "rb") as fh:
-                    data = _params._toml.load(fh)
-            except OSError as exc:
-                raise ParameterError("config_file", self.config_file, f"must be a readable file ({exc.strerror})")
-            except _params._toml.TOMLDecodeError as exc:
-                raise ParameterError("config_file", self.config_file, f"is not valid TOML: {exc}")
+            data = _params.read_toml(path, "config_file")
             phys_tab = data.pop("physical", None)
             if phys_tab is not None:
                 try:

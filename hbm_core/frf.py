@@ -36,7 +36,7 @@ class PointInfo:
     def stability(self):
         if self._stab is None:
             p = self.ctx.problem
-            y0 = np.array([p.orbit(self.X, 0.0)[0], self.omega / p.period * p.orbit(self.X, 0.0, 1)[0]])
+            y0 = p.state(self.X, self.omega)
             # the polish starts at this point's own HBM state: a start carried over from the neighbour
             # can converge onto the neighbouring orbit across a fold (measured: it did)
             self._stab = self.ctx.analyzer.analyze(y0, self.omega, periods=p.period)

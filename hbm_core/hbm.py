@@ -204,6 +204,11 @@ class HBMProblem:
     def orbit(self, X, phi, deriv: int = 0):
         return fourier.basis(phi, self.R, deriv) @ np.asarray(X)
 
+    def state(self, X, omega, phi: float = 0.0) -> np.ndarray:
+        """(x, dx/dt) of the HBM orbit at mesh phase phi (dt = dphi / omega; X in harmonics of omega/period)."""
+        psi = phi / self.period
+        return np.array([self.orbit(X, psi)[0], omega / self.period * self.orbit(X, psi, 1)[0]])
+
     def extrema(self, X):
         """(min x, max x) over the period: x at the located roots of x' and at the cell edges."""
         X = np.asarray(X, dtype=float)

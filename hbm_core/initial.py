@@ -81,8 +81,7 @@ def start_state(params, omega, phase=0.0, rule="stable-max", harmonics=DEFAULT_R
                          f"(continuation: {br.message})")
     i, s = pick(sols, rule)
     prob = problem_for(br)
-    y0 = np.array([prob.orbit(s.X, 0.0)[0], omega * prob.orbit(s.X, 0.0, 1)[0]])
-    st = StabilityAnalyzer(prob.model, rtol=rtol, atol=atol).analyze(y0, omega)
+    st = StabilityAnalyzer(prob.model, rtol=rtol, atol=atol).analyze(prob.state(s.X, omega), omega)
     y = st.y0
     ph = float(np.mod(phase, 2 * np.pi))
     if ph > 0:

@@ -155,18 +155,23 @@ def from_dict(d: Mapping[str, Any], base: Params | None = None) -> Params:
     return base.replace(**dict(d))
 
 
+def read_toml(path: str | os.PathLike, name: str = "config file") -> dict:
+    """The tables of a TOML file; an unreadable or malformed file is a ParameterError naming ``name``."""
+    try:
+        with open(path, "rb") as fh:
+            return _toml.load(fh)
+    except OSError as exc:
+        raise ParameterError(name, str(path), f"must be a readable file ({exc.strerror})") from None
+    except _toml.TOMLDecodeError as exc:
+        raise ParameterError(name, str(path), f"is not valid TOML: {exc}") from None
+
+
 def load_toml(path: str | os.PathLike, base: Params | None = None) -> Params:
     """Read a TOML parameter file; its keys override ``base`` (default: baseline).
 
     A ``[params]`` table is accepted as well as top-level keys.
     """
-    try:
-        with open(path, "rb") as fh:
-            data = _toml.load(fh)
-    except OSError as exc:
-        raise ParameterError("config file", str(path), f"must be a readable file ({exc.strerror})") from None
-    except _toml.TOMLDecodeError as exc:
-        raise ParameterError("config file", str(path), f"is not valid TOML: {exc}") from None
+    data = read_toml(path)
     if set(data) == {"params"} and isinstance(data["params"], dict):
         data = data["params"]
     return from_dict(data, base)

@@ -41,8 +41,7 @@ def hbm_vs_time_integration(branch_dict: dict, mu_max: float = 0.98, max_periods
             excluded["grazing"] += 1
             continue
         w = p.omega
-        x0 = float(prob.orbit(p.X, 0.0)[0])
-        v0 = float(w * prob.orbit(p.X, 0.0, 1)[0])
+        x0, v0 = map(float, prob.state(p.X, w))
         it.reset(0.0, x0, v0, 0.0, w)
         sp = steady_state(it, w, max_periods=max_periods, tol=tol, max_period=4)
         rows.append((w, p.mean, sp.mean, p.rms, sp.rms, sp.period))

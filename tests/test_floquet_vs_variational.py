@@ -93,7 +93,7 @@ def test_multipliers_match_independent_variational_integration(kw, w, kind):
     from hbm_core.stability import StabilityAnalyzer
     prob = HBMProblem(br.params)
     st = StabilityAnalyzer(model).analyze(
-        np.array([prob.orbit(sol.X, 0.0)[0], w * prob.orbit(sol.X, 0.0, 1)[0]]), w)
+        prob.state(sol.X, w), w)
     assert st.polished
     y0 = st.y0
     if kind == "stable":  # the orbit reached by time integration from the HBM state
@@ -141,7 +141,7 @@ def test_stability_at_points_next_to_a_non_smooth_fold():
     near = [q for q in br.points if 0.43 < q.omega < 0.445 and q.rms > 0.9 and q.floquet_converged]
     assert len(near) >= 6
     for q in near:
-        y0 = np.array([prob.orbit(q.X, 0.0)[0], q.omega * prob.orbit(q.X, 0.0, 1)[0]])
+        y0 = prob.state(q.X, q.omega)
         st = StabilityAnalyzer(prob.model).analyze(y0, q.omega)
         assert np.allclose(np.sort_complex(st.multipliers), np.sort_complex(q.multipliers), atol=1e-8)
         it = Integrator(p, rtol=1e-10, atol=1e-12)

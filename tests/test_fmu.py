@@ -239,33 +239,28 @@ def test_coarse_and_variable_steps_give_the_same_trajectory(unzipdir):
 
 
 def test_fmu_state_get_set_and_serialize_reproduce_exactly(unzipdir):
+    def trajectory(r, n=300):
+        out = []
+        for _ in range(n):
+            r.step(0.05)
+            out.append(r.get("x", "v", "impacts"))
+        return out
+
     run = Runner(unzipdir, dict(init="rest", omega=0.7))
     for _ in range(200):
         run.step(0.05)
     state = run.fmu.getFMUstate()
     blob = run.fmu.serializeFMUstate(state)
     t_save = run.t
-    ref = []
-    for _ in range(300):
-        run.step(0.05)
-        ref.append(run.get("x", "v", "impacts"))
+    ref = trajectory(run)
     run.fmu.setFMUstate(state)
     run.t = t_save
-    again = []
-    for _ in range(300):
-        run.step(0.05)
-        again.append(run.get("x", "v", "impacts"))
-    assert again == ref
+    assert trajectory(run) == ref
     # a fresh instance from the serialized bytes
     other = Runner(unzipdir, dict(init="rest", omega=0.7))
-    st2 = other.fmu.deSerializeFMUstate(blob)
-    other.fmu.setFMUstate(st2)
+    other.fmu.setFMUstate(other.fmu.deSerializeFMUstate(blob))
     other.t = t_save
-    third = []
-    for _ in range(300):
-        other.step(0.05)
-        third.append(other.get("x", "v", "impacts"))
-    assert third == ref
+    assert trajectory(other) == ref
     run.free()
     other.free()
 

@@ -60,7 +60,7 @@ def test_period_detection_is_not_fooled_by_a_rotating_transient(baseline_params,
         assert s.stable and abs(np.angle(s.multipliers[0])) > 2.5
         prob = HBMProblem(baseline_params)
         it = Integrator(baseline_params, rtol=1e-10, atol=1e-12)
-        it.reset(0.0, float(prob.orbit(s.X, 0.0)[0]), float(w * prob.orbit(s.X, 0.0, 1)[0]), 0.0, w)
+        it.reset(0.0, *map(float, prob.state(s.X, w)), 0.0, w)
         sp = steady_state(it, w, tol=1e-9, max_period=4)
         assert sp.period == 1
         assert sp.rms == pytest.approx(s.rms, rel=1e-6)

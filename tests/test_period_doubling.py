@@ -60,7 +60,7 @@ def test_stable_period_two_points_match_time_integration(deep_branch):
     for q in stable[:: max(1, len(stable) // 6)]:
         w = q.omega
         it = Integrator(prob.model, rtol=1e-10, atol=1e-12)
-        it.reset(0.0, float(prob.orbit(q.X, 0.0)[0]), float(w / 2 * prob.orbit(q.X, 0.0, 1)[0]), 0.0, w)
+        it.reset(0.0, *map(float, prob.state(q.X, w)), 0.0, w)
         sp = steady_state(it, w, tol=1e-9, max_period=4)
         assert sp.period == 2, (w, sp.period)
         assert sp.rms == pytest.approx(q.rms, rel=1e-4) and sp.mean == pytest.approx(q.mean, rel=1e-4)
@@ -95,8 +95,7 @@ def test_no_stable_period_one_or_two_is_where_time_integration_is_higher_period(
             n, s = sols[0]
             prob = HBMProblem(br.params, R=24 * n, period=n)
             it = Integrator(prob.model, rtol=1e-10, atol=1e-12)
-            it.reset(0.0, float(prob.orbit(s.X, 0.0)[0]), float(p.omega / n * prob.orbit(s.X, 0.0, 1)[0]), 0.0,
-                     p.omega)
+            it.reset(0.0, *map(float, prob.state(s.X, p.omega)), 0.0, p.omega)
             sp = steady_state(it, p.omega, tol=1e-9, max_period=4)
             assert sp.period == n and abs(sp.rms - s.rms) < 1e-3 * s.rms, (p.omega, n)
         else:
@@ -111,7 +110,7 @@ def test_lyapunov_sign(deep_branch):
     w = 0.3
     (s,) = solutions_at(deep_branch, w)
     prob = HBMProblem(hc.baseline())
-    lam = largest_lyapunov(m, float(prob.orbit(s.X, 0.0)[0]), float(w * prob.orbit(s.X, 0.0, 1)[0]), 0.0, w, 100)
+    lam = largest_lyapunov(m, *map(float, prob.state(s.X, w)), 0.0, w, 100)
     assert lam == pytest.approx(np.log(np.max(np.abs(s.multipliers))) * w / (2 * np.pi), rel=1e-3)
     (p,) = diagram(hc.baseline(), [1.05], ["up"], samples=8, lyapunov_periods=300)
     assert p.period == 0 and p.classification == "chaotic" and p.lyapunov > 1e-2

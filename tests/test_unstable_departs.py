@@ -17,7 +17,7 @@ def _run(br, pt, periods):
     prob = HBMProblem(br.params, R=br.solver["harmonics"])
     w = pt.omega
     T = 2 * np.pi / w
-    y_hbm = np.array([prob.orbit(pt.X, 0.0)[0], w * prob.orbit(pt.X, 0.0, 1)[0]])
+    y_hbm = prob.state(pt.X, w)
     st = StabilityAnalyzer(prob.model).analyze(y_hbm, w)
     assert st.polished
     tt = np.arange(periods + 1) * T
