@@ -16,7 +16,7 @@ import time
 import numpy as np
 
 from . import __version__
-from .errors import ParameterError
+from .errors import ParameterError, is_interrupt
 
 
 class UserError(Exception):
@@ -504,7 +504,9 @@ def main(argv=None):
     except OSError as e:
         print(f"hbm-core: error: {e.filename or ''}: {e.strerror}", file=sys.stderr)
         return 2
-    except KeyboardInterrupt:
+    except (KeyboardInterrupt, SystemError) as e:
+        if not is_interrupt(e):
+            raise
         print("hbm-core: interrupted", file=sys.stderr)
         return 130
 

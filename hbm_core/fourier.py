@@ -62,20 +62,6 @@ def basis(phi, R: int, deriv: int = 0) -> np.ndarray:
     return _basis_into(np.empty((phi.size, 2 * R + 1)), phi, int(R), int(deriv))
 
 
-def _fft_project(vals, ncols):
-    """[sum v, sum v cos(k phi_j), sum v sin(k phi_j), ...] for uniform phi_j = 2 pi j / n, by FFT
-    (harmonics above n/2 alias exactly as the sampled cosines and sines do)."""
-    n = vals.shape[0]
-    F = np.fft.fft(vals, axis=0)
-    K = (ncols - 1) // 2
-    idx = np.arange(1, K + 1) % n
-    out = np.empty((ncols,) + vals.shape[1:])
-    out[0] = F[0].real
-    out[1::2] = F[idx].real
-    out[2::2] = -F[idx].imag
-    return out
-
-
 def basis_pair(phi, R: int):
     """(basis up to harmonic 2R, phase derivative of the basis up to R) at phi, from one trig evaluation."""
     E2 = basis(phi, 2 * R)
@@ -94,23 +80,14 @@ def projection_scale(R: int) -> np.ndarray:
     return sc
 
 
-def derivative_matrix(R: int) -> np.ndarray:
-    """d/dphi in coefficient space (2R+1, 2R+1)."""
-    D = np.zeros((2 * R + 1, 2 * R + 1))
-    for r in range(1, R + 1):
-        c, s = 2 * r - 1, 2 * r
-        D[s, c] = -r   # d/dphi cos = -r sin
-        D[c, s] = r    # d/dphi sin =  r cos
-    return D
-
-
 class ProductAssembler:
     """Jacobians of Galerkin projections of products, from 2R harmonics of one weight.
 
     For a weight ``a(phi)`` with coefficients of harmonics 0..2R, the matrix
     ``M[r, m] = coefficient r of (a * basis_m)`` is Toeplitz-plus-Hankel in the
     harmonic numbers. Assembling it costs O(R^2) instead of the O(n R^2) of
-    projecting every column.
+    projecting every column: ``M = c1 * gamma[i1] + c2 * gamma[i2]`` with
+    ``gamma = [alpha_0..alpha_2R, beta_0..beta_2R]`` (applied in aft.evaluate_kernel).
     """
 
     def __init__(self, R: int):
@@ -142,12 +119,6 @@ class ProductAssembler:
         c1[0] *= 0.5
         c2[0] *= 0.5
         self.i1, self.i2, self.c1, self.c2 = i1, i2, c1, c2
-
-    def assemble(self, gamma: np.ndarray) -> np.ndarray:
-        """gamma: (2 (2R+1),) or (2 (2R+1), k) -> matrix (2R+1, 2R+1) (or stacked on last axis)."""
-        if gamma.ndim == 1:
-            return self.c1 * gamma[self.i1] + self.c2 * gamma[self.i2]
-        return self.c1[..., None] * gamma[self.i1] + self.c2[..., None] * gamma[self.i2]
 
 
 @dataclass
@@ -191,19 +162,6 @@ class Samples:
             xp[nf:] = self.E1_d @ X
         return x, xp
 
-    def project(self, vals, ncols):
-        """sum_nodes E2[:, :ncols]^T vals (vals: (nodes,) or (nodes, k)).
-
-        For the uniform rule this is the DFT of Eqs. (42)-(45), computed by FFT.
-        """
-        if self.uniform:
-            return _fft_project(vals, ncols)
-        nf = self.E2_f.shape[0]
-        out = self.E2_f[:, :ncols].T @ vals[:nf]
-        if self.E2_d.shape[0]:
-            out = out + self.E2_d[:, :ncols].T @ vals[nf:]
-        return out
-
 
 class SamplingRule:
     """Builds :class:`Samples` for coefficient vectors of ``R`` harmonics of a model."""
@@ -242,6 +200,16 @@ class SamplingRule:
         self._pieces_f = np.arange(phi.size).reshape(self.M, self.q)
         self._edges_f = 2 * np.pi * np.arange(self.M + 1) / self.M
         self._levels = model.levels
+        # the fixed data of aft.evaluate (contiguous float64, as numba types them)
+        if kind == "uniform":
+            z1, z2 = np.zeros(0), np.zeros((0, 2 * R + 1))
+            edge = (z1, 1.0, z2, z2, self._levels, z1, z1)
+            bufs = (z1, z1, z1, z1)
+        else:
+            edge = (self._a_ph, h, self.E_edge, self.E1_edge, self._levels, gx, gw)
+            bufs = (self._buf_phi, self._buf_lev, self._buf_dir, self._buf_ext)
+        self.kernel_data = edge + (np.ascontiguousarray(self.E2_f[:, :2 * R + 1]), self.E2_f, self.E1_f,
+                                   self.s_f, self.w_f) + bufs
 
     def samples(self, X: np.ndarray) -> Samples:
         if self.kind == "uniform":
@@ -265,17 +233,12 @@ class SamplingRule:
         o = np.argsort(self._buf_phi[:nc])
         cphi, levels, dirs = self._buf_phi[:nc][o], self._buf_lev[:nc][o], self._buf_dir[:nc][o]
         # 3) pieces: the fixed cells, with the cells that hold a crossing split at it
-        split = np.zeros(M, bool)
-        split[np.minimum((cphi // h).astype(int), M - 1)] = True
+        split, phi_d, w_d = _split(cphi, M, h, self._a_ph, self.gx, self.gw)
         edges = np.sort(np.concatenate((self._edges_f, cphi)))
         edges = edges[np.concatenate(([True], np.diff(edges) > 0.0))]
         a, b = edges[:-1], edges[1:]
         cell = np.minimum(((0.5 * (a + b)) // h).astype(int), M - 1)
         dyn = split[cell]
-        ad, bd = a[dyn], b[dyn]
-        half = 0.5 * (bd - ad)
-        phi_d = ((ad + half)[:, None] + half[:, None] * self.gx[None, :]).ravel()
-        w_d = (half[:, None] * self.gw[None, :]).ravel()
         nf = self.phi_f.size
         w_f = self.w_f.copy()
         w_f.reshape(M, q)[split] = 0.0
@@ -445,6 +408,49 @@ _hermite1 = jit(_hermite1)
 _guess = jit(_guess)
 _crossings = jit(crossing_kernel)
 _extrema = jit(extrema_kernel)
+
+
+def split_kernel(cphi, M, h, a_ph, gx, gw):
+    """Pieces of the cells that hold a (sorted) crossing phase: Gauss nodes and weights of each piece.
+
+    Returns (split (M,) bool, phi_d, w_d) with q nodes per piece in phase order.
+    """
+    q = gx.shape[0]
+    nc = cphi.shape[0]
+    split = np.zeros(M, dtype=np.bool_)
+    cell = np.empty(nc, dtype=np.int64)
+    for k in range(nc):
+        c = int(cphi[k] // h)
+        cell[k] = c if c < M - 1 else M - 1
+        split[cell[k]] = True
+    # at most (crossings + split cells) pieces
+    phi_d = np.empty((nc + M) * q)
+    w_d = np.empty((nc + M) * q)
+    m = 0
+    k = 0
+    for i in range(M):
+        if not split[i]:
+            continue
+        lo = a_ph[i]
+        end = a_ph[i] + h
+        while True:
+            hi = end
+            if k < nc and cell[k] == i:
+                hi = cphi[k]
+                k += 1
+            if hi > lo:
+                half = 0.5 * (hi - lo)
+                for j in range(q):
+                    phi_d[m] = lo + half + half * gx[j]
+                    w_d[m] = half * gw[j]
+                    m += 1
+                lo = hi
+            if hi == end:
+                break
+    return split, phi_d[:m], w_d[:m]
+
+
+_split = jit(split_kernel)
 
 
 def trig_poly_into(out, phi, X, R):

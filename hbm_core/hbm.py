@@ -26,7 +26,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from . import fourier
+from . import aft, fourier
 from .errors import ParameterError
 from .model import E_PHIPHI, Model, forces
 from .params import Params
@@ -96,7 +96,6 @@ class HBMProblem:
         self.scale = fourier.projection_scale(self.R)
         self.r = fourier.harmonic_numbers(self.R).astype(float)
         self.d2 = -self.r**2
-        self.D = fourier.derivative_matrix(self.R)
         self.assembler = fourier.ProductAssembler(self.R)
         self._diag = np.diag_indices(self.n)
         K = model.A.shape[1]
@@ -106,6 +105,9 @@ class HBMProblem:
             if k <= self.R:
                 ecc[2 * k - 1], ecc[2 * k] = model.A[E_PHIPHI, r - 1], model.B[E_PHIPHI, r - 1]
         self.ecc = ecc
+        a = self.assembler   # the problem's fixed data of aft.evaluate
+        self.kernel_data = (self.scale, self.d2, ecc, a.i1.ravel(), a.i2.ravel(), a.c1.ravel(),
+                            a.c2.ravel())
         self.nfev = 0
         self.njev = 0
         self._exact_rule = None
@@ -114,61 +116,21 @@ class HBMProblem:
         self.has_jumps = jump_levels(model).size > 0   # else the Leibniz terms vanish
 
     # ------------------------------------------------------------------ residual
-    def _gamma(self, c):
-        """Coefficients (E2^T weights) -> [alpha_0..alpha_2R, beta_0..beta_2R]."""
-        return np.concatenate((c[:1], c[1::2], [0.0], c[2::2])) / np.pi
-
-    def residual(self, X, omega, jac: bool = True, samples=None):
-        """S(X, omega) and, if ``jac``, dS/dX (n, n) and dS/domega (n,)."""
-        X = np.asarray(X, dtype=float)
-        smp = self.samples(X) if samples is None else samples
-        n = self.n
-        pn = self.period
-        wf = omega / pn          # the fundamental of the solution
-        x, xp = smp.values(X, n)
-        v = wf * xp
-        N, Nx, Nv = self.model.forces(smp.s, x, v)
-        wNv = smp.w * Nv
+    def residual(self, X, omega, jac: bool = True):
+        """S(X, omega) and, if ``jac``, dS/dX (n, n) and dS/domega (n,): one compiled call (aft.py)."""
         if not jac:
-            self.nfev += 1
-            return wf**2 * self.d2 * X + omega**2 * self.ecc + self.scale * smp.project(smp.w * N, n)
-        self.nfev += 1
-        self.njev += 1
-        W = smp.project(np.stack((smp.w * Nx, wNv, wNv * xp, smp.w * N), axis=1), 4 * self.R + 1)
-        S = wf**2 * self.d2 * X + omega**2 * self.ecc + self.scale * W[:n, 3]
-        JX = self.assembler.assemble(self._gamma(W[:, 0])) \
-            + wf * (self.assembler.assemble(self._gamma(W[:, 1])) @ self.D)
-        JX[self._diag] += wf**2 * self.d2
-        Jw = (2.0 * wf * self.d2 * X + self.scale * W[:n, 2]) / pn + 2.0 * omega * self.ecc
-        if self.has_jumps and smp.cross_phi.size:
-            JX += self._boundary_terms(X, omega, smp)
-        return S, JX, Jw
+            return self.residual_u(np.append(X, omega), False)
+        S, J = self.residual_u(np.append(X, omega))
+        return S, J[:, :-1], J[:, -1]
 
     def crossing_jumps(self, X, omega, smp):
-        """Jump N(before) - N(after), in phase order, of the forces at each located crossing,
-        and x' = dx/dphi there (for the Leibniz terms of the AFT and the saltation matrices)."""
+        """Jump N(before) - N(after), in phase order, of the forces at each located crossing of the
+        samples ``smp``, and x' = dx/dphi there (the saltation matrices of floquet.py; the AFT's
+        Leibniz terms use the same kernel)."""
         m = self.model
-        c = smp.cross_level
-        below = m.flags(np.nextafter(c, -np.inf))
-        above = m.flags(c)
-        s = m.series(smp.cross_phi)
-        xp = fourier.trig_poly(smp.cross_phi, X, self.R)[1]
-        v = omega / self.period * xp
-        Nb = m.forces(s, c, v, below)[0]
-        Na = m.forces(s, c, v, above)[0]
-        # increasing x goes from below the level to above it
-        return np.where(smp.cross_dir > 0, Nb - Na, Na - Nb), xp
-
-    def _boundary_terms(self, X, omega, smp):
-        """Leibniz terms of the moving crossing phases where N jumps (exact rule):
-        d/dX int N basis = sum_crossings jump * basis(phi*) * dphi*/dX, dphi*/dX = -E(phi*)/x'(phi*)."""
-        jump, xp = self.crossing_jumps(X, omega, smp)
-        keep = jump != 0.0
-        if not np.any(keep):
-            return 0.0
-        Ek = fourier.basis(smp.cross_phi[keep], self.R)
-        coef = -jump[keep] / xp[keep]
-        return (self.scale[:, None] * Ek.T) @ (coef[:, None] * Ek)
+        return aft._jumps(smp.cross_phi, smp.cross_level, smp.cross_dir, np.ascontiguousarray(X, dtype=float),
+                          self.R, omega / self.period, float(self.period), m.mean, m.A, m.B, m.P, float(m.Tp),
+                          float(m.params.x_switch), float(m.params.x_switch_g))
 
     def samples(self, X):
         """Samples of the AFT rule for X (the last one is cached)."""
@@ -195,10 +157,12 @@ class HBMProblem:
         self._cache[key] = (np.array(X, copy=True), smp)
         return smp
 
-    def residual_u(self, u):
+    def residual_u(self, u, jac: bool = True):
         """Continuation form: u = [X, omega] -> (S, [dS/dX | dS/domega]) (NLvib-style (R, dR))."""
-        S, JX, Jw = self.residual(u[:-1], u[-1])
-        return S, np.column_stack((JX, Jw))
+        self.nfev += 1
+        self.njev += bool(jac)
+        S, J = aft.evaluate(self, u[:-1], u[-1], jac)
+        return (S, J) if jac else S
 
     # ------------------------------------------------------------------ orbit
     def orbit(self, X, phi, deriv: int = 0):

@@ -22,7 +22,7 @@ import numpy as np
 from . import __version__
 from .atomic import write_text
 from .branch import Branch
-from .errors import ParameterError
+from .errors import ParameterError, is_interrupt
 from .params import Params, baseline
 
 
@@ -110,9 +110,9 @@ class SerialExecutor(Executor):
         f = Future()
         try:
             f.set_result(fn(*args, **kwargs))
-        except KeyboardInterrupt:
-            raise
         except BaseException as exc:  # noqa: BLE001 - reported with the curve, not lost
+            if is_interrupt(exc):
+                raise
             f.set_exception(exc)
         return f
 

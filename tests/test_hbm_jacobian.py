@@ -57,9 +57,23 @@ def test_dft_rule_is_the_papers_eqs_42_45():
     assert S[1] == pytest.approx(-w**2 * 0.2 + Fc1, abs=1e-14)
 
 
-def test_fft_projection_equals_the_sampled_basis():
-    from hbm_core.fourier import _fft_project, basis
-    n, R = 16, 11  # harmonics up to 2R = 22 > n/2: aliased like the sampled basis
-    phi = 2 * np.pi * np.arange(n) / n
-    v = np.random.default_rng(2).standard_normal((n, 3))
-    np.testing.assert_allclose(_fft_project(v, 4 * R + 1), basis(phi, 2 * R).T @ v, atol=1e-12)
+def test_pure_python_fallback_gives_the_same_residual():
+    """aft.evaluate runs uncompiled with HBM_CORE_NO_JIT=1: the same S and J at an impacting orbit."""
+    import os
+    import subprocess
+    import sys
+    code = ("import numpy as np, hbm_core as hc; from hbm_core._jit import HAVE_NUMBA; assert not HAVE_NUMBA;"
+            "from hbm_core.hbm import HBMProblem; p = HBMProblem(hc.baseline().replace(r_p=1.15), R=10);"
+            "X = np.zeros(p.n); X[0] = 0.2; X[1] = 1.6; X[4] = 0.1;"
+            "S, J = p.residual_u(np.append(X, 0.8)); import sys; np.save(sys.stdout.buffer, np.column_stack((S, J)))")
+    out = subprocess.run([sys.executable, "-c", code], env=dict(os.environ, HBM_CORE_NO_JIT="1"),
+                         capture_output=True, timeout=600)
+    assert out.returncode == 0, out.stderr.decode()
+    import io
+    SJ = np.load(io.BytesIO(out.stdout))
+    p = HBMProblem(hc.baseline().replace(r_p=1.15), R=10)
+    X = np.zeros(p.n)
+    X[0], X[1], X[4] = 0.2, 1.6, 0.1
+    assert p.samples(X).cross_phi.size >= 4   # crosses -1, 0 and 1: split cells and Leibniz terms
+    S, J = p.residual_u(np.append(X, 0.8))
+    np.testing.assert_allclose(SJ, np.column_stack((S, J)), rtol=0, atol=1e-11 * np.max(np.abs(J)))

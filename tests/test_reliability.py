@@ -196,20 +196,68 @@ def test_interrupted_study_leaves_no_partial_file_and_resumes(tmp_path):
     assert len(doc["curves"]) == 5 and not doc["failed"]
 
 
+def _read_pty(fd, until=None, timeout=300.0):
+    """Read a pseudo-terminal until ``until`` appears (or EOF / timeout)."""
+    import select
+    buf = b""
+    deadline = time.monotonic() + timeout
+    while time.monotonic() < deadline and (until is None or until not in buf):
+        if select.select([fd], [], [], 1.0)[0]:
+            try:
+                chunk = os.read(fd, 4096)
+            except OSError:  # EIO: the child closed the terminal
+                break
+            if not chunk:
+                break
+            buf += chunk
+    return buf.decode(errors="replace")
+
+
 def test_interrupted_frf_leaves_no_partial_file(tmp_path):
+    """Ctrl-C during the continuation (stderr is a terminal, so the progress line tells when it runs)."""
+    import pty
     out = tmp_path / "o"
+    master, slave = pty.openpty()
     pr = subprocess.Popen([sys.executable, "-m", "hbm_core.cli", "frf", "--out", str(out), "--dp-max", "0.002"],
-                          stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, preexec_fn=_default_sigint)
-    time.sleep(4.0)
-    pr.send_signal(signal.SIGINT)
-    _, err = pr.communicate(timeout=120)
-    assert pr.returncode in (0, 130)
-    if pr.returncode == 130:
-        assert "interrupted" in err and "Traceback" not in err
+                          stdout=subprocess.PIPE, stderr=slave, text=True, preexec_fn=_default_sigint)
+    os.close(slave)
+    try:
+        assert "points" in _read_pty(master, b"points")
+        time.sleep(0.5)
+        pr.send_signal(signal.SIGINT)
+        err = _read_pty(master)
+        pr.wait(timeout=120)
+    finally:
+        os.close(master)
+    assert pr.returncode == 130, err
+    assert "interrupted" in err and "Traceback" not in err
     if out.exists():
         assert _no_temp_files(out) == []
         for f in out.glob("*.json"):
             json.loads(f.read_text())
+
+
+def test_ctrl_c_reported_by_numba_as_system_error_is_an_interruption(monkeypatch, capsys):
+    """A Ctrl-C that lands in numba's boxing of a returned array surfaces as SystemError caused by
+    KeyboardInterrupt (seen in the test above): the CLI still exits 130, other SystemErrors propagate."""
+    from hbm_core import cli
+
+    def numba_style(*_):
+        try:
+            raise KeyboardInterrupt
+        except KeyboardInterrupt as e:
+            raise SystemError("CPUDispatcher(...) returned a result with an exception set") from e
+
+    monkeypatch.setattr(cli, "cmd_frf", numba_style)
+    assert cli.main(["frf", "--out", "unused"]) == 130
+    assert capsys.readouterr().err.strip() == "hbm-core: interrupted"
+
+    def other(*_):
+        raise SystemError("something else")
+
+    monkeypatch.setattr(cli, "cmd_frf", other)
+    with pytest.raises(SystemError):
+        cli.main(["frf", "--out", "unused"])
 
 
 def test_integrator_failure_in_a_step_is_reported_and_rolled_back():
