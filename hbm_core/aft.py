@@ -24,15 +24,10 @@ import numpy as np
 from ._jit import jit
 from .fourier import _basis_into, _crossings, _split
 from .model import _forces_jit as _forces
+from .model import _region_flags as _flags
 from .model import _series_into
 
 
-def flags_into(x, xsw, xswg):
-    """Region flags (hi, lo, up, gp) of Eqs. (31f-m) as float arrays (as Model.flags)."""
-    return ((x >= 1.0) * 1.0, (x < -1.0) * 1.0, (x >= xsw) * 1.0, (x >= xswg) * 1.0)
-
-
-_flags = jit(flags_into)
 
 
 
@@ -65,15 +60,19 @@ _jumps = jit(jumps_kernel)
 
 
 def block_kernel(E, E1, s, w, X, wf, xsw, xswg, P, Tp, V):
-    """Forces at one block of nodes, weighted into V (nodes, 4) = w [N_x, N_v, N_v x', N]."""
+    """Forces at one block of nodes, weighted into V (nodes, 4) = w [N_x, N_v, N_v x', N].
+
+    Node by node (model.forces on scalars): no array temporaries.
+    """
     x = np.dot(E, X)
     xp = np.dot(E1, X)
-    hi, lo, up, gp = _flags(x, xsw, xswg)
-    N, Nx, Nv = _forces(s, x, wf * xp, hi, lo, up, gp, P, Tp)
-    V[:, 0] = w * Nx
-    V[:, 1] = w * Nv
-    V[:, 2] = w * Nv * xp
-    V[:, 3] = w * N
+    for j in range(x.shape[0]):
+        hi, lo, up, gp = _flags(x[j], xsw, xswg)
+        N, Nx, Nv = _forces(s[:, j], x[j], wf * xp[j], hi, lo, up, gp, P, Tp)
+        V[j, 0] = w[j] * Nx
+        V[j, 1] = w[j] * Nv
+        V[j, 2] = w[j] * Nv * xp[j]
+        V[j, 3] = w[j] * N
     return V
 
 

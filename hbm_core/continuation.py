@@ -16,6 +16,7 @@ from __future__ import annotations
 from dataclasses import dataclass, field
 
 import numpy as np
+from scipy.linalg import lapack
 
 from .errors import ParameterError
 
@@ -65,46 +66,64 @@ class ContinuationResult:
     nfev: int = 0
 
 
+def _solve(A, b):
+    """A x = b by LAPACK's dgesv (numpy's solve adds ~8 us of checks per call at n ~ 50: ~1500 calls per curve)."""
+    x, info = lapack.dgesv(A, b)[2:]
+    if info != 0:
+        raise np.linalg.LinAlgError(f"singular matrix (dgesv info = {info})")
+    return x
+
+
+def _unit(z, w):
+    return z / np.sqrt(np.dot(z * w, z))
+
+
 def _tangent(J, t_prev, w):
     """Unit tangent of the curve F(u) = 0 with orientation t_prev.dot(t) > 0 (weighted)."""
     A = np.vstack((J, (t_prev * w)[None, :]))
     rhs = np.zeros(A.shape[0])
     rhs[-1] = 1.0
-    t = np.linalg.solve(A, rhs)
-    return t / np.sqrt(np.dot(t * w, t))
+    return _unit(_solve(A, rhs), w)
 
 
 def correct(fun, u_pred, t, w, tol, max_newton):
-    """Newton on [F(u); (w t).(u - u_pred)] = 0. Returns (u, J, nit, ok, nfev).
+    """Newton on [F(u); (w t).(u - u_pred)] = 0. Returns (u, J, nit, ok, nfev, tangent).
 
     Converged when |F| < tol with an update of the size of the tolerance, or when the residual after
     the update, estimated from the observed contraction theta = |du_k| / |du_(k-1)| as theta |F_k|
     (conservative for quadratic convergence), is below tol / 10 (J of the last evaluation is returned
-    as the point's Jacobian: the update is that small).
+    as the point's Jacobian: the update is that small). ``tangent`` is the unit tangent of that J
+    oriented along t: the bordered matrix of the last update is the tangent's, so one factorisation
+    gives both.
     """
     u = u_pred.copy()
     nfev = 0
     d_prev = None
+    n1 = u.size
+    rhs = np.zeros((n1, 2))
+    rhs[-1, 1] = 1.0
+    tw = (t * w)[None, :]
     for it in range(1, max_newton + 1):
         F, J = fun(u)
         nfev += 1
         if not np.all(np.isfinite(F)):
-            return u, J, it, False, nfev
-        g = np.dot(t * w, u - u_pred)
-        A = np.vstack((J, (t * w)[None, :]))
+            return u, J, it, False, nfev, None
+        rhs[:-1, 0] = -F
+        rhs[-1, 0] = -np.dot(tw[0], u - u_pred)
         try:
-            du = np.linalg.solve(A, -np.append(F, g))
+            sol = _solve(np.vstack((J, tw)), rhs)
         except np.linalg.LinAlgError:
-            return u, J, it, False, nfev
+            return u, J, it, False, nfev, None
+        du = sol[:, 0]
         u = u + du
         fmax, dmax = np.max(np.abs(F)), np.max(np.abs(du))
         scale = 1.0 + np.max(np.abs(u))
         if fmax < tol and dmax < 1e3 * tol * scale:
-            return u, J, it, True, nfev
+            return u, J, it, True, nfev, _unit(sol[:, 1], w)
         if d_prev is not None and fmax < 1e-5 and dmax < 0.1 * d_prev and (dmax / d_prev) * fmax < 0.1 * tol:
-            return u, J, it, True, nfev
+            return u, J, it, True, nfev, _unit(sol[:, 1], w)
         d_prev = dmax
-    return u, J, max_newton, False, nfev
+    return u, J, max_newton, False, nfev, None
 
 
 def solve_fixed(fun, u0, tol=1e-10, max_newton=30):
@@ -117,7 +136,7 @@ def solve_fixed(fun, u0, tol=1e-10, max_newton=30):
         if not np.all(np.isfinite(F)):
             return u, J, False, nfev
         try:
-            dy = np.linalg.solve(J[:, :-1], -F)
+            dy = _solve(J[:, :-1], -F)
         except np.linalg.LinAlgError:
             return u, J, False, nfev
         u[:-1] += dy
@@ -161,11 +180,10 @@ def continuation(fun, u0, p_min, p_max, direction=+1, settings: ContinuationSett
     while res.nsteps + res.nrejected < st.max_steps:
         if abs(t[-1]) * ds > st.dp_max:
             ds = max(st.ds_min, st.dp_max / abs(t[-1]))
-        u_new, J_new, nit, ok, nf = correct(fun, u + ds * t + 0.5 * ds * ds * kappa, t, w, st.tol,
-                                            st.max_newton)
+        u_new, J_new, nit, ok, nf, t_new = correct(fun, u + ds * t + 0.5 * ds * ds * kappa, t, w, st.tol,
+                                                   st.max_newton)
         res.nfev += nf
         if ok:
-            t_new = _tangent(J_new, t, w)
             cos_turn = np.dot(t_new * w, t)
             if cos_turn < cos_max and ds > st.ds_min:
                 ok = False  # turned too sharply: take a shorter step

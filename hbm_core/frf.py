@@ -193,10 +193,10 @@ def locate_events(ctx, infos) -> list:
 
         def evaluate(tau, a=a, chord=chord, d=d):
             up = a.u + tau * chord
-            u, J, _, ok, _ = correct(prob.residual_u, up, d, w, st.tol, 2 * st.max_newton)
+            u, J, _, ok, _, t = correct(prob.residual_u, up, d, w, st.tol, 2 * st.max_newton)
             if not ok:
                 return None
-            info = PointInfo(ctx, u, J, _tangent(J, d, w))  # oriented from a to b
+            info = PointInfo(ctx, u, J, t)  # tangent oriented from a to b
             info.tau = tau
             return info
 

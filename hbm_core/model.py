@@ -87,6 +87,12 @@ def forces(s, x, v, hi, lo, up, gp, P, Tp):
     return N, kg * (hi + lo), damp
 
 
+def region_flags(x, x_switch, x_switch_g):
+    """Region flags (hi, lo, up, gp) of the state x as 0.0/1.0 (scalar or array): x >= 1, x < -1
+    (dead zone of f, 31j), x >= x_switch (c, k, lambda: 31f, h, l, m), x >= x_switch_g (g: 31k)."""
+    return (x >= 1.0) * 1.0, (x < -1.0) * 1.0, (x >= x_switch) * 1.0, (x >= x_switch_g) * 1.0
+
+
 def excitation(s, omega, domega):
     """-e~'' for the phase phi(t): e'' = omega^2 e_phiphi + omega' e_phi (Eq. 31a, erratum 46b,c)."""
     return -(omega * omega * s[E_PHIPHI] + domega * s[E_PHI])
@@ -105,7 +111,8 @@ def mesh_force(s, x, v, hi, lo, up, P):
     return k * f + 2.0 * P[_ZETA] * (1.0 + P[_SIGMA]) * c * v
 
 
-_forces_jit = jit(forces)   # the same source, compiled for arrays of samples (HBM, Floquet)
+_forces_jit = jit(forces)   # the same source, compiled for arrays of samples (Floquet) and scalars (AFT)
+_region_flags = jit(region_flags)
 
 
 class Model:
@@ -156,10 +163,7 @@ class Model:
 
     def flags(self, x):
         """Region flags (hi, lo, up, gp) as float arrays for the state x (Eqs. 31f-m)."""
-        x = np.asarray(x, dtype=float)
-        p = self.params
-        return ((x >= 1.0).astype(float), (x < -1.0).astype(float),
-                (x >= p.x_switch).astype(float), (x >= p.x_switch_g).astype(float))
+        return region_flags(np.asarray(x, dtype=float), self.params.x_switch, self.params.x_switch_g)
 
     def region(self, x):
         """Region index of x: number of levels <= x."""

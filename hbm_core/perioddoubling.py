@@ -55,7 +55,7 @@ def switch(ctx, info, eps: float = 3e-3):
     ones = np.ones(p2.n + 1)
     scale = 1.0 + float(np.max(np.abs(info.X)))
     for e in (eps, 3 * eps, 10 * eps):
-        u, J, _, ok, _ = correct(p2.residual_u, np.append(X2 + e * scale * v, w), t, ones, ctx.settings.tol, 30)
+        u, J, _, ok, _, _ = correct(p2.residual_u, np.append(X2 + e * scale * v, w), t, ones, ctx.settings.tol, 30)
         if ok and odd_norm(u[:-1], p2.R) > 0.1 * e * scale:
             ctx2 = _Context(p2, ctx.analyzer, ctx.settings)
             return ctx2, u, t, float(sv[-1] / sv[0])
