@@ -20,6 +20,7 @@ Two sampling rules turn time samples of the forces into Fourier coefficients:
 
 from __future__ import annotations
 
+import functools
 from dataclasses import dataclass
 
 import numpy as np
@@ -119,6 +120,15 @@ class ProductAssembler:
         c1[0] *= 0.5
         c2[0] *= 0.5
         self.i1, self.i2, self.c1, self.c2 = i1, i2, c1, c2
+
+
+@functools.lru_cache(maxsize=16)
+def product_assembler(R: int) -> ProductAssembler:
+    """The ProductAssembler of R harmonics, built once per R (its Python double loop costs ~4 ms)."""
+    a = ProductAssembler(R)
+    for arr in (a.i1, a.i2, a.c1, a.c2):
+        arr.flags.writeable = False
+    return a
 
 
 @dataclass

@@ -38,7 +38,7 @@ def jump_levels(model, n: int = 16) -> np.ndarray:
 
 def _extrema(problem, X):
     """Phases and values of the located local extrema of x (with their kind: +1 max, -1 min)."""
-    ph = (problem.rule if problem.aft == "exact" else problem._exact_rule_get()).extrema(X)
+    ph = problem.extremum_phases(X)
     if ph.size == 0:
         return ph, ph, ph
     x, _, xpp = fourier.trig_poly(ph, X, problem.R)

@@ -96,7 +96,7 @@ class HBMProblem:
         self.scale = fourier.projection_scale(self.R)
         self.r = fourier.harmonic_numbers(self.R).astype(float)
         self.d2 = -self.r**2
-        self.assembler = fourier.ProductAssembler(self.R)
+        self.assembler = fourier.product_assembler(self.R)
         self._diag = np.diag_indices(self.n)
         K = model.A.shape[1]
         ecc = np.zeros(self.n)   # coefficients of d2e/dphi2 in the harmonics of omega / period
@@ -134,13 +134,13 @@ class HBMProblem:
 
     def samples(self, X):
         """Samples of the AFT rule for X (the last one is cached)."""
-        return self._cached(self.rule, X)
+        return self._cached("samples", X, self.rule.samples)
 
     def exact_samples(self, X):
         """Samples of the crossing-located rule (used by Floquet whatever the AFT rule)."""
         if self.aft == "exact":
             return self.samples(X)
-        return self._cached(self._exact_rule_get(), X)
+        return self._cached("exact samples", X, self._exact_rule_get().samples)
 
     def _exact_rule_get(self):
         if self._exact_rule is None:
@@ -148,14 +148,14 @@ class HBMProblem:
                                                     period=self.period)
         return self._exact_rule
 
-    def _cached(self, rule, X):
-        key = id(rule)
+    def _cached(self, key, X, compute):
+        """compute(X), remembered for the last X under ``key`` (results are shared: do not modify)."""
         hit = self._cache.get(key)
         if hit is not None and np.array_equal(hit[0], X):
             return hit[1]
-        smp = rule.samples(X)
-        self._cache[key] = (np.array(X, copy=True), smp)
-        return smp
+        val = compute(X)
+        self._cache[key] = (np.array(X, dtype=float, copy=True), val)
+        return val
 
     def residual_u(self, u, jac: bool = True):
         """Continuation form: u = [X, omega] -> (S, [dS/dX | dS/domega]) (NLvib-style (R, dR))."""
@@ -173,11 +173,17 @@ class HBMProblem:
         psi = phi / self.period
         return np.array([self.orbit(X, psi)[0], omega / self.period * self.orbit(X, psi, 1)[0]])
 
+    def extremum_phases(self, X):
+        """Phases of the local extrema of x (roots of x', located to round-off; the last X is cached:
+        a branch point asks for its extrema and for its distance to grazing)."""
+        rule = self.rule if self.aft == "exact" else self._exact_rule_get()
+        return self._cached("extrema", X, rule.extrema)
+
     def extrema(self, X):
         """(min x, max x) over the period: x at the located roots of x' and at the cell edges."""
         X = np.asarray(X, dtype=float)
         rule = self.rule if self.aft == "exact" else self._exact_rule_get()
-        ph = np.concatenate((rule.cell_edges, rule.extrema(X)))
+        ph = np.concatenate((rule.cell_edges, self.extremum_phases(X)))
         vals = fourier.trig_poly(ph, X, self.R)[0]
         return float(vals.min()), float(vals.max())
 
