@@ -21,7 +21,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from ._jit import jit
+from ._jit import HAVE_NUMBA, jit
 from .fourier import _basis_into, _crossings, _split
 from .model import _forces_jit as _forces
 from .model import _region_flags as _flags
@@ -60,19 +60,24 @@ _jumps = jit(jumps_kernel)
 
 
 def block_kernel(E, E1, s, w, X, wf, xsw, xswg, P, Tp, V):
-    """Forces at one block of nodes, weighted into V (nodes, 4) = w [N_x, N_v, N_v x', N].
-
-    Node by node (model.forces on scalars): no array temporaries.
-    """
+    """Forces at one block of nodes, weighted into V (nodes, 4) = w [N_x, N_v, N_v x', N]."""
     x = np.dot(E, X)
     xp = np.dot(E1, X)
-    for j in range(x.shape[0]):
-        hi, lo, up, gp = _flags(x[j], xsw, xswg)
-        N, Nx, Nv = _forces(s[:, j], x[j], wf * xp[j], hi, lo, up, gp, P, Tp)
-        V[j, 0] = w[j] * Nx
-        V[j, 1] = w[j] * Nv
-        V[j, 2] = w[j] * Nv * xp[j]
-        V[j, 3] = w[j] * N
+    if HAVE_NUMBA:   # compiled: node by node on scalars, no array temporaries
+        for j in range(x.shape[0]):
+            hi, lo, up, gp = _flags(x[j], xsw, xswg)
+            N, Nx, Nv = _forces(s[:, j], x[j], wf * xp[j], hi, lo, up, gp, P, Tp)
+            V[j, 0] = w[j] * Nx
+            V[j, 1] = w[j] * Nv
+            V[j, 2] = w[j] * Nv * xp[j]
+            V[j, 3] = w[j] * N
+    else:            # plain Python (HBM_CORE_NO_JIT): the same call on whole arrays
+        hi, lo, up, gp = _flags(x, xsw, xswg)
+        N, Nx, Nv = _forces(s, x, wf * xp, hi, lo, up, gp, P, Tp)
+        V[:, 0] = w * Nx
+        V[:, 1] = w * Nv
+        V[:, 2] = w * Nv * xp
+        V[:, 3] = w * N
     return V
 
 
@@ -135,9 +140,7 @@ def evaluate_kernel(X, omega, period, R, exact, jac, has_jumps,
         _series_into(s_d, mean, A, B, period * phi_d)
         Vd = _block(np.ascontiguousarray(E2d[:, :n]), E1d, s_d, w_d, X, wf, xsw, xswg, P, Tp, np.empty((nd, 4)))
         W = W + np.dot(E2d.T, Vd)
-    S = np.empty(n)
-    for i in range(n):
-        S[i] = wf * wf * d2[i] * X[i] + omega * omega * ecc[i] + scale[i] * W[i, 3]
+    S = wf * wf * d2 * X + omega * omega * ecc + scale * W[:n, 3]
     if not jac:
         return S, np.empty((0, 0))
     # Toeplitz-Hankel products (fourier.ProductAssembler): gamma = [alpha_0..alpha_2R, beta_0..beta_2R]
@@ -145,23 +148,34 @@ def evaluate_kernel(X, omega, period, R, exact, jac, has_jumps,
     m2 = 2 * R + 1
     g0 = np.zeros(2 * m2)
     g1 = np.zeros(2 * m2)
-    g0[0] = W[0, 0] / np.pi
-    g1[0] = W[0, 1] / np.pi
-    for k in range(1, m2):
-        g0[k] = W[2 * k - 1, 0] / np.pi
-        g0[m2 + k] = W[2 * k, 0] / np.pi
-        g1[k] = W[2 * k - 1, 1] / np.pi
-        g1[m2 + k] = W[2 * k, 1] / np.pi
+    g0[0] = W[0, 0]                  # rows of W: mean, cos 1, sin 1, ..., cos 2R, sin 2R
+    g0[1:m2] = W[1:2 * m2 - 1:2, 0]
+    g0[m2 + 1:] = W[2:2 * m2 - 1:2, 0]
+    g1[0] = W[0, 1]
+    g1[1:m2] = W[1:2 * m2 - 1:2, 1]
+    g1[m2 + 1:] = W[2:2 * m2 - 1:2, 1]
+    g0 /= np.pi
+    g1 /= np.pi
     J = np.empty((n, n + 1))   # [dS/dX | dS/domega]
+    if HAVE_NUMBA:   # compiled: element by element, no temporaries
+        for i in range(n):
+            b = i * n
+            J[i, 0] = c1[b] * g0[i1[b]] + c2[b] * g0[i2[b]]
+            for r in range(1, R + 1):
+                c, sn = b + 2 * r - 1, b + 2 * r
+                J[i, 2 * r - 1] = (c1[c] * g0[i1[c]] + c2[c] * g0[i2[c]]
+                                   - wf * r * (c1[sn] * g1[i1[sn]] + c2[sn] * g1[i2[sn]]))
+                J[i, 2 * r] = (c1[sn] * g0[i1[sn]] + c2[sn] * g0[i2[sn]]
+                               + wf * r * (c1[c] * g1[i1[c]] + c2[c] * g1[i2[c]]))
+    else:            # plain Python: the same on whole arrays
+        A1 = (c1 * g1[i1] + c2 * g1[i2]).reshape(n, n)
+        J[:, :n] = (c1 * g0[i1] + c2 * g0[i2]).reshape(n, n)
+        r = np.arange(1, R + 1) * wf
+        J[:, 1:n:2] -= r * A1[:, 2:n:2]
+        J[:, 2:n:2] += r * A1[:, 1:n:2]
     for i in range(n):
-        b = i * n
-        J[i, 0] = c1[b] * g0[i1[b]] + c2[b] * g0[i2[b]]
-        for r in range(1, R + 1):
-            c, sn = b + 2 * r - 1, b + 2 * r
-            J[i, 2 * r - 1] = c1[c] * g0[i1[c]] + c2[c] * g0[i2[c]] - wf * r * (c1[sn] * g1[i1[sn]] + c2[sn] * g1[i2[sn]])
-            J[i, 2 * r] = c1[sn] * g0[i1[sn]] + c2[sn] * g0[i2[sn]] + wf * r * (c1[c] * g1[i1[c]] + c2[c] * g1[i2[c]])
         J[i, i] += wf * wf * d2[i]
-        J[i, n] = (2.0 * wf * d2[i] * X[i] + scale[i] * W[i, 2]) / period + 2.0 * omega * ecc[i]
+    J[:, n] = (2.0 * wf * d2 * X + scale * W[:n, 2]) / period + 2.0 * omega * ecc
     if has_jumps and nc:
         # Leibniz terms: d/dX int N basis = sum jump * basis(phi*) dphi*/dX, dphi*/dX = -E(phi*)/x'(phi*)
         jump, xpc = _jumps(cphi, clev, cdir, X, R, wf, period, mean, A, B, P, Tp, xsw, xswg)
@@ -169,11 +183,7 @@ def evaluate_kernel(X, omega, period, R, exact, jac, has_jumps,
         _basis_into(Ek, cphi, R, 0)
         for k in range(nc):
             if jump[k] != 0.0:
-                coef = -jump[k] / xpc[k]
-                for i in range(n):
-                    a = scale[i] * Ek[k, i] * coef
-                    for j in range(n):
-                        J[i, j] += a * Ek[k, j]
+                J[:, :n] += np.outer(scale * Ek[k] * (-jump[k] / xpc[k]), Ek[k])
     return S, J
 
 
