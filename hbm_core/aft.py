@@ -11,10 +11,11 @@ and the fixed data of its sampling rule (``fourier.SamplingRule``) to :func:`eva
 5. assembles S (Eq. 46, errata as in hbm.py), dS/dX (Toeplitz-Hankel products plus the Leibniz
    terms of the moving crossing phases where N jumps) and dS/domega.
 
-Written for numba's nopython mode (see _jit.py): the heavy parts are ``np.dot`` (BLAS in both
-numba and numpy), the loops run over cells and crossings only, so the pure-Python fallback is
-slower but usable. Compiling the whole evaluation removes ~40 numpy calls of per-call overhead
-per residual (docs/performance.md).
+Written for numba's nopython mode (see _jit.py); the large products are ``np.dot`` (BLAS in both
+numba and numpy). Compiled, the forces and the Jacobian assembly run element by element (no array
+temporaries); without numba the same function runs as Python and takes the whole-array branch of
+those two steps, so the fallback stays usable. Compiling the whole evaluation removed ~40 numpy
+calls of per-call overhead per residual (docs/performance.md).
 """
 
 from __future__ import annotations
@@ -26,10 +27,6 @@ from .fourier import _basis_into, _crossings, _split
 from .model import _forces_jit as _forces
 from .model import _region_flags as _flags
 from .model import _series_into
-
-
-
-
 
 
 def jumps_kernel(cphi, clev, cdir, X, R, wf, period, mean, A, B, P, Tp, xsw, xswg):
