@@ -28,7 +28,6 @@ _forces = jit(_forces_py)
 _excitation = jit(_excitation_py)
 
 RK_A = np.ascontiguousarray(_dc.A, dtype=np.float64)
-RK_B = np.ascontiguousarray(_dc.B, dtype=np.float64)
 RK_C = np.ascontiguousarray(_dc.C, dtype=np.float64)
 RK_E3 = np.ascontiguousarray(_dc.E3, dtype=np.float64)
 RK_E5 = np.ascontiguousarray(_dc.E5, dtype=np.float64)
@@ -64,21 +63,43 @@ def _next_knot(t, pt):
 
 
 @jit
-def _rhs(t, y, dy, reg, mean, A, B, P, rflags, pt, pw, pT, nvar, phibuf, sbuf):
-    w, dw, Tp = _profile(t, pt, pw, pT)
-    phibuf[0] = y[2]
-    s = _series_into(sbuf, mean, A, B, phibuf)[:, 0]
-    N, Nx, Nv = _forces(s, y[0], y[1], rflags[reg, 0], rflags[reg, 1], rflags[reg, 2],
-                        rflags[reg, 3], P, Tp)
-    dy[0] = y[1]
-    dy[1] = -N + _excitation(s, w, dw)
-    dy[2] = w
-    dy[3] = y[0]
-    dy[4] = y[0] * y[0]
-    if nvar:
-        for c in range(2):
-            dy[5 + c] = y[7 + c]
-            dy[7 + c] = -Nx * y[5 + c] - Nv * y[7 + c]
+def _stages(s0, s1, t, hs, t_new, y, K, y_tmp, reg, mean, A, B, P, rflags, pt, pw, pT, nvar, phibuf, sbuf):
+    """K[s] for the DOP853 stages s0 <= s < s1 of the step of size hs from (t, y).
+
+    Stage 0 is the right-hand side at (t, y) itself, stage 12 the new state at t_new (B = A[12, :12],
+    so y_tmp holds y_new afterwards), 13-15 the dense-output stages. The right-hand side -- Eq. (31a)
+    as a first-order system in the region ``reg``, the phase, the quadratures of x and x^2, and the
+    variational matrix of (49)-(50) -- is written once, here, inside the stage loop: a function call
+    per stage cost ~170 ns of numba's array reference counting, more than the evaluation itself
+    (period map 150 -> 60 us).
+    """
+    ny = y.shape[0]
+    for s in range(s0, s1):
+        if s == 0:
+            ts = t
+            for i in range(ny):
+                y_tmp[i] = y[i]
+        else:
+            ts = t_new if s == 12 else t + RK_C[s] * hs
+            for i in range(ny):
+                acc = 0.0
+                for j in range(s):
+                    acc += RK_A[s, j] * K[j, i]
+                y_tmp[i] = y[i] + hs * acc
+        w, dw, Tp = _profile(ts, pt, pw, pT)
+        phibuf[0] = y_tmp[2]
+        sv = _series_into(sbuf, mean, A, B, phibuf)[:, 0]
+        N, Nx, Nv = _forces(sv, y_tmp[0], y_tmp[1], rflags[reg, 0], rflags[reg, 1], rflags[reg, 2],
+                            rflags[reg, 3], P, Tp)
+        K[s, 0] = y_tmp[1]
+        K[s, 1] = -N + _excitation(sv, w, dw)
+        K[s, 2] = w
+        K[s, 3] = y_tmp[0]
+        K[s, 4] = y_tmp[0] * y_tmp[0]
+        if nvar:
+            for c in range(2):
+                K[s, 5 + c] = y_tmp[7 + c]
+                K[s, 7 + c] = -Nx * y_tmp[5 + c] - Nv * y_tmp[7 + c]
 
 
 @jit
@@ -198,7 +219,7 @@ def integrate_kernel(mean, A, B, P, levels, rflags, pt, pw, pT,
         for i in range(ny):
             out[n_out, i] = y[i]
         n_out += 1
-    _rhs(t, y, K[0], reg, mean, A, B, P, rflags, pt, pw, pT, nvar, phibuf, sbuf)
+    _stages(0, 1, t, 0.0, t, y, K, y_tmp, reg, mean, A, B, P, rflags, pt, pw, pT, nvar, phibuf, sbuf)
     counters[0] += 1
     if h <= 0.0:
         # Hairer's starting step on the controlled components
@@ -225,21 +246,11 @@ def integrate_kernel(mean, A, B, P, levels, rflags, pt, pw, pT,
             last = True
         if hs <= 10.0 * abs(np.nextafter(t, np.inf) - t):
             return STEP_TOO_SMALL, t, h, reg, n_out, n_cross, n_ext, n_phase
-        # --- one DOP853 step
-        for s in range(1, 12):
-            for i in range(ny):
-                acc = 0.0
-                for j in range(s):
-                    acc += RK_A[s, j] * K[j, i]
-                y_tmp[i] = y[i] + hs * acc
-            _rhs(t + RK_C[s] * hs, y_tmp, K[s], reg, mean, A, B, P, rflags, pt, pw, pT, nvar, phibuf, sbuf)
-        for i in range(ny):
-            acc = 0.0
-            for j in range(12):
-                acc += RK_B[j] * K[j, i]
-            y_new[i] = y[i] + hs * acc
+        # --- one DOP853 step: stages 1-11 and the new state (stage 12)
         t_new = t_lim if last else t + hs
-        _rhs(t_new, y_new, K[12], reg, mean, A, B, P, rflags, pt, pw, pT, nvar, phibuf, sbuf)
+        _stages(1, 13, t, hs, t_new, y, K, y_tmp, reg, mean, A, B, P, rflags, pt, pw, pT, nvar, phibuf, sbuf)
+        for i in range(ny):
+            y_new[i] = y_tmp[i]
         counters[0] += 12
         # error norm (scipy's DOP853 norm) on x, x' and the variational matrix
         e5 = 0.0
@@ -289,13 +300,7 @@ def integrate_kernel(mean, A, B, P, levels, rflags, pt, pw, pT,
             h = h_next
             continue
         # dense output: three extra stages
-        for s in range(13, 16):
-            for i in range(ny):
-                acc = 0.0
-                for j in range(s):
-                    acc += RK_A[s, j] * K[j, i]
-                y_tmp[i] = y[i] + hs * acc
-            _rhs(t + RK_C[s] * hs, y_tmp, K[s], reg, mean, A, B, P, rflags, pt, pw, pT, nvar, phibuf, sbuf)
+        _stages(13, 16, t, hs, t_new, y, K, y_tmp, reg, mean, A, B, P, rflags, pt, pw, pT, nvar, phibuf, sbuf)
         counters[0] += 3
         hd = t_new - t
         _dense_coeffs(K, F, y, y_new, K[0], K[12], hd)
@@ -376,7 +381,7 @@ def integrate_kernel(mean, A, B, P, levels, rflags, pt, pw, pT,
                 y[i] = y_tmp[i]
             reg = new_reg
             t = t_end
-            _rhs(t, y, K[0], reg, mean, A, B, P, rflags, pt, pw, pT, nvar, phibuf, sbuf)
+            _stages(0, 1, t, 0.0, t, y, K, y_tmp, reg, mean, A, B, P, rflags, pt, pw, pT, nvar, phibuf, sbuf)
             counters[0] += 1
             h = h_next
         else:
