@@ -32,7 +32,8 @@ from .model import _series_into
 def jumps_kernel(cphi, clev, cdir, X, R, wf, period, mean, A, B, P, Tp, xsw, xswg):
     """Jump N(before) - N(after), in phase order, of the forces at each crossing, and x' there.
 
-    Below a level c the flags are those of the largest float < c: x >= 1 there iff c > 1, etc.
+    Above a level c the flags are model.region_flags(c); below it, those of the largest float < c:
+    x >= 1 there iff c > 1, etc.
     """
     nc = cphi.shape[0]
     n = 2 * R + 1
@@ -47,7 +48,8 @@ def jumps_kernel(cphi, clev, cdir, X, R, wf, period, mean, A, B, P, Tp, xsw, xsw
         v = wf * xp[k]
         sk = s[:, k]
         nb = _forces(sk, c, v, 1.0 * (c > 1.0), 1.0 * (c <= -1.0), 1.0 * (c > xsw), 1.0 * (c > xswg), P, Tp)[0]
-        na = _forces(sk, c, v, 1.0 * (c >= 1.0), 1.0 * (c < -1.0), 1.0 * (c >= xsw), 1.0 * (c >= xswg), P, Tp)[0]
+        hi, lo, up, gp = _flags(c, xsw, xswg)
+        na = _forces(sk, c, v, hi, lo, up, gp, P, Tp)[0]
         # increasing x goes from below the level to above it
         jump[k] = nb - na if cdir[k] > 0 else na - nb
     return jump, xp
