@@ -231,7 +231,7 @@ def _save(cdir, rec):
 
 
 def _collect(pend: dict, tick, plot: bool) -> StudyResult:
-    st, sig, records = pend["study"], pend["sig"], pend["records"]
+    st, sig, records, cdir = pend["study"], pend["sig"], pend["records"], pend["cdir"]
     for c in st.curves:
         if c.label in records:
             continue
