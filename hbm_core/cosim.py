@@ -5,6 +5,13 @@ given; then the co-simulation time is in s, the mesh frequency in rad/s, the
 torque in N m, and the physical outputs (DTE in m, mesh force in N) are set.
 Inputs are held constant over a communication step (FMI 2 co-simulation
 semantics); the mesh phase is integrated, so frequency ramps are exact in phase.
+
+One communication step is :func:`step_core`, compiled (numba) with the
+integrator kernel: it checks the step, integrates, counts impacts and rolls
+back on failure, on a flat state vector. :meth:`GearPairCoSim.step` calls it
+from Python; :func:`native_functions` compiles the same function (and the
+output evaluation :func:`output_core`) as C entry points that the FMU's binary
+calls without Python on every step (``fmu_src/binding.c``).
 """
 
 from __future__ import annotations
@@ -13,16 +20,165 @@ import math
 
 import numpy as np
 
+from . import _kernel
+from ._jit import HAVE_NUMBA, jit
 from .errors import ParameterError
-from .initial import NoSolution, start_state
-from .model import E, Model, mesh_force
+from .initial import start_state
+from .model import E, Model, _series_into, mesh_force
 from .physical import Scales
-from .timedomain import Integrator
+from .timedomain import Integrator, _MESSAGES
+
+if HAVE_NUMBA:
+    from numba import carray
+
+#: the longest communication step, in dimensionless time (a few seconds of integration: ~1.6e5 mesh
+#: periods at omega = 1); a longer one is refused instead of blocking the host for hours (issue 13, item 7)
+MAX_STEP_SPAN = 1.0e6
+#: integrator steps per communication step (all of its event-buffer refills together)
+MAX_STEPS_PER_STEP = 2_000_000
+
+# ---- slots of the state vector ``st`` (float64) -----------------------------------------------------
+(T, H, REGION, T0, TSCALE, IW, IT, WDIV, TDIV, IMPACTS, RTOL, ATOL, MAXSTEP, MAXSTEPS, LEV_PLUS, LEV_MINUS,
+ STARTED, EVENTS, MAXSPAN, KSTATUS, KT, PHYSICAL, LENGTH, FORCE) = range(24)
+N_ST = 24
+
+# ---- step codes: 0 done; > 0 done with events (bits, each reported once); < 0 not done, state unchanged
+EV_FIRST_IMPACT, EV_COAST_CONTACT = 1, 2
+NOT_STARTED, BAD_STEP, BAD_TIME, TOO_LONG, BAD_INPUT, NEG_FREQ, FAILED = -1, -2, -3, -4, -5, -6, -7
+
+# ---- output kinds (output_core)
+X, V, PHASE, TIME, DTE, FORCE_OUT, DTE_M, FORCE_N = range(8)
+INT_CONTACT, INT_IMPACTS = 10, 11
+INPUT_BASE = 100   # kind INPUT_BASE + i: the input slot i
+
+_TWO_PI = 2.0 * math.pi
+_mesh_force = jit(mesh_force)
+
+
+@jit
+def step_core(st, inp, y, cross, counters, mean, A, B, P, levels, rflags, t, h):
+    """Advance from FMU time t to t + h with the inputs inp[st[IW]], inp[st[IT]] held (FMU units).
+
+    Returns 0, or event bits (> 0) reported once each, or a negative code with the state unchanged
+    (the reason is read from the code and st[KSTATUS], st[KT]).
+    """
+    if st[STARTED] == 0.0:
+        return NOT_STARTED
+    if not (h > 0.0 and h < np.inf):
+        return BAD_STEP
+    t_now = st[T]
+    t_req = (t - st[T0]) * st[TSCALE]
+    if abs(t_req - t_now) > 1e-9 * max(1.0, abs(t_now)) * 10:
+        return BAD_TIME
+    if h * st[TSCALE] > st[MAXSPAN]:
+        return TOO_LONG
+    w = inp[int(st[IW])] / st[WDIV]
+    Tq = inp[int(st[IT])] / st[TDIV]
+    if not (np.isfinite(w) and np.isfinite(Tq)):
+        return BAD_INPUT
+    if w < 0.0:
+        return NEG_FREQ
+    t1 = (t + h - st[T0]) * st[TSCALE]
+    ny = y.shape[0]
+    y_save = y.copy()
+    c_save = counters.copy()
+    h_save, reg_save = st[H], st[REGION]
+    knots = np.zeros(1)
+    pw = np.empty(1)
+    pT = np.empty(1)
+    pw[0] = w
+    pT[0] = Tq
+    no_eval = np.empty(0)
+    no_out = np.empty((0, ny))
+    no_ext = np.empty((0, 2))
+    no_pc = np.empty((0, 1 + ny))
+    if not 0.0 <= y[2] < _TWO_PI:  # the phase is kept in [0, 2 pi), as Integrator.advance does
+        y[2] = y[2] % _TWO_PI
+    y[3] = 0.0
+    y[4] = 0.0
+    ip, im = st[LEV_PLUS], st[LEV_MINUS]
+    n_imp = 0
+    steps_left = int(st[MAXSTEPS])
+    tk = t_now
+    while True:
+        done0 = counters[1] + counters[2]
+        status, tk, hk, reg, n_out, n_c, n_e, n_p = _kernel.integrate_kernel(
+            mean, A, B, P, levels, rflags, knots, pw, pT, y, tk, t1, st[H], int(st[REGION]), st[RTOL],
+            st[ATOL], st[MAXSTEP], steps_left, no_eval, no_out, cross, no_ext, no_pc, 0.0, counters)
+        st[H] = hk
+        st[REGION] = reg
+        for k in range(n_c):  # impacts: entries into contact on either flank
+            if (cross[k, 1] == ip and cross[k, 2] > 0.0) or (cross[k, 1] == im and cross[k, 2] < 0.0):
+                n_imp += 1
+        steps_left -= counters[1] + counters[2] - done0
+        if status != _kernel.BUFFER_FULL or steps_left <= 0:
+            break
+    if status == _kernel.BUFFER_FULL:
+        status = _kernel.MAX_STEPS
+    if status != _kernel.OK:
+        for i in range(ny):
+            y[i] = y_save[i]
+        for i in range(counters.shape[0]):
+            counters[i] = c_save[i]
+        st[H] = h_save
+        st[REGION] = reg_save
+        st[KSTATUS] = status
+        st[KT] = tk
+        return FAILED
+    st[T] = tk
+    st[IMPACTS] += n_imp
+    ev = int(st[EVENTS])
+    new = 0
+    if n_imp > 0 and not (ev & EV_FIRST_IMPACT):
+        new |= EV_FIRST_IMPACT
+    if y[0] <= -1.0 and not (ev & EV_COAST_CONTACT):
+        new |= EV_COAST_CONTACT
+    st[EVENTS] = ev | new
+    return new
+
+
+@jit
+def output_core(kind, st, inp, y, mean, A, B, P, rflags):
+    """The output ``kind`` at the current state (see the kind constants)."""
+    if kind == X:
+        return y[0]
+    if kind == V:
+        return y[1]
+    if kind == PHASE:
+        return np.mod(y[2], _TWO_PI)
+    if kind == TIME:
+        return st[T]
+    if kind >= INPUT_BASE:
+        return inp[kind - INPUT_BASE]
+    if kind == DTE_M and st[PHYSICAL] == 0.0:
+        return 0.0
+    if kind == FORCE_N and (st[PHYSICAL] == 0.0 or not np.isfinite(st[FORCE])):
+        return 0.0
+    phi = np.empty(1)
+    phi[0] = y[2]
+    s = _series_into(np.empty((mean.shape[0], 1)), mean, A, B, phi)
+    if kind == DTE or kind == DTE_M:
+        d = y[0] + s[E, 0]
+        return d * st[LENGTH] if kind == DTE_M else d
+    r = int(st[REGION])
+    f = _mesh_force(s[:, 0], y[0], y[1], rflags[r, 0], rflags[r, 1], rflags[r, 2], P)
+    return f * st[FORCE] if kind == FORCE_N else f
+
+
+def validate_tolerances(rtol, atol):
+    """The integrator tolerances the co-simulation accepts (ParameterError otherwise)."""
+    for name, v, lo, hi in (("rtol", rtol, 1e-14, 0.1), ("atol", atol, 1e-300, 0.1)):
+        if isinstance(v, bool) or not isinstance(v, (int, float, np.floating)) or not lo <= v <= hi:
+            raise ParameterError(name, v, f"must be a number in [{lo:g}, {hi:g}]")
 
 
 class GearPairCoSim:
     def __init__(self, params, scales: Scales | None = None, rtol: float = 1e-8, atol: float = 1e-10,
-                 max_step: float = math.inf, max_steps_per_step: int = 2_000_000):
+                 max_step: float = math.inf, max_steps_per_step: int = MAX_STEPS_PER_STEP, inputs=None,
+                 input_slots=(0, 1)):
+        """inputs: float64 array holding the frequency and torque inputs at ``input_slots`` (FMU units);
+        the FMU's slave passes its own, so the native entry points read what the host set."""
+        validate_tolerances(rtol, atol)
         self.model = Model(params)
         self.params = params
         self.scales = scales
@@ -31,14 +187,25 @@ class GearPairCoSim:
                 v = getattr(scales, name)
                 if not (math.isfinite(v) and v > 0):
                     raise ParameterError(name if name != "length" else "b", v, "must be > 0 for physical units")
-        self.integ = Integrator(self.model, rtol=rtol, atol=atol, max_step=max_step, max_steps=max_steps_per_step)
-        lv = list(self.model.levels)
-        self._i_plus, self._i_minus = lv.index(1.0), lv.index(-1.0)
-        self.t0 = 0.0
-        self.impacts = 0
-        self.started = False
+        self._integ = Integrator(self.model, rtol=rtol, atol=atol, max_step=max_step, max_steps=max_steps_per_step)
+        m = self.model
+        self._consts = (m.mean, m.A, m.B, m.P, m.levels, m.region_flags)
+        lv = list(m.levels)
+        self.inputs = np.zeros(2) if inputs is None else inputs
+        st = np.zeros(N_ST)
+        st[TSCALE] = scales.omega_n if scales else 1.0
+        st[IW], st[IT] = input_slots
+        st[WDIV] = scales.omega_n if scales else 1.0
+        st[TDIV] = 1.0
+        st[RTOL], st[ATOL], st[MAXSTEP], st[MAXSTEPS] = self._integ.rtol, self._integ.atol, self._integ.max_step, \
+            self._integ.max_steps
+        st[LEV_PLUS], st[LEV_MINUS] = lv.index(1.0), lv.index(-1.0)
+        st[MAXSPAN] = MAX_STEP_SPAN
+        if scales:
+            st[PHYSICAL], st[LENGTH], st[FORCE] = 1.0, scales.length, scales.force
+        self.st = st
         self.start_info = None
-        self._out = None
+        self.last_code = 0
 
     # -- units --------------------------------------------------------------------------------
     def dimless_time(self, t):
@@ -55,6 +222,30 @@ class GearPairCoSim:
                                  "physical torque input needs I_p and lambda_pd1 (or a [physical] table)")
         return T / self.scales.torque
 
+    @property
+    def t0(self):
+        return float(self.st[T0])
+
+    @property
+    def started(self):
+        return bool(self.st[STARTED])
+
+    @property
+    def impacts(self):
+        return int(self.st[IMPACTS])
+
+    @property
+    def t(self):
+        """Dimensionless time since the start."""
+        return float(self.st[T])
+
+    @property
+    def integ(self):
+        """The integrator, with its time, step and region as the steps left them."""
+        it = self._integ
+        it.t, it.h, it.region = float(self.st[T]), float(self.st[H]), int(self.st[REGION])
+        return it
+
     # -- lifecycle ----------------------------------------------------------------------------
     def start(self, t0, omega, Tp, init="rest", x0=None, v0=0.0, phi0=0.0, rule="stable-max",
               harmonics=24, omega_range=(0.2, 2.5)) -> str:
@@ -63,132 +254,270 @@ class GearPairCoSim:
         init: "rest" (static deflection), "state" (x0, v0), "hbm" (an HBM steady state, see hbm_core.initial).
         Raises ParameterError or initial.NoSolution.
         """
-        self.t0 = float(t0)
+        st = self.st
+        st[STARTED] = 0.0
+        st[T0] = float(t0)
         w = self.dimless_omega(omega)
-        T = self.dimless_torque(Tp)
-        for name, v in (("omega", w), ("Tp", T), ("phi0", phi0)):
+        T_ = self.dimless_torque(Tp)
+        for name, v in (("omega", w), ("Tp", T_), ("phi0", phi0)):
             if not math.isfinite(v):
                 raise ParameterError(name, v, "must be finite")
         if w < 0:
             raise ParameterError("omega", w, "must be >= 0")
-        self.impacts = 0
+        integ = self._integ
         if init == "rest":
-            x = self.model.static_deflection() if T == self.model.Tp else Model(self.params.replace(Tp=T)).static_deflection()
-            self.integ.reset(0.0, x, 0.0, phi0, w)
-            self._out = None
+            x = self.model.static_deflection() if T_ == self.model.Tp else Model(self.params.replace(Tp=T_)).static_deflection()
+            integ.reset(0.0, x, 0.0, phi0, w)
             msg = f"start at rest: static deflection x = {x:.8g}"
         elif init == "state":
             if x0 is None or not math.isfinite(x0) or not math.isfinite(v0):
                 raise ParameterError("x0, v0", (x0, v0), "must be finite for init = state")
-            self.integ.reset(0.0, x0, v0, phi0, w)
-            self._out = None
+            integ.reset(0.0, x0, v0, phi0, w)
             msg = f"start at the given state x = {x0:.8g}, v = {v0:.8g}"
         elif init == "hbm":
             if w <= 0:
                 raise ParameterError("omega", w, "must be > 0 for init = hbm")
-            p = self.params if T == self.params.Tp else self.params.replace(Tp=T)
-            st = start_state(p, w, phi0, rule, harmonics, omega_range)
-            self.integ.reset(0.0, st.x, st.v, st.phase, w)
-            self._out = None
-            self.start_info = st
-            msg = st.describe()
+            p = self.params if T_ == self.params.Tp else self.params.replace(Tp=T_)
+            s0 = start_state(p, w, phi0, rule, harmonics, omega_range)
+            integ.reset(0.0, s0.x, s0.v, s0.phase, w)
+            self.start_info = s0
+            msg = s0.describe()
         else:
             raise ParameterError("init", init, 'must be "rest", "state" or "hbm"')
-        self.started = True
+        st[T], st[H], st[REGION] = integ.t, integ.h, integ.region
+        st[TDIV] = self.scales.torque if self.scales else 1.0
+        st[IMPACTS] = st[EVENTS] = 0.0
+        st[STARTED] = 1.0
         return msg
 
-    def step(self, t, h, omega, Tp):
-        """Advance from FMU time t to t + h with inputs held. Returns (ok, message, n_impacts_in_step).
+    def step(self, t, h, omega=None, Tp=None):
+        """Advance from FMU time t to t + h with the inputs held (given here, or as set in ``inputs``).
 
-        On failure the state is rolled back to t.
+        Returns (ok, message, n_impacts_in_step); on failure the state is unchanged. ``last_code`` keeps
+        the step code (negative: the reason; positive: events seen for the first time).
         """
-        if not self.started:
-            return False, "doStep before initialisation", 0
-        if not (math.isfinite(h) and h > 0):
-            return False, f"communication step size {h!r} must be > 0", 0
-        t_now = self.integ.t
-        t_req = self.dimless_time(t)
-        if abs(t_req - t_now) > 1e-9 * max(1.0, abs(t_now)) * 10:
-            return False, (f"doStep from t = {t!r}, but the FMU is at t = {self.fmu_time():.12g} "
-                           f"(steps must continue from the last communication point)"), 0
-        w = float(self.dimless_omega(omega))
-        T = float(self.dimless_torque(Tp))
-        if not (math.isfinite(w) and math.isfinite(T)):
-            return False, f"non-finite input: mesh frequency {omega!r}, torque {Tp!r}", 0
-        if w < 0:
-            return False, f"mesh frequency {omega!r} must be >= 0", 0
-        t1 = self.dimless_time(t + h)
-        saved = (self.integ.t, self.integ.y.copy(), self.integ.h, self.integ.region)
-        self._out = None
-        res = self.integ.advance(t1, w, T)
-        if not res.success:
-            self.integ.t, self.integ.y, self.integ.h, self.integ.region = saved
-            return False, f"time integration failed at t = {self.fmu_time(res.t):.12g}: {res.message}", 0
-        n_imp = 0
-        if res.crossings.size:
-            lev = res.crossings[:, 1].astype(int)
-            d = res.crossings[:, 2]
-            n_imp = int(np.sum((lev == self._i_plus) & (d > 0)) + np.sum((lev == self._i_minus) & (d < 0)))
-            self.impacts += n_imp
-        return True, "", n_imp
+        iw, it = int(self.st[IW]), int(self.st[IT])
+        if omega is not None:
+            self.inputs[iw] = omega
+        if Tp is not None:
+            self.inputs[it] = Tp
+        n0 = self.st[IMPACTS]
+        code = step_core(self.st, self.inputs, self._integ.y, self._integ._cross_buf, self._integ.counters,
+                         *self._consts, float(t), float(h))
+        self.last_code = int(code)
+        if code < 0:
+            return False, self.message(code, t, h), 0
+        return True, "", int(self.st[IMPACTS] - n0)
+
+    def message(self, code, t, h):
+        """Why a step with this (negative) code was not done."""
+        omega, Tp = self.inputs[int(self.st[IW])], self.inputs[int(self.st[IT])]
+        if code == NOT_STARTED:
+            return "doStep before initialisation"
+        if code == BAD_STEP:
+            return f"communication step size {h!r} must be a finite number > 0"
+        if code == BAD_TIME:
+            return (f"doStep from t = {t!r}, but the FMU is at t = {self.fmu_time():.12g} "
+                    f"(steps must continue from the last communication point)")
+        if code == TOO_LONG:
+            unit = f" = {MAX_STEP_SPAN / self.scales.omega_n:.6g} s" if self.scales else ""
+            return (f"communication step size {h!r} exceeds the limit of {MAX_STEP_SPAN:g} dimensionless time units"
+                    f"{unit} per step (about {MAX_STEP_SPAN / _TWO_PI:.3g} mesh periods at omega = 1): "
+                    f"use shorter communication steps")
+        if code == BAD_INPUT:
+            return f"non-finite input: mesh frequency {float(omega)!r}, torque {float(Tp)!r}"
+        if code == NEG_FREQ:
+            return f"mesh frequency {float(omega)!r} must be >= 0"
+        if code == FAILED:
+            return (f"time integration failed at t = {self.fmu_time(self.st[KT]):.12g}: "
+                    f"{_MESSAGES[int(self.st[KSTATUS])]}")
+        return f"step code {code}"
 
     def fmu_time(self, t_dimless=None):
-        t = self.integ.t if t_dimless is None else t_dimless
-        return self.t0 + t / (self.scales.omega_n if self.scales else 1.0)
+        t = self.st[T] if t_dimless is None else t_dimless
+        return float(self.st[T0] + t / (self.scales.omega_n if self.scales else 1.0))
 
     # -- outputs ------------------------------------------------------------------------------
+    def output(self, kind):
+        m = self.model
+        return float(output_core(kind, self.st, self.inputs, self._integ.y, m.mean, m.A, m.B, m.P, m.region_flags))
+
     @property
     def x(self):
-        return self.integ.x
+        return float(self._integ.y[0])
 
     @property
     def v(self):
-        return self.integ.v
+        return float(self._integ.y[1])
 
     @property
     def phase(self):
-        return float(np.mod(self.integ.phi, 2 * np.pi))
+        return self.output(PHASE)
 
     @property
     def contact(self) -> int:
-        x = self.integ.x
+        x = self._integ.y[0]
         return 1 if x >= 1.0 else (-1 if x <= -1.0 else 0)
-
-    def _derived(self):
-        """(DTE, mesh force) at the current state, computed once per step on demand."""
-        if self._out is None:
-            m = self.model
-            s = m.series(np.array([self.integ.phi]))
-            hi, lo, up, _ = m.region_flags[self.integ.region]
-            self._out = (float(self.integ.x + s[E, 0]),
-                         float(mesh_force(s[:, 0], self.integ.x, self.integ.v, hi, lo, up, m.P)))
-        return self._out
 
     @property
     def dte(self) -> float:
-        return self._derived()[0]
+        return self.output(DTE)
 
     @property
     def mesh_force(self) -> float:
-        return self._derived()[1]
+        return self.output(FORCE_OUT)
 
     @property
     def dte_m(self) -> float:
-        return self.dte * self.scales.length if self.scales else 0.0
+        return self.output(DTE_M)
 
     @property
     def mesh_force_N(self) -> float:
-        if self.scales is None or not math.isfinite(self.scales.force):
-            return 0.0
-        return self.mesh_force * self.scales.force
+        return self.output(FORCE_N)
 
     # -- state ----------------------------------------------------------------------------------
     def get_state(self) -> dict:
-        return {"integ": self.integ.get_state(), "t0": self.t0, "impacts": self.impacts, "started": self.started}
+        st, it = self.st, self._integ
+        return {"integ": {"t": float(st[T]), "y": it.y.tolist(), "h": float(st[H]), "region": int(st[REGION]),
+                          "counters": it.counters.tolist()},
+                "t0": float(st[T0]), "impacts": int(st[IMPACTS]), "started": bool(st[STARTED]),
+                "events": int(st[EVENTS])}
 
-    def set_state(self, st: dict):
-        self._out = None
-        self.integ.set_state(st["integ"])
-        self.t0 = float(st["t0"])
-        self.impacts = int(st["impacts"])
-        self.started = bool(st["started"])
+    def set_state(self, state: dict):
+        """Restore get_state()'s dict; a malformed one is a ParameterError and changes nothing."""
+        try:
+            ig = state["integ"]
+            y = np.array(ig["y"], dtype=float)
+            t, h, region = float(ig["t"]), float(ig["h"]), int(ig["region"])
+            counters = np.array(ig["counters"], dtype=np.int64)
+            t0, impacts, started = float(state["t0"]), int(state["impacts"]), bool(state["started"])
+            events = int(state.get("events", 0))
+        except (KeyError, TypeError, ValueError, OverflowError) as exc:
+            raise ParameterError("FMU state", "...", f"is not a state of this simulation ({exc!r})") from None
+        ok = (y.shape == self._integ.y.shape and np.all(np.isfinite(y)) and counters.shape == (3,)
+              and all(math.isfinite(v) for v in (t, h, t0)) and h >= 0 and 0 <= region <= len(self.model.levels)
+              and impacts >= 0 and 0 <= events <= 3)
+        if not ok:
+            raise ParameterError("FMU state", "...", "is not a state of this simulation (sizes or values out of range)")
+        it, st = self._integ, self.st
+        it.y[:] = y
+        it.counters[:] = counters
+        st[T], st[H], st[REGION], st[T0] = t, h, region, t0
+        st[IMPACTS], st[STARTED], st[EVENTS] = impacts, float(started), events
+        st[TDIV] = self.scales.torque if (self.scales and started) else 1.0
+
+    # -- native entry points --------------------------------------------------------------------
+    def native_context(self, vr_kind):
+        """(table, keep): the pointer table the native entry points take as ctx, and the objects that must
+        stay alive while it is used. vr_kind[vr] is the output or input kind of value reference vr (-1:
+        not handled natively)."""
+        m, it = self.model, self._integ
+        vr_kind = np.ascontiguousarray(vr_kind, dtype=np.int64)
+        arrays = (self.st, self.inputs, it.y, it._cross_buf, it.counters, m.mean, m.A, m.B, m.P, m.levels,
+                  m.region_flags, vr_kind)
+        for a in arrays:
+            assert a.flags["C_CONTIGUOUS"] and a.dtype in (np.float64, np.int64)
+        dims = np.array([self.st.size, self.inputs.size, it.y.size, it._cross_buf.shape[0], m.mean.size,
+                         m.A.shape[1], m.P.size, m.levels.size, m.region_flags.shape[0], vr_kind.size], dtype=np.int64)
+        table = np.array([dims.ctypes.data] + [a.ctypes.data for a in arrays], dtype=np.intp)
+        return table, (table, dims, arrays)
+
+
+# ---- native entry points (numba cfuncs of the functions above) ---------------------------------
+def _native_step(tab, t, h):
+    d = carray(tab[0], (10,), np.int64)
+    st = carray(tab[1], (d[0],), np.float64)
+    inp = carray(tab[2], (d[1],), np.float64)
+    y = carray(tab[3], (d[2],), np.float64)
+    cross = carray(tab[4], (d[3], 5), np.float64)
+    counters = carray(tab[5], (3,), np.int64)
+    mean = carray(tab[6], (d[4],), np.float64)
+    A = carray(tab[7], (d[4], d[5]), np.float64)
+    B = carray(tab[8], (d[4], d[5]), np.float64)
+    P = carray(tab[9], (d[6],), np.float64)
+    levels = carray(tab[10], (d[7],), np.float64)
+    rflags = carray(tab[11], (d[8], 4), np.float64)
+    return step_core(st, inp, y, cross, counters, mean, A, B, P, levels, rflags, t, h)
+
+
+def _native_get_real(tab, vr, n, out):
+    d = carray(tab[0], (10,), np.int64)
+    st = carray(tab[1], (d[0],), np.float64)
+    if st[STARTED] == 0.0:
+        return -1
+    kinds = carray(tab[12], (d[9],), np.int64)
+    for i in range(n):
+        if vr[i] >= d[9]:
+            return -1
+        k = kinds[vr[i]]
+        if k < 0 or (k >= INT_CONTACT and k < INPUT_BASE):
+            return -1
+    inp = carray(tab[2], (d[1],), np.float64)
+    y = carray(tab[3], (d[2],), np.float64)
+    mean = carray(tab[6], (d[4],), np.float64)
+    A = carray(tab[7], (d[4], d[5]), np.float64)
+    B = carray(tab[8], (d[4], d[5]), np.float64)
+    P = carray(tab[9], (d[6],), np.float64)
+    rflags = carray(tab[11], (d[8], 4), np.float64)
+    for i in range(n):
+        out[i] = output_core(kinds[vr[i]], st, inp, y, mean, A, B, P, rflags)
+    return 0
+
+
+def _native_set_real(tab, vr, n, values):
+    d = carray(tab[0], (10,), np.int64)
+    st = carray(tab[1], (d[0],), np.float64)
+    if st[STARTED] == 0.0:
+        return -1
+    kinds = carray(tab[12], (d[9],), np.int64)
+    for i in range(n):
+        if vr[i] >= d[9] or kinds[vr[i]] < INPUT_BASE:
+            return -1
+    inp = carray(tab[2], (d[1],), np.float64)
+    for i in range(n):
+        inp[kinds[vr[i]] - INPUT_BASE] = values[i]
+    return 0
+
+
+def _native_get_int(tab, vr, n, out):
+    d = carray(tab[0], (10,), np.int64)
+    st = carray(tab[1], (d[0],), np.float64)
+    if st[STARTED] == 0.0:
+        return -1
+    kinds = carray(tab[12], (d[9],), np.int64)
+    for i in range(n):
+        if vr[i] >= d[9] or not (kinds[vr[i]] == INT_CONTACT or kinds[vr[i]] == INT_IMPACTS):
+            return -1
+    y = carray(tab[3], (d[2],), np.float64)
+    for i in range(n):
+        if kinds[vr[i]] == INT_IMPACTS:
+            out[i] = np.int32(min(st[IMPACTS], 2147483647.0))
+        else:
+            out[i] = np.int32(1 if y[0] >= 1.0 else (-1 if y[0] <= -1.0 else 0))
+    return 0
+
+
+_NATIVE = None
+
+
+def native_functions():
+    """Addresses (step, get_real, set_real, get_integer) of the C entry points, or None without numba.
+
+    Signatures (ctx = the table of :meth:`GearPairCoSim.native_context`):
+    ``int step(void **ctx, double t, double h)``, ``int get_real(void **ctx, const unsigned *vr,
+    int64 n, double *value)``, ``int set_real(..., const double *value)``, ``int get_integer(...,
+    int *value)``; each returns < 0 for what it does not handle.
+    """
+    global _NATIVE
+    if _NATIVE is None and HAVE_NUMBA:
+        import numba
+        from numba import types
+        ctx = types.CPointer(types.voidptr)
+        vrs = types.CPointer(types.uint32)
+        sigs = ((_native_step, types.int32(ctx, types.float64, types.float64)),
+                (_native_get_real, types.int32(ctx, vrs, types.int64, types.CPointer(types.float64))),
+                (_native_set_real, types.int32(ctx, vrs, types.int64, types.CPointer(types.float64))),
+                (_native_get_int, types.int32(ctx, vrs, types.int64, types.CPointer(types.int32))))
+        _NATIVE = tuple(numba.cfunc(sig, cache=True)(fn) for fn, sig in sigs)
+    return None if _NATIVE is None else tuple(f.address for f in _NATIVE)
+
