@@ -1,19 +1,27 @@
-"""Build dist/HypoidGearPair.fmu: pythonfmu build, modelDescription post-processing, fmpy validation.
+"""Build dist/HypoidGearPair.fmu: pythonfmu's model description, the project's own binary, fmpy validation.
 
-pythonfmu 0.7 writes neither units nor ModelStructure/InitialUnknowns; both are
-added here (UnitDefinitions, a unit on every Real, InitialUnknowns for the
-calculated parameters). hbm_core is bundled in resources/, so the FMU runs in
-any Python with numpy and scipy (numba optional: without it the integrator runs
-as plain Python, slower).
+pythonfmu generates the model description from the slave (hbm_core.fmu_slave.GearPairSlave); its 0.7
+binary is replaced by the project's FMI 2.0 binding (binding.c, compiled here with the system C
+compiler against this Python's headers and libpython, and runtime.py, its Python half): it loads in
+any FMI host on this machine with no environment settings, finds this Python and its site-packages,
+returns real FMI status and exits cleanly. pythonfmu 0.7 writes neither units nor
+ModelStructure/InitialUnknowns; both are added (UnitDefinitions, a unit on every Real, InitialUnknowns
+for the calculated parameters). hbm_core is bundled in resources/ (numba optional: without it the
+integrator runs as plain Python, slower).
 """
 
 from __future__ import annotations
 
 import argparse
+import hashlib
 import importlib.util
+import json
 import os
+import platform
 import shutil
+import subprocess
 import sys
+import sysconfig
 import tempfile
 import zipfile
 from pathlib import Path
@@ -23,6 +31,9 @@ from xml.etree import ElementTree as ET
 HERE = Path(__file__).resolve().parent
 ROOT = HERE.parent
 SCRIPT = HERE / "hypoid_gear_pair.py"
+BINDING = HERE / "binding.c"
+RUNTIME = HERE / "runtime.py"
+PACKAGES = ("hbm_core",)
 
 # unit name -> SI base-unit exponents
 UNIT_DEFS = {
@@ -30,6 +41,10 @@ UNIT_DEFS = {
     "N": {"kg": "1", "m": "1", "s": "-2"}, "N.m": {"kg": "1", "m": "2", "s": "-2"},
     "N/m": {"kg": "1", "s": "-2"}, "kg.m2": {"kg": "1", "m": "2"},
 }
+
+
+class BuildError(Exception):
+    """The FMU cannot be built here (the message says why)."""
 
 
 def _units_of_script():
@@ -73,26 +88,101 @@ def postprocess(xml_bytes: bytes, units: dict) -> bytes:
     return minidom.parseString(ET.tostring(root, "utf-8")).toprettyxml(indent="  ", encoding="UTF-8")
 
 
+# ------------------------------------------------------------------------------------------ binary
+def python_config() -> dict:
+    """What the binary needs of this Python: headers, libpython, the executable (its venv and site-packages)."""
+    cv = sysconfig.get_config_var
+    if not cv("Py_ENABLE_SHARED"):
+        raise BuildError(f"this Python ({sys.executable}) has no shared libpython; the FMU's binary embeds Python "
+                         f"and needs one (e.g. a python.org, pyenv with --enable-shared, or distribution Python)")
+    libdir = cv("LIBDIR")
+    soname = cv("INSTSONAME") or cv("LDLIBRARY")
+    lib = os.path.join(libdir, soname)
+    if not os.path.exists(lib):
+        raise BuildError(f"libpython not found at {lib}")
+    ldver = cv("LDVERSION") or f"{sys.version_info[0]}.{sys.version_info[1]}"
+    return {"include": sysconfig.get_paths()["include"], "libdir": libdir, "libpython": lib,
+            "ldlib": f"python{ldver}", "executable": os.path.abspath(sys.executable),
+            "version": f"{sys.version_info[0]}.{sys.version_info[1]}"}
+
+
+def _c_string(s: str) -> str:
+    return json.dumps(s, ensure_ascii=False)
+
+
+def compile_binary(out: Path, guid: str, module: str, cc: str | None = None) -> Path:
+    """Compile binding.c into out (a shared library exporting the FMI 2.0 functions)."""
+    if platform.system() != "Linux" or platform.machine() not in ("x86_64", "AMD64"):
+        raise BuildError(f"the FMU's binary is built for linux64 only (this is {platform.system()} "
+                         f"{platform.machine()})")
+    pc = python_config()
+    cc = cc or os.environ.get("CC") or shutil.which("cc") or shutil.which("gcc")
+    if not cc:
+        raise BuildError("no C compiler found (cc or gcc; or set CC)")
+    with tempfile.TemporaryDirectory(prefix="hgp_cc_") as tmp:
+        cfg = Path(tmp) / "binding_config.h"
+        cfg.write_text("/* written by fmu_src/build.py */\n"
+                       f"#define HGP_GUID {_c_string(guid)}\n"
+                       f"#define HGP_PY_EXECUTABLE {_c_string(pc['executable'])}\n"
+                       f"#define HGP_PY_VERSION {_c_string(pc['version'])}\n"
+                       f"#define HGP_LIBPYTHON {_c_string(pc['libpython'])}\n"
+                       f"#define HGP_RUNTIME_MODULE {_c_string(module)}\n", encoding="utf-8")
+        cmd = [cc, "-shared", "-fPIC", "-O2", "-std=c11", "-D_GNU_SOURCE", "-fvisibility=hidden", "-Wall",
+               "-Wno-unused-parameter", f"-I{pc['include']}", f"-I{tmp}", f"-I{HERE}", str(BINDING), "-o", str(out),
+               f"-L{pc['libdir']}", f"-l{pc['ldlib']}", f"-Wl,-rpath,{pc['libdir']}", "-ldl", "-lpthread", "-lm"]
+        r = subprocess.run(cmd, capture_output=True, text=True)
+        if r.returncode != 0:
+            raise BuildError(f"compiling the FMU's binary failed ({' '.join(cmd)}):\n{r.stderr}")
+    return out
+
+
+def _digest(files: dict) -> str:
+    h = hashlib.sha256()
+    for name in sorted(files):
+        h.update(name.encode() + b"\0" + hashlib.sha256(files[name]).digest())
+    return h.hexdigest()
+
+
+# ------------------------------------------------------------------------------------------- build
 def build(dest: str | os.PathLike = "dist", validate: bool = True, quiet: bool = False):
     """Build and post-process the FMU; returns (path, problems)."""
     from pythonfmu.builder import FmuBuilder
+    from hbm_core import __version__
     dest = Path(dest)
     dest.mkdir(parents=True, exist_ok=True)
     units = _units_of_script()
     with tempfile.TemporaryDirectory(prefix="hgp_build_") as tmp:
         tmp = Path(tmp)
         # a clean copy of the library (no caches) to bundle
-        shutil.copytree(ROOT / "hbm_core", tmp / "hbm_core", ignore=shutil.ignore_patterns("__pycache__", "*.nbi", "*.nbc"))
-        raw = FmuBuilder.build_FMU(SCRIPT, dest=tmp, project_files=[tmp / "hbm_core"],
+        for pkg in PACKAGES:
+            shutil.copytree(ROOT / pkg, tmp / pkg, ignore=shutil.ignore_patterns("__pycache__", "*.nbi", "*.nbc",
+                                                                                 ".*"))
+        raw = FmuBuilder.build_FMU(SCRIPT, dest=tmp, project_files=[tmp / p for p in PACKAGES],
                                    canGetAndSetFMUstate=True, canSerializeFMUstate=True)
-        out = dest / "HypoidGearPair.fmu"
-        part = dest / ".HypoidGearPair.fmu.part"
-        with zipfile.ZipFile(raw) as zin, zipfile.ZipFile(part, "w", zipfile.ZIP_DEFLATED) as zout:
-            for item in zin.infolist():
-                data = zin.read(item.filename)
+        with zipfile.ZipFile(raw) as zin:
+            items = [(it, zin.read(it.filename)) for it in zin.infolist()]
+        xml = postprocess(dict((it.filename, d) for it, d in items)["modelDescription.xml"], units)
+        root = ET.fromstring(xml)
+        guid = root.get("guid")
+        model_id = root.find("CoSimulation").get("modelIdentifier")
+        bundled = {it.filename: d for it, d in items
+                   if any(it.filename.startswith(f"resources/{p}/") for p in PACKAGES)}
+        manifest = {"key": f"{PACKAGES[0]}-{__version__}", "digest": _digest(bundled), "packages": list(PACKAGES),
+                    "slave_module": SCRIPT.stem, "slave_class": model_id, "guid": guid,
+                    "warm_up": "hbm_core.fmu_slave:warm_up", "python": python_config()["executable"]}
+        so = compile_binary(tmp / f"{model_id}.so", guid, "hgp_runtime_" + guid.replace("-", ""))
+        out = dest / f"{model_id}.fmu"
+        part = dest / f".{model_id}.fmu.part"
+        with zipfile.ZipFile(part, "w", zipfile.ZIP_DEFLATED) as zout:
+            for item, data in items:
+                if item.filename.startswith("binaries/"):
+                    continue  # pythonfmu's binaries: replaced by ours
                 if item.filename == "modelDescription.xml":
-                    data = postprocess(data, units)
+                    data = xml
                 zout.writestr(item, data)
+            zout.write(so, f"binaries/linux64/{model_id}.so")
+            zout.write(RUNTIME, "resources/hgp_runtime.py")
+            zout.writestr("resources/hgp_runtime.json", json.dumps(manifest, indent=1) + "\n")
         os.replace(part, out)  # atomic
     problems = []
     if validate:
@@ -107,11 +197,16 @@ def build(dest: str | os.PathLike = "dist", validate: bool = True, quiet: bool =
 
 
 def main(argv=None):
-    ap = argparse.ArgumentParser(prog="build_fmu.py", description="Build dist/HypoidGearPair.fmu (pythonfmu) "
+    ap = argparse.ArgumentParser(prog="build_fmu.py", description="Build dist/HypoidGearPair.fmu (model description "
+                                 "by pythonfmu, the project's FMI 2.0 binary compiled with the system C compiler) "
                                  "with hbm_core bundled, post-process and validate it with fmpy.")
     ap.add_argument("--out", default="dist", help="destination folder (default dist)")
-    ap.add_argument("--no-validate", action="store_true")
+    ap.add_argument("--no-validate", action="store_true", help="skip fmpy's validation")
     ap.add_argument("-q", "--quiet", action="store_true")
     a = ap.parse_args(argv)
-    _, problems = build(a.out, not a.no_validate, a.quiet)
+    try:
+        _, problems = build(a.out, not a.no_validate, a.quiet)
+    except BuildError as exc:
+        print(f"build_fmu.py: error: {exc}", file=sys.stderr)
+        return 2
     return 1 if problems else 0

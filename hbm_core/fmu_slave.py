@@ -1,44 +1,78 @@
 """The FMU's slave: FMI variables, lifecycle, logging and failure semantics over cosim.GearPairCoSim.
 
-``fmu_src/hypoid_gear_pair.py`` (the script pythonfmu builds) only subclasses
-:class:`GearPairSlave`: pythonfmu 0.7 compiles and executes that script's source
-for every instance and never frees the result (measured: ~61 KB per instance for
-the 441-line slave), so the script is kept to a few lines and the implementation
-lives here, imported once per process. Needs the ``fmu`` extra (pythonfmu).
+``fmu_src/hypoid_gear_pair.py`` (the script pythonfmu builds the model description from) only
+subclasses :class:`GearPairSlave`. The FMU's binary is the project's own FMI 2.0 binding
+(``fmu_src/binding.c`` with its Python half ``fmu_src/runtime.py``); it drives this slave through the
+methods of pythonfmu's ``Fmi2Slave``. Needs the ``fmu`` extra (pythonfmu).
 
-Failure semantics. pythonfmu 0.7 turns any Python exception into fmi2Fatal
-and has no way to return fmi2Error from Python, so nothing here raises: a
-user-caused problem is logged with status Error (category logStatusError)
-and reported by the next fmi2DoStep returning fmi2Discard. An instance whose
-initialisation failed keeps discarding every step (with the reason) until it
-is reset or freed.
+Failure semantics. A user-caused problem raises :class:`FmiError` (the call that caused it returns
+fmi2Error: a bad parameter value at fmi2Set*, a failed start at fmi2ExitInitializationMode, a step
+from the wrong time or longer than the limit) or :class:`FmiDiscard` (a step the master can retry:
+NaN input, non-positive step size, integrator failure; the state is rolled back). The binding logs
+the message (it names the parameter and its valid range) with that status. The generic FMI rules
+(unknown value reference, setting an output or a fixed parameter after initialisation, the call
+sequence) are the binding's. Anything else raised here is an internal error: fmi2Error with the
+traceback in the log, never fmi2Fatal.
 """
 
 import json
 import math
 import os
+import re
 import sys
+import time
 import traceback
 
+import numpy as np
 from pythonfmu import Boolean, DefaultExperiment, Fmi2Causality, Fmi2Initial, Fmi2Slave, Fmi2Variability, Integer, Real, String
 from pythonfmu.enums import Fmi2Status
 
 from . import __version__
+from . import cosim
 from . import params as _params
-from .cosim import GearPairCoSim
-from .errors import ParameterError
-from .initial import NoSolution
-from .physical import PhysicalParams, dimensionless, scales_from
+from .cosim import GearPairCoSim, validate_tolerances
+from .errors import ParameterError, is_interrupt
+from .initial import RULES, NoSolution
+from .physical import PhysicalParams, Scales, dimensionless, scales_from
 
 #: harmonics exposed as scalar FMU parameters per series (paper index 2 .. 2H+1)
 SERIES_HARMONICS = 3
+#: bounds of the HBM initialiser's harmonics
+MAX_HBM_HARMONICS = 256
 
 _SCALAR_UNITS = {"Tp": "1", "zeta": "1", "sigma": "1", "r_k": "1", "r_da": "1", "r_p": "1", "r_g": "1",
                  "x_switch": "1", "x_switch_g": "1"}
+_INPUTS = ("omega", "Tp", "mesh_frequency", "pinion_torque")   # slots of GearPairSlave._in
+_OUTPUT_KIND = {"x": cosim.X, "v": cosim.V, "phase": cosim.PHASE, "time_dimless": cosim.TIME, "dte": cosim.DTE,
+                "mesh_force": cosim.FORCE_OUT, "dte_m": cosim.DTE_M, "mesh_force_N": cosim.FORCE_N,
+                "contact": cosim.INT_CONTACT, "impacts": cosim.INT_IMPACTS,
+                **{n: cosim.INPUT_BASE + i for i, n in enumerate(_INPUTS)}}
+# steps the master can retry (fmi2Discard); the other step failures are errors of the call
+_RETRYABLE = (cosim.BAD_STEP, cosim.BAD_INPUT, cosim.NEG_FREQ, cosim.FAILED)
+_STATE_FORMAT = 2
+
+
+class FmiError(Exception):
+    """A user-caused problem: the FMI call returns fmi2Error (the binding logs the message)."""
+    fmi_status = int(Fmi2Status.error)
+
+
+class FmiDiscard(Exception):
+    """A step the master can retry: fmi2DoStep returns fmi2Discard, the state is unchanged."""
+    fmi_status = int(Fmi2Status.discard)
 
 
 def series_names(key):
     return [f"{key}{i}" for i in range(2, 2 * SERIES_HARMONICS + 2)]
+
+
+def _short(value, n=60):
+    r = repr(value)
+    return r if len(r) <= n else r[: n - 20] + f"... ({len(r)} characters)"
+
+
+def _input_property(i):
+    return property(lambda self: float(self._in[i]), lambda self, v: self._in.__setitem__(i, v))
 
 
 #: unit of every variable (post-processed into modelDescription.xml by build_fmu.py)
@@ -55,8 +89,8 @@ class GearPairSlave(Fmi2Slave):
     default_experiment = DefaultExperiment(start_time=0.0, stop_time=300.0, step_size=0.05, tolerance=1e-8)
     log_categories = {
         "logStatusWarning": "Messages with status Warning",
-        "logStatusError": "Messages with status Error (user-caused problems; the step is discarded)",
-        "logStatusFatal": "Messages with status Fatal (internal errors)",
+        "logStatusDiscard": "Messages with status Discard (a step the master can retry; the state is unchanged)",
+        "logStatusError": "Messages with status Error (user-caused problems and internal errors: the call failed)",
         "logInit": "Initialisation: parameters, units, start state",
         "logHBM": "HBM initialiser: solutions found and the one picked",
         "logEvents": "Contact events: first impact, double-sided impacts, integrator trouble",
@@ -64,17 +98,15 @@ class GearPairSlave(Fmi2Slave):
     }
 
     def __init__(self, **kwargs):
+        self._in = np.zeros(len(_INPUTS))  # the inputs, shared with the simulation's native step
         super().__init__(**kwargs)
-        # pythonfmu inserts the resources folder into sys.path for every instance: keep one entry
-        res = kwargs.get("resources")
-        while res and sys.path.count(res) > 1:
-            sys.path.remove(res)
         base = _params.baseline()
-        self._mode = "instantiated"       # instantiated -> initialization -> running (or failed)
-        self._failed = ""                 # reason: every step is discarded
-        self._pending = ""                # one-shot error: the next step is discarded
+        self._mode = "instantiated"       # instantiated -> initialization -> running -> terminated
         self._touched = set()             # parameters set by the importer
         self._sim = None
+        self._start_time = 0.0
+        self._p = None                    # the effective parameters and scales of the simulation
+        self._scales_used = None
         # ---- parameters ----------------------------------------------------------------------
         self.units = "dimensionless"
         self._reg_string("units", "'dimensionless' (time, frequency, torque dimensionless as Eq. 31) or "
@@ -157,20 +189,58 @@ class GearPairSlave(Fmi2Slave):
         self.register_variable(Boolean("init_stable", causality=Fmi2Causality.calculatedParameter,
                                        variability=Fmi2Variability.fixed, initial=Fmi2Initial.calculated,
                                        description="whether the HBM solution started on is stable"))
+        # value reference -> kind of the native getters/setters (cosim.output_core), -1 = Python only
+        self._vr_kind = np.full(len(self.vars), -1, dtype=np.int64)
+        for vr, var in self.vars.items():
+            self._vr_kind[vr] = _OUTPUT_KIND.get(var.name, -1)
+
+    # ---- inputs: stored in self._in (the native setters write there) -----------------------------
+    omega, Tp, mesh_frequency, pinion_torque = (_input_property(i) for i in range(len(_INPUTS)))
 
     # ---- registration helpers -----------------------------------------------------------------
     def _setter(self, name, conv):
         def set_(value):
-            if self._mode not in ("instantiated", "initialization"):
-                self._error(f"parameter {name} cannot be changed after initialisation (variability fixed); "
-                            f"the value {value!r} is ignored", pending=True)
-                return
             try:
-                setattr(self, name, conv(value))
-                self._touched.add(name)
-            except Exception as exc:  # e.g. int('abc')
-                self._error(f"parameter {name}: bad value {value!r} ({exc})", pending=True)
+                v = conv(value)
+            except (TypeError, ValueError, OverflowError) as exc:
+                raise FmiError(f"parameter {name}: bad value {_short(value)} ({exc})") from None
+            self._check(name, v)
+            setattr(self, name, v)
+            self._touched.add(name)
         return set_
+
+    def _check(self, name, v):
+        """The value's own range (checked when it is set; combinations at fmi2ExitInitializationMode)."""
+        try:
+            if name in _params.SCALARS:
+                _params.baseline().replace(**{name: v})
+            elif name in ("rtol", "atol"):
+                validate_tolerances(v if name == "rtol" else 1e-8, v if name == "atol" else 1e-10)
+            elif name in ("hbm_omega_min", "hbm_omega_max"):
+                if not (math.isfinite(v) and v > 0):
+                    raise ParameterError(name, v, "must be a finite frequency > 0")
+            elif name == "hbm_harmonics":
+                if not 1 <= v <= MAX_HBM_HARMONICS:
+                    raise ParameterError(name, v, f"must be an integer in [1, {MAX_HBM_HARMONICS}]")
+            elif name == "init":
+                if v not in ("rest", "state", "hbm"):
+                    raise ParameterError(name, _short(v), "must be 'rest', 'state' or 'hbm'")
+            elif name == "units":
+                if v not in ("dimensionless", "physical"):
+                    raise ParameterError(name, _short(v), "must be 'dimensionless' or 'physical'")
+            elif name == "hbm_branch":
+                if v not in RULES and not re.fullmatch(r"[0-9]{1,6}", v.strip()):
+                    raise ParameterError(name, _short(v), f"must be one of {', '.join(RULES)} or a solution "
+                                         f"index 0, 1, ... (at most 6 digits)")
+            elif name in ("omega_n", "b", "k_d1", "I_p", "lambda_pd1"):
+                if not (math.isfinite(v) and v >= 0):
+                    raise ParameterError(name, v, "must be a finite number >= 0 (0 = not given)")
+            elif name != "config_file" and isinstance(v, float) and not math.isfinite(v):
+                raise ParameterError(name, v, "must be finite")
+            if isinstance(v, str) and any("\udc80" <= c <= "\udcff" for c in v):
+                raise ParameterError(name, _short(v), "must be UTF-8 text")
+        except ParameterError as exc:
+            raise FmiError(f"parameter {exc}") from None
 
     def _reg_param(self, name, desc, unit):
         UNITS[name] = unit
@@ -196,92 +266,50 @@ class GearPairSlave(Fmi2Slave):
         s = self._sim
         if s is None or not s.started:
             return self._start_outputs[name]
-        if name == "time_dimless":
-            return s.integ.t
-        return getattr(s, name)
-
-    # ---- logging ------------------------------------------------------------------------------
-    def _error(self, msg, pending=False, fatal_state=False):
-        self.log(msg, Fmi2Status.error, "logStatusError")
-        if fatal_state:
-            self._failed = msg
-        elif pending:
-            self._pending = msg
-
-    # ---- get/set guarded against unknown value references (pythonfmu would raise -> Fatal) ---
-    def _guard(self, kind, vrs):
-        bad = [vr for vr in vrs if vr not in self.vars]
-        if bad:
-            self._error(f"{kind}: unknown value reference(s) {bad}", pending=True)
-        return bad
-
-    def _get(self, kind, vrs, var_type, conv, default, getter):
-        try:
-            if self._guard(kind, vrs):
-                return [conv(self.vars[v].getter()) if v in self.vars and isinstance(self.vars[v], var_type)
-                        else default for v in vrs]
-            return getter(vrs)
-        except Exception as exc:
-            self._error(f"{kind} failed: {exc}", pending=True)
-            return [default] * len(vrs)
-
-    def get_real(self, vrs):
-        return self._get("fmi2GetReal", vrs, Real, float, 0.0, super().get_real)
-
-    def get_integer(self, vrs):
-        return self._get("fmi2GetInteger", vrs, Integer, int, 0, super().get_integer)
-
-    def get_boolean(self, vrs):
-        return self._get("fmi2GetBoolean", vrs, Boolean, bool, False, super().get_boolean)
-
-    def get_string(self, vrs):
-        return self._get("fmi2GetString", vrs, String, str, "", super().get_string)
-
-    def _set(self, kind, vrs, values, setter):
-        try:
-            good = [(vr, val) for vr, val in zip(vrs, values) if vr in self.vars]
-            if len(good) != len(vrs):
-                self._guard(kind, vrs)
-            for vr, val in good:
-                var = self.vars[vr]
-                if var.causality in (Fmi2Causality.output, Fmi2Causality.calculatedParameter) or var.setter is None:
-                    self._error(f"{kind}: {var.name} is an output and cannot be set", pending=True)
-                    continue
-                setter([vr], [val])
-        except Exception as exc:
-            self._error(f"{kind} failed: {exc}", pending=True)
-
-    def set_real(self, vrs, values):
-        self._set("fmi2SetReal", vrs, values, super().set_real)
-
-    def set_integer(self, vrs, values):
-        self._set("fmi2SetInteger", vrs, values, super().set_integer)
-
-    def set_boolean(self, vrs, values):
-        self._set("fmi2SetBoolean", vrs, values, super().set_boolean)
-
-    def set_string(self, vrs, values):
-        self._set("fmi2SetString", vrs, values, super().set_string)
+        if name == "contact":
+            return s.contact
+        if name == "impacts":
+            return s.impacts
+        return s.output(_OUTPUT_KIND[name])
 
     # ---- lifecycle ----------------------------------------------------------------------------
     def setup_experiment(self, start_time, stop_time=None, tolerance=None):
+        if start_time is not None and not math.isfinite(start_time):
+            raise FmiError(f"startTime = {start_time!r} must be finite")
         self._start_time = float(start_time) if start_time is not None else 0.0
 
     def enter_initialization_mode(self):
         self._mode = "initialization"
 
+    def _read_config(self):
+        path = self.config_file
+        if not os.path.isabs(path) and not os.path.exists(path) and self.resources:
+            cand = os.path.join(self.resources, path)
+            path = cand if os.path.exists(cand) else path
+        try:
+            data = _params.read_toml(path, "config_file")
+        except UnicodeDecodeError as exc:  # tomllib decodes the file as UTF-8
+            with open(path, "rb") as fh:
+                head = fh.read(4)
+            kind = ("a UTF-16 byte-order mark" if head[:2] in (b"\xff\xfe", b"\xfe\xff")
+                    else f"a byte that is not UTF-8 at position {exc.start}")
+            raise ParameterError("config_file", path, f"must be UTF-8 text (it starts with {kind}; save it as "
+                                 f"UTF-8)" if "mark" in kind else f"must be UTF-8 text (found {kind})") from None
+        if not isinstance(data, dict):
+            raise ParameterError("config_file", path, "must hold a TOML table")
+        return path, data
+
     def _build_params(self):
-        """Baseline <- config_file <- parameters set by the importer."""
+        """Baseline <- config_file <- parameters set by the importer; (Params, Scales from [physical] or None)."""
         p = _params.baseline()
         phys = None
         if self.config_file:
-            path = self.config_file
-            if not os.path.isabs(path) and not os.path.exists(path) and self.resources:
-                cand = os.path.join(self.resources, path)
-                path = cand if os.path.exists(cand) else path
-            data = _params.read_toml(path, "config_file")
+            path, data = self._read_config()
             phys_tab = data.pop("physical", None)
             if phys_tab is not None:
+                if not isinstance(phys_tab, dict):
+                    raise ParameterError("config_file [physical]", _short(phys_tab),
+                                         "must be a table ([physical] with I_p, I_g, lambda_pd1, ... b, T_p)")
                 try:
                     phys = PhysicalParams(**phys_tab)
                 except TypeError as exc:
@@ -318,21 +346,27 @@ class GearPairSlave(Fmi2Slave):
         torque = (self.b * self.omega_n**2 * self.I_p / self.lambda_pd1) if (self.I_p > 0 and self.lambda_pd1 > 0) else None
         return scales_from(self.omega_n, self.b, self.k_d1 or None, torque)
 
+    def _new_sim(self, p, scales):
+        return GearPairCoSim(p, scales, rtol=self.rtol, atol=self.atol, inputs=self._in,
+                             input_slots=(2, 3) if scales else (0, 1))
+
     def exit_initialization_mode(self):
         try:
+            if not self.hbm_omega_min < self.hbm_omega_max:
+                raise ParameterError("hbm_omega_min, hbm_omega_max", (self.hbm_omega_min, self.hbm_omega_max),
+                                     "must satisfy hbm_omega_min < hbm_omega_max")
             p, phys_scales = self._build_params()
             scales = self._scales(phys_scales)
-            self._sim = GearPairCoSim(p, scales, rtol=self.rtol, atol=self.atol)
+            sim = self._new_sim(p, scales)
             w_in, T_in = (self.mesh_frequency, self.pinion_torque) if scales else (self.omega, self.Tp)
-            t0 = getattr(self, "_start_time", 0.0)
             self.log(f"parameters: {json.dumps(p.to_dict())}", category="logInit")
             self.log(f"units: {self.units}" + (f", scales {scales.to_dict()}" if scales else ""), category="logInit")
             if self.init == "hbm":
                 self.log(f"HBM initialiser: R = {self.hbm_harmonics}, branch over "
                          f"[{self.hbm_omega_min}, {self.hbm_omega_max}], rule {self.hbm_branch}", category="logHBM")
-            msg = self._sim.start(t0, w_in, T_in, self.init, self.x0, self.v0, self.phi0, self.hbm_branch,
-                                  int(self.hbm_harmonics), (self.hbm_omega_min, self.hbm_omega_max))
-            st = self._sim.start_info
+            msg = sim.start(self._start_time, w_in, T_in, self.init, self.x0, self.v0, self.phi0, self.hbm_branch,
+                            int(self.hbm_harmonics), (self.hbm_omega_min, self.hbm_omega_max))
+            st = sim.start_info
             if st is not None:
                 for i, s in enumerate(st.solutions):
                     self.log(f"  solution {i}: rms {s.rms:.8g}, mean {s.mean:.8g}, "
@@ -340,82 +374,136 @@ class GearPairSlave(Fmi2Slave):
                              category="logHBM")
                 self.init_rms, self.init_mean, self.init_stable = st.point.rms, st.point.mean, bool(st.point.stable)
             self.log(msg, category="logHBM" if self.init == "hbm" else "logInit")
-            self._mode = "running"
-            self._first_impact_logged = False
-            self._double_logged = False
         except (ParameterError, NoSolution) as exc:
-            self._mode = "failed"
-            self._error(f"initialisation failed: {exc}", fatal_state=True)
-        except Exception as exc:  # internal error: still never Fatal, never a hang
-            self._mode = "failed"
-            self._error(f"initialisation failed (internal error): {exc!r}\n{traceback.format_exc()}", fatal_state=True)
+            raise FmiError(f"initialisation failed: {exc}") from None
+        except Exception as exc:
+            if is_interrupt(exc):
+                raise KeyboardInterrupt from exc
+            raise FmiError(f"initialisation failed (internal error): {exc!r}\n{traceback.format_exc()}") from None
+        self._sim, self._p, self._scales_used = sim, p, scales
+        self._mode = "running"
 
     def do_step(self, current_time, step_size):
+        s = self._sim
+        if s is None or self._mode != "running":
+            raise FmiError("fmi2DoStep before initialisation (call fmi2ExitInitializationMode first)")
         try:
-            if self._failed:
-                self._error(f"step discarded: {self._failed}")
-                return False
-            if self._pending:
-                msg, self._pending = self._pending, ""
-                self._error(f"step discarded after an earlier error: {msg}")
-                return False
-            if self._mode != "running":
-                self._error("fmi2DoStep called before initialisation (call fmi2ExitInitializationMode first)")
-                return False
-            s = self._sim
-            w_in, T_in = (self.mesh_frequency, self.pinion_torque) if s.scales else (self.omega, self.Tp)
-            ok, msg, n_imp = s.step(current_time, step_size, w_in, T_in)
-            if not ok:
-                self._error(f"step discarded: {msg}")
-                return False
-            if n_imp and not self._first_impact_logged:
-                self._first_impact_logged = True
-                self.log(f"first impact in the step ending at t = {current_time + step_size:.10g}", category="logEvents")
-            if s.contact == -1 and not self._double_logged:
-                self._double_logged = True
-                self.log(f"coast-side contact (double-sided impact) at t = {current_time + step_size:.10g}",
-                         category="logEvents")
-            return True
+            ok, msg, _ = s.step(current_time, step_size)
         except Exception as exc:
-            self._error(f"step discarded (internal error): {exc!r}\n{traceback.format_exc()}")
-            return False
+            if is_interrupt(exc):
+                raise KeyboardInterrupt from exc
+            raise
+        code = s.last_code
+        if code < 0:
+            if code in _RETRYABLE:
+                raise FmiDiscard(f"step from t = {current_time!r} discarded, the state is unchanged: {msg}")
+            raise FmiError(msg)
+        if code > 0:
+            self.after_native_step(code, current_time, step_size)
+        return True
+
+    def after_native_step(self, code, current_time, step_size):
+        """Log the events a step saw for the first time (cosim.step_core's event bits)."""
+        if code & cosim.EV_FIRST_IMPACT:
+            self.log(f"first impact in the step ending at t = {current_time + step_size:.10g}", category="logEvents")
+        if code & cosim.EV_COAST_CONTACT:
+            self.log(f"coast-side contact (double-sided impact) at t = {current_time + step_size:.10g}",
+                     category="logEvents")
 
     def terminate(self):
         self._mode = "terminated"
 
-    # ---- FMU state: the registered variables and the integrator's whole state ------------------
+    def fmi_time(self):
+        """The FMU's current time (the end of the last step)."""
+        s = self._sim
+        return s.fmu_time() if s is not None and s.started else self._start_time
+
+    # ---- native entry points (the binding calls them instead of do_step/get/set when offered) ------
+    def native_interface(self):
+        """(step, get_real, set_real, get_integer, ctx, keep) for the binding, or None (no numba, not running,
+        or HBM_CORE_FMU_NATIVE=0)."""
+        s = self._sim
+        if s is None or self._mode != "running" or os.environ.get("HBM_CORE_FMU_NATIVE", "1") == "0":
+            return None
+        fns = cosim.native_functions()
+        if fns is None:
+            return None
+        table, keep = s.native_context(self._vr_kind)
+        return (*fns, int(table.ctypes.data), keep)
+
+    # ---- FMU state: variables, effective parameters, and the integrator's whole state ----------------
     def _get_fmu_state(self):
-        try:
-            st = {"vars": {v.name: v.getter() for v in self.vars.values()
-                           if v.causality != Fmi2Causality.output},
-                  "mode": self._mode, "failed": self._failed, "pending": self._pending,
-                  "touched": sorted(self._touched),
-                  "first_impact": getattr(self, "_first_impact_logged", False),
-                  "double": getattr(self, "_double_logged", False),
-                  "sim": self._sim.get_state() if self._sim is not None else None,
-                  "start_time": getattr(self, "_start_time", 0.0)}
-            return st
-        except Exception as exc:
-            self._error(f"fmi2GetFMUstate failed: {exc!r}", pending=True)
-            return {}
+        s = self._sim
+        return {"format": _STATE_FORMAT, "hbm_core": __version__,
+                "vars": {v.name: v.getter() for v in self.vars.values() if v.causality != Fmi2Causality.output},
+                "mode": self._mode, "touched": sorted(self._touched), "start_time": self._start_time,
+                "params": self._p.to_dict() if self._p is not None else None,
+                "scales": self._scales_used.to_dict() if self._scales_used is not None else None,
+                "sim": s.get_state() if s is not None else None}
 
     def _set_fmu_state(self, state):
+        """Restore a state of _get_fmu_state: the parameters it was computed with come back with it (the
+        simulation is rebuilt from them), so the instance never mixes two parameter sets. A state that is
+        not one of ours is FmiError and changes nothing."""
+        def bad(why):
+            return FmiError(f"the FMU state cannot be restored: {why}")
+        if not isinstance(state, dict) or state.get("format") != _STATE_FORMAT:
+            raise bad("it is not a state of this FMU (or of another version of it)")
         try:
-            if not state:
-                self._error("fmi2SetFMUstate: empty state", pending=True)
-                return
-            by_name = {v.name: v for v in self.vars.values()}
-            for name, value in state["vars"].items():
-                if name in by_name:
-                    setattr(self, by_name[name].local_name, value)
-            self._mode, self._failed, self._pending = state["mode"], state["failed"], state["pending"]
-            self._touched = set(state["touched"])
-            self._first_impact_logged, self._double_logged = state["first_impact"], state["double"]
-            self._start_time = state["start_time"]
-            if state["sim"] is not None:
-                if self._sim is None:
-                    p, sc = self._build_params()
-                    self._sim = GearPairCoSim(p, self._scales(sc), rtol=self.rtol, atol=self.atol)
-                self._sim.set_state(state["sim"])
+            values = dict(state["vars"])
+            mode = state["mode"]
+            touched = set(state["touched"])
+            start_time = float(state["start_time"])
+            pd, sd, simst = state["params"], state["scales"], state["sim"]
+        except (KeyError, TypeError, ValueError) as exc:
+            raise bad(f"missing or malformed entry ({exc!r})") from None
+        if mode not in ("instantiated", "initialization", "running", "terminated"):
+            raise bad(f"unknown mode {_short(mode)}")
+        by_name = {v.name: v for v in self.vars.values() if v.causality != Fmi2Causality.output}
+        if set(values) != set(by_name):
+            raise bad("its variables are not this FMU's")
+        sim = p = scales = None
+        try:
+            if simst is not None:
+                p = _params.from_dict(pd, base=_params.baseline())
+                scales = Scales(**sd) if sd is not None else None
+                rtol, atol = float(values["rtol"]), float(values["atol"])
+                sim = GearPairCoSim(p, scales, rtol=rtol, atol=atol, inputs=np.zeros(len(_INPUTS)),
+                                    input_slots=(2, 3) if scales else (0, 1))
+                sim.set_state(simst)
+        except (ParameterError, TypeError, ValueError, KeyError) as exc:
+            raise bad(str(exc)) from None
+        # commit: nothing above changed the instance
+        old_in = self._in.copy()
+        try:
+            for name, value in values.items():
+                setattr(self, by_name[name].local_name, value)
         except Exception as exc:
-            self._error(f"fmi2SetFMUstate failed: {exc!r}", pending=True)
+            self._in[:] = old_in
+            raise bad(f"a variable could not be restored ({exc!r})") from None
+        if sim is not None:
+            sim.inputs = self._in
+        self._sim, self._p, self._scales_used = sim, p, scales
+        self._mode, self._touched, self._start_time = mode, touched, start_time
+
+
+def warm_up():
+    """Compile (or load from numba's cache) every kernel the FMU uses: a start from rest, steps with
+    impacts, the outputs, the native entry points and an HBM start. Returns False when there is nothing
+    to compile (no numba)."""
+    from ._jit import HAVE_NUMBA
+    from .initial import start_state
+    if not HAVE_NUMBA:
+        return False
+    p = _params.baseline()
+    sim = GearPairCoSim(p)
+    sim.start(0.0, 0.6, p.Tp, "rest")
+    t = 0.0
+    for _ in range(20):
+        sim.step(t, 1.0, 0.6, p.Tp)
+        t += 1.0
+    for k in range(8):
+        sim.output(k)
+    cosim.native_functions()
+    start_state(p, 0.6)
+    return True

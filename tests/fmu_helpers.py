@@ -1,5 +1,10 @@
-"""Drive the HypoidGearPair FMU through fmpy's FMU2Slave with captured log messages."""
+"""Drive the HypoidGearPair FMU: fmpy's FMU2Slave with captured log messages, and scripts of FMI calls
+run the same way in fmpy (this process) and in the C master tests/fmi2_master.c (a fresh process)."""
 
+import ctypes
+import os
+import shutil
+import subprocess
 import uuid
 from ctypes import byref
 
@@ -8,6 +13,8 @@ from fmpy.fmi1 import FMICallException
 from fmpy.fmi2 import FMU2Slave, fmi2CallbackFunctions, fmi2CallbackLoggerTYPE, defaultCallbacks
 
 STATUS = ["ok", "warning", "discard", "error", "fatal", "pending"]
+HERE = os.path.dirname(os.path.abspath(__file__))
+ROOT = os.path.dirname(HERE)
 
 
 class Runner:
@@ -35,16 +42,30 @@ class Runner:
         self.log.append((STATUS[status], category.decode() if category else "", message.decode()))
 
     def initialize(self):
+        """Enter and exit initialisation mode; returns the status name of the exit."""
         self.fmu.enterInitializationMode()
-        self.fmu.exitInitializationMode()
+        return self.status(self.fmu.exitInitializationMode)
+
+    @staticmethod
+    def status(fn, *args):
+        """The status name of an fmpy call ('ok', 'discard', 'error', ...) instead of an exception."""
+        try:
+            fn(*args)
+        except FMICallException as e:
+            return STATUS[e.status]
+        return "ok"
 
     def set(self, **kw):
+        """Set variables; returns the status name of the last set."""
+        st = "ok"
         for k, v in kw.items():
             var = self.vars[k]
             vr = [var.valueReference]
-            {"Real": self.fmu.setReal, "Integer": self.fmu.setInteger, "Boolean": self.fmu.setBoolean,
-             "String": self.fmu.setString}[
-                var.type](vr, [v])
+            st = self.status({"Real": self.fmu.setReal, "Integer": self.fmu.setInteger,
+                              "Boolean": self.fmu.setBoolean, "String": self.fmu.setString}[var.type], vr, [v])
+            if st != "ok":
+                return st
+        return st
 
     def get(self, *names):
         out = []
@@ -58,7 +79,7 @@ class Runner:
         return out if len(out) > 1 else out[0]
 
     def step(self, h):
-        """doStep; returns the status name ('ok' or 'discard' ...) instead of raising."""
+        """doStep; returns the status name ('ok', 'discard', 'error' ...) instead of raising."""
         try:
             self.fmu.doStep(currentCommunicationPoint=self.t, communicationStepSize=h)
         except FMICallException as e:
@@ -66,8 +87,16 @@ class Runner:
         self.t += h
         return "ok"
 
+    def messages(self, *status):
+        return [m for s, c, m in self.log if s in status]
+
     def errors(self):
-        return [m for s, c, m in self.log if s == "error"]
+        return self.messages("error")
+
+    def reset(self):
+        self.fmu.reset()
+        self.t = 0.0
+        self.fmu.setupExperiment(startTime=0.0)
 
     def free(self):
         try:
@@ -75,3 +104,197 @@ class Runner:
         except FMICallException:
             pass
         self.fmu.freeInstance()
+
+
+# --------------------------------------------------------------------------------------- scripts
+def c_master(out_dir):
+    """Compile tests/fmi2_master.c with cc; returns the executable's path."""
+    cc = shutil.which("cc") or shutil.which("gcc")
+    assert cc, "a C compiler (cc) is needed to build the test master"
+    exe = os.path.join(out_dir, "fmi2_master")
+    r = subprocess.run([cc, "-O2", "-Wall", "-Werror", "-std=c11", "-D_GNU_SOURCE", f"-I{ROOT}/fmu_src",
+                        os.path.join(HERE, "fmi2_master.c"), "-o", exe, "-ldl"], capture_output=True, text=True)
+    assert r.returncode == 0, r.stderr
+    return exe
+
+
+def only_path_env():
+    return {"PATH": os.environ.get("PATH", "/usr/bin:/bin")}
+
+
+def run_c(exe, unzipdir, commands, env=None, timeout=600):
+    """Run a script in the C master in a fresh process (by default with only PATH in the environment).
+    Returns (returncode, stdout lines, log lines)."""
+    md = read_model_description(unzipdir)
+    r = subprocess.run([exe, unzipdir, md.coSimulation.modelIdentifier, md.guid, *map(str, commands)],
+                       capture_output=True, text=True, env=only_path_env() if env is None else env, timeout=timeout)
+    logs = [ln for ln in r.stderr.splitlines() if ln.startswith("LOG ")]
+    return r.returncode, r.stdout.splitlines(), logs, r.stderr
+
+
+class FmpyScript:
+    """The C master's script language, run through fmpy's raw function table in this process; prints the
+    same lines."""
+
+    def __init__(self, unzipdir):
+        self.unzipdir = unzipdir
+        self.md = read_model_description(unzipdir)
+        self.out, self.logs = [], []
+        self.inst, self.t, self.fmus = [], [], []
+        self.cur = -1
+        self.state = ctypes.c_void_p()
+        self.blob = b""
+        cb = fmi2CallbackFunctions()
+        cb.logger = fmi2CallbackLoggerTYPE(self._logger)
+        cb.allocateMemory = defaultCallbacks.allocateMemory
+        cb.freeMemory = defaultCallbacks.freeMemory
+        self.cb = cb
+
+    def _logger(self, env, name, status, category, message):
+        self.logs.append(f"LOG {name.decode()} {STATUS[status]} {category.decode()} {message.decode()}")
+
+    def _f(self, name):
+        return self.fmus[self.cur]._functions[name]
+
+    def run(self, commands):
+        from fmpy.fmi2 import fmi2Real, fmi2Integer, fmi2String, fmi2ValueReference
+        cmds = [str(c) for c in commands]
+        i = 0
+        while i < len(cmds):
+            c = cmds[i]
+            arg = (lambda k=1: cmds[i + k])
+            C = self.inst[self.cur] if self.cur >= 0 else None
+            put = (lambda s: self.out.append(f"{c} {STATUS[s]}"))
+            if c == "inst":
+                fmu = FMU2Slave(guid=self.md.guid, unzipDirectory=self.unzipdir,
+                                modelIdentifier=self.md.coSimulation.modelIdentifier, instanceName=arg())
+                fmu._cb = self.cb
+                inst = fmu._functions["fmi2Instantiate"](
+                    arg().encode(), 1, self.md.guid.encode(),
+                    ("file://" + os.path.join(self.unzipdir, "resources")).encode(), byref(self.cb), 0, 1)
+                fmu.component = inst
+                self.fmus.append(fmu)
+                self.inst.append(inst)
+                self.t.append(0.0)
+                self.cur = len(self.inst) - 1
+                self.out.append(f"inst {self.cur} {'ok' if inst else 'null'}")
+                i += 1
+            elif c.startswith("@"):
+                self.cur = int(c[1:])
+            elif c in ("setup", "setupstop"):
+                self.t[self.cur] = float(arg())
+                if c == "setup":
+                    put(self._f("fmi2SetupExperiment")(C, 0, 0.0, self.t[self.cur], 0, 0.0))
+                else:
+                    put(self._f("fmi2SetupExperiment")(C, 0, 0.0, self.t[self.cur], 1, float(arg(2))))
+                    i += 1
+                i += 1
+            elif c in ("enter", "exit", "term", "reset"):
+                name = {"enter": "fmi2EnterInitializationMode", "exit": "fmi2ExitInitializationMode",
+                        "term": "fmi2Terminate", "reset": "fmi2Reset"}[c]
+                s = self._f(name)(C)
+                if c == "reset":
+                    self.t[self.cur] = 0.0
+                put(s)
+            elif c == "free":
+                self._f("fmi2FreeInstance")(C)
+                self.inst[self.cur] = None
+                self.out.append("free done")
+            elif c == "unload":
+                self.out.append("unload 0")
+            elif c in ("setr", "seti", "setb", "sets"):
+                vr = (fmi2ValueReference * 1)(int(arg()))
+                v = arg(2)
+                if c == "setr":
+                    s = self._f("fmi2SetReal")(C, vr, 1, (fmi2Real * 1)(float(v)))
+                elif c == "sets":
+                    s = self._f("fmi2SetString")(C, vr, 1, (fmi2String * 1)(v.encode("utf-8", "surrogateescape")))
+                else:
+                    s = self._f("fmi2SetInteger" if c == "seti" else "fmi2SetBoolean")(C, vr, 1, (fmi2Integer * 1)(int(v)))
+                put(s)
+                i += 2
+            elif c in ("getr", "geti", "getb", "gets"):
+                vr = (fmi2ValueReference * 1)(int(arg()))
+                if c == "getr":
+                    v = (fmi2Real * 1)(0.0)
+                    s = self._f("fmi2GetReal")(C, vr, 1, v)
+                    self.out.append(f"getr {STATUS[s]} {v[0]!r}")
+                elif c == "gets":
+                    v = (fmi2String * 1)()
+                    s = self._f("fmi2GetString")(C, vr, 1, v)
+                    self.out.append(f"gets {STATUS[s]} {v[0].decode() if v[0] else '(null)'}")
+                else:
+                    v = (fmi2Integer * 1)(0)
+                    s = self._f("fmi2GetInteger" if c == "geti" else "fmi2GetBoolean")(C, vr, 1, v)
+                    self.out.append(f"{c} {STATUS[s]} {v[0]}")
+                i += 1
+            elif c in ("step", "stepat"):
+                t = self.t[self.cur] if c == "step" else float(arg())
+                h = float(arg() if c == "step" else arg(2))
+                s = self._f("fmi2DoStep")(C, t, h, 1)
+                if s == 0:
+                    self.t[self.cur] = t + h
+                put(s)
+                i += 1 if c == "step" else 2
+            elif c == "run":
+                n, h, vr = int(arg()), float(arg(2)), (fmi2ValueReference * 1)(int(arg(3)))
+                v = (fmi2Real * 1)(0.0)
+                s = 0
+                for _ in range(n):
+                    s = self._f("fmi2DoStep")(C, self.t[self.cur], h, 1)
+                    if s != 0:
+                        break
+                    self.t[self.cur] += h
+                    s = self._f("fmi2GetReal")(C, vr, 1, v)
+                    if s != 0:
+                        break
+                    self.out.append(f"x {self.t[self.cur]!r} {v[0]!r}")
+                put(s)
+                i += 3
+            elif c == "getstate":
+                put(self._f("fmi2GetFMUstate")(C, byref(self.state)))
+            elif c == "setstate":
+                put(self._f("fmi2SetFMUstate")(C, self.state))
+            elif c == "freestate":
+                put(self._f("fmi2FreeFMUstate")(C, byref(self.state)))
+            elif c == "ser":
+                n = ctypes.c_size_t()
+                s = self._f("fmi2SerializedFMUstateSize")(C, self.state, byref(n))
+                if s == 0:
+                    buf = ctypes.create_string_buffer(n.value)
+                    s = self._f("fmi2SerializeFMUstate")(C, self.state, buf, n)
+                    self.blob = buf.raw
+                self.out.append(f"ser {STATUS[s]} {n.value}")
+            elif c in ("deser", "deserhex"):
+                data = self.blob if c == "deser" else bytes.fromhex(arg())
+                st = ctypes.c_void_p()
+                buf = ctypes.create_string_buffer(data, len(data))
+                s = self._f("fmi2DeSerializeFMUstate")(C, buf, len(data), byref(st))
+                if s == 0 and c == "deser":
+                    if self.state:
+                        self._f("fmi2FreeFMUstate")(C, byref(self.state))
+                    self.state = st
+                put(s)
+                i += 0 if c == "deser" else 1
+            elif c in ("gstatus", "grstatus", "gistatus", "gbstatus", "gsstatus"):
+                k = int(arg())
+                typ = {"gstatus": ctypes.c_int, "grstatus": ctypes.c_double, "gistatus": ctypes.c_int,
+                       "gbstatus": ctypes.c_int, "gsstatus": ctypes.c_char_p}[c]
+                v = typ(-1) if typ is not ctypes.c_char_p else typ()
+                name = {"gstatus": "fmi2GetStatus", "grstatus": "fmi2GetRealStatus",
+                        "gistatus": "fmi2GetIntegerStatus", "gbstatus": "fmi2GetBooleanStatus",
+                        "gsstatus": "fmi2GetStringStatus"}[c]
+                s = self._f(name)(C, k, byref(v))
+                if c == "gstatus":
+                    self.out.append(f"gstatus {STATUS[s]} {STATUS[v.value] if 0 <= v.value <= 5 else '?'}")
+                elif c == "grstatus":
+                    self.out.append(f"grstatus {STATUS[s]} {v.value!r}")
+                elif c == "gsstatus":
+                    self.out.append(f"gsstatus {STATUS[s]}")
+                else:
+                    self.out.append(f"{c} {STATUS[s]} {v.value}")
+                i += 1
+            else:
+                raise ValueError(f"unknown command {c}")
+            i += 1
+        return self.out, self.logs

@@ -171,10 +171,11 @@ def test_unstable_start_in_the_period_doubling_range_goes_non_period_one(unzipdi
 
 
 def test_no_stable_solution_is_an_error_with_the_reason(unzipdir):
-    run = Runner(unzipdir, dict(init="hbm", omega=1.2, hbm_branch="stable-max"))
-    assert run.step(0.1) == "discard"
+    run = Runner(unzipdir, dict(init="hbm", omega=1.2, hbm_branch="stable-max"), init=False)
+    assert run.initialize() == "error"
     errs = run.errors()
     assert any("none of the 1 period-one solutions at this frequency is stable" in m for m in errs), errs
+    assert run.step(0.1) == "error"  # the instance stays failed (FMI error state) until reset or freed
     run.free()
 
 
@@ -328,10 +329,13 @@ def test_physical_units_from_scale_parameters(unzipdir):
 
 
 # --------------------------------------------------------------------------------------------- failures
-def test_bad_parameter_is_error_then_discard(unzipdir):
-    run = Runner(unzipdir, dict(sigma=-1.0))
-    assert run.step(0.1) == "discard"
+def test_bad_parameter_is_an_error_at_the_call(unzipdir):
+    run = Runner(unzipdir, init=False)
+    assert run.set(sigma=-1.0) == "error"
     assert any("sigma" in m and "> 0" in m for m in run.errors())
+    assert run.step(0.1) == "error"                          # error state: only reset, free, get
+    run.reset()
+    assert run.set(sigma=0.9) == "ok" and run.initialize() == "ok" and run.step(0.1) == "ok"
     run.free()
 
 
@@ -340,52 +344,55 @@ def test_nan_input_and_bad_steps_are_discarded_not_fatal(unzipdir):
     assert run.step(0.1) == "ok"
     run.set(omega=float("nan"))
     assert run.step(0.1) == "discard"
-    assert any("non-finite input" in m for m in run.errors())
+    assert any("non-finite input" in m for m in run.messages("discard"))
+    assert run.fmu.getRealStatus(2) == pytest.approx(0.1)     # fmi2LastSuccessfulTime: the failed step's start
     run.set(omega=0.5)
-    assert run.step(0.1) == "ok"
+    assert run.step(0.1) == "ok"                             # retried: the step was rolled back
     assert run.step(0.0) == "discard"
     assert run.step(-0.1) == "discard"
+    assert run.step(float("nan")) == "discard"
+    assert run.step(0.1) == "ok"                             # the instance is still usable
     t = run.t
-    run.t = t - 1.0  # a step that starts in the past
-    assert run.step(0.1) == "discard"
+    run.t = t - 1.0                                          # a step that starts in the past: an error
+    assert run.step(0.1) == "error"
+    assert any("must continue from the last communication point" in m for m in run.errors())
     run.t = t
-    assert run.step(0.1) == "ok"  # the instance is still usable
+    assert run.step(0.1) == "error"                          # error state
+    run.reset()
+    run.set(init="rest", omega=0.5)
+    assert run.initialize() == "ok" and run.step(0.1) == "ok"
     run.free()
 
 
 def test_config_file_missing_or_malformed(unzipdir, tmp_path):
-    run = Runner(unzipdir, dict(config_file=str(tmp_path / "nope.toml")))
-    assert run.step(0.1) == "discard"
+    run = Runner(unzipdir, dict(config_file=str(tmp_path / "nope.toml")), init=False)
+    assert run.initialize() == "error"
     assert any("config_file" in m and "readable" in m for m in run.errors())
     run.free()
     bad = tmp_path / "bad.toml"
     bad.write_text("zeta = = 1\n")
-    run = Runner(unzipdir, dict(config_file=str(bad)))
-    assert run.step(0.1) == "discard"
+    run = Runner(unzipdir, dict(config_file=str(bad)), init=False)
+    assert run.initialize() == "error"
     assert any("line 1" in m for m in run.errors())
     run.free()
 
 
-def test_misuse_is_logged_and_recoverable(unzipdir):
+def test_misuse_is_an_error_and_recoverable(unzipdir):
     run = Runner(unzipdir, dict(omega=0.5), init=False)
-    assert run.step(0.1) == "discard"                      # doStep before initialisation
-    assert any("before initialisation" in m for m in run.errors())
-    run.initialize()
-    assert run.step(0.1) == "ok"
-    run.set(sigma=0.9)                                     # fixed parameter after initialisation
-    assert any("cannot be changed after initialisation" in m for m in run.errors())
-    assert run.step(0.1) == "discard"
-    assert run.step(0.1) == "ok"
-    run.fmu.getReal([99999])                               # unknown value reference: logged, not fatal
-    assert any("unknown value reference" in m for m in run.errors())
-    assert run.step(0.1) == "discard"
-    # reset and run again
-    run.fmu.reset()
-    run.t = 0.0
-    run.fmu.setupExperiment(startTime=0.0)
+    assert run.step(0.1) == "error"                          # doStep before initialisation
+    assert any("illegal call sequence" in m for m in run.errors())
+    run.reset()
     run.set(omega=0.5)
-    run.initialize()
-    assert run.step(0.1) == "ok"
+    assert run.initialize() == "ok" and run.step(0.1) == "ok"
+    assert run.set(sigma=0.9) == "error"                     # fixed parameter after initialisation
+    assert any("sigma is fixed" in m for m in run.errors())
+    run.reset()
+    assert run.initialize() == "ok"
+    assert run.status(run.fmu.getReal, [99999]) == "error"   # unknown value reference: an error, not fatal
+    assert any("unknown value reference 99999" in m for m in run.errors())
+    run.reset()                                              # reset and run again
+    run.set(omega=0.5)
+    assert run.initialize() == "ok" and run.step(0.1) == "ok"
     run.free()
 
 
@@ -405,7 +412,8 @@ def test_reset_then_rerun_reproduces_the_first_run(unzipdir):
 # --------------------------------------------------------------------------------------------- bundled copy
 def test_bundled_copy_runs_without_the_repo(fmu_path, tmp_path):
     """A fresh interpreter in which the repo's hbm_core cannot be imported (and numba is not used):
-    the FMU's bundled hbm_core runs and gives the same trajectory as the library here."""
+    the FMU's bundled hbm_core runs, from its content-addressed copy in the cache folder, and gives the
+    same trajectory as the library here."""
     script = textwrap.dedent(f"""
         import importlib.util, json, os, sys
         sys.path = [p for p in sys.path if os.path.abspath(p or '.') != {ROOT!r}]
@@ -421,12 +429,13 @@ def test_bundled_copy_runs_without_the_repo(fmu_path, tmp_path):
         import hbm_core
         print(json.dumps({{'file': hbm_core.__file__, 'x': float(r['x'][-1]), 'v': float(r['v'][-1])}}))
     """)
-    env = dict(os.environ, HBM_CORE_NO_JIT="1", PYTHONPATH="")
+    cache = tmp_path / "cache"
+    env = dict(os.environ, HBM_CORE_NO_JIT="1", PYTHONPATH="", HBM_CORE_FMU_CACHE=str(cache))
     out = subprocess.run([sys.executable, "-c", script], capture_output=True, text=True, cwd=tmp_path, env=env,
                          timeout=900)
     assert out.returncode == 0, out.stderr[-3000:]
     res = json.loads(out.stdout.strip().splitlines()[-1])
-    assert not res["file"].startswith(ROOT) and "resources" in res["file"]
+    assert not res["file"].startswith(ROOT) and res["file"].startswith(str(cache))
     from fmpy import simulate_fmu
     r = simulate_fmu(fmu_path, start_values={"init": "hbm", "omega": 2.2}, stop_time=20.0, output_interval=0.1,
                      output=["x", "v"])

@@ -86,23 +86,28 @@ def test_any_bad_scalar_is_one_error_naming_it(key, value):
 
 
 # ------------------------------------------------------------------------------------------ FMU
-def test_fmu_more_bad_inputs_are_discards_not_fatal(unzipdir):
+def test_fmu_more_bad_inputs_are_errors_or_discards_not_fatal(unzipdir):
     run = Runner(unzipdir, dict(init="rest", omega=0.5))
     run.set(omega=float("inf"))
     assert run.step(0.1) == "discard"
     run.set(omega=0.5, Tp=float("nan"))
     assert run.step(0.1) == "discard"
     run.set(Tp=0.1)
-    run.fmu.setReal([987654], [1.0])                       # unknown value reference on set
-    assert run.step(0.1) == "discard"
     assert run.step(0.1) == "ok"
+    assert run.status(run.fmu.setReal, [987654], [1.0]) == "error"   # unknown value reference on set
+    assert run.step(0.1) == "error"                                  # error state until reset
     run.free()
-    for start in (dict(init="bogus"), dict(init="hbm", omega=0.0), dict(hbm_branch="7", init="hbm", omega=0.3),
-                  dict(units="imperial"), dict(units="physical")):
-        run = Runner(unzipdir, start)
-        assert run.step(0.1) == "discard", start
+    for start in (dict(init="hbm", omega=0.0), dict(hbm_branch="7", init="hbm", omega=0.3),
+                  dict(units="physical")):
+        run = Runner(unzipdir, start, init=False)
+        assert run.initialize() == "error", start                    # at the call that failed
         assert run.errors(), start
-        assert run.step(0.1) == "discard"                  # stays failed, with the reason, until reset
+        assert run.step(0.1) == "error"                              # stays failed until reset
+        run.free()
+    for start in (dict(init="bogus"), dict(units="imperial")):
+        run = Runner(unzipdir, init=False)
+        assert run.set(**start) == "error", start                    # refused when set
+        assert run.errors(), start
         run.free()
 
 

@@ -1,0 +1,1113 @@
+/* The FMU's binary: an FMI 2.0 Co-Simulation binding that embeds CPython and drives the Python
+ * slave (hbm_core.fmu_slave.GearPairSlave, written against pythonfmu's Fmi2Slave).
+ *
+ * What is here, and only this (no model knowledge): the FMI 2.0 state machine and its status rules
+ * (modelled on the Reference-FMUs' fmi2Functions.c), logging, the Python interpreter (started once per
+ * process, or joined when the host already runs one, as in fmpy), and the translation of FMI calls
+ * into calls of the Python half of the binding (resources/hgp_runtime.py). The slave signals status
+ * by raising an exception with an ``fmi_status`` attribute; anything else it raises is an internal
+ * error (fmi2Error with the traceback logged). Nothing a user can cause returns fmi2Fatal.
+ *
+ * The hot calls (fmi2DoStep and the getters/setters of inputs and outputs) can run without Python:
+ * the slave may offer compiled entry points (numba cfuncs of the same code the Python path runs) and
+ * a context; they return a negative code for anything they do not handle, and the call then goes to
+ * Python, which handles it (and logs why).
+ *
+ * Python is never finalised: Py_FinalizeEx with numpy loaded crashes in many hosts, and an
+ * interpreter cannot be re-initialised after it anyway. This library pins itself (RTLD_NODELETE) so
+ * that the interpreter's memory never refers to unmapped code after the host unloads the FMU.
+ *
+ * Configuration (the Python that built the FMU, the GUID, ...) comes from binding_config.h, written
+ * by fmu_src/build.py. */
+#define PY_SSIZE_T_CLEAN
+#include <Python.h>
+
+#include <dlfcn.h>
+#include <math.h>
+#include <pthread.h>
+#include <stdarg.h>
+#include <stdint.h>
+#include <stdio.h>
+#include <stdlib.h>
+#include <string.h>
+
+#include "fmi2.h"
+#include "binding_config.h"
+
+/* ------------------------------------------------------------------------------------------ states */
+enum {
+    S_INSTANTIATED = 1 << 0,
+    S_INIT = 1 << 1,
+    S_STEP_COMPLETE = 1 << 2,
+    S_STEP_FAILED = 1 << 3, /* the last fmi2DoStep returned fmi2Discard (state rolled back: retry allowed) */
+    S_TERMINATED = 1 << 4,
+    S_ERROR = 1 << 5,       /* a call returned fmi2Error: reset, free, read, or restore a saved state */
+};
+#define S_ANY (S_INSTANTIATED | S_INIT | S_STEP_COMPLETE | S_STEP_FAILED | S_TERMINATED | S_ERROR)
+#define S_STEPPING (S_STEP_COMPLETE | S_STEP_FAILED)
+
+static const char *state_name(int s) {
+    switch (s) {
+    case S_INSTANTIATED: return "Instantiated";
+    case S_INIT: return "InitializationMode";
+    case S_STEP_COMPLETE: return "StepComplete";
+    case S_STEP_FAILED: return "StepFailed (after fmi2Discard)";
+    case S_TERMINATED: return "Terminated";
+    case S_ERROR: return "Error (after fmi2Error: call fmi2Reset or fmi2FreeInstance)";
+    default: return "?";
+    }
+}
+
+/* native entry points offered by the slave (numba cfuncs); ctx is theirs */
+typedef int (*native_step_t)(void *ctx, double t, double h);
+typedef int (*native_get_real_t)(void *ctx, const unsigned int *vr, int64_t n, double *value);
+typedef int (*native_set_real_t)(void *ctx, const unsigned int *vr, int64_t n, const double *value);
+typedef int (*native_get_int_t)(void *ctx, const unsigned int *vr, int64_t n, int *value);
+
+#define STATE_MAGIC 0x48475053u /* "HGPS" */
+
+typedef struct Instance Instance;
+
+typedef struct {
+    unsigned int magic;
+    Instance *owner;
+    PyObject *obj; /* the slave's state (opaque) */
+    PyObject *blob; /* bytes, once serialized */
+} State;
+
+struct Instance {
+    int state;
+    char *name;
+    fmi2CallbackFunctions cb;
+    int logging_on;
+    int n_categories;   /* -1: all categories */
+    char **categories;
+    PyObject *py;       /* the Python half's Instance */
+    PyObject *log_queue;
+    PyObject *m_do_step, *m_get_real, *m_set_real, *m_get_integer, *m_set_integer, *m_get_boolean,
+        *m_set_boolean, *m_get_string, *m_set_string;
+    PyObject *strings;  /* the values returned by the last fmi2GetString (kept alive until the next call) */
+    /* native path */
+    PyObject *native_keep;
+    void *native_ctx;
+    native_step_t n_step;
+    native_get_real_t n_get_real;
+    native_set_real_t n_set_real;
+    native_get_int_t n_get_int;
+    /* co-simulation bookkeeping */
+    double start_time;
+    double last_successful_time;
+    fmi2Status last_step_status;
+};
+
+/* -------------------------------------------------------------------------------------- logging */
+static int category_enabled(Instance *S, const char *cat) {
+    if (S->n_categories < 0) return 1;
+    for (int i = 0; i < S->n_categories; i++)
+        if (strcmp(S->categories[i], cat) == 0 || strcmp(S->categories[i], "logAll") == 0) return 1;
+    return 0;
+}
+
+/* Messages with a status other than OK are always passed on (so that a host without debug logging still
+ * sees why a call failed); OK messages only with logging on and their category enabled. The logger takes
+ * a format string: '%' is doubled. */
+static void log_raw(Instance *S, fmi2Status status, const char *category, const char *msg) {
+    if (!S->cb.logger) return;
+    if (status == fmi2OK && (!S->logging_on || !category_enabled(S, category))) return;
+    size_t n = 0;
+    for (const char *p = msg; *p; p++) n += (*p == '%') ? 2 : 1;
+    char stackbuf[1024];
+    char *buf = n < sizeof stackbuf ? stackbuf : malloc(n + 1);
+    if (!buf) return;
+    char *q = buf;
+    for (const char *p = msg; *p; p++) {
+        *q++ = *p;
+        if (*p == '%') *q++ = '%';
+    }
+    *q = 0;
+    S->cb.logger(S->cb.componentEnvironment, S->name, status, category, buf);
+    if (buf != stackbuf) free(buf);
+}
+
+static void logf_(Instance *S, fmi2Status status, const char *category, const char *fmt, ...) {
+    char buf[2048];
+    va_list ap;
+    va_start(ap, fmt);
+    vsnprintf(buf, sizeof buf, fmt, ap);
+    va_end(ap);
+    log_raw(S, status, category, buf);
+}
+
+#define log_error(S, ...) logf_(S, fmi2Error, "logStatusError", __VA_ARGS__)
+
+/* pass the slave's queued log messages (pythonfmu LogMsg: status, category, msg) to the logger */
+static void flush_log(Instance *S) {
+    PyObject *q = S->log_queue;
+    if (!q || !PyList_Check(q)) return;
+    Py_ssize_t n = PyList_GET_SIZE(q);
+    if (n == 0) return;
+    for (Py_ssize_t i = 0; i < n; i++) {
+        PyObject *m = PyList_GET_ITEM(q, i);
+        PyObject *st = PyObject_GetAttrString(m, "status");
+        PyObject *cat = PyObject_GetAttrString(m, "category");
+        PyObject *msg = PyObject_GetAttrString(m, "msg");
+        long status = st ? PyLong_AsLong(st) : 0;
+        if (status < 0 || status > 4) status = fmi2OK;
+        const char *c = (cat && PyUnicode_Check(cat)) ? PyUnicode_AsUTF8(cat) : NULL;
+        PyObject *smsg = msg ? PyObject_Str(msg) : NULL;
+        const char *s = smsg ? PyUnicode_AsUTF8(smsg) : NULL;
+        PyErr_Clear();
+        log_raw(S, (fmi2Status)status, c ? c : "logAll", s ? s : "(unprintable log message)");
+        Py_XDECREF(st);
+        Py_XDECREF(cat);
+        Py_XDECREF(msg);
+        Py_XDECREF(smsg);
+    }
+    PyList_SetSlice(q, 0, n, NULL);
+    PyErr_Clear();
+}
+
+/* --------------------------------------------------------------------------------------- Python */
+static int py_owned = 0;           /* we initialised the interpreter (C host) */
+static PyObject *runtime = NULL;   /* the Python half (module) */
+static char py_failure[1024] = ""; /* why Python could not be started or joined */
+static pthread_once_t py_once = PTHREAD_ONCE_INIT;
+static __thread int thread_registered = 0;
+
+static void pin_library(void) {
+    Dl_info info;
+    if (dladdr((void *)&pin_library, &info) && info.dli_fname)
+        dlopen(info.dli_fname, RTLD_NOW | RTLD_NOLOAD | RTLD_NODELETE);
+    /* numpy's (and every) extension module resolves the interpreter's symbols globally */
+    if (!dlopen(HGP_LIBPYTHON, RTLD_NOW | RTLD_GLOBAL | RTLD_NOLOAD))
+        dlopen(HGP_LIBPYTHON, RTLD_NOW | RTLD_GLOBAL);
+}
+
+static void start_python(void) {
+    pin_library();
+    if (Py_IsInitialized()) {
+        /* a host interpreter (fmpy): it must be the Python this FMU was built for */
+        if (strncmp(Py_GetVersion(), HGP_PY_VERSION, strlen(HGP_PY_VERSION)) != 0 ||
+            !(Py_GetVersion()[strlen(HGP_PY_VERSION)] == '.' || Py_GetVersion()[strlen(HGP_PY_VERSION)] == ' ')) {
+            snprintf(py_failure, sizeof py_failure,
+                     "the host process runs Python %.40s, but this FMU was built for Python %s (%s); "
+                     "rebuild the FMU with the host's Python",
+                     Py_GetVersion(), HGP_PY_VERSION, HGP_PY_EXECUTABLE);
+        }
+        return;
+    }
+    PyConfig config;
+    PyConfig_InitIsolatedConfig(&config); /* no PYTHON* variables, no signal handlers, no user site */
+    PyStatus st = PyConfig_SetBytesString(&config, &config.executable, HGP_PY_EXECUTABLE);
+    if (!PyStatus_Exception(st)) st = PyConfig_SetBytesString(&config, &config.program_name, HGP_PY_EXECUTABLE);
+    if (!PyStatus_Exception(st)) st = Py_InitializeFromConfig(&config);
+    PyConfig_Clear(&config);
+    if (PyStatus_Exception(st)) {
+        snprintf(py_failure, sizeof py_failure, "cannot start the Python that built this FMU (%s): %s%s%s",
+                 HGP_PY_EXECUTABLE, st.func ? st.func : "", st.func ? ": " : "", st.err_msg ? st.err_msg : "?");
+        return;
+    }
+    py_owned = 1;
+    thread_registered = 1; /* this thread keeps its thread state */
+    PyEval_SaveThread();   /* release the GIL; every call takes it with PyGILState_Ensure */
+}
+
+/* A thread that calls for the first time gets a thread state it keeps (PyGILState_Ensure without the
+ * matching Release), so later calls only take and drop the GIL instead of creating and destroying one. */
+static PyGILState_STATE gil_enter(void) {
+    if (!thread_registered) {
+        thread_registered = 1;
+        PyGILState_Ensure();
+        PyEval_SaveThread();
+    }
+    return PyGILState_Ensure();
+}
+#define GIL_ENTER PyGILState_STATE gil_ = gil_enter()
+#define GIL_LEAVE PyGILState_Release(gil_)
+
+static const char *BOOT =
+    "def boot(uri, name):\n"
+    "    import importlib.util, os, sys, urllib.parse, urllib.request\n"
+    "    if uri.startswith('file:'):\n"
+    "        u = urllib.parse.urlparse(uri)\n"
+    "        path = urllib.request.url2pathname(u.path)\n"
+    "    else:\n"
+    "        path = uri\n"
+    "    m = sys.modules.get(name)\n"
+    "    if m is None:\n"
+    "        spec = importlib.util.spec_from_file_location(name, os.path.join(path, 'hgp_runtime.py'))\n"
+    "        m = importlib.util.module_from_spec(spec)\n"
+    "        sys.modules[name] = m\n"
+    "        try:\n"
+    "            spec.loader.exec_module(m)\n"
+    "        except BaseException:\n"
+    "            del sys.modules[name]\n"
+    "            raise\n"
+    "    return m, path\n";
+
+/* the runtime module for the resources at uri (imported once per process); new reference to the path */
+static PyObject *load_runtime(const char *uri, PyObject **path) {
+    PyObject *g = PyDict_New();
+    if (!g) return NULL;
+    PyDict_SetItemString(g, "__builtins__", PyEval_GetBuiltins());
+    PyObject *r = PyRun_String(BOOT, Py_file_input, g, g);
+    PyObject *res = NULL;
+    if (r) {
+        PyObject *boot = PyDict_GetItemString(g, "boot");
+        res = boot ? PyObject_CallFunction(boot, "ss", uri, HGP_RUNTIME_MODULE) : NULL;
+    }
+    Py_XDECREF(r);
+    Py_DECREF(g);
+    if (!res) return NULL;
+    PyObject *m = PyTuple_GetItem(res, 0);
+    *path = PyTuple_GetItem(res, 1);
+    Py_XINCREF(m);
+    Py_XINCREF(*path);
+    Py_DECREF(res);
+    return m;
+}
+
+/* Map the pending Python exception to a status and log it (the runtime formats it). */
+static fmi2Status py_error(Instance *S, const char *fn) {
+    PyObject *type, *value, *tb;
+    PyErr_Fetch(&type, &value, &tb);
+    PyErr_NormalizeException(&type, &value, &tb);
+    if (tb && value) PyException_SetTraceback(value, tb);
+    if (S) flush_log(S);
+    fmi2Status status = fmi2Error;
+    int interrupted = 0;
+    PyObject *d = runtime ? PyObject_CallMethod(runtime, "describe_exception", "sO", fn, value ? value : Py_None) : NULL;
+    if (d && PyTuple_Check(d) && PyTuple_GET_SIZE(d) == 4) {
+        long s = PyLong_AsLong(PyTuple_GET_ITEM(d, 0));
+        const char *cat = PyUnicode_AsUTF8(PyTuple_GET_ITEM(d, 1));
+        const char *msg = PyUnicode_AsUTF8(PyTuple_GET_ITEM(d, 2));
+        interrupted = PyObject_IsTrue(PyTuple_GET_ITEM(d, 3)) == 1;
+        /* Fatal is not ours to return: nothing here corrupts other instances */
+        status = (s == fmi2Warning || s == fmi2Discard) ? (fmi2Status)s : fmi2Error;
+        if (S) log_raw(S, status, cat ? cat : "logStatusError", msg ? msg : fn);
+        PyErr_Clear();
+    } else {
+        PyErr_Clear();
+        if (S) log_error(S, "%s: internal error (the exception could not be described)", fn);
+    }
+    Py_XDECREF(d);
+    Py_XDECREF(type);
+    Py_XDECREF(value);
+    Py_XDECREF(tb);
+    /* Ctrl-C in a Python host (fmpy): the call fails with fmi2Error, and the host sees the interrupt */
+    if (interrupted && !py_owned) PyErr_SetInterrupt();
+    return status;
+}
+
+/* call; NULL result -> *status set from the exception (the caller's status otherwise untouched) */
+static PyObject *call(Instance *S, const char *fn, PyObject *callable, PyObject *const *args, size_t nargs,
+                      fmi2Status *status) {
+    PyObject *r = PyObject_Vectorcall(callable, args, nargs, NULL);
+    if (!r) {
+        fmi2Status s = py_error(S, fn);
+        if (s > *status) *status = s;
+        return NULL;
+    }
+    if (PyList_GET_SIZE(S->log_queue)) flush_log(S);
+    return r;
+}
+
+static PyObject *method(Instance *S, const char *name) { return PyObject_GetAttrString(S->py, name); }
+
+/* call a method by name with a format (cold calls); returns a new reference or NULL */
+static PyObject *call_method(Instance *S, const char *fn, fmi2Status *status, const char *name, const char *fmt, ...) {
+    PyObject *m = method(S, name);
+    PyObject *r = NULL;
+    if (m) {
+        va_list ap;
+        va_start(ap, fmt);
+        PyObject *args = fmt ? Py_VaBuildValue(fmt, ap) : PyTuple_New(0);
+        va_end(ap);
+        if (args && !PyTuple_Check(args)) {
+            PyObject *t = PyTuple_Pack(1, args);
+            Py_DECREF(args);
+            args = t;
+        }
+        if (args) r = PyObject_Call(m, args, NULL);
+        Py_XDECREF(args);
+        Py_DECREF(m);
+    }
+    if (!r) {
+        fmi2Status s = py_error(S, fn);
+        if (s > *status) *status = s;
+        return NULL;
+    }
+    flush_log(S);
+    return r;
+}
+
+/* refresh the native entry points (after any call that may (re)create the simulation) */
+static void refresh_native(Instance *S) {
+    Py_CLEAR(S->native_keep);
+    S->native_ctx = NULL;
+    S->n_step = NULL;
+    S->n_get_real = NULL;
+    S->n_set_real = NULL;
+    S->n_get_int = NULL;
+    PyObject *d = PyObject_CallMethod(S->py, "native", NULL);
+    if (!d) {
+        PyErr_Clear();
+        return;
+    }
+    if (PyTuple_Check(d) && PyTuple_GET_SIZE(d) == 6) {
+        void *p[5];
+        int ok = 1;
+        for (int i = 0; i < 5; i++) {
+            p[i] = PyLong_AsVoidPtr(PyTuple_GET_ITEM(d, i));
+            if (!p[i]) ok = 0;
+        }
+        if (ok && !PyErr_Occurred()) {
+            S->n_step = (native_step_t)p[0];
+            S->n_get_real = (native_get_real_t)p[1];
+            S->n_set_real = (native_set_real_t)p[2];
+            S->n_get_int = (native_get_int_t)p[3];
+            S->native_ctx = p[4];
+            S->native_keep = PyTuple_GET_ITEM(d, 5);
+            Py_INCREF(S->native_keep);
+        }
+    }
+    PyErr_Clear();
+    Py_DECREF(d);
+}
+
+/* ------------------------------------------------------------------------------- function frame */
+static int allowed(Instance *S, int mask, const char *fn) {
+    if (S->state & mask) return 1;
+    log_error(S, "%s: illegal call sequence: the instance is in state %s", fn, state_name(S->state));
+    return 0;
+}
+
+/* the FMI rule (Reference-FMUs): fmi2Error puts the instance in the error state */
+static fmi2Status finish(Instance *S, fmi2Status status) {
+    if (status >= fmi2Error) S->state = S_ERROR;
+    return status;
+}
+
+#define BEGIN(F, MASK)                                                   \
+    Instance *S = (Instance *)c;                                         \
+    if (!S) return fmi2Error;                                            \
+    if (!allowed(S, (MASK), #F)) return finish(S, fmi2Error);           \
+    fmi2Status status = fmi2OK
+
+#define NOT_NULL(p, F)                                                                \
+    do {                                                                              \
+        if (!(p)) {                                                                   \
+            log_error(S, "%s: argument %s must not be NULL", #F, #p);               \
+            return finish(S, fmi2Error);                                              \
+        }                                                                             \
+    } while (0)
+
+/* ------------------------------------------------------------------------------ FMI 2.0: common */
+const char *fmi2GetTypesPlatform(void) { return fmi2TypesPlatform; }
+const char *fmi2GetVersion(void) { return fmi2Version; }
+
+fmi2Component fmi2Instantiate(fmi2String instanceName, fmi2Type fmuType, fmi2String fmuGUID,
+                              fmi2String fmuResourceLocation, const fmi2CallbackFunctions *functions,
+                              fmi2Boolean visible, fmi2Boolean loggingOn) {
+    if (!functions) return NULL;
+    Instance *S = calloc(1, sizeof(Instance));
+    if (!S) return NULL;
+    S->cb = *functions;
+    S->name = strdup(instanceName ? instanceName : "");
+    S->logging_on = loggingOn ? 1 : 0;
+    S->n_categories = -1;
+    S->state = S_INSTANTIATED;
+    S->last_step_status = fmi2OK;
+    const char *fail = NULL;
+    char why[1400];
+    if (!instanceName || !*instanceName) fail = "fmi2Instantiate: instanceName must be a non-empty string";
+    else if (fmuType != fmi2CoSimulation) fail = "fmi2Instantiate: this FMU implements Co-Simulation only (fmuType must be fmi2CoSimulation)";
+    else if (!fmuGUID || strcmp(fmuGUID, HGP_GUID) != 0) {
+        snprintf(why, sizeof why, "fmi2Instantiate: GUID %s does not match this binary's %s (modelDescription.xml "
+                 "and binary come from different builds)", fmuGUID ? fmuGUID : "(null)", HGP_GUID);
+        fail = why;
+    } else if (!fmuResourceLocation || !*fmuResourceLocation)
+        fail = "fmi2Instantiate: fmuResourceLocation is needed (the Python slave lives in resources/)";
+    if (fail) {
+        log_raw(S, fmi2Error, "logStatusError", fail);
+        free(S->name);
+        free(S);
+        return NULL;
+    }
+    pthread_once(&py_once, start_python);
+    if (py_failure[0]) {
+        logf_(S, fmi2Error, "logStatusError", "fmi2Instantiate: %s", py_failure);
+        free(S->name);
+        free(S);
+        return NULL;
+    }
+    GIL_ENTER;
+    PyObject *path = NULL;
+    if (!runtime) runtime = load_runtime(fmuResourceLocation, &path);
+    if (!runtime) {
+        py_error(S, "fmi2Instantiate (loading resources/hgp_runtime.py)");
+        GIL_LEAVE;
+        free(S->name);
+        free(S);
+        return NULL;
+    }
+    if (!path) {
+        PyObject *p = PyObject_CallMethod(runtime, "resource_path", "s", fmuResourceLocation);
+        path = p;
+    }
+    PyObject *py = path ? PyObject_CallMethod(runtime, "instantiate", "sOii", S->name, path, visible ? 1 : 0,
+                                              S->logging_on) : NULL;
+    Py_XDECREF(path);
+    if (!py) {
+        py_error(S, "fmi2Instantiate");
+        GIL_LEAVE;
+        free(S->name);
+        free(S);
+        return NULL;
+    }
+    S->py = py;
+    S->log_queue = PyObject_GetAttrString(py, "log_queue");
+    S->m_do_step = method(S, "do_step");
+    S->m_get_real = method(S, "get_real");
+    S->m_set_real = method(S, "set_real");
+    S->m_get_integer = method(S, "get_integer");
+    S->m_set_integer = method(S, "set_integer");
+    S->m_get_boolean = method(S, "get_boolean");
+    S->m_set_boolean = method(S, "set_boolean");
+    S->m_get_string = method(S, "get_string");
+    S->m_set_string = method(S, "set_string");
+    if (!S->log_queue || !PyList_Check(S->log_queue) || !S->m_do_step || !S->m_get_real || !S->m_set_real ||
+        !S->m_get_integer || !S->m_set_integer || !S->m_get_boolean || !S->m_set_boolean || !S->m_get_string ||
+        !S->m_set_string) {
+        py_error(S, "fmi2Instantiate (the runtime's instance lacks a method)");
+        GIL_LEAVE;
+        fmi2FreeInstance(S);
+        return NULL;
+    }
+    flush_log(S);
+    GIL_LEAVE;
+    return S;
+}
+
+void fmi2FreeInstance(fmi2Component c) {
+    Instance *S = (Instance *)c;
+    if (!S) return;
+    if (S->py) {
+        GIL_ENTER;
+        PyObject *r = PyObject_CallMethod(S->py, "free", NULL);
+        if (!r) PyErr_Clear();
+        Py_XDECREF(r);
+        Py_CLEAR(S->native_keep);
+        Py_CLEAR(S->strings);
+        Py_CLEAR(S->m_do_step);
+        Py_CLEAR(S->m_get_real);
+        Py_CLEAR(S->m_set_real);
+        Py_CLEAR(S->m_get_integer);
+        Py_CLEAR(S->m_set_integer);
+        Py_CLEAR(S->m_get_boolean);
+        Py_CLEAR(S->m_set_boolean);
+        Py_CLEAR(S->m_get_string);
+        Py_CLEAR(S->m_set_string);
+        Py_CLEAR(S->log_queue);
+        Py_CLEAR(S->py);
+        GIL_LEAVE;
+    }
+    for (int i = 0; i < S->n_categories; i++) free(S->categories[i]);
+    free(S->categories);
+    free(S->name);
+    free(S);
+}
+
+fmi2Status fmi2SetDebugLogging(fmi2Component c, fmi2Boolean loggingOn, size_t nCategories, const fmi2String categories[]) {
+    BEGIN(fmi2SetDebugLogging, S_ANY);
+    if (nCategories > 0) NOT_NULL(categories, fmi2SetDebugLogging);
+    GIL_ENTER;
+    PyObject *valid = PyObject_CallMethod(S->py, "log_categories", NULL);
+    if (!valid) PyErr_Clear();
+    for (size_t i = 0; i < nCategories && valid; i++) {
+        PyObject *k = categories[i] ? PyUnicode_FromString(categories[i]) : NULL;
+        int has = k ? PySequence_Contains(valid, k) : 0;
+        Py_XDECREF(k);
+        PyErr_Clear();
+        if (has != 1) {
+            log_error(S, "fmi2SetDebugLogging: unknown log category %s (see LogCategories in modelDescription.xml)",
+                      categories[i] ? categories[i] : "(null)");
+            status = fmi2Error;
+            break;
+        }
+    }
+    Py_XDECREF(valid);
+    GIL_LEAVE;
+    if (status != fmi2OK) return finish(S, status);
+    for (int i = 0; i < S->n_categories; i++) free(S->categories[i]);
+    free(S->categories);
+    S->categories = NULL;
+    S->logging_on = loggingOn ? 1 : 0;
+    S->n_categories = nCategories ? (int)nCategories : -1;
+    if (nCategories) {
+        S->categories = calloc(nCategories, sizeof(char *));
+        for (size_t i = 0; i < nCategories; i++) S->categories[i] = strdup(categories[i]);
+    }
+    return fmi2OK;
+}
+
+fmi2Status fmi2SetupExperiment(fmi2Component c, fmi2Boolean toleranceDefined, fmi2Real tolerance, fmi2Real startTime,
+                               fmi2Boolean stopTimeDefined, fmi2Real stopTime) {
+    BEGIN(fmi2SetupExperiment, S_INSTANTIATED);
+    GIL_ENTER;
+    PyObject *r = call_method(S, "fmi2SetupExperiment", &status, "setup_experiment", "(idddd)",
+                              toleranceDefined ? 1 : 0, tolerance, startTime, stopTimeDefined ? 1.0 : 0.0, stopTime);
+    Py_XDECREF(r);
+    GIL_LEAVE;
+    if (status <= fmi2Warning) S->start_time = S->last_successful_time = startTime;
+    return finish(S, status);
+}
+
+fmi2Status fmi2EnterInitializationMode(fmi2Component c) {
+    BEGIN(fmi2EnterInitializationMode, S_INSTANTIATED);
+    GIL_ENTER;
+    PyObject *r = call_method(S, "fmi2EnterInitializationMode", &status, "enter_initialization_mode", NULL);
+    Py_XDECREF(r);
+    GIL_LEAVE;
+    if (status <= fmi2Warning) S->state = S_INIT;
+    return finish(S, status);
+}
+
+fmi2Status fmi2ExitInitializationMode(fmi2Component c) {
+    BEGIN(fmi2ExitInitializationMode, S_INIT);
+    GIL_ENTER;
+    PyObject *r = call_method(S, "fmi2ExitInitializationMode", &status, "exit_initialization_mode", NULL);
+    Py_XDECREF(r);
+    if (status <= fmi2Warning) refresh_native(S);
+    GIL_LEAVE;
+    if (status <= fmi2Warning) {
+        S->state = S_STEP_COMPLETE;
+        S->last_successful_time = S->start_time;
+    }
+    return finish(S, status);
+}
+
+fmi2Status fmi2Terminate(fmi2Component c) {
+    BEGIN(fmi2Terminate, S_STEPPING);
+    GIL_ENTER;
+    PyObject *r = call_method(S, "fmi2Terminate", &status, "terminate", NULL);
+    Py_XDECREF(r);
+    refresh_native(S);
+    GIL_LEAVE;
+    if (status <= fmi2Warning) S->state = S_TERMINATED;
+    return finish(S, status);
+}
+
+fmi2Status fmi2Reset(fmi2Component c) {
+    BEGIN(fmi2Reset, S_ANY);
+    GIL_ENTER;
+    PyObject *r = call_method(S, "fmi2Reset", &status, "reset", NULL);
+    Py_XDECREF(r);
+    refresh_native(S);
+    GIL_LEAVE;
+    if (status <= fmi2Warning) {
+        S->state = S_INSTANTIATED;
+        S->start_time = S->last_successful_time = 0.0;
+        S->last_step_status = fmi2OK;
+    }
+    return finish(S, status);
+}
+
+/* --------------------------------------------------------------------------- getters and setters */
+#define GET_MASK (S_INIT | S_STEP_COMPLETE | S_STEP_FAILED | S_TERMINATED | S_ERROR)
+#define SET_MASK (S_INSTANTIATED | S_INIT | S_STEP_COMPLETE | S_STEP_FAILED) /* inputs may be corrected to retry */
+
+static PyObject *vr_tuple(const fmi2ValueReference vr[], size_t nvr) {
+    PyObject *t = PyTuple_New((Py_ssize_t)nvr);
+    if (!t) return NULL;
+    for (size_t i = 0; i < nvr; i++) PyTuple_SET_ITEM(t, (Py_ssize_t)i, PyLong_FromUnsignedLong(vr[i]));
+    return t;
+}
+
+/* get: the Python half returns a sequence of nvr values; conv copies one */
+typedef int (*conv_t)(Instance *, PyObject *, void *, size_t);
+
+static fmi2Status get_values(Instance *S, const char *fn, PyObject *m, const fmi2ValueReference vr[], size_t nvr,
+                             void *value, conv_t conv) {
+    fmi2Status status = fmi2OK;
+    PyObject *t = vr_tuple(vr, nvr);
+    if (!t) return py_error(S, fn);
+    PyObject *r = call(S, fn, m, &t, 1, &status);
+    Py_DECREF(t);
+    if (!r) return status;
+    PyObject *seq = PySequence_Fast(r, "values");
+    if (!seq || PySequence_Fast_GET_SIZE(seq) != (Py_ssize_t)nvr) {
+        PyErr_Clear();
+        log_error(S, "%s: internal error: the slave returned a wrong number of values", fn);
+        Py_XDECREF(seq);
+        Py_DECREF(r);
+        return fmi2Error;
+    }
+    for (size_t i = 0; i < nvr; i++) {
+        if (conv(S, PySequence_Fast_GET_ITEM(seq, (Py_ssize_t)i), value, i) < 0) {
+            status = py_error(S, fn);
+            break;
+        }
+    }
+    Py_DECREF(seq);
+    Py_DECREF(r);
+    return status;
+}
+
+static int conv_real(Instance *S, PyObject *o, void *v, size_t i) {
+    (void)S;
+    double d = PyFloat_AsDouble(o);
+    if (d == -1.0 && PyErr_Occurred()) return -1;
+    ((fmi2Real *)v)[i] = d;
+    return 0;
+}
+static int conv_int(Instance *S, PyObject *o, void *v, size_t i) {
+    (void)S;
+    long d = PyLong_AsLong(o);
+    if (d == -1 && PyErr_Occurred()) return -1;
+    if (d > INT32_MAX || d < INT32_MIN) {
+        PyErr_SetString(PyExc_OverflowError, "an Integer value does not fit in 32 bits");
+        return -1;
+    }
+    ((fmi2Integer *)v)[i] = (fmi2Integer)d;
+    return 0;
+}
+static int conv_bool(Instance *S, PyObject *o, void *v, size_t i) {
+    (void)S;
+    int b = PyObject_IsTrue(o);
+    if (b < 0) return -1;
+    ((fmi2Boolean *)v)[i] = b ? fmi2True : fmi2False;
+    return 0;
+}
+static int conv_str(Instance *S, PyObject *o, void *v, size_t i) {
+    /* the UTF-8 buffer lives as long as S->strings holds the str */
+    if (!PyUnicode_Check(o)) {
+        PyErr_SetString(PyExc_TypeError, "a String value must be str");
+        return -1;
+    }
+    const char *s = PyUnicode_AsUTF8(o);
+    if (!s) return -1;
+    if (PyList_Append(S->strings, o) < 0) return -1;
+    ((fmi2String *)v)[i] = s;
+    return 0;
+}
+
+fmi2Status fmi2GetReal(fmi2Component c, const fmi2ValueReference vr[], size_t nvr, fmi2Real value[]) {
+    BEGIN(fmi2GetReal, GET_MASK);
+    if (nvr == 0) return fmi2OK;
+    NOT_NULL(vr, fmi2GetReal);
+    NOT_NULL(value, fmi2GetReal);
+    if (S->n_get_real && S->n_get_real(S->native_ctx, vr, (int64_t)nvr, value) == 0) return fmi2OK;
+    GIL_ENTER;
+    status = get_values(S, "fmi2GetReal", S->m_get_real, vr, nvr, value, conv_real);
+    GIL_LEAVE;
+    return finish(S, status);
+}
+
+fmi2Status fmi2GetInteger(fmi2Component c, const fmi2ValueReference vr[], size_t nvr, fmi2Integer value[]) {
+    BEGIN(fmi2GetInteger, GET_MASK);
+    if (nvr == 0) return fmi2OK;
+    NOT_NULL(vr, fmi2GetInteger);
+    NOT_NULL(value, fmi2GetInteger);
+    if (S->n_get_int && S->n_get_int(S->native_ctx, vr, (int64_t)nvr, value) == 0) return fmi2OK;
+    GIL_ENTER;
+    status = get_values(S, "fmi2GetInteger", S->m_get_integer, vr, nvr, value, conv_int);
+    GIL_LEAVE;
+    return finish(S, status);
+}
+
+fmi2Status fmi2GetBoolean(fmi2Component c, const fmi2ValueReference vr[], size_t nvr, fmi2Boolean value[]) {
+    BEGIN(fmi2GetBoolean, GET_MASK);
+    if (nvr == 0) return fmi2OK;
+    NOT_NULL(vr, fmi2GetBoolean);
+    NOT_NULL(value, fmi2GetBoolean);
+    GIL_ENTER;
+    status = get_values(S, "fmi2GetBoolean", S->m_get_boolean, vr, nvr, value, conv_bool);
+    GIL_LEAVE;
+    return finish(S, status);
+}
+
+fmi2Status fmi2GetString(fmi2Component c, const fmi2ValueReference vr[], size_t nvr, fmi2String value[]) {
+    BEGIN(fmi2GetString, GET_MASK);
+    if (nvr == 0) return fmi2OK;
+    NOT_NULL(vr, fmi2GetString);
+    NOT_NULL(value, fmi2GetString);
+    GIL_ENTER;
+    Py_XSETREF(S->strings, PyList_New(0)); /* the previous call's strings may be released now */
+    status = S->strings ? get_values(S, "fmi2GetString", S->m_get_string, vr, nvr, value, conv_str)
+                        : py_error(S, "fmi2GetString");
+    GIL_LEAVE;
+    return finish(S, status);
+}
+
+/* set: values as a tuple of Python objects */
+static fmi2Status set_values(Instance *S, const char *fn, PyObject *m, const fmi2ValueReference vr[], size_t nvr,
+                             PyObject *values) {
+    fmi2Status status = fmi2OK;
+    PyObject *t = vr_tuple(vr, nvr);
+    if (!t || !values) {
+        Py_XDECREF(t);
+        Py_XDECREF(values);
+        return py_error(S, fn);
+    }
+    PyObject *args[2] = {t, values};
+    PyObject *r = call(S, fn, m, args, 2, &status);
+    Py_DECREF(t);
+    Py_DECREF(values);
+    Py_XDECREF(r);
+    return status;
+}
+
+fmi2Status fmi2SetReal(fmi2Component c, const fmi2ValueReference vr[], size_t nvr, const fmi2Real value[]) {
+    BEGIN(fmi2SetReal, SET_MASK);
+    if (nvr == 0) return fmi2OK;
+    NOT_NULL(vr, fmi2SetReal);
+    NOT_NULL(value, fmi2SetReal);
+    if (S->n_set_real && S->n_set_real(S->native_ctx, vr, (int64_t)nvr, value) == 0) return fmi2OK;
+    GIL_ENTER;
+    PyObject *v = PyTuple_New((Py_ssize_t)nvr);
+    for (size_t i = 0; v && i < nvr; i++) PyTuple_SET_ITEM(v, (Py_ssize_t)i, PyFloat_FromDouble(value[i]));
+    status = set_values(S, "fmi2SetReal", S->m_set_real, vr, nvr, v);
+    GIL_LEAVE;
+    return finish(S, status);
+}
+
+fmi2Status fmi2SetInteger(fmi2Component c, const fmi2ValueReference vr[], size_t nvr, const fmi2Integer value[]) {
+    BEGIN(fmi2SetInteger, SET_MASK);
+    if (nvr == 0) return fmi2OK;
+    NOT_NULL(vr, fmi2SetInteger);
+    NOT_NULL(value, fmi2SetInteger);
+    GIL_ENTER;
+    PyObject *v = PyTuple_New((Py_ssize_t)nvr);
+    for (size_t i = 0; v && i < nvr; i++) PyTuple_SET_ITEM(v, (Py_ssize_t)i, PyLong_FromLong(value[i]));
+    status = set_values(S, "fmi2SetInteger", S->m_set_integer, vr, nvr, v);
+    GIL_LEAVE;
+    return finish(S, status);
+}
+
+fmi2Status fmi2SetBoolean(fmi2Component c, const fmi2ValueReference vr[], size_t nvr, const fmi2Boolean value[]) {
+    BEGIN(fmi2SetBoolean, SET_MASK);
+    if (nvr == 0) return fmi2OK;
+    NOT_NULL(vr, fmi2SetBoolean);
+    NOT_NULL(value, fmi2SetBoolean);
+    GIL_ENTER;
+    PyObject *v = PyTuple_New((Py_ssize_t)nvr);
+    for (size_t i = 0; v && i < nvr; i++) PyTuple_SET_ITEM(v, (Py_ssize_t)i, PyBool_FromLong(value[i]));
+    status = set_values(S, "fmi2SetBoolean", S->m_set_boolean, vr, nvr, v);
+    GIL_LEAVE;
+    return finish(S, status);
+}
+
+fmi2Status fmi2SetString(fmi2Component c, const fmi2ValueReference vr[], size_t nvr, const fmi2String value[]) {
+    BEGIN(fmi2SetString, SET_MASK);
+    if (nvr == 0) return fmi2OK;
+    NOT_NULL(vr, fmi2SetString);
+    NOT_NULL(value, fmi2SetString);
+    GIL_ENTER;
+    PyObject *v = PyTuple_New((Py_ssize_t)nvr);
+    for (size_t i = 0; v && i < nvr; i++) {
+        /* invalid UTF-8 becomes surrogate escapes; the slave reports it with the parameter's name */
+        PyObject *s = value[i] ? PyUnicode_DecodeUTF8(value[i], (Py_ssize_t)strlen(value[i]), "surrogateescape")
+                               : (Py_INCREF(Py_None), Py_None);
+        if (!s) {
+            Py_CLEAR(v);
+            break;
+        }
+        PyTuple_SET_ITEM(v, (Py_ssize_t)i, s);
+    }
+    status = set_values(S, "fmi2SetString", S->m_set_string, vr, nvr, v);
+    GIL_LEAVE;
+    return finish(S, status);
+}
+
+/* ------------------------------------------------------------------------------------- FMU state */
+static State *as_state(Instance *S, fmi2FMUstate p, const char *fn) {
+    State *st = (State *)p;
+    if (!st || st->magic != STATE_MAGIC) {
+        log_error(S, "%s: the FMUstate is not one of this FMU's (NULL, freed, or from another FMU)", fn);
+        return NULL;
+    }
+    return st;
+}
+
+fmi2Status fmi2GetFMUstate(fmi2Component c, fmi2FMUstate *FMUstate) {
+    BEGIN(fmi2GetFMUstate, S_ANY);
+    NOT_NULL(FMUstate, fmi2GetFMUstate);
+    State *st = NULL;
+    if (*FMUstate) {
+        st = as_state(S, *FMUstate, "fmi2GetFMUstate");
+        if (!st) return finish(S, fmi2Error);
+    }
+    GIL_ENTER;
+    PyObject *obj = call_method(S, "fmi2GetFMUstate", &status, "get_state", NULL);
+    if (obj) {
+        if (!st) {
+            st = calloc(1, sizeof(State));
+            if (st) st->magic = STATE_MAGIC;
+        }
+        if (st) {
+            Py_XSETREF(st->obj, obj);
+            Py_CLEAR(st->blob);
+            st->owner = S;
+            *FMUstate = st;
+        } else {
+            Py_DECREF(obj);
+            log_error(S, "fmi2GetFMUstate: out of memory");
+            status = fmi2Error;
+        }
+    }
+    GIL_LEAVE;
+    return finish(S, status);
+}
+
+fmi2Status fmi2SetFMUstate(fmi2Component c, fmi2FMUstate FMUstate) {
+    BEGIN(fmi2SetFMUstate, S_ANY);
+    State *st = as_state(S, FMUstate, "fmi2SetFMUstate");
+    if (!st) return finish(S, fmi2Error);
+    GIL_ENTER;
+    PyObject *mode = call_method(S, "fmi2SetFMUstate", &status, "set_state", "(O)", st->obj);
+    if (mode) {
+        /* the runtime returns the FMI state the restored instance is in */
+        const char *m = PyUnicode_Check(mode) ? PyUnicode_AsUTF8(mode) : "";
+        int ns = strcmp(m, "instantiated") == 0 ? S_INSTANTIATED
+                 : strcmp(m, "initialization") == 0 ? S_INIT
+                 : strcmp(m, "terminated") == 0 ? S_TERMINATED
+                                                : S_STEP_COMPLETE;
+        S->state = ns;
+        Py_DECREF(mode);
+        PyObject *t = PyObject_CallMethod(S->py, "time", NULL);
+        if (t) S->last_successful_time = PyFloat_AsDouble(t);
+        Py_XDECREF(t);
+        PyErr_Clear();
+    }
+    refresh_native(S);
+    GIL_LEAVE;
+    return finish(S, status);
+}
+
+fmi2Status fmi2FreeFMUstate(fmi2Component c, fmi2FMUstate *FMUstate) {
+    BEGIN(fmi2FreeFMUstate, S_ANY);
+    NOT_NULL(FMUstate, fmi2FreeFMUstate);
+    if (!*FMUstate) return fmi2OK;
+    State *st = as_state(S, *FMUstate, "fmi2FreeFMUstate");
+    if (!st) return finish(S, fmi2Error);
+    GIL_ENTER;
+    Py_CLEAR(st->obj);
+    Py_CLEAR(st->blob);
+    GIL_LEAVE;
+    st->magic = 0;
+    free(st);
+    *FMUstate = NULL;
+    return status;
+}
+
+static fmi2Status blob_of(Instance *S, State *st, const char *fn) {
+    fmi2Status status = fmi2OK;
+    if (st->blob) return status;
+    PyObject *b = call_method(S, fn, &status, "serialize", "(O)", st->obj);
+    if (b && !PyBytes_Check(b)) {
+        Py_DECREF(b);
+        log_error(S, "%s: internal error: the serialized state is not bytes", fn);
+        return fmi2Error;
+    }
+    st->blob = b;
+    return status;
+}
+
+fmi2Status fmi2SerializedFMUstateSize(fmi2Component c, fmi2FMUstate FMUstate, size_t *size) {
+    BEGIN(fmi2SerializedFMUstateSize, S_ANY);
+    NOT_NULL(size, fmi2SerializedFMUstateSize);
+    State *st = as_state(S, FMUstate, "fmi2SerializedFMUstateSize");
+    if (!st) return finish(S, fmi2Error);
+    GIL_ENTER;
+    status = blob_of(S, st, "fmi2SerializedFMUstateSize");
+    if (st->blob) *size = (size_t)PyBytes_GET_SIZE(st->blob);
+    GIL_LEAVE;
+    return finish(S, status);
+}
+
+fmi2Status fmi2SerializeFMUstate(fmi2Component c, fmi2FMUstate FMUstate, fmi2Byte serializedState[], size_t size) {
+    BEGIN(fmi2SerializeFMUstate, S_ANY);
+    NOT_NULL(serializedState, fmi2SerializeFMUstate);
+    State *st = as_state(S, FMUstate, "fmi2SerializeFMUstate");
+    if (!st) return finish(S, fmi2Error);
+    GIL_ENTER;
+    status = blob_of(S, st, "fmi2SerializeFMUstate");
+    if (st->blob) {
+        size_t n = (size_t)PyBytes_GET_SIZE(st->blob);
+        if (size < n) {
+            log_error(S, "fmi2SerializeFMUstate: size %zu is smaller than fmi2SerializedFMUstateSize's %zu", size, n);
+            status = fmi2Error;
+        } else {
+            memcpy(serializedState, PyBytes_AS_STRING(st->blob), n);
+        }
+    }
+    GIL_LEAVE;
+    return finish(S, status);
+}
+
+fmi2Status fmi2DeSerializeFMUstate(fmi2Component c, const fmi2Byte serializedState[], size_t size, fmi2FMUstate *FMUstate) {
+    BEGIN(fmi2DeSerializeFMUstate, S_ANY);
+    NOT_NULL(FMUstate, fmi2DeSerializeFMUstate);
+    if (size > 0) NOT_NULL(serializedState, fmi2DeSerializeFMUstate);
+    State *old = NULL;
+    if (*FMUstate) {
+        old = as_state(S, *FMUstate, "fmi2DeSerializeFMUstate");
+        if (!old) return finish(S, fmi2Error);
+    }
+    GIL_ENTER;
+    PyObject *b = PyBytes_FromStringAndSize(size ? serializedState : "", (Py_ssize_t)size);
+    PyObject *obj = b ? call_method(S, "fmi2DeSerializeFMUstate", &status, "deserialize", "(O)", b) : NULL;
+    if (!b) status = py_error(S, "fmi2DeSerializeFMUstate");
+    if (obj) {
+        State *st = old ? old : calloc(1, sizeof(State));
+        if (st) {
+            st->magic = STATE_MAGIC;
+            st->owner = S;
+            Py_XSETREF(st->obj, obj);
+            Py_XSETREF(st->blob, b);
+            b = NULL;
+            *FMUstate = st;
+        } else {
+            Py_DECREF(obj);
+            log_error(S, "fmi2DeSerializeFMUstate: out of memory");
+            status = fmi2Error;
+        }
+    }
+    Py_XDECREF(b);
+    GIL_LEAVE;
+    return finish(S, status);
+}
+
+fmi2Status fmi2GetDirectionalDerivative(fmi2Component c, const fmi2ValueReference vUnknown_ref[], size_t nUnknown,
+                                        const fmi2ValueReference vKnown_ref[], size_t nKnown, const fmi2Real dvKnown[],
+                                        fmi2Real dvUnknown[]) {
+    (void)vUnknown_ref, (void)nUnknown, (void)vKnown_ref, (void)nKnown, (void)dvKnown, (void)dvUnknown;
+    BEGIN(fmi2GetDirectionalDerivative, S_ANY);
+    (void)status;
+    log_error(S, "fmi2GetDirectionalDerivative: not provided (providesDirectionalDerivative is false)");
+    return finish(S, fmi2Error);
+}
+
+/* ---------------------------------------------------------------------------- FMI 2.0: co-simulation */
+fmi2Status fmi2SetRealInputDerivatives(fmi2Component c, const fmi2ValueReference vr[], size_t nvr,
+                                       const fmi2Integer order[], const fmi2Real value[]) {
+    (void)vr, (void)nvr, (void)order, (void)value;
+    BEGIN(fmi2SetRealInputDerivatives, S_ANY);
+    (void)status;
+    log_error(S, "fmi2SetRealInputDerivatives: not supported (canInterpolateInputs is false: inputs are held "
+                 "constant over a communication step)");
+    return finish(S, fmi2Error);
+}
+
+fmi2Status fmi2GetRealOutputDerivatives(fmi2Component c, const fmi2ValueReference vr[], size_t nvr,
+                                        const fmi2Integer order[], fmi2Real value[]) {
+    (void)vr, (void)nvr, (void)order, (void)value;
+    BEGIN(fmi2GetRealOutputDerivatives, S_ANY);
+    (void)status;
+    log_error(S, "fmi2GetRealOutputDerivatives: not supported (maxOutputDerivativeOrder is 0)");
+    return finish(S, fmi2Error);
+}
+
+fmi2Status fmi2DoStep(fmi2Component c, fmi2Real currentCommunicationPoint, fmi2Real communicationStepSize,
+                      fmi2Boolean noSetFMUStatePriorToCurrentPoint) {
+    BEGIN(fmi2DoStep, S_STEPPING);
+    /* native path: 0 = done, 1 = done and the slave has something to log, < 0 = not handled (Python decides) */
+    int code = -1;
+    if (S->n_step) code = S->n_step(S->native_ctx, currentCommunicationPoint, communicationStepSize);
+    if (code != 0) {
+        GIL_ENTER;
+        if (code > 0) {
+            PyObject *r = call_method(S, "fmi2DoStep", &status, "after_native_step", "(idd)", code,
+                                      currentCommunicationPoint, communicationStepSize);
+            Py_XDECREF(r);
+        } else {
+            PyObject *args[3];
+            args[0] = PyFloat_FromDouble(currentCommunicationPoint);
+            args[1] = PyFloat_FromDouble(communicationStepSize);
+            args[2] = noSetFMUStatePriorToCurrentPoint ? Py_True : Py_False;
+            PyObject *r = (args[0] && args[1]) ? call(S, "fmi2DoStep", S->m_do_step, args, 3, &status) : NULL;
+            if (!args[0] || !args[1]) status = py_error(S, "fmi2DoStep");
+            Py_XDECREF(args[0]);
+            Py_XDECREF(args[1]);
+            Py_XDECREF(r);
+        }
+        GIL_LEAVE;
+    }
+    S->last_step_status = status;
+    if (status <= fmi2Warning) {
+        S->state = S_STEP_COMPLETE;
+        S->last_successful_time = currentCommunicationPoint + communicationStepSize;
+    } else if (status == fmi2Discard) {
+        S->state = S_STEP_FAILED;
+    }
+    return finish(S, status);
+}
+
+fmi2Status fmi2CancelStep(fmi2Component c) {
+    BEGIN(fmi2CancelStep, S_ANY);
+    (void)status;
+    log_error(S, "fmi2CancelStep: no step is pending (fmi2DoStep never returns fmi2Pending)");
+    return finish(S, fmi2Error);
+}
+
+#define STATUS_MASK (S_STEPPING | S_TERMINATED | S_ERROR)
+
+static fmi2Status status_kind_error(Instance *S, const char *fn, fmi2StatusKind s) {
+    if ((int)s < (int)fmi2DoStepStatus || (int)s > (int)fmi2Terminated) {
+        log_error(S, "%s: invalid fmi2StatusKind %d", fn, (int)s);
+        return finish(S, fmi2Error);
+    }
+    static const char *names[] = {"fmi2DoStepStatus", "fmi2PendingStatus", "fmi2LastSuccessfulTime", "fmi2Terminated"};
+    static const char *types[] = {"fmi2GetStatus", "fmi2GetStringStatus", "fmi2GetRealStatus", "fmi2GetBooleanStatus"};
+    /* a status this FMU cannot give: fmi2Discard, as FMI 2.0 says (not an error of the instance) */
+    logf_(S, fmi2Discard, "logStatusDiscard", "%s: %s is not available here (it is answered by %s)", fn, names[s],
+          types[s]);
+    return fmi2Discard;
+}
+
+fmi2Status fmi2GetStatus(fmi2Component c, const fmi2StatusKind s, fmi2Status *value) {
+    BEGIN(fmi2GetStatus, STATUS_MASK);
+    NOT_NULL(value, fmi2GetStatus);
+    if (s != fmi2DoStepStatus) return status_kind_error(S, "fmi2GetStatus", s);
+    /* no step is ever asynchronous: the status of the last fmi2DoStep */
+    *value = S->last_step_status;
+    return status;
+}
+
+fmi2Status fmi2GetRealStatus(fmi2Component c, const fmi2StatusKind s, fmi2Real *value) {
+    BEGIN(fmi2GetRealStatus, STATUS_MASK);
+    NOT_NULL(value, fmi2GetRealStatus);
+    if (s != fmi2LastSuccessfulTime) return status_kind_error(S, "fmi2GetRealStatus", s);
+    *value = S->last_successful_time;
+    return status;
+}
+
+fmi2Status fmi2GetIntegerStatus(fmi2Component c, const fmi2StatusKind s, fmi2Integer *value) {
+    BEGIN(fmi2GetIntegerStatus, STATUS_MASK);
+    NOT_NULL(value, fmi2GetIntegerStatus);
+    (void)status;
+    if ((int)s < (int)fmi2DoStepStatus || (int)s > (int)fmi2Terminated) return status_kind_error(S, "fmi2GetIntegerStatus", s);
+    logf_(S, fmi2Discard, "logStatusDiscard", "fmi2GetIntegerStatus: FMI 2.0 defines no Integer status");
+    return fmi2Discard;
+}
+
+fmi2Status fmi2GetBooleanStatus(fmi2Component c, const fmi2StatusKind s, fmi2Boolean *value) {
+    BEGIN(fmi2GetBooleanStatus, STATUS_MASK);
+    NOT_NULL(value, fmi2GetBooleanStatus);
+    if (s != fmi2Terminated) return status_kind_error(S, "fmi2GetBooleanStatus", s);
+    *value = fmi2False; /* the slave never asks to end the simulation */
+    return status;
+}
+
+fmi2Status fmi2GetStringStatus(fmi2Component c, const fmi2StatusKind s, fmi2String *value) {
+    BEGIN(fmi2GetStringStatus, STATUS_MASK);
+    NOT_NULL(value, fmi2GetStringStatus);
+    (void)status;
+    /* fmi2PendingStatus: only meaningful while a step is pending, which never happens */
+    if (s == fmi2PendingStatus) {
+        logf_(S, fmi2Discard, "logStatusDiscard", "fmi2GetStringStatus: no step is pending");
+        return fmi2Discard;
+    }
+    return status_kind_error(S, "fmi2GetStringStatus", s);
+}
