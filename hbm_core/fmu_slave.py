@@ -308,7 +308,8 @@ class GearPairSlave(Fmi2Slave):
             phys_tab = data.pop("physical", None)
             if phys_tab is not None:
                 if not isinstance(phys_tab, dict):
-                    raise ParameterError("config_file [physical]", _short(phys_tab),
+                    raise ParameterError("config_file [physical]",
+                                         phys_tab if isinstance(phys_tab, (int, float)) else _short(phys_tab),
                                          "must be a table ([physical] with I_p, I_g, lambda_pd1, ... b, T_p)")
                 try:
                     phys = PhysicalParams(**phys_tab)

@@ -10,12 +10,15 @@
  *   step H (from the instance's time) | stepat T H | run N H VR (N steps, printing "x T VALUE")
  *   getstate | setstate | freestate | ser | deser | deserhex HEX | gstatus K | grstatus K | gistatus K
  *   gbstatus K | gsstatus K | debug 0/1 [CATEGORY]
+ *   time LABEL (prints "time LABEL SECONDS", a monotonic clock) | bench N H VR (as run, printing only
+ *   "bench STATUS SECONDS" for the N steps with one fmi2GetReal each)
  */
 #include <dlfcn.h>
 #include <stdarg.h>
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
+#include <time.h>
 
 #include "fmi2.h"
 
@@ -67,12 +70,18 @@ static void *sym(const char *name) {
     return p;
 }
 
-#define MAXI 8
+#define MAXI 1024
 static fmi2Component inst[MAXI];
 static double tnow[MAXI];
 static int ninst = 0, cur = -1;
 
 static void put(const char *cmd, fmi2Status s) { printf("%s %s\n", cmd, s <= fmi2Pending ? STATUS[s] : "?"); }
+
+static double now(void) {
+    struct timespec ts;
+    clock_gettime(CLOCK_MONOTONIC, &ts);
+    return (double)ts.tv_sec + 1e-9 * (double)ts.tv_nsec;
+}
 
 static int hexval(char c) { return c <= '9' ? c - '0' : (c | 32) - 'a' + 10; }
 
@@ -203,6 +212,18 @@ int main(int argc, char **argv) {
                 printf("x %.17g %.17g\n", tnow[cur], x);
             }
             put(c, s);
+        } else if (!strcmp(c, "bench")) {
+            long n = atol(argv[++i]);
+            double h = atof(argv[++i]), x = 0.0, t0 = now();
+            fmi2ValueReference vr = (fmi2ValueReference)strtoul(argv[++i], NULL, 10);
+            for (long k = 0; k < n && s == fmi2OK; k++) {
+                s = dostep(C, tnow[cur], h, fmi2True);
+                tnow[cur] = tnow[cur] + h;
+                if (s == fmi2OK) s = getr(C, &vr, 1, &x);
+            }
+            printf("bench %s %.9f %.17g\n", STATUS[s], now() - t0, x);
+        } else if (!strcmp(c, "time")) {
+            printf("time %s %.9f\n", argv[++i], now());
         } else if (!strcmp(c, "getstate")) {
             put(c, getstate(C, &state));
         } else if (!strcmp(c, "setstate")) {

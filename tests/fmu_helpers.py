@@ -280,7 +280,7 @@ class FmpyScript:
                 k = int(arg())
                 typ = {"gstatus": ctypes.c_int, "grstatus": ctypes.c_double, "gistatus": ctypes.c_int,
                        "gbstatus": ctypes.c_int, "gsstatus": ctypes.c_char_p}[c]
-                v = typ(-1) if typ is not ctypes.c_char_p else typ()
+                v = typ() if typ is ctypes.c_char_p else typ(0 if c == "gstatus" else -1)
                 name = {"gstatus": "fmi2GetStatus", "grstatus": "fmi2GetRealStatus",
                         "gistatus": "fmi2GetIntegerStatus", "gbstatus": "fmi2GetBooleanStatus",
                         "gsstatus": "fmi2GetStringStatus"}[c]

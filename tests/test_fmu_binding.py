@@ -1,0 +1,436 @@
+"""The FMU's own binary (fmu_src/binding.c) in a C master and in fmpy.
+
+The C master (tests/fmi2_master.c, compiled here with cc) dlopen()s the binary of the unzipped FMU in a
+fresh process whose environment holds only PATH, as any FMI tool on this machine would; the same scripts
+of FMI calls run through fmpy in this process. Issue 11 (binary, status, cold start) and the FMU items of
+issue 13 (5, 7, 11, 14, 15, 19, 23).
+"""
+
+import json
+import os
+import pickle
+import signal
+import subprocess
+import sys
+import textwrap
+import time
+
+import numpy as np
+import pytest
+from fmpy import read_model_description
+
+from fmu_helpers import FmpyScript, Runner, c_master, only_path_env, run_c
+
+HERE = os.path.dirname(os.path.abspath(__file__))
+
+
+@pytest.fixture(scope="module")
+def master(tmp_path_factory):
+    return c_master(str(tmp_path_factory.mktemp("master")))
+
+
+@pytest.fixture(scope="module")
+def vr(unzipdir):
+    return {v.name: v.valueReference for v in read_model_description(unzipdir).modelVariables}
+
+
+def _xs(lines):
+    return np.array([[float(a), float(b)] for k, a, b in (ln.split() for ln in lines if ln.startswith("x "))])
+
+
+def _hbm_run(vr):
+    """init = hbm at omega = 0.6, 100 time units at steps of 0.05, x after every step; free; unload."""
+    return ["inst", "gear", "sets", vr["init"], "hbm", "setr", vr["omega"], 0.6, "setup", 0, "enter", "exit",
+            "run", 2000, 0.05, vr["x"], "free", "unload"]
+
+
+# ----------------------------------------------------------------------------------------- C host
+def test_c_host_runs_20_times_cleanly_and_agrees_with_fmpy(master, unzipdir, vr):
+    """20 fresh processes with only PATH in the environment: every one exits 0 (no crash at exit: the
+    binary never finalises Python), finds the Python and venv that built the FMU by itself, runs the
+    bundled hbm_core from the same content-addressed folder, compiles the kernels at most once, and
+    gives x(t) equal to fmpy's run of the same script to 1e-12."""
+    ref, _ = FmpyScript(unzipdir).run(_hbm_run(vr))
+    x_ref = _xs(ref)
+    assert x_ref.shape == (2000, 2) and ref[-3:] == ["run ok", "free done", "unload 0"]
+    folders, compiled = set(), 0
+    md = read_model_description(unzipdir)
+    cmd = [master, unzipdir, md.coSimulation.modelIdentifier, md.guid, *map(str, _hbm_run(vr))]
+
+    def check(rc, out, err):
+        assert rc == 0, (rc, err[-2000:])
+        lines = out.splitlines()
+        assert lines[-3:] == ["run ok", "free done", "unload 0"], lines[-5:]
+        x = _xs(lines)
+        assert np.array_equal(x[:, 0], x_ref[:, 0])
+        assert np.max(np.abs(x[:, 1] - x_ref[:, 1])) <= 1e-12
+        used = [ln for ln in err.splitlines() if "using the FMU's bundled hbm_core from" in ln]
+        assert len(used) == 1, err[-2000:]
+        folders.add(used[0].rsplit(" from ", 1)[1])
+        assert "fatal" not in err
+        return sum("compiled the numerical kernels once" in ln for ln in err.splitlines())
+
+    # the first may compile the kernels (once per machine); the other 19 load them, two at a time
+    r = subprocess.run(cmd, capture_output=True, text=True, env=only_path_env(), timeout=600)
+    compiled += check(r.returncode, r.stdout, r.stderr)
+    runs = 1
+    while runs < 20:
+        procs = [subprocess.Popen(cmd, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
+                                  env=only_path_env()) for _ in range(min(2, 20 - runs))]
+        for p in procs:
+            out, err = p.communicate(timeout=600)
+            compiled += check(p.returncode, out, err)
+            runs += 1
+    assert runs == 20
+    assert len(folders) == 1 and compiled <= 1, (folders, compiled)
+
+
+def test_c_host_native_and_python_paths_agree_bit_for_bit(master, unzipdir, vr):
+    """The compiled entry points (doStep, outputs and inputs without Python) and the Python path give the
+    same trajectory, bit for bit (one step implementation: cosim.step_core)."""
+    cmds = ["inst", "g", "sets", vr["init"], "rest", "setr", vr["omega"], 0.7, "setup", 0, "enter", "exit",
+            "run", 400, 0.1, vr["dte"], "setr", vr["omega"], 0.9, "run", 400, 0.07, vr["mesh_force"],
+            "geti", vr["impacts"], "free"]
+    rc1, a, _, e1 = run_c(master, unzipdir, cmds)
+    rc2, b, _, e2 = run_c(master, unzipdir, cmds, env=dict(only_path_env(), HBM_CORE_FMU_NATIVE="0"))
+    assert rc1 == rc2 == 0, (e1[-1000:], e2[-1000:])
+    assert a == b and any(ln.startswith("geti ok") and int(ln.split()[2]) > 0 for ln in a)
+
+
+def test_two_instances_free_reinstantiate_and_reset_in_one_c_process(master, unzipdir, vr):
+    def alone(omega, extra=()):
+        return ["inst", "solo", *extra, "setr", vr["omega"], omega, "setup", 0, "enter", "exit",
+                "run", 200, 0.1, vr["x"], "free"]
+    rc, solo_a, _, err = run_c(master, unzipdir, alone(0.7))
+    assert rc == 0, err
+    rc, solo_b, _, err = run_c(master, unzipdir, alone(1.1, ("setr", vr["r_k"], 0.5, "setr", vr["sigma"], 0.9)))
+    assert rc == 0, err
+    xa, xb = _xs(solo_a), _xs(solo_b)
+    cmds = ["inst", "a", "setr", vr["omega"], 0.7, "setup", 0, "enter", "exit",
+            "inst", "b", "setr", vr["omega"], 1.1, "setr", vr["r_k"], 0.5, "setr", vr["sigma"], 0.9, "setup", 0,
+            "enter", "exit"]
+    for _ in range(4):                                    # interleaved: 4 x 50 steps each
+        cmds += ["@0", "run", 50, 0.1, vr["x"], "@1", "run", 50, 0.1, vr["x"]]
+    cmds += ["@0", "free",                                # free one, a new instance beside the other
+             "inst", "c", "setr", vr["omega"], 0.7, "setup", 0, "enter", "exit", "run", 200, 0.1, vr["x"],
+             "reset", "setr", vr["omega"], 0.7, "setup", 0, "enter", "exit", "run", 200, 0.1, vr["x"],
+             "@1", "free", "@2", "free"]
+    rc, out, _, err = run_c(master, unzipdir, cmds)
+    assert rc == 0 and "fatal" not in err, err[-2000:]
+    runs, cur = [], []
+    for ln in out:
+        if ln.startswith("x "):
+            cur.append(ln)
+        elif ln.startswith("run "):
+            assert ln == "run ok"
+            runs.append(_xs(cur))
+            cur = []
+    a = np.concatenate(runs[0:8:2])
+    b = np.concatenate(runs[1:8:2])
+    assert np.array_equal(a, xa) and np.array_equal(b, xb) and not np.array_equal(a[:, 1], b[:, 1])
+    assert np.array_equal(runs[8], xa) and np.array_equal(runs[9], xa)  # re-instantiated, then reset
+
+
+def test_wrong_guid_or_model_exchange_is_refused_with_a_message(master, unzipdir):
+    md = read_model_description(unzipdir)
+    r = subprocess.run([master, unzipdir, md.coSimulation.modelIdentifier, "not-the-guid", "inst", "g"],
+                       capture_output=True, text=True, env=only_path_env(), timeout=300)
+    assert r.returncode == 0 and "inst 0 null" in r.stdout
+    assert "GUID not-the-guid does not match" in r.stderr
+
+
+# ------------------------------------------------------------------------------------- status table
+CONFIGS = {
+    "utf16": "zeta = 0.05\n".encode("utf-16"),
+    "latin1": "# Zahnradpaar Übersetzung\nzeta = 0.05\n".encode("latin-1"),
+    "physical5": b"physical = 5\n",
+    "good": b"zeta = 0.05\n",
+}
+
+
+def _status_rows(vr, cfg):
+    """(id, function, state, input, commands, expected last line, message in the log)."""
+    nan, R = "nan", []
+    state = {
+        "Instantiated": [],
+        "InitializationMode": ["setup", 0, "enter"],
+        "StepComplete": ["setup", 0, "enter", "exit"],
+        "StepFailed": ["setup", 0, "enter", "exit", "step", 0.1, "setr", vr["omega"], nan, "step", 0.1],
+        "Terminated": ["setup", 0, "enter", "exit", "term"],
+        "Error": ["setup", 0, "enter", "exit", "stepat", 5, 0.1],
+    }
+
+    def row(id_, fn, st, inp, cmds, expected, msg=None):
+        R.append((id_, fn, st, inp, state[st] + cmds, expected, msg))
+
+    ill = "illegal call sequence"
+    row("setup", "fmi2SetupExperiment", "Instantiated", "startTime 0", ["setup", 0], "setup ok")
+    row("setup-twice", "fmi2SetupExperiment", "InitializationMode", "", ["setup", 0], "setup error", ill)
+    row("setup-stop-before-start", "fmi2SetupExperiment", "Instantiated", "startTime 1, stopTime 0",
+        ["setupstop", 1, 0], "setupstop error", "stopTime = 0.0 must be >= startTime")
+    row("enter", "fmi2EnterInitializationMode", "Instantiated", "", ["enter"], "enter ok")
+    row("enter-twice", "fmi2EnterInitializationMode", "InitializationMode", "", ["enter"], "enter error", ill)
+    row("exit", "fmi2ExitInitializationMode", "InitializationMode", "", ["exit"], "exit ok")
+    row("exit-without-enter", "fmi2ExitInitializationMode", "Instantiated", "", ["exit"], "exit error", ill)
+    row("exit-twice", "fmi2ExitInitializationMode", "StepComplete", "", ["exit"], "exit error", ill)
+    row("exit-hbm-no-stable", "fmi2ExitInitializationMode", "InitializationMode", "init hbm, omega 1.2",
+        ["sets", vr["init"], "hbm", "setr", vr["omega"], 1.2, "exit"], "exit error",
+        "none of the 1 period-one solutions at this frequency is stable")
+    row("exit-physical-without-scales", "fmi2ExitInitializationMode", "InitializationMode", "units physical",
+        ["sets", vr["units"], "physical", "exit"], "exit error", "omega_n = 0.0 is invalid: must be a finite number > 0")
+    row("exit-omega-min-above-max", "fmi2ExitInitializationMode", "InitializationMode",
+        "init hbm, hbm_omega_min 2 > hbm_omega_max 1",
+        ["sets", vr["init"], "hbm", "setr", vr["hbm_omega_min"], 2, "setr", vr["hbm_omega_max"], 1, "exit"],
+        "exit error", "must satisfy hbm_omega_min < hbm_omega_max")
+    row("exit-config-missing", "fmi2ExitInitializationMode", "InitializationMode", "config_file missing",
+        ["sets", vr["config_file"], "/nonexistent/gear.toml", "exit"], "exit error", "must be a readable file")
+    row("exit-config-utf16", "fmi2ExitInitializationMode", "InitializationMode", "config_file UTF-16",
+        ["sets", vr["config_file"], cfg["utf16"], "exit"], "exit error", "UTF-16 byte-order mark")
+    row("exit-config-latin1", "fmi2ExitInitializationMode", "InitializationMode", "config_file Latin-1",
+        ["sets", vr["config_file"], cfg["latin1"], "exit"], "exit error", "must be UTF-8 text")
+    row("exit-config-physical-5", "fmi2ExitInitializationMode", "InitializationMode", "config: physical = 5",
+        ["sets", vr["config_file"], cfg["physical5"], "exit"], "exit error", "[physical] = 5 is invalid: must be a table")
+    row("exit-config", "fmi2ExitInitializationMode", "InitializationMode", "config_file zeta = 0.05",
+        ["sets", vr["config_file"], cfg["good"], "exit"], "exit ok")
+    row("set-sigma", "fmi2SetReal", "Instantiated", "sigma 0.9", ["setr", vr["sigma"], 0.9], "setr ok")
+    row("set-sigma-negative", "fmi2SetReal", "Instantiated", "sigma -1", ["setr", vr["sigma"], -1],
+        "setr error", "sigma = -1.0 is invalid: must be > 0")
+    row("set-rtol-absurd", "fmi2SetReal", "Instantiated", "rtol 1e10", ["setr", vr["rtol"], 1e10], "setr error",
+        "rtol = 10000000000.0 is invalid: must be a number in [1e-14, 0.1]")
+    row("set-nan-parameter", "fmi2SetReal", "Instantiated", "x0 nan", ["setr", vr["x0"], nan], "setr error",
+        "x0 = nan is invalid: must be finite")
+    row("set-fixed-after-init", "fmi2SetReal", "StepComplete", "sigma 0.9", ["setr", vr["sigma"], 0.9],
+        "setr error", "parameter sigma is fixed")
+    row("set-output", "fmi2SetReal", "StepComplete", "x 1", ["setr", vr["x"], 1], "setr error",
+        "x is an output and cannot be set")
+    row("set-calculated", "fmi2SetReal", "StepComplete", "init_rms 1", ["setr", vr["init_rms"], 1], "setr error",
+        "init_rms is a calculated parameter")
+    row("set-unknown", "fmi2SetReal", "Instantiated", "value reference 99999", ["setr", 99999, 1], "setr error",
+        "unknown value reference 99999")
+    row("set-real-on-integer", "fmi2SetReal", "Instantiated", "hbm_harmonics (Integer)",
+        ["setr", vr["hbm_harmonics"], 3], "setr error", "hbm_harmonics (value reference")
+    row("set-input", "fmi2SetReal", "StepComplete", "omega 0.7", ["setr", vr["omega"], 0.7], "setr ok")
+    row("set-input-nan", "fmi2SetReal", "StepComplete", "omega nan (the step discards)", ["setr", vr["omega"], nan],
+        "setr ok")
+    row("set-input-after-discard", "fmi2SetReal", "StepFailed", "omega 0.5", ["setr", vr["omega"], 0.5], "setr ok")
+    row("set-in-terminated", "fmi2SetReal", "Terminated", "omega 0.5", ["setr", vr["omega"], 0.5], "setr error", ill)
+    row("set-init-bogus", "fmi2SetString", "Instantiated", "init bogus", ["sets", vr["init"], "bogus"], "sets error",
+        "init = \"'bogus'\" is invalid: must be 'rest', 'state' or 'hbm'")
+    row("set-branch-5000-digits", "fmi2SetString", "Instantiated", "hbm_branch: 5000 digits",
+        ["sets", vr["hbm_branch"], "7" * 5000], "sets error", "(5002 characters)\" is invalid: must be one of")
+    row("set-units-imperial", "fmi2SetString", "Instantiated", "units imperial", ["sets", vr["units"], "imperial"],
+        "sets error", "must be 'dimensionless' or 'physical'")
+    row("set-harmonics-0", "fmi2SetInteger", "Instantiated", "hbm_harmonics 0", ["seti", vr["hbm_harmonics"], 0],
+        "seti error", "hbm_harmonics = 0 is invalid: must be an integer in [1, 256]")
+    row("get-in-instantiated", "fmi2GetReal", "Instantiated", "x", ["getr", vr["x"]], "getr error 0.0", ill)
+    row("get-in-init", "fmi2GetReal", "InitializationMode", "v", ["getr", vr["v"]], "getr ok 0.0")
+    row("get-after-error", "fmi2GetReal", "Error", "time_dimless", ["getr", vr["time_dimless"]], "getr ok 0.0")
+    row("get-unknown", "fmi2GetReal", "StepComplete", "value reference 99999", ["getr", 99999], "getr error 0.0",
+        "unknown value reference 99999")
+    row("get-real-of-integer", "fmi2GetReal", "StepComplete", "contact (Integer)", ["getr", vr["contact"]],
+        "getr error 0.0", "contact (value reference")
+    row("get-string", "fmi2GetString", "StepComplete", "init", ["gets", vr["init"]], "gets ok rest")
+    row("step", "fmi2DoStep", "StepComplete", "h 0.1", ["step", 0.1], "step ok")
+    row("step-zero", "fmi2DoStep", "StepComplete", "h 0", ["step", 0], "step discard", "must be a finite number > 0")
+    row("step-negative", "fmi2DoStep", "StepComplete", "h -0.1", ["step", -0.1], "step discard",
+        "must be a finite number > 0")
+    row("step-nan-input", "fmi2DoStep", "StepComplete", "omega nan", ["setr", vr["omega"], nan, "step", 0.1],
+        "step discard", "non-finite input")
+    row("step-retry-after-discard", "fmi2DoStep", "StepFailed", "omega 0.5 again", ["setr", vr["omega"], 0.5,
+        "step", 0.1], "step ok")
+    row("step-wrong-time", "fmi2DoStep", "StepComplete", "from t = 3", ["stepat", 3, 0.1], "stepat error",
+        "must continue from the last communication point")
+    row("step-huge", "fmi2DoStep", "StepComplete", "h 1e9", ["step", 1e9], "step error",
+        "exceeds the limit of 1e+06 dimensionless time units")
+    row("step-before-init", "fmi2DoStep", "InitializationMode", "h 0.1", ["step", 0.1], "step error", ill)
+    row("step-after-terminate", "fmi2DoStep", "Terminated", "h 0.1", ["step", 0.1], "step error", ill)
+    row("step-after-error", "fmi2DoStep", "Error", "h 0.1", ["step", 0.1], "step error", ill)
+    row("terminate", "fmi2Terminate", "StepComplete", "", ["term"], "term ok")
+    row("terminate-after-discard", "fmi2Terminate", "StepFailed", "", ["term"], "term ok")
+    row("terminate-before-init", "fmi2Terminate", "Instantiated", "", ["term"], "term error", ill)
+    row("reset-after-error", "fmi2Reset", "Error", "then a new run",
+        ["reset", "setup", 0, "enter", "exit", "step", 0.1], "step ok")
+    row("reset-in-init", "fmi2Reset", "InitializationMode", "", ["reset"], "reset ok")
+    row("status-dostep", "fmi2GetStatus", "StepFailed", "fmi2DoStepStatus", ["gstatus", 0], "gstatus ok discard")
+    row("status-last-time", "fmi2GetRealStatus", "StepFailed", "fmi2LastSuccessfulTime", ["grstatus", 2],
+        "grstatus ok 0.1")
+    row("status-terminated", "fmi2GetBooleanStatus", "StepFailed", "fmi2Terminated", ["gbstatus", 3], "gbstatus ok 0")
+    row("status-integer", "fmi2GetIntegerStatus", "StepComplete", "fmi2DoStepStatus", ["gistatus", 0],
+        "gistatus discard -1", "no Integer status")
+    row("status-pending", "fmi2GetStringStatus", "StepComplete", "fmi2PendingStatus", ["gsstatus", 1],
+        "gsstatus discard", "no step is pending")
+    row("status-wrong-kind", "fmi2GetRealStatus", "StepComplete", "fmi2DoStepStatus", ["grstatus", 0],
+        "grstatus discard -1.0", "answered by fmi2GetStatus")
+    row("status-invalid-kind", "fmi2GetStatus", "StepComplete", "kind 9", ["gstatus", 9], "gstatus error ok",
+        "invalid fmi2StatusKind 9")
+    row("status-before-init", "fmi2GetStatus", "Instantiated", "fmi2DoStepStatus", ["gstatus", 0], "gstatus error ok",
+        ill)
+    rnd = bytes(np.random.default_rng(5).integers(0, 256, 64, dtype=np.uint8)).hex()
+    row("deser-random", "fmi2DeSerializeFMUstate", "StepComplete", "64 random bytes", ["deserhex", rnd],
+        "deserhex error", "the 64 bytes are not a serialized state of this FMU")
+    row("deser-empty", "fmi2DeSerializeFMUstate", "StepComplete", "0 bytes", ["deserhex", ""], "deserhex error",
+        "the 0 bytes are not a serialized state")
+    row("deser-pickle", "fmi2DeSerializeFMUstate", "StepComplete", "a pickle",
+        ["deserhex", pickle.dumps({"sim": [1, 2]}).hex()], "deserhex error", "are not a serialized state")
+    row("deser-three-times", "fmi2DeSerializeFMUstate", "StepComplete", "random bytes, three times",
+        ["deserhex", rnd, "deserhex", rnd[:20], "deserhex", "00"], "deserhex error", "bytes are not a serialized state")
+    row("deser-own-marker-bad-body", "fmi2DeSerializeFMUstate", "StepComplete", "our marker, bad header",
+        ["deserhex", b"HGP-FMU-STATE\n{not json\n".hex()], "deserhex error", "malformed header")
+    row("state-roundtrip", "fmi2SetFMUstate", "StepComplete", "a state of this instance",
+        ["getstate", "step", 0.1, "setstate"], "setstate ok")
+    row("state-after-error", "fmi2SetFMUstate", "StepComplete", "restore after an error, then step",
+        ["getstate", "stepat", 3, 0.1, "setstate", "step", 0.1], "step ok")
+    row("state-serialized", "fmi2DeSerializeFMUstate", "StepComplete", "serialize, deserialize, restore, step",
+        ["step", 0.1, "getstate", "ser", "deser", "setstate", "stepat", 0.1, 0.1], "stepat ok")
+    return R
+
+
+@pytest.fixture(scope="module")
+def status_rows(vr, tmp_path_factory):
+    d = tmp_path_factory.mktemp("cfg")
+    cfg = {}
+    for k, data in CONFIGS.items():
+        (d / f"{k}.toml").write_bytes(data)
+        cfg[k] = str(d / f"{k}.toml")
+    return _status_rows(vr, cfg)
+
+
+def _by_row(rows, lines, logs):
+    """Split a run of all rows (inst rK ... free) into the output lines and log lines of each row."""
+    out, cur = {}, None
+    for ln in lines:
+        if ln.startswith("inst "):
+            cur = rows[int(ln.split()[1])][0]
+            out[cur] = []
+        elif cur is not None:
+            out[cur].append(ln)
+    msgs = {r[0]: [ln for ln in logs if ln.startswith(f"LOG r{i} ")] for i, r in enumerate(rows)}
+    return out, msgs
+
+
+def _script(rows):
+    cmds = []
+    for i, r in enumerate(rows):
+        cmds += ["inst", f"r{i}", *r[4], "free"]
+    return cmds
+
+
+def _norm(line):
+    """Numbers compared as numbers (the C master prints %.17g, fmpy repr)."""
+    def tok(t):
+        try:
+            return repr(float(t))
+        except ValueError:
+            return t
+    return " ".join(tok(t) for t in line.split())
+
+
+def _check_table(rows, lines, logs):
+    out, msgs = _by_row(rows, lines, logs)
+    bad = []
+    for id_, fn, st, inp, _, expected, msg in rows:
+        got = out[id_][-2] if len(out[id_]) >= 2 else out[id_]
+        assert out[id_][-1] == "free done", (id_, out[id_])
+        if _norm(got) != _norm(expected):
+            bad.append(f"{id_} ({fn} in {st}, {inp}): expected '{expected}', got '{got}'")
+        if msg is not None and not any(msg in m for m in msgs[id_]):
+            bad.append(f"{id_}: no log message with {msg!r}: {[m[:160] for m in msgs[id_]]}")
+        if any(" fatal " in m for m in msgs[id_]):
+            bad.append(f"{id_}: a fatal message")
+    assert not bad, "\n".join(bad)
+
+
+def test_status_table_in_the_c_master(master, unzipdir, status_rows):
+    rc, lines, logs, err = run_c(master, unzipdir, _script(status_rows))
+    assert rc == 0, err[-3000:]
+    _check_table(status_rows, lines, logs)
+
+
+def test_status_table_in_fmpy(unzipdir, status_rows):
+    lines, logs = FmpyScript(unzipdir).run(_script(status_rows))
+    _check_table(status_rows, lines, logs)
+
+
+# -------------------------------------------------------------------------------------- FMU state
+def test_restoring_a_state_of_an_instance_with_other_parameters_restores_them(unzipdir):
+    """Issue 13 item 11: the state carries the parameters it was computed with; restoring it into an
+    instance with r_k = 1 makes that instance report and integrate with r_k = 4."""
+    a = Runner(unzipdir, dict(init="rest", omega=0.7, r_k=4.0))
+    b = Runner(unzipdir, dict(init="rest", omega=0.7, r_k=1.0))
+    for _ in range(100):
+        assert a.step(0.05) == "ok" and b.step(0.05) == "ok"
+    blob = a.fmu.serializeFMUstate(a.fmu.getFMUstate())
+    t_save = a.t
+    ref = [(a.step(0.05), a.get("x"))[1] for _ in range(200)]
+    b.fmu.setFMUstate(b.fmu.deSerializeFMUstate(blob))
+    b.t = t_save
+    assert b.get("r_k") == 4.0
+    got = [(b.step(0.05), b.get("x"))[1] for _ in range(200)]
+    a.free()
+    b.free()
+    assert got == ref
+
+
+# ------------------------------------------------------------------------------- interrupt (fmpy)
+@pytest.mark.parametrize("native", ["1", "0"])
+def test_ctrl_c_in_an_fmpy_host_reaches_the_host_as_keyboard_interrupt(fmu_path, tmp_path, native):
+    """Issue 13 item 23: Ctrl-C while fmpy is inside the FMU gives the host a KeyboardInterrupt (not an
+    FMI error or a fatal status); the instance can still be freed."""
+    script = textwrap.dedent(f"""
+        import sys
+        from fmpy import extract, read_model_description
+        from fmpy.fmi1 import FMICallException
+        from fmpy.fmi2 import FMU2Slave
+        d = extract({fmu_path!r})
+        md = read_model_description(d)
+        fmu = FMU2Slave(guid=md.guid, unzipDirectory=d, modelIdentifier=md.coSimulation.modelIdentifier,
+                        instanceName='g')
+        fmu.instantiate()
+        fmu.setupExperiment(startTime=0.0)
+        fmu.enterInitializationMode()
+        fmu.exitInitializationMode()
+        print('stepping', flush=True)
+        t = 0.0
+        try:
+            while True:
+                fmu.doStep(t, 5e5)
+                t += 5e5
+        except KeyboardInterrupt:
+            print('interrupted', flush=True)
+            fmu.freeInstance()
+            sys.exit(130)
+        except FMICallException as e:
+            print('fmi error', e, flush=True)
+            sys.exit(1)
+    """)
+    env = dict(os.environ, HBM_CORE_FMU_NATIVE=native)
+    pr = subprocess.Popen([sys.executable, "-c", script], stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
+                          env=env, cwd=tmp_path, preexec_fn=lambda: signal.signal(signal.SIGINT, signal.SIG_DFL))
+    line = pr.stdout.readline()
+    assert line.strip() == "stepping", pr.stderr.read()
+    time.sleep(1.5)
+    pr.send_signal(signal.SIGINT)
+    out, err = pr.communicate(timeout=300)
+    assert pr.returncode == 130 and "interrupted" in out, (pr.returncode, out, err[-2000:])
+
+
+# ----------------------------------------------------------------------------------- cold start
+@pytest.mark.slow
+def test_first_use_compiles_once_and_the_next_process_reuses_it(master, unzipdir, vr, tmp_path):
+    """In a fresh cache folder the first process copies the bundled hbm_core there, compiles the kernels
+    and logs it with the time taken; the next process uses the same folder and compiles nothing."""
+    env = dict(only_path_env(), HBM_CORE_FMU_CACHE=str(tmp_path / "cache"))
+    cmds = ["inst", "g", "sets", vr["init"], "hbm", "setr", vr["omega"], 0.6, "setup", 0, "enter", "exit",
+            "run", 10, 0.05, vr["x"], "free"]
+    logs = []
+    for _ in range(2):
+        rc, out, log, err = run_c(master, unzipdir, cmds, env=env)
+        assert rc == 0 and "run ok" in out, err[-2000:]
+        logs.append(log)
+    first = [m for m in logs[0] if "compiled the numerical kernels once, in" in m]
+    assert len(first) == 1 and " warning " in first[0] and str(tmp_path / "cache") in first[0]
+    assert not any("compiled the numerical kernels" in m for m in logs[1])
+    used = [[m for m in lg if "using the FMU's bundled hbm_core from" in m] for lg in logs]
+    assert used[0] == used[1] and len(used[0]) == 1 and str(tmp_path / "cache") in used[0][0]
+    folder = used[0][0].rsplit(" from ", 1)[1]
+    assert os.path.isfile(os.path.join(folder, "hbm_core", "cosim.py"))
