@@ -151,7 +151,7 @@ def _warm_up(folder, spec):
         return
     dt = time.perf_counter() - t0
     _setup_log.append((WARNING, f"first use of this FMU on this machine: compiled the numerical kernels once, in "
-                                f"{dt:.1f} s (cached in {folder}; later processes load them in well under a second)"))
+                                f"{dt:.1f} s (cached in {folder}; later processes load them from there)"))
     try:
         with open(marker, "w") as fh:
             fh.write(f"{dt:.3f}\n")

@@ -56,11 +56,14 @@ _mesh_force = jit(mesh_force)
 
 
 @jit
-def step_core(st, inp, y, cross, counters, mean, A, B, P, levels, rflags, t, h):
+def step_core(st, inp, y, cross, counters, work, knots, pw, pT, no_eval, no_out, no_ext, no_pc, mean, A, B, P,
+              levels, rflags, t, h):
     """Advance from FMU time t to t + h with the inputs inp[st[IW]], inp[st[IT]] held (FMU units).
 
     Returns 0, or event bits (> 0) reported once each, or a negative code with the state unchanged
-    (the reason is read from the code and st[KSTATUS], st[KT]).
+    (the reason is read from the code and st[KSTATUS], st[KT]). work (>= ny + 3 floats, the rollback
+    copy), the one-knot profile arrays knots, pw, pT and the empty output buffers are the caller's, so
+    that a step allocates nothing here.
     """
     if st[STARTED] == 0.0:
         return NOT_STARTED
@@ -80,18 +83,14 @@ def step_core(st, inp, y, cross, counters, mean, A, B, P, levels, rflags, t, h):
         return NEG_FREQ
     t1 = (t + h - st[T0]) * st[TSCALE]
     ny = y.shape[0]
-    y_save = y.copy()
-    c_save = counters.copy()
+    for i in range(ny):
+        work[i] = y[i]
+    for i in range(3):
+        work[ny + i] = counters[i]
     h_save, reg_save = st[H], st[REGION]
-    knots = np.zeros(1)
-    pw = np.empty(1)
-    pT = np.empty(1)
+    knots[0] = 0.0
     pw[0] = w
     pT[0] = Tq
-    no_eval = np.empty(0)
-    no_out = np.empty((0, ny))
-    no_ext = np.empty((0, 2))
-    no_pc = np.empty((0, 1 + ny))
     if not 0.0 <= y[2] < _TWO_PI:  # the phase is kept in [0, 2 pi), as Integrator.advance does
         y[2] = y[2] % _TWO_PI
     y[3] = 0.0
@@ -117,9 +116,9 @@ def step_core(st, inp, y, cross, counters, mean, A, B, P, levels, rflags, t, h):
         status = _kernel.MAX_STEPS
     if status != _kernel.OK:
         for i in range(ny):
-            y[i] = y_save[i]
-        for i in range(counters.shape[0]):
-            counters[i] = c_save[i]
+            y[i] = work[i]
+        for i in range(3):
+            counters[i] = np.int64(work[ny + i])
         st[H] = h_save
         st[REGION] = reg_save
         st[KSTATUS] = status
@@ -188,8 +187,11 @@ class GearPairCoSim:
                 if not (math.isfinite(v) and v > 0):
                     raise ParameterError(name if name != "length" else "b", v, "must be > 0 for physical units")
         self._integ = Integrator(self.model, rtol=rtol, atol=atol, max_step=max_step, max_steps=max_steps_per_step)
-        m = self.model
+        m, it = self.model, self._integ
         self._consts = (m.mean, m.A, m.B, m.P, m.levels, m.region_flags)
+        # the step's rollback copy, one-knot input profiles and empty output buffers, allocated once
+        self._bufs = (np.zeros(it.ny + 3), np.zeros(1), np.zeros(1), np.zeros(1), it._no_eval, it._no_out,
+                      it._no_ext, it._no_pc)
         lv = list(m.levels)
         self.inputs = np.zeros(2) if inputs is None else inputs
         st = np.zeros(N_ST)
@@ -303,7 +305,7 @@ class GearPairCoSim:
             self.inputs[it] = Tp
         n0 = self.st[IMPACTS]
         code = step_core(self.st, self.inputs, self._integ.y, self._integ._cross_buf, self._integ.counters,
-                         *self._consts, float(t), float(h))
+                         *self._bufs, *self._consts, float(t), float(h))
         self.last_code = int(code)
         if code < 0:
             return False, self.message(code, t, h), 0
@@ -414,7 +416,7 @@ class GearPairCoSim:
         m, it = self.model, self._integ
         vr_kind = np.ascontiguousarray(vr_kind, dtype=np.int64)
         arrays = (self.st, self.inputs, it.y, it._cross_buf, it.counters, m.mean, m.A, m.B, m.P, m.levels,
-                  m.region_flags, vr_kind)
+                  m.region_flags, vr_kind, *self._bufs)
         for a in arrays:
             assert a.flags["C_CONTIGUOUS"] and a.dtype in (np.float64, np.int64)
         dims = np.array([self.st.size, self.inputs.size, it.y.size, it._cross_buf.shape[0], m.mean.size,
@@ -437,7 +439,16 @@ def _native_step(tab, t, h):
     P = carray(tab[9], (d[6],), np.float64)
     levels = carray(tab[10], (d[7],), np.float64)
     rflags = carray(tab[11], (d[8], 4), np.float64)
-    return step_core(st, inp, y, cross, counters, mean, A, B, P, levels, rflags, t, h)
+    work = carray(tab[13], (d[2] + 3,), np.float64)
+    knots = carray(tab[14], (1,), np.float64)
+    pw = carray(tab[15], (1,), np.float64)
+    pT = carray(tab[16], (1,), np.float64)
+    no_eval = carray(tab[17], (0,), np.float64)
+    no_out = carray(tab[18], (0, d[2]), np.float64)
+    no_ext = carray(tab[19], (0, 2), np.float64)
+    no_pc = carray(tab[20], (0, 1 + d[2]), np.float64)
+    return step_core(st, inp, y, cross, counters, work, knots, pw, pT, no_eval, no_out, no_ext, no_pc, mean, A, B,
+                     P, levels, rflags, t, h)
 
 
 def _native_get_real(tab, vr, n, out):
