@@ -16,9 +16,10 @@ from dataclasses import asdict, dataclass, field
 
 import numpy as np
 
+from . import checks
 from .errors import ParameterError
 from .model import Model
-from .sweeps import steady_state
+from .sweeps import frequencies, steady_state
 from .timedomain import Integrator
 
 
@@ -61,9 +62,10 @@ def largest_lyapunov(model, x, v, phi, omega, periods: int = 200, rtol: float = 
 def diagram(params, omegas, directions=("up", "down"), samples: int = 64, lyapunov_periods: int = 200,
             max_periods: int = 4000, max_period: int = 8, lyap_tol: float = 1e-3, progress=None) -> list:
     """Diagram points in sweep order (see the module docstring)."""
-    om = np.asarray(omegas, dtype=float)
-    if om.ndim != 1 or om.size == 0 or not np.all(np.isfinite(om)) or np.any(om <= 0):
-        raise ParameterError("omegas", omegas, "must be a non-empty list of finite frequencies > 0")
+    om = frequencies(omegas)
+    samples = checks.integer("samples", samples, 1, 100_000)
+    lyapunov_periods = checks.integer("lyapunov_periods", lyapunov_periods, 1, checks.MAX_PERIODS)
+    max_periods = checks.integer("max_periods", max_periods, 1, checks.MAX_PERIODS)
     for d in directions:
         if d not in ("up", "down"):
             raise ParameterError("direction", d, 'must be "up" or "down"')

@@ -12,7 +12,24 @@ class ParameterError(ValueError):
         self.name = str(name)
         self.value = value
         self.valid = str(valid)
-        super().__init__(f"{self.name} = {value!r} is invalid: {self.valid}")
+        super().__init__(f"{self.name} = {_show(value)} is invalid: {self.valid}")
+
+
+def _show(value, limit: int = 120) -> str:
+    """repr of the value as a user wrote it: plain numbers (numpy 2 prints np.float64(...)), at most
+    ``limit`` characters (a 5000-digit input is not echoed back whole)."""
+    if hasattr(value, "item") and getattr(value, "ndim", None) == 0:  # numpy scalar
+        value = value.item()
+    if isinstance(value, int) and not isinstance(value, bool) and abs(value) > 10**30:
+        if value.bit_length() < 14000:  # below Python's 4300-digit limit on int -> str
+            return f"<an integer of {len(str(abs(value)))} digits>"
+        return f"<an integer of about {int(value.bit_length() * 0.30103) + 1} digits>"
+    elif isinstance(value, (tuple, list)):
+        text = ", ".join(_show(v, limit) for v in value)
+        text = f"({text})" if isinstance(value, tuple) else f"[{text}]"
+        return text if len(text) <= limit else text[: limit - 5] + " ...]"
+    text = repr(value)
+    return text if len(text) <= limit else f"{text[: limit - 30]}... ({len(text)} characters)"
 
 
 def is_interrupt(exc: BaseException) -> bool:

@@ -11,7 +11,7 @@ import time
 
 import numpy as np
 
-from . import __version__
+from . import __version__, checks
 from .branch import Branch, BranchPoint, Event, contact_state
 from .continuation import ContinuationSettings, _tangent, continuation, correct
 from .errors import ParameterError
@@ -65,11 +65,10 @@ class _Context:
 
 
 def _check_range(omega_min, omega_max):
-    for name, v in (("omega_min", omega_min), ("omega_max", omega_max)):
-        if isinstance(v, bool) or not isinstance(v, (int, float, np.floating)) or not math.isfinite(v) or v <= 0:
-            raise ParameterError(name, v, "must be a finite number > 0")
+    omega_min, omega_max = checks.frequency("omega_min", omega_min), checks.frequency("omega_max", omega_max)
     if not omega_min < omega_max:
-        raise ParameterError("omega range", (omega_min, omega_max), "needs 0 < omega_min < omega_max")
+        raise ParameterError("omega range", (omega_min, omega_max), "needs omega_min < omega_max")
+    return omega_min, omega_max
 
 
 def _trace(ctx, u_start, omega_min, omega_max, direction, orient=None, progress=None, stop=None):
@@ -155,7 +154,7 @@ def frequency_response(params: Params, omega_min: float = 0.2, omega_max: float 
     and from those on to period 4, ..., 2^K (``Branch.subbranches``).
     progress(omega, n_points) is called for every accepted point.
     """
-    _check_range(omega_min, omega_max)
+    omega_min, omega_max = _check_range(omega_min, omega_max)
     if direction not in ("up", "down"):
         raise ParameterError("direction", direction, 'must be "up" or "down"')
     if isinstance(period_doubling_depth, bool) or not isinstance(period_doubling_depth, (int, np.integer)) \

@@ -26,7 +26,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from . import aft, fourier
+from . import aft, checks, fourier
 from .errors import ParameterError
 from .model import E_PHIPHI, Model, forces
 from .params import Params
@@ -70,21 +70,16 @@ class HBMProblem:
     def __init__(self, params, R: int = DEFAULT_R, n_samples: int | None = None,
                  aft: str = "exact", q: int = 8, period: int = 1):
         model = params if isinstance(params, Model) else Model(params)
-        if isinstance(R, bool) or not isinstance(R, (int, np.integer)) or R < 1:
-            raise ParameterError("R (harmonics)", R, "must be an integer >= 1")
+        period = checks.integer("period", period, 1)  # mesh periods per solution period
+        R = checks.integer("R (harmonics)", R, 1, checks.MAX_HARMONICS * period)
         if aft not in ("exact", "uniform"):
             raise ParameterError("aft", aft, 'must be "exact" or "uniform"')
-        if not isinstance(q, (int, np.integer)) or q < 1:
-            raise ParameterError("q (Gauss nodes per piece)", q, "must be an integer >= 1")
+        q = checks.integer("q (Gauss nodes per piece)", q, 1, 64)
         if n_samples is None:
             n_samples = default_samples(int(R), aft, q)
-        if isinstance(n_samples, bool) or not isinstance(n_samples, (int, np.integer)) \
-                or n_samples <= 2 * R:
-            raise ParameterError("n_samples", n_samples, f"must be an integer > 2R = {2 * R}")
+        n_samples = checks.integer("n_samples", n_samples, 2 * R + 1, checks.MAX_SAMPLES * period)
         if aft == "exact" and n_samples % q:
             raise ParameterError("n_samples", n_samples, f"must be a multiple of q = {q} for aft='exact'")
-        if isinstance(period, bool) or not isinstance(period, (int, np.integer)) or period < 1:
-            raise ParameterError("period", period, "must be an integer >= 1 (mesh periods per solution period)")
         self.period = int(period)
         self.model = model
         self.params = model.params
@@ -196,9 +191,13 @@ class HBMProblem:
         for r in range(1, self.R + 1):
             c, s = 2 * r - 1, 2 * r
             f = -omega**2 * np.array([self.ecc[c], self.ecc[s]])
+            if not f.any():
+                continue  # unexcited harmonic (0/0 at an undamped resonance r omega = 1 with zeta = 0)
             w = r * omega
             a, b = 1.0 - w**2, 2 * zeta * (1 + sigma) * w
             det = a * a + b * b
+            if det == 0.0:
+                continue  # excited harmonic exactly at an undamped resonance: no linear guess
             X[c] = (a * f[0] - b * f[1]) / det
             X[s] = (b * f[0] + a * f[1]) / det
         return X

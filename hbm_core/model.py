@@ -21,7 +21,7 @@ from __future__ import annotations
 import numpy as np
 
 from ._jit import jit
-from .params import Params
+from .params import Params, as_params
 
 # Rows of the series table (see Model.series): the eight mesh series of
 # Eqs. (22)-(29), then e~, de~/dphi and d2e~/dphi2 (Eq. 30).
@@ -128,8 +128,7 @@ class Model:
     """
 
     def __init__(self, params: Params):
-        self.params = params
-        p = params
+        self.params = p = as_params(params)
         K = max(1, p.harmonics)
         mean = np.zeros(N_ROWS)
         A = np.zeros((N_ROWS, K))

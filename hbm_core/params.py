@@ -10,11 +10,12 @@ has zero mean (Eq. 30, read consistently as e~_j = e_j / b for every j).
 from __future__ import annotations
 
 import dataclasses
-import math
 import os
+import stat
 from dataclasses import dataclass, field
 from typing import Any, Mapping
 
+from . import checks
 from .errors import ParameterError
 
 try:  # Python >= 3.11
@@ -54,27 +55,15 @@ KEYS = tuple(SCALARS) + tuple(SERIES)
 
 def _check_scalar(name: str, value: Any) -> float:
     rule = SCALARS[name][0]
-    if isinstance(value, bool) or not isinstance(value, (int, float)):
-        raise ParameterError(name, value, f"must be a real number ({rule})")
-    v = float(value)
-    ok = math.isfinite(v) and {
-        "finite": True, ">= 0": v >= 0.0, "> 0": v > 0.0}[rule]
-    if not ok:
-        raise ParameterError(name, value, f"must be {rule} and finite" if rule != "finite"
-                             else "must be finite")
-    return v
+    lo = {"finite": None, ">= 0": 0.0, "> 0": 0.0}[rule]
+    return checks.real(name, value, lo, lo_open=rule == "> 0")
 
 
 def _check_series(name: str, value: Any) -> tuple[float, ...]:
-    if isinstance(value, (str, bytes)) or not hasattr(value, "__iter__"):
+    if isinstance(value, (str, bytes, Mapping)) or not hasattr(value, "__iter__"):
         raise ParameterError(name, value, "must be a list of finite real numbers "
                              "(Fourier coefficients after the mean: cos 1, sin 1, cos 2, ...)")
-    out = []
-    for i, c in enumerate(value):
-        if isinstance(c, bool) or not isinstance(c, (int, float)) or not math.isfinite(c):
-            raise ParameterError(f"{name}[{i}]", c, "must be a finite real number")
-        out.append(float(c))
-    return tuple(out)
+    return tuple(checks.real(f"{name}[{i}]", c) for i, c in enumerate(value))
 
 
 @dataclass(frozen=True)
@@ -132,6 +121,15 @@ class Params:
         return max((len(getattr(self, k)) + 1) // 2 for k in SERIES)
 
 
+def as_params(obj) -> Params:
+    """``obj`` if it is a Params; a clear error otherwise (a dict is not silently taken as one)."""
+    if isinstance(obj, Params):
+        return obj
+    hint = (" (for a dict use hbm_core.params.from_dict(d), which starts from Table 1)"
+            if isinstance(obj, Mapping) else "")
+    raise ParameterError("params", type(obj).__name__, f"must be a hbm_core.Params{hint}")
+
+
 def baseline() -> Params:
     """Table 1 of the paper: the light-load hypoid baseline."""
     return Params()
@@ -155,15 +153,52 @@ def from_dict(d: Mapping[str, Any], base: Params | None = None) -> Params:
     return base.replace(**dict(d))
 
 
+_BOMS = ((b"\xef\xbb\xbf", "UTF-8"), (b"\xff\xfe\x00\x00", "UTF-32"), (b"\x00\x00\xfe\xff", "UTF-32"),
+         (b"\xff\xfe", "UTF-16"), (b"\xfe\xff", "UTF-16"))
+
+
 def read_toml(path: str | os.PathLike, name: str = "config file") -> dict:
-    """The tables of a TOML file; an unreadable or malformed file is a ParameterError naming ``name``."""
+    """The tables of a TOML file; an unreadable or malformed file is a ParameterError naming ``name``.
+
+    Only a regular file of at most ``checks.MAX_CONFIG_BYTES``, in UTF-8 without a byte-order mark,
+    is read (a device such as /dev/zero, or a FIFO, would never end or never start).
+    """
+    limit = checks.MAX_CONFIG_BYTES
     try:
+        st = os.stat(path)
+        if not stat.S_ISREG(st.st_mode):
+            raise ParameterError(name, str(path), "must be a regular file (not a directory, device or pipe)")
+        if st.st_size > limit:
+            raise ParameterError(name, str(path), f"is {st.st_size} bytes; a parameter file must be at most "
+                                 f"{limit} bytes")
         with open(path, "rb") as fh:
-            return _toml.load(fh)
+            raw = fh.read(limit + 1)
     except OSError as exc:
         raise ParameterError(name, str(path), f"must be a readable file ({exc.strerror})") from None
+    if len(raw) > limit:
+        raise ParameterError(name, str(path), f"must be at most {limit} bytes")
+    for bom, enc in _BOMS:
+        if raw.startswith(bom):
+            raise ParameterError(name, str(path), f"starts with a {enc} byte-order mark; TOML files must be "
+                                 "UTF-8 without one (re-save it as UTF-8)")
+    try:
+        text = raw.decode("utf-8")
+    except UnicodeDecodeError as exc:
+        line = raw[: exc.start].count(b"\n") + 1
+        raise ParameterError(name, str(path), f"is not UTF-8 (byte 0x{raw[exc.start]:02x} on line {line}); "
+                             "TOML files must be UTF-8 (re-save it as UTF-8)") from None
+    try:
+        return _toml.loads(text)
     except _toml.TOMLDecodeError as exc:
         raise ParameterError(name, str(path), f"is not valid TOML: {exc}") from None
+    except ValueError as exc:  # e.g. an integer of more than 4300 digits
+        raise ParameterError(name, str(path), f"holds a number that cannot be read ({_why(exc)})") from None
+
+
+def _why(exc: ValueError) -> str:
+    if "digits" in str(exc):  # Python's limit on int <-> str conversion
+        return "an integer of more than 4300 digits; a parameter must be a finite float"
+    return str(exc).splitlines()[0] if str(exc) else type(exc).__name__
 
 
 def load_toml(path: str | os.PathLike, base: Params | None = None) -> Params:
@@ -196,13 +231,19 @@ def save_toml(p: Params, path: str | os.PathLike) -> None:
 
 
 def parse_assignment(text: str) -> tuple[str, Any]:
-    """Parse ``KEY=VALUE`` (``VALUE`` a TOML value, e.g. ``k_d=[-0.0405,0.0294]``)."""
+    """Parse ``KEY=VALUE`` (``VALUE`` a TOML value, e.g. ``k_d=[-0.0405,0.0294]``): exactly one assignment."""
     if "=" not in text:
         raise ParameterError("--set", text, "must be KEY=VALUE")
     key, _, val = text.partition("=")
     key = key.strip()
+    if any(c in text for c in "\n\r\x00"):
+        raise ParameterError("--set", text, "must be one KEY=VALUE on one line (use one --set per parameter)")
     try:
-        value = _toml.loads(f"v = {val.strip()}")["v"]
+        doc = _toml.loads(f"v = {val.strip()}")
     except _toml.TOMLDecodeError:
         raise ParameterError(key, val, "must be a number or a list of numbers such as [0.1, 0]") from None
-    return key, value
+    except ValueError as exc:  # e.g. an integer of more than 4300 digits
+        raise ParameterError(key, f"<{len(val)} characters>", f"cannot be read as a number ({_why(exc)})") from None
+    if set(doc) != {"v"}:
+        raise ParameterError("--set", text, "must be one KEY=VALUE (use one --set per parameter)")
+    return key, doc["v"]

@@ -17,7 +17,7 @@ from __future__ import annotations
 import math
 from dataclasses import asdict, dataclass, fields
 
-from .errors import ParameterError
+from . import checks
 from .params import Params
 
 
@@ -42,12 +42,10 @@ class PhysicalParams:
     def __post_init__(self):
         for f in fields(self):
             v = getattr(self, f.name)
-            if isinstance(v, bool) or not isinstance(v, (int, float)) or not math.isfinite(v):
-                raise ParameterError(f.name, v, "must be a finite number")
-            if f.name not in ("T_p", "c_c1", "c_d1", "k_c1") and v <= 0:
-                raise ParameterError(f.name, v, "must be > 0")
-            if f.name in ("c_c1", "c_d1", "k_c1") and v < 0:
-                raise ParameterError(f.name, v, "must be >= 0")
+            if f.name == "T_p":
+                checks.real(f.name, v)
+            else:
+                checks.real(f.name, v, 0.0, lo_open=f.name not in ("c_c1", "c_d1", "k_c1"))
 
 
 @dataclass(frozen=True)
@@ -95,8 +93,7 @@ def dimensionless(phys: PhysicalParams, **series) -> tuple[Params, Scales]:
 def scales_from(omega_n: float, b: float, k_d1: float | None = None, torque: float | None = None) -> Scales:
     """Scales from omega_n [rad/s] and b [m] only (force and torque scales if given)."""
     for name, v in (("omega_n", omega_n), ("b", b)):
-        if not (isinstance(v, (int, float)) and math.isfinite(v) and v > 0):
-            raise ParameterError(name, v, "must be a finite number > 0")
+        checks.real(name, v, 0.0, lo_open=True)
     nan = float("nan")
     return Scales(nan, float(omega_n), 1.0 / omega_n, float(b),
                   (k_d1 * b) if k_d1 else nan, torque if torque else nan)

@@ -17,6 +17,7 @@ from dataclasses import asdict, dataclass
 
 import numpy as np
 
+from . import checks
 from .errors import ParameterError
 from .model import Model
 from .timedomain import Integrator
@@ -66,6 +67,11 @@ def steady_state(integ: Integrator, omega: float, direction: str = "", min_perio
                  max_periods: int = 4000, tol: float = 1e-8, max_period: int = 8,
                  stats_periods: int = 64) -> SweepPoint:
     """Integrate at constant omega from the integrator's current state until periodic."""
+    omega = checks.frequency("omega", omega)
+    max_periods = checks.integer("max_periods", max_periods, 1, checks.MAX_PERIODS)
+    min_periods = checks.integer("min_periods", min_periods, 1)
+    max_period = checks.integer("max_period", max_period, 1, 64)
+    stats_periods = checks.integer("stats_periods", stats_periods, 1)
     T = 2.0 * np.pi / omega
     ys, q1, q2, mins, maxs = [], [], [], [], []
     period = 0
@@ -109,6 +115,19 @@ def steady_state(integ: Integrator, omega: float, direction: str = "", min_perio
                       k_end, pc, float(integ.y[0]), float(integ.y[1]))
 
 
+def frequencies(omegas) -> np.ndarray:
+    """A non-empty 1-D array of frequencies, each finite and >= checks.OMEGA_MIN."""
+    try:
+        om = np.asarray(omegas, dtype=float)
+    except (TypeError, ValueError, OverflowError):
+        raise ParameterError("omegas", omegas, "must be a list of numbers") from None
+    if om.ndim != 1 or om.size == 0:
+        raise ParameterError("omegas", omegas, "must be a non-empty list of frequencies")
+    for w in om:
+        checks.frequency("omega", w)
+    return om
+
+
 def sweep(params, omegas, direction: str = "up", x0: float | None = None, v0: float = 0.0,
           rtol: float = 1e-10, atol: float = 1e-12, progress=None, **kw) -> list:
     """Up, down or both ("both" = up then down) sweeps over the frequencies ``omegas``.
@@ -116,9 +135,7 @@ def sweep(params, omegas, direction: str = "up", x0: float | None = None, v0: fl
     The state is carried from one frequency to the next. Extra keywords go to
     :func:`steady_state`. Returns a list of SweepPoint in sweep order.
     """
-    om = np.asarray(omegas, dtype=float)
-    if om.ndim != 1 or om.size == 0 or not np.all(np.isfinite(om)) or np.any(om <= 0):
-        raise ParameterError("omegas", omegas, "must be a non-empty list of finite frequencies > 0")
+    om = frequencies(omegas)
     if direction not in ("up", "down", "both"):
         raise ParameterError("direction", direction, 'must be "up", "down" or "both"')
     model = params if isinstance(params, Model) else Model(params)
