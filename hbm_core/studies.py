@@ -12,6 +12,7 @@ from __future__ import annotations
 
 import json
 import os
+import sys
 import time
 import traceback
 from concurrent.futures import Executor, Future
@@ -20,7 +21,8 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from . import __version__
-from .atomic import write_text
+from . import checks
+from .atomic import remove_stale, write_text
 from .branch import Branch
 from .errors import ParameterError, is_interrupt
 from .params import Params, baseline
@@ -117,6 +119,18 @@ class SerialExecutor(Executor):
         return f
 
 
+#: seconds to wait for a Dask scheduler to answer
+DASK_CONNECT_TIMEOUT = 10
+
+
+def _dask_address(addr: str) -> str:
+    """A scheduler address: scheme://host:port (tcp, tls, inproc, ucx, ws, wss) or host:port."""
+    import re
+    if not isinstance(addr, str) or not re.fullmatch(r"((tcp|tls|ucx|ws|wss)://)?[\w.\-\[\]:]+:\d{1,5}|inproc://\S+", addr):
+        raise ParameterError("--dask-scheduler", addr, "must be a scheduler address such as tcp://host:8786")
+    return addr
+
+
 def make_executor(workers: int = 1, dask_scheduler: str | None = None):
     """(executor, closer): local processes, a Dask cluster, or serial."""
     if dask_scheduler:
@@ -125,10 +139,15 @@ def make_executor(workers: int = 1, dask_scheduler: str | None = None):
         except ImportError:
             raise ParameterError("--dask-scheduler", dask_scheduler,
                                  "needs Dask: pip install 'hbm-core[dask]'") from None
-        client = Client(dask_scheduler)
+        addr = _dask_address(dask_scheduler)
+        try:
+            client = Client(addr, timeout=DASK_CONNECT_TIMEOUT)
+        except Exception as exc:  # OSError/TimeoutError without a message of their own
+            why = str(exc) or type(exc).__name__
+            raise ParameterError("--dask-scheduler", dask_scheduler,
+                                 f"no Dask scheduler answers there within {DASK_CONNECT_TIMEOUT} s ({why})") from None
         return client.get_executor(), client.close
-    if workers < 1:
-        raise ParameterError("--workers", workers, "must be >= 1")
+    workers = checks.integer("--workers", workers, 1, 1024)
     if workers == 1:
         return SerialExecutor(), lambda: None
     from concurrent.futures import ProcessPoolExecutor
@@ -156,17 +175,72 @@ def _slug(label):
 
 
 def run(name: str, out: str, executor: Executor | None = None, harmonics: int | None = None,
-        resume: bool = True, progress=None, plot: bool = True) -> StudyResult:
+        resume: bool = True, progress=None, plot: bool = True, notify=None) -> StudyResult:
     """Compute a study into ``out`` (see the module docstring). Returns the StudyResult."""
-    return run_many([name], out, executor, harmonics, resume, progress, plot, subdirs=False)[0]
+    return run_many([name], out, executor, harmonics, resume, progress, plot, subdirs=False, notify=notify)[0]
+
+
+def _warn(message: str):
+    print(f"hbm-core: {message}", file=sys.stderr)
+
+
+def _cached(path: str, check, notify):
+    """The checked content of a cached result file, or None (absent, or damaged: reported, recomputed)."""
+    if not os.path.exists(path):
+        return None
+    try:
+        with open(path, "rb") as fh:
+            raw = fh.read()
+        if not raw.strip():
+            raise ValueError("the file is empty")
+        return check(json.loads(raw.decode("utf-8")))
+    except (OSError, UnicodeDecodeError, ValueError, KeyError, TypeError, AttributeError, IndexError,
+            ParameterError) as exc:
+        why = (f"not valid JSON ({exc.msg} at line {exc.lineno})" if isinstance(exc, json.JSONDecodeError)
+               else "not UTF-8" if isinstance(exc, UnicodeDecodeError)
+               else f"unreadable ({exc.strerror})" if isinstance(exc, OSError)
+               else f"not a result file of this program ({type(exc).__name__}: {exc})")
+        notify(f"{path} is damaged: {why}; computing it again")
+        return None
+
+
+def _check_curve(label, sig):
+    def check(rec):
+        if not isinstance(rec, dict) or rec.get("label") != label:
+            raise ValueError(f"it is not the record of curve {label}")
+        if rec.get("status") != "ok" or rec.get("signature") != sig:
+            return None  # failed earlier, or computed with other settings: recomputed without a word
+        Branch.from_dict(rec["branch"])  # complete and of the right shape
+        return rec
+    return check
+
+
+def _check_sweep(sig):
+    from .sweeps import SweepPoint
+
+    def check(rec):
+        if not isinstance(rec, dict) or not isinstance(rec.get("points"), list):
+            raise ValueError("it holds no sweep points")
+        if rec.get("signature") != sig:
+            return None
+        for p in rec["points"]:
+            SweepPoint(**p)
+        return rec["points"]
+    return check
 
 
 def run_many(names, out: str, executor: Executor | None = None, harmonics: int | None = None,
-             resume: bool = True, progress=None, plot: bool = True, subdirs: bool = True) -> list:
+             resume: bool = True, progress=None, plot: bool = True, subdirs: bool = True, notify=None) -> list:
     """Several studies at once: every curve is submitted before any is collected, so an executor with
-    several workers stays busy across studies. With ``subdirs`` each study goes to ``out/<name>``."""
+    several workers stays busy across studies. With ``subdirs`` each study goes to ``out/<name>``.
+    ``notify(message)`` hears of cached files that are damaged and recomputed (default: stderr)."""
+    if harmonics is not None:
+        harmonics = checks.integer("harmonics", harmonics, 1, checks.MAX_HARMONICS)
+    notify = notify or _warn
+    studies_ = [get(n) for n in names]
     ex = executor or SerialExecutor()
-    pend = [_submit(get(n), os.path.join(out, n) if subdirs else out, ex, harmonics, resume) for n in names]
+    pend = [_submit(st, os.path.join(out, st.name) if subdirs else out, ex, harmonics, resume, notify)
+            for st in studies_]
     total = sum(len(p["study"].curves) for p in pend)
     count = [sum(len(p["records"]) for p in pend)]
 
@@ -177,19 +251,19 @@ def run_many(names, out: str, executor: Executor | None = None, harmonics: int |
     return [_collect(p, tick, plot) for p in pend]
 
 
-def _submit(st: Study, out: str, ex: Executor, harmonics, resume) -> dict:
+def _submit(st: Study, out: str, ex: Executor, harmonics, resume, notify) -> dict:
     cdir = os.path.join(out, "curves")
     os.makedirs(cdir, exist_ok=True)
+    for folder in (out, cdir):
+        remove_stale(folder)  # temporary files of a run that was killed
     futures, records = {}, {}
     sig = signature(harmonics)
     for c in st.curves:
         path = os.path.join(cdir, _slug(c.label) + ".json")
-        if resume and os.path.exists(path):
-            with open(path, encoding="utf-8") as fh:
-                rec = json.load(fh)
-            if rec.get("status") == "ok" and rec.get("signature") == sig:
-                records[c.label] = rec
-                continue
+        rec = _cached(path, _check_curve(c.label, sig), notify) if resume else None
+        if rec is not None:
+            records[c.label] = rec
+            continue
         f = ex.submit(compute_curve, dict(c.changes), st.omega_min, st.omega_max, harmonics)
         # saved the moment it finishes (an interrupted study keeps every finished curve)
         f.add_done_callback(lambda f, c=c: _save(cdir, _record(c, f, sig)))
@@ -197,12 +271,7 @@ def _submit(st: Study, out: str, ex: Executor, harmonics, resume) -> dict:
     sweep_futs = []
     if st.sweeps:
         for d in ("up", "down"):
-            path = os.path.join(cdir, f"sweep_{d}.json")
-            cached = None
-            if resume and os.path.exists(path):
-                with open(path, encoding="utf-8") as fh:
-                    rec = json.load(fh)
-                cached = rec["points"] if isinstance(rec, dict) and rec.get("signature") == sig else None
+            cached = _cached(os.path.join(cdir, f"sweep_{d}.json"), _check_sweep(sig), notify) if resume else None
             if cached is not None:
                 sweep_futs.append((d, None, cached))
             else:
