@@ -10,6 +10,7 @@ from __future__ import annotations
 import argparse
 import json
 import os
+import signal
 import sys
 import time
 
@@ -51,6 +52,27 @@ def _say(args, *msg):
         print(*msg)
 
 
+def _fail(msg: str):
+    """Why a computation did not succeed (exit 1): on stderr, also with --quiet."""
+    print(f"hbm-core: {msg}", file=sys.stderr)
+
+
+def _prepare_out(path: str):
+    """Create the output folder before any computation (a bad --out fails at once, not after the work)
+    and remove temporary files that a killed earlier run left there."""
+    from .atomic import remove_stale
+    if os.path.exists(path) and not os.path.isdir(path):
+        raise ParameterError("--out", path, "must be a folder (a file of that name exists)")
+    try:
+        os.makedirs(path, exist_ok=True)
+    except OSError as exc:
+        raise ParameterError("--out", path, f"cannot be created ({exc.strerror})") from None
+    if not os.access(path, os.W_OK | os.X_OK):
+        raise ParameterError("--out", path, "must be a writable folder")
+    for folder in (path, os.path.join(path, "curves")):
+        remove_stale(folder)
+
+
 # -- parameters -------------------------------------------------------------------------------
 def _param_options(p):
     g = p.add_argument_group("parameters")
@@ -87,15 +109,19 @@ def _positive_float(name):
 def cmd_frf(args):
     from .continuation import ContinuationSettings
     from .frf import frequency_response
+    from . import checks
     params = params_from_args(args)
-    prog = Progress(args.quiet, "frf")
+    if args.omega_n is not None:
+        checks.real("--omega-n", args.omega_n, 0.0, lo_open=True)
+    checks.integer("--period-doubling-depth", args.period_doubling_depth, 0, 4)
     settings = ContinuationSettings(ds_max=args.ds_max, dp_max=args.dp_max)
+    _prepare_out(args.out)
+    prog = Progress(args.quiet, "frf")
     br = frequency_response(params, args.omega_min, args.omega_max, harmonics=args.harmonics,
                             n_samples=args.samples, aft=args.aft, direction=args.direction,
                             settings=settings, period_doubling_depth=args.period_doubling_depth,
                             progress=lambda w, n: prog(f"omega = {w:.4f}, {n} points"))
     prog.done()
-    os.makedirs(args.out, exist_ok=True)
     br.to_json(os.path.join(args.out, "branch.json"))
     br.to_csv(os.path.join(args.out, "branch.csv"))
     if args.plot:
@@ -110,6 +136,8 @@ def cmd_frf(args):
         _say(args, f"  period-{sb.period} branch from the period doubling at {sb.origin['omega']:.6f}: "
                    f"{len(sb.points)} points, omega {sb.omega.min():.4f}-{sb.omega.max():.4f} ({sb.message})")
     _say(args, f"wrote {args.out}/branch.json, branch.csv" + (", frf.png" if args.plot else ""))
+    if not br.success:
+        _fail(f"the frequency response did not complete: {br.message}")
     return 0 if br.success else 1
 
 
@@ -117,17 +145,19 @@ def cmd_frf(args):
 def cmd_sweep(args):
     from .atomic import write_text
     from .sweeps import sweep
+    from . import checks
     params = params_from_args(args)
-    if args.points < 1:
-        raise ParameterError("--points", args.points, "must be >= 1")
-    if not (0 < args.omega_min <= args.omega_max) or not np.isfinite(args.omega_max):
-        raise ParameterError("omega range", (args.omega_min, args.omega_max), "needs 0 < omega-min <= omega-max")
+    checks.integer("--points", args.points, 1, 100_000)
+    lo, hi = checks.frequency("--omega-min", args.omega_min), checks.frequency("--omega-max", args.omega_max)
+    if not lo <= hi:
+        raise ParameterError("--omega-min/--omega-max", (lo, hi), "needs omega-min <= omega-max")
+    checks.integer("--max-periods", args.max_periods, 1, checks.MAX_PERIODS)
     om = np.linspace(args.omega_min, args.omega_max, args.points)
+    _prepare_out(args.out)
     prog = Progress(args.quiet, "sweep")
     pts = sweep(params, om, args.direction, max_periods=args.max_periods,
                 progress=lambda k, n, p: prog(f"{k}/{n} omega = {p.omega:.4f} ({p.direction})"))
     prog.done()
-    os.makedirs(args.out, exist_ok=True)
     keys = ("omega", "direction", "mean", "rms", "rms_total", "min_x", "max_x", "period", "periods")
     doc = {"params": params.to_dict(), "points": [{k: getattr(p, k) for k in keys} | {"poincare": p.poincare}
                                                   for p in pts], "version": __version__}
@@ -167,61 +197,33 @@ def cmd_build_fmu(args):
 
 
 # -- simulate -----------------------------------------------------------------------------------
-def _parse_start(items):
-    out = {}
-    for it in items:
-        if "=" not in it:
-            raise ParameterError("--start", it, "must be NAME=VALUE")
-        k, _, v = it.partition("=")
-        try:
-            out[k.strip()] = float(v) if v.strip().lstrip("+-").replace(".", "", 1).replace("e", "", 1).replace("-", "", 1).isdigit() else v
-        except ValueError:
-            out[k.strip()] = v
-    return out
-
-
 def cmd_simulate(args):
-    import csv
     try:
-        from fmpy import read_model_description, simulate_fmu
+        import fmpy  # noqa: F401
     except ImportError:
         raise ParameterError("simulate", "fmpy", "needs the FMU extra: pip install 'hbm-core[fmu]'") from None
-    if not os.path.isfile(args.fmu):
-        raise ParameterError("FMU", args.fmu, "must be an existing .fmu file")
-    if not (args.stop_time > 0 and args.step > 0):
-        raise ParameterError("--stop-time/--step", (args.stop_time, args.step), "must be > 0")
-    md = read_model_description(args.fmu)
-    names = {v.name: v for v in md.modelVariables}
-    start = _parse_start(args.start)
-    for k in start:
-        if k not in names:
-            raise ParameterError("--start", k, "is not a variable of the FMU")
-        if names[k].type == "Integer":
-            start[k] = int(float(start[k]))
-        elif names[k].type == "Real":
-            start[k] = float(start[k])
-        elif names[k].type == "String":
-            start[k] = str(start[k])
-    inp = None
-    if args.input:
-        import numpy as _np
-        with open(args.input, newline="") as fh:
-            rows = list(csv.reader(fh))
-        head, data = rows[0], _np.array(rows[1:], dtype=float)
-        if head[0] != "time" or any(h not in names for h in head[1:]):
-            raise ParameterError("--input", args.input, "must be a CSV with a 'time' column and FMU input columns")
-        inp = _np.array([tuple(r) for r in data], dtype=[(h, "f8") for h in head])
+    from . import fmurun
+    stop, step = fmurun.check_times(args.stop_time, args.step)
+    md = fmurun.model_description(args.fmu)
+    start = fmurun.start_values(md, args.start)
+    inp = fmurun.read_input(args.input, md) if args.input else None
+    _prepare_out(args.out)
     outputs = [v.name for v in md.modelVariables if v.causality == "output"]
     prog = Progress(args.quiet, "simulate")
-    res = simulate_fmu(args.fmu, start_values=start, input=inp, stop_time=args.stop_time,
-                       output_interval=args.step, step_size=args.step, output=outputs,
-                       step_finished=(lambda t, rec: (prog(f"t = {t:.4g}"), True)[1]) if prog.on else None)
+    res, failure = fmurun.simulate(args.fmu, start, stop, step, outputs, inp,
+                                   progress=(lambda t: prog(f"t = {t:.4g}")) if prog.on else None)
     prog.done()
-    os.makedirs(args.out, exist_ok=True)
+    _raise_if_signalled()  # an FMU reports a Ctrl-C that landed inside it as a failed call
     from .atomic import write_text
-    cols = res.dtype.names
-    lines = [",".join(cols)] + [",".join(repr(float(r[c])) for c in cols) for r in res]
-    write_text(os.path.join(args.out, "simulation.csv"), "\n".join(lines) + "\n")
+    if res is not None and len(res):
+        cols = res.dtype.names
+        lines = [",".join(cols)] + [",".join(repr(float(r[c])) for c in cols) for r in res]
+        write_text(os.path.join(args.out, "simulation.csv"), "\n".join(lines) + "\n")
+    if failure:
+        n = 0 if res is None else len(res)
+        _fail(f"simulation failed: {failure}" + (f" ({n} samples up to the failure written to "
+                                                 f"{args.out}/simulation.csv)" if n else ""))
+        return 1
     if not args.no_plot:
         from .plotting import _plt, save
         plt = _plt()
@@ -243,8 +245,14 @@ def cmd_run(args):
     from .atomic import write_text
     from .frf import frequency_response, solutions_at
     from .plotting import frf_figure, save, _plt
+    from . import checks, fmurun
     params = params_from_args(args)
-    os.makedirs(args.out, exist_ok=True)
+    lo, hi = checks.frequency("--omega-min", args.omega_min), checks.frequency("--omega-max", args.omega_max)
+    if not lo < hi:
+        raise ParameterError("--omega-min/--omega-max", (lo, hi), "needs omega-min < omega-max")
+    checks.real("--omega", args.omega, lo, hi)  # the FMU runs are compared with the curve there
+    checks.integer("--periods", args.periods, 1, checks.MAX_OUTPUT_SAMPLES // 100)
+    _prepare_out(args.out)
     t0 = time.perf_counter()
     _say(args, "1/4 building the FMU")
     fmu, problems = _fmu_build()(args.out, validate=True, quiet=True)
@@ -258,15 +266,20 @@ def cmd_run(args):
     br.to_csv(os.path.join(args.out, "branch.csv"))
     _say(args, f"    {len(br.points)} points, {len(br.events)} landmarks in {br.stats['time_total_s']:.2f} s")
     _say(args, f"3/4 FMU runs at omega = {args.omega}: from the HBM initialiser and from rest")
-    from fmpy import simulate_fmu
     T = 2 * np.pi / args.omega
     stop = args.periods * T
     pset = {k: v for k, v in params.to_dict().items() if not isinstance(v, list) and k != "Tp"}
-    runs = {}
+    runs, failed = {}, {}
     for name, init in (("hbm", "hbm"), ("rest", "rest")):
         sv = dict(pset, init=init, omega=args.omega, Tp=params.Tp)
-        r = simulate_fmu(str(fmu), start_values=sv, stop_time=stop, output_interval=T / 100, step_size=T / 100,
-                         output=["x", "v", "dte", "mesh_force", "contact", "impacts"])
+        r, failure = fmurun.simulate(str(fmu), sv, stop, T / 100,
+                                     ["x", "v", "dte", "mesh_force", "contact", "impacts"])
+        _raise_if_signalled()  # an FMU reports a Ctrl-C that landed inside it as a failed call
+        if failure:
+            failed[name] = failure
+            _fail(f"the FMU run from {'the HBM initialiser' if name == 'hbm' else 'rest'} failed: {failure}")
+        if r is None or not len(r):
+            continue
         runs[name] = r
         cols = r.dtype.names
         write_text(os.path.join(args.out, f"fmu_{name}.csv"),
@@ -275,13 +288,18 @@ def cmd_run(args):
     _say(args, "4/4 plot and summary")
     marks = [(args.omega, float(np.std(runs[n]["x"][-101:-1])), float(np.mean(runs[n]["x"][-101:-1])), mk,
               f"FMU from {'the HBM initialiser' if n == 'hbm' else 'rest'}, last period")
-             for n, mk in (("hbm", "D"), ("rest", "o"))]
+             for n, mk in (("hbm", "D"), ("rest", "o")) if n in runs and n not in failed]
     fig = frf_figure(br, title=f"{args.preset}: period-one HBM (R = {br.solver['harmonics']}) and the FMU",
                      markers=marks)
     save(fig, os.path.join(args.out, "frf.png"))
     plt = _plt()
     fig, axs = plt.subplots(2, 1, figsize=(8, 5.5), sharex=True, constrained_layout=True)
     for a, name in zip(axs, ("hbm", "rest")):
+        if name in failed:
+            a.text(0.5, 0.5, f"failed: {failed[name]}", transform=a.transAxes, ha="center", va="center",
+                   fontsize=8, wrap=True, color="C3")
+        if name not in runs:
+            continue
         r = runs[name]
         a.plot(r["time"] / T, r["x"], lw=0.7)
         a.set_ylabel("x~")
@@ -297,6 +315,9 @@ def cmd_run(args):
                  for i, s in enumerate(sols)]
     fmu_rows = ["| FMU start | RMS, last period | mean, last period | closest stable HBM RMS |", "|---|---|---|---|"]
     for name in ("hbm", "rest"):
+        if name in failed:
+            fmu_rows.append(f"| {name} | failed: {failed[name].replace('|', '/')} | | |")
+            continue
         x = runs[name]["x"][-101:-1]
         st = [s.rms for s in sols if s.stable]
         near = min(st, key=lambda v: abs(v - np.std(x))) if st else float("nan")
@@ -310,7 +331,9 @@ def cmd_run(args):
                        "frf.png, fmu_runs.png, fmu_hbm.csv, fmu_rest.csv, summary.md", ""])
     write_text(os.path.join(args.out, "summary.md"), text)
     _say(args, text)
-    return 0 if br.success and not problems else 1
+    if not br.success:
+        _fail(f"the frequency response did not complete: {br.message}")
+    return 0 if br.success and not problems and not failed else 1
 
 
 # -- bifurcation ----------------------------------------------------------------------------------
@@ -318,11 +341,16 @@ def cmd_bifurcation(args):
     from .atomic import write_text
     from .bifurcation import diagram
     from .frf import frequency_response
+    from . import checks
     params = params_from_args(args)
-    if args.points < 2:
-        raise ParameterError("--points", args.points, "must be >= 2")
-    if not (0 < args.omega_min < args.omega_max) or not np.isfinite(args.omega_max):
-        raise ParameterError("omega range", (args.omega_min, args.omega_max), "needs 0 < omega-min < omega-max")
+    checks.integer("--points", args.points, 2, 100_000)
+    lo, hi = checks.frequency("--omega-min", args.omega_min), checks.frequency("--omega-max", args.omega_max)
+    if not lo < hi:
+        raise ParameterError("--omega-min/--omega-max", (lo, hi), "needs omega-min < omega-max")
+    checks.integer("--depth", args.depth, 0, 4)
+    checks.integer("--samples", args.samples, 1, 100_000)
+    checks.integer("--max-periods", args.max_periods, 1, checks.MAX_PERIODS)
+    _prepare_out(args.out)
     om = np.linspace(args.omega_min, args.omega_max, args.points)
     prog = Progress(args.quiet, "bifurcation")
     br = frequency_response(params, args.omega_min, args.omega_max, period_doubling_depth=args.depth,
@@ -330,7 +358,6 @@ def cmd_bifurcation(args):
     pts = diagram(params, om, samples=args.samples, max_periods=args.max_periods,
                   progress=lambda k, n, p: prog(f"{k}/{n} omega = {p.omega:.4f} ({p.direction}): {p.classification}"))
     prog.done()
-    os.makedirs(args.out, exist_ok=True)
     doc = {"params": params.to_dict(), "version": __version__, "points": [p.to_dict() for p in pts],
            "branches": {"period_doubling_depth": args.depth, "branch": br.to_dict(coefficients=False)}}
     write_text(os.path.join(args.out, "bifurcation.json"), json.dumps(doc, indent=1))
@@ -353,7 +380,11 @@ def cmd_bifurcation(args):
 # -- study --------------------------------------------------------------------------------------
 def cmd_study(args):
     from . import studies
+    from . import checks
     names = list(studies.STUDIES) if args.name == "all" else [args.name]
+    if args.harmonics is not None:
+        checks.integer("--harmonics", args.harmonics, 1, checks.MAX_HARMONICS)
+    _prepare_out(args.out)
     ex, close = studies.make_executor(args.workers, args.dask_scheduler)
     prog = Progress(args.quiet, f"study {args.name}")
     t0 = time.perf_counter()
@@ -484,8 +515,54 @@ def build_parser():
     return p
 
 
+class Terminated(KeyboardInterrupt):
+    """SIGTERM, raised like Ctrl-C so that every interrupt path (no partial file, finished curves kept)
+    applies; reported as "terminated", exit 143."""
+
+
+_signalled = []  # the signals received during this command
+
+
+def _on_signal(signum, frame):
+    _signalled.append(signum)
+    raise Terminated() if signum == signal.SIGTERM else KeyboardInterrupt()
+
+
+def _install_signals() -> dict:
+    """Ctrl-C and SIGTERM raise in the main thread and are remembered: an interrupt that surfaces as
+    another error (an FMU that returns Fatal when it lands inside it, numba's SystemError) is still
+    reported as the interruption it was. Returns the previous handlers. An ignored SIGINT (a
+    background job) stays ignored."""
+    old = {}
+    try:
+        for sig in (signal.SIGINT, signal.SIGTERM):
+            prev = signal.getsignal(sig)
+            if prev in (signal.default_int_handler, signal.SIG_DFL):
+                old[sig] = prev
+                signal.signal(sig, _on_signal)
+    except ValueError:  # not the main thread (main() called from a worker)
+        pass
+    return old
+
+
+def _raise_if_signalled():
+    if _signalled:
+        raise Terminated() if _signalled[-1] == signal.SIGTERM else KeyboardInterrupt()
+
+
+def _interrupted(exc) -> int:
+    """Exit code 130 (SIGINT) or 143 (SIGTERM) if exc is, or was caused by, an interruption; else 0."""
+    if _signalled or is_interrupt(exc):
+        term = (_signalled and _signalled[-1] == signal.SIGTERM) or isinstance(exc, Terminated)
+        print("hbm-core: terminated (SIGTERM)" if term else "hbm-core: interrupted", file=sys.stderr)
+        return 143 if term else 130
+    return 0
+
+
 def main(argv=None):
     parser = build_parser()
+    _signalled.clear()
+    old_handlers = _install_signals()
     try:
         args = parser.parse_args(argv)
         if not getattr(args, "func", None):
@@ -499,16 +576,26 @@ def main(argv=None):
         print(str(e), file=sys.stderr)
         return 2
     except ParameterError as e:
-        print(f"hbm-core: error: {e}", file=sys.stderr)
-        return 2
+        return _interrupted(e) or _error_line(e)
     except OSError as e:
-        print(f"hbm-core: error: {e.filename or ''}: {e.strerror}", file=sys.stderr)
+        if _interrupted(e):
+            return _interrupted(e)
+        where = f"{e.filename}: " if e.filename else ""
+        print(f"hbm-core: error: {where}{e.strerror or e}", file=sys.stderr)
         return 2
-    except (KeyboardInterrupt, SystemError) as e:
-        if not is_interrupt(e):
-            raise
-        print("hbm-core: interrupted", file=sys.stderr)
-        return 130
+    except BaseException as e:
+        code = _interrupted(e)
+        if code:
+            return code
+        raise
+    finally:
+        for sig, handler in old_handlers.items():
+            signal.signal(sig, handler)
+
+
+def _error_line(e) -> int:
+    print(f"hbm-core: error: {e}", file=sys.stderr)
+    return 2
 
 
 if __name__ == "__main__":  # pragma: no cover
