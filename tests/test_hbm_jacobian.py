@@ -57,7 +57,7 @@ def test_dft_rule_is_the_papers_eqs_42_45():
     assert S[1] == pytest.approx(-w**2 * 0.2 + Fc1, abs=1e-14)
 
 
-def test_pure_python_fallback_gives_the_same_residual():
+def test_pure_python_fallback_gives_the_same_residual(tmp_path):
     """aft.evaluate runs uncompiled with HBM_CORE_NO_JIT=1: the same S and J at an impacting orbit."""
     import os
     import subprocess
@@ -65,12 +65,13 @@ def test_pure_python_fallback_gives_the_same_residual():
     code = ("import numpy as np, hbm_core as hc; from hbm_core._jit import HAVE_NUMBA; assert not HAVE_NUMBA;"
             "from hbm_core.hbm import HBMProblem; p = HBMProblem(hc.baseline().replace(r_p=1.15), R=10);"
             "X = np.zeros(p.n); X[0] = 0.2; X[1] = 1.6; X[4] = 0.1;"
-            "S, J = p.residual_u(np.append(X, 0.8)); import sys; np.save(sys.stdout.buffer, np.column_stack((S, J)))")
-    out = subprocess.run([sys.executable, "-c", code], env=dict(os.environ, HBM_CORE_NO_JIT="1"),
+            "S, J = p.residual_u(np.append(X, 0.8)); import sys; np.save(sys.argv[1], np.column_stack((S, J)))")
+    # the arrays go through a file: np.save to a pipe fails in numpy 2.4 ("obtaining file position failed")
+    path = tmp_path / "SJ.npy"
+    out = subprocess.run([sys.executable, "-c", code, str(path)], env=dict(os.environ, HBM_CORE_NO_JIT="1"),
                          capture_output=True, timeout=600)
     assert out.returncode == 0, out.stderr.decode()
-    import io
-    SJ = np.load(io.BytesIO(out.stdout))
+    SJ = np.load(path)
     p = HBMProblem(hc.baseline().replace(r_p=1.15), R=10)
     X = np.zeros(p.n)
     X[0], X[1], X[4] = 0.2, 1.6, 0.1
