@@ -20,7 +20,7 @@ import math
 
 import numpy as np
 
-from . import _kernel
+from . import _kernel, checks
 from ._jit import HAVE_NUMBA, jit
 from .errors import ParameterError
 from .initial import start_state
@@ -165,10 +165,10 @@ def output_core(kind, st, inp, y, mean, A, B, P, rflags):
 
 
 def validate_tolerances(rtol, atol):
-    """The integrator tolerances the co-simulation accepts (ParameterError otherwise)."""
-    for name, v, lo, hi in (("rtol", rtol, 1e-14, 0.1), ("atol", atol, 1e-300, 0.1)):
-        if isinstance(v, bool) or not isinstance(v, (int, float, np.floating)) or not lo <= v <= hi:
-            raise ParameterError(name, v, f"must be a number in [{lo:g}, {hi:g}]")
+    """The integrator tolerances the co-simulation accepts (ParameterError otherwise): an rtol below
+    1e-14 cannot be met in double precision, one above 0.1 is no longer an integration."""
+    checks.real("rtol", rtol, 1e-14, 0.1)
+    checks.real("atol", atol, 0.0, 0.1, lo_open=True)
 
 
 class GearPairCoSim:

@@ -19,26 +19,21 @@ import json
 import math
 import os
 import re
-import sys
-import time
 import traceback
 
 import numpy as np
 from pythonfmu import Boolean, DefaultExperiment, Fmi2Causality, Fmi2Initial, Fmi2Slave, Fmi2Variability, Integer, Real, String
 from pythonfmu.enums import Fmi2Status
 
-from . import __version__
-from . import cosim
+from . import __version__, checks, cosim
 from . import params as _params
 from .cosim import GearPairCoSim, validate_tolerances
-from .errors import ParameterError, is_interrupt
+from .errors import ParameterError, _show, is_interrupt
 from .initial import RULES, NoSolution
 from .physical import PhysicalParams, Scales, dimensionless, scales_from
 
 #: harmonics exposed as scalar FMU parameters per series (paper index 2 .. 2H+1)
 SERIES_HARMONICS = 3
-#: bounds of the HBM initialiser's harmonics
-MAX_HBM_HARMONICS = 256
 
 _SCALAR_UNITS = {"Tp": "1", "zeta": "1", "sigma": "1", "r_k": "1", "r_da": "1", "r_p": "1", "r_g": "1",
                  "x_switch": "1", "x_switch_g": "1"}
@@ -64,11 +59,6 @@ class FmiDiscard(Exception):
 
 def series_names(key):
     return [f"{key}{i}" for i in range(2, 2 * SERIES_HARMONICS + 2)]
-
-
-def _short(value, n=60):
-    r = repr(value)
-    return r if len(r) <= n else r[: n - 20] + f"... ({len(r)} characters)"
 
 
 def _input_property(i):
@@ -203,7 +193,7 @@ class GearPairSlave(Fmi2Slave):
             try:
                 v = conv(value)
             except (TypeError, ValueError, OverflowError) as exc:
-                raise FmiError(f"parameter {name}: bad value {_short(value)} ({exc})") from None
+                raise FmiError(f"parameter {name}: bad value {_show(value)} ({exc})") from None
             self._check(name, v)
             setattr(self, name, v)
             self._touched.add(name)
@@ -217,28 +207,22 @@ class GearPairSlave(Fmi2Slave):
             elif name in ("rtol", "atol"):
                 validate_tolerances(v if name == "rtol" else 1e-8, v if name == "atol" else 1e-10)
             elif name in ("hbm_omega_min", "hbm_omega_max"):
-                if not (math.isfinite(v) and v > 0):
-                    raise ParameterError(name, v, "must be a finite frequency > 0")
+                checks.frequency(name, v)
             elif name == "hbm_harmonics":
-                if not 1 <= v <= MAX_HBM_HARMONICS:
-                    raise ParameterError(name, v, f"must be an integer in [1, {MAX_HBM_HARMONICS}]")
-            elif name == "init":
-                if v not in ("rest", "state", "hbm"):
-                    raise ParameterError(name, _short(v), "must be 'rest', 'state' or 'hbm'")
-            elif name == "units":
-                if v not in ("dimensionless", "physical"):
-                    raise ParameterError(name, _short(v), "must be 'dimensionless' or 'physical'")
-            elif name == "hbm_branch":
-                if v not in RULES and not re.fullmatch(r"[0-9]{1,6}", v.strip()):
-                    raise ParameterError(name, _short(v), f"must be one of {', '.join(RULES)} or a solution "
-                                         f"index 0, 1, ... (at most 6 digits)")
+                checks.integer(name, v, 1, checks.MAX_HARMONICS)
             elif name in ("omega_n", "b", "k_d1", "I_p", "lambda_pd1"):
-                if not (math.isfinite(v) and v >= 0):
-                    raise ParameterError(name, v, "must be a finite number >= 0 (0 = not given)")
-            elif name != "config_file" and isinstance(v, float) and not math.isfinite(v):
-                raise ParameterError(name, v, "must be finite")
+                checks.real(name, v, 0.0)
+            elif name == "init" and v not in ("rest", "state", "hbm"):
+                raise ParameterError(name, v, "must be 'rest', 'state' or 'hbm'")
+            elif name == "units" and v not in ("dimensionless", "physical"):
+                raise ParameterError(name, v, "must be 'dimensionless' or 'physical'")
+            elif name == "hbm_branch" and v not in RULES and not re.fullmatch(r"[0-9]{1,6}", v.strip()):
+                raise ParameterError(name, v, f"must be one of {', '.join(RULES)} or a solution index 0, 1, ... "
+                                     f"(at most 6 digits)")
+            elif isinstance(v, float):
+                checks.real(name, v)
             if isinstance(v, str) and any("\udc80" <= c <= "\udcff" for c in v):
-                raise ParameterError(name, _short(v), "must be UTF-8 text")
+                raise ParameterError(name, v, "must be UTF-8 text")
         except ParameterError as exc:
             raise FmiError(f"parameter {exc}") from None
 
@@ -286,15 +270,7 @@ class GearPairSlave(Fmi2Slave):
         if not os.path.isabs(path) and not os.path.exists(path) and self.resources:
             cand = os.path.join(self.resources, path)
             path = cand if os.path.exists(cand) else path
-        try:
-            data = _params.read_toml(path, "config_file")
-        except UnicodeDecodeError as exc:  # tomllib decodes the file as UTF-8
-            with open(path, "rb") as fh:
-                head = fh.read(4)
-            kind = ("a UTF-16 byte-order mark" if head[:2] in (b"\xff\xfe", b"\xfe\xff")
-                    else f"a byte that is not UTF-8 at position {exc.start}")
-            raise ParameterError("config_file", path, f"must be UTF-8 text (it starts with {kind}; save it as "
-                                 f"UTF-8)" if "mark" in kind else f"must be UTF-8 text (found {kind})") from None
+        data = _params.read_toml(path, "config_file")  # regular, small, UTF-8 files only (names why not)
         if not isinstance(data, dict):
             raise ParameterError("config_file", path, "must hold a TOML table")
         return path, data
@@ -308,8 +284,7 @@ class GearPairSlave(Fmi2Slave):
             phys_tab = data.pop("physical", None)
             if phys_tab is not None:
                 if not isinstance(phys_tab, dict):
-                    raise ParameterError("config_file [physical]",
-                                         phys_tab if isinstance(phys_tab, (int, float)) else _short(phys_tab),
+                    raise ParameterError("config_file [physical]", phys_tab,
                                          "must be a table ([physical] with I_p, I_g, lambda_pd1, ... b, T_p)")
                 try:
                     phys = PhysicalParams(**phys_tab)
@@ -459,7 +434,7 @@ class GearPairSlave(Fmi2Slave):
         except (KeyError, TypeError, ValueError) as exc:
             raise bad(f"missing or malformed entry ({exc!r})") from None
         if mode not in ("instantiated", "initialization", "running", "terminated"):
-            raise bad(f"unknown mode {_short(mode)}")
+            raise bad(f"unknown mode {_show(mode)}")
         by_name = {v.name: v for v in self.vars.values() if v.causality != Fmi2Causality.output}
         if set(values) != set(by_name):
             raise bad("its variables are not this FMU's")

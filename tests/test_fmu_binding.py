@@ -6,7 +6,6 @@ of FMI calls run through fmpy in this process. Issue 11 (binary, status, cold st
 issue 13 (5, 7, 11, 14, 15, 19, 23).
 """
 
-import json
 import os
 import pickle
 import signal
@@ -177,7 +176,7 @@ def _status_rows(vr, cfg):
         ["sets", vr["init"], "hbm", "setr", vr["omega"], 1.2, "exit"], "exit error",
         "none of the 1 period-one solutions at this frequency is stable")
     row("exit-physical-without-scales", "fmi2ExitInitializationMode", "InitializationMode", "units physical",
-        ["sets", vr["units"], "physical", "exit"], "exit error", "omega_n = 0.0 is invalid: must be a finite number > 0")
+        ["sets", vr["units"], "physical", "exit"], "exit error", "omega_n = 0.0 is invalid: must be > 0")
     row("exit-omega-min-above-max", "fmi2ExitInitializationMode", "InitializationMode",
         "init hbm, hbm_omega_min 2 > hbm_omega_max 1",
         ["sets", vr["init"], "hbm", "setr", vr["hbm_omega_min"], 2, "setr", vr["hbm_omega_max"], 1, "exit"],
@@ -185,9 +184,9 @@ def _status_rows(vr, cfg):
     row("exit-config-missing", "fmi2ExitInitializationMode", "InitializationMode", "config_file missing",
         ["sets", vr["config_file"], "/nonexistent/gear.toml", "exit"], "exit error", "must be a readable file")
     row("exit-config-utf16", "fmi2ExitInitializationMode", "InitializationMode", "config_file UTF-16",
-        ["sets", vr["config_file"], cfg["utf16"], "exit"], "exit error", "UTF-16 byte-order mark")
+        ["sets", vr["config_file"], cfg["utf16"], "exit"], "exit error", "starts with a UTF-16 byte-order mark")
     row("exit-config-latin1", "fmi2ExitInitializationMode", "InitializationMode", "config_file Latin-1",
-        ["sets", vr["config_file"], cfg["latin1"], "exit"], "exit error", "must be UTF-8 text")
+        ["sets", vr["config_file"], cfg["latin1"], "exit"], "exit error", "is not UTF-8 (byte 0xdc on line 1)")
     row("exit-config-physical-5", "fmi2ExitInitializationMode", "InitializationMode", "config: physical = 5",
         ["sets", vr["config_file"], cfg["physical5"], "exit"], "exit error", "[physical] = 5 is invalid: must be a table")
     row("exit-config", "fmi2ExitInitializationMode", "InitializationMode", "config_file zeta = 0.05",
@@ -196,7 +195,7 @@ def _status_rows(vr, cfg):
     row("set-sigma-negative", "fmi2SetReal", "Instantiated", "sigma -1", ["setr", vr["sigma"], -1],
         "setr error", "sigma = -1.0 is invalid: must be > 0")
     row("set-rtol-absurd", "fmi2SetReal", "Instantiated", "rtol 1e10", ["setr", vr["rtol"], 1e10], "setr error",
-        "rtol = 10000000000.0 is invalid: must be a number in [1e-14, 0.1]")
+        "rtol = 10000000000.0 is invalid: must be >= 1e-14 and <= 0.1")
     row("set-nan-parameter", "fmi2SetReal", "Instantiated", "x0 nan", ["setr", vr["x0"], nan], "setr error",
         "x0 = nan is invalid: must be finite")
     row("set-fixed-after-init", "fmi2SetReal", "StepComplete", "sigma 0.9", ["setr", vr["sigma"], 0.9],
@@ -215,13 +214,13 @@ def _status_rows(vr, cfg):
     row("set-input-after-discard", "fmi2SetReal", "StepFailed", "omega 0.5", ["setr", vr["omega"], 0.5], "setr ok")
     row("set-in-terminated", "fmi2SetReal", "Terminated", "omega 0.5", ["setr", vr["omega"], 0.5], "setr error", ill)
     row("set-init-bogus", "fmi2SetString", "Instantiated", "init bogus", ["sets", vr["init"], "bogus"], "sets error",
-        "init = \"'bogus'\" is invalid: must be 'rest', 'state' or 'hbm'")
+        "init = 'bogus' is invalid: must be 'rest', 'state' or 'hbm'")
     row("set-branch-5000-digits", "fmi2SetString", "Instantiated", "hbm_branch: 5000 digits",
-        ["sets", vr["hbm_branch"], "7" * 5000], "sets error", "(5002 characters)\" is invalid: must be one of")
+        ["sets", vr["hbm_branch"], "7" * 5000], "sets error", "(5002 characters) is invalid: must be one of")
     row("set-units-imperial", "fmi2SetString", "Instantiated", "units imperial", ["sets", vr["units"], "imperial"],
         "sets error", "must be 'dimensionless' or 'physical'")
     row("set-harmonics-0", "fmi2SetInteger", "Instantiated", "hbm_harmonics 0", ["seti", vr["hbm_harmonics"], 0],
-        "seti error", "hbm_harmonics = 0 is invalid: must be an integer in [1, 256]")
+        "seti error", "hbm_harmonics = 0 is invalid: must be an integer 1 ... 256")
     row("get-in-instantiated", "fmi2GetReal", "Instantiated", "x", ["getr", vr["x"]], "getr error 0.0", ill)
     row("get-in-init", "fmi2GetReal", "InitializationMode", "v", ["getr", vr["v"]], "getr ok 0.0")
     row("get-after-error", "fmi2GetReal", "Error", "time_dimless", ["getr", vr["time_dimless"]], "getr ok 0.0")
