@@ -113,9 +113,17 @@ def test_fmu_more_bad_inputs_are_errors_or_discards_not_fatal(unzipdir):
 
 def test_fmu_1000_lifecycles_in_one_process(unzipdir):
     """Instantiate, initialise, step, free 1000 times: our instances are released (counted) and the
-    process does not grow (measured 0.6 KB per cycle; 63 KB while the whole slave lived in the script
-    pythonfmu re-executes per instance, see docs/reliability.md)."""
+    process does not grow (measured 0.3 KB per cycle with the project's binary; 63 KB while the whole
+    slave lived in the script pythonfmu 0.7's binary re-executed per instance, see docs/reliability.md).
+    RSS is read after glibc's malloc_trim, so that the allocator's high-water mark (a one-off ~6 MB in
+    the first cycles, returned by the trim) is not counted as growth."""
+    import ctypes
+    trim = getattr(ctypes.CDLL(None), "malloc_trim", None)
+
     def rss():
+        gc.collect()
+        if trim is not None:
+            trim(0)
         with open("/proc/self/statm") as f:
             return int(f.read().split()[1]) * os.sysconf("SC_PAGE_SIZE") / 1024
     for _ in range(50):
