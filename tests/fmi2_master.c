@@ -10,6 +10,7 @@
  *   step H (from the instance's time) | stepat T H | run N H VR (N steps, printing "x T VALUE")
  *   getstate | setstate | freestate | ser | deser | deserhex HEX | gstatus K | grstatus K | gistatus K
  *   gbstatus K | gsstatus K | debug 0/1 [CATEGORY]
+ *   cancel | setrd VR | getrd VR | dirder VR VR2 (the functions this FMU does not support)
  *   time LABEL (prints "time LABEL SECONDS", a monotonic clock) | bench N H VR (as run, printing only
  *   "bench STATUS SECONDS" for the N steps with one fmi2GetReal each)
  */
@@ -58,6 +59,9 @@ typedef fmi2Status fmi2GetStatus_t(fmi2Component, const fmi2StatusKind, fmi2Stat
 typedef fmi2Status fmi2GetRealStatus_t(fmi2Component, const fmi2StatusKind, fmi2Real *);
 typedef fmi2Status fmi2GetIntegerStatus_t(fmi2Component, const fmi2StatusKind, fmi2Integer *);
 typedef fmi2Status fmi2GetStringStatus_t(fmi2Component, const fmi2StatusKind, fmi2String *);
+typedef fmi2Status fmi2RealDer_t(fmi2Component, const fmi2ValueReference[], size_t, const fmi2Integer[], fmi2Real[]);
+typedef fmi2Status fmi2DirDer_t(fmi2Component, const fmi2ValueReference[], size_t, const fmi2ValueReference[], size_t,
+                                const fmi2Real[], fmi2Real[]);
 typedef fmi2Status fmi2SetDebugLogging_t(fmi2Component, fmi2Boolean, size_t, const fmi2String[]);
 
 static void *lib;
@@ -120,6 +124,9 @@ int main(int argc, char **argv) {
     fmi2GetIntegerStatus_t *gistatus = sym("fmi2GetIntegerStatus"), *gbstatus = sym("fmi2GetBooleanStatus");
     fmi2GetStringStatus_t *gsstatus = sym("fmi2GetStringStatus");
     fmi2SetDebugLogging_t *debug = sym("fmi2SetDebugLogging");
+    fmi2Simple_t *cancel = sym("fmi2CancelStep");
+    fmi2RealDer_t *setrd = sym("fmi2SetRealInputDerivatives"), *getrd = sym("fmi2GetRealOutputDerivatives");
+    fmi2DirDer_t *dirder = sym("fmi2GetDirectionalDerivative");
     fmi2CallbackFunctions cb = {logger, calloc, free, NULL, NULL};
     fmi2FMUstate state = NULL;
     char *blob = NULL;
@@ -222,6 +229,18 @@ int main(int argc, char **argv) {
                 if (s == fmi2OK) s = getr(C, &vr, 1, &x);
             }
             printf("bench %s %.9f %.17g\n", STATUS[s], now() - t0, x);
+        } else if (!strcmp(c, "cancel")) {
+            put(c, cancel(C));
+        } else if (!strcmp(c, "setrd") || !strcmp(c, "getrd")) {
+            fmi2ValueReference vr = (fmi2ValueReference)strtoul(argv[++i], NULL, 10);
+            int order = 1;
+            double v = 0.0;
+            put(c, (c[0] == 's' ? setrd : getrd)(C, &vr, 1, &order, &v));
+        } else if (!strcmp(c, "dirder")) {
+            fmi2ValueReference u = (fmi2ValueReference)strtoul(argv[++i], NULL, 10);
+            fmi2ValueReference k = (fmi2ValueReference)strtoul(argv[++i], NULL, 10);
+            double dk = 1.0, du = 0.0;
+            put(c, dirder(C, &u, 1, &k, 1, &dk, &du));
         } else if (!strcmp(c, "time")) {
             printf("time %s %.9f\n", argv[++i], now());
         } else if (!strcmp(c, "getstate")) {

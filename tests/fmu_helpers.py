@@ -276,6 +276,17 @@ class FmpyScript:
                     self.state = st
                 put(s)
                 i += 0 if c == "deser" else 1
+            elif c == "cancel":
+                put(self._f("fmi2CancelStep")(C))
+            elif c in ("setrd", "getrd"):
+                vr = (fmi2ValueReference * 1)(int(arg()))
+                name = "fmi2SetRealInputDerivatives" if c == "setrd" else "fmi2GetRealOutputDerivatives"
+                put(self._f(name)(C, vr, 1, (fmi2Integer * 1)(1), (fmi2Real * 1)(0.0)))
+                i += 1
+            elif c == "dirder":
+                u, k = (fmi2ValueReference * 1)(int(arg())), (fmi2ValueReference * 1)(int(arg(2)))
+                put(self._f("fmi2GetDirectionalDerivative")(C, u, 1, k, 1, (fmi2Real * 1)(1.0), (fmi2Real * 1)(0.0)))
+                i += 2
             elif c in ("gstatus", "grstatus", "gistatus", "gbstatus", "gsstatus"):
                 k = int(arg())
                 typ = {"gstatus": ctypes.c_int, "grstatus": ctypes.c_double, "gistatus": ctypes.c_int,

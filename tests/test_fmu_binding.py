@@ -264,6 +264,13 @@ def _status_rows(vr, cfg):
         "invalid fmi2StatusKind 9")
     row("status-before-init", "fmi2GetStatus", "Instantiated", "fmi2DoStepStatus", ["gstatus", 0], "gstatus error ok",
         ill)
+    row("cancel", "fmi2CancelStep", "StepComplete", "", ["cancel"], "cancel error", "no step is pending")
+    row("input-derivatives", "fmi2SetRealInputDerivatives", "StepComplete", "omega, order 1",
+        ["setrd", vr["omega"]], "setrd error", "canInterpolateInputs is false")
+    row("output-derivatives", "fmi2GetRealOutputDerivatives", "StepComplete", "x, order 1", ["getrd", vr["x"]],
+        "getrd error", "maxOutputDerivativeOrder is 0")
+    row("directional-derivative", "fmi2GetDirectionalDerivative", "StepComplete", "dx/domega",
+        ["dirder", vr["x"], vr["omega"]], "dirder error", "providesDirectionalDerivative is false")
     rnd = bytes(np.random.default_rng(5).integers(0, 256, 64, dtype=np.uint8)).hex()
     row("deser-random", "fmi2DeSerializeFMUstate", "StepComplete", "64 random bytes", ["deserhex", rnd],
         "deserhex error", "the 64 bytes are not a serialized state of this FMU")
