@@ -25,6 +25,7 @@
 #include <dlfcn.h>
 #include <math.h>
 #include <pthread.h>
+#include <signal.h>
 #include <stdarg.h>
 #include <stdint.h>
 #include <stdio.h>
@@ -196,6 +197,10 @@ static void start_python(void) {
         }
         return;
     }
+    /* Python's signal module, when first imported (numpy, scipy and numba import it), installs its own
+     * SIGINT handler where it finds SIG_DFL: a C host would then no longer stop on Ctrl-C. Keep the host's. */
+    struct sigaction host_sigint;
+    sigaction(SIGINT, NULL, &host_sigint);
     PyConfig config;
     PyConfig_InitIsolatedConfig(&config); /* no PYTHON* variables, no signal handlers, no user site */
     PyStatus st = PyConfig_SetBytesString(&config, &config.executable, HGP_PY_EXECUTABLE);
@@ -208,6 +213,10 @@ static void start_python(void) {
         return;
     }
     py_owned = 1;
+    PyObject *sig = PyImport_ImportModule("signal");
+    Py_XDECREF(sig);
+    PyErr_Clear();
+    sigaction(SIGINT, &host_sigint, NULL);
     thread_registered = 1; /* this thread keeps its thread state */
     PyEval_SaveThread();   /* release the GIL; every call takes it with PyGILState_Ensure */
 }

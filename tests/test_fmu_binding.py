@@ -130,6 +130,23 @@ def test_two_instances_free_reinstantiate_and_reset_in_one_c_process(master, unz
     assert np.array_equal(runs[8], xa) and np.array_equal(runs[9], xa)  # re-instantiated, then reset
 
 
+def test_ctrl_c_still_stops_a_c_host(master, unzipdir, vr):
+    """The embedded Python must not take over the host's SIGINT (its signal module installs a handler
+    on first import): Ctrl-C during a long step ends the C host as it would without the FMU."""
+    md = read_model_description(unzipdir)
+    cmd = [master, unzipdir, md.coSimulation.modelIdentifier, md.guid, "inst", "g", "setup", 0, "enter", "exit"]
+    cmd += ["step", 9e5] * 20 + ["free"]
+    pr = subprocess.Popen([str(c) for c in cmd], stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
+                          env=only_path_env(), preexec_fn=lambda: signal.signal(signal.SIGINT, signal.SIG_DFL))
+    assert pr.stdout.readline().startswith("inst 0 ok")
+    while pr.stdout.readline().strip() != "exit ok":
+        pass
+    time.sleep(1.0)
+    pr.send_signal(signal.SIGINT)
+    out, err = pr.communicate(timeout=120)
+    assert pr.returncode == -signal.SIGINT, (pr.returncode, out[-500:], err[-1000:])
+
+
 def test_wrong_guid_or_model_exchange_is_refused_with_a_message(master, unzipdir):
     md = read_model_description(unzipdir)
     r = subprocess.run([master, unzipdir, md.coSimulation.modelIdentifier, "not-the-guid", "inst", "g"],
