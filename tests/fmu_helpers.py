@@ -276,6 +276,15 @@ class FmpyScript:
                     self.state = st
                 put(s)
                 i += 0 if c == "deser" else 1
+            elif c == "debug":
+                on = int(arg())
+                if i + 2 < len(cmds) and cmds[i + 2].startswith("l"):
+                    cats = (ctypes.c_char_p * 1)(cmds[i + 2].encode())
+                    put(self._f("fmi2SetDebugLogging")(C, on, 1, cats))
+                    i += 1
+                else:
+                    put(self._f("fmi2SetDebugLogging")(C, on, 0, None))
+                i += 1
             elif c == "cancel":
                 put(self._f("fmi2CancelStep")(C))
             elif c in ("setrd", "getrd"):

@@ -46,6 +46,9 @@ def test_model_description_quality(fmu_path):
         root = ET.fromstring(z.read("modelDescription.xml"))
         names = z.namelist()
     assert "resources/hbm_core/model.py" in names and "resources/hypoid_gear_pair.py" in names
+    assert "resources/hgp_runtime.py" in names and "resources/hgp_runtime.json" in names
+    # the project's binary only (pythonfmu 0.7's would turn every error into Fatal)
+    assert [n for n in names if n.startswith("binaries/")] == ["binaries/linux64/HypoidGearPair.so"]
     cs = root.find("CoSimulation")
     assert cs.get("canGetAndSetFMUstate") == "true" and cs.get("canSerializeFMUstate") == "true"
     de = root.find("DefaultExperiment")

@@ -281,6 +281,10 @@ def _status_rows(vr, cfg):
         "invalid fmi2StatusKind 9")
     row("status-before-init", "fmi2GetStatus", "Instantiated", "fmi2DoStepStatus", ["gstatus", 0], "gstatus error ok",
         ill)
+    row("debug-logging", "fmi2SetDebugLogging", "StepComplete", "on, category logHBM", ["debug", 1, "logHBM"],
+        "debug ok")
+    row("debug-unknown-category", "fmi2SetDebugLogging", "Instantiated", "on, category logBogus",
+        ["debug", 1, "logBogus"], "debug error", "unknown log category logBogus")
     row("cancel", "fmi2CancelStep", "StepComplete", "", ["cancel"], "cancel error", "no step is pending")
     row("input-derivatives", "fmi2SetRealInputDerivatives", "StepComplete", "omega, order 1",
         ["setrd", vr["omega"]], "setrd error", "canInterpolateInputs is false")
