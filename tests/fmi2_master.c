@@ -5,7 +5,7 @@
  *   fmi2_master UNZIPDIR MODEL_IDENTIFIER GUID COMMAND...
  *
  * Commands (value references are numbers; the instance is the last one created, or @K):
- *   inst NAME | @K | setup T0 | setupstop T0 T1 | enter | exit | term | reset | free | unload
+ *   inst NAME | instquiet NAME (loggingOn = false) | @K | setup T0 | setupstop T0 T1 | enter | exit | term | reset | free | unload
  *   setr VR X | seti VR N | setb VR 0/1 | sets VR TEXT | getr VR | geti VR | getb VR | gets VR
  *   step H (from the instance's time) | stepat T H | run N H VR (N steps, printing "x T VALUE")
  *   getstate | setstate | freestate | ser | deser | deserhex HEX | gstatus K | grstatus K | gistatus K
@@ -135,9 +135,10 @@ int main(int argc, char **argv) {
         const char *c = argv[i];
         fmi2Component C = cur >= 0 ? inst[cur] : NULL;
         fmi2Status s = fmi2OK;
-        if (!strcmp(c, "inst")) {
+        if (!strcmp(c, "inst") || !strcmp(c, "instquiet")) {
             if (ninst == MAXI) return 4;
-            inst[ninst] = instantiate(argv[++i], fmi2CoSimulation, argv[3], uri, &cb, fmi2False, fmi2True);
+            inst[ninst] = instantiate(argv[++i], fmi2CoSimulation, argv[3], uri, &cb, fmi2False,
+                                      c[4] == 'q' ? fmi2False : fmi2True);
             tnow[ninst] = 0.0;
             printf("inst %d %s\n", ninst, inst[ninst] ? "ok" : "null");
             cur = ninst++;

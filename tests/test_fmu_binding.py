@@ -130,6 +130,19 @@ def test_two_instances_free_reinstantiate_and_reset_in_one_c_process(master, unz
     assert np.array_equal(runs[8], xa) and np.array_equal(runs[9], xa)  # re-instantiated, then reset
 
 
+def test_logging_off_still_passes_on_errors_and_discards(master, unzipdir, vr):
+    """With loggingOn = false only messages with a status other than OK reach the logger, so a host
+    without debug logging still sees why a call failed; SetDebugLogging turns the others on."""
+    cmds = ["instquiet", "q", "setup", 0, "enter", "exit", "setr", vr["omega"], "nan", "step", 0.1,
+            "debug", 1, "logEvents", "setr", vr["omega"], 0.9, "run", 100, 0.5, vr["x"], "setr", vr["sigma"], 2, "free"]
+    rc, out, logs, err = run_c(master, unzipdir, cmds)
+    assert rc == 0, err[-2000:]
+    assert any(" discard logStatusDiscard " in m and "non-finite input" in m for m in logs)
+    assert any(" error logStatusError " in m and "sigma is fixed" in m for m in logs)
+    ok = [m for m in logs if m.startswith("LOG q ok ")]
+    assert ok and all(" logEvents " in m for m in ok), ok   # only the category switched on
+
+
 def test_ctrl_c_still_stops_a_c_host(master, unzipdir, vr):
     """The embedded Python must not take over the host's SIGINT (its signal module installs a handler
     on first import): Ctrl-C during a long step ends the C host as it would without the FMU."""
