@@ -701,133 +701,85 @@ static int conv_str(Instance *S, PyObject *o, void *v, size_t i) {
     return 0;
 }
 
-fmi2Status fmi2GetReal(fmi2Component c, const fmi2ValueReference vr[], size_t nvr, fmi2Real value[]) {
-    BEGIN(fmi2GetReal, GET_MASK);
-    if (nvr == 0) return fmi2OK;
-    NOT_NULL(vr, fmi2GetReal);
-    NOT_NULL(value, fmi2GetReal);
-    if (S->n_get_real && S->n_get_real(S->native_ctx, vr, (int64_t)nvr, value) == 0) return fmi2OK;
-    GIL_ENTER;
-    status = get_values(S, "fmi2GetReal", S->m_get_real, vr, nvr, value, conv_real);
-    GIL_LEAVE;
-    return finish(S, status);
-}
-
-fmi2Status fmi2GetInteger(fmi2Component c, const fmi2ValueReference vr[], size_t nvr, fmi2Integer value[]) {
-    BEGIN(fmi2GetInteger, GET_MASK);
-    if (nvr == 0) return fmi2OK;
-    NOT_NULL(vr, fmi2GetInteger);
-    NOT_NULL(value, fmi2GetInteger);
-    if (S->n_get_int && S->n_get_int(S->native_ctx, vr, (int64_t)nvr, value) == 0) return fmi2OK;
-    GIL_ENTER;
-    status = get_values(S, "fmi2GetInteger", S->m_get_integer, vr, nvr, value, conv_int);
-    GIL_LEAVE;
-    return finish(S, status);
-}
-
-fmi2Status fmi2GetBoolean(fmi2Component c, const fmi2ValueReference vr[], size_t nvr, fmi2Boolean value[]) {
-    BEGIN(fmi2GetBoolean, GET_MASK);
-    if (nvr == 0) return fmi2OK;
-    NOT_NULL(vr, fmi2GetBoolean);
-    NOT_NULL(value, fmi2GetBoolean);
-    GIL_ENTER;
-    status = get_values(S, "fmi2GetBoolean", S->m_get_boolean, vr, nvr, value, conv_bool);
-    GIL_LEAVE;
-    return finish(S, status);
-}
-
-fmi2Status fmi2GetString(fmi2Component c, const fmi2ValueReference vr[], size_t nvr, fmi2String value[]) {
-    BEGIN(fmi2GetString, GET_MASK);
-    if (nvr == 0) return fmi2OK;
-    NOT_NULL(vr, fmi2GetString);
-    NOT_NULL(value, fmi2GetString);
-    GIL_ENTER;
-    Py_XSETREF(S->strings, PyList_New(0)); /* the previous call's strings may be released now */
-    status = S->strings ? get_values(S, "fmi2GetString", S->m_get_string, vr, nvr, value, conv_str)
-                        : py_error(S, "fmi2GetString");
-    GIL_LEAVE;
-    return finish(S, status);
-}
-
-/* set: values as a tuple of Python objects */
-static fmi2Status set_values(Instance *S, const char *fn, PyObject *m, const fmi2ValueReference vr[], size_t nvr,
-                             PyObject *values) {
-    fmi2Status status = fmi2OK;
-    PyObject *t = vr_tuple(vr, nvr);
-    if (!t || !values) {
-        Py_XDECREF(t);
-        Py_XDECREF(values);
-        return py_error(S, fn);
+#define GET_FUNCTION(F, T, METHOD, CONV, NATIVE, BEFORE)                                            \
+    fmi2Status F(fmi2Component c, const fmi2ValueReference vr[], size_t nvr, T value[]) {             \
+        BEGIN(F, GET_MASK);                                                                           \
+        if (nvr == 0) return fmi2OK;                                                                  \
+        NOT_NULL(vr, F);                                                                              \
+        NOT_NULL(value, F);                                                                           \
+        NATIVE;                                                                                       \
+        GIL_ENTER;                                                                                    \
+        BEFORE;                                                                                       \
+        status = get_values(S, #F, S->METHOD, vr, nvr, value, CONV);                                 \
+        GIL_LEAVE;                                                                                    \
+        return finish(S, status);                                                                     \
     }
-    PyObject *args[2] = {t, values};
-    PyObject *r = call(S, fn, m, args, 2, &status);
-    Py_DECREF(t);
-    Py_DECREF(values);
-    Py_XDECREF(r);
-    return status;
+
+GET_FUNCTION(fmi2GetReal, fmi2Real, m_get_real, conv_real,
+             if (S->n_get_real && S->n_get_real(S->native_ctx, vr, (int64_t)nvr, value) == 0) return fmi2OK, (void)0)
+GET_FUNCTION(fmi2GetInteger, fmi2Integer, m_get_integer, conv_int,
+             if (S->n_get_int && S->n_get_int(S->native_ctx, vr, (int64_t)nvr, value) == 0) return fmi2OK, (void)0)
+GET_FUNCTION(fmi2GetBoolean, fmi2Boolean, m_get_boolean, conv_bool, (void)0, (void)0)
+/* the strings of the last fmi2GetString stay alive until the next one */
+GET_FUNCTION(fmi2GetString, fmi2String, m_get_string, conv_str, (void)0, Py_XSETREF(S->strings, PyList_New(0));
+             if (!S->strings) { status = py_error(S, "fmi2GetString"); GIL_LEAVE; return finish(S, status); })
+
+/* set: the values boxed one by one (box returns a new reference or NULL) */
+typedef PyObject *(*box_t)(const void *values, size_t i);
+
+static PyObject *box_real(const void *v, size_t i) { return PyFloat_FromDouble(((const fmi2Real *)v)[i]); }
+static PyObject *box_int(const void *v, size_t i) { return PyLong_FromLong(((const fmi2Integer *)v)[i]); }
+static PyObject *box_bool(const void *v, size_t i) { return PyBool_FromLong(((const fmi2Boolean *)v)[i]); }
+static PyObject *box_str(const void *v, size_t i) {
+    /* invalid UTF-8 becomes surrogate escapes; the slave reports it with the parameter's name; NULL -> None */
+    const char *s = ((const fmi2String *)v)[i];
+    if (!s) Py_RETURN_NONE;
+    return PyUnicode_DecodeUTF8(s, (Py_ssize_t)strlen(s), "surrogateescape");
 }
 
-fmi2Status fmi2SetReal(fmi2Component c, const fmi2ValueReference vr[], size_t nvr, const fmi2Real value[]) {
-    BEGIN(fmi2SetReal, SET_MASK);
-    if (nvr == 0) return fmi2OK;
-    NOT_NULL(vr, fmi2SetReal);
-    NOT_NULL(value, fmi2SetReal);
-    if (S->n_set_real && S->n_set_real(S->native_ctx, vr, (int64_t)nvr, value) == 0) return fmi2OK;
+static fmi2Status set_values(Instance *S, const char *fn, PyObject *m, const fmi2ValueReference vr[], size_t nvr,
+                             const void *value, box_t box) {
+    fmi2Status status = fmi2OK;
     GIL_ENTER;
-    PyObject *v = PyTuple_New((Py_ssize_t)nvr);
-    for (size_t i = 0; v && i < nvr; i++) PyTuple_SET_ITEM(v, (Py_ssize_t)i, PyFloat_FromDouble(value[i]));
-    status = set_values(S, "fmi2SetReal", S->m_set_real, vr, nvr, v);
-    GIL_LEAVE;
-    return finish(S, status);
-}
-
-fmi2Status fmi2SetInteger(fmi2Component c, const fmi2ValueReference vr[], size_t nvr, const fmi2Integer value[]) {
-    BEGIN(fmi2SetInteger, SET_MASK);
-    if (nvr == 0) return fmi2OK;
-    NOT_NULL(vr, fmi2SetInteger);
-    NOT_NULL(value, fmi2SetInteger);
-    GIL_ENTER;
-    PyObject *v = PyTuple_New((Py_ssize_t)nvr);
-    for (size_t i = 0; v && i < nvr; i++) PyTuple_SET_ITEM(v, (Py_ssize_t)i, PyLong_FromLong(value[i]));
-    status = set_values(S, "fmi2SetInteger", S->m_set_integer, vr, nvr, v);
-    GIL_LEAVE;
-    return finish(S, status);
-}
-
-fmi2Status fmi2SetBoolean(fmi2Component c, const fmi2ValueReference vr[], size_t nvr, const fmi2Boolean value[]) {
-    BEGIN(fmi2SetBoolean, SET_MASK);
-    if (nvr == 0) return fmi2OK;
-    NOT_NULL(vr, fmi2SetBoolean);
-    NOT_NULL(value, fmi2SetBoolean);
-    GIL_ENTER;
-    PyObject *v = PyTuple_New((Py_ssize_t)nvr);
-    for (size_t i = 0; v && i < nvr; i++) PyTuple_SET_ITEM(v, (Py_ssize_t)i, PyBool_FromLong(value[i]));
-    status = set_values(S, "fmi2SetBoolean", S->m_set_boolean, vr, nvr, v);
-    GIL_LEAVE;
-    return finish(S, status);
-}
-
-fmi2Status fmi2SetString(fmi2Component c, const fmi2ValueReference vr[], size_t nvr, const fmi2String value[]) {
-    BEGIN(fmi2SetString, SET_MASK);
-    if (nvr == 0) return fmi2OK;
-    NOT_NULL(vr, fmi2SetString);
-    NOT_NULL(value, fmi2SetString);
-    GIL_ENTER;
+    PyObject *t = vr_tuple(vr, nvr);
     PyObject *v = PyTuple_New((Py_ssize_t)nvr);
     for (size_t i = 0; v && i < nvr; i++) {
-        /* invalid UTF-8 becomes surrogate escapes; the slave reports it with the parameter's name */
-        PyObject *s = value[i] ? PyUnicode_DecodeUTF8(value[i], (Py_ssize_t)strlen(value[i]), "surrogateescape")
-                               : (Py_INCREF(Py_None), Py_None);
-        if (!s) {
+        PyObject *o = box(value, i);
+        if (!o) {
             Py_CLEAR(v);
             break;
         }
-        PyTuple_SET_ITEM(v, (Py_ssize_t)i, s);
+        PyTuple_SET_ITEM(v, (Py_ssize_t)i, o);
     }
-    status = set_values(S, "fmi2SetString", S->m_set_string, vr, nvr, v);
+    if (t && v) {
+        PyObject *args[2] = {t, v};
+        PyObject *r = call(S, fn, m, args, 2, &status);
+        Py_XDECREF(r);
+    } else {
+        status = py_error(S, fn);
+    }
+    Py_XDECREF(t);
+    Py_XDECREF(v);
     GIL_LEAVE;
-    return finish(S, status);
+    return status;
 }
+
+#define SET_FUNCTION(F, T, METHOD, BOX, NATIVE)                                                     \
+    fmi2Status F(fmi2Component c, const fmi2ValueReference vr[], size_t nvr, const T value[]) {       \
+        BEGIN(F, SET_MASK);                                                                           \
+        if (nvr == 0) return fmi2OK;                                                                  \
+        NOT_NULL(vr, F);                                                                              \
+        NOT_NULL(value, F);                                                                           \
+        NATIVE;                                                                                       \
+        status = set_values(S, #F, S->METHOD, vr, nvr, value, BOX);                                  \
+        return finish(S, status);                                                                     \
+    }
+
+SET_FUNCTION(fmi2SetReal, fmi2Real, m_set_real, box_real,
+             if (S->n_set_real && S->n_set_real(S->native_ctx, vr, (int64_t)nvr, value) == 0) return fmi2OK)
+SET_FUNCTION(fmi2SetInteger, fmi2Integer, m_set_integer, box_int, (void)0)
+SET_FUNCTION(fmi2SetBoolean, fmi2Boolean, m_set_boolean, box_bool, (void)0)
+SET_FUNCTION(fmi2SetString, fmi2String, m_set_string, box_str, (void)0)
 
 /* ------------------------------------------------------------------------------------- FMU state */
 static State *as_state(Instance *S, fmi2FMUstate p, const char *fn) {
