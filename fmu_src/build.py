@@ -106,6 +106,15 @@ def python_config() -> dict:
             "version": f"{sys.version_info[0]}.{sys.version_info[1]}"}
 
 
+def site_dirs() -> list:
+    """The site-packages folders this Python sees (its venv's, the user's, PYTHONPATH's): the binary's
+    interpreter finds its venv by itself; these are added if it does not (e.g. a --user install)."""
+    import site
+    dirs = list(site.getsitepackages()) + ([site.getusersitepackages()] if site.ENABLE_USER_SITE else [])
+    dirs += [p for p in sys.path if p.rstrip("/").endswith(("site-packages", "dist-packages"))]
+    return [d for i, d in enumerate(dirs) if os.path.isdir(d) and d not in dirs[:i]]
+
+
 def _c_string(s: str) -> str:
     return json.dumps(s, ensure_ascii=False)
 
@@ -169,7 +178,8 @@ def build(dest: str | os.PathLike = "dist", validate: bool = True, quiet: bool =
                    if any(it.filename.startswith(f"resources/{p}/") for p in PACKAGES)}
         manifest = {"key": f"{PACKAGES[0]}-{__version__}", "digest": _digest(bundled), "packages": list(PACKAGES),
                     "slave_module": SCRIPT.stem, "slave_class": model_id, "guid": guid,
-                    "warm_up": "hbm_core.fmu_slave:warm_up", "python": python_config()["executable"]}
+                    "warm_up": "hbm_core.fmu_slave:warm_up", "python": python_config()["executable"],
+                    "site_dirs": site_dirs()}
         so = compile_binary(tmp / f"{model_id}.so", guid, "hgp_runtime_" + guid.replace("-", ""))
         out = dest / f"{model_id}.fmu"
         part = dest / f".{model_id}.fmu.part"

@@ -26,9 +26,11 @@ import time
 import traceback
 
 _HERE = os.path.dirname(os.path.abspath(__file__))
-_MANIFEST = os.path.join(_HERE, "hgp_runtime.json")
-with open(_MANIFEST, encoding="utf-8") as _fh:
-    MANIFEST = json.load(_fh)
+_MANIFEST = os.path.join(_HERE, "hgp_runtime.json")  # written by fmu_src/build.py into the FMU's resources
+MANIFEST = {}
+if os.path.exists(_MANIFEST):  # (absent in the source tree, where this file is only read by the build)
+    with open(_MANIFEST, encoding="utf-8") as _fh:
+        MANIFEST = json.load(_fh)
 
 _STATE_MAGIC = b"HGP-FMU-STATE\n"
 _MAX_STATE = 64 << 20
@@ -107,6 +109,11 @@ def _setup(resources):
     global _ready
     if _ready:
         return
+    if sys.flags.isolated:  # the binary's own interpreter (a C host): the site folders the build saw
+        import site
+        for d in MANIFEST.get("site_dirs", []):
+            if d not in sys.path and os.path.isdir(d):
+                site.addsitedir(d)
     pkgs = MANIFEST["packages"]
     hosted = [p for p in pkgs if p in sys.modules]
     if hosted:
