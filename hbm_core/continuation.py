@@ -146,13 +146,15 @@ def solve_fixed(fun, u0, tol=1e-10, max_newton=30):
 
 
 def continuation(fun, u0, p_min, p_max, direction=+1, settings: ContinuationSettings | None = None,
-                 on_point=None, orientation=None, stop=None) -> ContinuationResult:
+                 on_point=None, orientation=None, stop=None, dp_max=None) -> ContinuationResult:
     """Follow the solution curve through u0 from p = u0[-1] in ``direction`` until p leaves [p_min, p_max].
 
     ``on_point(u, J, t)`` is called for every accepted point (its return value is ignored).
     ``orientation``: a vector the initial tangent should point along (default: increasing p
     for direction > 0). ``stop(u) -> reason or None`` ends the curve at an accepted point (success,
     with the reason as message). The last point is placed exactly on the bound that was left.
+    ``dp_max(p) -> float``: the largest change of p per step from a point at p (default: the settings'
+    constant ``dp_max``), e.g. a finer resolution inside a window of interest than outside it.
     """
     st = settings or ContinuationSettings()
     res = ContinuationResult()
@@ -178,8 +180,9 @@ def continuation(fun, u0, p_min, p_max, direction=+1, settings: ContinuationSett
     cos_max = np.cos(st.max_angle)
     kappa = np.zeros(n1)  # curvature estimate d t / d s: second-order predictor
     while res.nsteps + res.nrejected < st.max_steps:
-        if abs(t[-1]) * ds > st.dp_max:
-            ds = max(st.ds_min, st.dp_max / abs(t[-1]))
+        dp = st.dp_max if dp_max is None else dp_max(u[-1])
+        if abs(t[-1]) * ds > dp:
+            ds = max(st.ds_min, dp / abs(t[-1]))
         u_new, J_new, nit, ok, nf, t_new = correct(fun, u + ds * t + 0.5 * ds * ds * kappa, t, w, st.tol,
                                                    st.max_newton)
         res.nfev += nf

@@ -13,7 +13,7 @@ import numpy as np
 
 from . import __version__
 from .branch import Branch, BranchPoint, Event, contact_state
-from .continuation import ContinuationSettings, _tangent, continuation, correct
+from .continuation import ContinuationResult, ContinuationSettings, _tangent, continuation, correct, solve_fixed
 from .errors import ParameterError
 from .hbm import DEFAULT_R, HBMProblem
 from . import grazing
@@ -72,8 +72,9 @@ def _check_range(omega_min, omega_max):
         raise ParameterError("omega range", (omega_min, omega_max), "needs 0 < omega_min < omega_max")
 
 
-def _trace(ctx, u_start, omega_min, omega_max, direction, orient=None, progress=None, stop=None):
-    """Continue one branch (through grazing corners) from the solution u_start. Returns (infos, res, passages)."""
+def _trace(ctx, u_start, omega_min, omega_max, direction, orient=None, progress=None, stop=None, dp_max=None):
+    """Continue one branch (through grazing corners) from the solution u_start until it leaves
+    [omega_min, omega_max]. Returns (infos, res, passages). ``dp_max(omega)``: see continuation()."""
     problem, settings = ctx.problem, ctx.settings
     infos = []
     skip = [False]
@@ -91,7 +92,8 @@ def _trace(ctx, u_start, omega_min, omega_max, direction, orient=None, progress=
     nsteps = nrej = nfev = npass = 0
     while True:
         res = continuation(problem.residual_u, u_start, omega_min, omega_max,
-                           +1 if direction == "up" else -1, settings, on_point, orientation=orient, stop=stop)
+                           +1 if direction == "up" else -1, settings, on_point, orientation=orient, stop=stop,
+                           dp_max=dp_max)
         nsteps, nrej, nfev = nsteps + res.nsteps, nrej + res.nrejected, nfev + res.nfev
         if res.success or levels.size == 0 or not infos or npass >= settings.max_steps // 50:
             break
@@ -121,12 +123,16 @@ def _trace(ctx, u_start, omega_min, omega_max, direction, orient=None, progress=
     return infos, res, npass
 
 
-def _make_branch(ctx, infos, res, npass, params, events, stability, t_start, extra=None):
+def _make_branch(ctx, infos, res, npass, params, events, stability, t_start, extra=None, breaks=(),
+                 stats_extra=None):
+    """Branch of the points ``infos`` (Floquet and landmarks computed here, for these points only).
+    ``breaks``: indices i where points i and i + 1 are not neighbours on the branch (it left the window
+    between them): no landmark is looked for there."""
     problem, settings, analyzer = ctx.problem, ctx.settings, ctx.analyzer
     t_cont = time.perf_counter()
     points = [info.point(stability) for info in infos]
     t_stab = time.perf_counter()
-    evs = locate_events(ctx, infos) if (events and stability and len(infos) > 1) else []
+    evs = locate_events(ctx, infos, breaks) if (events and stability and len(infos) > 1) else []
     t_ev = time.perf_counter()
     solver = {"method": "multi-term HBM with AFT, pseudo-arclength continuation",
               "harmonics": problem.R, "samples": problem.n_samples, "aft": problem.aft, "period": problem.period,
@@ -135,6 +141,7 @@ def _make_branch(ctx, infos, res, npass, params, events, stability, t_start, ext
               "floquet": "shooting-polished orbit, event-located DOP853 variational integration",
               "floquet_rtol": analyzer.integ.rtol, "version": __version__, **(extra or {})}
     stats = {"grazing_passages": npass, "steps": res.nsteps, "rejected": res.nrejected, "nfev": res.nfev,
+             **(stats_extra or {}),
              "time_continuation_s": t_cont - t_start, "time_stability_s": t_stab - t_cont,
              "time_events_s": t_ev - t_stab, "time_total_s": t_ev - t_start}
     br = Branch(params, solver, points, evs, res.success, res.message, stats)
@@ -142,18 +149,200 @@ def _make_branch(ctx, infos, res, npass, params, events, stability, t_start, ext
     return br
 
 
+# -- windows ------------------------------------------------------------------------------------------
+#: The reference range of the dimensionless mesh frequency (units of the drive-side natural frequency):
+#: the superharmonic resonances down to 1/4, the primary resonance with its folds and the principal
+#: parametric resonance at 2. Every window's branch is traced over this range joined with the window.
+REFERENCE_RANGE = (0.2, 2.5)
+#: Beyond a window's upper end the branch is followed at least this much further (relative), so that
+#: small excursions above omega_max (grazing folds) are followed back in.
+UPPER_MARGIN = 0.1
+
+
+class WindowTrace:
+    """The branch through a window: the points inside it (``infos``, branch order from the low-frequency
+    end), the ``breaks`` between segments, and what was covered (``success``, ``message``)."""
+
+    def __init__(self):
+        self.infos, self.breaks = [], []
+        self.success, self.message = False, ""
+        self.nsteps = self.nrejected = self.nfev = self.npass = 0
+        self.start = self.end = float("nan")
+        self.traced_range = (float("nan"), float("nan"))
+        self.points_traced = 0
+
+
+def _contact_kept(problem, min_x, max_x, margin=1e-6) -> bool:
+    """The orbit stays inside one region of Eq. (31a) that has mesh contact (no switching level is
+    crossed, the mesh never separates): there the equation is linear, with one periodic solution."""
+    m = problem.model
+    r = m.region(min_x - margin)
+    if r != m.region(max_x + margin) or r != m.region(min_x + margin):
+        return False
+    hi, lo = m.region_flags[r][:2]
+    return bool(hi or lo)
+
+
+def _anchor(ctx, omega, floor=1.0 / 32.0):
+    """A start on the linear low-frequency end of the branch: the linear response (static deflection
+    plus the response to e'', HBMProblem.initial_guess) corrected by Newton at omega, accepted when the
+    orbit keeps contact (Eq. 31a linear there, one periodic solution); else at omega / 1.5, ... down to
+    floor * omega. Returns (u, None) or (None, reason)."""
+    prob, st = ctx.problem, ctx.settings
+    w = float(omega)
+    last = ""
+    while w >= floor * omega:
+        u, _, ok, _ = solve_fixed(prob.residual_u, np.append(prob.initial_guess(w), w), st.tol)
+        if ok:
+            lo, hi = prob.extrema(u[:-1])
+            if _contact_kept(prob, lo, hi):
+                return u, None
+            last = f"at omega = {w:.4g} the response loses contact (min x = {lo:.4g}, max x = {hi:.4g})"
+        else:
+            last = f"at omega = {w:.4g} Newton did not converge from the linear response"
+        w /= 1.5
+    return None, (f"no contact-keeping (linear) response found at omega {floor * omega:.3g}-{omega:.3g} to "
+                  f"start the branch from ({last})")
+
+
+def _window_dp(settings, omega_min, omega_max):
+    """Largest omega step at omega: the settings' dp_max inside the window (finer for a window narrower
+    than 20 dp_max); outside it, up to 2.5 dp_max, but never more than the distance to the window (a step
+    from outside does not jump over it)."""
+    dp_in = min(settings.dp_max, (omega_max - omega_min) / 20.0)
+    dp_out = 2.5 * settings.dp_max
+
+    def dp(w):
+        d = omega_min - w if w < omega_min else (w - omega_max if w > omega_max else 0.0)
+        return dp_in if d <= 0.0 else max(dp_in, min(dp_out, d))
+    return dp
+
+
+def _crossing(ctx, a, b, c):
+    """The branch point at omega = c between the traced points a and b (c between their omegas)."""
+    s = (c - a.omega) / (b.omega - a.omega)
+    guess = a.u + s * (b.u - a.u)
+    guess[-1] = c
+    u, J, ok, _ = solve_fixed(ctx.problem.residual_u, guess, ctx.settings.tol)
+    if not ok or not np.all(np.isfinite(u)):
+        return None
+    return PointInfo(ctx, u, J, _tangent(J, b.u - a.u, np.ones(u.size)))
+
+
+def _clip(ctx, traced, omega_min, omega_max, out, breaks):
+    """Append to ``out`` the traced points inside [omega_min, omega_max] and the branch's crossings of
+    the window's ends (placed exactly on them); a segment boundary (the branch left the window) is
+    recorded in ``breaks``. Returns the number of segments started."""
+    def inside(w):
+        return omega_min <= w <= omega_max
+
+    n_seg = 0
+    outside = True            # the branch is outside the window since the last point in ``out``
+
+    def add(info):
+        nonlocal outside, n_seg
+        if outside:
+            if out:
+                breaks.append(len(out) - 1)
+            n_seg += 1
+        out.append(info)
+        outside = False
+
+    for k, b in enumerate(traced):
+        if k > 0:
+            a = traced[k - 1]
+            lo, hi = sorted((a.omega, b.omega))
+            cs = [c for c in (omega_min, omega_max) if lo < c < hi]
+            for c in (cs if b.omega > a.omega else cs[::-1]):   # in branch order
+                q = _crossing(ctx, a, b, c)
+                if q is not None:
+                    add(q)
+        if inside(b.omega):
+            add(b)
+        else:
+            outside = True
+    return n_seg
+
+
+def trace_window(ctx, omega_min, omega_max, progress=None) -> WindowTrace:
+    """Every period-one solution of the branch inside [omega_min, omega_max], for any window.
+
+    Method: the branch is traced (continuation only: no Floquet, no landmarks) over the reference
+    range joined with the window, [min(omega_min, 0.2), max(2.5, 1.1 omega_max)], from its linear
+    low-frequency end, and what lies inside the window is kept, with the window's ends placed exactly.
+    Why so:
+
+    * The start is robust: at low frequency the forcing omega^2 e'' is small and the mesh keeps
+      contact, so the linear response is an excellent guess and, Eq. (31a) being linear there, the
+      periodic solution it converges to is the only contact-keeping one. Starting at omega_min
+      instead fails when omega_min lies in the impact range (the linear guess does not converge).
+    * It is complete: a branch can leave a window and come back (folds outside it), also after
+      leaving it into a contact-keeping regime: on the Table 1 baseline the branch leaves [0.3, 0.45]
+      at 0.45 with the mesh in contact and comes back at the fold at 0.4419 on the double-sided-impact
+      orbit (three solutions at 0.445; time integration confirms the large orbit). No local test at
+      the window's ends tells that the branch will not return, so it is followed over the whole
+      reference range, where the resonances of Eq. (31a) lie, and a margin above the window.
+    * It is cheap: the continuation is about half the cost of a curve; Floquet and landmarks, the other
+      half, run only for the points inside the window. Outside it the steps may be 2.5 dp_max long.
+
+    ``success`` is True when the trace left the traced range at its ends; otherwise ``message`` names
+    the part of the branch that was not covered.
+    """
+    prob, st = ctx.problem, ctx.settings
+    out = WindowTrace()
+    lo = min(omega_min, REFERENCE_RANGE[0])
+    hi = max(REFERENCE_RANGE[1], (1.0 + UPPER_MARGIN) * omega_max)
+    u0, why = _anchor(ctx, lo)
+    if u0 is None:
+        out.message = f"not covered: omega {omega_min:g}-{omega_max:g} ({why})"
+        out.traced_range = (lo, hi)
+        return out
+    lo = min(lo, float(u0[-1]))
+    out.traced_range, out.start = (lo, hi), float(u0[-1])
+    seen = [0]
+
+    def prog(w, n):
+        seen[0] = n
+        if progress:
+            progress(w, n)
+
+    traced, res, npass = _trace(ctx, u0, lo, hi, "up", progress=prog, dp_max=_window_dp(st, omega_min, omega_max))
+    out.nsteps, out.nrejected, out.nfev, out.npass = res.nsteps, res.nrejected, res.nfev, npass
+    out.points_traced = len(traced)
+    n_seg = _clip(ctx, traced, omega_min, omega_max, out.infos, out.breaks)
+    out.end = traced[-1].omega if traced else out.start
+    win = f"omega {omega_min:g}-{omega_max:g}"
+    segs = f" in {n_seg} segments (the branch leaves the window and comes back)" if n_seg > 1 else ""
+    if res.success:
+        out.success = True
+        out.message = (f"covered {win}: the branch traced from its linear end at omega = {out.start:.4g} "
+                       f"to {out.end:.4g}{segs}")
+    else:
+        where = "inside the window" if omega_min <= out.end <= omega_max else "outside the window"
+        out.message = (f"not covered: the branch beyond omega = {out.end:.6g} ({where}), where the continuation "
+                       f"stopped: {res.message}; {win} is covered along the branch from omega = {out.start:.4g} "
+                       f"up to there{segs}")
+    return out
+
+
 def frequency_response(params: Params, omega_min: float = 0.2, omega_max: float = 2.5, *,
                        harmonics: int = DEFAULT_R, n_samples: int | None = None, aft: str = "exact",
                        direction: str = "up", settings: ContinuationSettings | None = None,
                        events: bool = True, stability: bool = True, period_doubling_depth: int = 0,
                        progress=None) -> Branch:
-    """Period-one branch over [omega_min, omega_max] with Floquet stability and located landmarks.
+    """Period-one branch inside [omega_min, omega_max] with Floquet stability and located landmarks.
 
-    direction: "up" starts at omega_min, "down" at omega_max.
+    Any window gives every solution of the branch inside it, wherever it starts (see trace_window: the
+    branch is traced from its linear low-frequency end over 0.2-2.5 joined with the window, and clipped);
+    ``success`` is True only if the whole window was covered, else ``message`` says what was not. Where
+    the branch leaves the window and comes back, the points form segments (``stats["segments"]``, index
+    ranges; no landmark is looked for between segments).
+    direction: order of the points, "up" from the omega_min end of the branch, "down" from the omega_max
+    end (the same solutions either way).
     stability=False skips Floquet (and events): points then carry NaN multipliers.
     period_doubling_depth: K > 0 switches at every located period doubling onto the period-2 branch,
     and from those on to period 4, ..., 2^K (``Branch.subbranches``).
-    progress(omega, n_points) is called for every accepted point.
+    progress(omega, n_points) is called for every traced point (n_points: traced so far).
     """
     _check_range(omega_min, omega_max)
     if direction not in ("up", "down"):
@@ -166,24 +355,40 @@ def frequency_response(params: Params, omega_min: float = 0.2, omega_max: float 
     problem = HBMProblem(params, R=harmonics, n_samples=n_samples, aft=aft)
     analyzer = StabilityAnalyzer(problem.model)
     ctx = _Context(problem, analyzer, settings)
-    w0 = omega_min if direction == "up" else omega_max
-    u0 = np.append(problem.initial_guess(w0), w0)
-    infos, res, npass = _trace(ctx, u0, omega_min, omega_max, direction, progress=progress)
-    br = _make_branch(ctx, infos, res, npass, params, events, stability, t_start,
-                      {"direction": direction, "omega_min": omega_min, "omega_max": omega_max})
+    tr = trace_window(ctx, float(omega_min), float(omega_max), progress)
+    infos, breaks = tr.infos, tr.breaks
+    if direction == "down":
+        infos = infos[::-1]
+        for info in infos:
+            if info.tangent is not None:
+                info.tangent = -info.tangent
+        breaks = [len(infos) - 2 - b for b in breaks[::-1]]
+    bounds = [-1] + sorted(breaks) + [len(infos) - 1]
+    segments = [[bounds[k] + 1, bounds[k + 1]] for k in range(len(bounds) - 1)] if infos else []
+    res = ContinuationResult(success=tr.success, message=tr.message, nsteps=tr.nsteps, nrejected=tr.nrejected,
+                             nfev=tr.nfev)
+    br = _make_branch(ctx, infos, res, tr.npass, params, events, stability, t_start,
+                      {"direction": direction, "omega_min": omega_min, "omega_max": omega_max,
+                       "traced_range": [float(tr.traced_range[0]), float(tr.traced_range[1])],
+                       "start_omega": tr.start},
+                      breaks=breaks, stats_extra={"points_traced": tr.points_traced, "segments": segments})
     if period_doubling_depth and stability and events:
         from .perioddoubling import period_doubling_branches
         br.subbranches = period_doubling_branches(ctx, br, period_doubling_depth, omega_min, omega_max, progress)
     return br
 
 
-def locate_events(ctx, infos) -> list:
-    """Find sign changes of the test functions between consecutive points and locate each."""
+def locate_events(ctx, infos, breaks=()) -> list:
+    """Find sign changes of the test functions between consecutive points (not across ``breaks``) and
+    locate each."""
     prob, st = ctx.problem, ctx.settings
     tests = [test_values(i) for i in infos]
     w = np.ones(infos[0].u.size) if infos else None
     out = []
+    breaks = set(breaks)
     for i in range(len(infos) - 1):
+        if i in breaks:
+            continue
         a, b = infos[i], infos[i + 1]
         kinds = sign_changes(tests[i], tests[i + 1])
         if not kinds:
