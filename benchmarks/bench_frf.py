@@ -1,7 +1,9 @@
 """Full baseline frequency response 0.2-2.5 with stability (hbm-core) vs a plain scipy solve_ivp sweep
 over 40 frequencies (DOP853, rtol 1e-8, events at the switching surfaces), measured in one run.
+``--windows``: frequency-response windows (every solution inside, traced from the linear end) next to the
+full curve, best-of and median of ``--repeat``, with the load average before and after.
 
-    python benchmarks/bench_frf.py [--out results.json] [--quick]
+    python benchmarks/bench_frf.py [--out results.json] [--quick] [--windows]
 """
 
 import argparse
@@ -22,9 +24,12 @@ def main(argv=None):
     ap.add_argument("--out")
     ap.add_argument("--repeat", type=int, default=5)
     ap.add_argument("--quick", action="store_true", help="baseline sweep over 8 frequencies, scaled to 40")
+    ap.add_argument("--windows", action="store_true", help="time windows against the full curve instead")
     a = ap.parse_args(argv)
     p = hc.baseline()
     hc.frequency_response(p, 0.2, 2.5)  # warm-up: numba compilation / caches
+    if a.windows:
+        return windows(p, a)
     t_min, t_med, br = best_of(lambda: hc.frequency_response(p, 0.2, 2.5), a.repeat)
     n = 8 if a.quick else 40
     om = np.linspace(0.2, 2.5, n)
@@ -38,6 +43,27 @@ def main(argv=None):
                                   "seconds_for_40": t_sc40, "nfev": nfev, "rtol": 1e-8},
         "speedup_vs_plain_sweep": t_sc40 / t_min,
     }, a.out)
+
+
+WINDOWS = ((0.2, 2.5), (0.55, 1.0), (0.45, 0.7), (0.5, 0.7), (0.3, 0.45), (0.8, 2.0), (0.6, 0.61), (1.5, 2.5))
+
+
+def windows(p, a):
+    load0 = os.getloadavg()
+    rows = {}
+    for w0, w1 in WINDOWS:
+        t_min, t_med, br = best_of(lambda: hc.frequency_response(p, w0, w1), a.repeat)
+        s = br.stats
+        rows[f"{w0:g}-{w1:g}"] = {"seconds_min": t_min, "seconds_median": t_med, "success": br.success,
+                                  "points": len(br.points), "points_traced": s["points_traced"],
+                                  "segments": len(s["segments"]), "events": len(br.events),
+                                  "continuation_s": s["time_continuation_s"], "stability_s": s["time_stability_s"],
+                                  "events_s": s["time_events_s"]}
+    full = rows["0.2-2.5"]["seconds_min"]
+    for r in rows.values():
+        r["ratio_to_full_curve"] = r["seconds_min"] / full
+    return report("frf_windows", {"windows": rows, "loadavg_before": load0, "loadavg_after": os.getloadavg()},
+                  a.out)
 
 
 if __name__ == "__main__":

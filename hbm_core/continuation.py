@@ -64,6 +64,7 @@ class ContinuationResult:
     nsteps: int = 0
     nrejected: int = 0
     nfev: int = 0
+    exit: int = 0                                  # +1: left by p_max, -1: left by p_min, 0: did not leave
 
 
 def _solve(A, b):
@@ -215,7 +216,7 @@ def continuation(fun, u0, p_min, p_max, direction=+1, settings: ContinuationSett
                 res.tangents.append(tb)
                 if on_point:
                     on_point(ub, Jb, tb)
-            res.success = True
+            res.success, res.exit = True, (1 if bound == p_max else -1)
             res.message = f"reached p = {bound:g}"
             return res
         res.u.append(u_new)

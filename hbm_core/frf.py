@@ -206,11 +206,13 @@ def _anchor(ctx, omega, floor=1.0 / 32.0):
 
 
 def _window_dp(settings, omega_min, omega_max):
-    """Largest omega step at omega: the settings' dp_max inside the window (finer for a window narrower
-    than 20 dp_max); outside it, up to 2.5 dp_max, but never more than the distance to the window (a step
-    from outside does not jump over it)."""
+    """Largest omega step at omega: the settings' dp_max, finer inside a window narrower than 20 dp_max
+    and, outside it, never more than the distance to the window (a step does not jump over it). Longer
+    steps outside the window would save ~15 % of the continuation but change the path near grazing
+    corners: with 2.5 dp_max outside, one random parameter set stalled below a window [1, 2] whose
+    full curve passes."""
     dp_in = min(settings.dp_max, (omega_max - omega_min) / 20.0)
-    dp_out = 2.5 * settings.dp_max
+    dp_out = settings.dp_max
 
     def dp(w):
         d = omega_min - w if w < omega_min else (w - omega_max if w > omega_max else 0.0)
@@ -283,7 +285,7 @@ def trace_window(ctx, omega_min, omega_max, progress=None) -> WindowTrace:
       the window's ends tells that the branch will not return, so it is followed over the whole
       reference range, where the resonances of Eq. (31a) lie, and a margin above the window.
     * It is cheap: the continuation is about half the cost of a curve; Floquet and landmarks, the other
-      half, run only for the points inside the window. Outside it the steps may be 2.5 dp_max long.
+      half, run only for the points inside the window.
 
     ``success`` is True when the trace left the traced range at its ends; otherwise ``message`` names
     the part of the branch that was not covered.
@@ -309,6 +311,19 @@ def trace_window(ctx, omega_min, omega_max, progress=None) -> WindowTrace:
     traced, res, npass = _trace(ctx, u0, lo, hi, "up", progress=prog, dp_max=_window_dp(st, omega_min, omega_max))
     out.nsteps, out.nrejected, out.nfev, out.npass = res.nsteps, res.nrejected, res.nfev, npass
     out.points_traced = len(traced)
+    back = ""
+    if res.success and res.exit < 0:
+        # Back at the low-frequency end, where the branch started on the only contact-keeping solution: the
+        # continuation turned round (at a grazing corner) and traced the branch a second time, backwards.
+        # The turn is about half-way along the traced arclength; what follows it is dropped.
+        res.success = False
+        u = np.array([q.u for q in traced])
+        s_len = np.concatenate(([0.0], np.cumsum(np.linalg.norm(np.diff(u, axis=0), axis=1))))
+        k = int(np.searchsorted(s_len, 0.5 * s_len[-1]))
+        same = np.max(np.abs(traced[-1].X - traced[0].X)) < 1e-6 * (1.0 + np.max(np.abs(traced[0].X)))
+        back = (f"the continuation turned back near omega = {traced[k].omega:.6g} and retraced the branch to its "
+                f"start" if same else f"the branch came back to omega = {lo:.4g} on a second solution there")
+        traced = traced[:k + 1] if same else traced
     n_seg = _clip(ctx, traced, omega_min, omega_max, out.infos, out.breaks)
     out.end = traced[-1].omega if traced else out.start
     win = f"omega {omega_min:g}-{omega_max:g}"
@@ -320,8 +335,8 @@ def trace_window(ctx, omega_min, omega_max, progress=None) -> WindowTrace:
     else:
         where = "inside the window" if omega_min <= out.end <= omega_max else "outside the window"
         out.message = (f"not covered: the branch beyond omega = {out.end:.6g} ({where}), where the continuation "
-                       f"stopped: {res.message}; {win} is covered along the branch from omega = {out.start:.4g} "
-                       f"up to there{segs}")
+                       f"stopped: {back or res.message}; {win} is covered along the branch from omega = "
+                       f"{out.start:.4g} up to there{segs}")
     return out
 
 
