@@ -8,6 +8,7 @@ from __future__ import annotations
 
 import math
 import time
+from dataclasses import dataclass, field
 
 import numpy as np
 
@@ -159,17 +160,23 @@ REFERENCE_RANGE = (0.2, 2.5)
 UPPER_MARGIN = 0.1
 
 
+@dataclass
 class WindowTrace:
     """The branch through a window: the points inside it (``infos``, branch order from the low-frequency
-    end), the ``breaks`` between segments, and what was covered (``success``, ``message``)."""
+    end), the ``breaks`` between its segments, what was covered (``success``, ``message``) and the work."""
 
-    def __init__(self):
-        self.infos, self.breaks = [], []
-        self.success, self.message = False, ""
-        self.nsteps = self.nrejected = self.nfev = self.npass = 0
-        self.start = self.end = float("nan")
-        self.traced_range = (float("nan"), float("nan"))
-        self.points_traced = 0
+    infos: list = field(default_factory=list)
+    breaks: list = field(default_factory=list)
+    success: bool = False
+    message: str = ""
+    start: float = float("nan")          # omega of the linear start
+    end: float = float("nan")            # omega where the trace ended
+    traced_range: tuple = (float("nan"), float("nan"))
+    points_traced: int = 0
+    nsteps: int = 0
+    nrejected: int = 0
+    nfev: int = 0
+    npass: int = 0
 
 
 def _contact_kept(problem, min_x, max_x, margin=1e-6) -> bool:
@@ -177,7 +184,7 @@ def _contact_kept(problem, min_x, max_x, margin=1e-6) -> bool:
     crossed, the mesh never separates): there the equation is linear, with one periodic solution."""
     m = problem.model
     r = m.region(min_x - margin)
-    if r != m.region(max_x + margin) or r != m.region(min_x + margin):
+    if r != m.region(max_x + margin):
         return False
     hi, lo = m.region_flags[r][:2]
     return bool(hi or lo)
@@ -207,7 +214,8 @@ def _anchor(ctx, omega, floor=1.0 / 32.0):
 
 def _window_dp(settings, omega_min, omega_max):
     """Largest omega step at omega: the settings' dp_max, finer inside a window narrower than 20 dp_max
-    and, outside it, never more than the distance to the window (a step does not jump over it). Longer
+    and, outside it, at most half the distance to the window (a step, curvature included, does not jump
+    into or over it: the window keeps its resolution from its ends on). Longer
     steps outside the window would save ~15 % of the continuation but change the path near grazing
     corners: with 2.5 dp_max outside, one random parameter set stalled below a window [1, 2] whose
     full curve passes."""
@@ -216,29 +224,31 @@ def _window_dp(settings, omega_min, omega_max):
 
     def dp(w):
         d = omega_min - w if w < omega_min else (w - omega_max if w > omega_max else 0.0)
-        return dp_in if d <= 0.0 else max(dp_in, min(dp_out, d))
+        return dp_in if d <= 0.0 else max(dp_in, min(dp_out, 0.5 * d))
     return dp
 
 
 def _crossing(ctx, a, b, c):
-    """The branch point at omega = c between the traced points a and b (c between their omegas)."""
+    """The branch point at omega = c between the traced points a and b (c between their omegas): Newton at
+    omega = c from the chord's point there, else from the nearer of a and b. None if neither converges."""
     s = (c - a.omega) / (b.omega - a.omega)
-    guess = a.u + s * (b.u - a.u)
-    guess[-1] = c
-    u, J, ok, _ = solve_fixed(ctx.problem.residual_u, guess, ctx.settings.tol)
-    if not ok or not np.all(np.isfinite(u)):
-        return None
-    return PointInfo(ctx, u, J, _tangent(J, b.u - a.u, np.ones(u.size)))
+    for guess in (a.u + s * (b.u - a.u), (a.u if s < 0.5 else b.u).copy()):
+        guess[-1] = c
+        u, J, ok, _ = solve_fixed(ctx.problem.residual_u, guess, ctx.settings.tol)
+        if ok and np.all(np.isfinite(u)):
+            return PointInfo(ctx, u, J, _tangent(J, b.u - a.u, np.ones(u.size)))
+    return None
 
 
 def _clip(ctx, traced, omega_min, omega_max, out, breaks):
     """Append to ``out`` the traced points inside [omega_min, omega_max] and the branch's crossings of
     the window's ends (placed exactly on them); a segment boundary (the branch left the window) is
-    recorded in ``breaks``. Returns the number of segments started."""
+    recorded in ``breaks``. Returns (segments started, omegas of crossings that could not be solved)."""
     def inside(w):
         return omega_min <= w <= omega_max
 
     n_seg = 0
+    missed = []
     outside = True            # the branch is outside the window since the last point in ``out``
 
     def add(info):
@@ -259,11 +269,13 @@ def _clip(ctx, traced, omega_min, omega_max, out, breaks):
                 q = _crossing(ctx, a, b, c)
                 if q is not None:
                     add(q)
+                else:
+                    missed.append(0.5 * (a.omega + b.omega))
         if inside(b.omega):
             add(b)
         else:
             outside = True
-    return n_seg
+    return n_seg, missed
 
 
 def trace_window(ctx, omega_min, omega_max, progress=None) -> WindowTrace:
@@ -301,14 +313,8 @@ def trace_window(ctx, omega_min, omega_max, progress=None) -> WindowTrace:
         return out
     lo = min(lo, float(u0[-1]))
     out.traced_range, out.start = (lo, hi), float(u0[-1])
-    seen = [0]
-
-    def prog(w, n):
-        seen[0] = n
-        if progress:
-            progress(w, n)
-
-    traced, res, npass = _trace(ctx, u0, lo, hi, "up", progress=prog, dp_max=_window_dp(st, omega_min, omega_max))
+    traced, res, npass = _trace(ctx, u0, lo, hi, "up", progress=progress,
+                                dp_max=_window_dp(st, omega_min, omega_max))
     out.nsteps, out.nrejected, out.nfev, out.npass = res.nsteps, res.nrejected, res.nfev, npass
     out.points_traced = len(traced)
     back = ""
@@ -324,14 +330,18 @@ def trace_window(ctx, omega_min, omega_max, progress=None) -> WindowTrace:
         back = (f"the continuation turned back near omega = {traced[k].omega:.6g} and retraced the branch to its "
                 f"start" if same else f"the branch came back to omega = {lo:.4g} on a second solution there")
         traced = traced[:k + 1] if same else traced
-    n_seg = _clip(ctx, traced, omega_min, omega_max, out.infos, out.breaks)
+    n_seg, missed = _clip(ctx, traced, omega_min, omega_max, out.infos, out.breaks)
     out.end = traced[-1].omega if traced else out.start
     win = f"omega {omega_min:g}-{omega_max:g}"
     segs = f" in {n_seg} segments (the branch leaves the window and comes back)" if n_seg > 1 else ""
-    if res.success:
+    if res.success and not missed:
         out.success = True
         out.message = (f"covered {win}: the branch traced from its linear end at omega = {out.start:.4g} "
                        f"to {out.end:.4g}{segs}")
+    elif res.success:
+        out.message = (f"not covered: the branch's crossing of the window's end near omega = "
+                       f"{', '.join(f'{w:.6g}' for w in missed)} (Newton did not converge there); the rest of "
+                       f"{win} is covered{segs}")
     else:
         where = "inside the window" if omega_min <= out.end <= omega_max else "outside the window"
         out.message = (f"not covered: the branch beyond omega = {out.end:.6g} ({where}), where the continuation "

@@ -1,8 +1,8 @@
 """Starting a simulation on an HBM steady state (used by the FMU's init = "hbm").
 
 All period-one solutions at the starting frequency come from the branch through
-it (continuation over a range that contains it), each corrected onto the
-frequency with its Floquet stability; one is picked by a rule; its orbit is
+it (a frequency-response window that contains it: every solution of the branch
+inside), each corrected onto the frequency with its Floquet stability; one is picked by a rule; its orbit is
 polished by shooting (so the start is on the exact periodic orbit, not on the
 truncated series) and the state is read at the requested mesh phase.
 """
@@ -44,7 +44,11 @@ class StartState:
 
 
 def periodic_solutions(params, omega, harmonics=DEFAULT_R, omega_range=(0.2, 2.5)):
-    """Period-one HBM solutions at omega, in branch order, with stability."""
+    """Period-one HBM solutions at omega, in branch order, with stability, and the branch they come from.
+
+    The branch is the frequency-response window omega_range (widened to contain omega with a margin),
+    which has every solution of the branch inside it whatever the window (frf.trace_window); if the
+    branch's ``success`` is False the list may be incomplete (its message says what was not covered)."""
     if not (np.isfinite(omega) and omega > 0):
         raise ParameterError("omega", omega, "must be a finite frequency > 0")
     lo = min(omega_range[0], 0.5 * omega)

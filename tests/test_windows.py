@@ -112,8 +112,8 @@ def test_branch_that_leaves_a_window_in_contact_still_comes_back():
     time integration settles on from them."""
     br = hc.frequency_response(hc.baseline(), 0.3, 0.45)
     assert br.success, br.message
-    exit_pt = br.points[br.stats["segments"][0][1]]
-    assert exit_pt.omega == 0.45 and exit_pt.min_x > 1.0          # left the window keeping contact
+    first_exit = next(q for q in br.points if q.omega == 0.45)
+    assert first_exit.min_x > 1.0                                  # left the window keeping contact
     sols = solutions_at(br, 0.445)
     assert len(sols) == 3
     sols.sort(key=lambda s: s.rms)
@@ -194,12 +194,14 @@ def test_windows_beyond_the_reference_range(a, b, lo, hi):
     assert_same_solutions(br, full, interior(a, b, 6))
 
 
-def test_hbm_start_over_a_window_sees_every_solution(baseline_branch):
-    """The FMU's HBM start (hbm_omega_min = 0.55, hbm_omega_max = 1.0) rests on the same routine."""
-    sols, br = periodic_solutions(hc.baseline(), 0.8, omega_range=(0.55, 1.0))
+@pytest.mark.parametrize("omega", [0.6, 0.8, 0.99])
+def test_hbm_start_over_a_window_sees_every_solution(baseline_branch, omega):
+    """The FMU's HBM start (hbm_omega_min = 0.55, hbm_omega_max = 1.0) rests on the same routine; at 0.99
+    it found no solution (its branch started at 0.495, in the impact range, and folded back out)."""
+    sols, br = periodic_solutions(hc.baseline(), omega, omega_range=(0.55, 1.0))
     assert br.success, br.message
-    ref = sorted(s.rms for s in solutions_at(baseline_branch, 0.8))
-    assert len(ref) == 3
+    ref = sorted(s.rms for s in solutions_at(baseline_branch, omega))
+    assert len(ref) == (3 if omega < 0.83 else 1)
     assert sorted(s.rms for s in sols) == pytest.approx(ref, rel=1e-9)
 
 
