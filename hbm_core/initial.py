@@ -2,9 +2,10 @@
 
 All period-one solutions at the starting frequency come from the branch through
 it (a frequency-response window that contains it: every solution of the branch
-inside), each corrected onto the frequency with its Floquet stability; one is picked by a rule; its orbit is
-polished by shooting (so the start is on the exact periodic orbit, not on the
-truncated series) and the state is read at the requested mesh phase.
+inside), each corrected onto the frequency with its Floquet stability; one is
+picked by a rule; its orbit is polished by shooting (so the start is on the
+exact periodic orbit, not on the truncated series) and the state is read at the
+requested mesh phase.
 """
 
 from __future__ import annotations
