@@ -74,6 +74,18 @@ def test_window_that_folds_back_out_of_its_start_has_the_three_solutions(baselin
     assert len(br.stats["segments"]) == 2               # the branch leaves the window at 0.55 and comes back
 
 
+def test_cli_window_writes_every_solution(tmp_path, baseline_branch):
+    """frf --omega-min 0.55 --omega-max 1.0 exited 0 with 8 points over 0.55-0.567 (issue 13 item 10)."""
+    from hbm_core.branch import Branch
+    from hbm_core.cli import main
+    assert main(["frf", "--omega-min", "0.55", "--omega-max", "1.0", "--out", str(tmp_path), "-q"]) == 0
+    br = Branch.from_json(tmp_path / "branch.json")
+    assert br.success, br.message
+    seg = br.stats["segments"]            # it leaves the window at 0.55 and comes back
+    assert len(seg) == 2 and seg[0][0] == 0 and seg[1][0] == seg[0][1] + 1 and seg[1][1] == len(br.points) - 1
+    assert_same_solutions(br, baseline_branch, [0.6, 0.8, 0.95])
+
+
 # ------------------------------------------------------------------------------------ issue 15's reproducers
 @pytest.fixture(scope="module")
 def full_curves():
