@@ -229,12 +229,15 @@ def _window_dp(settings, omega_min, omega_max):
 
 def _crossing(ctx, a, b, c):
     """The branch point at omega = c between the traced points a and b (c between their omegas): Newton at
-    omega = c from the chord's point there, else from the nearer of a and b. None if neither converges."""
+    omega = c from the chord's point there, else from the nearer of a and b, accepted within a chord length
+    of the chord's point (not another solution at c). None if neither converges there."""
     s = (c - a.omega) / (b.omega - a.omega)
-    for guess in (a.u + s * (b.u - a.u), (a.u if s < 0.5 else b.u).copy()):
+    chord = a.u + s * (b.u - a.u)
+    reach = np.max(np.abs(b.u - a.u))
+    for guess in (chord.copy(), (a.u if s < 0.5 else b.u).copy()):
         guess[-1] = c
         u, J, ok, _ = solve_fixed(ctx.problem.residual_u, guess, ctx.settings.tol)
-        if ok and np.all(np.isfinite(u)):
+        if ok and np.all(np.isfinite(u)) and np.max(np.abs(u - chord)) <= reach:
             return PointInfo(ctx, u, J, _tangent(J, b.u - a.u, np.ones(u.size)))
     return None
 
