@@ -299,10 +299,12 @@ def trace_window(ctx, omega_min, omega_max, progress=None) -> WindowTrace:
       the window's ends tells that the branch will not return, so it is followed over the whole
       reference range, where the resonances of Eq. (31a) lie, and a margin above the window.
     * It is cheap: the continuation is about half the cost of a curve; Floquet and landmarks, the other
-      half, run only for the points inside the window.
+      half, run only for the points inside the window. Seeding from time integration instead would find
+      only stable orbits, one per run and after a transient, at more cost than this whole trace.
 
-    ``success`` is True when the trace left the traced range at its ends; otherwise ``message`` names
-    the part of the branch that was not covered.
+    ``success`` is True when the trace left the traced range at its upper end (back at the lower end,
+    the continuation has turned round: the solution there is unique) and every crossing of the window's
+    ends was solved; otherwise ``message`` names the part of the branch that was not covered.
     """
     prob, st = ctx.problem, ctx.settings
     out = WindowTrace()
