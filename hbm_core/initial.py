@@ -14,6 +14,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from . import checks
 from .errors import ParameterError
 from .frf import frequency_response, problem_for, solutions_at
 from .hbm import DEFAULT_R
@@ -50,8 +51,7 @@ def periodic_solutions(params, omega, harmonics=DEFAULT_R, omega_range=(0.2, 2.5
     The branch is the frequency-response window omega_range (widened to contain omega with a margin),
     which has every solution of the branch inside it whatever the window (frf.trace_window); if the
     branch's ``success`` is False the list may be incomplete (its message says what was not covered)."""
-    if not (np.isfinite(omega) and omega > 0):
-        raise ParameterError("omega", omega, "must be a finite frequency > 0")
+    omega = checks.frequency("omega", omega)
     lo = min(omega_range[0], 0.5 * omega)
     hi = max(omega_range[1], 1.5 * omega)
     br = frequency_response(params, lo, hi, harmonics=harmonics, events=False, stability=False)
@@ -81,6 +81,10 @@ def pick(solutions, rule):
 def start_state(params, omega, phase=0.0, rule="stable-max", harmonics=DEFAULT_R, omega_range=(0.2, 2.5),
                 rtol=1e-10, atol=1e-12) -> StartState:
     sols, br = periodic_solutions(params, omega, harmonics, omega_range)
+    if not br.success:
+        # a rule such as stable-max picked from a list that may lack solutions could start on the wrong orbit
+        raise NoSolution(f"the HBM branch through omega = {omega:g} was not traced completely, so the "
+                         f"period-one solutions there may be incomplete ({br.message})")
     if not sols:
         raise NoSolution(f"no period-one HBM solution found at omega = {omega:g} "
                          f"(continuation: {br.message})")

@@ -418,3 +418,17 @@ def test_ctrl_c_during_the_fmu_runs_is_an_interruption(tmp_path):
     assert err.strip().splitlines()[-1] == "hbm-core: interrupted"
     assert "Traceback" not in err
     assert [f for f in os.listdir(tmp_path) if f.endswith(".tmp")] == []
+
+
+def test_hbm_start_refuses_to_pick_from_an_incomplete_branch(monkeypatch):
+    """stable-max over a list that may lack the largest stable orbit would start on the wrong one."""
+    from hbm_core import initial
+    real = initial.frequency_response
+
+    def cut(*a, **kw):
+        br = real(*a, **kw)
+        br.success, br.message = False, "not covered: the branch beyond omega = 0.7 (a test)"
+        return br
+    monkeypatch.setattr(initial, "frequency_response", cut)
+    with pytest.raises(initial.NoSolution, match="may be incomplete .not covered: the branch beyond omega = 0.7"):
+        initial.start_state(hc.baseline(), 0.6)
