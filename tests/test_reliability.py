@@ -86,31 +86,44 @@ def test_any_bad_scalar_is_one_error_naming_it(key, value):
 
 
 # ------------------------------------------------------------------------------------------ FMU
-def test_fmu_more_bad_inputs_are_discards_not_fatal(unzipdir):
+def test_fmu_more_bad_inputs_are_errors_or_discards_not_fatal(unzipdir):
     run = Runner(unzipdir, dict(init="rest", omega=0.5))
     run.set(omega=float("inf"))
     assert run.step(0.1) == "discard"
     run.set(omega=0.5, Tp=float("nan"))
     assert run.step(0.1) == "discard"
     run.set(Tp=0.1)
-    run.fmu.setReal([987654], [1.0])                       # unknown value reference on set
-    assert run.step(0.1) == "discard"
     assert run.step(0.1) == "ok"
+    assert run.status(run.fmu.setReal, [987654], [1.0]) == "error"   # unknown value reference on set
+    assert run.step(0.1) == "error"                                  # error state until reset
     run.free()
-    for start in (dict(init="bogus"), dict(init="hbm", omega=0.0), dict(hbm_branch="7", init="hbm", omega=0.3),
-                  dict(units="imperial"), dict(units="physical")):
-        run = Runner(unzipdir, start)
-        assert run.step(0.1) == "discard", start
+    for start in (dict(init="hbm", omega=0.0), dict(hbm_branch="7", init="hbm", omega=0.3),
+                  dict(units="physical")):
+        run = Runner(unzipdir, start, init=False)
+        assert run.initialize() == "error", start                    # at the call that failed
         assert run.errors(), start
-        assert run.step(0.1) == "discard"                  # stays failed, with the reason, until reset
+        assert run.step(0.1) == "error"                              # stays failed until reset
+        run.free()
+    for start in (dict(init="bogus"), dict(units="imperial")):
+        run = Runner(unzipdir, init=False)
+        assert run.set(**start) == "error", start                    # refused when set
+        assert run.errors(), start
         run.free()
 
 
 def test_fmu_1000_lifecycles_in_one_process(unzipdir):
     """Instantiate, initialise, step, free 1000 times: our instances are released (counted) and the
-    process does not grow (measured 0.6 KB per cycle; 63 KB while the whole slave lived in the script
-    pythonfmu re-executes per instance, see docs/reliability.md)."""
+    process does not grow (measured 0.3 KB per cycle with the project's binary; 63 KB while the whole
+    slave lived in the script pythonfmu 0.7's binary re-executed per instance, see docs/reliability.md).
+    RSS is read after glibc's malloc_trim, so that the allocator's high-water mark (a one-off ~6 MB in
+    the first cycles, returned by the trim) is not counted as growth."""
+    import ctypes
+    trim = getattr(ctypes.CDLL(None), "malloc_trim", None)
+
     def rss():
+        gc.collect()
+        if trim is not None:
+            trim(0)
         with open("/proc/self/statm") as f:
             return int(f.read().split()[1]) * os.sysconf("SC_PAGE_SIZE") / 1024
     for _ in range(50):
