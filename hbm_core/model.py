@@ -20,8 +20,14 @@ from __future__ import annotations
 
 import numpy as np
 
-from ._jit import jit
+from ._jit import HAVE_NUMBA, jit
 from .params import Params, as_params
+
+if HAVE_NUMBA:  # helpers that the compiled kernels call (plain functions when run from Python)
+    from numba.extending import register_jitable as _inline
+else:  # pragma: no cover - exercised with HBM_CORE_NO_JIT=1
+    def _inline(fn):
+        return fn
 
 # Rows of the series table (see Model.series): the eight mesh series of
 # Eqs. (22)-(29), then e~, de~/dphi and d2e~/dphi2 (Eq. 30).
@@ -62,6 +68,14 @@ def series(mean, A, B, phi):
     return _series_into(np.empty((mean.shape[0], phi.shape[0])), mean, A, B, phi)
 
 
+@_inline
+def rotation_radii(s, up, P):
+    """Directional rotation radii lambda~_p(x), lambda~_g(x) of Eqs. (31l-m), in units of the mean
+    drive-side radii lambda_pd1, lambda_gd1 (``up``: x >= x_switch)."""
+    dn = 1.0 - up
+    return up * s[LPD] + dn * (P[_RP] * s[LPC]), up * s[LGD] + dn * (P[_RG] * s[LGC])
+
+
 def forces(s, x, v, hi, lo, up, gp, P, Tp):
     """Forces of Eq. (31a) except x'' and e''; x'' = -N - e''.
 
@@ -77,8 +91,7 @@ def forces(s, x, v, hi, lo, up, gp, P, Tp):
     k = up * s[KD] + dn * (P[_RK] * s[KC])                                    # (31h)
     g = (gp * (s[LPD] * s[LPD] + sigma * s[LGD] * s[LGD])                     # (31k)
          + gn * (P[_RP] * P[_RP] * s[LPC] * s[LPC] + sigma * P[_RG] * P[_RG] * s[LGC] * s[LGC]))
-    lam_p = up * s[LPD] + dn * (P[_RP] * s[LPC])                              # (31l)
-    lam_g = up * s[LGD] + dn * (P[_RG] * s[LGC])                              # (31m)
+    lam_p, lam_g = rotation_radii(s, up, P)                                   # (31l), (31m)
     # (31j); its dimensional form (18e) prints "x + b, x <= b" for the last case: it is x <= -b
     f = hi * (x - 1.0) + lo * (x + 1.0)
     kg = g * k / (1.0 + sigma)

@@ -9,7 +9,12 @@ T_g = T_p lambda_gd1 / lambda_pd1.
 
 Scales: x = b x~, t = t~ / omega_n, omega = omega_n omega~ (rad/s), mesh force
 W = k_d1 b W~ with W~ = k(x~) f(x~) + 2 zeta (1 + sigma) c(x~) x~', torque
-T_p = T~p b omega_n^2 I_p / lambda_pd1.
+T_p = T~p b omega_n^2 I_p / lambda_pd1. The mesh torques on pinion and gear are
+lambda_p(x) W and lambda_g(x) W (Eqs. 1a-b), lambda_p = lambda_pd1 lambda~_p(x~),
+lambda_g = lambda_gd1 lambda~_g(x~) (Eqs. 31l-m).
+
+With sigma given (Eq. 31c), m_ed1 = I_p / (lambda_pd1^2 (1 + sigma)) (Eq. 18c), so the
+scales follow from I_p, lambda_pd1, k_d1, b and sigma alone (:func:`pinion_scales`).
 """
 
 from __future__ import annotations
@@ -56,6 +61,8 @@ class Scales:
     length: float         # m per unit of x~ (b)
     force: float          # N per unit of mesh force W~ (k_d1 b)
     torque: float         # N m per unit of T~p (b omega_n^2 I_p / lambda_pd1)
+    lambda_pd1: float = math.nan   # m, mean pinion drive-side rotation radius (mesh torque on the pinion)
+    lambda_gd1: float = math.nan   # m, mean gear drive-side rotation radius (mesh torque on the gear)
 
     def hz(self, omega_dimless):
         """Mesh frequency in Hz for a dimensionless frequency."""
@@ -86,7 +93,8 @@ def dimensionless(phys: PhysicalParams, **series) -> tuple[Params, Scales]:
         kw["e"] = [c / p.b for c in e_m]
     kw.update(series)
     params = Params().replace(**kw) if kw else Params()
-    scales = Scales(m_ed1, omega_n, 1.0 / omega_n, p.b, p.k_d1 * p.b, p.b * omega_n**2 * p.I_p / p.lambda_pd1)
+    scales = Scales(m_ed1, omega_n, 1.0 / omega_n, p.b, p.k_d1 * p.b, p.b * omega_n**2 * p.I_p / p.lambda_pd1,
+                    p.lambda_pd1, p.lambda_gd1)
     return params, scales
 
 
@@ -97,6 +105,21 @@ def scales_from(omega_n: float, b: float, k_d1: float | None = None, torque: flo
     nan = float("nan")
     return Scales(nan, float(omega_n), 1.0 / omega_n, float(b),
                   (k_d1 * b) if k_d1 else nan, torque if torque else nan)
+
+
+def pinion_scales(sigma: float, b: float, k_d1: float, I_p: float, lambda_pd1: float,
+                  lambda_gd1: float = math.nan) -> Scales:
+    """Scales from the pinion side and sigma: m_ed1 = I_p / (lambda_pd1^2 (1 + sigma)) (Eqs. 18c, 31c),
+    omega_n = sqrt(k_d1 / m_ed1) (Eqs. 20-21), force k_d1 b, torque b omega_n^2 I_p / lambda_pd1.
+    ParameterError names a value that is not > 0."""
+    for name, v in (("sigma", sigma), ("b", b), ("k_d1", k_d1), ("I_p", I_p), ("lambda_pd1", lambda_pd1)):
+        checks.real(name, v, 0.0, lo_open=True)
+    if not math.isnan(lambda_gd1):
+        checks.real("lambda_gd1", lambda_gd1, 0.0, lo_open=True)
+    m_ed1 = I_p / (lambda_pd1**2 * (1.0 + sigma))
+    omega_n = math.sqrt(k_d1 / m_ed1)
+    return Scales(m_ed1, omega_n, 1.0 / omega_n, float(b), k_d1 * b, b * omega_n**2 * I_p / lambda_pd1,
+                  float(lambda_pd1), float(lambda_gd1))
 
 
 #: Table 2 / Section 4.1 of the paper (the quantities it quotes; damping and coast side not given).
