@@ -1,8 +1,13 @@
 """Co-simulation stepping of Eq. (31a): what the FMU does, without FMI.
 
 Time, frequency and torque are dimensionless unless physical ``scales`` are
-given; then the co-simulation time is in s, the mesh frequency in rad/s, the
-torque in N m, and the physical outputs (DTE in m, mesh force in N) are set.
+given; then the co-simulation time is in s, the frequency input in rad/s (the
+mesh frequency, or a shaft speed times ``speed_ratio``, e.g. the pinion speed
+times its tooth count), the torque in N m (``physical_io=False`` keeps them
+dimensionless), and the physical outputs are set: x and DTE in m, v in m/s,
+mesh force in N, and the mesh torques on pinion and gear in N m (the mesh force
+times the rotation radii lambda_pd1 lambda~_p(x), lambda_gd1 lambda~_g(x) of
+Eqs. 1a-b and 31l-m, from model.py).
 Inputs are held constant over a communication step (FMI 2 co-simulation
 semantics); the mesh phase is integrated, so frequency ramps are exact in phase.
 
@@ -24,7 +29,7 @@ from . import _kernel, checks
 from ._jit import HAVE_NUMBA, jit
 from .errors import ParameterError
 from .initial import start_state
-from .model import E, Model, _series_into, mesh_force
+from .model import E, Model, _series_into, mesh_force, rotation_radii
 from .physical import Scales
 from .timedomain import Integrator, _MESSAGES
 
@@ -39,16 +44,17 @@ MAX_STEPS_PER_STEP = 2_000_000
 
 # ---- slots of the state vector ``st`` (float64) -----------------------------------------------------
 (T, H, REGION, T0, TSCALE, IW, IT, WDIV, TDIV, IMPACTS, RTOL, ATOL, MAXSTEP, MAXSTEPS, LEV_PLUS, LEV_MINUS,
- STARTED, EVENTS, MAXSPAN, KSTATUS, KT, PHYSICAL, LENGTH, FORCE) = range(24)
-N_ST = 24
+ STARTED, EVENTS, MAXSPAN, KSTATUS, KT, PHYSICAL, LENGTH, FORCE, OMEGA_N, LAMP, LAMG) = range(27)
+N_ST = 27
 
 # ---- step codes: 0 done; > 0 done with events (bits, each reported once); < 0 not done, state unchanged
 EV_FIRST_IMPACT, EV_COAST_CONTACT = 1, 2
 NOT_STARTED, BAD_STEP, BAD_TIME, TOO_LONG, BAD_INPUT, NEG_FREQ, FAILED = -1, -2, -3, -4, -5, -6, -7
 
-# ---- output kinds (output_core)
-X, V, PHASE, TIME, DTE, FORCE_OUT, DTE_M, FORCE_N = range(8)
-INT_CONTACT, INT_IMPACTS = 10, 11
+# ---- output kinds (output_core): dimensionless, then physical (0 without scales)
+X, V, PHASE, TIME, DTE, FORCE_OUT, DTE_M, FORCE_N, X_M, V_MS, TORQUE_P, TORQUE_G = range(12)
+PHYSICAL_KINDS = (DTE_M, FORCE_N, X_M, V_MS, TORQUE_P, TORQUE_G)
+INT_CONTACT, INT_IMPACTS = 50, 51
 INPUT_BASE = 100   # kind INPUT_BASE + i: the input slot i
 
 _TWO_PI = 2.0 * math.pi
@@ -149,10 +155,12 @@ def output_core(kind, st, inp, y, mean, A, B, P, rflags):
         return st[T]
     if kind >= INPUT_BASE:
         return inp[kind - INPUT_BASE]
-    if kind == DTE_M and st[PHYSICAL] == 0.0:
+    if kind >= DTE_M and st[PHYSICAL] == 0.0:
         return 0.0
-    if kind == FORCE_N and (st[PHYSICAL] == 0.0 or not np.isfinite(st[FORCE])):
-        return 0.0
+    if kind == X_M:
+        return y[0] * st[LENGTH]
+    if kind == V_MS:
+        return y[1] * st[LENGTH] * st[OMEGA_N]
     phi = np.empty(1)
     phi[0] = y[2]
     s = _series_into(np.empty((mean.shape[0], 1)), mean, A, B, phi)
@@ -161,7 +169,12 @@ def output_core(kind, st, inp, y, mean, A, B, P, rflags):
         return d * st[LENGTH] if kind == DTE_M else d
     r = int(st[REGION])
     f = _mesh_force(s[:, 0], y[0], y[1], rflags[r, 0], rflags[r, 1], rflags[r, 2], P)
-    return f * st[FORCE] if kind == FORCE_N else f
+    if kind == FORCE_OUT:
+        return f
+    if kind == FORCE_N:
+        return f * st[FORCE]
+    lam_p, lam_g = rotation_radii(s[:, 0], rflags[r, 2], P)   # Eqs. (31l-m): torques lambda W (Eqs. 1a-b)
+    return f * st[FORCE] * (st[LAMP] * lam_p if kind == TORQUE_P else st[LAMG] * lam_g)
 
 
 def validate_tolerances(rtol, atol):
@@ -174,18 +187,28 @@ def validate_tolerances(rtol, atol):
 class GearPairCoSim:
     def __init__(self, params, scales: Scales | None = None, rtol: float = 1e-8, atol: float = 1e-10,
                  max_step: float = math.inf, max_steps_per_step: int = MAX_STEPS_PER_STEP, inputs=None,
-                 input_slots=(0, 1)):
+                 input_slots=(0, 1), physical_io: bool | None = None, speed_ratio: float = 1.0,
+                 frequency_name: str = "mesh frequency"):
         """inputs: float64 array holding the frequency and torque inputs at ``input_slots`` (FMU units);
-        the FMU's slave passes its own, so the native entry points read what the host set."""
+        the FMU's slave passes its own, so the native entry points read what the host set.
+        ``physical_io`` (default: scales given): time in s, frequency input in rad/s, torque in N m;
+        with scales but physical_io False, time and inputs stay dimensionless and the physical outputs
+        are still set. The frequency input times ``speed_ratio`` is the mesh frequency (1 for the mesh
+        frequency itself, the tooth count for a shaft speed); ``frequency_name`` names it in messages."""
         validate_tolerances(rtol, atol)
         self.model = Model(params)
         self.params = params
         self.scales = scales
+        self.physical_io = bool(scales is not None if physical_io is None else physical_io)
+        if self.physical_io and scales is None:
+            raise ParameterError("scales", None, "are needed for physical inputs and time")
         if scales is not None:
             for name in ("omega_n", "length"):
                 v = getattr(scales, name)
                 if not (math.isfinite(v) and v > 0):
                     raise ParameterError(name if name != "length" else "b", v, "must be > 0 for physical units")
+        checks.real("speed_ratio", speed_ratio, 0.0, lo_open=True)
+        self.frequency_name = frequency_name
         self._integ = Integrator(self.model, rtol=rtol, atol=atol, max_step=max_step, max_steps=max_steps_per_step)
         m, it = self.model, self._integ
         self._consts = (m.mean, m.A, m.B, m.P, m.levels, m.region_flags)
@@ -195,29 +218,31 @@ class GearPairCoSim:
         lv = list(m.levels)
         self.inputs = np.zeros(2) if inputs is None else inputs
         st = np.zeros(N_ST)
-        st[TSCALE] = scales.omega_n if scales else 1.0
+        st[TSCALE] = scales.omega_n if self.physical_io else 1.0
         st[IW], st[IT] = input_slots
-        st[WDIV] = scales.omega_n if scales else 1.0
+        st[WDIV] = scales.omega_n / speed_ratio if self.physical_io else 1.0
         st[TDIV] = 1.0
         st[RTOL], st[ATOL], st[MAXSTEP], st[MAXSTEPS] = self._integ.rtol, self._integ.atol, self._integ.max_step, \
             self._integ.max_steps
         st[LEV_PLUS], st[LEV_MINUS] = lv.index(1.0), lv.index(-1.0)
         st[MAXSPAN] = MAX_STEP_SPAN
         if scales:
-            st[PHYSICAL], st[LENGTH], st[FORCE] = 1.0, scales.length, scales.force
+            st[PHYSICAL], st[LENGTH], st[FORCE], st[OMEGA_N] = 1.0, scales.length, scales.force, scales.omega_n
+            st[LAMP], st[LAMG] = scales.lambda_pd1, scales.lambda_gd1
         self.st = st
         self.start_info = None
         self.last_code = 0
 
     # -- units --------------------------------------------------------------------------------
     def dimless_time(self, t):
-        return (t - self.t0) * (self.scales.omega_n if self.scales else 1.0)
+        return (t - self.t0) * float(self.st[TSCALE])
 
     def dimless_omega(self, w):
-        return w / self.scales.omega_n if self.scales else w
+        """The dimensionless mesh frequency for a value of the frequency input."""
+        return w / float(self.st[WDIV])
 
     def dimless_torque(self, T):
-        if self.scales is None:
+        if not self.physical_io:
             return T
         if not (math.isfinite(self.scales.torque) and self.scales.torque > 0):
             raise ParameterError("torque scale", self.scales.torque,
@@ -259,13 +284,15 @@ class GearPairCoSim:
         st = self.st
         st[STARTED] = 0.0
         st[T0] = float(t0)
+        self.start_info = None
         w = self.dimless_omega(omega)
         T_ = self.dimless_torque(Tp)
-        for name, v in (("omega", w), ("Tp", T_), ("phi0", phi0)):
+        wname = self.frequency_name if self.physical_io else "omega"
+        for name, v in ((wname, omega), ("torque" if self.physical_io else "Tp", Tp), ("phi0", phi0)):
             if not math.isfinite(v):
                 raise ParameterError(name, v, "must be finite")
         if w < 0:
-            raise ParameterError("omega", w, "must be >= 0")
+            raise ParameterError(wname, omega, "must be >= 0")
         integ = self._integ
         if init == "rest":
             x = self.model.static_deflection() if T_ == self.model.Tp else Model(self.params.replace(Tp=T_)).static_deflection()
@@ -278,7 +305,7 @@ class GearPairCoSim:
             msg = f"start at the given state x = {x0:.8g}, v = {v0:.8g}"
         elif init == "hbm":
             if w <= 0:
-                raise ParameterError("omega", w, "must be > 0 for init = hbm")
+                raise ParameterError(wname, omega, "must be > 0 for init = hbm")
             p = self.params if T_ == self.params.Tp else self.params.replace(Tp=T_)
             s0 = start_state(p, w, phi0, rule, harmonics, omega_range)
             integ.reset(0.0, s0.x, s0.v, s0.phase, w)
@@ -287,7 +314,7 @@ class GearPairCoSim:
         else:
             raise ParameterError("init", init, 'must be "rest", "state" or "hbm"')
         st[T], st[H], st[REGION] = integ.t, integ.h, integ.region
-        st[TDIV] = self.scales.torque if self.scales else 1.0
+        st[TDIV] = self.scales.torque if self.physical_io else 1.0
         st[IMPACTS] = st[EVENTS] = 0.0
         st[STARTED] = 1.0
         return msg
@@ -322,14 +349,14 @@ class GearPairCoSim:
             return (f"doStep from t = {t!r}, but the FMU is at t = {self.fmu_time():.12g} "
                     f"(steps must continue from the last communication point)")
         if code == TOO_LONG:
-            unit = f" = {MAX_STEP_SPAN / self.scales.omega_n:.6g} s" if self.scales else ""
+            unit = f" = {MAX_STEP_SPAN / self.scales.omega_n:.6g} s" if self.physical_io else ""
             return (f"communication step size {h!r} exceeds the limit of {MAX_STEP_SPAN:g} dimensionless time units"
                     f"{unit} per step (about {MAX_STEP_SPAN / _TWO_PI:.3g} mesh periods at omega = 1): "
                     f"use shorter communication steps")
         if code == BAD_INPUT:
-            return f"non-finite input: mesh frequency {float(omega)!r}, torque {float(Tp)!r}"
+            return f"non-finite input: {self.frequency_name} {float(omega)!r}, torque {float(Tp)!r}"
         if code == NEG_FREQ:
-            return f"mesh frequency {float(omega)!r} must be >= 0"
+            return f"{self.frequency_name} {float(omega)!r} must be >= 0 (the mesh frequency cannot be negative)"
         if code == FAILED:
             return (f"time integration failed at t = {self.fmu_time(self.st[KT]):.12g}: "
                     f"{_MESSAGES[int(self.st[KSTATUS])]}")
@@ -337,7 +364,7 @@ class GearPairCoSim:
 
     def fmu_time(self, t_dimless=None):
         t = self.st[T] if t_dimless is None else t_dimless
-        return float(self.st[T0] + t / (self.scales.omega_n if self.scales else 1.0))
+        return float(self.st[T0] + t / self.st[TSCALE])
 
     # -- outputs ------------------------------------------------------------------------------
     def output(self, kind):
@@ -377,6 +404,11 @@ class GearPairCoSim:
     def mesh_force_N(self) -> float:
         return self.output(FORCE_N)
 
+    @property
+    def mesh_torques(self) -> tuple:
+        """(on the pinion, on the gear) in N m: lambda_p(x) W, lambda_g(x) W (Eqs. 1a-b); 0 without scales."""
+        return self.output(TORQUE_P), self.output(TORQUE_G)
+
     # -- state ----------------------------------------------------------------------------------
     def get_state(self) -> dict:
         st, it = self.st, self._integ
@@ -406,7 +438,7 @@ class GearPairCoSim:
         it.counters[:] = counters
         st[T], st[H], st[REGION], st[T0] = t, h, region, t0
         st[IMPACTS], st[STARTED], st[EVENTS] = impacts, float(started), events
-        st[TDIV] = self.scales.torque if (self.scales and started) else 1.0
+        st[TDIV] = self.scales.torque if (self.physical_io and started) else 1.0
 
     # -- native entry points --------------------------------------------------------------------
     def native_context(self, vr_kind):
