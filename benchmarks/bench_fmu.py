@@ -110,7 +110,7 @@ def main(argv=None):
     c_nat = c_host(master, unzip, md, vr, w, h, n, a.repeat)
     c_py = c_host(master, unzip, md, vr, w, h, n, 3, native=False)
     # fmpy: simulate_fmu (what users run) and a bare loop
-    kw = dict(start_values={"init": "rest", "omega": w}, stop_time=tt[-1], step_size=h, output_interval=h,
+    kw = dict(start_values={"init": 1, "omega": w}, stop_time=tt[-1], step_size=h, output_interval=h,
               output=["x"])
     simulate_fmu(unzip, **kw)
     t_sim, t_sim_med, r = best_of(lambda: simulate_fmu(unzip, **kw), 3)

@@ -42,7 +42,7 @@ FMPY_RUN = textwrap.dedent("""
                     instanceName='g')
     t0 = time.perf_counter()
     fmu.instantiate(callbacks=cb, loggingOn=True)
-    fmu.setString([vr['init']], ['hbm'])
+    fmu.setInteger([vr['init']], [3])  # init = hbm (an Enumeration)
     fmu.setReal([vr['omega']], [0.6])
     fmu.setupExperiment(startTime=0.0)
     fmu.enterInitializationMode()
@@ -61,8 +61,8 @@ def c_run(master, fmu, env):
     try:
         md = read_model_description(d)
         vr = {v.name: v.valueReference for v in md.modelVariables}
-        cmd = [master, d, md.coSimulation.modelIdentifier, md.guid, "time", "a", "inst", "g", "sets", vr["init"],
-               "hbm", "setr", vr["omega"], 0.6, "setup", 0, "enter", "exit", "step", 0.05, "time", "b", "free"]
+        cmd = [master, d, md.coSimulation.modelIdentifier, md.guid, "time", "a", "inst", "g", "seti", vr["init"],
+               3, "setr", vr["omega"], 0.6, "setup", 0, "enter", "exit", "step", 0.05, "time", "b", "free"]
         r = subprocess.run([str(c) for c in cmd], capture_output=True, text=True, env=env, timeout=900)
         assert r.returncode == 0 and "step ok" in r.stdout, r.stderr[-2000:]
         t = {ln.split()[1]: float(ln.split()[2]) for ln in r.stdout.splitlines() if ln.startswith("time ")}

@@ -4,15 +4,20 @@ pythonfmu generates the model description from the slave (hbm_core.fmu_slave.Gea
 binary is replaced by the project's FMI 2.0 binding (binding.c, compiled here with the system C
 compiler against this Python's headers and libpython, and runtime.py, its Python half): it loads in
 any FMI host on this machine with no environment settings, finds this Python and its site-packages,
-returns real FMI status and exits cleanly. pythonfmu 0.7 writes neither units nor
-ModelStructure/InitialUnknowns; both are added (UnitDefinitions, a unit on every Real, InitialUnknowns
-for the calculated parameters). hbm_core is bundled in resources/ (numba optional: without it the
-integrator runs as plain Python, slower).
+returns real FMI status and exits cleanly. pythonfmu 0.7 writes no units, no enumerations, no
+InitialUnknowns and no dependencies, and a new random GUID every time; the build adds them from the
+slave's ``model_interface()`` (UnitDefinitions and a unit on every Real, TypeDefinitions of the
+Enumerations, Outputs and InitialUnknowns with their dependencies) and sets a GUID computed from the
+model description's content. documentation/index.html is generated from the final model description
+(fmudoc.py). hbm_core is bundled in resources/ (numba optional: without it the integrator runs as plain
+Python, slower).
 """
 
 from __future__ import annotations
 
 import argparse
+import copy
+import datetime
 import hashlib
 import importlib.util
 import json
@@ -23,6 +28,7 @@ import subprocess
 import sys
 import sysconfig
 import tempfile
+import uuid
 import zipfile
 from pathlib import Path
 from xml.dom import minidom
@@ -38,53 +44,129 @@ PACKAGES = ("hbm_core",)
 # unit name -> SI base-unit exponents
 UNIT_DEFS = {
     "1": {}, "rad": {"rad": "1"}, "s": {"s": "1"}, "rad/s": {"rad": "1", "s": "-1"}, "m": {"m": "1"},
-    "N": {"kg": "1", "m": "1", "s": "-2"}, "N.m": {"kg": "1", "m": "2", "s": "-2"},
+    "m/s": {"m": "1", "s": "-1"}, "N": {"kg": "1", "m": "1", "s": "-2"}, "N.m": {"kg": "1", "m": "2", "s": "-2"},
     "N/m": {"kg": "1", "s": "-2"}, "kg.m2": {"kg": "1", "m": "2"},
 }
+#: namespace of the deterministic GUIDs (uuid5 of the model description's content)
+GUID_NAMESPACE = uuid.UUID("5b0f3a52-3c1e-4d8e-9a57-6f1d2a7c9e40")
 
 
 class BuildError(Exception):
     """The FMU cannot be built here (the message says why)."""
 
 
-def _units_of_script():
-    spec = importlib.util.spec_from_file_location("_hgp_units", SCRIPT)
+def _interface_of_script(script=SCRIPT):
+    """What the slave tells the build (units, enumeration types, ModelStructure dependencies): the
+    ``model_interface()`` of an instance of the script's class, or nothing."""
+    spec = importlib.util.spec_from_file_location(f"_iface_{script.stem}", script)
     mod = importlib.util.module_from_spec(spec)
     sys.path.insert(0, str(ROOT))
     try:
         spec.loader.exec_module(mod)
-        mod.HypoidGearPair(instance_name="units", resources=str(HERE))
+        from pythonfmu import Fmi2Slave
+        classes = [c for c in vars(mod).values() if isinstance(c, type) and issubclass(c, Fmi2Slave)
+                   and c.__module__ == mod.__name__]
+        inst = classes[-1](instance_name="interface", resources=str(script.parent))
     finally:
         sys.path.remove(str(ROOT))
-    return dict(mod.UNITS)
+    f = getattr(inst, "model_interface", None)
+    return f() if f else {}
 
 
-def postprocess(xml_bytes: bytes, units: dict) -> bytes:
+def _sub_after(root, tag, after):
+    """A new child ``tag`` of root placed after the last of the children named in ``after`` (FMI order)."""
+    el = ET.Element(tag)
+    idx = 0
+    for i, ch in enumerate(root):
+        if ch.tag in after:
+            idx = i + 1
+    root.insert(idx, el)
+    return el
+
+
+def model_guid(root) -> str:
+    """The GUID from the model description's content: uuid5 of the XML without its guid and
+    generationDateAndTime, so that the same model description always has the same GUID."""
+    r = copy.deepcopy(root)
+    r.set("guid", "")
+    r.attrib.pop("generationDateAndTime", None)
+    return "{" + str(uuid.uuid5(GUID_NAMESPACE, ET.tostring(r, "unicode"))) + "}"
+
+
+def postprocess(xml_bytes: bytes, interface: dict) -> bytes:
+    """pythonfmu's model description -> the FMU's: UnitDefinitions and a unit on every Real,
+    TypeDefinitions of the Enumerations, ModelStructure dependencies (Outputs and InitialUnknowns), and a
+    GUID from the content."""
+    units = interface.get("units", {})
     root = ET.fromstring(xml_bytes)
     for el in root.iter():  # drop the pretty-printing whitespace before printing again
         if el.text is not None and not el.text.strip():
             el.text = None
         if el.tail is not None and not el.tail.strip():
             el.tail = None
-    ud = ET.Element("UnitDefinitions")
-    for name, exps in UNIT_DEFS.items():
-        u = ET.SubElement(ud, "Unit", {"name": name})
-        ET.SubElement(u, "BaseUnit", exps)
-    cs = root.find("CoSimulation")
-    root.insert(list(root).index(cs) + 1, ud)
+    order = ("ModelExchange", "CoSimulation")
+    if units:
+        ud = _sub_after(root, "UnitDefinitions", order)
+        for name, exps in UNIT_DEFS.items():
+            u = ET.SubElement(ud, "Unit", {"name": name})
+            ET.SubElement(u, "BaseUnit", exps)
+    enums = interface.get("enumerations", {})
+    if enums:
+        td = _sub_after(root, "TypeDefinitions", order + ("UnitDefinitions",))
+        for name, items in enums.items():
+            st = ET.SubElement(td, "SimpleType", {"name": name})
+            en = ET.SubElement(st, "Enumeration")
+            for value, (item, desc) in enumerate(items, start=1):
+                ET.SubElement(en, "Item", {"name": item, "value": str(value), "description": desc})
+    # an Integer alias (same value reference: FMI 2.0 gives Integer and Enumeration one value-reference
+    # space, and the values are identical) of each Enumeration, for masters that ignore Enumerations
+    aliases = interface.get("integer_aliases", {})
+    mv = root.find("ModelVariables")
+    for sv in list(mv):
+        alias = aliases.get(sv.get("name"))
+        en = sv.find("Enumeration")
+        if alias is None or en is None:
+            continue
+        items = enums[en.get("declaredType")]
+        choices = ", ".join(f"{v} {it}" for v, (it, _) in enumerate(items, start=1))
+        a = ET.SubElement(mv, "ScalarVariable", {k: v for k, v in sv.attrib.items() if k != "description"})
+        a.set("name", alias)
+        a.set("description", f"{sv.get('name')} as an Integer ({choices}): the same variable (value reference "
+                             f"{sv.get('valueReference')}), for masters that do not handle Enumerations")
+        ET.SubElement(a, "Integer", {"start": en.get("start")})
     index_of = {}
     for i, sv in enumerate(root.find("ModelVariables")):
         index_of[sv.get("name")] = i + 1
         real = sv.find("Real")
         if real is not None and sv.get("name") in units:
             real.set("unit", units[sv.get("name")])
+    if "SOURCE_DATE_EPOCH" in os.environ:  # reproducible builds
+        t = datetime.datetime.fromtimestamp(int(os.environ["SOURCE_DATE_EPOCH"]), datetime.timezone.utc)
+        root.set("generationDateAndTime", t.isoformat(timespec="seconds").replace("+00:00", "Z"))
+
+    def deps(names):
+        names = list(names) + [aliases[n] for n in names if n in aliases]
+        return " ".join(str(i) for i in sorted(index_of[n] for n in names))
     ms = root.find("ModelStructure")
+    out_deps = interface.get("output_dependencies", {})
+    outputs = ms.find("Outputs")
+    if outputs is not None:
+        for u in outputs:
+            name = root.find("ModelVariables")[int(u.get("index")) - 1].get("name")
+            if name in out_deps:
+                u.set("dependencies", deps(out_deps[name]))
+    init_deps = interface.get("initial_dependencies", {})
     calc = [sv.get("name") for sv in root.find("ModelVariables")
-            if sv.get("initial") in ("calculated", "approx") and sv.get("causality") in ("output", "calculatedParameter")]
+            if (sv.get("initial") in ("calculated", "approx") and sv.get("causality") == "output")
+            or sv.get("causality") == "calculatedParameter"]
     if calc:
         iu = ET.SubElement(ms, "InitialUnknowns")
-        for name in calc:
-            ET.SubElement(iu, "Unknown", {"index": str(index_of[name])})
+        for name in calc:  # in index order, as FMI 2.0 asks
+            attrs = {"index": str(index_of[name])}
+            if name in init_deps:
+                attrs["dependencies"] = deps(init_deps[name])
+            ET.SubElement(iu, "Unknown", attrs)
+    root.set("guid", model_guid(root))
     return minidom.parseString(ET.tostring(root, "utf-8")).toprettyxml(indent="  ", encoding="UTF-8")
 
 
@@ -153,39 +235,42 @@ def _digest(files: dict) -> str:
 
 
 # ------------------------------------------------------------------------------------------- build
-def build(dest: str | os.PathLike = "dist", validate: bool = True, quiet: bool = False):
-    """Build and post-process the FMU; returns (path, problems)."""
+def build_fmu(script: Path, dest: str | os.PathLike, packages=(), key: str | None = None, warm_up: str | None = None,
+              documentation=None, validate: bool = True, quiet: bool = False):
+    """Build the FMU of a pythonfmu slave script with the project's binary: pythonfmu's model description
+    post-processed (see :func:`postprocess`), the binding compiled, ``packages`` (folders beside the
+    repository root) bundled in resources/, ``documentation(xml_bytes, interface)`` -> the HTML of
+    documentation/index.html. Returns (path, problems of fmpy's validation)."""
     from pythonfmu.builder import FmuBuilder
-    from hbm_core import __version__
+    script = Path(script)
     dest = Path(dest)
     dest.mkdir(parents=True, exist_ok=True)
-    units = _units_of_script()
+    interface = _interface_of_script(script)
     with tempfile.TemporaryDirectory(prefix="hgp_build_") as tmp:
         tmp = Path(tmp)
         # a clean copy of the library (no caches) to bundle
-        for pkg in PACKAGES:
+        for pkg in packages:
             shutil.copytree(ROOT / pkg, tmp / pkg, ignore=shutil.ignore_patterns("__pycache__", "*.nbi", "*.nbc",
                                                                                  ".*"))
-        raw = FmuBuilder.build_FMU(SCRIPT, dest=tmp, project_files=[tmp / p for p in PACKAGES],
+        raw = FmuBuilder.build_FMU(script, dest=tmp, project_files=[tmp / p for p in packages],
                                    canGetAndSetFMUstate=True, canSerializeFMUstate=True)
         with zipfile.ZipFile(raw) as zin:
             items = [(it, zin.read(it.filename)) for it in zin.infolist()]
-        xml = postprocess(dict((it.filename, d) for it, d in items)["modelDescription.xml"], units)
+        xml = postprocess(dict((it.filename, d) for it, d in items)["modelDescription.xml"], interface)
         root = ET.fromstring(xml)
         guid = root.get("guid")
         model_id = root.find("CoSimulation").get("modelIdentifier")
         bundled = {it.filename: d for it, d in items
-                   if any(it.filename.startswith(f"resources/{p}/") for p in PACKAGES)}
-        manifest = {"key": f"{PACKAGES[0]}-{__version__}", "digest": _digest(bundled), "packages": list(PACKAGES),
-                    "slave_module": SCRIPT.stem, "slave_class": model_id, "guid": guid,
-                    "warm_up": "hbm_core.fmu_slave:warm_up", "python": python_config()["executable"],
-                    "site_dirs": site_dirs()}
-        so = compile_binary(tmp / f"{model_id}.so", guid, "hgp_runtime_" + guid.replace("-", ""))
+                   if any(it.filename.startswith(f"resources/{p}/") for p in packages)}
+        manifest = {"key": key or model_id, "digest": _digest(bundled), "packages": list(packages),
+                    "slave_module": script.stem, "slave_class": model_id, "guid": guid,
+                    "warm_up": warm_up, "python": python_config()["executable"], "site_dirs": site_dirs()}
+        so = compile_binary(tmp / f"{model_id}.so", guid, "hgp_runtime_" + "".join(c for c in guid if c.isalnum()))
         out = dest / f"{model_id}.fmu"
         part = dest / f".{model_id}.fmu.part"
         with zipfile.ZipFile(part, "w", zipfile.ZIP_DEFLATED) as zout:
             for item, data in items:
-                if item.filename.startswith("binaries/"):
+                if item.filename.startswith("binaries/") or item.filename.startswith("documentation/"):
                     continue  # pythonfmu's binaries: replaced by ours
                 if item.filename == "modelDescription.xml":
                     data = xml
@@ -193,6 +278,8 @@ def build(dest: str | os.PathLike = "dist", validate: bool = True, quiet: bool =
             zout.write(so, f"binaries/linux64/{model_id}.so")
             zout.write(RUNTIME, "resources/hgp_runtime.py")
             zout.writestr("resources/hgp_runtime.json", json.dumps(manifest, indent=1) + "\n")
+            if documentation is not None:
+                zout.writestr("documentation/index.html", documentation(xml, interface))
         os.replace(part, out)  # atomic
     problems = []
     if validate:
@@ -206,16 +293,34 @@ def build(dest: str | os.PathLike = "dist", validate: bool = True, quiet: bool =
     return out, problems
 
 
+def build(dest: str | os.PathLike = "dist", validate: bool = True, quiet: bool = False, ssp: bool = False):
+    """Build, post-process and validate HypoidGearPair.fmu (and, with ``ssp``, HypoidGearPair.ssp beside
+    it: the FMU with a parameter set that starts it on the HBM orbit); returns (path, problems)."""
+    from hbm_core import __version__
+    from .fmudoc import render
+    out, problems = build_fmu(SCRIPT, dest, PACKAGES, key=f"{PACKAGES[0]}-{__version__}",
+                              warm_up="hbm_core.fmu_slave:warm_up", documentation=render, validate=validate,
+                              quiet=quiet)
+    if ssp:
+        from .ssp import write_hbm_ssp
+        path = write_hbm_ssp(out, Path(dest) / f"{out.stem}.ssp")
+        if not quiet:
+            print(f"built {path.resolve()} (SSP 1.0: the FMU and the parameter set hbm_start.ssv)")
+    return out, problems
+
+
 def main(argv=None):
     ap = argparse.ArgumentParser(prog="build_fmu.py", description="Build dist/HypoidGearPair.fmu (model description "
                                  "by pythonfmu, the project's FMI 2.0 binary compiled with the system C compiler) "
                                  "with hbm_core bundled, post-process and validate it with fmpy.")
     ap.add_argument("--out", default="dist", help="destination folder (default dist)")
     ap.add_argument("--no-validate", action="store_true", help="skip fmpy's validation")
+    ap.add_argument("--ssp", action="store_true", help="also write HypoidGearPair.ssp (SSP 1.0: the FMU and a "
+                    "parameter set that starts it on the HBM orbit, in physical units)")
     ap.add_argument("-q", "--quiet", action="store_true")
     a = ap.parse_args(argv)
     try:
-        _, problems = build(a.out, not a.no_validate, a.quiet)
+        _, problems = build(a.out, not a.no_validate, a.quiet, ssp=a.ssp)
     except BuildError as exc:
         print(f"build_fmu.py: error: {exc}", file=sys.stderr)
         return 2

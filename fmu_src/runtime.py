@@ -116,7 +116,9 @@ def _setup(resources):
                 site.addsitedir(d)
     pkgs = MANIFEST["packages"]
     hosted = [p for p in pkgs if p in sys.modules]
-    if hosted:
+    if not pkgs:
+        pass  # a slave script without bundled packages
+    elif hosted:
         mod = sys.modules[hosted[0]]
         _setup_log.append((OK, f"using the host's {hosted[0]} {getattr(mod, '__version__', '?')} from "
                                f"{os.path.dirname(getattr(mod, '__file__', '?'))} (not the FMU's bundled copy)"))
@@ -204,7 +206,8 @@ def describe_exception(fn, exc):
 
 
 # ------------------------------------------------------------------------------------- instance
-_TYPE_NAMES = {"Real": "Real", "Integer": "Integer", "Boolean": "Boolean", "String": "String"}
+#: the fmi2Get/fmi2Set type of each kind of variable (FMI 2.0: an Enumeration is read and set as an Integer)
+_ACCESS = {"Enumeration": "Integer"}
 
 
 class Instance:
@@ -235,8 +238,9 @@ class Instance:
             if var is None:
                 raise Failure(f"unknown value reference {vr}")
             kind = type(var).__name__
-            if kind != typ:
-                raise Failure(f"{var.name} (value reference {vr}) is a{'n' if kind[0] in 'I' else ''} {kind}, "
+            if _ACCESS.get(kind, kind) != typ:
+                how = f" (read and set with fmi2GetInteger / fmi2SetInteger)" if kind in _ACCESS else ""
+                raise Failure(f"{var.name} (value reference {vr}) is a{'n' if kind[0] in 'IE' else ''} {kind}{how}, "
                               f"not a{'n' if typ[0] in 'I' else ''} {typ}")
             if not setting:
                 continue

@@ -149,8 +149,13 @@ def simulate(path, start=None, stop_time=100.0, step=0.05, output=None, input=No
         msgs = [m for s, m in errors if s in ("Error", "Fatal", "Discard")] or [m for _, m in errors]
         return (msgs[-1].splitlines()[0] if msgs else default)
 
+    start = dict(start or {})
+    if any(isinstance(v, str) for v in start.values()):  # fmpy sets an Enumeration by its value: init="hbm" -> 3
+        md = model_description(path)
+        names = [v.name for v in md.modelVariables if v.type == "Enumeration" and isinstance(start.get(v.name), str)]
+        start.update(start_values(md, [f"{n}={start[n]}" for n in names]))
     try:
-        res = simulate_fmu(path, start_values=start or {}, input=input, stop_time=stop_time,
+        res = simulate_fmu(path, start_values=start, input=input, stop_time=stop_time,
                            output_interval=step, step_size=step, output=output, logger=logger,
                            debug_logging=True, step_finished=step_finished)
     except FMICallException as exc:

@@ -17,10 +17,25 @@ HERE = os.path.dirname(os.path.abspath(__file__))
 ROOT = os.path.dirname(HERE)
 
 
+def enum_items(md):
+    """{variable: {item name: value}} of the Enumeration variables of a model description."""
+    types = {t.name: {it.name: int(it.value) for it in t.items} for t in md.typeDefinitions}
+    return {v.name: types[v.declaredType.name] for v in md.modelVariables if v.type == "Enumeration"}
+
+
+def vr_of(md):
+    """{name: value reference}, and for every Enumeration item 'name=item': its value (for the scripts)."""
+    out = {v.name: v.valueReference for v in md.modelVariables}
+    for name, items in enum_items(md).items():
+        out.update({f"{name}={k}": val for k, val in items.items()})
+    return out
+
+
 class Runner:
     def __init__(self, unzipdir, start=None, t0=0.0, init=True):
         self.md = read_model_description(unzipdir)
         self.vars = {v.name: v for v in self.md.modelVariables}
+        self.enums = enum_items(self.md)
         self.log = []
         cb = fmi2CallbackFunctions()
         cb.logger = fmi2CallbackLoggerTYPE(self._logger)
@@ -56,13 +71,16 @@ class Runner:
         return "ok"
 
     def set(self, **kw):
-        """Set variables; returns the status name of the last set."""
+        """Set variables (an Enumeration by item name or value); returns the status name of the last set."""
         st = "ok"
         for k, v in kw.items():
             var = self.vars[k]
             vr = [var.valueReference]
+            if var.type == "Enumeration" and isinstance(v, str):
+                v = self.enums[k][v]
             st = self.status({"Real": self.fmu.setReal, "Integer": self.fmu.setInteger,
-                              "Boolean": self.fmu.setBoolean, "String": self.fmu.setString}[var.type], vr, [v])
+                              "Enumeration": self.fmu.setInteger, "Boolean": self.fmu.setBoolean,
+                              "String": self.fmu.setString}[var.type], vr, [v])
             if st != "ok":
                 return st
         return st
@@ -72,8 +90,8 @@ class Runner:
         for k in names:
             var = self.vars[k]
             vr = [var.valueReference]
-            getter = {"Real": self.fmu.getReal, "Integer": self.fmu.getInteger, "Boolean": self.fmu.getBoolean,
-                      "String": self.fmu.getString}[var.type]
+            getter = {"Real": self.fmu.getReal, "Integer": self.fmu.getInteger, "Enumeration": self.fmu.getInteger,
+                      "Boolean": self.fmu.getBoolean, "String": self.fmu.getString}[var.type]
             val = getter(vr)[0]
             out.append(val.decode() if isinstance(val, bytes) else val)
         return out if len(out) > 1 else out[0]
@@ -222,7 +240,7 @@ class FmpyScript:
                 elif c == "gets":
                     v = (fmi2String * 1)()
                     s = self._f("fmi2GetString")(C, vr, 1, v)
-                    self.out.append(f"gets {STATUS[s]} {v[0].decode() if v[0] else '(null)'}")
+                    self.out.append(f"gets {STATUS[s]} {v[0].decode() if v[0] is not None else '(null)'}")
                 else:
                     v = (fmi2Integer * 1)(0)
                     s = self._f("fmi2GetInteger" if c == "geti" else "fmi2GetBoolean")(C, vr, 1, v)

@@ -146,7 +146,7 @@ def test_unstable_start_departs_and_settles_on_a_stable_solution(unzipdir, basel
     w = 0.6
     sols = solutions_at(baseline_branch, w)
     iu = next(i for i, s in enumerate(sols) if not s.stable)
-    run = Runner(unzipdir, dict(init="hbm", omega=w, hbm_branch=str(iu)))
+    run = Runner(unzipdir, dict(init="hbm", omega=w, hbm_branch="index", hbm_index=iu))
     assert run.get("init_stable") is False or run.get("init_stable") == 0
     mean, rms = _settle(run, w, 400)
     run.free()
@@ -159,7 +159,7 @@ def test_unstable_start_in_the_period_doubling_range_goes_non_period_one(unzipdi
     w = 1.2
     sols = solutions_at(baseline_branch, w)
     assert len(sols) == 1 and not sols[0].stable
-    run = Runner(unzipdir, dict(init="hbm", omega=w, hbm_branch="0"))
+    run = Runner(unzipdir, dict(init="hbm", omega=w, hbm_branch="index", hbm_index=0))
     T = 2 * np.pi / w
     poincare = []
     for k in range(400 * 10):
@@ -300,8 +300,8 @@ def test_physical_units_follow_the_converter(unzipdir, tmp_path):
     cfg = tmp_path / "phys.toml"
     cfg.write_text("[physical]\n" + "\n".join(f"{k} = {v!r}" for k, v in phys.items()) + "\n")
     w = 0.9
-    run = Runner(unzipdir, dict(units="physical", config_file=str(cfg), mesh_frequency=w * sc.omega_n,
-                                pinion_torque=0.5, init="rest"))
+    run = Runner(unzipdir, dict(units="physical", config_file=str(cfg), frequency_input="mesh_frequency",
+                                mesh_frequency=w * sc.omega_n, pinion_torque=0.5, init="rest"))
     t_end = 30.0 / sc.omega_n
     for _ in range(100):
         assert run.step(t_end / 100) == "ok"
@@ -316,11 +316,14 @@ def test_physical_units_follow_the_converter(unzipdir, tmp_path):
 
 
 def test_physical_units_from_scale_parameters(unzipdir):
-    """units = physical with the scale parameters omega_n, b, k_d1, I_p, lambda_pd1 (no config file)."""
-    wn, b, k, Ip, lp = 4635.3, 20e-6, 1.2e8, 0.03, 0.026
+    """units = physical with the parameters b, k_d1, I_p, lambda_pd1 and sigma (no config file): omega_n =
+    sqrt(k_d1 / m_ed1), m_ed1 = I_p / (lambda_pd1^2 (1 + sigma)) (Eqs. 18c, 20, 31c), mesh frequency input."""
+    b, k, Ip, lp, sigma = 30e-6, 2.0e8, 0.05, 0.03, 0.75
+    wn = np.sqrt(k * lp**2 * (1 + sigma) / Ip)
     torque_scale = b * wn**2 * Ip / lp
-    run = Runner(unzipdir, dict(units="physical", omega_n=wn, b=b, k_d1=k, I_p=Ip, lambda_pd1=lp,
-                                mesh_frequency=0.9 * wn, pinion_torque=0.1 * torque_scale, init="rest"))
+    run = Runner(unzipdir, dict(units="physical", frequency_input="mesh_frequency", b=b, k_d1=k, I_p=Ip,
+                                lambda_pd1=lp, mesh_frequency=0.9 * wn, pinion_torque=0.1 * torque_scale, init="rest"))
+    assert run.get("omega_n") == pytest.approx(wn, rel=1e-14)
     for _ in range(50):
         assert run.step(20.0 / wn / 50) == "ok"
     x, tdl, dte, dte_m, f, f_n = run.get("x", "time_dimless", "dte", "dte_m", "mesh_force", "mesh_force_N")
@@ -427,7 +430,7 @@ def test_bundled_copy_runs_without_the_repo(fmu_path, tmp_path):
                 del sys.path_importer_cache[k]
         assert importlib.util.find_spec('hbm_core') is None, 'repo hbm_core is importable'
         from fmpy import simulate_fmu
-        r = simulate_fmu({fmu_path!r}, start_values={{'init': 'hbm', 'omega': 2.2}}, stop_time=20.0,
+        r = simulate_fmu({fmu_path!r}, start_values={{'init': 3, 'omega': 2.2}}, stop_time=20.0,
                          output_interval=0.1, output=['x', 'v'])
         import hbm_core
         print(json.dumps({{'file': hbm_core.__file__, 'x': float(r['x'][-1]), 'v': float(r['v'][-1])}}))
@@ -440,7 +443,7 @@ def test_bundled_copy_runs_without_the_repo(fmu_path, tmp_path):
     res = json.loads(out.stdout.strip().splitlines()[-1])
     assert not res["file"].startswith(ROOT) and res["file"].startswith(str(cache))
     from fmpy import simulate_fmu
-    r = simulate_fmu(fmu_path, start_values={"init": "hbm", "omega": 2.2}, stop_time=20.0, output_interval=0.1,
+    r = simulate_fmu(fmu_path, start_values={"init": 3, "omega": 2.2}, stop_time=20.0, output_interval=0.1,
                      output=["x", "v"])
     assert res["x"] == pytest.approx(float(r["x"][-1]), abs=1e-8)
     assert res["v"] == pytest.approx(float(r["v"][-1]), abs=1e-8)
@@ -460,11 +463,11 @@ def test_libcosim_master_agrees_with_fmpy(fmu_path):
     obs = CosimObserver.create_last_value()
     ex.add_observer(observer=obs)
     ex.real_initial_value(idx, vr["omega"], 0.6)
-    ex.string_initial_value(idx, vr["init"], "hbm")
+    ex.integer_initial_value(idx, vr["init_int"], 3)   # libcosim ignores Enumerations: the Integer alias, hbm = 3
     assert ex.simulate_until(target_time=400 * step_ns)
     x_cosim, v_cosim = obs.last_real_values(idx, [vr["x"], vr["v"]])
     from fmpy import simulate_fmu
-    r = simulate_fmu(fmu_path, start_values={"init": "hbm", "omega": 0.6}, stop_time=20.0, output_interval=0.05,
+    r = simulate_fmu(fmu_path, start_values={"init": 3, "omega": 0.6}, stop_time=20.0, output_interval=0.05,
                      output=["x", "v"])
     assert x_cosim == pytest.approx(float(r["x"][-1]), abs=1e-9)
     assert v_cosim == pytest.approx(float(r["v"][-1]), abs=1e-9)

@@ -18,7 +18,7 @@ import numpy as np
 import pytest
 from fmpy import read_model_description
 
-from fmu_helpers import FmpyScript, Runner, c_master, only_path_env, run_c
+from fmu_helpers import FmpyScript, Runner, c_master, only_path_env, run_c, vr_of
 
 HERE = os.path.dirname(os.path.abspath(__file__))
 
@@ -30,7 +30,7 @@ def master(tmp_path_factory):
 
 @pytest.fixture(scope="module")
 def vr(unzipdir):
-    return {v.name: v.valueReference for v in read_model_description(unzipdir).modelVariables}
+    return vr_of(read_model_description(unzipdir))   # also "init=hbm": the value of an Enumeration item
 
 
 def _xs(lines):
@@ -39,7 +39,7 @@ def _xs(lines):
 
 def _hbm_run(vr):
     """init = hbm at omega = 0.6, 100 time units at steps of 0.05, x after every step; free; unload."""
-    return ["inst", "gear", "sets", vr["init"], "hbm", "setr", vr["omega"], 0.6, "setup", 0, "enter", "exit",
+    return ["inst", "gear", "seti", vr["init"], vr["init=hbm"], "setr", vr["omega"], 0.6, "setup", 0, "enter", "exit",
             "run", 2000, 0.05, vr["x"], "free", "unload"]
 
 
@@ -87,7 +87,7 @@ def test_c_host_runs_20_times_cleanly_and_agrees_with_fmpy(master, unzipdir, vr)
 def test_c_host_native_and_python_paths_agree_bit_for_bit(master, unzipdir, vr):
     """The compiled entry points (doStep, outputs and inputs without Python) and the Python path give the
     same trajectory, bit for bit (one step implementation: cosim.step_core)."""
-    cmds = ["inst", "g", "sets", vr["init"], "rest", "setr", vr["omega"], 0.7, "setup", 0, "enter", "exit",
+    cmds = ["inst", "g", "seti", vr["init"], vr["init=rest"], "setr", vr["omega"], 0.7, "setup", 0, "enter", "exit",
             "run", 400, 0.1, vr["dte"], "setr", vr["omega"], 0.9, "run", 400, 0.07, vr["mesh_force"],
             "geti", vr["impacts"], "free"]
     rc1, a, _, e1 = run_c(master, unzipdir, cmds)
@@ -203,13 +203,17 @@ def _status_rows(vr, cfg):
     row("exit-without-enter", "fmi2ExitInitializationMode", "Instantiated", "", ["exit"], "exit error", ill)
     row("exit-twice", "fmi2ExitInitializationMode", "StepComplete", "", ["exit"], "exit error", ill)
     row("exit-hbm-no-stable", "fmi2ExitInitializationMode", "InitializationMode", "init hbm, omega 1.2",
-        ["sets", vr["init"], "hbm", "setr", vr["omega"], 1.2, "exit"], "exit error",
+        ["seti", vr["init"], vr["init=hbm"], "setr", vr["omega"], 1.2, "exit"], "exit error",
         "none of the 1 period-one solutions at this frequency is stable")
-    row("exit-physical-without-scales", "fmi2ExitInitializationMode", "InitializationMode", "units physical",
-        ["sets", vr["units"], "physical", "exit"], "exit error", "omega_n = 0.0 is invalid: must be > 0")
+    row("exit-physical", "fmi2ExitInitializationMode", "InitializationMode", "units physical (start values)",
+        ["seti", vr["units"], vr["units=physical"], "exit"], "exit ok")
+    row("exit-physical-hbm-standstill", "fmi2ExitInitializationMode", "InitializationMode",
+        "units physical, init hbm, pinion_speed 0", ["seti", vr["units"], vr["units=physical"], "seti", vr["init"],
+        vr["init=hbm"], "setr", vr["pinion_speed"], 0, "exit"], "exit error",
+        "pinion_speed = 0.0 is invalid: must be > 0 for init = hbm")
     row("exit-omega-min-above-max", "fmi2ExitInitializationMode", "InitializationMode",
         "init hbm, hbm_omega_min 2 > hbm_omega_max 1",
-        ["sets", vr["init"], "hbm", "setr", vr["hbm_omega_min"], 2, "setr", vr["hbm_omega_max"], 1, "exit"],
+        ["seti", vr["init"], vr["init=hbm"], "setr", vr["hbm_omega_min"], 2, "setr", vr["hbm_omega_max"], 1, "exit"],
         "exit error", "must satisfy hbm_omega_min < hbm_omega_max")
     row("exit-config-missing", "fmi2ExitInitializationMode", "InitializationMode", "config_file missing",
         ["sets", vr["config_file"], "/nonexistent/gear.toml", "exit"], "exit error", "must be a readable file")
@@ -243,22 +247,42 @@ def _status_rows(vr, cfg):
         "setr ok")
     row("set-input-after-discard", "fmi2SetReal", "StepFailed", "omega 0.5", ["setr", vr["omega"], 0.5], "setr ok")
     row("set-in-terminated", "fmi2SetReal", "Terminated", "omega 0.5", ["setr", vr["omega"], 0.5], "setr error", ill)
-    row("set-init-bogus", "fmi2SetString", "Instantiated", "init bogus", ["sets", vr["init"], "bogus"], "sets error",
-        "init = 'bogus' is invalid: must be 'rest', 'state' or 'hbm'")
-    row("set-branch-5000-digits", "fmi2SetString", "Instantiated", "hbm_branch: 5000 digits",
-        ["sets", vr["hbm_branch"], "7" * 5000], "sets error", "(5002 characters) is invalid: must be one of")
-    row("set-units-imperial", "fmi2SetString", "Instantiated", "units imperial", ["sets", vr["units"], "imperial"],
-        "sets error", "must be 'dimensionless' or 'physical'")
+    row("set-init-7", "fmi2SetInteger", "Instantiated", "init (Enumeration) 7", ["seti", vr["init"], 7],
+        "seti error", "init = 7 is invalid: must be 1 (rest), 2 (state), 3 (hbm)")
+    row("set-init-as-string", "fmi2SetString", "Instantiated", "init (Enumeration) 'hbm'",
+        ["sets", vr["init"], "hbm"], "sets error",
+        "is an Enumeration (read and set with fmi2GetInteger / fmi2SetInteger), not a String")
+    row("set-branch-0", "fmi2SetInteger", "Instantiated", "hbm_branch (Enumeration) 0", ["seti", vr["hbm_branch"], 0],
+        "seti error", "hbm_branch = 0 is invalid: must be 1 (stable-max), 2 (stable-min), 3 (max), 4 (min), 5 (index)")
+    row("set-index-negative", "fmi2SetInteger", "Instantiated", "hbm_index -1", ["seti", vr["hbm_index"], -1],
+        "seti error", "hbm_index = -1 is invalid: must be an integer 0 ... 999999")
+    row("set-units-3", "fmi2SetInteger", "Instantiated", "units (Enumeration) 3", ["seti", vr["units"], 3],
+        "seti error", "units = 3 is invalid: must be 1 (dimensionless), 2 (physical)")
+    row("set-teeth-0", "fmi2SetInteger", "Instantiated", "z_p 0", ["seti", vr["z_p"], 0], "seti error",
+        "z_p = 0 is invalid: must be an integer 1 ... 10000")
+    row("set-b-0", "fmi2SetReal", "Instantiated", "b 0", ["setr", vr["b"], 0], "setr error",
+        "b = 0.0 is invalid: must be > 0")
+    row("set-omega_n", "fmi2SetReal", "Instantiated", "omega_n (calculated)", ["setr", vr["omega_n"], 5000],
+        "setr error", "omega_n is a calculated parameter")
     row("set-harmonics-0", "fmi2SetInteger", "Instantiated", "hbm_harmonics 0", ["seti", vr["hbm_harmonics"], 0],
         "seti error", "hbm_harmonics = 0 is invalid: must be an integer 1 ... 256")
     row("get-in-instantiated", "fmi2GetReal", "Instantiated", "x", ["getr", vr["x"]], "getr error 0.0", ill)
     row("get-in-init", "fmi2GetReal", "InitializationMode", "v", ["getr", vr["v"]], "getr ok 0.0")
+    row("get-start-in-init", "fmi2GetReal", "InitializationMode", "x at rest (computed there)", ["getr", vr["x"]],
+        "getr ok 1.175")
+    row("get-start-in-init-failed", "fmi2GetReal", "InitializationMode", "x, init hbm at omega 1.2 (no stable)",
+        ["seti", vr["init"], vr["init=hbm"], "setr", vr["omega"], 1.2, "getr", vr["x"]], "getr error 0.0",
+        "none of the 1 period-one solutions at this frequency is stable")
+    row("get-then-set-then-exit", "fmi2ExitInitializationMode", "InitializationMode", "get x, set Tp, exit, get x",
+        ["getr", vr["x"], "setr", vr["Tp"], 0.2, "exit", "getr", vr["x"]], "getr ok 1.35")
     row("get-after-error", "fmi2GetReal", "Error", "time_dimless", ["getr", vr["time_dimless"]], "getr ok 0.0")
     row("get-unknown", "fmi2GetReal", "StepComplete", "value reference 99999", ["getr", 99999], "getr error 0.0",
         "unknown value reference 99999")
     row("get-real-of-integer", "fmi2GetReal", "StepComplete", "contact (Integer)", ["getr", vr["contact"]],
         "getr error 0.0", "contact (value reference")
-    row("get-string", "fmi2GetString", "StepComplete", "init", ["gets", vr["init"]], "gets ok rest")
+    row("get-string", "fmi2GetString", "StepComplete", "config_file", ["gets", vr["config_file"]], "gets ok")
+    row("get-enumeration", "fmi2GetInteger", "StepComplete", "init (Enumeration)", ["geti", vr["init"]],
+        "geti ok 1")
     row("step", "fmi2DoStep", "StepComplete", "h 0.1", ["step", 0.1], "step ok")
     row("step-zero", "fmi2DoStep", "StepComplete", "h 0", ["step", 0], "step discard", "must be a finite number > 0")
     row("step-negative", "fmi2DoStep", "StepComplete", "h -0.1", ["step", -0.1], "step discard",
@@ -460,7 +484,7 @@ def test_first_use_compiles_once_and_the_next_process_reuses_it(master, unzipdir
     """In a fresh cache folder the first process copies the bundled hbm_core there, compiles the kernels
     and logs it with the time taken; the next process uses the same folder and compiles nothing."""
     env = dict(only_path_env(), HBM_CORE_FMU_CACHE=str(tmp_path / "cache"))
-    cmds = ["inst", "g", "sets", vr["init"], "hbm", "setr", vr["omega"], 0.6, "setup", 0, "enter", "exit",
+    cmds = ["inst", "g", "seti", vr["init"], vr["init=hbm"], "setr", vr["omega"], 0.6, "setup", 0, "enter", "exit",
             "run", 10, 0.05, vr["x"], "free"]
     logs = []
     for _ in range(2):

@@ -97,14 +97,14 @@ def test_fmu_more_bad_inputs_are_errors_or_discards_not_fatal(unzipdir):
     assert run.status(run.fmu.setReal, [987654], [1.0]) == "error"   # unknown value reference on set
     assert run.step(0.1) == "error"                                  # error state until reset
     run.free()
-    for start in (dict(init="hbm", omega=0.0), dict(hbm_branch="7", init="hbm", omega=0.3),
-                  dict(units="physical")):
+    for start in (dict(init="hbm", omega=0.0), dict(hbm_branch="index", hbm_index=7, init="hbm", omega=0.3),
+                  dict(units="physical", init="hbm", pinion_speed=0.0)):
         run = Runner(unzipdir, start, init=False)
         assert run.initialize() == "error", start                    # at the call that failed
         assert run.errors(), start
         assert run.step(0.1) == "error"                              # stays failed until reset
         run.free()
-    for start in (dict(init="bogus"), dict(units="imperial")):
+    for start in (dict(init=7), dict(units=3), dict(hbm_branch=0), dict(z_p=0)):
         run = Runner(unzipdir, init=False)
         assert run.set(**start) == "error", start                    # refused when set
         assert run.errors(), start

@@ -1,0 +1,152 @@
+"""documentation/index.html of the HypoidGearPair FMU, generated from its final model description.
+
+The variable table (name, causality, type, unit, start, meaning) is read from modelDescription.xml,
+so it cannot drift from the FMU; the prose explains what a tool user needs besides: the unit modes,
+the start modes, how the HBM start picks a solution, the driveline ports and their equations.
+"""
+
+from __future__ import annotations
+
+import html
+from xml.etree import ElementTree as ET
+
+_CSS = """body{font-family:sans-serif;max-width:60em;margin:2em auto;line-height:1.4}
+table{border-collapse:collapse;font-size:90%}td,th{border:1px solid #bbb;padding:2px 6px;vertical-align:top}
+th{background:#eee}code{background:#f4f4f4}"""
+
+_PROSE = """
+<h2>Model</h2>
+<p>The 1-DOF dimensionless model of a hypoid or spiral bevel gear pair, Eq. (31a) of Yang &amp; Lim,
+<i>An enhanced multi-term harmonic balance solution for nonlinear period-one dynamic motions in right-angle gear
+pairs</i>, Nonlinear Dynamics (2011): backlash 2b; time-varying, asymmetric (drive/coast) mesh stiffness, damping
+and directional rotation radii; excitation by the kinematic transmission error. The state is the dynamic
+displacement x~ = (delta - e)/b, its velocity and the mesh phase; it is integrated with event location at the
+contact surfaces (DOP853). Inputs are held over a communication step; the mesh phase is integrated, so run-ups
+are exact in phase. Any step size, variable steps, and getting, setting and serializing the FMU state are
+supported.</p>
+
+<h2>Units: <code>units</code></h2>
+<ul>
+<li><b>dimensionless</b> (the default): time is t~ = omega_n t; inputs <code>omega</code> (mesh frequency /
+omega_n) and <code>Tp</code> (T~p, Eq. 31d). The DefaultExperiment (stopTime 300, stepSize 0.05) is in these
+units: about 24 mesh periods at omega = 0.5.</li>
+<li><b>physical</b>: time in s; the mesh frequency comes from <code>pinion_speed</code> [rad/s] times the tooth
+count <code>z_p</code> (<code>frequency_input = pinion_speed</code>, the default) or from
+<code>mesh_frequency</code> [rad/s]; the torque input is <code>pinion_torque</code> [N.m]. For the
+DefaultExperiment's span use stopTime = 300 / omega_n s and stepSize = 0.05 / omega_n s (omega_n is the calculated
+parameter <code>omega_n</code>: 2175 rad/s at the start values, so 0.138 s and 23 us).</li>
+</ul>
+<p>The outputs come in both unit systems whatever <code>units</code> is: <code>x, v, dte, mesh_force</code>
+dimensionless, <code>x_m</code> [m], <code>v_m_s</code> [m/s], <code>dte_m</code> [m], <code>mesh_force_N</code>
+[N], <code>pinion_mesh_torque</code> and <code>gear_mesh_torque</code> [N.m] in SI. The scales are those of
+Eqs. (18)-(31): length b, time 1/omega_n with omega_n = sqrt(k_d1/m_ed1), m_ed1 = I_p / (lambda_pd1^2 (1 + sigma))
+(Eqs. 18c, 31c), force k_d1 b, torque b omega_n^2 I_p / lambda_pd1. They follow from <code>b, k_d1, I_p,
+lambda_pd1, lambda_gd1</code> and <code>sigma</code>, or from a <code>[physical]</code> table in
+<code>config_file</code> (I_p, I_g, lambda_pd1, lambda_pc1, lambda_gd1, lambda_gc1, k_d1, k_c1, c_d1, c_c1, b, T_p),
+which also sets sigma, zeta and the ratios. The start values of the physical parameters are the quantities the
+paper's Table 2 quotes (b = 20 um, k_d1 = 1.2e8 N/m, I_p = 0.03 kg m^2, lambda_pd1 = 0.026 m, lambda_gd1 =
+0.1119 m, 10/43 teeth); the physical inputs start at the dimensionless defaults omega = 0.5, Tp = 0.1, so the FMU
+runs as it stands in either mode. An input that the chosen mode does not read and that was set to a value other
+than its start value is reported with a warning at initialisation.</p>
+
+<h2>Driveline ports (units = physical)</h2>
+<p>Connect a shaft speed to <code>pinion_speed</code> [rad/s] (mesh frequency = z_p Omega_p) and a torque to
+<code>pinion_torque</code> [N.m]. The mesh acts on the shafts with the dynamic mesh force W
+(<code>mesh_force_N</code>, restoring + damping) along the directional rotation radii (Eqs. 1a-b):</p>
+<pre>
+I_p theta_p'' = T_p - pinion_mesh_torque,   pinion_mesh_torque = lambda_p(x) W = lambda_pd1 lambda~_p(x~) W
+I_g theta_g'' = gear_mesh_torque - T_g,     gear_mesh_torque   = lambda_g(x) W = lambda_gd1 lambda~_g(x~) W
+lambda~_p(x~) = lambda~_pd (x~ >= x_switch), r_p lambda~_pc (below)          (Eq. 31l)
+lambda~_g(x~) = lambda~_gd (x~ >= x_switch), r_g lambda~_gc (below)          (Eq. 31m)
+</pre>
+<p>In static balance pinion_mesh_torque = T_p and gear_mesh_torque = T_p lambda_gd1 / lambda_pd1 = T_g (Eq. 31e).
+No output depends directly on an input within a step (ModelStructure/Outputs declare empty dependencies): every
+output is a function of the state, so a loop through a shaft model (speed in, torque back) is no algebraic loop.
+The gear ratio <code>z_g / z_p</code> is the calculated parameter <code>gear_ratio</code>.</p>
+
+<h2>Start modes: <code>init</code></h2>
+<ul>
+<li><b>rest</b>: the static deflection under the starting torque (mean coefficients), v = 0, phase phi0.</li>
+<li><b>state</b>: x~ = x0, x~' = v0 (dimensionless), phase phi0.</li>
+<li><b>hbm</b>: on a period-one steady state at the starting frequency, with no transient. The FMU traces the
+HBM frequency response (R = <code>hbm_harmonics</code> harmonics, pseudo-arclength continuation over
+[hbm_omega_min, hbm_omega_max], widened to contain the starting frequency), takes every period-one solution at
+that frequency with its Floquet stability, picks one by <code>hbm_branch</code>, polishes it by shooting onto the
+exact periodic orbit and starts at mesh phase phi0. The solutions and the one picked are logged (category
+<code>logHBM</code>); <code>init_solutions, init_rms, init_mean, init_stable</code> report them.</li>
+</ul>
+<p>The initial unknowns (the outputs and calculated parameters) are computed from the parameters and inputs when
+they are read in Initialization Mode, and again if any of them changes before fmi2ExitInitializationMode, so a
+master can pass the start values on to connected FMUs. A start that cannot be made (no solution by the rule, bad
+parameters) is fmi2Error at that call, with the reason in the log.</p>
+
+<h2>How the HBM start picks a solution: <code>hbm_branch</code></h2>
+<ul>
+<li><b>stable-max</b> (default): the stable solution with the largest RMS of x - mean (at a jump frequency,
+the upper, impacting branch);</li>
+<li><b>stable-min</b>: the stable solution with the smallest RMS;</li>
+<li><b>max</b>, <b>min</b>: the largest or smallest RMS, stable or not (an unstable start departs);</li>
+<li><b>index</b>: solution <code>hbm_index</code> in branch order (0 is the first met coming from low frequency);
+an index beyond <code>init_solutions</code> - 1 is an error naming the valid range.</li>
+</ul>
+<p>A rule asking for a stable solution where none exists (e.g. in a period-doubling range) is an error that
+lists the solutions and their largest Floquet multiplier; so is a branch that could not be traced completely
+(the list of solutions could be incomplete).</p>
+
+<h2>Choosing everything with Reals and Integers</h2>
+<p><code>units, frequency_input, init, hbm_branch</code> are Enumerations (set with fmi2SetInteger: the values
+below), <code>z_p, z_g, hbm_index, hbm_harmonics</code> Integers; <code>config_file</code> is the only String and
+is optional: every parameter has a scalar variable (series to the 3rd harmonic; longer series need the file).</p>
+"""
+
+
+def _start(sv, enums):
+    for child in sv:
+        start = child.get("start")
+        if start is None:
+            return {"calculated": "(calculated)"}.get(sv.get("initial"), "")
+        if child.tag == "Enumeration":
+            items = enums.get(child.get("declaredType"), [])
+            k = int(start)
+            return f"{start} ({items[k - 1][0]})" if 1 <= k <= len(items) else start
+        return start
+    return ""
+
+
+def render(xml_bytes: bytes, interface: dict) -> str:
+    root = ET.fromstring(xml_bytes)
+    enums = interface.get("enumerations", {})
+    e = html.escape
+    rows = []
+    for sv in root.find("ModelVariables"):
+        child = sv[0]
+        typ = child.tag + (f" {child.get('declaredType')}" if child.get("declaredType") else "")
+        rows.append(f"<tr><td><code>{e(sv.get('name'))}</code></td><td>{e(sv.get('causality', 'local'))}</td>"
+                    f"<td>{e(sv.get('variability', 'continuous'))}</td><td>{e(typ)}</td>"
+                    f"<td>{e(child.get('unit', ''))}</td><td>{e(_start(sv, enums))}</td>"
+                    f"<td>{e(sv.get('description', ''))}</td></tr>")
+    types = []
+    for name, items in enums.items():
+        lines = "<br>".join(f"{v} <code>{e(it)}</code>: {e(desc)}" for v, (it, desc) in enumerate(items, start=1))
+        types.append(f"<tr><td><code>{e(name)}</code></td><td>{lines}</td></tr>")
+    de = root.find("DefaultExperiment")
+    de_text = ", ".join(f"{k} {v}" for k, v in de.attrib.items()) if de is not None else "none"
+    title = e(root.get("modelName", ""))
+    return f"""<!DOCTYPE html>
+<html lang="en"><head><meta charset="utf-8"><title>{title}</title><style>{_CSS}</style></head><body>
+<h1>{title} (FMI 2.0 Co-Simulation)</h1>
+<p>{e(root.get('description', ''))}</p>
+<p>Version {e(root.get('version', ''))}, GUID <code>{e(root.get('guid', ''))}</code> (computed from the model
+description's content), generated by {e(root.get('generationTool', ''))}. DefaultExperiment: {e(de_text)}.</p>
+{_PROSE}
+<h2>Enumeration types</h2>
+<table><tr><th>type</th><th>items (value, name: meaning)</th></tr>
+{chr(10).join(types)}
+</table>
+<h2>Variables</h2>
+<table><tr><th>name</th><th>causality</th><th>variability</th><th>type</th><th>unit</th><th>start</th>
+<th>meaning</th></tr>
+{chr(10).join(rows)}
+</table>
+</body></html>
+"""
