@@ -90,6 +90,11 @@ def model_guid(root) -> str:
     r = copy.deepcopy(root)
     r.set("guid", "")
     r.attrib.pop("generationDateAndTime", None)
+    for el in r.iter():  # the content, not its layout
+        if el.text is not None and not el.text.strip():
+            el.text = None
+        if el.tail is not None and not el.tail.strip():
+            el.tail = None
     return "{" + str(uuid.uuid5(GUID_NAMESPACE, ET.tostring(r, "unicode"))) + "}"
 
 
@@ -307,6 +312,12 @@ def build(dest: str | os.PathLike = "dist", validate: bool = True, quiet: bool =
         if not quiet:
             print(f"built {path.resolve()} (SSP 1.0: the FMU and the parameter set hbm_start.ssv)")
     return out, problems
+
+
+def build_speed_source(dest: str | os.PathLike, validate: bool = True, quiet: bool = True):
+    """SpeedSource.fmu (fmu_src/speed_source.py, a shaft-speed ramp) with the project's binary: the
+    other half of the driveline example (docs/driveline.md)."""
+    return build_fmu(HERE / "speed_source.py", dest, validate=validate, quiet=quiet)
 
 
 def main(argv=None):

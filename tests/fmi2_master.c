@@ -8,6 +8,7 @@
  *   inst NAME | instquiet NAME (loggingOn = false) | @K | setup T0 | setupstop T0 T1 | enter | exit | term | reset | free | unload
  *   setr VR X | seti VR N | setb VR 0/1 | sets VR TEXT | getr VR | geti VR | getb VR | gets VR
  *   step H (from the instance's time) | stepat T H | run N H VR (N steps, printing "x T VALUE")
+ *   runv N H VR,VR,... (N steps, printing "v T VALUE VALUE ..." of the Reals VR,... after each)
  *   getstate | setstate | freestate | ser | deser | deserhex HEX | gstatus K | grstatus K | gistatus K
  *   gbstatus K | gsstatus K | debug 0/1 [CATEGORY]
  *   cancel | setrd VR | getrd VR | dirder VR VR2 (the functions this FMU does not support)
@@ -218,6 +219,27 @@ int main(int argc, char **argv) {
                 s = getr(C, &vr, 1, &x);
                 if (s != fmi2OK) break;
                 printf("x %.17g %.17g\n", tnow[cur], x);
+            }
+            put(c, s);
+        } else if (!strcmp(c, "runv")) {
+            long n = atol(argv[++i]);
+            double h = atof(argv[++i]);
+            fmi2ValueReference vrs[64];
+            size_t nv = 0;
+            for (char *p = argv[++i]; *p && nv < 64;) {
+                vrs[nv++] = (fmi2ValueReference)strtoul(p, &p, 10);
+                if (*p == ',') p++;
+            }
+            double xs[64];
+            for (long k = 0; k < n; k++) {
+                s = dostep(C, tnow[cur], h, fmi2True);
+                if (s != fmi2OK) break;
+                tnow[cur] = tnow[cur] + h;
+                s = getr(C, vrs, nv, xs);
+                if (s != fmi2OK) break;
+                printf("v %.17g", tnow[cur]);
+                for (size_t q = 0; q < nv; q++) printf(" %.17g", xs[q]);
+                printf("\n");
             }
             put(c, s);
         } else if (!strcmp(c, "bench")) {

@@ -269,6 +269,23 @@ class FmpyScript:
                     self.out.append(f"x {self.t[self.cur]!r} {v[0]!r}")
                 put(s)
                 i += 3
+            elif c == "runv":
+                n, h = int(arg()), float(arg(2))
+                ids = [int(q) for q in arg(3).split(",")]
+                vr = (fmi2ValueReference * len(ids))(*ids)
+                v = (fmi2Real * len(ids))()
+                s = 0
+                for _ in range(n):
+                    s = self._f("fmi2DoStep")(C, self.t[self.cur], h, 1)
+                    if s != 0:
+                        break
+                    self.t[self.cur] += h
+                    s = self._f("fmi2GetReal")(C, vr, len(ids), v)
+                    if s != 0:
+                        break
+                    self.out.append("v " + " ".join(repr(q) for q in (self.t[self.cur], *v)))
+                put(s)
+                i += 3
             elif c == "getstate":
                 put(self._f("fmi2GetFMUstate")(C, byref(self.state)))
             elif c == "setstate":

@@ -1,0 +1,535 @@
+"""The FMU's interface for drivelines (issue 12), in fmpy and in the C master tests/fmi2_master.c:
+
+1. start values and InitialUnknowns: what initialisation computes is initial="calculated" (read in
+   Initialization Mode it is what the start gives), its declared dependencies are true, and no output
+   depends on an input within a step;
+2. Enumerations with an Integer way to choose everything, and an SSP package that starts on the HBM orbit;
+3. SI units throughout in physical mode, which runs at its start values;
+4. driveline ports: pinion speed in, mesh force and the mesh torques on pinion and gear out (Eqs. 1a-b,
+   31l-m), against hbm_core on the HBM orbit;
+5. a deterministic GUID and documentation/index.html.
+"""
+
+import math
+import os
+import zipfile
+from xml.etree import ElementTree as ET
+
+import numpy as np
+import pytest
+from fmpy import read_model_description
+
+import hbm_core as hc
+from hbm_core.fmu_slave import ENUMERATIONS, PHYSICAL_DEFAULTS, physical_starts
+from hbm_core.hbm import HBMProblem, newton
+from hbm_core.initial import start_state
+from hbm_core.model import Model, rotation_radii
+from hbm_core.physical import pinion_scales
+
+from fmu_helpers import FmpyScript, Runner, c_master, enum_items, run_c, vr_of
+
+SCALES = pinion_scales(hc.baseline().sigma, PHYSICAL_DEFAULTS["b"], PHYSICAL_DEFAULTS["k_d1"],
+                       PHYSICAL_DEFAULTS["I_p"], PHYSICAL_DEFAULTS["lambda_pd1"], PHYSICAL_DEFAULTS["lambda_gd1"])
+Z_P = PHYSICAL_DEFAULTS["z_p"]
+
+
+@pytest.fixture(scope="module")
+def md(unzipdir):
+    return read_model_description(unzipdir)
+
+
+@pytest.fixture(scope="module")
+def vr(md):
+    return vr_of(md)
+
+
+@pytest.fixture(scope="module")
+def master(tmp_path_factory):
+    return c_master(str(tmp_path_factory.mktemp("master")))
+
+
+def _root(fmu_path):
+    with zipfile.ZipFile(fmu_path) as z:
+        return ET.fromstring(z.read("modelDescription.xml"))
+
+
+def _initial_unknowns(md):
+    return [u.variable.name for u in md.initialUnknowns]
+
+
+def _read_in_init(unzipdir, start, names):
+    """Set start values, enter Initialization Mode and read the initial unknowns there."""
+    r = Runner(unzipdir, start, init=False)
+    r.fmu.enterInitializationMode()
+    vals = [r.get(n) for n in names]
+    r.free()
+    return vals
+
+
+def _num(line):
+    """A script output line with its numbers as floats (the C master prints %.17g, fmpy repr)."""
+    def tok(t):
+        try:
+            return float(t)
+        except ValueError:
+            return t
+    return [tok(t) for t in line.split()]
+
+
+def _same(a, b):
+    return a == b or (isinstance(a, float) and isinstance(b, float) and math.isnan(a) and math.isnan(b))
+
+
+# ----------------------------------------------------------------------------- 1. start values
+@pytest.mark.parametrize("start,expect", [
+    (dict(init="rest", omega=0.6), "rest"),
+    (dict(init="rest", omega=0.6, Tp=0.2), "rest"),
+    (dict(init="state", x0=2.5, v0=-0.3, phi0=1.0), "state"),
+    (dict(init="hbm", omega=0.6), "hbm"),
+    (dict(units="physical", init="hbm", pinion_speed=0.6 * SCALES.omega_n / Z_P), "hbm"),
+])
+def test_initial_unknowns_hold_what_initialisation_computes(unzipdir, md, start, expect):
+    """Read in Initialization Mode, after fmi2ExitInitializationMode and from hbm_core, the start is the
+    same; the outputs declared exact (time_dimless, impacts) hold their start. Before: x, v, dte and
+    mesh_force were exact with start 1.175, 0, 1.175, 0 (after init = hbm at 0.6: 1.7594, -1.1208, ...)."""
+    names = _initial_unknowns(md)
+    r = Runner(unzipdir, start, init=False)
+    r.fmu.enterInitializationMode()
+    in_init = {n: r.get(n) for n in names}
+    assert r.status(r.fmu.exitInitializationMode) == "ok"
+    after = {n: r.get(n) for n in names}
+    exact = {v.name: v for v in md.modelVariables if v.causality == "output" and v.initial == "exact"}
+    assert set(exact) == {"time_dimless", "impacts"}
+    for n, v in exact.items():
+        assert float(r.get(n)) == float(v.start), n
+    r.free()
+    assert in_init == after
+    p = hc.baseline()
+    if expect == "rest":
+        x = Model(p.replace(Tp=start.get("Tp", p.Tp))).static_deflection()
+        assert after["x"] == x and after["v"] == 0.0
+    elif expect == "state":
+        assert (after["x"], after["v"], after["phase"]) == (2.5, -0.3, 1.0)
+    else:
+        w = start.get("omega", 0.6)
+        s0 = start_state(p, w)
+        assert after["x"] == pytest.approx(s0.x, abs=1e-9) and after["v"] == pytest.approx(s0.v, abs=1e-9)
+        assert after["init_rms"] == pytest.approx(s0.point.rms, rel=1e-9) and after["init_solutions"] == 3
+    # what the start gives, in both unit systems
+    b, wn = SCALES.length, SCALES.omega_n
+    assert after["x_m"] == pytest.approx(b * after["x"], rel=1e-15)
+    assert after["v_m_s"] == pytest.approx(b * wn * after["v"], rel=1e-14, abs=1e-300)
+    assert after["mesh_force_N"] == pytest.approx(SCALES.force * after["mesh_force"], rel=1e-14)
+    assert after["omega_n"] == pytest.approx(wn, rel=1e-15) and after["gear_ratio"] == 4.3
+
+
+def test_model_structure_declares_calculated_outputs_and_empty_output_dependencies(fmu_path, md):
+    root = _root(fmu_path)
+    by_index = {i + 1: sv for i, sv in enumerate(root.find("ModelVariables"))}
+    outs = root.find("ModelStructure/Outputs")
+    assert len(outs) == sum(sv.get("causality") == "output" for sv in by_index.values())
+    for u in outs:
+        assert u.get("dependencies") == "", by_index[int(u.get("index"))].get("name")
+    iu = root.find("ModelStructure/InitialUnknowns")
+    idx = [int(u.get("index")) for u in iu]
+    assert idx == sorted(idx)
+    for u in iu:
+        sv = by_index[int(u.get("index"))]
+        assert sv.get("causality") in ("output", "calculatedParameter") and sv.get("initial") == "calculated"
+        assert sv[0].get("start") is None                      # calculated: no start value
+        deps = [by_index[int(d)] for d in u.get("dependencies").split()]
+        assert deps and all(d.get("causality") in ("parameter", "input") for d in deps)
+
+
+#: perturbed value of a known: (variable type, value) -> another valid value
+def _other(var, value, items):
+    if var.type == "Enumeration" or var.name in items:
+        n = len(items[var.name])
+        return value % n + 1
+    if var.type == "Integer":
+        return value + 1
+    if var.type == "String":
+        return None  # config_file: a file of its own (below)
+    return value * 1.1 + 0.013 if var.name not in ("x_switch_g",) else value + 0.1
+
+
+def _perturbed_runs(unzipdir, md, base, knowns, cfg):
+    """{known: {unknown: value}} with one known changed at a time, and the unperturbed values."""
+    names = _initial_unknowns(md)
+    items = enum_items(md)
+    items.update({f"{n}_int": it for n, it in list(items.items())})
+    ref = dict(zip(names, _read_in_init(unzipdir, base, names)))
+    out = {}
+    starts = {v.name: v.start for v in md.modelVariables}
+    for k in knowns:
+        var = next(v for v in md.modelVariables if v.name == k)
+        cur = base.get(k, starts[k])
+        if isinstance(cur, str) and cur in items.get(k, {}):
+            cur = items[k][cur]
+        if var.type == "Real":
+            cur = float(cur)
+        elif var.type in ("Integer", "Enumeration"):
+            cur = int(cur)
+        new = cfg if var.type == "String" else _other(var, cur, items)
+        try:
+            out[k] = dict(zip(names, _read_in_init(unzipdir, dict(base, **{k: new}), names)))
+        except Exception:   # a perturbation the start cannot take (an error: not a dependency question)
+            continue
+    return ref, out
+
+
+def test_initial_unknowns_depend_on_nothing_they_do_not_declare(unzipdir, md, tmp_path):
+    """Change one known (parameter or input) at a time, in each start mode and unit system: every
+    initial unknown that does not list it keeps its value, bit for bit (the declared dependencies are
+    true, not merely 'depends on everything'). Sanity: the listed ones do change some of them."""
+    cfg = tmp_path / "zeta.toml"
+    cfg.write_text("zeta = 0.05\nsigma = 0.8\n")
+    deps = {u.variable.name: {d.name for d in u.dependencies} for u in md.initialUnknowns}
+    knowns = [v.name for v in md.modelVariables if v.causality in ("parameter", "input")]
+    state_like = ("x", "v", "dte", "mesh_force", "contact", "x_m", "v_m_s", "gear_mesh_torque",
+                  "init_rms", "init_solutions")
+    # HBM starts cost ~0.2 s each: there, the knowns some state-like unknown does not list
+    hbm_knowns = [k for k in knowns if any(k not in deps[u] for u in state_like)]
+    hbm_knowns += ["hbm_branch", "omega", "pinion_speed"]      # and some they list (sanity, below)
+    cases = [(dict(init="rest", omega=0.6), knowns), (dict(init="state", x0=2.5, v0=-0.3), knowns),
+             (dict(units="physical", init="rest"), knowns),
+             (dict(init="hbm", omega=0.6), hbm_knowns),
+             (dict(units="physical", init="hbm", pinion_speed=0.6 * SCALES.omega_n / Z_P), hbm_knowns)]
+    changed = set()
+    for base, ks in cases:
+        ref, runs = _perturbed_runs(unzipdir, md, base, ks, str(cfg))
+        assert len(runs) >= 0.8 * len(ks), (base, sorted(set(ks) - set(runs)))
+        for k, vals in runs.items():
+            for u, val in vals.items():
+                if not _same(val, ref[u]):
+                    assert k in deps[u], f"{u} changed with {k} ({ref[u]!r} -> {val!r}) in {base}"
+                    changed.add((u, k))
+    assert {("x", "Tp"), ("x", "omega"), ("x", "pinion_speed"), ("init_rms", "hbm_branch"), ("x", "init"),
+            ("omega_n", "I_p"), ("gear_ratio", "z_g"), ("gear_mesh_torque", "lambda_gd1"),
+            ("phase", "phi0"), ("x", "config_file")} <= changed
+
+
+def _outputs(md):
+    return [v for v in md.modelVariables if v.causality == "output"]
+
+
+def test_no_output_depends_directly_on_an_input_fmpy(unzipdir, md):
+    """After a step, setting every input to another value changes no output until the next step (the
+    Outputs' empty dependencies are true); the step after it does change them."""
+    for start in (dict(init="hbm", omega=0.6), dict(units="physical", init="rest")):
+        r = Runner(unzipdir, start)
+        for _ in range(20):
+            assert r.step(0.05 if "units" not in start else 0.05 / SCALES.omega_n) == "ok"
+        names = [v.name for v in _outputs(md)]
+        before = [r.get(n) for n in names]
+        r.set(omega=0.9, Tp=0.3, mesh_frequency=2000.0, pinion_torque=30.0, pinion_speed=170.0)
+        assert [r.get(n) for n in names] == before
+        assert r.step(0.05 if "units" not in start else 0.05 / SCALES.omega_n) == "ok"
+        assert r.get("x") != before[names.index("x")]
+        r.free()
+
+
+def test_no_output_depends_directly_on_an_input_c_master(master, unzipdir, md, vr):
+    outs = ",".join(str(v.valueReference) for v in _outputs(md) if v.type == "Real")
+    cmds = ["inst", "g", "seti", vr["init"], vr["init=hbm"], "setr", vr["omega"], 0.6, "setup", 0, "enter", "exit",
+            "runv", 20, 0.05, outs, "setr", vr["omega"], 0.9, "setr", vr["Tp"], 0.3, "setr", vr["pinion_speed"], 170]
+    cmds += sum((["getr", v.valueReference] for v in _outputs(md) if v.type == "Real"), [])
+    cmds += ["runv", 1, 0.05, outs, "free"]
+    rc, out, _, err = run_c(master, unzipdir, cmds)
+    assert rc == 0, err[-2000:]
+    vlines = [ln for ln in out if ln.startswith("v ")]
+    last = [float(q) for q in vlines[19].split()[2:]]
+    got = [float(ln.split()[2]) for ln in out if ln.startswith("getr ok")]
+    assert got == last and [float(q) for q in vlines[20].split()[2:]] != last
+    fm, _ = FmpyScript(unzipdir).run(cmds)
+    assert [_num(ln) for ln in fm] == [_num(ln) for ln in out]   # and the same numbers in fmpy
+
+
+# ----------------------------------------------------------------------------- 2. enumerations
+def test_enumerations_and_their_integer_aliases(fmu_path, md):
+    root = _root(fmu_path)
+    types = {st.get("name"): [(it.get("name"), int(it.get("value"))) for it in st.find("Enumeration")]
+             for st in root.find("TypeDefinitions")}
+    assert types["InitMode"] == [("rest", 1), ("state", 2), ("hbm", 3)]
+    assert types["HbmBranch"] == [("stable-max", 1), ("stable-min", 2), ("max", 3), ("min", 4), ("index", 5)]
+    assert types["Units"] == [("dimensionless", 1), ("physical", 2)]
+    assert set(types) == set(ENUMERATIONS)
+    by_name = {v.name: v for v in md.modelVariables}
+    for name, typ in (("init", "InitMode"), ("hbm_branch", "HbmBranch"), ("units", "Units"),
+                      ("frequency_input", "FrequencyInput")):
+        v, a = by_name[name], by_name[f"{name}_int"]
+        assert v.type == "Enumeration" and v.declaredType.name == typ and v.causality == "parameter"
+        assert a.type == "Integer" and a.valueReference == v.valueReference and a.start == v.start
+    assert by_name["hbm_index"].type == "Integer"
+    # the only String is config_file, and nothing needs it
+    assert [v.name for v in md.modelVariables if v.type == "String"] == ["config_file"]
+    assert by_name["config_file"].start == ""
+
+
+def test_a_master_with_only_reals_and_integers_chooses_everything(master, unzipdir, vr, baseline_branch):
+    """The C master sets only Reals and Integers (the Enumerations through fmi2SetInteger, once by their
+    value references and once through the Integer aliases): physical units, pinion speed, init = hbm on
+    solution 1 (hbm_branch = index), 200 steps; both agree bit for bit, with fmpy, and start on solution 1."""
+    from hbm_core.frf import solutions_at
+    w = 0.6
+    speed = w * SCALES.omega_n / Z_P
+    h = 2 * np.pi / (w * SCALES.omega_n) / 50
+    tail = ["setr", vr["pinion_speed"], speed, "seti", vr["hbm_index"], 1, "setup", 0, "enter", "exit",
+            "getr", vr["init_rms"], "run", 200, h, vr["x"], "free"]
+    by_enum = ["inst", "g", "seti", vr["units"], vr["units=physical"], "seti", vr["init"], vr["init=hbm"],
+               "seti", vr["hbm_branch"], vr["hbm_branch=index"]] + tail
+    by_alias = ["inst", "g", "seti", vr["units_int"], 2, "seti", vr["init_int"], 3, "seti", vr["hbm_branch_int"],
+                5] + tail
+    rc1, a, _, e1 = run_c(master, unzipdir, by_enum)
+    rc2, b, _, e2 = run_c(master, unzipdir, by_alias)
+    assert rc1 == rc2 == 0, (e1[-1500:], e2[-1500:])
+    assert a == b and a[-2:] == ["run ok", "free done"]
+    fm, _ = FmpyScript(unzipdir).run(by_enum)
+    xs = lambda lines: np.array([float(ln.split()[2]) for ln in lines if ln.startswith("x ")])
+    assert np.max(np.abs(xs(fm) - xs(a))) <= 1e-12
+    rms = float(next(ln for ln in a if ln.startswith("getr ok")).split()[2])
+    assert rms == pytest.approx(solutions_at(baseline_branch, w)[1].rms, rel=1e-6)
+
+
+def test_the_fmu_runs_fully_without_config_file(unzipdir):
+    """Every start mode and both unit systems with config_file left empty (its start value)."""
+    for start in (dict(init="rest"), dict(init="hbm", omega=0.6, hbm_branch="stable-min"),
+                  dict(units="physical", init="hbm", frequency_input="mesh_frequency",
+                       mesh_frequency=0.6 * SCALES.omega_n)):
+        r = Runner(unzipdir, start)
+        assert r.get("config_file") == "" and not r.errors()
+        assert all(r.step(1e-5 if "units" in start else 0.1) == "ok" for _ in range(50))
+        r.free()
+
+
+# ----------------------------------------------------------------------------- SSP
+def test_ssp_references_resolve_and_start_on_the_hbm_orbit(fmu_path, tmp_path, baseline_branch):
+    """python build_fmu.py --ssp: SystemStructure.ssd and hbm_start.ssv validate against the SSP 1.0
+    schemas (fmpy's reader), the component's source and the parameter binding resolve inside the
+    archive, every parameter names an FMU variable of its type; applied through fmpy they start the FMU on
+    the HBM orbit; and libcosim, a third-party SSP loader, runs the .ssp itself with the same result."""
+    from fmpy.ssp.ssd import read_ssd, read_ssv
+    from fmu_src.ssp import HBM_OMEGA, write_hbm_ssp
+    ssp = write_hbm_ssp(fmu_path, tmp_path / "HypoidGearPair.ssp")
+    ssd = read_ssd(str(ssp), validate=True)
+    (comp,) = ssd.system.elements
+    with zipfile.ZipFile(ssp) as z:
+        names = z.namelist()
+        z.extract(comp.source, tmp_path)
+    assert comp.source in names
+    (binding,) = comp.parameterBindings
+    assert binding.source in names
+    pset = read_ssv(str(ssp), resource=binding.source, validate=True)
+    md = read_model_description(str(tmp_path / comp.source))
+    variables = {v.name: v for v in md.modelVariables}
+    values = {}
+    for p in pset.parameters:
+        v = variables[p.name]
+        assert p.type == {"Enumeration": "Integer"}.get(v.type, v.type), p.name
+        values[p.name] = float(p.value) if p.type == "Real" else int(p.value)
+    assert values["init_int"] == 3 and values["units_int"] == 2 and values["hbm_branch_int"] == 1
+    assert {c.name for c in comp.connectors} <= set(variables)
+    # applied through fmpy: the HBM start at omega~ = 0.6
+    from fmpy import extract
+    d = extract(str(tmp_path / comp.source))
+    r = Runner(d, values)
+    x0, rms = r.get("x", "init_rms")
+    r.free()
+    s0 = start_state(hc.baseline(), HBM_OMEGA)
+    assert x0 == pytest.approx(s0.x, abs=1e-9) and rms == pytest.approx(s0.point.rms, rel=1e-9)
+    # libcosim loads the archive, applies the parameter set and runs
+    from libcosimpy.CosimExecution import CosimExecution
+    from libcosimpy.CosimLogging import CosimLogLevel, log_output_level
+    from libcosimpy.CosimObserver import CosimObserver
+    log_output_level(CosimLogLevel.ERROR)
+    ex = CosimExecution.from_ssp_file(str(ssp))
+    obs = CosimObserver.create_last_value()
+    ex.add_observer(observer=obs)
+    T = 2 * np.pi / (HBM_OMEGA * SCALES.omega_n)
+    target_ns = int(20 * T * 1e9)                     # libcosim times are integer nanoseconds
+    assert ex.simulate_until(target_time=target_ns)
+    x, rms_c, tdl = obs.last_real_values(0, [variables["x"].valueReference, variables["init_rms"].valueReference,
+                                             variables["time_dimless"].valueReference])
+    assert rms_c == pytest.approx(rms, rel=1e-12)
+    prob = HBMProblem(hc.baseline(), R=96)
+    sol = newton(prob, np.pad(s0.point.X, (0, prob.n - s0.point.X.size)), HBM_OMEGA)
+    assert abs(tdl / SCALES.omega_n - 20 * T) <= T / 50 + 1e-9    # 20 periods, steps of T/50 (the SSD's)
+    assert x == pytest.approx(prob.orbit(sol.X, HBM_OMEGA * tdl)[0], abs=1e-5)   # on the orbit after 20 periods
+
+
+# ----------------------------------------------------------------------------- 3. SI units
+def test_physical_mode_runs_at_its_start_values_in_si(unzipdir):
+    """units = physical and nothing else: it starts and runs (before: fmi2ExitInitializationMode failed,
+    omega_n = 0). Its start values are the dimensionless defaults (omega 0.5, Tp 0.1) in SI units, so the
+    trajectory is the dimensionless run's in seconds and metres; v_m_s is the time derivative of x_m."""
+    wn, b = SCALES.omega_n, SCALES.length
+    phys = Runner(unzipdir, dict(units="physical"))
+    dim = Runner(unzipdir, dict())
+    assert not phys.errors() and phys.get("omega_n") == pytest.approx(wn, rel=1e-15)
+    h = 0.02
+    rows = []
+    for _ in range(400):
+        assert phys.step(h / wn) == "ok" and dim.step(h) == "ok"
+        rows.append((phys.get("time_dimless"), phys.get("x_m"), phys.get("v_m_s"), phys.get("dte_m"),
+                     phys.get("mesh_force_N"), dim.get("x"), dim.get("v"), dim.get("dte"), dim.get("mesh_force")))
+    phys.free()
+    dim.free()
+    a = np.array(rows)
+    assert a[-1, 0] == pytest.approx(400 * h, rel=1e-12)               # time in s: t~ = omega_n t
+    np.testing.assert_allclose(a[:, 1], b * a[:, 5], rtol=1e-9, atol=1e-9 * b)
+    np.testing.assert_allclose(a[:, 2], b * wn * a[:, 6], rtol=1e-9, atol=1e-9 * b * wn)
+    np.testing.assert_allclose(a[:, 3], b * a[:, 7], rtol=1e-9, atol=1e-9 * b)
+    np.testing.assert_allclose(a[:, 4], SCALES.force * a[:, 8], rtol=1e-8, atol=1e-8 * SCALES.force)
+    # v [m/s] = d x [m] / d t [s] (central differences over the 0.02 / omega_n steps)
+    dxdt = (a[2:, 1] - a[:-2, 1]) / (2 * h / wn)
+    np.testing.assert_allclose(dxdt, a[1:-1, 2], atol=2e-3 * np.max(np.abs(a[:, 2])))
+
+
+def test_physical_mode_runs_at_its_start_values_c_master(master, unzipdir, vr):
+    cmds = ["inst", "g", "seti", vr["units"], vr["units=physical"], "setup", 0, "enter", "exit",
+            "runv", 100, 1e-5, f"{vr['x_m']},{vr['time_dimless']}", "free"]
+    rc, out, logs, err = run_c(master, unzipdir, cmds)
+    assert rc == 0 and "runv ok" in out, err[-2000:]
+    t, x_m, tdl = (float(q) for q in [ln for ln in out if ln.startswith("v ")][-1].split()[1:])
+    assert tdl == pytest.approx(1e-3 * SCALES.omega_n, rel=1e-12) and 1e-6 < x_m < 1e-4
+
+
+def test_default_experiment_and_units_per_mode_are_documented(fmu_path, md):
+    de = md.defaultExperiment
+    assert float(de.stopTime) == 300 and float(de.stepSize) == 0.05
+    with zipfile.ZipFile(fmu_path) as z:
+        doc = z.read("documentation/index.html").decode()
+    wn = SCALES.omega_n
+    assert "DefaultExperiment" in md.description and "dimensionless time" in md.description
+    assert f"{300 / wn:.3f} s" in doc and f"{round(0.05 / wn * 1e6)} us" in doc and f"{wn:.0f} rad/s" in doc
+    units = {v.name: v.unit for v in md.modelVariables if v.type == "Real"}
+    for name, unit in (("x_m", "m"), ("v_m_s", "m/s"), ("dte_m", "m"), ("mesh_force_N", "N"),
+                       ("pinion_mesh_torque", "N.m"), ("gear_mesh_torque", "N.m"), ("pinion_speed", "rad/s"),
+                       ("mesh_frequency", "rad/s"), ("pinion_torque", "N.m"), ("omega_n", "rad/s"), ("b", "m"),
+                       ("lambda_gd1", "m")):
+        assert units[name] == unit, name
+
+
+# ----------------------------------------------------------------------------- 4. driveline ports
+def test_pinion_speed_gives_the_mesh_frequency_z_p_times_it(unzipdir):
+    """frequency_input = pinion_speed with z_p = 12 and frequency_input = mesh_frequency at 12 x that
+    speed: the same trajectory (rounding only)."""
+    w = 0.75 * SCALES.omega_n
+    a = Runner(unzipdir, dict(units="physical", z_p=12, pinion_speed=w / 12))
+    b = Runner(unzipdir, dict(units="physical", frequency_input="mesh_frequency", mesh_frequency=w))
+    xa, xb = [], []
+    for _ in range(300):
+        assert a.step(0.05 / SCALES.omega_n) == "ok" and b.step(0.05 / SCALES.omega_n) == "ok"
+        xa.append(a.get("x"))
+        xb.append(b.get("x"))
+    a.set(pinion_speed=-1.0)                     # a negative speed is a negative mesh frequency
+    assert a.step(1e-5) == "discard"
+    assert any("pinion_speed -1.0 must be >= 0" in m for m in a.messages("discard"))
+    a.free()
+    b.free()
+    np.testing.assert_allclose(xa, xb, rtol=0, atol=1e-11)
+
+
+def test_static_balance_mesh_torques_are_the_shaft_torques(unzipdir):
+    """Without mesh variation or transmission error the gear pair at rest stays in static balance: the
+    mesh torque on the pinion equals the pinion torque and the one on the gear T_p lambda_gd1 /
+    lambda_pd1 = T_g (Eqs. 1a-b, 31e), for any torque, on the drive and on the coast side (r_p, r_g)."""
+    flat = {f"{k}{i}": 0.0 for k in ("k_d", "k_c", "lambda_pd", "lambda_pc", "lambda_gd", "lambda_gc", "e")
+            for i in range(2, 8)}
+    # (on the coast side with r_p = r_g: with r_p != r_g, T_g = sigma T~p is not the gear torque that balances)
+    for Tq, extra in ((10.0, {}), (55.0, dict(lambda_gd1=0.2)), (-8.0, dict(r_p=0.9, r_g=0.9, r_k=0.5))):
+        r = Runner(unzipdir, dict(units="physical", pinion_torque=Tq, **flat, **extra))
+        for _ in range(20):
+            assert r.step(1e-4) == "ok"
+        tp, tg, x = r.get("pinion_mesh_torque", "gear_mesh_torque", "x")
+        lg = extra.get("lambda_gd1", PHYSICAL_DEFAULTS["lambda_gd1"])
+        r.free()
+        assert (x >= 1) == (Tq > 0) and (x <= -1) == (Tq < 0)
+        assert tp == pytest.approx(Tq, rel=1e-9)
+        assert tg == pytest.approx(Tq * lg / PHYSICAL_DEFAULTS["lambda_pd1"], rel=1e-9)
+
+
+def expected_port_outputs(params, omega, t_dimless, x, v, scales):
+    """Mesh force [N] and the mesh torques [N m] from hbm_core's model at (phase, x, x') (Eqs. 1a-b,
+    31l-m): W = k_d1 b W~, lambda_pd1 lambda~_p(x) W, lambda_gd1 lambda~_g(x) W."""
+    m = Model(params)
+    phi = np.atleast_1d(omega * np.asarray(t_dimless))
+    s = m.series(phi)
+    W = m.mesh_force(phi, x, v) * scales.force
+    lam_p, lam_g = rotation_radii(s, m.flags(np.asarray(x))[2], m.P)
+    return W, scales.lambda_pd1 * lam_p * W, scales.lambda_gd1 * lam_g * W
+
+
+def test_mesh_force_and_torques_on_the_hbm_orbit_fmpy_and_c_master(master, unzipdir, vr, baseline_branch):
+    """Physical units, pinion speed 130 rad/s (omega~ = 0.598), init = hbm: along 10 mesh periods the mesh
+    force and both mesh torques equal hbm_core's on the HBM orbit (from model.py's mesh force and
+    rotation radii), in the C master and in fmpy (bit for bit alike)."""
+    speed = 130.0
+    w = speed * Z_P / SCALES.omega_n
+    T = 2 * np.pi / (w * SCALES.omega_n)
+    ids = [vr[n] for n in ("time_dimless", "x", "v", "mesh_force_N", "pinion_mesh_torque", "gear_mesh_torque")]
+    cmds = ["inst", "g", "seti", vr["units"], vr["units=physical"], "seti", vr["init"], vr["init=hbm"],
+            "setr", vr["pinion_speed"], speed, "setup", 0, "enter", "exit",
+            "runv", 500, T / 50, ",".join(map(str, ids)), "free"]
+    rc, out, _, err = run_c(master, unzipdir, cmds)
+    assert rc == 0, err[-2000:]
+    fm, _ = FmpyScript(unzipdir).run(cmds)
+    assert [_num(ln) for ln in fm if ln.startswith("v ")] == [_num(ln) for ln in out if ln.startswith("v ")]
+    a = np.array([[float(q) for q in ln.split()[1:]] for ln in out if ln.startswith("v ")])
+    p = hc.baseline()
+    s0 = start_state(p, w)
+    prob = HBMProblem(p, R=128)
+    sol = newton(prob, np.pad(s0.point.X, (0, prob.n - s0.point.X.size)), w)
+    assert sol.success
+    tdl = a[:, 1]
+    x_h = prob.orbit(sol.X, w * tdl)
+    v_h = w * prob.orbit(sol.X, w * tdl, 1)
+    np.testing.assert_allclose(a[:, 2], x_h, atol=1e-5)
+    W, tp, tg = expected_port_outputs(p, w, tdl, x_h, v_h, SCALES)
+    scale = np.max(np.abs(W))
+    np.testing.assert_allclose(a[:, 4], W, atol=2e-5 * scale)
+    np.testing.assert_allclose(a[:, 5], tp, atol=2e-5 * scale * SCALES.lambda_pd1)
+    np.testing.assert_allclose(a[:, 6], tg, atol=2e-5 * scale * SCALES.lambda_gd1)
+    # and from the FMU's own state, exactly the model's functions
+    W2, tp2, tg2 = expected_port_outputs(p, w, tdl, a[:, 2], a[:, 3], SCALES)
+    np.testing.assert_allclose(a[:, 5], tp2, rtol=1e-12, atol=1e-12 * scale)
+    np.testing.assert_allclose(a[:, 6], tg2, rtol=1e-12, atol=1e-12 * scale)
+
+
+# ----------------------------------------------------------------------------- 5. GUID, documentation
+def test_guid_is_the_model_descriptions_and_the_same_on_every_build(fmu_path, tmp_path, md):
+    """A second build of the same source has the same GUID (before: uuid1, new on every build), which is
+    uuid5 of the model description without guid and date; a changed description changes it."""
+    from fmu_src.build import build, model_guid
+    root = _root(fmu_path)
+    assert md.guid == model_guid(root)
+    again, problems = build(tmp_path, validate=True, quiet=True)
+    assert problems == [] and read_model_description(str(again)).guid == md.guid
+    root.set("generationDateAndTime", "2001-01-01T00:00:00Z")
+    assert model_guid(root) == md.guid
+    root.find("ModelVariables")[0].set("description", "changed")
+    assert model_guid(root) != md.guid
+
+
+def test_documentation_lists_every_variable_with_unit_start_and_meaning(fmu_path, md):
+    import html
+    with zipfile.ZipFile(fmu_path) as z:
+        doc = z.read("documentation/index.html").decode()
+    rows = {}
+    for row in doc.split("<tr>")[1:]:
+        cells = [html.unescape(c.split("</td>")[0]) for c in row.split("<td>")[1:]]
+        if len(cells) == 7:
+            rows[cells[0].replace("<code>", "").replace("</code>", "")] = cells
+    items = enum_items(md)
+    for v in md.modelVariables:
+        name, caus, var, typ, unit, start, desc = rows[v.name]
+        assert caus == v.causality and desc == v.description and unit == (v.unit or ""), v.name
+        if v.start is not None and v.type == "Enumeration":
+            assert start == f"{v.start} ({[k for k, i in items[v.name].items() if i == int(v.start)][0]})"
+        elif v.start is not None:
+            assert start == str(v.start)
+        elif v.initial == "calculated":
+            assert start == "(calculated)"
+    for section in ("Start modes", "How the HBM start picks a solution", "Driveline ports", "Units",
+                    "Enumeration types", "stable-max", "stable-min", "hbm_index", "Eq. 31l", "Eqs. 1a-b"):
+        assert section in doc, section
