@@ -185,10 +185,16 @@ def cmd_sweep(args):
 # -- build-fmu ----------------------------------------------------------------------------------
 def _fmu_build():
     try:
-        from fmu_src.build import build
+        from fmu_src.build import BuildError, build
     except ImportError as exc:
         raise ParameterError("build-fmu", str(exc), "needs the FMU extra: pip install 'hbm-core[fmu]'") from None
-    return build
+
+    def build_here(*a, **kw):
+        try:
+            return build(*a, **kw)
+        except BuildError as exc:  # no C compiler, no shared libpython, not Linux: one line, exit 2
+            raise UserError(f"hbm-core: error: the FMU cannot be built here: {str(exc).splitlines()[0]}") from None
+    return build_here
 
 
 def cmd_build_fmu(args):

@@ -432,3 +432,14 @@ def test_hbm_start_refuses_to_pick_from_an_incomplete_branch(monkeypatch):
     monkeypatch.setattr(initial, "frequency_response", cut)
     with pytest.raises(initial.NoSolution, match="may be incomplete .not covered: the branch beyond omega = 0.7"):
         initial.start_state(hc.baseline(), 0.6)
+
+
+def test_fmu_that_cannot_be_built_here_is_one_line(monkeypatch, capsys, tmp_path):
+    import fmu_src.build as fb
+
+    def no_cc(*a, **kw):
+        raise fb.BuildError("no C compiler found (cc or gcc; or set CC)\nmore detail")
+    monkeypatch.setattr(fb, "build", no_cc)
+    code, err = main_err(["build-fmu", "--out", tmp_path], capsys)
+    assert code == 2
+    assert one_line(err) == "hbm-core: error: the FMU cannot be built here: no C compiler found (cc or gcc; or set CC)"
