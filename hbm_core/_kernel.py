@@ -16,14 +16,36 @@ with omega and Tp piecewise linear in t; steps never straddle a knot.
 
 from __future__ import annotations
 
+import importlib.util
+
 import numpy as np
-from scipy.integrate._ivp import dop853_coefficients as _dc
 
 from ._jit import jit
 from .model import excitation as _excitation_py
 from .model import forces as _forces_py
 from .model import _series_into
 
+
+def _dop853_coefficients():
+    """scipy's DOP853 tableau (scipy/integrate/_ivp/dop853_coefficients.py, which needs only numpy),
+    loaded from its file: importing it as a module would run scipy.integrate's __init__ (~0.14 s of
+    every command's start-up, benchmarks/bench_startup.py)."""
+    import os
+    try:
+        spec = importlib.util.find_spec("scipy")   # finds the package without importing it
+        path = os.path.join(list(spec.submodule_search_locations)[0], "integrate", "_ivp",
+                            "dop853_coefficients.py")
+        fspec = importlib.util.spec_from_file_location("_hbm_core_dop853_coefficients", path)
+        mod = importlib.util.module_from_spec(fspec)
+        fspec.loader.exec_module(mod)
+        return mod
+    except Exception:  # pragma: no cover - a differently laid-out scipy: the ordinary import
+        pass
+    from scipy.integrate._ivp import dop853_coefficients
+    return dop853_coefficients
+
+
+_dc = _dop853_coefficients()
 _forces = jit(_forces_py)
 _excitation = jit(_excitation_py)
 

@@ -13,8 +13,6 @@ import os
 import sys
 import time
 
-import numpy as np
-
 from . import __version__
 from .errors import ParameterError, is_interrupt
 
@@ -115,6 +113,7 @@ def cmd_frf(args):
 
 # -- sweep --------------------------------------------------------------------------------------
 def cmd_sweep(args):
+    import numpy as np
     from .atomic import write_text
     from .sweeps import sweep
     params = params_from_args(args)
@@ -240,6 +239,7 @@ def cmd_simulate(args):
 
 # -- run: the main job --------------------------------------------------------------------------
 def cmd_run(args):
+    import numpy as np
     from .atomic import write_text
     from .frf import frequency_response, solutions_at
     from .plotting import frf_figure, save, _plt
@@ -315,6 +315,7 @@ def cmd_run(args):
 
 # -- bifurcation ----------------------------------------------------------------------------------
 def cmd_bifurcation(args):
+    import numpy as np
     from .atomic import write_text
     from .bifurcation import diagram
     from .frf import frequency_response
