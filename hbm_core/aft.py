@@ -12,7 +12,10 @@ and the fixed data of its sampling rule (``fourier.SamplingRule``) to :func:`eva
    terms of the moving crossing phases where N jumps) and dS/domega.
 
 Written for numba's nopython mode (see _jit.py); the large products are ``np.dot`` (BLAS in both
-numba and numpy). Compiled, the forces and the Jacobian assembly run element by element (no array
+numba and numpy). Small copies and the rank-one Leibniz updates are element loops rather than slice
+assignments and ``np.outer``: numba compiles a formatted shape-mismatch error for every array slice
+assignment and its own ``outer``, ~4 s of the first run's compilation (docs/performance.md), for
+bit-identical results. Compiled, the forces and the Jacobian assembly run element by element (no array
 temporaries); without numba the same function runs as Python and takes the whole-array branch of
 those two steps, so the fallback stays usable. Compiling the whole evaluation removed ~40 numpy
 calls of per-call overhead per residual (docs/performance.md).
@@ -131,10 +134,17 @@ def evaluate_kernel(X, omega, period, R, exact, jac, has_jumps,
         E2d = np.empty((nd, nc2))
         _basis_into(E2d, phi_d, 2 * R, 0)
         E1d = np.empty((nd, n))
-        E1d[:, 0] = 0.0
-        for r in range(1, R + 1):
-            E1d[:, 2 * r - 1] = -r * E2d[:, 2 * r]
-            E1d[:, 2 * r] = r * E2d[:, 2 * r - 1]
+        if HAVE_NUMBA:   # element loops, not slice assignments (see the module doc)
+            for j in range(nd):
+                E1d[j, 0] = 0.0
+                for r in range(1, R + 1):
+                    E1d[j, 2 * r - 1] = -r * E2d[j, 2 * r]
+                    E1d[j, 2 * r] = r * E2d[j, 2 * r - 1]
+        else:
+            E1d[:, 0] = 0.0
+            for r in range(1, R + 1):
+                E1d[:, 2 * r - 1] = -r * E2d[:, 2 * r]
+                E1d[:, 2 * r] = r * E2d[:, 2 * r - 1]
         s_d = np.empty((mean.shape[0], nd))
         _series_into(s_d, mean, A, B, period * phi_d)
         Vd = _block(np.ascontiguousarray(E2d[:, :n]), E1d, s_d, w_d, X, wf, xsw, xswg, P, Tp, np.empty((nd, 4)))
@@ -148,11 +158,18 @@ def evaluate_kernel(X, omega, period, R, exact, jac, has_jumps,
     g0 = np.zeros(2 * m2)
     g1 = np.zeros(2 * m2)
     g0[0] = W[0, 0]                  # rows of W: mean, cos 1, sin 1, ..., cos 2R, sin 2R
-    g0[1:m2] = W[1:2 * m2 - 1:2, 0]
-    g0[m2 + 1:] = W[2:2 * m2 - 1:2, 0]
     g1[0] = W[0, 1]
-    g1[1:m2] = W[1:2 * m2 - 1:2, 1]
-    g1[m2 + 1:] = W[2:2 * m2 - 1:2, 1]
+    if HAVE_NUMBA:
+        for k in range(1, m2):
+            g0[k] = W[2 * k - 1, 0]
+            g0[m2 + k] = W[2 * k, 0]
+            g1[k] = W[2 * k - 1, 1]
+            g1[m2 + k] = W[2 * k, 1]
+    else:
+        g0[1:m2] = W[1:2 * m2 - 1:2, 0]
+        g0[m2 + 1:] = W[2:2 * m2 - 1:2, 0]
+        g1[1:m2] = W[1:2 * m2 - 1:2, 1]
+        g1[m2 + 1:] = W[2:2 * m2 - 1:2, 1]
     g0 /= np.pi
     g1 /= np.pi
     J = np.empty((n, n + 1))   # [dS/dX | dS/domega]
@@ -174,14 +191,25 @@ def evaluate_kernel(X, omega, period, R, exact, jac, has_jumps,
         J[:, 2:n:2] += r * A1[:, 1:n:2]
     for i in range(n):
         J[i, i] += wf * wf * d2[i]
-    J[:, n] = (2.0 * wf * d2 * X + scale * W[:n, 2]) / period + 2.0 * omega * ecc
+    if HAVE_NUMBA:
+        for i in range(n):
+            J[i, n] = (2.0 * wf * d2[i] * X[i] + scale[i] * W[i, 2]) / period + 2.0 * omega * ecc[i]
+    else:
+        J[:, n] = (2.0 * wf * d2 * X + scale * W[:n, 2]) / period + 2.0 * omega * ecc
     if has_jumps and nc:
         # Leibniz terms: d/dX int N basis = sum jump * basis(phi*) dphi*/dX, dphi*/dX = -E(phi*)/x'(phi*)
         jump, xpc = _jumps(cphi, clev, cdir, X, R, wf, period, mean, A, B, P, Tp, xsw, xswg)
         Ek = np.empty((nc, n))
         _basis_into(Ek, cphi, R, 0)
         for k in range(nc):
-            if jump[k] != 0.0:
+            if jump[k] == 0.0:
+                continue
+            if HAVE_NUMBA:   # J[:, :n] += outer(...), element by element
+                for i in range(n):
+                    a = scale[i] * Ek[k, i] * (-jump[k] / xpc[k])
+                    for j in range(n):
+                        J[i, j] += a * Ek[k, j]
+            else:
                 J[:, :n] += np.outer(scale * Ek[k] * (-jump[k] / xpc[k]), Ek[k])
     return S, J
 
