@@ -8,9 +8,11 @@ one line on stderr naming the problem.
 from __future__ import annotations
 
 import argparse
+import contextlib
 import json
 import os
 import sys
+import threading
 import time
 
 from . import __version__
@@ -21,27 +23,158 @@ class UserError(Exception):
     """Bad input: printed as one line, exit code 2."""
 
 
+class _HelpFormatter(argparse.HelpFormatter):
+    """Every option's help line ends with its default: "(default: X)", "(default: off)" for a flag,
+    "(required)". A help text that states its default itself is left as it is."""
+
+    def _get_help_string(self, action):
+        text = action.help or ""
+        if not action.option_strings or action.default is argparse.SUPPRESS or "(default" in text:
+            return text
+        if action.required:
+            return f"{text} (required)"
+        d = action.default
+        if isinstance(action, argparse._StoreTrueAction):
+            shown = "off"
+        elif d is None or d == []:
+            shown = "none"
+        else:
+            shown = "%(default)s"
+        return f"{text} (default: {shown})"
+
+
 class _Parser(argparse.ArgumentParser):
+    def __init__(self, *a, **kw):
+        kw.setdefault("formatter_class", _HelpFormatter)
+        super().__init__(*a, **kw)
+
     def error(self, message):  # one line, exit 2 (argparse prints usage + error otherwise)
         raise UserError(f"{self.prog}: {message}")
 
 
 class Progress:
-    """A one-line progress indicator on stderr, only when stderr is a terminal and not --quiet."""
+    """A one-line progress indicator on stderr, only when stderr is a terminal and not --quiet.
 
-    def __init__(self, quiet: bool, label: str):
+    The line is redrawn every second with the elapsed time even when no new text arrives (a long
+    compilation or the stability of a long branch), so the command never looks stalled.
+    """
+
+    active = []   # started and not done (the compile notice writes into the newest one)
+
+    def __init__(self, quiet: bool, label: str, tick: float = 1.0):
         self.on = (not quiet) and sys.stderr.isatty()
         self.label = label
         self.t0 = time.perf_counter()
-
-    def __call__(self, text: str):
+        self.text, self.note = "", ""
+        self._lock = threading.Lock()
+        self._stop = threading.Event()
+        self._wrote = False
+        Progress.active.append(self)
         if self.on:
+            threading.Thread(target=self._ticker, args=(tick,), daemon=True).start()
+
+    def _ticker(self, tick):
+        while not self._stop.wait(tick):
+            self._draw()
+
+    def _draw(self):
+        if not self.on or self._stop.is_set():
+            return
+        with self._lock:
+            text = "; ".join(t for t in (self.text, self.note) if t) or "working"
             sys.stderr.write(f"\r[{self.label}] {text} ({time.perf_counter() - self.t0:.1f} s)\x1b[K")
             sys.stderr.flush()
+            self._wrote = True
+
+    def __call__(self, text: str):
+        self.text = text
+        self._draw()
+
+    def set_note(self, note: str):
+        self.note = note
+        self._draw()
+
+    def above(self, line: str):
+        """Print a line of its own above the progress line."""
+        with self._lock:
+            sys.stderr.write(("\r\x1b[K" if self._wrote else "") + line + "\n")
+            sys.stderr.flush()
+            self._wrote = False
+        self._draw()
+
+    def say(self, args, line: str):
+        """A line on stdout (unless --quiet) while the progress line stays at the bottom of the terminal."""
+        if args.quiet:
+            return
+        with self._lock:
+            if self.on and self._wrote:
+                sys.stderr.write("\r\x1b[K")
+                sys.stderr.flush()
+                self._wrote = False
+            print(line, flush=True)
+        self._draw()
 
     def done(self):
-        if self.on:
-            sys.stderr.write("\n")
+        if self._stop.is_set():
+            return
+        self._stop.set()
+        with self._lock:
+            if self.on and self._wrote:
+                sys.stderr.write("\n")
+                sys.stderr.flush()
+        if self in Progress.active:
+            Progress.active.remove(self)
+
+    @classmethod
+    def stop_all(cls):
+        for p in list(cls.active):
+            p.done()
+
+
+@contextlib.contextmanager
+def _compile_notice(quiet: bool):
+    """One line on stderr when the first kernel compiles (a fresh install: numba compiles once and caches
+    on disk), and on a terminal the kernel being compiled in the progress line."""
+    from ._jit import CompileWatch
+    said = [False]
+
+    def start(name):
+        prog = Progress.active[-1] if Progress.active else None
+        if not said[0] and not quiet:
+            said[0] = True
+            line = ("hbm-core: compiling the numerical kernels; this happens once (numba caches them on disk, "
+                    "later runs start in about a second)")
+            if prog is not None and prog.on:
+                prog.above(line)
+            else:
+                print(line, file=sys.stderr, flush=True)
+        if prog is not None:
+            prog.set_note(f"compiling {name}")
+
+    def end(name, dt):
+        for prog in Progress.active:
+            prog.set_note("")
+
+    with CompileWatch(start, end) as watch:
+        yield watch
+
+
+def _plain(message: str) -> str:
+    """The continuation's message in the words of a frequency response (its parameter p is omega)."""
+    if message.startswith("reached p = "):
+        return f"complete up to omega = {message[len('reached p = '):]}"
+    return message.replace(" p = ", " omega = ")
+
+
+def _csv_value(v) -> str:
+    """A plain number (numpy 2's repr of its scalars is np.float64(...)), an integer without '.0', or text."""
+    if isinstance(v, str):
+        return v
+    if isinstance(v, bool):
+        return str(int(v))
+    if hasattr(v, "dtype") and v.dtype.kind in "iub" or isinstance(v, int):
+        return str(int(v))
+    return repr(float(v))
 
 
 def _say(args, *msg):
@@ -68,7 +201,7 @@ def params_from_args(args):
 
 
 def _common(p):
-    p.add_argument("-q", "--quiet", action="store_true", help="print nothing but errors")
+    p.add_argument("-q", "--quiet", action="store_true", help="print nothing but errors (no progress line)")
 
 
 def _positive_float(name):
@@ -82,33 +215,67 @@ def _positive_float(name):
 
 
 # -- frf ----------------------------------------------------------------------------------------
+def _branch_progress(prog, what="HBM"):
+    """progress(omega, n) of frequency_response, naming the branch: a count that starts again is the next
+    (period-doubling) branch."""
+    state = {"branch": 0, "n": 0}
+
+    def cb(w, n):
+        if n < state["n"]:
+            state["branch"] += 1
+        state["n"] = n
+        where = "period-one branch" if state["branch"] == 0 else f"period-doubling sub-branch {state['branch']}"
+        prog(f"{what} {where}: omega = {w:.4f}, {n} points")
+    return cb
+
+
+def _landmark_lines(br):
+    """Landmarks of a branch by frequency (the JSON keeps the branch order)."""
+    from .plotting import EVENT_STYLE
+    return [f"  {EVENT_STYLE[e.type][1]:34s} omega = {e.omega:.6f}  RMS = {e.rms:.5f}  mean = {e.mean:.5f}"
+            + ("" if e.located else "  (not located: interpolated)")
+            for e in sorted(br.events, key=lambda e: e.omega)]
+
+
 def cmd_frf(args):
     from .continuation import ContinuationSettings
     from .frf import frequency_response
     params = params_from_args(args)
     prog = Progress(args.quiet, "frf")
     settings = ContinuationSettings(ds_max=args.ds_max, dp_max=args.dp_max)
+    t0 = time.perf_counter()
     br = frequency_response(params, args.omega_min, args.omega_max, harmonics=args.harmonics,
                             n_samples=args.samples, aft=args.aft, direction=args.direction,
                             settings=settings, period_doubling_depth=args.period_doubling_depth,
-                            progress=lambda w, n: prog(f"omega = {w:.4f}, {n} points"))
+                            progress=_branch_progress(prog))
+    wall = time.perf_counter() - t0
     prog.done()
     os.makedirs(args.out, exist_ok=True)
     br.to_json(os.path.join(args.out, "branch.json"))
     br.to_csv(os.path.join(args.out, "branch.csv"))
     if args.plot:
         from .plotting import frf_figure, save
-        save(frf_figure(br, title=f"{args.preset}: period-one HBM, R = {args.harmonics}", omega_n=args.omega_n),
+        save(frf_figure(br, title=_frf_title(args.preset, br), omega_n=args.omega_n),
              os.path.join(args.out, "frf.png"))
-    _say(args, f"{len(br.points)} points, {len(br.events)} events, "
-               f"{br.stats['time_total_s']:.2f} s: {br.message}")
-    for e in br.events:
-        _say(args, f"  {e.type:20s} omega = {e.omega:.8f}  rms = {e.rms:.6g}")
+    t1 = br.stats["time_total_s"]
+    _say(args, f"period-one branch: {len(br.points)} points, {len(br.events)} landmarks in {t1:.2f} s "
+               f"({_plain(br.message)})")
+    for line in _landmark_lines(br):
+        _say(args, line)
     for sb in br.subbranches:
-        _say(args, f"  period-{sb.period} branch from the period doubling at {sb.origin['omega']:.6f}: "
-                   f"{len(sb.points)} points, omega {sb.omega.min():.4f}-{sb.omega.max():.4f} ({sb.message})")
+        _say(args, f"period-{sb.period} branch from the period doubling at omega = {sb.origin['omega']:.6f}: "
+                   f"{len(sb.points)} points, omega {sb.omega.min():.4f}-{sb.omega.max():.4f} ({_plain(sb.message)})")
+    if br.subbranches:
+        _say(args, f"{len(br.subbranches)} period-doubling sub-branches in {wall - t1:.2f} s; total {wall:.2f} s")
     _say(args, f"wrote {args.out}/branch.json, branch.csv" + (", frf.png" if args.plot else ""))
     return 0 if br.success else 1
+
+
+def _frf_title(preset, br, extra=""):
+    periods = sorted({sb.period for sb in br.subbranches})
+    what = "period-one HBM" if not periods else \
+        "HBM, period one and period " + ", ".join(str(q) for q in periods) + " (period doubling)"
+    return f"{preset}: {what} (R = {br.solver['harmonics']}){extra}"
 
 
 # -- sweep --------------------------------------------------------------------------------------
@@ -131,22 +298,19 @@ def cmd_sweep(args):
     doc = {"params": params.to_dict(), "points": [{k: getattr(p, k) for k in keys} | {"poincare": p.poincare}
                                                   for p in pts], "version": __version__}
     write_text(os.path.join(args.out, "sweep.json"), json.dumps(doc, indent=1))
-    lines = [",".join(keys)] + [",".join(repr(getattr(p, k)) if k != "direction" else p.direction
-                                         for k in keys) for p in pts]
+    lines = [",".join(keys)] + [",".join(_csv_value(getattr(p, k)) for k in keys) for p in pts]
     write_text(os.path.join(args.out, "sweep.csv"), "\n".join(lines) + "\n")
     if args.plot:
-        from .plotting import _plt, draw_sweeps, save
-        plt = _plt()
-        fig, (a1, a2) = plt.subplots(2, 1, figsize=(7.5, 8), constrained_layout=True)
-        draw_sweeps(a1, a2, pts)
-        a1.set_yscale("log")
-        a1.set_ylabel("RMS of x~ - mean")
-        a2.set_ylabel("mean of x~")
-        for a in (a1, a2):
-            a.set_xlabel("dimensionless mesh frequency omega~")
-            a.grid(True, lw=0.3)
-        a1.legend(fontsize=7)
-        save(fig, os.path.join(args.out, "sweep.png"))
+        from .plotting import save, sweep_figure
+        br = None
+        if args.omega_min < args.omega_max:   # the HBM period-one branch under the sweep points
+            from .frf import frequency_response
+            prog = Progress(args.quiet, "sweep")
+            br = frequency_response(params, args.omega_min, args.omega_max, progress=_branch_progress(prog))
+            prog.done()
+        save(sweep_figure(pts, br, title=f"{args.preset}: time-integration sweep ({args.direction})"
+                          + (" over the HBM period-one branch" if br is not None else "")),
+             os.path.join(args.out, "sweep.png"))
     _say(args, f"{len(pts)} points; wrote {args.out}/sweep.json, sweep.csv" + (", sweep.png" if args.plot else ""))
     return 0
 
@@ -210,31 +374,37 @@ def cmd_simulate(args):
         if head[0] != "time" or any(h not in names for h in head[1:]):
             raise ParameterError("--input", args.input, "must be a CSV with a 'time' column and FMU input columns")
         inp = _np.array([tuple(r) for r in data], dtype=[(h, "f8") for h in head])
-    outputs = [v.name for v in md.modelVariables if v.causality == "output"]
+    units = start.get("units", next((v.start for v in md.modelVariables if v.name == "units"), None))
+    physical_only = ("dte_m", "mesh_force_N")   # the FMU writes 0 there unless units = 'physical'
+    outputs = [v.name for v in md.modelVariables if v.causality == "output"
+               and not (v.name in physical_only and units != "physical")]
+    integers = {v.name for v in md.modelVariables if v.type in ("Integer", "Boolean", "Enumeration")}
     prog = Progress(args.quiet, "simulate")
     res = simulate_fmu(args.fmu, start_values=start, input=inp, stop_time=args.stop_time,
                        output_interval=args.step, step_size=args.step, output=outputs,
-                       step_finished=(lambda t, rec: (prog(f"t = {t:.4g}"), True)[1]) if prog.on else None)
+                       step_finished=(lambda t, rec: (prog(f"t = {t:.4g} of {args.stop_time:g}"), True)[1])
+                       if prog.on else None)
     prog.done()
     os.makedirs(args.out, exist_ok=True)
     from .atomic import write_text
-    cols = res.dtype.names
-    lines = [",".join(cols)] + [",".join(repr(float(r[c])) for c in cols) for r in res]
-    write_text(os.path.join(args.out, "simulation.csv"), "\n".join(lines) + "\n")
+    write_text(os.path.join(args.out, "simulation.csv"), _records_csv(res, integers))
     if not args.no_plot:
-        from .plotting import _plt, save
-        plt = _plt()
-        fig, (a1, a2) = plt.subplots(2, 1, figsize=(8, 6), sharex=True, constrained_layout=True)
-        a1.plot(res["time"], res["x"], lw=0.8)
-        a1.axhline(1, color="0.5", lw=0.5, ls=":")
-        a1.axhline(-1, color="0.5", lw=0.5, ls=":")
-        a1.set_ylabel("x~")
-        a2.step(res["time"], res["contact"], where="post", lw=0.8)
-        a2.set_ylabel("contact")
-        a2.set_xlabel("time")
-        save(fig, os.path.join(args.out, "simulation.png"))
+        from .plotting import save, simulation_figure
+        starts = ", ".join(f"{k} = {v}" for k, v in _parse_start(args.start).items())
+        save(simulation_figure(res, physical=units == "physical",
+                               title=f"{os.path.basename(args.fmu)}" + (f": {starts}" if starts else "")),
+             os.path.join(args.out, "simulation.png"))
     _say(args, f"{len(res)} samples; wrote {args.out}/simulation.csv" + ("" if args.no_plot else ", simulation.png"))
     return 0
+
+
+def _records_csv(res, integers=()) -> str:
+    """A structured array of FMU results as CSV: integer variables as integers, reals as plain numbers."""
+    cols = res.dtype.names
+    rows = [",".join(cols)]
+    for r in res:
+        rows.append(",".join(str(int(r[c])) if c in integers else repr(float(r[c])) for c in cols))
+    return "\n".join(rows) + "\n"
 
 
 # -- run: the main job --------------------------------------------------------------------------
@@ -242,7 +412,7 @@ def cmd_run(args):
     import numpy as np
     from .atomic import write_text
     from .frf import frequency_response, solutions_at
-    from .plotting import frf_figure, save, _plt
+    from .plotting import EVENT_STYLE, fmu_runs_figure, frf_figure, save
     params = params_from_args(args)
     os.makedirs(args.out, exist_ok=True)
     t0 = time.perf_counter()
@@ -251,8 +421,7 @@ def cmd_run(args):
     _say(args, f"    {fmu} (fmpy validate: {'no problems' if not problems else problems})")
     _say(args, f"2/4 frequency response {args.omega_min}-{args.omega_max} with stability")
     prog = Progress(args.quiet, "frf")
-    br = frequency_response(params, args.omega_min, args.omega_max,
-                            progress=lambda w, n: prog(f"omega = {w:.4f}, {n} points"))
+    br = frequency_response(params, args.omega_min, args.omega_max, progress=_branch_progress(prog))
     prog.done()
     br.to_json(os.path.join(args.out, "branch.json"))
     br.to_csv(os.path.join(args.out, "branch.csv"))
@@ -265,46 +434,45 @@ def cmd_run(args):
     runs = {}
     for name, init in (("hbm", "hbm"), ("rest", "rest")):
         sv = dict(pset, init=init, omega=args.omega, Tp=params.Tp)
+        prog = Progress(args.quiet, f"FMU from {'the HBM initialiser' if init == 'hbm' else 'rest'}")
         r = simulate_fmu(str(fmu), start_values=sv, stop_time=stop, output_interval=T / 100, step_size=T / 100,
-                         output=["x", "v", "dte", "mesh_force", "contact", "impacts"])
+                         output=["x", "v", "dte", "mesh_force", "contact", "impacts"],
+                         step_finished=(lambda t, rec, prog=prog: (prog(f"{t / T:.0f} of {args.periods} mesh "
+                                                                        "periods"), True)[1]) if prog.on else None)
+        prog.done()
         runs[name] = r
-        cols = r.dtype.names
-        write_text(os.path.join(args.out, f"fmu_{name}.csv"),
-                   "\n".join([",".join(cols)] + [",".join(repr(float(q[c])) for c in cols) for q in r]) + "\n")
+        write_text(os.path.join(args.out, f"fmu_{name}.csv"), _records_csv(r, ("contact", "impacts")))
     sols = solutions_at(br, args.omega)
     _say(args, "4/4 plot and summary")
-    marks = [(args.omega, float(np.std(runs[n]["x"][-101:-1])), float(np.mean(runs[n]["x"][-101:-1])), mk,
+    last = slice(-101, -1)   # the last mesh period (100 samples)
+    marks = [(args.omega, float(np.std(runs[n]["x"][last])), float(np.mean(runs[n]["x"][last])), n,
               f"FMU from {'the HBM initialiser' if n == 'hbm' else 'rest'}, last period")
-             for n, mk in (("hbm", "D"), ("rest", "o"))]
-    fig = frf_figure(br, title=f"{args.preset}: period-one HBM (R = {br.solver['harmonics']}) and the FMU",
-                     markers=marks)
+             for n in ("hbm", "rest")]
+    fig = frf_figure(br, title=_frf_title(args.preset, br, " and the FMU"), markers=marks, omega_n=args.omega_n)
     save(fig, os.path.join(args.out, "frf.png"))
-    plt = _plt()
-    fig, axs = plt.subplots(2, 1, figsize=(8, 5.5), sharex=True, constrained_layout=True)
-    for a, name in zip(axs, ("hbm", "rest")):
-        r = runs[name]
-        a.plot(r["time"] / T, r["x"], lw=0.7)
-        a.set_ylabel("x~")
-        a.set_title(f"FMU from {'the HBM initialiser' if name == 'hbm' else 'rest'}, omega = {args.omega}",
-                    loc="left", fontsize=9)
-    axs[-1].set_xlabel("mesh periods")
-    save(fig, os.path.join(args.out, "fmu_runs.png"))
-    # summary
+    save(fmu_runs_figure(runs, args.omega, title=f"{args.preset}: the FMU at omega = {args.omega:g}, "
+                         f"{args.periods} mesh periods"), os.path.join(args.out, "fmu_runs.png"))
+    # summary: landmarks by frequency, fixed precision
     rows = ["| landmark | omega | RMS | mean |", "|---|---|---|---|"]
-    rows += [f"| {e.type} | {e.omega:.6f} | {e.rms:.5g} | {e.mean:.5g} |" for e in br.events]
+    rows += [f"| {EVENT_STYLE[e.type][2]} | {e.omega:.6f} | {e.rms:.5f} | {e.mean:.5f} |"
+             for e in sorted(br.events, key=lambda e: e.omega)]
     sol_rows = ["| solution | RMS | mean | stable | max abs(mu) |", "|---|---|---|---|---|"]
-    sol_rows += [f"| {i} | {s.rms:.6g} | {s.mean:.6g} | {s.stable} | {np.max(np.abs(s.multipliers)):.4g} |"
-                 for i, s in enumerate(sols)]
+    sol_rows += [f"| {i} | {s.rms:.5f} | {s.mean:.5f} | {'yes' if s.stable else 'no'} | "
+                 f"{np.max(np.abs(s.multipliers)):.4f} |" for i, s in enumerate(sols)]
     fmu_rows = ["| FMU start | RMS, last period | mean, last period | closest stable HBM RMS |", "|---|---|---|---|"]
     for name in ("hbm", "rest"):
-        x = runs[name]["x"][-101:-1]
+        x = runs[name]["x"][last]
         st = [s.rms for s in sols if s.stable]
         near = min(st, key=lambda v: abs(v - np.std(x))) if st else float("nan")
-        fmu_rows.append(f"| {name} | {np.std(x):.6g} | {np.mean(x):.6g} | {near:.6g} |")
+        fmu_rows.append(f"| {name} | {np.std(x):.5f} | {np.mean(x):.5f} | {near:.5f} |")
+    unit = "" if not args.omega_n else f" ({args.omega_n * args.omega / (2 * np.pi):.4g} Hz)"
     text = "\n".join([f"# hbm-core run: {args.preset}", "",
                        f"Frequency response {args.omega_min}-{args.omega_max}: {len(br.points)} points, "
-                       f"{br.stats['time_total_s']:.2f} s ({br.message}).", "", *rows, "",
-                       f"## Period-one solutions at omega = {args.omega}", "", *sol_rows, "",
+                       f"{br.stats['time_total_s']:.2f} s; {_plain(br.message)}.", "",
+                       "Landmarks, by frequency (RMS of x - mean, and mean, of the solution there):", "",
+                       *rows, "",
+                       f"## Period-one solutions at omega = {args.omega}{unit}", "", *sol_rows, "",
+                       "Stable: every Floquet multiplier mu inside the unit circle.", "",
                        f"## FMU ({args.periods} mesh periods, step T/100; RMS from 100 samples)", "", *fmu_rows, "",
                        f"Total {time.perf_counter() - t0:.1f} s. Files: HypoidGearPair.fmu, branch.json, branch.csv, "
                        "frf.png, fmu_runs.png, fmu_hbm.csv, fmu_rest.csv, summary.md", ""])
@@ -327,21 +495,24 @@ def cmd_bifurcation(args):
     om = np.linspace(args.omega_min, args.omega_max, args.points)
     prog = Progress(args.quiet, "bifurcation")
     br = frequency_response(params, args.omega_min, args.omega_max, period_doubling_depth=args.depth,
-                            progress=lambda w, n: prog(f"HBM omega = {w:.4f}"))
+                            progress=_branch_progress(prog))
     pts = diagram(params, om, samples=args.samples, max_periods=args.max_periods,
-                  progress=lambda k, n, p: prog(f"{k}/{n} omega = {p.omega:.4f} ({p.direction}): {p.classification}"))
+                  progress=lambda k, n, p: prog(f"time integration {k}/{n}: omega = {p.omega:.4f} ({p.direction} "
+                                                f"sweep), {p.classification}"))
     prog.done()
     os.makedirs(args.out, exist_ok=True)
     doc = {"params": params.to_dict(), "version": __version__, "points": [p.to_dict() for p in pts],
            "branches": {"period_doubling_depth": args.depth, "branch": br.to_dict(coefficients=False)}}
     write_text(os.path.join(args.out, "bifurcation.json"), json.dumps(doc, indent=1))
     rows = ["omega,direction,period,classification,lyapunov,poincare_x"]
-    rows += [f"{p.omega!r},{p.direction},{p.period},{p.classification},{p.lyapunov!r},{v!r}"
-             for p in pts for v in p.poincare]
+    rows += [",".join([_csv_value(p.omega), p.direction, str(int(p.period)), p.classification,
+                       _csv_value(p.lyapunov), _csv_value(v)]) for p in pts for v in p.poincare]
     write_text(os.path.join(args.out, "bifurcation.csv"), "\n".join(rows) + "\n")
     from .plotting import bifurcation_figure, save
+    periods = ", ".join(str(b.period) for b in br.all_branches())
     save(bifurcation_figure([p.to_dict() for p in pts], br,
-                            title=f"{args.preset}: Poincare samples (time integration) and HBM branches"),
+                            title=f"{args.preset}: Poincare samples of time-integration sweeps over the HBM "
+                                  f"period {periods} branches"),
          os.path.join(args.out, "bifurcation.png"))
     counts = {}
     for p in pts:
@@ -357,11 +528,15 @@ def cmd_study(args):
     names = list(studies.STUDIES) if args.name == "all" else [args.name]
     ex, close = studies.make_executor(args.workers, args.dask_scheduler)
     prog = Progress(args.quiet, f"study {args.name}")
+    prog("computing the curves" + (f" on {args.workers} processes" if args.workers > 1 else ""))
     t0 = time.perf_counter()
+
+    def progress(k, n, label):
+        prog(f"{k}/{n} curves done (last: {label})")
+        prog.say(args, f"  {k}/{n} {label} ({time.perf_counter() - t0:.1f} s)")
     try:
         results = studies.run_many(names, args.out, ex, harmonics=args.harmonics, resume=not args.no_resume,
-                                   progress=lambda k, n, label: prog(f"{k}/{n} curves ({label})"),
-                                   subdirs=args.name == "all")
+                                   progress=progress, subdirs=args.name == "all")
     finally:
         close()
         prog.done()
@@ -373,11 +548,30 @@ def cmd_study(args):
         for c in res.failed:
             failed += 1
             print(f"hbm-core: curve {c['label']} ({c['changes']}) {c['status']}: {c['error']}", file=sys.stderr)
-    _say(args, f"{time.perf_counter() - t0:.1f} s")
+    _say(args, f"{sum(len(r.curves) for r in results)} curves in {time.perf_counter() - t0:.1f} s")
     return 0 if not failed else 1
 
 
 # -- parser -------------------------------------------------------------------------------------
+DEFAULT_R = 24   # = hbm.DEFAULT_R, written here so that --help imports no numerics (tests/test_cli_help.py)
+
+_OMEGA = "dimensionless mesh frequency omega~ = mesh frequency / omega_n"
+
+
+def _range_options(p, lo=0.2, hi=2.5, required=False):
+    kw = {"required": True} if required else {}
+    p.add_argument("--omega-min", type=_positive_float("--omega-min"), default=None if required else lo,
+                   metavar="W", help=f"lowest {_OMEGA}", **kw)
+    p.add_argument("--omega-max", type=_positive_float("--omega-max"), default=None if required else hi,
+                   metavar="W", help=f"highest {_OMEGA}", **kw)
+
+
+def _omega_n_option(p):
+    p.add_argument("--omega-n", type=float, default=None, metavar="RAD_PER_S",
+                   help="natural frequency omega_n [rad/s] of the gear pair: adds a mesh-frequency axis in Hz "
+                        "to the plot (default: none, dimensionless axis only)")
+
+
 def build_parser():
     p = _Parser(prog="hbm-core", description="Nonlinear dynamics of right-angle gear pairs (Eq. 31a): "
                 "harmonic balance with stability, time integration, FMU.")
@@ -388,70 +582,80 @@ def build_parser():
                        description="Continuation of the period-one HBM solution over a frequency range, "
                        "with Floquet stability and located folds, bifurcations and impact onsets.")
     _param_options(f)
-    f.add_argument("--omega-min", type=_positive_float("--omega-min"), default=0.2)
-    f.add_argument("--omega-max", type=_positive_float("--omega-max"), default=2.5)
-    f.add_argument("--harmonics", "-R", type=int, default=None, help="harmonics R (default 24)")
-    f.add_argument("--samples", type=int, default=None, help="force samples per period (default from R)")
+    _range_options(f)
+    f.add_argument("--harmonics", "-R", type=int, default=None, metavar="R",
+                   help=f"harmonics R of the HBM solution (default: {DEFAULT_R})")
+    f.add_argument("--samples", type=int, default=None, metavar="N",
+                   help="force samples per period of the AFT, > 2R (default: 8 Gauss nodes in each of max(16, 2R) "
+                        "cells for --aft exact, i.e. 384 at R = 24; 8R rounded up to a power of 2 for uniform)")
     f.add_argument("--aft", choices=("exact", "uniform"), default="exact",
-                   help="sampling of the forces: crossing-located pieces (default) or the paper's uniform DFT")
-    f.add_argument("--direction", choices=("up", "down"), default="up")
-    f.add_argument("--ds-max", type=float, default=0.15, help="largest continuation step (arclength)")
-    f.add_argument("--dp-max", type=float, default=0.02,
-                   help="largest frequency step (default 0.02: resolves super-harmonic peaks)")
+                   help="sampling of the forces: Gauss pieces split at the located contact crossings (exact), "
+                        "or the paper's uniform DFT (uniform)")
+    f.add_argument("--direction", choices=("up", "down"), default="up",
+                   help="start at omega-min and continue up, or at omega-max and continue down")
+    f.add_argument("--ds-max", type=float, default=0.15, metavar="DS",
+                   help="largest continuation step (arclength in coefficients and omega)")
+    f.add_argument("--dp-max", type=float, default=0.02, metavar="DW",
+                   help="largest frequency step per continuation step (0.02 resolves the super-harmonic peaks)")
     f.add_argument("--period-doubling-depth", type=int, default=0, metavar="K",
-                   help="switch at every period doubling onto the period-2 branch, and so on to period 2^K")
-    f.add_argument("--out", required=True, metavar="DIR")
+                   help="switch at every period doubling onto the period-2 branch, and so on to period 2^K "
+                        "(0: period one only)")
+    f.add_argument("--out", required=True, metavar="DIR", help="output folder (created if needed)")
     f.add_argument("--plot", action="store_true", help="also write DIR/frf.png")
-    f.add_argument("--omega-n", type=float, default=None, metavar="RAD_PER_S",
-                   help="natural frequency omega_n: adds a mesh-frequency axis in Hz to the plot")
+    _omega_n_option(f)
     _common(f)
-    f.set_defaults(func=cmd_frf)
+    f.set_defaults(func=cmd_frf, compiles=True)
 
     s = sub.add_parser("sweep", help="time-integration frequency sweep (steady state, period detection)",
                        description="Up/down sweeps by event-located time integration, carrying the state "
                        "from one frequency to the next.")
     _param_options(s)
-    s.add_argument("--omega-min", type=_positive_float("--omega-min"), required=True)
-    s.add_argument("--omega-max", type=_positive_float("--omega-max"), required=True)
-    s.add_argument("--points", type=int, required=True)
-    s.add_argument("--direction", choices=("up", "down", "both"), default="both")
-    s.add_argument("--max-periods", type=int, default=4000, help="periods per frequency before 'non-periodic'")
-    s.add_argument("--out", required=True, metavar="DIR")
-    s.add_argument("--plot", action="store_true")
+    _range_options(s, required=True)
+    s.add_argument("--points", type=int, required=True, metavar="N", help="frequencies, evenly spaced")
+    s.add_argument("--direction", choices=("up", "down", "both"), default="both",
+                   help="sweep up, down, or up and then down")
+    s.add_argument("--max-periods", type=int, default=4000, metavar="N",
+                   help="mesh periods per frequency before the motion is called non-periodic")
+    s.add_argument("--out", required=True, metavar="DIR", help="output folder (created if needed)")
+    s.add_argument("--plot", action="store_true",
+                   help="also write DIR/sweep.png, over the HBM period-one branch of the same range")
     _common(s)
-    s.set_defaults(func=cmd_sweep)
+    s.set_defaults(func=cmd_sweep, compiles=True)
 
     r = sub.add_parser("run", help="the main job: build the FMU, baseline FRF with stability, FMU runs, plot, summary",
                        description="Builds the FMU, computes the frequency response with stability, runs the FMU "
                        "from its HBM initialiser and from rest, and writes the plot and a summary table to DIR.")
     _param_options(r)
-    r.add_argument("--out", default="out", metavar="DIR", help="output folder (default: out)")
-    r.add_argument("--omega-min", type=_positive_float("--omega-min"), default=0.2)
-    r.add_argument("--omega-max", type=_positive_float("--omega-max"), default=2.5)
-    r.add_argument("--omega", type=_positive_float("--omega"), default=0.6,
-                   help="frequency of the FMU runs (default 0.6, in the multi-valued range)")
-    r.add_argument("--periods", type=int, default=150, help="mesh periods of each FMU run")
+    r.add_argument("--out", default="out", metavar="DIR", help="output folder (created if needed)")
+    _range_options(r)
+    r.add_argument("--omega", type=_positive_float("--omega"), default=0.6, metavar="W",
+                   help="frequency of the FMU runs (0.6 lies in the multi-valued range)")
+    r.add_argument("--periods", type=int, default=150, metavar="N", help="mesh periods of each FMU run")
+    _omega_n_option(r)
     _common(r)
-    r.set_defaults(func=cmd_run)
+    r.set_defaults(func=cmd_run, compiles=True)
 
     b = sub.add_parser("build-fmu", help="build and validate the HypoidGearPair FMU",
                        description="Builds DIR/HypoidGearPair.fmu (pythonfmu, hbm_core bundled), adds units, "
                        "validates it with fmpy.")
-    b.add_argument("--out", default="dist", metavar="DIR")
+    b.add_argument("--out", default="dist", metavar="DIR", help="output folder (created if needed)")
     _common(b)
     b.set_defaults(func=cmd_build_fmu)
 
     m = sub.add_parser("simulate", help="run an FMU through fmpy and write CSV (and a plot)",
                        description="Simulates an FMU with fmpy: start values, an input CSV, stop time and step.")
-    m.add_argument("fmu", metavar="FMU.fmu")
-    m.add_argument("--start", metavar="NAME=VALUE", action="append", default=[], help="start value (repeatable)")
+    m.add_argument("fmu", metavar="FMU.fmu", help="the FMU file, e.g. out/HypoidGearPair.fmu")
+    m.add_argument("--start", metavar="NAME=VALUE", action="append", default=[],
+                   help="start value of an FMU variable, e.g. --start init=hbm --start omega=0.6 (repeatable)")
     m.add_argument("--input", metavar="CSV", help="input signals: a 'time' column and FMU input columns")
-    m.add_argument("--stop-time", type=float, default=100.0)
-    m.add_argument("--step", type=float, default=0.05, help="communication step")
-    m.add_argument("--out", required=True, metavar="DIR")
-    m.add_argument("--no-plot", action="store_true", help="write the CSV only")
+    m.add_argument("--stop-time", type=float, default=100.0, metavar="T",
+                   help="end of the simulation, in the FMU's time unit (dimensionless unless units = physical)")
+    m.add_argument("--step", type=float, default=0.05, metavar="H",
+                   help="communication step (and output interval), same unit")
+    m.add_argument("--out", required=True, metavar="DIR", help="output folder (created if needed)")
+    m.add_argument("--no-plot", action="store_true", help="write the CSV only, not DIR/simulation.png")
     _common(m)
-    m.set_defaults(func=cmd_simulate)
+    m.set_defaults(func=cmd_simulate, compiles=True)
 
     d = sub.add_parser("bifurcation", help="bifurcation diagram: Poincare samples of time-integration sweeps "
                        "over the HBM period-one and period-n branches",
@@ -459,15 +663,17 @@ def build_parser():
                        "classified (period-n, chaotic by the largest Lyapunov exponent, non-periodic), drawn over "
                        "the HBM branches with period doubling switched to the given depth.")
     _param_options(d)
-    d.add_argument("--omega-min", type=_positive_float("--omega-min"), default=0.2)
-    d.add_argument("--omega-max", type=_positive_float("--omega-max"), default=2.5)
-    d.add_argument("--points", type=int, default=116, help="frequencies per sweep")
-    d.add_argument("--depth", type=int, default=2, help="period-doubling depth of the HBM branches (2: period 4)")
-    d.add_argument("--samples", type=int, default=64, help="Poincare samples of non-periodic motion")
-    d.add_argument("--max-periods", type=int, default=3000)
-    d.add_argument("--out", required=True, metavar="DIR")
+    _range_options(d)
+    d.add_argument("--points", type=int, default=116, metavar="N", help="frequencies per sweep, evenly spaced")
+    d.add_argument("--depth", type=int, default=2, metavar="K",
+                   help="period-doubling depth of the HBM branches (2: up to period 4)")
+    d.add_argument("--samples", type=int, default=64, metavar="N",
+                   help="Poincare samples drawn for motion that is not periodic")
+    d.add_argument("--max-periods", type=int, default=3000, metavar="N",
+                   help="mesh periods per frequency before the motion is called non-periodic")
+    d.add_argument("--out", required=True, metavar="DIR", help="output folder (created if needed)")
     _common(d)
-    d.set_defaults(func=cmd_bifurcation)
+    d.set_defaults(func=cmd_bifurcation, compiles=True)
 
     y = sub.add_parser("study", help="the paper's studies fig3..fig7 (HBM branches, Fig. 3 with sweeps)",
                        description="Runs one of the paper's studies: fig3 (baseline HBM vs time integration), "
@@ -475,14 +681,31 @@ def build_parser():
                        "fig7 (stiffness asymmetry r_k). Curves finished by an earlier run in DIR are reused.")
     y.add_argument("name", choices=("fig3", "fig4", "fig5", "fig6", "fig7", "all"),
                    help="a study, or 'all' (each into DIR/<name>)")
-    y.add_argument("--out", required=True, metavar="DIR")
-    y.add_argument("--workers", type=int, default=1, help="local processes (default 1: serial)")
-    y.add_argument("--dask-scheduler", metavar="ADDRESS", help="run the curves on a Dask cluster (tcp://host:port)")
-    y.add_argument("--harmonics", "-R", type=int, default=None)
+    y.add_argument("--out", required=True, metavar="DIR", help="output folder (created if needed)")
+    y.add_argument("--workers", type=int, default=1, metavar="N", help="local processes (1: serial)")
+    y.add_argument("--dask-scheduler", metavar="ADDRESS",
+                   help="run the curves on a Dask cluster, e.g. tcp://host:8786 (default: none, local)")
+    y.add_argument("--harmonics", "-R", type=int, default=None, metavar="R",
+                   help=f"harmonics R of the HBM solutions (default: {DEFAULT_R})")
     y.add_argument("--no-resume", action="store_true", help="recompute curves already in DIR/curves")
     _common(y)
-    y.set_defaults(func=cmd_study)
+    y.set_defaults(func=cmd_study, compiles=True)
     return p
+
+
+def _run_command(args):
+    """The command, with the notice of a first-run compilation; no progress line outlives it."""
+    global _WATCH
+    notice = _compile_notice(args.quiet) if getattr(args, "compiles", False) else contextlib.nullcontext()
+    try:
+        with notice as _WATCH:
+            return args.func(args)
+    finally:
+        _WATCH = None
+        Progress.stop_all()
+
+
+_WATCH = None   # the CompileWatch of the running command (None outside one)
 
 
 def main(argv=None):
@@ -493,9 +716,8 @@ def main(argv=None):
             parser.print_help()
             return 2
         if getattr(args, "harmonics", 0) is None and args.command != "study":
-            from .hbm import DEFAULT_R
             args.harmonics = DEFAULT_R
-        return args.func(args)
+        return _run_command(args)
     except UserError as e:
         print(str(e), file=sys.stderr)
         return 2
