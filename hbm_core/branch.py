@@ -9,6 +9,9 @@
   in branch order (``rms`` = RMS of x - mean);
 * ``events``: ``{type, omega, ...}`` in branch order, ``type`` one of
   ``fold, period_doubling, neimark_sacker, contact_loss, double_sided_impact``.
+
+``branch.csv``: the points of the branch and of its period-n sub-branches, one row each, with the
+columns of :data:`CSV_COLUMNS` (``branch`` 0: this branch; k: sub-branch k).
 """
 
 from __future__ import annotations
@@ -26,7 +29,8 @@ from .params import Params, from_dict
 
 EVENT_TYPES = ("fold", "period_doubling", "neimark_sacker", "contact_loss", "double_sided_impact")
 CSV_COLUMNS = ("index", "omega", "mean", "rms", "rms_total", "min_x", "max_x", "stable",
-               "mu1_re", "mu1_im", "mu2_re", "mu2_im", "contact", "period", "floquet_converged", "graze_distance")
+               "mu1_re", "mu1_im", "mu2_re", "mu2_im", "contact", "period", "floquet_converged", "graze_distance",
+               "branch")
 
 
 def contact_state(min_x: float, max_x: float) -> str:
@@ -180,18 +184,27 @@ class Branch:
             return cls.from_dict(json.load(fh))
 
     def to_csv(self, path=None) -> str:
+        """One row per point of this branch (``branch`` 0) and of each period-n sub-branch (``branch`` k =
+        the k-th entry of ``subbranches`` in branch.json), with its ``period``; plain numbers."""
         buf = io.StringIO()
         w = csv.writer(buf, lineterminator="\n")
         w.writerow(CSV_COLUMNS)
-        for i, p in enumerate(self.points):
-            m = list(p.multipliers) + [complex(np.nan)] * (2 - len(p.multipliers))
-            w.writerow([i, repr(p.omega), repr(p.mean), repr(p.rms), repr(p.rms_total), repr(p.min_x),
-                        repr(p.max_x), int(p.stable), repr(m[0].real), repr(m[0].imag), repr(m[1].real),
-                        repr(m[1].imag), p.contact, p.period, int(p.floquet_converged), repr(p.graze_distance)])
+        f = _plain
+        for k, b in enumerate(self.all_branches()):
+            for i, p in enumerate(b.points):
+                m = list(p.multipliers) + [complex(np.nan)] * (2 - len(p.multipliers))
+                w.writerow([i, f(p.omega), f(p.mean), f(p.rms), f(p.rms_total), f(p.min_x), f(p.max_x),
+                            int(p.stable), f(m[0].real), f(m[0].imag), f(m[1].real), f(m[1].imag), p.contact,
+                            int(p.period), int(p.floquet_converged), f(p.graze_distance), k])
         text = buf.getvalue()
         if path is not None:
             write_text(path, text)
         return text
+
+
+def _plain(v) -> str:
+    """repr of the value as a Python float: numpy 2 writes its scalars as np.float64(...)."""
+    return repr(float(v))
 
 
 def _jsonable(o):
