@@ -166,18 +166,18 @@ def run_many(names, out: str, executor: Executor | None = None, harmonics: int |
     """Several studies at once: every curve is submitted before any is collected, so an executor with
     several workers stays busy across studies. With ``subdirs`` each study goes to ``out/<name>``."""
     ex = executor or SerialExecutor()
-    pend = [_submit(get(n), os.path.join(out, n) if subdirs else out, ex, harmonics, resume) for n in names]
-    total = sum(len(p["study"].curves) for p in pend)
-    count = [sum(len(p["records"]) for p in pend)]
+    total = sum(len(get(n).curves) for n in names)
+    count = [0]
 
-    def tick(label):
+    def tick(label):   # called as each curve finishes (at submit time with the serial executor)
         count[0] += 1
         if progress:
             progress(count[0], total, label)
-    return [_collect(p, tick, plot) for p in pend]
+    pend = [_submit(get(n), os.path.join(out, n) if subdirs else out, ex, harmonics, resume, tick) for n in names]
+    return [_collect(p, plot) for p in pend]
 
 
-def _submit(st: Study, out: str, ex: Executor, harmonics, resume) -> dict:
+def _submit(st: Study, out: str, ex: Executor, harmonics, resume, tick=lambda label: None) -> dict:
     cdir = os.path.join(out, "curves")
     os.makedirs(cdir, exist_ok=True)
     futures, records = {}, {}
@@ -189,10 +189,11 @@ def _submit(st: Study, out: str, ex: Executor, harmonics, resume) -> dict:
                 rec = json.load(fh)
             if rec.get("status") == "ok" and rec.get("signature") == sig:
                 records[c.label] = rec
+                tick(c.label + " (reused)")
                 continue
         f = ex.submit(compute_curve, dict(c.changes), st.omega_min, st.omega_max, harmonics)
         # saved the moment it finishes (an interrupted study keeps every finished curve)
-        f.add_done_callback(lambda f, c=c: _save(cdir, _record(c, f, sig)))
+        f.add_done_callback(lambda f, c=c: (_save(cdir, _record(c, f, sig)), tick(c.label)))
         futures[c.label] = f
     sweep_futs = []
     if st.sweeps:
@@ -230,7 +231,7 @@ def _save(cdir, rec):
         write_text(os.path.join(cdir, _slug(rec["label"]) + ".json"), json.dumps(rec))
 
 
-def _collect(pend: dict, tick, plot: bool) -> StudyResult:
+def _collect(pend: dict, plot: bool) -> StudyResult:
     st, sig, records, cdir = pend["study"], pend["sig"], pend["records"], pend["cdir"]
     for c in st.curves:
         if c.label in records:
@@ -238,7 +239,6 @@ def _collect(pend: dict, tick, plot: bool) -> StudyResult:
         f = pend["futures"][c.label]
         f.exception()  # wait (a KeyboardInterrupt here leaves the finished curves saved)
         records[c.label] = _record(c, f, sig)
-        tick(c.label)
     sweeps = []
     for d, f, data in pend["sweeps"]:
         if data is None:
@@ -273,6 +273,6 @@ def _write(res: StudyResult, out: str, plot: bool):
         if st.sweeps:
             fig = frf_figure([b for _, b in brs], sweeps=sw, title=st.title, xlim=(st.omega_min, st.omega_max))
         else:
-            fig = frf_figure([b for _, b in brs], labels=[f"{l}" for l, _ in brs], title=st.title,
-                             xlim=(st.omega_min, st.omega_max), zoom=st.zoom)
+            fig = frf_figure([b for _, b in brs], labels=[l.split("=")[-1] for l, _ in brs], title=st.title,
+                             xlim=(st.omega_min, st.omega_max), zoom=st.zoom, legend_title=st.parameter)
         save(fig, os.path.join(out, f"{st.name}.png"))
