@@ -159,6 +159,16 @@ def _compile_notice(quiet: bool):
         yield watch
 
 
+def _compiled() -> float:
+    """Seconds the running command has spent compiling kernels so far (0 with a warm numba cache)."""
+    return _WATCH.seconds if _WATCH is not None else 0.0
+
+
+def _compile_note(since: float) -> str:
+    dt = _compiled() - since
+    return f", {dt:.1f} s of it compiling the numerical kernels (once)" if dt > 0.05 else ""
+
+
 def _plain(message: str) -> str:
     """The continuation's message in the words of a frequency response (its parameter p is omega)."""
     if message.startswith("reached p = "):
@@ -243,7 +253,7 @@ def cmd_frf(args):
     params = params_from_args(args)
     prog = Progress(args.quiet, "frf")
     settings = ContinuationSettings(ds_max=args.ds_max, dp_max=args.dp_max)
-    t0 = time.perf_counter()
+    t0, c0 = time.perf_counter(), _compiled()
     br = frequency_response(params, args.omega_min, args.omega_max, harmonics=args.harmonics,
                             n_samples=args.samples, aft=args.aft, direction=args.direction,
                             settings=settings, period_doubling_depth=args.period_doubling_depth,
@@ -259,7 +269,7 @@ def cmd_frf(args):
              os.path.join(args.out, "frf.png"))
     t1 = br.stats["time_total_s"]
     _say(args, f"period-one branch: {len(br.points)} points, {len(br.events)} landmarks in {t1:.2f} s "
-               f"({_plain(br.message)})")
+               f"({_plain(br.message)}{_compile_note(c0)})")
     for line in _landmark_lines(br):
         _say(args, line)
     for sb in br.subbranches:
@@ -421,11 +431,13 @@ def cmd_run(args):
     _say(args, f"    {fmu} (fmpy validate: {'no problems' if not problems else problems})")
     _say(args, f"2/4 frequency response {args.omega_min}-{args.omega_max} with stability")
     prog = Progress(args.quiet, "frf")
+    c0 = _compiled()
     br = frequency_response(params, args.omega_min, args.omega_max, progress=_branch_progress(prog))
     prog.done()
+    compiled = _compile_note(c0)
     br.to_json(os.path.join(args.out, "branch.json"))
     br.to_csv(os.path.join(args.out, "branch.csv"))
-    _say(args, f"    {len(br.points)} points, {len(br.events)} landmarks in {br.stats['time_total_s']:.2f} s")
+    _say(args, f"    {len(br.points)} points, {len(br.events)} landmarks in {br.stats['time_total_s']:.2f} s{compiled}")
     _say(args, f"3/4 FMU runs at omega = {args.omega}: from the HBM initialiser and from rest")
     from fmpy import simulate_fmu
     T = 2 * np.pi / args.omega
@@ -465,10 +477,10 @@ def cmd_run(args):
         st = [s.rms for s in sols if s.stable]
         near = min(st, key=lambda v: abs(v - np.std(x))) if st else float("nan")
         fmu_rows.append(f"| {name} | {np.std(x):.5f} | {np.mean(x):.5f} | {near:.5f} |")
-    unit = "" if not args.omega_n else f" ({args.omega_n * args.omega / (2 * np.pi):.4g} Hz)"
+    unit = "" if not args.omega_n else f" (mesh frequency {args.omega_n * args.omega / (2 * np.pi):.4g} Hz)"
     text = "\n".join([f"# hbm-core run: {args.preset}", "",
                        f"Frequency response {args.omega_min}-{args.omega_max}: {len(br.points)} points, "
-                       f"{br.stats['time_total_s']:.2f} s; {_plain(br.message)}.", "",
+                       f"{br.stats['time_total_s']:.2f} s{compiled}; {_plain(br.message)}.", "",
                        "Landmarks, by frequency (RMS of x - mean, and mean, of the solution there):", "",
                        *rows, "",
                        f"## Period-one solutions at omega = {args.omega}{unit}", "", *sol_rows, "",
