@@ -18,6 +18,12 @@ from matplotlib.colors import to_rgba  # noqa: E402
 from hbm_core import plotting  # noqa: E402
 
 
+@pytest.fixture(autouse=True)
+def _close_figures():
+    yield
+    plotting._plt().close("all")
+
+
 def assert_real_picture(path, min_size=(700, 450)):
     """A PNG of at least min_size pixels with drawn content: not blank, not a solid block."""
     assert os.path.isfile(path), path

@@ -30,22 +30,31 @@ def test_first_run_says_it_compiles_once_and_the_cache_is_reused(tmp_path):
     assert again.stdout == first.stdout.replace(str(tmp_path / "a"), str(tmp_path / "b"))
 
 
-def test_compile_notice_once_and_not_with_quiet(capsys):
-    """The notice comes with the first compilation only, and not at all with --quiet (a real numba
-    compilation of a throw-away function)."""
-    numba = __import__("numba")
-    from hbm_core import cli
+CHECK_NOTICE = """
+import contextlib, io, numba
+from hbm_core import cli
 
-    def fresh():
-        return numba.njit(cache=False)(lambda x: x + 1.0)
+def fresh():
+    return numba.njit(cache=False)(lambda x: x + 1.0)
 
+err = io.StringIO()
+with contextlib.redirect_stderr(err):
     with cli._compile_notice(quiet=False) as watch:
         fresh()(1.0)
         fresh()(2.0)
-    err = capsys.readouterr().err
-    assert err.count(NOTICE) == 1 and watch.count == 2 and watch.seconds > 0
+print(err.getvalue().count("compiling the numerical kernels"), watch.count, watch.seconds > 0)
+err = io.StringIO()
+with contextlib.redirect_stderr(err):
     with cli._compile_notice(quiet=True) as watch:
         fresh()(1.0)
-    assert capsys.readouterr().err == "" and watch.count == 1
-    fresh()(1.0)   # outside: nothing is watched any more
-    assert watch.count == 1
+fresh()(1.0)   # outside: nothing is watched any more
+print(repr(err.getvalue()), watch.count)
+"""
+
+
+def test_compile_notice_once_and_not_with_quiet():
+    """The notice comes with the first compilation only, and not at all with --quiet (real numba compilations
+    of throw-away functions, in a child process: they leave dead weak proxies in llvmlite's objects)."""
+    r = subprocess.run([sys.executable, "-c", CHECK_NOTICE], capture_output=True, text=True, timeout=300)
+    assert r.returncode == 0, r.stderr
+    assert r.stdout.splitlines() == ["1 2 True", "'' 1"]
