@@ -357,18 +357,26 @@ def _backlash_lines(ax):
         ax.axhline(y, color="0.45", lw=0.7, ls=":", zorder=1)
 
 
-def fmu_runs_figure(runs, omega, title=None, zoom_periods=5):
+def fmu_runs_figure(runs, omega, title=None, zoom_periods=5, failed=None):
     """The FMU runs ({name: structured array with time, x, contact, impacts}) against mesh periods: the
     whole run with the impacts per mesh period, and the last ``zoom_periods`` periods with the flanks
-    x = +-1 and the contact state."""
+    x = +-1 and the contact state. ``failed``: {name: reason} of runs that failed (their samples, if
+    any, are drawn; the reason is written over them)."""
     plt = _plt()
     from matplotlib.ticker import MaxNLocator
     T = 2 * np.pi / omega
-    names = list(runs)
+    failed = failed or {}
+    names = list(runs) + [n for n in failed if n not in runs]
     fig = plt.figure(figsize=(11, 3.6 * len(names) + 0.4), constrained_layout=True)
     gs = fig.add_gridspec(2 * len(names), 2, height_ratios=[3, 1.1] * len(names), width_ratios=[1.5, 1])
     what = {"hbm": "from the HBM initialiser", "rest": "from rest"}
     for k, name in enumerate(names):
+        if name not in runs:   # failed before its first sample
+            ax = fig.add_subplot(gs[2 * k:2 * k + 2, :])
+            ax.set_axis_off()
+            ax.text(0.5, 0.5, f"FMU {what.get(name, name)} failed: {failed[name]}", ha="center", va="center",
+                    fontsize=9, wrap=True, color="C3", transform=ax.transAxes)
+            continue
         r = runs[name]
         t, x, c = r["time"] / T, r["x"], r["contact"]
         imp = np.asarray(r["impacts"], dtype=float)
@@ -402,8 +410,12 @@ def fmu_runs_figure(runs, omega, title=None, zoom_periods=5):
                           "impacts in all (shaded: enlarged on the right)", loc="left", fontsize=9)
         ax_zoom.set_title(f"({chr(98 + 2 * k)}) the last {zoom_periods} mesh periods: {n_imp} impacts",
                           loc="left", fontsize=9)
-    fig.axes[-2].set_xlabel("mesh periods")
-    fig.axes[-1].set_xlabel("mesh periods")
+        if name in failed:
+            ax_full.text(0.5, 0.5, f"failed: {failed[name]}", transform=ax_full.transAxes, ha="center",
+                         va="center", fontsize=8, wrap=True, color="C3")
+    for ax in fig.axes:
+        if ax.get_ylabel() in ("contact", "impacts\nper period"):
+            ax.set_xlabel("mesh periods")
     if title:
         fig.suptitle(title, fontsize=10)
     return fig
