@@ -97,7 +97,7 @@ def test_readme_metavars_are_the_help_metavars():
     _, subs = _subparsers()
     for command, p in subs.items():
         for line in _section("Command line").splitlines():
-            if f"`hbm-core {command} " not in line and f"`hbm-core {command}`" not in line:
+            if not (line.startswith(f"| `hbm-core {command} ") or line.startswith(f"| `hbm-core {command}`")):
                 continue
             for opt, meta in re.findall(r"(--[a-z-]+) ([A-Z][A-Z_.=]+)\b", line.split("|")[1]):
                 act = next(a for a in p._actions if opt in a.option_strings)
