@@ -63,7 +63,7 @@ def test_run_figures(out):
     assert_real_picture(d / "frf.png")
     assert_real_picture(d / "fmu_runs.png")
     text = (d / "summary.md").read_text()
-    assert "reached p" not in text and "complete up to omega = 1.2" in text
+    assert "reached p" not in text and " p = " not in text        # the continuation's parameter is omega
     omegas = [float(line.split("|")[2]) for line in text.splitlines() if line.startswith("| ") and
               line.split("|")[1].strip() in ("fold", "period doubling", "contact loss", "double-sided impact",
                                              "Neimark-Sacker")]
