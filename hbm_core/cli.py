@@ -815,8 +815,9 @@ def main(argv=None):
     except ParameterError as e:
         return _interrupted(e) or _error_line(e)
     except OSError as e:
-        if _interrupted(e):
-            return _interrupted(e)
+        code = _interrupted(e)
+        if code:
+            return code
         where = f"{e.filename}: " if e.filename else ""
         print(f"hbm-core: error: {where}{e.strerror or e}", file=sys.stderr)
         return 2

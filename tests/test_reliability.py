@@ -140,7 +140,7 @@ def test_fmu_1000_lifecycles_in_one_process(unzipdir):
     gc.collect()
     per_cycle = (rss() - m0) / 1000
     from hbm_core.cosim import GearPairCoSim
-    alive = sum(isinstance(o, GearPairCoSim) for o in gc.get_objects())
+    alive = sum(type(o) is GearPairCoSim for o in gc.get_objects())  # isinstance trips on dead weak proxies
     assert alive <= 5, alive
     assert per_cycle < 10, per_cycle
     assert sys.path.count(sys.path[0]) == 1  # no sys.path entry per instance
