@@ -166,8 +166,12 @@ def build(dest: str | os.PathLike = "dist", validate: bool = True, quiet: bool =
         for pkg in PACKAGES:
             shutil.copytree(ROOT / pkg, tmp / pkg, ignore=shutil.ignore_patterns("__pycache__", "*.nbi", "*.nbc",
                                                                                  ".*"))
-        raw = FmuBuilder.build_FMU(SCRIPT, dest=tmp, project_files=[tmp / p for p in PACKAGES],
-                                   canGetAndSetFMUstate=True, canSerializeFMUstate=True)
+        saved_path = list(sys.path)
+        try:
+            raw = FmuBuilder.build_FMU(SCRIPT, dest=tmp, project_files=[tmp / p for p in PACKAGES],
+                                       canGetAndSetFMUstate=True, canSerializeFMUstate=True)
+        finally:  # pythonfmu 0.7 inserts the script's folder into sys.path on every build (it tests a
+            sys.path[:] = saved_path  # Path against the str entries, so it never finds it there)
         with zipfile.ZipFile(raw) as zin:
             items = [(it, zin.read(it.filename)) for it in zin.infolist()]
         xml = postprocess(dict((it.filename, d) for it, d in items)["modelDescription.xml"], units)

@@ -443,3 +443,11 @@ def test_fmu_that_cannot_be_built_here_is_one_line(monkeypatch, capsys, tmp_path
     code, err = main_err(["build-fmu", "--out", tmp_path], capsys)
     assert code == 2
     assert one_line(err) == "hbm-core: error: the FMU cannot be built here: no C compiler found (cc or gcc; or set CC)"
+
+
+def test_building_the_fmu_leaves_sys_path_as_it_was(tmp_path):
+    """pythonfmu 0.7 put fmu_src/ on sys.path once per build (hbm-core run in a long process, the tests)."""
+    from fmu_src.build import build
+    before = list(sys.path)
+    build(tmp_path, validate=False, quiet=True)
+    assert sys.path == before
