@@ -239,19 +239,19 @@ def run_many(names, out: str, executor: Executor | None = None, harmonics: int |
     notify = notify or _warn
     studies_ = [get(n) for n in names]
     ex = executor or SerialExecutor()
-    pend = [_submit(st, os.path.join(out, st.name) if subdirs else out, ex, harmonics, resume, notify)
-            for st in studies_]
-    total = sum(len(p["study"].curves) for p in pend)
-    count = [sum(len(p["records"]) for p in pend)]
+    total = sum(len(st.curves) for st in studies_)
+    count = [0]
 
-    def tick(label):
+    def tick(label):   # called as each curve finishes (at submit time with the serial executor)
         count[0] += 1
         if progress:
             progress(count[0], total, label)
-    return [_collect(p, tick, plot) for p in pend]
+    pend = [_submit(st, os.path.join(out, st.name) if subdirs else out, ex, harmonics, resume, notify, tick)
+            for st in studies_]
+    return [_collect(p, plot) for p in pend]
 
 
-def _submit(st: Study, out: str, ex: Executor, harmonics, resume, notify) -> dict:
+def _submit(st: Study, out: str, ex: Executor, harmonics, resume, notify, tick=lambda label: None) -> dict:
     cdir = os.path.join(out, "curves")
     os.makedirs(cdir, exist_ok=True)
     for folder in (out, cdir):
@@ -263,10 +263,11 @@ def _submit(st: Study, out: str, ex: Executor, harmonics, resume, notify) -> dic
         rec = _cached(path, _check_curve(c.label, sig), notify) if resume else None
         if rec is not None:
             records[c.label] = rec
+            tick(c.label + " (reused)")
             continue
         f = ex.submit(compute_curve, dict(c.changes), st.omega_min, st.omega_max, harmonics)
         # saved the moment it finishes (an interrupted study keeps every finished curve)
-        f.add_done_callback(lambda f, c=c: _save(cdir, _record(c, f, sig)))
+        f.add_done_callback(lambda f, c=c: (_save(cdir, _record(c, f, sig)), tick(c.label)))
         futures[c.label] = f
     sweep_futs = []
     if st.sweeps:
@@ -299,7 +300,7 @@ def _save(cdir, rec):
         write_text(os.path.join(cdir, _slug(rec["label"]) + ".json"), json.dumps(rec))
 
 
-def _collect(pend: dict, tick, plot: bool) -> StudyResult:
+def _collect(pend: dict, plot: bool) -> StudyResult:
     st, sig, records, cdir = pend["study"], pend["sig"], pend["records"], pend["cdir"]
     for c in st.curves:
         if c.label in records:
@@ -307,7 +308,6 @@ def _collect(pend: dict, tick, plot: bool) -> StudyResult:
         f = pend["futures"][c.label]
         f.exception()  # wait (a KeyboardInterrupt here leaves the finished curves saved)
         records[c.label] = _record(c, f, sig)
-        tick(c.label)
     sweeps = []
     for d, f, data in pend["sweeps"]:
         if data is None:
@@ -342,6 +342,6 @@ def _write(res: StudyResult, out: str, plot: bool):
         if st.sweeps:
             fig = frf_figure([b for _, b in brs], sweeps=sw, title=st.title, xlim=(st.omega_min, st.omega_max))
         else:
-            fig = frf_figure([b for _, b in brs], labels=[f"{l}" for l, _ in brs], title=st.title,
-                             xlim=(st.omega_min, st.omega_max), zoom=st.zoom)
+            fig = frf_figure([b for _, b in brs], labels=[l.split("=")[-1] for l, _ in brs], title=st.title,
+                             xlim=(st.omega_min, st.omega_max), zoom=st.zoom, legend_title=st.parameter)
         save(fig, os.path.join(out, f"{st.name}.png"))
