@@ -302,6 +302,21 @@ def test_the_fmu_runs_fully_without_config_file(unzipdir):
         r.free()
 
 
+def test_what_the_configuration_does_not_read_is_warned_not_silently_dropped(unzipdir):
+    """An input set away from its start value that the chosen units / frequency_input do not read, and an
+    hbm_index without hbm_branch = index, are named in a Warning at initialisation (the start succeeds)."""
+    r = Runner(unzipdir, dict(units="physical", mesh_frequency=1500.0, init="hbm", hbm_index=2, omega=0.7))
+    warn = r.messages("warning")
+    r.free()
+    assert any("input mesh_frequency = 1500.0 is set but not used (units = physical, frequency_input = "
+               "pinion_speed): the mesh frequency comes from pinion_speed" in m for m in warn), warn
+    assert any("input omega = 0.7 is set but not used" in m for m in warn), warn
+    assert any("hbm_index = 2 is not used: hbm_branch = stable-max" in m for m in warn), warn
+    r = Runner(unzipdir, dict(units="physical", pinion_speed=150.0))   # what it reads: no warning
+    assert r.messages("warning") == []
+    r.free()
+
+
 # ----------------------------------------------------------------------------- SSP
 def test_ssp_references_resolve_and_start_on_the_hbm_orbit(fmu_path, tmp_path, baseline_branch):
     """python build_fmu.py --ssp: SystemStructure.ssd and hbm_start.ssv validate against the SSP 1.0
