@@ -254,22 +254,7 @@ class FmpyScript:
                     self.t[self.cur] = t + h
                 put(s)
                 i += 1 if c == "step" else 2
-            elif c == "run":
-                n, h, vr = int(arg()), float(arg(2)), (fmi2ValueReference * 1)(int(arg(3)))
-                v = (fmi2Real * 1)(0.0)
-                s = 0
-                for _ in range(n):
-                    s = self._f("fmi2DoStep")(C, self.t[self.cur], h, 1)
-                    if s != 0:
-                        break
-                    self.t[self.cur] += h
-                    s = self._f("fmi2GetReal")(C, vr, 1, v)
-                    if s != 0:
-                        break
-                    self.out.append(f"x {self.t[self.cur]!r} {v[0]!r}")
-                put(s)
-                i += 3
-            elif c == "runv":
+            elif c in ("run", "runv"):   # run: one Real, printed "x T VALUE"; runv: VR,VR,..., "v T VALUES"
                 n, h = int(arg()), float(arg(2))
                 ids = [int(q) for q in arg(3).split(",")]
                 vr = (fmi2ValueReference * len(ids))(*ids)
@@ -283,7 +268,7 @@ class FmpyScript:
                     s = self._f("fmi2GetReal")(C, vr, len(ids), v)
                     if s != 0:
                         break
-                    self.out.append("v " + " ".join(repr(q) for q in (self.t[self.cur], *v)))
+                    self.out.append(("x " if c == "run" else "v ") + " ".join(repr(q) for q in (self.t[self.cur], *v)))
                 put(s)
                 i += 3
             elif c == "getstate":
