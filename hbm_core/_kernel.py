@@ -56,6 +56,11 @@ RK_E5 = np.ascontiguousarray(_dc.E5, dtype=np.float64)
 RK_D = np.ascontiguousarray(_dc.D, dtype=np.float64)
 
 NY_BASE = 5
+# Integer arguments of compiled-to-compiled calls are passed as numpy scalars, not int literals: numba
+# compiles one specialization per literal value (measured: _stages 3x, _root 3x, _dense_1 4x, 8 s of a
+# first run's compilation in all); LLVM still sees the constants where it inlines.
+_IX, _IV, _IPHI = np.int64(0), np.int64(1), np.int64(2)      # state components x, x', phase
+_S0, _S1, _S13, _S16 = np.int64(0), np.int64(1), np.int64(13), np.int64(16)  # DOP853 stage ranges
 # status codes
 OK, BUFFER_FULL, STEP_TOO_SMALL, NOT_FINITE, MAX_STEPS = 0, 1, 2, 3, 4
 
@@ -206,7 +211,7 @@ def _root(F, y_old, i, target, a, b):
 @jit
 def _vroot(F, y_old):
     """xi in (0, 1) of the sign change of x' in the step (x' changes sign at the ends)."""
-    return _root(F, y_old, 1, 0.0, 0.0, 1.0)
+    return _root(F, y_old, _IV, 0.0, 0.0, 1.0)
 
 
 @jit
@@ -241,7 +246,7 @@ def integrate_kernel(mean, A, B, P, levels, rflags, pt, pw, pT,
         for i in range(ny):
             out[n_out, i] = y[i]
         n_out += 1
-    _stages(0, 1, t, 0.0, t, y, K, y_tmp, reg, mean, A, B, P, rflags, pt, pw, pT, nvar, phibuf, sbuf)
+    _stages(_S0, _S1, t, 0.0, t, y, K, y_tmp, reg, mean, A, B, P, rflags, pt, pw, pT, nvar, phibuf, sbuf)
     counters[0] += 1
     if h <= 0.0:
         # Hairer's starting step on the controlled components
@@ -270,7 +275,7 @@ def integrate_kernel(mean, A, B, P, levels, rflags, pt, pw, pT,
             return STEP_TOO_SMALL, t, h, reg, n_out, n_cross, n_ext, n_phase
         # --- one DOP853 step: stages 1-11 and the new state (stage 12)
         t_new = t_lim if last else t + hs
-        _stages(1, 13, t, hs, t_new, y, K, y_tmp, reg, mean, A, B, P, rflags, pt, pw, pT, nvar, phibuf, sbuf)
+        _stages(_S1, _S13, t, hs, t_new, y, K, y_tmp, reg, mean, A, B, P, rflags, pt, pw, pT, nvar, phibuf, sbuf)
         for i in range(ny):
             y_new[i] = y_tmp[i]
         counters[0] += 12
@@ -322,7 +327,7 @@ def integrate_kernel(mean, A, B, P, levels, rflags, pt, pw, pT,
             h = h_next
             continue
         # dense output: three extra stages
-        _stages(13, 16, t, hs, t_new, y, K, y_tmp, reg, mean, A, B, P, rflags, pt, pw, pT, nvar, phibuf, sbuf)
+        _stages(_S13, _S16, t, hs, t_new, y, K, y_tmp, reg, mean, A, B, P, rflags, pt, pw, pT, nvar, phibuf, sbuf)
         counters[0] += 3
         hd = t_new - t
         _dense_coeffs(K, F, y, y_new, K[0], K[12], hd)
@@ -332,24 +337,24 @@ def integrate_kernel(mean, A, B, P, levels, rflags, pt, pw, pT,
         xi_e = -1.0
         if vsign:
             xi_e = _vroot(F, y)
-            xe = _dense_1(F, y, 0, xi_e)
+            xe = _dense_1(F, y, _IX, xi_e)
             if xe >= hi_b and xo < hi_b:
-                xi_cut = _root(F, y, 0, hi_b, 0.0, xi_e)
+                xi_cut = _root(F, y, _IX, hi_b, 0.0, xi_e)
                 new_reg = reg + 1
             elif xe < lo_b and xo >= lo_b:
-                xi_cut = _root(F, y, 0, lo_b, 0.0, xi_e)
+                xi_cut = _root(F, y, _IX, lo_b, 0.0, xi_e)
                 new_reg = reg - 1
             elif xn >= hi_b:
-                xi_cut = _root(F, y, 0, hi_b, xi_e, 1.0)
+                xi_cut = _root(F, y, _IX, hi_b, xi_e, 1.0)
                 new_reg = reg + 1
             elif xn < lo_b:
-                xi_cut = _root(F, y, 0, lo_b, xi_e, 1.0)
+                xi_cut = _root(F, y, _IX, lo_b, xi_e, 1.0)
                 new_reg = reg - 1
         elif xn >= hi_b:
-            xi_cut = _root(F, y, 0, hi_b, 0.0, 1.0)
+            xi_cut = _root(F, y, _IX, hi_b, 0.0, 1.0)
             new_reg = reg + 1
         elif xn < lo_b:
-            xi_cut = _root(F, y, 0, lo_b, 0.0, 1.0)
+            xi_cut = _root(F, y, _IX, lo_b, 0.0, 1.0)
             new_reg = reg - 1
         xi_end = min(xi_cut, 1.0)
         t_end = t + xi_end * hd if xi_cut <= 1.0 else t_new
@@ -363,13 +368,13 @@ def integrate_kernel(mean, A, B, P, levels, rflags, pt, pw, pT,
             if n_ext >= ext_log.shape[0]:
                 return BUFFER_FULL, t, h, reg, n_out, n_cross, n_ext, n_phase
             ext_log[n_ext, 0] = t + xi_e * hd
-            ext_log[n_ext, 1] = _dense_1(F, y, 0, xi_e)
+            ext_log[n_ext, 1] = _dense_1(F, y, _IX, xi_e)
             n_ext += 1
         if need_phase:
             kk = k_old + 1.0
             while kk <= k_new:
                 target = phase_ref + 2.0 * np.pi * kk
-                xi_p = _root(F, y, 2, target, 0.0, 1.0)
+                xi_p = _root(F, y, _IPHI, target, 0.0, 1.0)
                 if xi_p > xi_end:
                     break
                 if n_phase >= phase_log.shape[0]:
@@ -403,7 +408,7 @@ def integrate_kernel(mean, A, B, P, levels, rflags, pt, pw, pT,
                 y[i] = y_tmp[i]
             reg = new_reg
             t = t_end
-            _stages(0, 1, t, 0.0, t, y, K, y_tmp, reg, mean, A, B, P, rflags, pt, pw, pT, nvar, phibuf, sbuf)
+            _stages(_S0, _S1, t, 0.0, t, y, K, y_tmp, reg, mean, A, B, P, rflags, pt, pw, pT, nvar, phibuf, sbuf)
             counters[0] += 1
             h = h_next
         else:

@@ -31,6 +31,9 @@ from .model import _forces_jit as _forces
 from .model import _region_flags as _flags
 from .model import _series_into
 
+# derivative orders as numpy scalars: an int literal from compiled code compiles a specialization per value
+_D0, _D1 = np.int64(0), np.int64(1)
+
 
 def jumps_kernel(cphi, clev, cdir, X, R, wf, period, mean, A, B, P, Tp, xsw, xswg):
     """Jump N(before) - N(after), in phase order, of the forces at each crossing, and x' there.
@@ -41,7 +44,7 @@ def jumps_kernel(cphi, clev, cdir, X, R, wf, period, mean, A, B, P, Tp, xsw, xsw
     nc = cphi.shape[0]
     n = 2 * R + 1
     E = np.empty((nc, n))
-    _basis_into(E, cphi, R, 1)
+    _basis_into(E, cphi, R, _D1)
     xp = np.dot(E, X)
     s = np.empty((mean.shape[0], nc))
     _series_into(s, mean, A, B, period * cphi)
@@ -132,7 +135,7 @@ def evaluate_kernel(X, omega, period, R, exact, jac, has_jumps,
     W = np.dot(E2f.T, V)
     if nd:
         E2d = np.empty((nd, nc2))
-        _basis_into(E2d, phi_d, 2 * R, 0)
+        _basis_into(E2d, phi_d, 2 * R, _D0)
         E1d = np.empty((nd, n))
         if HAVE_NUMBA:   # element loops, not slice assignments (see the module doc)
             for j in range(nd):
@@ -200,7 +203,7 @@ def evaluate_kernel(X, omega, period, R, exact, jac, has_jumps,
         # Leibniz terms: d/dX int N basis = sum jump * basis(phi*) dphi*/dX, dphi*/dX = -E(phi*)/x'(phi*)
         jump, xpc = _jumps(cphi, clev, cdir, X, R, wf, period, mean, A, B, P, Tp, xsw, xswg)
         Ek = np.empty((nc, n))
-        _basis_into(Ek, cphi, R, 0)
+        _basis_into(Ek, cphi, R, _D0)
         for k in range(nc):
             if jump[k] == 0.0:
                 continue

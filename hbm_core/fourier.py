@@ -28,6 +28,11 @@ import numpy as np
 from ._jit import jit
 
 
+# derivative orders as numpy scalars: an int literal passed from compiled code compiles a specialization
+# per value (numba); these compile one
+_D0, _D1 = np.int64(0), np.int64(1)
+
+
 def harmonic_numbers(R: int) -> np.ndarray:
     """Harmonic number of each coefficient: [0, 1, 1, 2, 2, ..., R, R]."""
     return np.concatenate(([0], np.repeat(np.arange(1, R + 1), 2)))
@@ -373,8 +378,8 @@ def crossing_kernel(X, R, a_ph, h, xe, dxe, levels, out_phi, out_lev, out_dir, o
                 if abs(x_est - c) < reach:
                     split = True
             if split:
-                pe = _refine(X, R, 1, 0.0, a, b, a + t * h, dxe[i])
-                xe_ = _trig_eval(X, R, pe, 0)[0]
+                pe = _refine(X, R, _D1, 0.0, a, b, a + t * h, dxe[i])
+                xe_ = _trig_eval(X, R, pe, _D0)[0]
                 out_ext[ne] = pe
                 ne += 1
         for c in levels:
@@ -392,7 +397,7 @@ def crossing_kernel(X, R, a_ph, h, xe, dxe, levels, out_phi, out_lev, out_dir, o
                         guess = 0.5 * (lo + hi)
                     else:
                         guess = lo + _guess(g0, g1, m0, m1) * h
-                    out_phi[n] = _refine(X, R, 0, c, lo, hi, guess, g0)
+                    out_phi[n] = _refine(X, R, _D0, c, lo, hi, guess, g0)
                     out_lev[n] = c
                     out_dir[n] = 1.0 if g1 > g0 else -1.0
                     n += 1
@@ -407,7 +412,7 @@ def extrema_kernel(X, R, a_ph, h, dxe, out):
         j = i + 1 if i + 1 < M else 0
         if dxe[i] * dxe[j] < 0.0:
             p0 = a_ph[i] + h * dxe[i] / (dxe[i] - dxe[j])
-            out[n] = _refine(X, R, 1, 0.0, a_ph[i], a_ph[i] + h, p0, dxe[i])
+            out[n] = _refine(X, R, _D1, 0.0, a_ph[i], a_ph[i] + h, p0, dxe[i])
             n += 1
     return n
 
@@ -465,8 +470,8 @@ _split = jit(split_kernel)
 
 def trig_poly_into(out, phi, X, R):
     for j in range(phi.shape[0]):
-        out[0, j], out[1, j] = _trig_eval(X, R, phi[j], 0)
-        out[2, j] = _trig_eval(X, R, phi[j], 1)[1]
+        out[0, j], out[1, j] = _trig_eval(X, R, phi[j], _D0)
+        out[2, j] = _trig_eval(X, R, phi[j], _D1)[1]
     return out
 
 
