@@ -370,6 +370,37 @@ def _fmu_build():
     return build_here
 
 
+class _BackgroundBuild:
+    """`build_fmu.py --out DIR` in a second process: the build (1.4 s: pythonfmu, the C compiler, zip,
+    fmpy's validation) overlaps the frequency response on a second core. ``result()`` is (path, problems)
+    as fmu_src.build.build returns them, or the build's one-line error (exit 2)."""
+
+    def __init__(self, out):
+        import subprocess
+        import hbm_core
+        here = os.path.dirname(os.path.dirname(os.path.abspath(hbm_core.__file__)))  # this hbm_core and fmu_src
+        env = dict(os.environ, PYTHONPATH=os.pathsep.join(p for p in (here, os.environ.get("PYTHONPATH")) if p))
+        code = "import sys; from fmu_src.build import main; sys.exit(main(sys.argv[1:]))"
+        self.out = out
+        self.proc = subprocess.Popen([sys.executable, "-c", code, "--out", out], env=env, stdin=subprocess.DEVNULL,
+                                     stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+
+    def result(self):
+        stdout, stderr = self.proc.communicate()
+        _raise_if_signalled()
+        problems = [l.strip() for l in stdout.splitlines() if l.startswith("  ")]
+        if self.proc.returncode not in (0, 1) or "fmpy validate:" not in stdout:
+            lines = [l for l in stderr.strip().splitlines() if l.strip()]
+            why = lines[-1] if lines else f"exit code {self.proc.returncode}"
+            raise UserError(f"hbm-core: error: building the FMU failed: {why.removeprefix('build_fmu.py: error: ')}")
+        return os.path.join(self.out, "HypoidGearPair.fmu"), problems
+
+    def stop(self):
+        if self.proc.poll() is None:
+            self.proc.kill()
+            self.proc.wait()
+
+
 def cmd_build_fmu(args):
     path, problems = _fmu_build()(args.out, validate=True, quiet=args.quiet)
     return 1 if problems else 0
@@ -441,18 +472,23 @@ def cmd_run(args):
         checks.real("--omega-n", args.omega_n, 0.0, lo_open=True)
     _prepare_out(args.out)
     t0 = time.perf_counter()
-    _say(args, "1/4 building the FMU")
-    fmu, problems = _fmu_build()(args.out, validate=True, quiet=True)
-    _say(args, f"    {fmu} (fmpy validate: {'no problems' if not problems else problems})")
-    _say(args, f"2/4 frequency response {args.omega_min}-{args.omega_max} with stability")
-    prog = Progress(args.quiet, "frf")
-    c0 = _compiled()
-    br = frequency_response(params, args.omega_min, args.omega_max, progress=_branch_progress(prog))
-    prog.done()
-    compiled = _compile_note(c0)
-    br.to_json(os.path.join(args.out, "branch.json"))
-    br.to_csv(os.path.join(args.out, "branch.csv"))
-    _say(args, f"    {len(br.points)} points, {len(br.events)} landmarks in {br.stats['time_total_s']:.2f} s{compiled}")
+    _say(args, "1/4 building the FMU (in a second process, while the frequency response is computed)")
+    builder = _BackgroundBuild(args.out)
+    try:
+        _say(args, f"2/4 frequency response {args.omega_min}-{args.omega_max} with stability")
+        prog = Progress(args.quiet, "frf")
+        c0 = _compiled()
+        br = frequency_response(params, args.omega_min, args.omega_max, progress=_branch_progress(prog))
+        prog.done()
+        compiled = _compile_note(c0)
+        br.to_json(os.path.join(args.out, "branch.json"))
+        br.to_csv(os.path.join(args.out, "branch.csv"))
+        _say(args, f"    {len(br.points)} points, {len(br.events)} landmarks in {br.stats['time_total_s']:.2f} s"
+                   f"{compiled}")
+        fmu, problems = builder.result()
+    finally:
+        builder.stop()
+    _say(args, f"    the FMU: {fmu} (fmpy validate: {'no problems' if not problems else problems})")
     _say(args, f"3/4 FMU runs at omega = {args.omega}: from the HBM initialiser and from rest")
     T = 2 * np.pi / args.omega
     stop = args.periods * T
