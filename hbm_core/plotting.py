@@ -73,11 +73,14 @@ def draw_branch(ax_rms, ax_mean, branch, color="C0", label=None, events=True, lw
     w = branch.omega
     rms, mean, st = branch.rms, branch.mean, branch.stable
     first = True
-    for a, b, s in _runs(st):
-        kw = dict(color=color, lw=lw, ls="-" if s else dashes)
-        ax_rms.plot(w[a:b], rms[a:b], label=label if (first and label) else None, **kw)
-        ax_mean.plot(w[a:b], mean[a:b], **kw)
-        first = False
+    # a window's branch can leave it and come back: its segments are drawn apart, not joined by a line
+    segments = (getattr(branch, "stats", None) or {}).get("segments") or [[0, len(w) - 1]]
+    for s0, s1 in segments:
+        for a, b, s in _runs(st[s0:s1 + 1]):
+            kw = dict(color=color, lw=lw, ls="-" if s else dashes)
+            ax_rms.plot(w[s0 + a:s0 + b], rms[s0 + a:s0 + b], label=label if (first and label) else None, **kw)
+            ax_mean.plot(w[s0 + a:s0 + b], mean[s0 + a:s0 + b], **kw)
+            first = False
     if events:
         draw_events(ax_rms, ax_mean, branch.events, color)
 

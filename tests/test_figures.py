@@ -224,3 +224,18 @@ def test_bifurcation_figure_legend_outside_and_points_by_period(tmp_path):
     for q in periods:
         assert ("time integration: period one" if q == 1 else f"time integration: period {q}") in texts
     assert all(ax.get_legend() is None for ax in fig.axes)
+
+
+def test_a_windows_segments_are_not_joined_by_a_line():
+    """[0.3, 0.45]: the branch leaves the window at 0.45 in contact and comes back on the impacting orbit
+    through the fold at 0.4419; the plot must not draw a line between the two pieces."""
+    import hbm_core as hc
+    from hbm_core.plotting import frf_figure
+    br = hc.frequency_response(hc.baseline(), 0.3, 0.45)
+    (s0, e0), (s1, e1) = br.stats["segments"]
+    fig = frf_figure(br)
+    ax = fig.axes[0]
+    ends = {(br.omega[e0], br.rms[e0]), (br.omega[s1], br.rms[s1])}
+    for line in ax.get_lines():
+        pts = set(zip(line.get_xdata(), line.get_ydata()))
+        assert not ends <= pts, "a line joins the end of one segment to the start of the next"
