@@ -418,10 +418,8 @@ def cmd_simulate(args):
     start = fmurun.start_values(md, args.start)
     inp = fmurun.read_input(args.input, md) if args.input else None
     _prepare_out(args.out)
-    units = start.get("units", next((v.start for v in md.modelVariables if v.name == "units"), None))
-    physical_only = ("dte_m", "mesh_force_N")   # the FMU writes 0 there unless units = 'physical'
-    outputs = [v.name for v in md.modelVariables if v.causality == "output"
-               and not (v.name in physical_only and units != "physical")]
+    physical = fmurun.item_name(md, "units", start) == "physical"   # the time axis is then in s
+    outputs = [v.name for v in md.modelVariables if v.causality == "output"]
     integers = {v.name for v in md.modelVariables if v.type in ("Integer", "Boolean", "Enumeration")}
     prog = Progress(args.quiet, "simulate")
     res, failure = fmurun.simulate(args.fmu, start, stop, step, outputs, inp,
@@ -439,7 +437,7 @@ def cmd_simulate(args):
     if not args.no_plot:
         from .plotting import save, simulation_figure
         starts = ", ".join(f"{k} = {v}" for k, v in start.items())
-        save(simulation_figure(res, physical=units == "physical",
+        save(simulation_figure(res, physical=physical,
                                title=f"{os.path.basename(args.fmu)}" + (f": {starts}" if starts else "")),
              os.path.join(args.out, "simulation.png"))
     _say(args, f"{len(res)} samples; wrote {args.out}/simulation.csv" + ("" if args.no_plot else ", simulation.png"))

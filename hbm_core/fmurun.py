@@ -42,6 +42,20 @@ def _enum_items(md, var):
     return {}
 
 
+def item_name(md, name, start=None):
+    """The item name of Enumeration variable ``name`` at its start value (``start`` overrides the FMU's
+    declared start), or None if the FMU has no such Enumeration."""
+    var = next((v for v in md.modelVariables if v.name == name), None)
+    if var is None or var.type != "Enumeration":
+        return None
+    value = (start or {}).get(name, var.start)
+    by_value = {v: k for k, v in _enum_items(md, var).items()}
+    try:
+        return by_value.get(int(value))
+    except (TypeError, ValueError):
+        return None
+
+
 def start_values(md, items) -> dict:
     """``NAME=VALUE`` strings -> {name: value of the variable's type}; ParameterError naming a bad one."""
     names = {v.name: v for v in md.modelVariables}

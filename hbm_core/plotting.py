@@ -425,8 +425,21 @@ def fmu_runs_figure(runs, omega, title=None, zoom_periods=5, failed=None):
 
 
 def simulation_figure(res, physical=False, title=None):
-    """x and the contact state of an FMU simulation (structured array with time, x, contact)."""
+    """x and the contact state of a gear-pair FMU simulation (structured array with time, x, contact);
+    for another FMU, each of its outputs against time."""
     plt = _plt()
+    if "x" not in res.dtype.names:
+        names = [n for n in res.dtype.names if n != "time"][:8]
+        fig, axs = plt.subplots(max(1, len(names)), 1, figsize=(8, max(4.0, 1.2 + 1.6 * len(names))), sharex=True,
+                                constrained_layout=True, squeeze=False)
+        for a, n in zip(axs[:, 0], names):
+            a.plot(res["time"], res[n], lw=0.8)
+            a.set_ylabel(n)
+            a.grid(True, lw=0.3, alpha=0.6)
+        axs[-1, 0].set_xlabel("time")
+        if title:
+            fig.suptitle(title, fontsize=10)
+        return fig
     has_contact = "contact" in res.dtype.names
     fig, axs = plt.subplots(2 if has_contact else 1, 1, figsize=(8, 6 if has_contact else 4), sharex=True,
                             constrained_layout=True, squeeze=False,

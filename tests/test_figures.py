@@ -84,7 +84,7 @@ def test_simulate_plot(out, fmu_path):
                  "--out", str(d), "-q"]) == 0
     assert_real_picture(d / "simulation.png")
     rows = list(csv.DictReader(open(d / "simulation.csv")))
-    assert "dte_m" not in rows[0] and "mesh_force_N" not in rows[0]    # 0 in dimensionless units: not written
+    assert float(rows[-1]["mesh_force_N"]) != 0.0 and float(rows[-1]["dte_m"]) != 0.0  # SI in both modes
     assert all(r["contact"] in ("-1", "0", "1") and r["impacts"].isdigit() for r in rows)
     assert int(rows[-1]["impacts"]) > 0
 
@@ -239,3 +239,26 @@ def test_a_windows_segments_are_not_joined_by_a_line():
     for line in ax.get_lines():
         pts = set(zip(line.get_xdata(), line.get_ydata()))
         assert not ends <= pts, "a line joins the end of one segment to the start of the next"
+
+
+def test_simulate_plots_another_fmus_outputs(tmp_path):
+    """simulate is a generic FMU runner: an FMU without the gear pair's x and contact is plotted too."""
+    from fmu_src.build import build_speed_source
+    path, _ = build_speed_source(tmp_path / "ss", validate=False)
+    assert main(["simulate", str(path), "--stop-time", "1", "--step", "0.01", "--out", str(tmp_path / "o"),
+                 "-q"]) == 0
+    assert_real_picture(tmp_path / "o" / "simulation.png")
+
+
+def test_simulate_in_physical_units_has_a_time_axis_in_seconds(fmu_path, tmp_path):
+    import matplotlib.pyplot as plt
+    from hbm_core import plotting
+    figs = []
+    real = plotting.save
+    plotting.save = lambda fig, path: (figs.append(fig.axes[-1].get_xlabel()), real(fig, path))
+    try:
+        assert main(["simulate", fmu_path, "--start", "units=physical", "--stop-time", "0.002", "--step", "1e-5",
+                     "--out", str(tmp_path / "o"), "-q"]) == 0
+    finally:
+        plotting.save = real
+    assert figs == ["time [s]"]
