@@ -64,7 +64,7 @@ def pick(solutions, rule):
         rule = int(rule)
     if isinstance(rule, (int, np.integer)) and not isinstance(rule, bool):
         if not 0 <= rule < len(solutions):
-            raise NoSolution(f"hbm_branch = {rule}: there are {len(solutions)} solutions at this frequency "
+            raise NoSolution(f"solution index {rule} (hbm_index): there are {len(solutions)} solutions at this frequency "
                              f"(valid indices 0..{len(solutions) - 1})")
         return int(rule), solutions[rule]
     if rule not in RULES:
