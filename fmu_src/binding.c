@@ -98,6 +98,8 @@ struct Instance {
     /* co-simulation bookkeeping */
     double start_time;
     double last_successful_time;
+    int stop_time_defined; /* fmi2SetupExperiment's stopTime: a step past it is fmi2Error (FMI 2.0, 2.1.6) */
+    double stop_time;
     fmi2Status last_step_status;
 };
 
@@ -142,11 +144,14 @@ static void logf_(Instance *S, fmi2Status status, const char *category, const ch
 #define log_error(S, ...) logf_(S, fmi2Error, "logStatusError", __VA_ARGS__)
 
 /* pass the slave's queued log messages (pythonfmu LogMsg: status, category, msg) to the logger */
-static void flush_log(Instance *S) {
+/* Pass the slave's queued messages to the logger; returns fmi2Warning if one of them was a warning (the
+ * status of the call that logged it, FMI 2.0 2.1.3), else fmi2OK. */
+static fmi2Status flush_log(Instance *S) {
     PyObject *q = S->log_queue;
-    if (!q || !PyList_Check(q)) return;
+    if (!q || !PyList_Check(q)) return fmi2OK;
     Py_ssize_t n = PyList_GET_SIZE(q);
-    if (n == 0) return;
+    if (n == 0) return fmi2OK;
+    fmi2Status worst = fmi2OK;
     for (Py_ssize_t i = 0; i < n; i++) {
         PyObject *m = PyList_GET_ITEM(q, i);
         PyObject *st = PyObject_GetAttrString(m, "status");
@@ -159,6 +164,7 @@ static void flush_log(Instance *S) {
         const char *s = smsg ? PyUnicode_AsUTF8(smsg) : NULL;
         PyErr_Clear();
         log_raw(S, (fmi2Status)status, c ? c : "logAll", s ? s : "(unprintable log message)");
+        if (status == fmi2Warning) worst = fmi2Warning;
         Py_XDECREF(st);
         Py_XDECREF(cat);
         Py_XDECREF(msg);
@@ -166,6 +172,12 @@ static void flush_log(Instance *S) {
     }
     PyList_SetSlice(q, 0, n, NULL);
     PyErr_Clear();
+    return worst;
+}
+
+/* a call that succeeded but logged a warning returns fmi2Warning */
+static void merge_logged(Instance *S, fmi2Status *status) {
+    if (flush_log(S) == fmi2Warning && *status < fmi2Warning) *status = fmi2Warning;
 }
 
 /* --------------------------------------------------------------------------------------- Python */
@@ -317,7 +329,7 @@ static PyObject *call(Instance *S, const char *fn, PyObject *callable, PyObject 
         if (s > *status) *status = s;
         return NULL;
     }
-    if (PyList_GET_SIZE(S->log_queue)) flush_log(S);
+    if (PyList_GET_SIZE(S->log_queue)) merge_logged(S, status);
     return r;
 }
 
@@ -346,7 +358,7 @@ static PyObject *call_method(Instance *S, const char *fn, fmi2Status *status, co
         if (s > *status) *status = s;
         return NULL;
     }
-    flush_log(S);
+    merge_logged(S, status);
     return r;
 }
 
@@ -568,7 +580,11 @@ fmi2Status fmi2SetupExperiment(fmi2Component c, fmi2Boolean toleranceDefined, fm
                               toleranceDefined ? 1 : 0, tolerance, startTime, stopTimeDefined ? 1.0 : 0.0, stopTime);
     Py_XDECREF(r);
     GIL_LEAVE;
-    if (status <= fmi2Warning) S->start_time = S->last_successful_time = startTime;
+    if (status <= fmi2Warning) {
+        S->start_time = S->last_successful_time = startTime;
+        S->stop_time_defined = stopTimeDefined ? 1 : 0;
+        S->stop_time = stopTime;
+    }
     return finish(S, status);
 }
 
@@ -617,6 +633,7 @@ fmi2Status fmi2Reset(fmi2Component c) {
     if (status <= fmi2Warning) {
         S->state = S_INSTANTIATED;
         S->start_time = S->last_successful_time = 0.0;
+        S->stop_time_defined = 0;
         S->last_step_status = fmi2OK;
     }
     return finish(S, status);
@@ -973,6 +990,14 @@ fmi2Status fmi2GetRealOutputDerivatives(fmi2Component c, const fmi2ValueReferenc
 fmi2Status fmi2DoStep(fmi2Component c, fmi2Real currentCommunicationPoint, fmi2Real communicationStepSize,
                       fmi2Boolean noSetFMUStatePriorToCurrentPoint) {
     BEGIN(fmi2DoStep, S_STEPPING);
+    /* FMI 2.0 2.1.6: with a defined stopTime, computing past it is fmi2Error (a master's accumulated time may
+     * overshoot by round-off: 1e-9 relative is allowed) */
+    if (S->stop_time_defined && currentCommunicationPoint + communicationStepSize >
+                                    S->stop_time + 1e-9 * (fabs(S->stop_time) > 1.0 ? fabs(S->stop_time) : 1.0)) {
+        log_error(S, "fmi2DoStep: the step from t = %.17g to %.17g goes past stopTime = %.17g (fmi2SetupExperiment)",
+                  currentCommunicationPoint, currentCommunicationPoint + communicationStepSize, S->stop_time);
+        return finish(S, fmi2Error);
+    }
     /* native path: 0 = done, 1 = done and the slave has something to log, < 0 = not handled (Python decides) */
     int code = -1;
     if (S->n_step) code = S->n_step(S->native_ctx, currentCommunicationPoint, communicationStepSize);

@@ -421,8 +421,22 @@ class GearPairSlave(Fmi2Slave):
 
     # ---- lifecycle ----------------------------------------------------------------------------
     def setup_experiment(self, start_time, stop_time=None, tolerance=None):
+        """stop_time is enforced by the binding (a step past it is fmi2Error). A tolerance the master
+        defines becomes the integrator's rtol (FMI 2.0, 2.1.6), unless the importer set rtol itself."""
         if start_time is not None and not math.isfinite(start_time):
             raise FmiError(f"startTime = {start_time!r} must be finite")
+        if tolerance is not None:
+            try:
+                checks.real("tolerance (fmi2SetupExperiment)", tolerance, 1e-14, 0.1)
+            except ParameterError as exc:
+                raise FmiError(f"{exc} (it is the integrator's relative tolerance)") from None
+            if "rtol" in self._touched:
+                self.log(f"the integrator keeps rtol = {self.rtol!r} (set as a parameter), not the master's "
+                         f"tolerance {float(tolerance)!r}", category="logInit")
+            else:
+                self.rtol = float(tolerance)
+                self.log(f"the integrator's rtol is the master's tolerance {self.rtol!r} (fmi2SetupExperiment)",
+                         category="logInit")
         self._start_time = float(start_time) if start_time is not None else 0.0
         self._dirty = True
 
