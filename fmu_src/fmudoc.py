@@ -66,7 +66,7 @@ The gear ratio <code>z_g / z_p</code> is the calculated parameter <code>gear_rat
 
 <h2>Start modes: <code>init</code></h2>
 <ul>
-<li><b>rest</b>: the static deflection under the starting torque (mean coefficients), v = 0, phase phi0.</li>
+<li><b>rest</b>: the static balance under the starting torque at the start phase phi0 (x~'' = 0 with the mesh coefficients of that phase, Eq. 31a), v = 0: a gear pair started at rest with the shaft standing still stays there.</li>
 <li><b>state</b>: x~ = x0, x~' = v0 (dimensionless), phase phi0.</li>
 <li><b>hbm</b>: on a period-one steady state at the starting frequency, with no transient. The FMU traces the
 HBM frequency response (R = <code>hbm_harmonics</code> harmonics, pseudo-arclength continuation over

@@ -278,7 +278,7 @@ class GearPairCoSim:
               harmonics=24, omega_range=(0.2, 2.5)) -> str:
         """Set the initial state at FMU time t0. Returns a description for the log.
 
-        init: "rest" (static deflection), "state" (x0, v0), "hbm" (an HBM steady state, see hbm_core.initial).
+        init: "rest" (static deflection at the mesh phase phi0), "state" (x0, v0), "hbm" (an HBM steady state, see hbm_core.initial).
         Raises ParameterError or initial.NoSolution.
         """
         st = self.st
@@ -295,9 +295,10 @@ class GearPairCoSim:
             raise ParameterError(wname, omega, "must be >= 0")
         integ = self._integ
         if init == "rest":
-            x = self.model.static_deflection() if T_ == self.model.Tp else Model(self.params.replace(Tp=T_)).static_deflection()
+            m = self.model if T_ == self.model.Tp else Model(self.params.replace(Tp=T_))
+            x = m.static_deflection(phi0)   # the balance at the start phase: no free vibration at standstill
             integ.reset(0.0, x, 0.0, phi0, w)
-            msg = f"start at rest: static deflection x = {x:.8g}"
+            msg = f"start at rest: static deflection x = {x:.8g} at the mesh phase {phi0:g}"
         elif init == "state":
             if x0 is None or not math.isfinite(x0) or not math.isfinite(v0):
                 raise ParameterError("x0, v0", (x0, v0), "must be finite for init = state")

@@ -53,7 +53,7 @@ ENUMERATIONS = {
     "Units": (("dimensionless", "time, frequency and torque inputs dimensionless as in Eq. (31): inputs omega, Tp"),
               ("physical", "time in s, frequency inputs in rad/s (pinion_speed or mesh_frequency, see "
                            "frequency_input), torque input pinion_torque in N.m")),
-    "InitMode": (("rest", "static deflection under the starting torque, v = 0"),
+    "InitMode": (("rest", "static balance under the starting torque at the start phase phi0, v = 0"),
                  ("state", "the state x0, v0 (dimensionless)"),
                  ("hbm", "an HBM period-one steady state at the starting frequency (see hbm_branch): no transient")),
     "HbmBranch": (("stable-max", "the stable solution with the largest RMS"),

@@ -205,9 +205,11 @@ class Model:
         """Dynamic transmission error delta~ = x~ + e~ (Eq. 16, x = delta - e)."""
         return np.asarray(x) + self.series(phi)[E]
 
-    def static_deflection(self) -> float:
-        """Static equilibrium of Eq. (31a) at the mean coefficients (omega = 0)."""
-        s = self.mean.reshape(-1, 1)
+    def static_deflection(self, phi=None) -> float:
+        """Static equilibrium of Eq. (31a) (x'' = 0 at x' = 0, omega = 0): at the mean coefficients, or,
+        with ``phi``, at the coefficients of that mesh phase (the balance of a gear pair held at phi:
+        an FMU started at rest with the shaft standing still stays there)."""
+        s = self.mean.reshape(-1, 1) if phi is None else self.series(float(phi))
         Tp = self.Tp
         if Tp == 0.0:
             return 0.0

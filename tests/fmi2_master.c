@@ -5,7 +5,7 @@
  *   fmi2_master UNZIPDIR MODEL_IDENTIFIER GUID COMMAND...
  *
  * Commands (value references are numbers; the instance is the last one created, or @K):
- *   inst NAME | instquiet NAME (loggingOn = false) | @K | setup T0 | setupstop T0 T1 | enter | exit | term | reset | free | unload
+ *   inst NAME | instquiet NAME (loggingOn = false) | @K | setup T0 | setupstop T0 T1 | setuptol T0 TOL | enter | exit | term | reset | free | unload
  *   setr VR X | seti VR N | setb VR 0/1 | sets VR TEXT | getr VR | geti VR | getb VR | gets VR
  *   step H (from the instance's time) | stepat T H | run N H VR (N steps, printing "x T VALUE")
  *   runv N H VR,VR,... (N steps, printing "v T VALUE VALUE ..." of the Reals VR,... after each)
@@ -148,6 +148,10 @@ int main(int argc, char **argv) {
         } else if (!strcmp(c, "setup")) {
             tnow[cur] = atof(argv[++i]);
             put(c, setup(C, fmi2False, 0.0, tnow[cur], fmi2False, 0.0));
+        } else if (!strcmp(c, "setuptol")) {
+            tnow[cur] = atof(argv[++i]);
+            double tol = atof(argv[++i]);
+            put(c, setup(C, fmi2True, tol, tnow[cur], fmi2False, 0.0));
         } else if (!strcmp(c, "setupstop")) {
             tnow[cur] = atof(argv[++i]);
             double t1 = atof(argv[++i]);
@@ -200,12 +204,12 @@ int main(int argc, char **argv) {
         } else if (!strcmp(c, "step")) {
             double h = atof(argv[++i]);
             s = dostep(C, tnow[cur], h, fmi2True);
-            if (s == fmi2OK) tnow[cur] += h;
+            if (s <= fmi2Warning) tnow[cur] += h;
             put(c, s);
         } else if (!strcmp(c, "stepat")) {
             double t = atof(argv[++i]), h = atof(argv[++i]);
             s = dostep(C, t, h, fmi2True);
-            if (s == fmi2OK) tnow[cur] = t + h;
+            if (s <= fmi2Warning) tnow[cur] = t + h;
             put(c, s);
         } else if (!strcmp(c, "run")) {
             long n = atol(argv[++i]);

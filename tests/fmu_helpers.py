@@ -199,10 +199,13 @@ class FmpyScript:
                 i += 1
             elif c.startswith("@"):
                 self.cur = int(c[1:])
-            elif c in ("setup", "setupstop"):
+            elif c in ("setup", "setupstop", "setuptol"):
                 self.t[self.cur] = float(arg())
                 if c == "setup":
                     put(self._f("fmi2SetupExperiment")(C, 0, 0.0, self.t[self.cur], 0, 0.0))
+                elif c == "setuptol":
+                    put(self._f("fmi2SetupExperiment")(C, 1, float(arg(2)), self.t[self.cur], 0, 0.0))
+                    i += 1
                 else:
                     put(self._f("fmi2SetupExperiment")(C, 0, 0.0, self.t[self.cur], 1, float(arg(2))))
                     i += 1
@@ -250,7 +253,7 @@ class FmpyScript:
                 t = self.t[self.cur] if c == "step" else float(arg())
                 h = float(arg() if c == "step" else arg(2))
                 s = self._f("fmi2DoStep")(C, t, h, 1)
-                if s == 0:
+                if s <= 1:
                     self.t[self.cur] = t + h
                 put(s)
                 i += 1 if c == "step" else 2

@@ -311,7 +311,7 @@ def test_physical_units_follow_the_converter(unzipdir, tmp_path):
     assert dte_m == pytest.approx(dte * 20e-6, rel=1e-12)
     assert f_n == pytest.approx(f * 1.2e8 * 20e-6, rel=1e-12)
     # the same in dimensionless units
-    r = hc.integrate(p, hc.Model(p).static_deflection(), 0.0, (0, 30.0), omega=w)
+    r = hc.integrate(p, hc.Model(p).static_deflection(0.0), 0.0, (0, 30.0), omega=w)
     assert x == pytest.approx(r.integrator.x, abs=1e-7)
 
 
@@ -330,7 +330,7 @@ def test_physical_units_from_scale_parameters(unzipdir):
     run.free()
     assert tdl == pytest.approx(20.0, rel=1e-12)
     assert dte_m == pytest.approx(dte * b, rel=1e-12) and f_n == pytest.approx(f * k * b, rel=1e-12)
-    r = hc.integrate(hc.baseline(), hc.Model(hc.baseline()).static_deflection(), 0.0, (0, 20.0), omega=0.9)
+    r = hc.integrate(hc.baseline(), hc.Model(hc.baseline()).static_deflection(0.0), 0.0, (0, 20.0), omega=0.9)
     assert x == pytest.approx(r.integrator.x, abs=1e-7)  # T~p = 0.1: the baseline
 
 

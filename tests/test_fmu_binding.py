@@ -18,6 +18,8 @@ import numpy as np
 import pytest
 from fmpy import read_model_description
 
+import hbm_core as hc
+
 from fmu_helpers import FmpyScript, Runner, c_master, only_path_env, run_c, vr_of
 
 HERE = os.path.dirname(os.path.abspath(__file__))
@@ -177,6 +179,11 @@ CONFIGS = {
 }
 
 
+def _rest_x(p):
+    """x at rest: the static balance at the start phase 0 (Eq. 31a with x'' = 0, x' = 0)."""
+    return hc.Model(p).static_deflection(0.0)
+
+
 def _status_rows(vr, cfg):
     """(id, function, state, input, commands, expected last line, message in the log)."""
     nan, R = "nan", []
@@ -187,6 +194,7 @@ def _status_rows(vr, cfg):
         "StepFailed": ["setup", 0, "enter", "exit", "step", 0.1, "setr", vr["omega"], nan, "step", 0.1],
         "Terminated": ["setup", 0, "enter", "exit", "term"],
         "Error": ["setup", 0, "enter", "exit", "stepat", 5, 0.1],
+        "StepComplete, stopTime 1": ["setupstop", 0, 1, "enter", "exit"],
     }
 
     def row(id_, fn, st, inp, cmds, expected, msg=None):
@@ -197,9 +205,17 @@ def _status_rows(vr, cfg):
     row("setup-twice", "fmi2SetupExperiment", "InitializationMode", "", ["setup", 0], "setup error", ill)
     row("setup-stop-before-start", "fmi2SetupExperiment", "Instantiated", "startTime 1, stopTime 0",
         ["setupstop", 1, 0], "setupstop error", "stopTime = 0.0 must be >= startTime")
+    row("setup-tolerance", "fmi2SetupExperiment", "Instantiated", "tolerance 0.0625 (rtol not set): rtol follows",
+        ["setuptol", 0, 0.0625, "enter", "getr", vr["rtol"]], "getr ok 0.0625")
+    row("setup-tolerance-rtol-set", "fmi2SetupExperiment", "Instantiated", "rtol 0.03125 set, then tolerance 0.0625",
+        ["setr", vr["rtol"], 0.03125, "setuptol", 0, 0.0625, "enter", "getr", vr["rtol"]], "getr ok 0.03125")
+    row("setup-tolerance-0", "fmi2SetupExperiment", "Instantiated", "tolerance 0", ["setuptol", 0, 0],
+        "setuptol error", "tolerance (fmi2SetupExperiment) = 0.0 is invalid: must be >= 1e-14 and <= 0.1")
     row("enter", "fmi2EnterInitializationMode", "Instantiated", "", ["enter"], "enter ok")
     row("enter-twice", "fmi2EnterInitializationMode", "InitializationMode", "", ["enter"], "enter error", ill)
     row("exit", "fmi2ExitInitializationMode", "InitializationMode", "", ["exit"], "exit ok")
+    row("exit-warning", "fmi2ExitInitializationMode", "InitializationMode", "units dimensionless, mesh_frequency 1500",
+        ["setr", vr["mesh_frequency"], 1500, "exit"], "exit warning", "input mesh_frequency = 1500.0 is set but not used")
     row("exit-without-enter", "fmi2ExitInitializationMode", "Instantiated", "", ["exit"], "exit error", ill)
     row("exit-twice", "fmi2ExitInitializationMode", "StepComplete", "", ["exit"], "exit error", ill)
     row("exit-hbm-no-stable", "fmi2ExitInitializationMode", "InitializationMode", "init hbm, omega 1.2",
@@ -269,12 +285,12 @@ def _status_rows(vr, cfg):
     row("get-in-instantiated", "fmi2GetReal", "Instantiated", "x", ["getr", vr["x"]], "getr error 0.0", ill)
     row("get-in-init", "fmi2GetReal", "InitializationMode", "v", ["getr", vr["v"]], "getr ok 0.0")
     row("get-start-in-init", "fmi2GetReal", "InitializationMode", "x at rest (computed there)", ["getr", vr["x"]],
-        "getr ok 1.175")
+        f"getr ok {_rest_x(hc.baseline())!r}")
     row("get-start-in-init-failed", "fmi2GetReal", "InitializationMode", "x, init hbm at omega 1.2 (no stable)",
         ["seti", vr["init"], vr["init=hbm"], "setr", vr["omega"], 1.2, "getr", vr["x"]], "getr error 0.0",
         "none of the 1 period-one solutions at this frequency is stable")
     row("get-then-set-then-exit", "fmi2ExitInitializationMode", "InitializationMode", "get x, set Tp, exit, get x",
-        ["getr", vr["x"], "setr", vr["Tp"], 0.2, "exit", "getr", vr["x"]], "getr ok 1.35")
+        ["getr", vr["x"], "setr", vr["Tp"], 0.2, "exit", "getr", vr["x"]], f"getr ok {_rest_x(hc.baseline().replace(Tp=0.2))!r}")
     row("get-after-error", "fmi2GetReal", "Error", "time_dimless", ["getr", vr["time_dimless"]], "getr ok 0.0")
     row("get-unknown", "fmi2GetReal", "StepComplete", "value reference 99999", ["getr", 99999], "getr error 0.0",
         "unknown value reference 99999")
@@ -295,6 +311,10 @@ def _status_rows(vr, cfg):
         "must continue from the last communication point")
     row("step-huge", "fmi2DoStep", "StepComplete", "h 1e9", ["step", 1e9], "step error",
         "exceeds the limit of 1e+06 dimensionless time units")
+    row("step-to-stop", "fmi2DoStep", "StepComplete, stopTime 1", "h 0.5 twice (ends at stopTime)",
+        ["step", 0.5, "step", 0.5], "step ok")
+    row("step-past-stop", "fmi2DoStep", "StepComplete, stopTime 1", "h 0.5 three times",
+        ["step", 0.5, "step", 0.5, "step", 0.5], "step error", "goes past stopTime = 1 (fmi2SetupExperiment)")
     row("step-before-init", "fmi2DoStep", "InitializationMode", "h 0.1", ["step", 0.1], "step error", ill)
     row("step-after-terminate", "fmi2DoStep", "Terminated", "h 0.1", ["step", 0.1], "step error", ill)
     row("step-after-error", "fmi2DoStep", "Error", "h 0.1", ["step", 0.1], "step error", ill)
@@ -416,6 +436,25 @@ def test_status_table_in_fmpy(unzipdir, status_rows):
 
 
 # -------------------------------------------------------------------------------------- FMU state
+def test_the_masters_tolerance_drives_the_integrator_unless_rtol_was_set(master, unzipdir, vr):
+    """fmi2SetupExperiment's tolerance is the integrator's rtol (FMI 2.0, 2.1.6): a coarse tolerance moves
+    the trajectory (by about its size, not more), the DefaultExperiment's 1e-8 equals rtol's start value
+    (bit for bit), and an rtol the importer set wins over the master's tolerance."""
+    def run(*setup, rtol=None):
+        cmds = ["inst", "g", "setr", vr["omega"], 0.7]
+        if rtol is not None:
+            cmds += ["setr", vr["rtol"], rtol]
+        cmds += [*setup, "enter", "exit", "run", 40, 2.0, vr["x"], "free"]
+        rc, out, _, err = run_c(master, unzipdir, cmds)
+        assert rc == 0 and "run ok" in out, err[-1000:]
+        return _xs(out)[:, 1]
+    ref = run("setup", 0)
+    assert np.array_equal(run("setuptol", 0, 1e-8), ref)
+    coarse = run("setuptol", 0, 1e-4)
+    assert 1e-7 < np.max(np.abs(coarse - ref)) < 1e-2
+    assert np.array_equal(run("setuptol", 0, 1e-4, rtol=1e-8), ref)
+
+
 def test_restoring_a_state_of_an_instance_with_other_parameters_restores_them(unzipdir):
     """Issue 13 item 11: the state carries the parameters it was computed with; restoring it into an
     instance with r_k = 1 makes that instance report and integrate with r_k = 4."""

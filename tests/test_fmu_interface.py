@@ -106,7 +106,7 @@ def test_initial_unknowns_hold_what_initialisation_computes(unzipdir, md, start,
     assert in_init == after
     p = hc.baseline()
     if expect == "rest":
-        x = Model(p.replace(Tp=start.get("Tp", p.Tp))).static_deflection()
+        x = Model(p.replace(Tp=start.get("Tp", p.Tp))).static_deflection(start.get("phi0", 0.0))
         assert after["x"] == x and after["v"] == 0.0
     elif expect == "state":
         assert (after["x"], after["v"], after["phase"]) == (2.5, -0.3, 1.0)
@@ -462,6 +462,27 @@ def test_static_balance_mesh_torques_are_the_shaft_torques(unzipdir):
         assert (x >= 1) == (Tq > 0) and (x <= -1) == (Tq < 0)
         assert tp == pytest.approx(Tq, rel=1e-9)
         assert tg == pytest.approx(Tq * lg / PHYSICAL_DEFAULTS["lambda_pd1"], rel=1e-9)
+
+
+@pytest.mark.parametrize("phi0", [0.0, 1.0, 4.0])
+def test_at_rest_with_the_shaft_standing_still_the_gear_pair_stays_there(unzipdir, phi0):
+    """init = rest is the static balance at the start phase (Eq. 31a: x'' = 0 at x' = 0 with that phase's
+    mesh coefficients), so with the pinion standing still (mesh frequency 0: the phase stays phi0) nothing
+    moves: x, the mesh force and the torques stay at their start values. (With the balance of the mean
+    coefficients the baseline gear pair rang at omega_n, its pinion torque 10.58-11.18 N m.)"""
+    r = Runner(unzipdir, dict(units="physical", frequency_input="mesh_frequency", mesh_frequency=0.0,
+                              phi0=phi0, init="rest"))
+    x0, f0, tp0 = r.get("x", "mesh_force", "pinion_mesh_torque")
+    xs = []
+    for _ in range(200):
+        assert r.step(1e-4) == "ok"
+        xs.append(r.get("x", "v", "mesh_force", "pinion_mesh_torque"))
+    r.free()
+    xs = np.array(xs)
+    assert np.max(np.abs(xs[:, 0] - x0)) < 1e-12 and np.max(np.abs(xs[:, 1])) < 1e-12
+    assert np.max(np.abs(xs[:, 2] - f0)) < 1e-12 * abs(f0) and np.max(np.abs(xs[:, 3] - tp0)) < 1e-9 * abs(tp0)
+    p = hc.baseline()
+    assert abs(Model(p).acceleration(phi0, np.array([x0]), np.array([0.0]), 0.0)[0]) < 1e-13
 
 
 def expected_port_outputs(params, omega, t_dimless, x, v, scales):

@@ -276,7 +276,8 @@ def test_ctrl_c_reported_by_numba_as_system_error_is_an_interruption(monkeypatch
 def test_integrator_failure_in_a_step_is_reported_and_rolled_back():
     from hbm_core.cosim import GearPairCoSim
     sim = GearPairCoSim(hc.baseline(), max_steps_per_step=3)
-    sim.start(0.0, 0.7, 0.1, "rest")
+    # a state off balance (at the balance x'' = 0, and the integrator's first step guess is tiny)
+    sim.start(0.0, 0.7, 0.1, "state", x0=1.175, v0=0.0)
     assert sim.step(0.0, 0.01, 0.7, 0.1)[0]
     before = (sim.integ.t, sim.integ.y.copy())
     ok, msg, _ = sim.step(0.01, 50.0, 0.7, 0.1)       # needs far more than 3 RK steps
