@@ -232,6 +232,15 @@ def params_from_args(args):
     return from_dict(changes, base=p) if changes else p
 
 
+def params_label(args):
+    """What the parameters are, for titles and summaries: the preset and what changed it."""
+    parts = [args.preset]
+    if getattr(args, "config", None):
+        parts.append(os.path.basename(args.config))
+    parts += [s.strip() for s in getattr(args, "set", [])]
+    return " + ".join(parts)
+
+
 def _common(p):
     p.add_argument("-q", "--quiet", action="store_true", help="print nothing but errors (no progress line)")
 
@@ -291,7 +300,7 @@ def cmd_frf(args):
     br.to_csv(os.path.join(args.out, "branch.csv"))
     if args.plot:
         from .plotting import frf_figure, save
-        save(frf_figure(br, title=_frf_title(args.preset, br), omega_n=args.omega_n),
+        save(frf_figure(br, title=_frf_title(params_label(args), br), omega_n=args.omega_n),
              os.path.join(args.out, "frf.png"))
     t1 = br.stats["time_total_s"]
     _say(args, f"period-one branch: {len(br.points)} points, {len(br.events)} landmarks in {t1:.2f} s "
@@ -317,6 +326,13 @@ def _frf_title(preset, br, extra=""):
 
 
 # -- sweep --------------------------------------------------------------------------------------
+def _grid(lo, hi, n):
+    """n equally spaced frequencies, rounded to 12 digits: the nominal values (0.65, not 0.6499999999999999)
+    in the files, so that a user can pick a frequency by its value."""
+    import numpy as np
+    return np.round(np.linspace(lo, hi, n), 12)
+
+
 def cmd_sweep(args):
     import numpy as np
     from .atomic import write_text
@@ -327,8 +343,11 @@ def cmd_sweep(args):
     lo, hi = checks.frequency("--omega-min", args.omega_min), checks.frequency("--omega-max", args.omega_max)
     if not lo <= hi:
         raise ParameterError("--omega-min/--omega-max", (lo, hi), "needs omega-min <= omega-max")
+    if (lo < hi) != (args.points > 1):
+        raise ParameterError("--points", args.points, "must be >= 2 for a range (omega-min < omega-max) and 1 for "
+                                                      "a single frequency (omega-min = omega-max)")
     checks.integer("--max-periods", args.max_periods, 1, checks.MAX_PERIODS)
-    om = np.linspace(args.omega_min, args.omega_max, args.points)
+    om = _grid(args.omega_min, args.omega_max, args.points)
     _prepare_out(args.out)
     prog = Progress(args.quiet, "sweep")
     pts = sweep(params, om, args.direction, max_periods=args.max_periods,
@@ -348,7 +367,7 @@ def cmd_sweep(args):
             prog = Progress(args.quiet, "sweep")
             br = frequency_response(params, args.omega_min, args.omega_max, progress=_branch_progress(prog))
             prog.done()
-        save(sweep_figure(pts, br, title=f"{args.preset}: time-integration sweep ({args.direction})"
+        save(sweep_figure(pts, br, title=f"{params_label(args)}: time-integration sweep ({args.direction})"
                           + (" over the HBM period-one branch" if br is not None else "")),
              os.path.join(args.out, "sweep.png"))
     _say(args, f"{len(pts)} points; wrote {args.out}/sweep.json, sweep.csv" + (", sweep.png" if args.plot else ""))
@@ -493,6 +512,7 @@ def cmd_run(args):
     pset = {k: v for k, v in params.to_dict().items() if not isinstance(v, list) and k != "Tp"}
     what = {"hbm": "the HBM initialiser", "rest": "rest"}
     runs, failed = {}, {}
+    unwritten = []
     for name, init in (("hbm", "hbm"), ("rest", "rest")):
         sv = dict(pset, init=init, omega=args.omega, Tp=params.Tp)
         prog = Progress(args.quiet, f"FMU from {what[name]}")
@@ -506,6 +526,11 @@ def cmd_run(args):
             failed[name] = failure
             _fail(f"the FMU run from {what[name]} failed: {failure}")
         if r is None or not len(r):
+            # no samples: an earlier run's file of this name would pass for this run's
+            stale = os.path.join(args.out, f"fmu_{name}.csv")
+            if os.path.isfile(stale):
+                os.remove(stale)
+            unwritten.append(f"fmu_{name}.csv")
             continue
         runs[name] = r
         write_text(os.path.join(args.out, f"fmu_{name}.csv"), _records_csv(r, ("contact", "impacts")))
@@ -514,9 +539,9 @@ def cmd_run(args):
     last = slice(-101, -1)   # the last mesh period (100 samples)
     marks = [(args.omega, float(np.std(runs[n]["x"][last])), float(np.mean(runs[n]["x"][last])), n,
               f"FMU from {what[n]}, last period") for n in ("hbm", "rest") if n in runs and n not in failed]
-    fig = frf_figure(br, title=_frf_title(args.preset, br, " and the FMU"), markers=marks, omega_n=args.omega_n)
+    fig = frf_figure(br, title=_frf_title(params_label(args), br, " and the FMU"), markers=marks, omega_n=args.omega_n)
     save(fig, os.path.join(args.out, "frf.png"))
-    save(fmu_runs_figure(runs, args.omega, title=f"{args.preset}: the FMU at omega = {args.omega:g}, "
+    save(fmu_runs_figure(runs, args.omega, title=f"{params_label(args)}: the FMU at omega = {args.omega:g}, "
                          f"{args.periods} mesh periods", failed=failed), os.path.join(args.out, "fmu_runs.png"))
     # summary: landmarks by frequency, fixed precision
     rows = ["| landmark | omega | RMS | mean |", "|---|---|---|---|"]
@@ -525,6 +550,8 @@ def cmd_run(args):
     sol_rows = ["| solution | RMS | mean | stable | max abs(mu) |", "|---|---|---|---|---|"]
     sol_rows += [f"| {i} | {s.rms:.5f} | {s.mean:.5f} | {'yes' if s.stable else 'no'} | "
                  f"{np.max(np.abs(s.multipliers)):.4f} |" for i, s in enumerate(sols)]
+    if not sols:
+        sol_rows.append("| none found | | | | |")
     fmu_rows = ["| FMU start | RMS, last period | mean, last period | closest stable HBM RMS |", "|---|---|---|---|"]
     for name in ("hbm", "rest"):
         if name in failed:
@@ -532,10 +559,12 @@ def cmd_run(args):
             continue
         x = runs[name]["x"][last]
         st = [s.rms for s in sols if s.stable]
-        near = min(st, key=lambda v: abs(v - np.std(x))) if st else float("nan")
-        fmu_rows.append(f"| {name} | {np.std(x):.5f} | {np.mean(x):.5f} | {near:.5f} |")
+        near = f"{min(st, key=lambda v: abs(v - np.std(x))):.5f}" if st else "none stable"
+        fmu_rows.append(f"| {name} | {np.std(x):.5f} | {np.mean(x):.5f} | {near} |")
     unit = "" if not args.omega_n else f" (mesh frequency {args.omega_n * args.omega / (2 * np.pi):.4g} Hz)"
-    text = "\n".join([f"# hbm-core run: {args.preset}", "",
+    files = ["HypoidGearPair.fmu", "branch.json", "branch.csv", "frf.png", "fmu_runs.png",
+             *(f"fmu_{n}.csv" for n in ("hbm", "rest") if f"fmu_{n}.csv" not in unwritten), "summary.md"]
+    text = "\n".join([f"# hbm-core run: {params_label(args)}", "",
                        f"Frequency response {args.omega_min}-{args.omega_max}: {len(br.points)} points, "
                        f"{br.stats['time_total_s']:.2f} s{compiled}; {_plain(br.message)}.", "",
                        "Landmarks, by frequency (RMS of x - mean, and mean, of the solution there):", "",
@@ -543,8 +572,9 @@ def cmd_run(args):
                        f"## Period-one solutions at omega = {args.omega}{unit}", "", *sol_rows, "",
                        "Stable: every Floquet multiplier mu inside the unit circle.", "",
                        f"## FMU ({args.periods} mesh periods, step T/100; RMS from 100 samples)", "", *fmu_rows, "",
-                       f"Total {time.perf_counter() - t0:.1f} s. Files: HypoidGearPair.fmu, branch.json, branch.csv, "
-                       "frf.png, fmu_runs.png, fmu_hbm.csv, fmu_rest.csv, summary.md", ""])
+                       f"Total {time.perf_counter() - t0:.1f} s. Files: {', '.join(files)}"
+                       + (f" (not written: {', '.join(unwritten)}: no samples)" if unwritten else "")
+                       + ". branch.json holds every parameter.", ""])
     write_text(os.path.join(args.out, "summary.md"), text)
     _say(args, text)
     if not br.success:
@@ -568,7 +598,7 @@ def cmd_bifurcation(args):
     checks.integer("--samples", args.samples, 1, 100_000)
     checks.integer("--max-periods", args.max_periods, 1, checks.MAX_PERIODS)
     _prepare_out(args.out)
-    om = np.linspace(args.omega_min, args.omega_max, args.points)
+    om = _grid(args.omega_min, args.omega_max, args.points)
     prog = Progress(args.quiet, "bifurcation")
     br = frequency_response(params, args.omega_min, args.omega_max, period_doubling_depth=args.depth,
                             progress=_branch_progress(prog))
@@ -586,7 +616,7 @@ def cmd_bifurcation(args):
     from .plotting import bifurcation_figure, save
     periods = ", ".join(str(b.period) for b in br.all_branches())
     save(bifurcation_figure([p.to_dict() for p in pts], br,
-                            title=f"{args.preset}: Poincare samples of time-integration sweeps over the HBM "
+                            title=f"{params_label(args)}: Poincare samples of time-integration sweeps over the HBM "
                                   f"period {periods} branches"),
          os.path.join(args.out, "bifurcation.png"))
     counts = {}

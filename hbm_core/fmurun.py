@@ -68,6 +68,13 @@ def start_values(md, items) -> dict:
         if k not in names:
             raise ParameterError("--start", k, "is not a variable of the FMU")
         var = names[k]
+        # FMI 2.0: only parameters and inputs take a start value from the importer (fmpy raises otherwise)
+        if var.causality not in ("parameter", "input") or var.variability == "constant":
+            kind = ("a calculated parameter" if var.causality == "calculatedParameter" else
+                    f"an {var.causality}" if var.causality in ("output", "input", "independent") else
+                    f"a {var.causality} variable" if var.variability != "constant" else "a constant")
+            raise ParameterError("--start", k, f"is {kind} of the FMU and takes no start value "
+                                               "(only parameters and inputs do)")
         try:
             if var.type == "Real":
                 out[k] = checks.real(k, float(text), finite=False)

@@ -285,6 +285,8 @@ def test_simulate_refuses_what_is_not_an_fmu(tmp_path, make, needle, capsys):
     (["--start", "omega=abc"], "--start omega = 'abc' is invalid: must be a number"),
     (["--start", "hbm_harmonics=abc"], "--start hbm_harmonics = 'abc' is invalid: must be an integer"),
     (["--start", "nosuch=1"], "nosuch"),
+    (["--start", "x=0.5"], "--start = 'x' is invalid: is an output of the FMU and takes no start value"),
+    (["--start", "omega_n=5"], "is a calculated parameter of the FMU and takes no start value"),
     (["--stop-time", "inf"], "--stop-time = inf is invalid"),
     (["--stop-time", "1e9", "--step", "1e-3"], "at most 2000000"),
     (["--step", "0"], "--step = 0.0"),
@@ -314,6 +316,23 @@ def test_run_reports_a_failed_fmu_start_instead_of_numbers(tmp_path):
     hbm_row = [l for l in summary.splitlines() if l.startswith("| hbm |")][0]
     assert "failed" in hbm_row and "1.175" not in hbm_row
     assert [l for l in summary.splitlines() if l.startswith("| rest |")][0].count("|") == 5
+
+
+def test_run_lists_only_the_files_it_wrote_and_names_the_changed_parameters(tmp_path):
+    """A run whose HBM start fails writes no fmu_hbm.csv: its summary must not list one, and an earlier
+    run's fmu_hbm.csv in the same folder must not pass for this run's. Titles and the summary name the
+    parameters (a title said 'baseline' for --set r_k=0.5)."""
+    ok = run("run", "--out", tmp_path, "--omega-min", "0.5", "--omega-max", "0.7", "--periods", "3", "-q")
+    assert ok.returncode == 0 and (tmp_path / "fmu_hbm.csv").exists()
+    r = run("run", "--out", tmp_path, "--omega-min", "1.0", "--omega-max", "1.4", "--omega", "1.2",
+            "--set", "r_k=0.9", "--periods", "3", "-q")
+    assert r.returncode == 1
+    summary = (tmp_path / "summary.md").read_text()
+    assert summary.startswith("# hbm-core run: baseline + r_k=0.9\n")
+    files = [l for l in summary.splitlines() if "Files:" in l][0]
+    assert "fmu_rest.csv" in files and "fmu_hbm.csv" in files.split("not written")[1]
+    assert "fmu_hbm.csv" not in files.split("not written")[0]
+    assert not (tmp_path / "fmu_hbm.csv").exists() and (tmp_path / "fmu_rest.csv").exists()
 
 
 # --------------------------------------------------------------------- 15, 21. encodings, numbers
@@ -451,3 +470,20 @@ def test_building_the_fmu_leaves_sys_path_as_it_was(tmp_path):
     before = list(sys.path)
     build(tmp_path, validate=False, quiet=True)
     assert sys.path == before
+
+
+@pytest.mark.parametrize("lo,hi,points", [(0.5, 0.7, 1), (0.5, 0.5, 3)])
+def test_sweep_refuses_a_degenerate_grid(tmp_path, lo, hi, points, capsys):
+    """--points 1 over a range swept only omega-min (omega-max ignored); a zero range repeated one frequency."""
+    code, err = main_err(["sweep", "--omega-min", lo, "--omega-max", hi, "--points", points,
+                          "--out", tmp_path / "o"], capsys)
+    assert code == 2 and "--points" in one_line(err) and "must be >= 2 for a range" in one_line(err)
+
+
+def test_sweep_files_hold_the_nominal_frequencies(tmp_path):
+    """np.linspace(0.5, 0.7, 5) holds 0.6499999999999999: the files carry 0.65, the value a user filters on."""
+    r = run("sweep", "--omega-min", "0.5", "--omega-max", "0.7", "--points", "5", "--max-periods", "50",
+            "--out", tmp_path, "-q")
+    assert r.returncode == 0, r.stderr
+    col = [ln.split(",")[0] for ln in (tmp_path / "sweep.csv").read_text().splitlines()[1:]]
+    assert sorted(set(col)) == ["0.5", "0.55", "0.6", "0.65", "0.7"]
