@@ -480,8 +480,13 @@ def problem_for(branch: Branch) -> HBMProblem:
 def solutions_at(branch: Branch, omega: float, problem: HBMProblem | None = None,
                  analyzer: StabilityAnalyzer | None = None, tol: float = 1e-10) -> list:
     """All period-one solutions of the branch at ``omega``, in branch order, each corrected
-    exactly onto omega (Newton from the interpolated coefficients) with its stability."""
+    exactly onto omega (Newton from the interpolated coefficients) with its stability. An omega outside
+    the branch's window is a ParameterError (an empty list would read as "no solution there")."""
     from .hbm import newton
+    lo, hi = branch.solver.get("omega_min"), branch.solver.get("omega_max")
+    if lo is not None and hi is not None and not (lo - 1e-12 * abs(lo) <= omega <= hi + 1e-12 * abs(hi)):
+        raise ParameterError("omega", omega, f"is outside the branch's window [{lo:g}, {hi:g}] (compute the "
+                                             "frequency response over a window that contains it)")
     problem = problem or problem_for(branch)
     analyzer = analyzer or StabilityAnalyzer(problem.model)
     ctx = _Context(problem, analyzer, None)

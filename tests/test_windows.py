@@ -245,3 +245,11 @@ def test_any_window_on_any_parameter_set_has_the_full_curves_solutions(f, asym, 
     folds = np.concatenate((turning_omegas(full), turning_omegas(br)))
     ws = [w for w in interior(a, b, 8) if folds.size == 0 or np.min(np.abs(folds - w)) > 1e-3]
     assert_same_solutions(br, full, ws)
+
+
+def test_solutions_outside_the_window_are_refused_not_an_empty_list():
+    """solutions_at(frequency_response(p, 0.5, 0.6), 0.9) gave [], which reads as 'no solution at 0.9'."""
+    br = hc.frequency_response(hc.baseline(), 0.5, 0.6)
+    with pytest.raises(hc.ParameterError, match=r"omega = 0.9 is invalid: is outside the branch's window \[0.5, 0.6\]"):
+        solutions_at(br, 0.9)
+    assert len(solutions_at(br, 0.6)) >= 1     # the window's ends belong to it
