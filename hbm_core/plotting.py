@@ -69,18 +69,27 @@ def _dashes(i, n):
     return (i * on, (on, (n - 1) * on))
 
 
-def draw_branch(ax_rms, ax_mean, branch, color="C0", label=None, events=True, lw=1.4, dashes="--"):
-    w = branch.omega
-    rms, mean, st = branch.rms, branch.mean, branch.stable
-    first = True
-    # a window's branch can leave it and come back: its segments are drawn apart, not joined by a line
-    segments = (getattr(branch, "stats", None) or {}).get("segments") or [[0, len(w) - 1]]
+def _pieces(branch, stable=None):
+    """Index ranges [a, b) of a branch's points to draw as one line each, with their stability: runs of
+    equal stability within each segment. A window's branch can leave it and come back: its segments
+    (``stats["segments"]``) are drawn apart, not joined by a line. ``stable``: the points' stability, if
+    not ``branch.stable``."""
+    st = branch.stable if stable is None else np.asarray(stable)
+    segments = (getattr(branch, "stats", None) or {}).get("segments") or [[0, len(st) - 1]]
     for s0, s1 in segments:
         for a, b, s in _runs(st[s0:s1 + 1]):
-            kw = dict(color=color, lw=lw, ls="-" if s else dashes)
-            ax_rms.plot(w[s0 + a:s0 + b], rms[s0 + a:s0 + b], label=label if (first and label) else None, **kw)
-            ax_mean.plot(w[s0 + a:s0 + b], mean[s0 + a:s0 + b], **kw)
-            first = False
+            yield s0 + a, s0 + b, s
+
+
+def draw_branch(ax_rms, ax_mean, branch, color="C0", label=None, events=True, lw=1.4, dashes="--"):
+    w = branch.omega
+    rms, mean = branch.rms, branch.mean
+    first = True
+    for a, b, s in _pieces(branch):
+        kw = dict(color=color, lw=lw, ls="-" if s else dashes)
+        ax_rms.plot(w[a:b], rms[a:b], label=label if (first and label) else None, **kw)
+        ax_mean.plot(w[a:b], mean[a:b], **kw)
+        first = False
     if events:
         draw_events(ax_rms, ax_mean, branch.events, color)
 
@@ -326,7 +335,7 @@ def bifurcation_figure(points, branch=None, title=None):
                 w = np.array([q[0] for q in pc])
                 y = np.array([q[1] for q in pc])
                 st = np.array([q[2] for q in pc])
-                for a, e, s_ in _runs(st):
+                for a, e, s_ in _pieces(b, st):
                     for k in range(y.shape[1]):
                         ax.plot(w[a:e], y[a:e, k], color=c, lw=1.0, ls="-" if s_ else "--", zorder=3)
                 lab = "HBM period one" if b.period == 1 else f"HBM period {b.period}"

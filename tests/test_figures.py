@@ -262,3 +262,23 @@ def test_simulate_in_physical_units_has_a_time_axis_in_seconds(fmu_path, tmp_pat
     finally:
         plotting.save = real
     assert figs == ["time [s]"]
+
+
+def test_bifurcation_figure_does_not_join_a_windows_segments():
+    """[0.55, 0.7]: the period-one branch leaves the window and comes back twice (three segments); the
+    diagram's HBM lines must not join one segment's end to the next one's start (false vertical lines at
+    the window's edges), as frf_figure does not (draw_branch)."""
+    from hbm_core.bifurcation import hbm_poincare
+    br = hc.frequency_response(hc.baseline(), 0.55, 0.7)
+    segments = br.stats["segments"]
+    assert len(segments) >= 2
+    pc = hbm_poincare(br)
+    fig = plotting.bifurcation_figure([], br)
+    for ax in fig.axes[:2]:
+        lines = [set(zip(ln.get_xdata(), ln.get_ydata())) for ln in ax.get_lines() if len(ln.get_xdata()) > 1]
+        drawn = set().union(*lines)
+        for (_, e), (s, _) in zip(segments, segments[1:]):
+            ends = {(pc[e][0], pc[e][1][0]), (pc[s][0], pc[s][1][0])}
+            assert ends <= drawn                               # both pieces are drawn ...
+            assert not any(ends <= pts for pts in lines), (e, s)   # ... apart
+
