@@ -584,10 +584,11 @@ def cmd_bifurcation(args):
                        _csv_value(p.lyapunov), _csv_value(v)]) for p in pts for v in p.poincare]
     write_text(os.path.join(args.out, "bifurcation.csv"), "\n".join(rows) + "\n")
     from .plotting import bifurcation_figure, save
-    periods = ", ".join(str(b.period) for b in br.all_branches())
+    periods = [str(q) for q in sorted({b.period for b in br.all_branches()})]   # each period once
+    periods = " and ".join([", ".join(periods[:-1]), periods[-1]] if len(periods) > 1 else periods)
     save(bifurcation_figure([p.to_dict() for p in pts], br,
                             title=f"{args.preset}: Poincare samples of time-integration sweeps over the HBM "
-                                  f"period {periods} branches"),
+                                  f"period {periods} branch{'es' if len(br.all_branches()) > 1 else ''}"),
          os.path.join(args.out, "bifurcation.png"))
     counts = {}
     for p in pts:

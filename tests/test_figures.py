@@ -282,3 +282,14 @@ def test_bifurcation_figure_does_not_join_a_windows_segments():
             assert ends <= drawn                               # both pieces are drawn ...
             assert not any(ends <= pts for pts in lines), (e, s)   # ... apart
 
+
+def test_bifurcation_title_names_each_period_once(tmp_path, monkeypatch):
+    """Depth 2 over [0.55, 0.7]: two period-doubling cascades (period 2 and 4 at each end); the title lists
+    periods 1, 2 and 4 once each, not 'period 1, 2, 4, 2, 4'."""
+    titles = []
+    real = plotting.save
+    monkeypatch.setattr(plotting, "save", lambda fig, path: (titles.append(fig._suptitle.get_text()),
+                                                            real(fig, path)))
+    assert main(["bifurcation", "--omega-min", "0.55", "--omega-max", "0.7", "--points", "2", "--samples", "4",
+                 "--max-periods", "50", "--depth", "2", "--out", str(tmp_path / "b"), "-q"]) == 0
+    assert len(titles) == 1 and titles[0].endswith("over the HBM period 1, 2 and 4 branches"), titles
