@@ -436,7 +436,7 @@ def cmd_simulate(args):
         return 1
     if not args.no_plot:
         from .plotting import save, simulation_figure
-        starts = ", ".join(f"{k} = {v}" for k, v in start.items())
+        starts = ", ".join(f"{k} = {fmurun.item_name(md, k, start) or v}" for k, v in start.items())  # init = hbm
         save(simulation_figure(res, physical=physical,
                                title=f"{os.path.basename(args.fmu)}" + (f": {starts}" if starts else "")),
              os.path.join(args.out, "simulation.png"))

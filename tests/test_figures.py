@@ -293,3 +293,15 @@ def test_bifurcation_title_names_each_period_once(tmp_path, monkeypatch):
     assert main(["bifurcation", "--omega-min", "0.55", "--omega-max", "0.7", "--points", "2", "--samples", "4",
                  "--max-periods", "50", "--depth", "2", "--out", str(tmp_path / "b"), "-q"]) == 0
     assert len(titles) == 1 and titles[0].endswith("over the HBM period 1, 2 and 4 branches"), titles
+
+
+def test_simulate_title_names_enumeration_items(fmu_path, tmp_path, monkeypatch):
+    """--start init=hbm --start units=physical: the title shows the item names, not the Enumeration's
+    integers ('init = 3', 'units = 2'); other start values as given."""
+    titles = []
+    real = plotting.save
+    monkeypatch.setattr(plotting, "save", lambda fig, path: (titles.append(fig._suptitle.get_text()),
+                                                            real(fig, path)))
+    assert main(["simulate", fmu_path, "--start", "init=hbm", "--start", "units=physical", "--start",
+                 "hbm_index=1", "--stop-time", "0.002", "--step", "1e-5", "--out", str(tmp_path / "o"), "-q"]) == 0
+    assert titles == [f"{os.path.basename(fmu_path)}: init = hbm, units = physical, hbm_index = 1"], titles
