@@ -50,6 +50,52 @@ def _plt():
     return plt
 
 
+def _plain_number(x):
+    """A tick value as a plain decimal (0.5575, 0.001, 20), at most 6 significant digits."""
+    return np.format_float_positional(float(x), precision=6, unique=True, fractional=False, trim="-")
+
+
+def _plain_log_formatter(fmt):
+    """A log axis' formatter with the same choice of labelled ticks (decades; the minor ticks in a window of
+    about a decade or less), labelled as plain decimals (0.1, 0.6, 2, 0.5575; not 10^-1, 6x10^-1) from 1e-4
+    to 1e6 and in powers of ten beyond."""
+    from matplotlib.ticker import LogFormatterSciNotation
+
+    class PlainLogFormatter(LogFormatterSciNotation):
+        def __call__(self, x, pos=None):
+            label = super().__call__(x, pos)
+            return self.fix_minus(_plain_number(x)) if label and 1e-4 <= abs(x) < 1e6 else label
+
+    return PlainLogFormatter(fmt._base, labelOnlyBase=fmt.labelOnlyBase, minor_thresholds=fmt.minor_thresholds)
+
+
+def _readable_ticks(fig):
+    """Every axis of ``fig`` (secondary axes too) with plain decimal tick labels: linear axes without an
+    offset ('1e-5+1.175') or a power of ten, log axes by :func:`_plain_log_formatter`. Fixed labels (the
+    contact axis) stay."""
+    from matplotlib.ticker import LogFormatter, ScalarFormatter
+    for ax in fig.axes + [c for a in fig.axes for c in a.child_axes]:
+        for axis in (ax.xaxis, ax.yaxis):
+            for fmt, setter in ((axis.get_major_formatter(), axis.set_major_formatter),
+                                (axis.get_minor_formatter(), axis.set_minor_formatter)):
+                if isinstance(fmt, ScalarFormatter):
+                    fmt.set_useOffset(False)
+                    fmt.set_scientific(False)
+                elif isinstance(fmt, LogFormatter):
+                    setter(_plain_log_formatter(fmt))
+    return fig
+
+
+def _figure(make):
+    """Decorator of the figure functions: the figure they return has readable ticks (_readable_ticks)."""
+    import functools
+
+    @functools.wraps(make)
+    def wrapped(*args, **kwargs):
+        return _readable_ticks(make(*args, **kwargs))
+    return wrapped
+
+
 def _runs(stable):
     """Index runs of equal stability; consecutive runs share their boundary point."""
     runs, start = [], 0
@@ -171,6 +217,7 @@ def math_name(text: str) -> str:
     return re.sub(r"\b(lambda|k|r|c|e)_([a-z]*\d*)\b", sub, text)
 
 
+@_figure
 def frf_figure(branches, labels=None, sweeps=None, omega_n=None, title=None, xlim=None, zoom=None,
                log_rms=True, markers=(), legend_title=None):
     """Panels (a) RMS of x - mean and (b) mean over omega; with ``zoom=(w0, w1)`` (the paper's Figs. 4-7)
@@ -269,6 +316,7 @@ class _Null:
         return []
 
 
+@_figure
 def sweep_figure(points, branch=None, title=None):
     """Time-integration sweep points (RMS and mean) over the HBM period-one branch of the same range."""
     plt = _plt()
@@ -295,6 +343,7 @@ def sweep_figure(points, branch=None, title=None):
     return fig
 
 
+@_figure
 def bifurcation_figure(points, branch=None, title=None):
     """Poincare samples of x (once per mesh period) against omega from time integration, by detected period,
     over the HBM branches' Poincare points (period one and period n; stable solid, unstable dashed)."""
@@ -369,6 +418,7 @@ def _backlash_lines(ax):
         ax.axhline(y, color="0.45", lw=0.7, ls=":", zorder=1)
 
 
+@_figure
 def fmu_runs_figure(runs, omega, title=None, zoom_periods=5, failed=None):
     """The FMU runs ({name: structured array with time, x, contact, impacts}) against mesh periods: the
     whole run with the impacts per mesh period, and the last ``zoom_periods`` periods with the flanks
@@ -433,6 +483,7 @@ def fmu_runs_figure(runs, omega, title=None, zoom_periods=5, failed=None):
     return fig
 
 
+@_figure
 def simulation_figure(res, physical=False, title=None):
     """x and the contact state of a gear-pair FMU simulation (structured array with time, x, contact);
     for another FMU, each of its outputs against time."""

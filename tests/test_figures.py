@@ -305,3 +305,58 @@ def test_simulate_title_names_enumeration_items(fmu_path, tmp_path, monkeypatch)
     assert main(["simulate", fmu_path, "--start", "init=hbm", "--start", "units=physical", "--start",
                  "hbm_index=1", "--stop-time", "0.002", "--step", "1e-5", "--out", str(tmp_path / "o"), "-q"]) == 0
     assert titles == [f"{os.path.basename(fmu_path)}: init = hbm, units = physical, hbm_index = 1"], titles
+
+
+def _tick_texts(fig):
+    """(axis label, tick label) of every labelled tick of every axis, secondary axes too, and the
+    axes' offset texts ('1e-5+1.175'); axes with fixed labels ('coast', 'drive') left out."""
+    from matplotlib.ticker import FixedFormatter, FuncFormatter
+    fig.canvas.draw()
+    out = []
+    for ax in fig.axes + [c for a in fig.axes for c in a.child_axes]:
+        for axis in (ax.xaxis, ax.yaxis):
+            if isinstance(axis.get_major_formatter(), (FixedFormatter, FuncFormatter)):
+                continue
+            name = axis.get_label_text()
+            out += [(name, t.get_text()) for t in axis.get_ticklabels(which="both") if t.get_text()]
+            if axis.get_offset_text().get_text():
+                out.append((name, "offset " + axis.get_offset_text().get_text()))
+    return out
+
+
+def _assert_plain_decimals(fig):
+    texts = _tick_texts(fig)
+    assert texts
+    bad = [t for t in texts if not re.fullmatch(r"[-\u2212]?\d+(\.\d+)?", t[1])]
+    assert not bad, bad
+
+
+@pytest.mark.parametrize("window", [(1.0, 1.05), (0.01, 0.1), (0.3, 1.2)])
+def test_tick_labels_are_plain_decimals(window):
+    """Narrow windows: no '5.575x10^-1' on the RMS (log) axis, no offset '1e-5+1.175' on the mean axis, the
+    Hz axis plain too; a wide window's log axis labels its decades 0.1, 1 (not 10^-1, 10^0)."""
+    br = hc.frequency_response(hc.baseline(), *window)
+    _assert_plain_decimals(plotting.frf_figure(br, omega_n=4635))
+    _assert_plain_decimals(plotting.frf_figure(br, zoom=window))
+    if window == (0.3, 1.2):
+        labels = {t for _, t in _tick_texts(plotting.frf_figure(br))}
+        assert {"0.1", "1"} <= labels
+
+
+def test_tick_labels_are_plain_decimals_in_sweep_bifurcation_and_fmu_figures():
+    from hbm_core.sweeps import SweepPoint
+    pts = [SweepPoint(w, d, 1.0, r, 1.0, 0.5, 1.5, 1, 10, []) for w, r in ((0.6, 0.6), (0.62, 2.0))
+           for d in ("up", "down")]
+    _assert_plain_decimals(plotting.sweep_figure(pts))                  # it labelled 6x10^-1 and 2x10^0
+    diag = [{"omega": w, "direction": d, "period": 1, "classification": "period-1", "poincare": [1.2]}
+            for w in (1.0, 1.0 + 1e-6) for d in ("up", "down")]          # omega: an offset '+1'
+    _assert_plain_decimals(plotting.bifurcation_figure(diag))
+    t = 1000.0 + np.linspace(0, 2e-3, 201)                            # an offset '+1e3'
+    res = np.array(list(zip(t, 1e-6 * np.cos(t) + 1.0, np.zeros(201))),
+                   dtype=[("time", "f8"), ("x", "f8"), ("contact", "f8")])
+    _assert_plain_decimals(plotting.simulation_figure(res, physical=True))
+    T = 2 * np.pi / 0.6
+    tt = np.linspace(1e6 * T, (1e6 + 12) * T, 1201)                  # the zoom: an offset '+1e6'
+    run = np.array(list(zip(tt, 1.0 + 1e-6 * np.cos(0.6 * tt), np.ones(1201), np.zeros(1201))),
+                   dtype=[("time", "f8"), ("x", "f8"), ("contact", "f8"), ("impacts", "f8")])
+    _assert_plain_decimals(plotting.fmu_runs_figure({"hbm": run}, 0.6, zoom_periods=5))
