@@ -455,7 +455,7 @@ def cmd_simulate(args):
         return 1
     if not args.no_plot:
         from .plotting import save, simulation_figure
-        starts = ", ".join(f"{k} = {v}" for k, v in start.items())
+        starts = ", ".join(f"{k} = {fmurun.item_name(md, k, start) or v}" for k, v in start.items())  # init = hbm
         save(simulation_figure(res, physical=physical,
                                title=f"{os.path.basename(args.fmu)}" + (f": {starts}" if starts else "")),
              os.path.join(args.out, "simulation.png"))
@@ -614,10 +614,11 @@ def cmd_bifurcation(args):
                        _csv_value(p.lyapunov), _csv_value(v)]) for p in pts for v in p.poincare]
     write_text(os.path.join(args.out, "bifurcation.csv"), "\n".join(rows) + "\n")
     from .plotting import bifurcation_figure, save
-    periods = ", ".join(str(b.period) for b in br.all_branches())
+    periods = [str(q) for q in sorted({b.period for b in br.all_branches()})]   # each period once
+    periods = " and ".join([", ".join(periods[:-1]), periods[-1]] if len(periods) > 1 else periods)
     save(bifurcation_figure([p.to_dict() for p in pts], br,
                             title=f"{params_label(args)}: Poincare samples of time-integration sweeps over the HBM "
-                                  f"period {periods} branches"),
+                                  f"period {periods} branch{'es' if len(br.all_branches()) > 1 else ''}"),
          os.path.join(args.out, "bifurcation.png"))
     counts = {}
     for p in pts:
