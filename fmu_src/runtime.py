@@ -209,6 +209,12 @@ def describe_exception(fn, exc):
 # ------------------------------------------------------------------------------------- instance
 #: the fmi2Get/fmi2Set type of each kind of variable (FMI 2.0: an Enumeration is read and set as an Integer)
 _ACCESS = {"Enumeration": "Integer"}
+_KINDS = ("Enumeration", "Real", "Integer", "Boolean", "String")
+
+
+def _kind(var):
+    """The FMI type of a variable: the first of _KINDS among its classes (a slave may subclass them)."""
+    return next((c.__name__ for c in type(var).__mro__ if c.__name__ in _KINDS), type(var).__name__)
 
 
 class Instance:
@@ -238,7 +244,7 @@ class Instance:
             var = self.vars.get(vr)
             if var is None:
                 raise Failure(f"unknown value reference {vr}")
-            kind = type(var).__name__
+            kind = _kind(var)
             if _ACCESS.get(kind, kind) != typ:
                 how = f" (read and set with fmi2GetInteger / fmi2SetInteger)" if kind in _ACCESS else ""
                 raise Failure(f"{var.name} (value reference {vr}) is a{'n' if kind[0] in 'IE' else ''} {kind}{how}, "
