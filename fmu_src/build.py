@@ -123,22 +123,8 @@ def postprocess(xml_bytes: bytes, interface: dict) -> bytes:
             en = ET.SubElement(st, "Enumeration")
             for value, (item, desc) in enumerate(items, start=1):
                 ET.SubElement(en, "Item", {"name": item, "value": str(value), "description": desc})
-    # an Integer alias (same value reference: FMI 2.0 gives Integer and Enumeration one value-reference
-    # space, and the values are identical) of each Enumeration, for masters that ignore Enumerations
-    aliases = interface.get("integer_aliases", {})
-    mv = root.find("ModelVariables")
-    for sv in list(mv):
-        alias = aliases.get(sv.get("name"))
-        en = sv.find("Enumeration")
-        if alias is None or en is None:
-            continue
-        items = enums[en.get("declaredType")]
-        choices = ", ".join(f"{v} {it}" for v, (it, _) in enumerate(items, start=1))
-        a = ET.SubElement(mv, "ScalarVariable", {k: v for k, v in sv.attrib.items() if k != "description"})
-        a.set("name", alias)
-        a.set("description", f"{sv.get('name')} as an Integer ({choices}): the same variable (value reference "
-                             f"{sv.get('valueReference')}), for masters that do not handle Enumerations")
-        ET.SubElement(a, "Integer", {"start": en.get("start")})
+    # (the Integer twins of the Enumerations, for masters that ignore Enumerations, are variables of the
+    # slave with their own value references: no aliases, one start value each)
     index_of = {}
     for i, sv in enumerate(root.find("ModelVariables")):
         index_of[sv.get("name")] = i + 1
@@ -150,7 +136,6 @@ def postprocess(xml_bytes: bytes, interface: dict) -> bytes:
         root.set("generationDateAndTime", t.isoformat(timespec="seconds").replace("+00:00", "Z"))
 
     def deps(names):
-        names = list(names) + [aliases[n] for n in names if n in aliases]
         return " ".join(str(i) for i in sorted(index_of[n] for n in names))
     ms = root.find("ModelStructure")
     out_deps = interface.get("output_dependencies", {})

@@ -5,9 +5,10 @@ Layout of the archive: ``SystemStructure.ssd`` (one system, one component whose 
 ``resources/<model>.fmu``, its connectors, a ParameterBinding to ``resources/<set>.ssv``, and a
 DefaultExperiment with the fixed-step size as an OSP annotation, which libcosim reads); the FMU; the
 parameter set. Parameters are written with the SSV type of the FMU variable they set; the choices
-through the Integer aliases of the Enumerations (``init_int`` ...) as ``ssv:Integer`` with the item's
-value (the item name is in the description): an SSP loader that only knows Real, Integer, Boolean and
-String (libcosim ignores Enumeration variables and aborts on ``ssv:Enumeration``) can apply them.
+through the Integer twins of the Enumerations (``init_int`` ...: variables of their own, 0 = as the
+Enumeration) as ``ssv:Integer`` with the item's value (the item name is in the description): an SSP
+loader that only knows Real, Integer, Boolean and String (libcosim ignores Enumeration variables and
+aborts on ``ssv:Enumeration``) can apply them.
 """
 
 from __future__ import annotations
@@ -60,9 +61,9 @@ def _md(fmu_path):
 def parameter_set(fmu_path, values: dict, name: str, description: str = "") -> bytes:
     """The .ssv of ``values`` ({variable: value; an Enumeration by item name or value}) for the FMU."""
     md, variables, md_units, enums = _md(fmu_path)
-    # the Integer alias of an Enumeration (same value reference) -> the Enumeration
-    aliases = {v.name: e.name for v in variables.values() if v.type == "Integer" for e in variables.values()
-               if e.type == "Enumeration" and e.valueReference == v.valueReference}
+    # the Integer twin of an Enumeration (its own variable, 0 = as the Enumeration) -> the Enumeration
+    aliases = {f"{e.name}_int": e.name for e in variables.values()
+               if e.type == "Enumeration" and variables.get(f"{e.name}_int", e).type == "Integer"}
     root = ET.Element(_q("ssv", "ParameterSet"), {"version": "1.0", "name": name, "description": description})
     params = ET.SubElement(root, _q("ssv", "Parameters"))
     used_units = set()

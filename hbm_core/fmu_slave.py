@@ -80,6 +80,23 @@ class FmiDiscard(Exception):
     fmi_status = int(Fmi2Status.discard)
 
 
+class BoundedInteger(Integer):
+    """An Integer variable with the ``min`` / ``max`` its setter enforces declared in the model description
+    (pythonfmu 0.7 writes neither)."""
+
+    def __init__(self, name, min=None, max=None, **kwargs):
+        super().__init__(name, **kwargs)
+        self.min, self.max = min, max
+
+    def to_xml(self):
+        el = super().to_xml()
+        var = el.find("Integer")
+        for key in ("min", "max"):
+            if getattr(self, key) is not None:
+                var.set(key, str(getattr(self, key)))
+        return el
+
+
 class Enumeration(Integer):
     """An FMI 2.0 Enumeration variable of the SimpleType ``declared_type`` (read and set as an Integer,
     fmi2GetInteger / fmi2SetInteger). pythonfmu 0.7 has no Enumeration; the build adds the type definitions."""
@@ -280,6 +297,20 @@ class GearPairSlave(Fmi2Slave):
                                        description="number of period-one HBM solutions at the starting frequency "
                                                    "(init = 'hbm'; else 0)",
                                        getter=lambda: self._calculated("init_solutions")))
+        # ---- the Integer twins of the Enumerations, for masters that cannot set Enumerations (libcosim
+        # drops them): variables of their own (own value reference, start 0 = follow the Enumeration), so no
+        # two variables are aliases and a master that writes every start value cannot undo a choice
+        self._enum_starts = {n: getattr(self, n) for n in self._enum_vars}
+        self._twins = {}                  # twin name -> Enumeration name
+        for name, type_name in self._enum_vars.items():
+            twin = f"{name}_int"
+            self._twins[twin] = name
+            setattr(self, twin, 0)
+            self._reg_int(twin, f"0: as the Enumeration {name}; 1 ... {len(ENUMERATIONS[type_name])}: the item ("
+                          + ", ".join(f"{i} {it}" for i, (it, _) in enumerate(ENUMERATIONS[type_name], start=1))
+                          + f") (for masters that cannot set Enumerations). Non-zero, it wins over {name} at its "
+                          f"start value; with {name} set to another item, fmi2ExitInitializationMode fails",
+                          lo=0, hi=len(ENUMERATIONS[type_name]))
         # value reference -> kind of the native getters/setters (cosim.output_core), -1 = Python only
         self._vr_kind = np.full(len(self.vars), -1, dtype=np.int64)
         for vr, var in self.vars.items():
@@ -305,6 +336,12 @@ class GearPairSlave(Fmi2Slave):
         """The value's own range (checked when it is set; combinations at fmi2ExitInitializationMode).
         Returns the value to store (an Enumeration's item name for its integer value)."""
         try:
+            if name in self._twins:
+                items = [it for it, _ in ENUMERATIONS[self._enum_vars[self._twins[name]]]]
+                if not 0 <= v <= len(items):
+                    raise ParameterError(name, v, f"must be 0 (as {self._twins[name]}), " + ", ".join(
+                        f"{i + 1} ({n})" for i, n in enumerate(items)))
+                return v
             if name in self._enum_vars:
                 items = [it for it, _ in ENUMERATIONS[self._enum_vars[name]]]
                 if not 1 <= v <= len(items):
@@ -338,9 +375,10 @@ class GearPairSlave(Fmi2Slave):
         self.register_variable(Real(name, causality=Fmi2Causality.parameter, variability=Fmi2Variability.fixed,
                                     description=desc, setter=self._setter(name, float)))
 
-    def _reg_int(self, name, desc):
-        self.register_variable(Integer(name, causality=Fmi2Causality.parameter, variability=Fmi2Variability.fixed,
-                                       description=desc, setter=self._setter(name, int)))
+    def _reg_int(self, name, desc, lo=None, hi=None):
+        self.register_variable(BoundedInteger(name, min=lo, max=hi, causality=Fmi2Causality.parameter,
+                                              variability=Fmi2Variability.fixed, description=desc,
+                                              setter=self._setter(name, int)))
 
     def _reg_enum(self, name, type_name, desc):
         self._enum_vars[name] = type_name
@@ -411,10 +449,12 @@ class GearPairSlave(Fmi2Slave):
         deps.update({"gear_mesh_torque": start + ["lambda_gd1"], "phase": ["phi0"],
                      "omega_n": ["config_file", "sigma", "k_d1", "I_p", "lambda_pd1"], "gear_ratio": ["z_p", "z_g"],
                      "init_rms": hbm, "init_mean": hbm, "init_stable": hbm, "init_solutions": hbm})
+        # what depends on an Enumeration depends on its Integer twin too
+        deps = {k: v + [t for t, n in self._twins.items() if n in v] for k, v in deps.items()}
         order = {v.name: i for i, v in enumerate(self.vars.values())}
         deps = {k: sorted(set(v), key=order.__getitem__) for k, v in deps.items()}
         return {"units": dict(UNITS), "enumerations": ENUMERATIONS, "initial_dependencies": deps,
-                "integer_aliases": {n: f"{n}_int" for n in self._enum_vars},
+                "integer_twins": {n: f"{n}_int" for n in self._enum_vars},
                 # within a step no output depends on an input: every output is a function of the state
                 # (x, x', phase) and the parameters; the inputs act through the integration only
                 "output_dependencies": {n: [] for n in by_cause[Fmi2Causality.output]}}
@@ -497,10 +537,37 @@ class GearPairSlave(Fmi2Slave):
             return from_config
         return pinion_scales(p.sigma, self.b, self.k_d1, self.I_p, self.lambda_pd1, self.lambda_gd1)
 
+    def _choices(self, values=None):
+        """{Enumeration name: the item in effect}: its Integer twin's item if the twin is non-zero, else the
+        Enumeration's own value (``values``: those of a saved state instead of the instance's). A twin that
+        contradicts an Enumeration set away from its start value is a ParameterError naming both (a master
+        that writes every start value writes the other one at its start: 0 for the twin, the start item for
+        the Enumeration, and that never conflicts)."""
+        g = (lambda n: values[n]) if values is not None else (lambda n: getattr(self, n))
+        out = {}
+        for twin, name in self._twins.items():
+            items = [it for it, _ in ENUMERATIONS[self._enum_vars[name]]]
+            k, own = int(g(twin)), g(name)
+            if k == 0:
+                out[name] = own
+                continue
+            if own != self._enum_starts[name] and items[k - 1] != own:
+                raise ParameterError(f"{name}, {twin}", (f"{own} ({items.index(own) + 1})", f"{k} ({items[k - 1]})"),
+                                     f"contradict each other: set one of them; {twin} = 0 follows {name}")
+            out[name] = items[k - 1]
+        return out
+
+    def _choices_text(self, c):
+        """The effective choices and where each comes from (for the log)."""
+        return ", ".join(f"{n} = {c[n]}" + (f" (by {t} = {int(getattr(self, t))})" if int(getattr(self, t)) else "")
+                         for t, n in self._twins.items())
+
     def _frequency_input(self, units=None, frequency_input=None, z_p=None):
         """(slot, name, mesh frequency per unit of the input) of the frequency input in use."""
-        units = self.units if units is None else units
-        frequency_input = self.frequency_input if frequency_input is None else frequency_input
+        if units is None or frequency_input is None:
+            c = self._choices()
+            units = c["units"] if units is None else units
+            frequency_input = c["frequency_input"] if frequency_input is None else frequency_input
         if units == "dimensionless":
             return 0, "omega", 1.0
         if frequency_input == "pinion_speed":
@@ -510,16 +577,18 @@ class GearPairSlave(Fmi2Slave):
     def _new_sim(self, p, scales, inputs=None, values=None):
         """The simulation for the parameters (``values``: those of a saved state instead of the instance's)."""
         g = (lambda n: values[n]) if values is not None else (lambda n: getattr(self, n))
-        slot, name, ratio = self._frequency_input(g("units"), g("frequency_input"), g("z_p"))
-        physical = g("units") == "physical"
+        c = self._choices(values)
+        slot, name, ratio = self._frequency_input(c["units"], c["frequency_input"], g("z_p"))
+        physical = c["units"] == "physical"
         return GearPairCoSim(p, scales, rtol=float(g("rtol")), atol=float(g("atol")),
                              inputs=self._in if inputs is None else inputs, input_slots=(slot, 3 if physical else 1),
                              physical_io=physical, speed_ratio=ratio, frequency_name=name)
 
-    def _unused_inputs(self):
-        """Inputs set to something other than their start value that this configuration does not read."""
-        slot, _, _ = self._frequency_input()
-        used = {slot, 3 if self.units == "physical" else 1}
+    def _unused_inputs(self, c):
+        """Inputs set to something other than their start value that configuration ``c`` (the effective
+        choices) does not read."""
+        slot, _, _ = self._frequency_input(c["units"], c["frequency_input"])
+        used = {slot, 3 if c["units"] == "physical" else 1}
         return [n for i, n in enumerate(_INPUTS) if i not in used and float(self._in[i]) != self._input_starts[n]]
 
     def _start(self):
@@ -528,31 +597,34 @@ class GearPairSlave(Fmi2Slave):
             if not self.hbm_omega_min < self.hbm_omega_max:
                 raise ParameterError("hbm_omega_min, hbm_omega_max", (self.hbm_omega_min, self.hbm_omega_max),
                                      "must satisfy hbm_omega_min < hbm_omega_max")
+            c = self._choices()
+            units, init, branch = c["units"], c["init"], c["hbm_branch"]
             p, phys_scales = self._build_params()
             scales = self._scales(p, phys_scales)
             sim = self._new_sim(p, scales)
-            slot, fname, ratio = self._frequency_input()
-            w_in, T_in = float(self._in[slot]), float(self._in[3 if self.units == "physical" else 1])
+            slot, fname, ratio = self._frequency_input(units, c["frequency_input"])
+            w_in, T_in = float(self._in[slot]), float(self._in[3 if units == "physical" else 1])
+            self.log(f"choices: {self._choices_text(c)}", category="logInit")
             self.log(f"parameters: {json.dumps(p.to_dict())}", category="logInit")
-            self.log(f"units: {self.units} (frequency input {fname}"
+            self.log(f"units: {units} (frequency input {fname}"
                      + (f", mesh frequency = {ratio:g} {fname}" if ratio != 1 else "")
                      + f"), scales {scales.to_dict()}" + (" from the [physical] table" if phys_scales else ""),
                      category="logInit")
-            for n in self._unused_inputs():
-                self.log(f"input {n} = {float(getattr(self, n))!r} is set but not used (units = {self.units}"
-                         + (f", frequency_input = {self.frequency_input}" if self.units == "physical" else "")
+            for n in self._unused_inputs(c):
+                self.log(f"input {n} = {float(getattr(self, n))!r} is set but not used (units = {units}"
+                         + (f", frequency_input = {c['frequency_input']}" if units == "physical" else "")
                          + f"): the mesh frequency comes from {fname}", status=Fmi2Status.warning,
                          category="logStatusWarning")
-            rule = int(self.hbm_index) if self.hbm_branch == "index" else self.hbm_branch
-            if self.init == "hbm":
+            rule = int(self.hbm_index) if branch == "index" else branch
+            if init == "hbm":
                 self.log(f"HBM initialiser: R = {self.hbm_harmonics}, branch over "
-                         f"[{self.hbm_omega_min}, {self.hbm_omega_max}], rule {self.hbm_branch}"
-                         + (f" {rule}" if self.hbm_branch == "index" else ""), category="logHBM")
-                if self.hbm_branch != "index" and "hbm_index" in self._touched:
-                    self.log(f"hbm_index = {self.hbm_index} is not used: hbm_branch = {self.hbm_branch} (set "
+                         f"[{self.hbm_omega_min}, {self.hbm_omega_max}], rule {branch}"
+                         + (f" {rule}" if branch == "index" else ""), category="logHBM")
+                if branch != "index" and "hbm_index" in self._touched:
+                    self.log(f"hbm_index = {self.hbm_index} is not used: hbm_branch = {branch} (set "
                              f"hbm_branch = index to start on solution {self.hbm_index})", status=Fmi2Status.warning,
                              category="logStatusWarning")
-            msg = sim.start(self._start_time, w_in, T_in, self.init, self.x0, self.v0, self.phi0, rule,
+            msg = sim.start(self._start_time, w_in, T_in, init, self.x0, self.v0, self.phi0, rule,
                             int(self.hbm_harmonics), (self.hbm_omega_min, self.hbm_omega_max))
             st = sim.start_info
             rms = mean = 0.0
@@ -563,7 +635,7 @@ class GearPairSlave(Fmi2Slave):
                              f"{'stable' if q.stable else 'unstable'}, |mu| max {max(abs(m) for m in q.multipliers):.4g}",
                              category="logHBM")
                 rms, mean, stable, nsol = st.point.rms, st.point.mean, bool(st.point.stable), len(st.solutions)
-            self.log(msg, category="logHBM" if self.init == "hbm" else "logInit")
+            self.log(msg, category="logHBM" if init == "hbm" else "logInit")
         except (ParameterError, NoSolution) as exc:
             self._sim = None
             raise FmiError(f"initialisation failed: {exc}") from None

@@ -463,7 +463,7 @@ def test_libcosim_master_agrees_with_fmpy(fmu_path):
     obs = CosimObserver.create_last_value()
     ex.add_observer(observer=obs)
     ex.real_initial_value(idx, vr["omega"], 0.6)
-    ex.integer_initial_value(idx, vr["init_int"], 3)   # libcosim ignores Enumerations: the Integer alias, hbm = 3
+    ex.integer_initial_value(idx, vr["init_int"], 3)   # libcosim ignores Enumerations: the Integer twin, hbm = 3
     assert ex.simulate_until(target_time=400 * step_ns)
     x_cosim, v_cosim = obs.last_real_values(idx, [vr["x"], vr["v"]])
     from fmpy import simulate_fmu

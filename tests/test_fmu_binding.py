@@ -258,6 +258,16 @@ def _status_rows(vr, cfg):
         "seti error", "hbm_index = -1 is invalid: must be an integer 0 ... 999999")
     row("set-units-3", "fmi2SetInteger", "Instantiated", "units (Enumeration) 3", ["seti", vr["units"], 3],
         "seti error", "units = 3 is invalid: must be 1 (dimensionless), 2 (physical)")
+    row("set-units-int-3", "fmi2SetInteger", "Instantiated", "units_int (Integer twin of units) 3",
+        ["seti", vr["units_int"], 3], "seti error", "units_int = 3 is invalid: must be 0 (as units), 1 (dimensionless), "
+        "2 (physical)")
+    row("set-units-int-physical", "fmi2SetInteger", "Instantiated", "units_int 2", ["seti", vr["units_int"], 2],
+        "seti ok")
+    row("exit-units-twin-conflict", "fmi2ExitInitializationMode", "InitializationMode",
+        "units physical, units_int 1 (dimensionless)", ["seti", vr["units"], vr["units=physical"], "seti",
+        vr["units_int"], 1, "exit"], "exit error", "contradict each other: set one of them; units_int = 0 follows units")
+    row("exit-units-twin-agree", "fmi2ExitInitializationMode", "InitializationMode", "units physical, units_int 2",
+        ["seti", vr["units"], vr["units=physical"], "seti", vr["units_int"], 2, "exit"], "exit ok")
     row("set-teeth-0", "fmi2SetInteger", "Instantiated", "z_p 0", ["seti", vr["z_p"], 0], "seti error",
         "z_p = 0 is invalid: must be an integer 1 ... 10000")
     row("set-b-0", "fmi2SetReal", "Instantiated", "b 0", ["setr", vr["b"], 0], "setr error",

@@ -246,7 +246,7 @@ def test_no_output_depends_directly_on_an_input_c_master(master, unzipdir, md, v
 
 
 # ----------------------------------------------------------------------------- 2. enumerations
-def test_enumerations_and_their_integer_aliases(fmu_path, md):
+def test_enumerations_and_their_integer_twins(fmu_path, md):
     root = _root(fmu_path)
     types = {st.get("name"): [(it.get("name"), int(it.get("value"))) for it in st.find("Enumeration")]
              for st in root.find("TypeDefinitions")}
@@ -259,16 +259,109 @@ def test_enumerations_and_their_integer_aliases(fmu_path, md):
                       ("frequency_input", "FrequencyInput")):
         v, a = by_name[name], by_name[f"{name}_int"]
         assert v.type == "Enumeration" and v.declaredType.name == typ and v.causality == "parameter"
-        assert a.type == "Integer" and a.valueReference == v.valueReference and a.start == v.start
+        # the twin: an Integer parameter of its own, 0 (= as the Enumeration) ... number of items
+        assert a.type == "Integer" and a.causality == "parameter" and a.valueReference != v.valueReference
+        assert (a.start, a.min, a.max) == ("0", "0", str(len(ENUMERATIONS[typ])))
+        assert a.description.startswith(f"0: as the Enumeration {name}; 1 ... {len(ENUMERATIONS[typ])}: the item")
     assert by_name["hbm_index"].type == "Integer"
     # the only String is config_file, and nothing needs it
     assert [v.name for v in md.modelVariables if v.type == "String"] == ["config_file"]
     assert by_name["config_file"].start == ""
 
 
+def test_no_two_variables_are_aliases(md):
+    """FMI 2.0 (2.2.7): variables of one base type with the same value reference are aliases, and only one
+    of an alias set may have a start value. Integer and Enumeration share fmi2GetInteger/fmi2SetInteger,
+    so they are one value-reference space. The FMU has no aliases at all."""
+    group = {"Real": "Real", "Integer": "Integer", "Enumeration": "Integer", "Boolean": "Boolean",
+             "String": "String"}
+    seen = {}
+    for v in md.modelVariables:
+        key = (group[v.type], v.valueReference)
+        assert key not in seen, f"{v.name} and {seen[key]} share value reference {v.valueReference}"
+        seen[key] = v.name
+
+
+def _simulate(fmu_path, start, **kw):
+    from fmpy import simulate_fmu
+    return simulate_fmu(fmu_path, stop_time=1e-3, output_interval=1e-4, output=["time_dimless", "x_m"],
+                        start_values=start, **kw)
+
+
+def test_a_master_that_writes_every_start_value_keeps_the_users_choice(fmu_path):
+    """fmpy's simulate_fmu with apply_default_start_values writes every start value in model-description
+    order, the user's in place of the default. units = physical (2) stays physical: time in s, so the
+    dimensionless time at 1 ms is omega_n x 1 ms (before, the Integer alias of the same value reference,
+    written later with its start 1, switched it back to dimensionless). Setting only the twin units_int = 2
+    does the same, and so do both set to the same item."""
+    wn = SCALES.omega_n
+    for start in ({"units": 2}, {"units_int": 2}, {"units": 2, "units_int": 2}):
+        for defaults in (True, False):
+            r = _simulate(fmu_path, start, apply_default_start_values=defaults)
+            assert r["time"][-1] == pytest.approx(1e-3, rel=1e-12)
+            assert r["time_dimless"][-1] == pytest.approx(1e-3 * wn, rel=1e-12), (start, defaults)
+    r = _simulate(fmu_path, {"units_int": 0}, apply_default_start_values=True)
+    assert r["time_dimless"][-1] == pytest.approx(1e-3, rel=1e-12)       # dimensionless: the Enumeration's
+
+
+def test_the_twin_reads_its_own_value_and_the_log_names_the_choice(unzipdir):
+    """units_int = 2 alone: physical; units reads its own value (1), units_int 2; logInit says which
+    variable made the choice. hbm_branch = index through both (the same item) is no conflict."""
+    r = Runner(unzipdir, dict(units_int=2, init="hbm", init_int=3, pinion_speed=0.6 * SCALES.omega_n / Z_P,
+                              hbm_branch_int=2))
+    assert not r.errors(), r.errors()
+    assert r.get("units", "units_int", "init", "init_int", "hbm_branch", "hbm_branch_int") == [1, 2, 3, 3, 1, 2]
+    assert r.step(1e-5) == "ok" and r.get("time_dimless") == pytest.approx(1e-5 * SCALES.omega_n, rel=1e-12)
+    assert any(c == "logInit" and "choices: units = physical (by units_int = 2), frequency_input = pinion_speed, "
+               "init = hbm (by init_int = 3), hbm_branch = stable-min (by hbm_branch_int = 2)" in m
+               for _, c, m in r.log), r.log
+    r.free()
+
+
+def test_conflicting_enumeration_and_twin_fail_at_exit_of_initialisation(unzipdir):
+    """units = physical and units_int = 1 (dimensionless): fmi2ExitInitializationMode is fmi2Error with a
+    message naming both and what to do; the set calls themselves succeed (either order)."""
+    for start in (dict(units="physical", units_int=1), dict(units_int=1, units="physical")):
+        r = Runner(unzipdir, start, init=False)
+        assert not r.errors()
+        r.fmu.enterInitializationMode()
+        assert r.status(r.fmu.exitInitializationMode) == "error"
+        assert any("units, units_int = ('physical (2)', '1 (dimensionless)') is invalid: contradict each other: "
+                   "set one of them; units_int = 0 follows units" in m for m in r.errors()), r.errors()
+        r.free()
+    r = Runner(unzipdir, dict(init_int=4), init=False)
+    assert r.errors() and "init_int = 4 is invalid: must be 0 (as init), 1 (rest), 2 (state), 3 (hbm)" in \
+        r.errors()[-1]
+    r.free()
+
+
+def test_twins_survive_state_save_restore_and_reset(unzipdir):
+    """The twins are parameters of the FMU state: a state saved with units_int = 2 restores physical units
+    (and the twin's value) into an instance started dimensionless; fmi2Reset sets them back to 0."""
+    wn = SCALES.omega_n
+    a = Runner(unzipdir, dict(units_int=2))
+    b = Runner(unzipdir, dict())
+    assert a.step(1e-5) == "ok" and b.step(1e-5) == "ok"
+    blob = a.fmu.serializeFMUstate(a.fmu.getFMUstate())
+    assert a.step(1e-5) == "ok"
+    b.fmu.setFMUstate(b.fmu.deSerializeFMUstate(blob))
+    b.t = a.t - 1e-5
+    assert b.get("units_int", "units") == [2, 1]
+    assert b.step(1e-5) == "ok"
+    assert b.get("time_dimless") == a.get("time_dimless") == pytest.approx(2e-5 * wn, rel=1e-12)
+    assert b.get("x_m") == a.get("x_m")
+    b.reset()
+    b.fmu.enterInitializationMode()
+    assert b.get("units_int") == 0
+    assert b.status(b.fmu.exitInitializationMode) == "ok"
+    assert b.step(1e-5) == "ok" and b.get("time_dimless") == pytest.approx(1e-5, rel=1e-12)
+    a.free()
+    b.free()
+
+
 def test_a_master_with_only_reals_and_integers_chooses_everything(master, unzipdir, vr, baseline_branch):
     """The C master sets only Reals and Integers (the Enumerations through fmi2SetInteger, once by their
-    value references and once through the Integer aliases): physical units, pinion speed, init = hbm on
+    value references and once through the Integer twins): physical units, pinion speed, init = hbm on
     solution 1 (hbm_branch = index), 200 steps; both agree bit for bit, with fmpy, and start on solution 1."""
     from hbm_core.frf import solutions_at
     w = 0.6
@@ -278,10 +371,10 @@ def test_a_master_with_only_reals_and_integers_chooses_everything(master, unzipd
             "getr", vr["init_rms"], "run", 200, h, vr["x"], "free"]
     by_enum = ["inst", "g", "seti", vr["units"], vr["units=physical"], "seti", vr["init"], vr["init=hbm"],
                "seti", vr["hbm_branch"], vr["hbm_branch=index"]] + tail
-    by_alias = ["inst", "g", "seti", vr["units_int"], 2, "seti", vr["init_int"], 3, "seti", vr["hbm_branch_int"],
-                5] + tail
+    by_twin = ["inst", "g", "seti", vr["units_int"], 2, "seti", vr["init_int"], 3, "seti", vr["hbm_branch_int"],
+               5] + tail
     rc1, a, _, e1 = run_c(master, unzipdir, by_enum)
-    rc2, b, _, e2 = run_c(master, unzipdir, by_alias)
+    rc2, b, _, e2 = run_c(master, unzipdir, by_twin)
     assert rc1 == rc2 == 0, (e1[-1500:], e2[-1500:])
     assert a == b and a[-2:] == ["run ok", "free done"]
     fm, _ = FmpyScript(unzipdir).run(by_enum)
