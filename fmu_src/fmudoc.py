@@ -97,6 +97,13 @@ lists the solutions and their largest Floquet multiplier; so is a branch that co
 <p><code>units, frequency_input, init, hbm_branch</code> are Enumerations (set with fmi2SetInteger: the values
 below), <code>z_p, z_g, hbm_index, hbm_harmonics</code> Integers; <code>config_file</code> is the only String and
 is optional: every parameter has a scalar variable (series to the 3rd harmonic; longer series need the file).</p>
+<p>For masters that cannot set Enumerations each has an Integer twin, <code>units_int, frequency_input_int,
+init_int, hbm_branch_int</code>: a parameter of its own (its own value reference; the FMU has no aliases, so a
+master that writes every start value cannot undo a choice), start 0, range 0 to the number of items. 0 follows the
+Enumeration; 1 ... n choose that item and win over the Enumeration at its start value. An Enumeration set to one
+item and its twin to another is an error at fmi2ExitInitializationMode naming both (set one of them; the twin = 0
+follows the Enumeration). Each reads back its own value; the choices in effect, and which variable made each, are
+logged at initialisation (category <code>logInit</code>).</p>
 """
 
 
