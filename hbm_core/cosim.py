@@ -177,11 +177,15 @@ def output_core(kind, st, inp, y, mean, A, B, P, rflags):
     return f * st[FORCE] * (st[LAMP] * lam_p if kind == TORQUE_P else st[LAMG] * lam_g)
 
 
+#: the integrator tolerances the co-simulation accepts: RTOL_MIN <= rtol <= RTOL_MAX, 0 < atol <= ATOL_MAX
+RTOL_MIN, RTOL_MAX, ATOL_MAX = 1e-14, 0.1, 0.1
+
+
 def validate_tolerances(rtol, atol):
     """The integrator tolerances the co-simulation accepts (ParameterError otherwise): an rtol below
     1e-14 cannot be met in double precision, one above 0.1 is no longer an integration."""
-    checks.real("rtol", rtol, 1e-14, 0.1)
-    checks.real("atol", atol, 0.0, 0.1, lo_open=True)
+    checks.real("rtol", rtol, RTOL_MIN, RTOL_MAX)
+    checks.real("atol", atol, 0.0, ATOL_MAX, lo_open=True)
 
 
 class GearPairCoSim:

@@ -53,10 +53,14 @@ SERIES: dict[str, str] = {
 KEYS = tuple(SCALARS) + tuple(SERIES)
 
 
+#: rule of SCALARS -> (lower bound or None, whether it is open)
+RULE_BOUNDS: dict[str, tuple[float | None, bool]] = {"finite": (None, False), ">= 0": (0.0, False),
+                                                     "> 0": (0.0, True)}
+
+
 def _check_scalar(name: str, value: Any) -> float:
-    rule = SCALARS[name][0]
-    lo = {"finite": None, ">= 0": 0.0, "> 0": 0.0}[rule]
-    return checks.real(name, value, lo, lo_open=rule == "> 0")
+    lo, lo_open = RULE_BOUNDS[SCALARS[name][0]]
+    return checks.real(name, value, lo, lo_open=lo_open)
 
 
 def _check_series(name: str, value: Any) -> tuple[float, ...]:
