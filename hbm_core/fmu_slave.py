@@ -47,6 +47,24 @@ _OUTPUT_KIND = {"x": cosim.X, "v": cosim.V, "phase": cosim.PHASE, "time_dimless"
 # steps the master can retry (fmi2Discard); the other step failures are errors of the call
 _RETRYABLE = (cosim.BAD_STEP, cosim.BAD_INPUT, cosim.NEG_FREQ, cosim.FAILED)
 _STATE_FORMAT = 3
+#: closed ranges of the Integer parameters (checked at the set call, declared as min / max)
+_INT_RANGES = {"z_p": (1, 10_000), "z_g": (1, 10_000), "hbm_index": (0, 999_999),
+               "hbm_harmonics": (1, checks.MAX_HARMONICS)}
+
+
+def _real_bounds(name):
+    """(min, max) of a Real parameter: the closed bounds its set call enforces (None: unbounded, or an open
+    bound such as > 0, which min / max cannot express), from the constants the checks use."""
+    if name in _params.SCALARS:
+        lo, lo_open = _params.RULE_BOUNDS[_params.SCALARS[name][0]]
+        return (None if lo_open else lo), None
+    if name == "rtol":
+        return cosim.RTOL_MIN, cosim.RTOL_MAX
+    if name == "atol":
+        return None, cosim.ATOL_MAX
+    if name in ("hbm_omega_min", "hbm_omega_max"):
+        return checks.OMEGA_MIN, None
+    return None, None
 
 #: FMI 2.0 enumeration types (TypeDefinitions/SimpleType): items in order, values 1, 2, ...
 ENUMERATIONS = {
@@ -80,8 +98,8 @@ class FmiDiscard(Exception):
     fmi_status = int(Fmi2Status.discard)
 
 
-class BoundedInteger(Integer):
-    """An Integer variable with the ``min`` / ``max`` its setter enforces declared in the model description
+class _Bounded:
+    """A variable with the closed ``min`` / ``max`` its setter enforces declared in the model description
     (pythonfmu 0.7 writes neither)."""
 
     def __init__(self, name, min=None, max=None, **kwargs):
@@ -90,11 +108,20 @@ class BoundedInteger(Integer):
 
     def to_xml(self):
         el = super().to_xml()
-        var = el.find("Integer")
+        var = el[0]
         for key in ("min", "max"):
-            if getattr(self, key) is not None:
-                var.set(key, str(getattr(self, key)))
+            value = getattr(self, key)
+            if value is not None:
+                var.set(key, repr(float(value)) if var.tag == "Real" else str(int(value)))
         return el
+
+
+class BoundedInteger(_Bounded, Integer):
+    pass
+
+
+class BoundedReal(_Bounded, Real):
+    pass
 
 
 class Enumeration(Integer):
@@ -209,7 +236,7 @@ class GearPairSlave(Fmi2Slave):
         for name, desc in (("z_p", "pinion tooth count: mesh frequency = z_p pinion_speed"),
                            ("z_g", "gear tooth count: gear_ratio = z_g / z_p")):
             setattr(self, name, int(PHYSICAL_DEFAULTS[name]))
-            self._reg_int(name, f"{desc}; 1 ... 10000")
+            self._reg_int(name, f"{desc}; {_INT_RANGES[name][0]} ... {_INT_RANGES[name][1]}")
         self.frequency_input = "pinion_speed"
         self._reg_enum("frequency_input", "FrequencyInput", "which input gives the mesh frequency when units = "
                        "'physical': 'pinion_speed' (mesh frequency = z_p pinion_speed) or 'mesh_frequency'")
@@ -222,19 +249,24 @@ class GearPairSlave(Fmi2Slave):
                        "largest RMS), 'stable-min', 'max', 'min', or 'index' (solution hbm_index)")
         self.hbm_index = 0
         self._reg_int("hbm_index", "solution number for hbm_branch = 'index', in branch order (init_solutions tells "
-                      "how many there are); 0 ... 999999")
+                      "how many there are); {} ... {}".format(*_INT_RANGES["hbm_index"]))
         self.x0, self.v0, self.phi0 = 1.175, 0.0, 0.0
         self._reg_param("x0", "initial dynamic displacement x~ for init = 'state' (dimensionless: x / b)", "1")
         self._reg_param("v0", "initial velocity dx~/dt~ for init = 'state' (dimensionless)", "1")
         self._reg_param("phi0", "initial mesh phase", "rad")
         self.hbm_harmonics = 24
-        self._reg_int("hbm_harmonics", f"harmonics R of the HBM initialiser; 1 ... {checks.MAX_HARMONICS}")
+        self._reg_int("hbm_harmonics", "harmonics R of the HBM initialiser; {} ... {}".format(
+            *_INT_RANGES["hbm_harmonics"]))
         self.hbm_omega_min, self.hbm_omega_max = 0.2, 2.5
-        self._reg_param("hbm_omega_min", "dimensionless start of the branch the initialiser follows", "1")
-        self._reg_param("hbm_omega_max", "dimensionless end of the branch the initialiser follows", "1")
+        self._reg_param("hbm_omega_min", f"dimensionless start of the branch the initialiser follows; >= "
+                        f"{checks.OMEGA_MIN:g}, < hbm_omega_max", "1")
+        self._reg_param("hbm_omega_max", f"dimensionless end of the branch the initialiser follows; >= "
+                        f"{checks.OMEGA_MIN:g}", "1")
         self.rtol, self.atol = 1e-8, 1e-10
-        self._reg_param("rtol", "relative tolerance of the integrator", "1")
-        self._reg_param("atol", "absolute tolerance of the integrator (dimensionless x)", "1")
+        self._reg_param("rtol", f"relative tolerance of the integrator; {cosim.RTOL_MIN:g} ... {cosim.RTOL_MAX:g}",
+                        "1")
+        self._reg_param("atol", f"absolute tolerance of the integrator (dimensionless x); > 0 and <= "
+                        f"{cosim.ATOL_MAX:g}", "1")
         # ---- inputs ------------------------------------------------------------------------------
         starts = physical_starts()
         self.omega, self.Tp = 0.5, 0.1
@@ -354,12 +386,8 @@ class GearPairSlave(Fmi2Slave):
                 validate_tolerances(v if name == "rtol" else 1e-8, v if name == "atol" else 1e-10)
             elif name in ("hbm_omega_min", "hbm_omega_max"):
                 checks.frequency(name, v)
-            elif name == "hbm_harmonics":
-                checks.integer(name, v, 1, checks.MAX_HARMONICS)
-            elif name == "hbm_index":
-                checks.integer(name, v, 0, 999_999)
-            elif name in ("z_p", "z_g"):
-                checks.integer(name, v, 1, 10_000)
+            elif name in _INT_RANGES:
+                checks.integer(name, v, *_INT_RANGES[name])
             elif name in ("b", "k_d1", "I_p", "lambda_pd1", "lambda_gd1"):
                 checks.real(name, v, 0.0, lo_open=True)
             elif isinstance(v, float):
@@ -372,10 +400,15 @@ class GearPairSlave(Fmi2Slave):
 
     def _reg_param(self, name, desc, unit):
         UNITS[name] = unit
-        self.register_variable(Real(name, causality=Fmi2Causality.parameter, variability=Fmi2Variability.fixed,
-                                    description=desc, setter=self._setter(name, float)))
+        lo, hi = _real_bounds(name)
+        self.register_variable(BoundedReal(name, min=lo, max=hi, causality=Fmi2Causality.parameter,
+                                           variability=Fmi2Variability.fixed, description=desc,
+                                           setter=self._setter(name, float)))
 
     def _reg_int(self, name, desc, lo=None, hi=None):
+        """An Integer parameter; its range: lo ... hi, else _INT_RANGES's."""
+        if lo is None and hi is None:
+            lo, hi = _INT_RANGES.get(name, (None, None))
         self.register_variable(BoundedInteger(name, min=lo, max=hi, causality=Fmi2Causality.parameter,
                                               variability=Fmi2Variability.fixed, description=desc,
                                               setter=self._setter(name, int)))
@@ -467,7 +500,7 @@ class GearPairSlave(Fmi2Slave):
             raise FmiError(f"startTime = {start_time!r} must be finite")
         if tolerance is not None:
             try:
-                checks.real("tolerance (fmi2SetupExperiment)", tolerance, 1e-14, 0.1)
+                checks.real("tolerance (fmi2SetupExperiment)", tolerance, cosim.RTOL_MIN, cosim.RTOL_MAX)
             except ParameterError as exc:
                 raise FmiError(f"{exc} (it is the integrator's relative tolerance)") from None
             if "rtol" in self._touched:

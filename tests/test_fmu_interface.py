@@ -282,6 +282,32 @@ def test_no_two_variables_are_aliases(md):
         seen[key] = v.name
 
 
+def test_declared_min_max_are_what_the_set_calls_enforce(unzipdir, md):
+    """Every min / max of the model description is a bound the set call enforces: the bound itself is
+    accepted, the next value beyond it (an Integer +-1, a Real the next double) is fmi2Error naming the
+    parameter. The closed ranges the slave checks are all declared (open ones, > 0, cannot be)."""
+    bounded = {v.name: v for v in md.modelVariables if v.min is not None or v.max is not None}
+    assert set(bounded) == {"zeta", "r_k", "r_da", "z_p", "z_g", "hbm_index", "hbm_harmonics", "hbm_omega_min",
+                            "hbm_omega_max", "rtol", "atol", "units_int", "frequency_input_int", "init_int",
+                            "hbm_branch_int"}
+    for name, v in bounded.items():
+        assert v.causality == "parameter" and v.type in ("Real", "Integer"), name
+        conv = float if v.type == "Real" else int
+        for bound, away in ((v.min, -math.inf), (v.max, math.inf)):
+            if bound is None:
+                continue
+            b = conv(bound)
+            beyond = math.nextafter(b, away) if v.type == "Real" else b + (1 if away > 0 else -1)
+            for value, ok in ((b, True), (beyond, False)):
+                r = Runner(unzipdir, init=False)
+                st = r.set(**{name: value})
+                errs = r.errors()
+                r.free()
+                assert (st == "ok") == ok, (name, value, st, errs)
+                if not ok:
+                    assert any(f"parameter {name} = " in m and "is invalid" in m for m in errs), (name, errs)
+
+
 def _simulate(fmu_path, start, **kw):
     from fmpy import simulate_fmu
     return simulate_fmu(fmu_path, stop_time=1e-3, output_interval=1e-4, output=["time_dimless", "x_m"],
