@@ -99,11 +99,14 @@ def model_guid(root) -> str:
 
 
 def postprocess(xml_bytes: bytes, interface: dict) -> bytes:
-    """pythonfmu's model description -> the FMU's: UnitDefinitions and a unit on every Real,
-    TypeDefinitions of the Enumerations, ModelStructure dependencies (Outputs and InitialUnknowns), and a
-    GUID from the content."""
+    """pythonfmu's model description -> the FMU's: generationTool naming hbm-core, UnitDefinitions and a
+    unit on every Real, TypeDefinitions of the Enumerations, ModelStructure dependencies (Outputs and
+    InitialUnknowns), and a GUID from the content."""
+    from hbm_core import __version__
     units = interface.get("units", {})
     root = ET.fromstring(xml_bytes)
+    # the binary is the project's own; pythonfmu wrote the model description
+    root.set("generationTool", f"hbm-core {__version__} (model description by {root.get('generationTool')})")
     for el in root.iter():  # drop the pretty-printing whitespace before printing again
         if el.text is not None and not el.text.strip():
             el.text = None

@@ -308,6 +308,11 @@ def test_declared_min_max_are_what_the_set_calls_enforce(unzipdir, md):
                     assert any(f"parameter {name} = " in m and "is invalid" in m for m in errs), (name, errs)
 
 
+def test_generation_tool_names_hbm_core(md):
+    from pythonfmu import __version__ as pythonfmu_version
+    assert md.generationTool == f"hbm-core {hc.__version__} (model description by PythonFMU {pythonfmu_version})"
+
+
 def _simulate(fmu_path, start, **kw):
     from fmpy import simulate_fmu
     return simulate_fmu(fmu_path, stop_time=1e-3, output_interval=1e-4, output=["time_dimless", "x_m"],
