@@ -232,6 +232,11 @@ def params_from_args(args):
     return from_dict(changes, base=p) if changes else p
 
 
+def _n(count, noun, plural=None):
+    """'1 landmark', '11 landmarks'."""
+    return f"{count} {noun if count == 1 else plural or noun + 's'}"
+
+
 def params_label(args):
     """What the parameters are, for titles and summaries: the preset and what changed it."""
     parts = [args.preset]
@@ -303,7 +308,7 @@ def cmd_frf(args):
         save(frf_figure(br, title=_frf_title(params_label(args), br), omega_n=args.omega_n),
              os.path.join(args.out, "frf.png"))
     t1 = br.stats["time_total_s"]
-    _say(args, f"period-one branch: {len(br.points)} points, {len(br.events)} landmarks in {t1:.2f} s "
+    _say(args, f"period-one branch: {len(br.points)} points, {_n(len(br.events), 'landmark')} in {t1:.2f} s "
                f"({_plain(br.message)}{_compile_note(c0)})")
     for line in _landmark_lines(br):
         _say(args, line)
@@ -311,7 +316,7 @@ def cmd_frf(args):
         _say(args, f"period-{sb.period} branch from the period doubling at omega = {sb.origin['omega']:.6f}: "
                    f"{len(sb.points)} points, omega {sb.omega.min():.4f}-{sb.omega.max():.4f} ({_plain(sb.message)})")
     if br.subbranches:
-        _say(args, f"{len(br.subbranches)} period-doubling sub-branches in {wall - t1:.2f} s; total {wall:.2f} s")
+        _say(args, f"{_n(len(br.subbranches), 'period-doubling sub-branch', 'period-doubling sub-branches')} in {wall - t1:.2f} s; total {wall:.2f} s")
     _say(args, f"wrote {args.out}/branch.json, branch.csv" + (", frf.png" if args.plot else ""))
     if not br.success:
         _fail(f"the frequency response did not complete: {br.message}")
@@ -500,7 +505,7 @@ def cmd_run(args):
         compiled = _compile_note(c0)
         br.to_json(os.path.join(args.out, "branch.json"))
         br.to_csv(os.path.join(args.out, "branch.csv"))
-        _say(args, f"    {len(br.points)} points, {len(br.events)} landmarks in {br.stats['time_total_s']:.2f} s"
+        _say(args, f"    {len(br.points)} points, {_n(len(br.events), 'landmark')} in {br.stats['time_total_s']:.2f} s"
                    f"{compiled}")
         fmu, problems = builder.result()
     finally:

@@ -392,8 +392,7 @@ def frequency_response(params: Params, omega_min: float = 0.2, omega_max: float 
             if info.tangent is not None:
                 info.tangent = -info.tangent
         breaks = [len(infos) - 2 - b for b in breaks[::-1]]
-    bounds = [-1] + sorted(breaks) + [len(infos) - 1]
-    segments = [[bounds[k] + 1, bounds[k + 1]] for k in range(len(bounds) - 1)] if infos else []
+    segments = _segments(breaks, len(infos))
     res = ContinuationResult(success=tr.success, message=tr.message, nsteps=tr.nsteps, nrejected=tr.nrejected,
                              nfev=tr.nfev)
     br = _make_branch(ctx, infos, res, tr.npass, params, events, stability, t_start,
@@ -403,8 +402,23 @@ def frequency_response(params: Params, omega_min: float = 0.2, omega_max: float 
                       breaks=breaks, stats_extra={"points_traced": tr.points_traced, "segments": segments})
     if period_doubling_depth and stability and events:
         from .perioddoubling import period_doubling_branches
-        br.subbranches = period_doubling_branches(ctx, br, period_doubling_depth, omega_min, omega_max, progress)
+        # The period-2n branches inside a window can be born at doublings outside it (the baseline's period-2
+        # branch over 0.657-1.805 crosses [0.8, 1.0]): they are switched onto from the period-one branch over
+        # the reference range joined with the window, traced over that range, and clipped to the window.
+        lo, hi = min(omega_min, REFERENCE_RANGE[0]), max(omega_max, REFERENCE_RANGE[1])
+        parent = br if (lo, hi) == (omega_min, omega_max) else frequency_response(
+            params, lo, hi, harmonics=harmonics, n_samples=n_samples, aft=aft, settings=settings,
+            progress=progress)
+        br.subbranches = period_doubling_branches(ctx, parent, period_doubling_depth, lo, hi, progress,
+                                                  window=(omega_min, omega_max))
     return br
+
+
+def _segments(breaks, n):
+    """Index ranges [first, last] of the pieces of n points that ``breaks`` (indices i: i, i + 1 are no
+    neighbours) cut a branch into."""
+    bounds = [-1] + sorted(breaks) + [n - 1]
+    return [[bounds[k] + 1, bounds[k + 1]] for k in range(len(bounds) - 1)] if n else []
 
 
 def locate_events(ctx, infos, breaks=()) -> list:
@@ -474,12 +488,13 @@ def locate_events(ctx, infos, breaks=()) -> list:
 def problem_for(branch: Branch) -> HBMProblem:
     """The HBMProblem a branch was computed with."""
     s = branch.solver
-    return HBMProblem(branch.params, R=s["harmonics"], n_samples=s["samples"], aft=s.get("aft", "exact"))
+    return HBMProblem(branch.params, R=s["harmonics"], n_samples=s["samples"], aft=s.get("aft", "exact"),
+                      period=s.get("period", 1))
 
 
 def solutions_at(branch: Branch, omega: float, problem: HBMProblem | None = None,
                  analyzer: StabilityAnalyzer | None = None, tol: float = 1e-10) -> list:
-    """All period-one solutions of the branch at ``omega``, in branch order, each corrected
+    """All solutions of the branch (of its period) at ``omega``, in branch order, each corrected
     exactly onto omega (Newton from the interpolated coefficients) with its stability. An omega outside
     the branch's window is a ParameterError (an empty list would read as "no solution there")."""
     from .hbm import newton

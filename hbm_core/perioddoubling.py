@@ -62,9 +62,12 @@ def switch(ctx, info, eps: float = 3e-3):
     return None
 
 
-def period_doubling_branches(ctx, branch, depth, omega_min, omega_max, progress=None) -> list:
-    """The period-2n branches born at the period doublings of ``branch`` (and recursively to ``depth``)."""
-    from .frf import _make_branch, _trace
+def period_doubling_branches(ctx, branch, depth, omega_min, omega_max, progress=None, window=None) -> list:
+    """The period-2n branches born at the period doublings of ``branch`` (and recursively to ``depth``),
+    traced over [omega_min, omega_max]; with ``window`` = (lo, hi) each is clipped to it (in segments where
+    it leaves and comes back; one that never enters it is left out), its stability and landmarks computed
+    there only."""
+    from .frf import _clip, _make_branch, _segments, _trace
     out = []
     pds = [e for e in branch.events if e.type == "period_doubling" and e.located and hasattr(e, "info")]
     done = set()  # doublings a branch already ended at (rejoined there): not started again
@@ -98,7 +101,9 @@ def period_doubling_branches(ctx, branch, depth, omega_min, omega_max, progress=
                                    stop=stop)
         if not infos:
             continue
-        sub = _make_branch(ctx2, infos, res, npass, branch.params, True, True, t0,
+        clip = window is not None and window != (omega_min, omega_max)
+        whole = not clip or depth > 1     # Floquet and landmarks on the whole sub-branch: it is output or a parent
+        sub = _make_branch(ctx2, infos, res, npass, branch.params, whole, whole, t0,
                            {"omega_min": omega_min, "omega_max": omega_max})
         sub.origin = {"type": "period_doubling", "omega": e.omega, "parent_period": ctx.problem.period,
                       "odd_block_singularity": sing}
@@ -108,7 +113,17 @@ def period_doubling_branches(ctx, branch, depth, omega_min, omega_max, progress=
             j = min(range(len(pds)), key=lambda k: abs(pds[k].omega - end))
             if j != i and abs(pds[j].omega - end) < 0.05:
                 done.add(j)
-        out.append(sub)
-        if depth > 1:
-            out.extend(period_doubling_branches(ctx2, sub, depth - 1, omega_min, omega_max, progress))
+        if not clip:
+            out.append(sub)
+        else:
+            clipped, breaks = [], []
+            _clip(ctx2, infos, window[0], window[1], clipped, breaks)
+            if clipped:
+                part = _make_branch(ctx2, clipped, res, npass, branch.params, True, True, t0,
+                                    {"omega_min": window[0], "omega_max": window[1]}, breaks=breaks,
+                                    stats_extra={"segments": _segments(breaks, len(clipped))})
+                part.origin = sub.origin
+                out.append(part)
+        if depth > 1:   # born on the whole sub-branch, clipped as this one
+            out.extend(period_doubling_branches(ctx2, sub, depth - 1, omega_min, omega_max, progress, window))
     return out

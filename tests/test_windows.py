@@ -253,3 +253,29 @@ def test_solutions_outside_the_window_are_refused_not_an_empty_list():
     with pytest.raises(hc.ParameterError, match=r"omega = 0.9 is invalid: is outside the branch's window \[0.5, 0.6\]"):
         solutions_at(br, 0.9)
     assert len(solutions_at(br, 0.6)) >= 1     # the window's ends belong to it
+
+
+def test_a_window_has_the_period_two_branches_born_outside_it():
+    """frf over [0.8, 1.0] with period_doubling_depth = 1 had no sub-branch: the baseline's period-2 branch
+    is born at the doubling at 0.657, outside the window, and crosses it. The window's sub-branches must
+    give what the full range's give inside it, and the stable period-2 orbit at 0.95 is what time
+    integration started on it settles to."""
+    p = hc.baseline()
+    win = hc.frequency_response(p, 0.8, 1.0, period_doubling_depth=1)
+    full = hc.frequency_response(p, 0.2, 2.5, period_doubling_depth=1)
+    assert win.subbranches and all(0.8 <= q.omega <= 1.0 for s in win.subbranches for q in s.points)
+
+    def sols(br, w):
+        return sorted((x.rms, x.stable) for s in br.subbranches for x in solutions_at(s, w))
+    for w in np.linspace(0.805, 0.995, 9):
+        a, b = sols(win, w), sols(full, w)
+        assert len(a) == len(b) >= 1, (w, a, b)
+        assert all(abs(x[0] - y[0]) < 1e-6 and x[1] == y[1] for x, y in zip(a, b)), (w, a, b)
+    (s,) = [x for b in win.subbranches for x in solutions_at(b, 0.95) if x.stable]
+    assert s.period == 2
+    prob = problem_for(win.subbranches[0])
+    it = Integrator(prob.model, rtol=1e-11, atol=1e-13)
+    y = prob.state(s.X, 0.95)
+    it.reset(0.0, float(y[0]), float(y[1]), 0.0, 0.95)
+    sp = steady_state(it, 0.95, tol=1e-10)
+    assert sp.period == 2 and sp.rms == pytest.approx(s.rms, rel=1e-4)
