@@ -453,6 +453,9 @@ def cmd_simulate(args):
     from .atomic import write_text
     if res is not None and len(res):
         write_text(os.path.join(args.out, "simulation.csv"), _records_csv(res, integers))
+    if failure and (res is None or not len(res)):
+        # the FMU refused what it was given (a start value, the combination) before its first step: bad input
+        raise UserError(f"hbm-core: error: the FMU did not start with these start values: {failure}")
     if failure:
         n = 0 if res is None else len(res)
         _fail(f"simulation failed: {failure}" + (f" ({n} samples up to the failure written to "

@@ -257,11 +257,23 @@ def test_huge_numbers_in_the_api_and_in_files(tmp_path):
 
 
 # ----------------------------------------------------------- 12, 13, 18. simulate and run with an FMU
-def test_simulate_exits_1_with_the_fmus_reason(fmu_path, tmp_path):
-    r = run("simulate", fmu_path, "--start", "zeta=-1", "--stop-time", "1", "--out", tmp_path / "a", "--no-plot")
-    assert r.returncode == 1
+@pytest.mark.parametrize("start,needle", [
+    (["zeta=-1"], "zeta = -1.0 is invalid: must be >= 0"),
+    (["omega=-1"], "omega = -1.0 is invalid: must be >= 0"),
+    (["config_file=nonexist.toml"], "nonexist.toml"),
+    (["init=hbm", "hbm_branch=index", "hbm_index=7"], "hbm_index"),
+])
+def test_simulate_start_values_the_fmu_refuses_exit_2(fmu_path, tmp_path, start, needle):
+    """A start value the FMU refuses before its first step is bad input: exit 2 and one line with the
+    FMU's reason (it was exit 1, 'simulation failed')."""
+    args = [a for kv in start for a in ("--start", kv)]
+    r = run("simulate", fmu_path, *args, "--stop-time", "1", "--out", tmp_path / "a", "--no-plot")
+    assert r.returncode == 2, r.stderr
     line = one_line(r.stderr)
-    assert "simulation failed" in line and "zeta = -1.0 is invalid: must be >= 0" in line
+    assert "the FMU did not start with these start values" in line and needle in line
+
+
+def test_simulate_exits_1_with_the_fmus_reason(fmu_path, tmp_path):
     inp = tmp_path / "in.csv"
     inp.write_text("time,omega\n0,0.5\n0.5,nan\n")
     r = run("simulate", fmu_path, "--input", inp, "--stop-time", "1", "--out", tmp_path / "b", "--no-plot",
