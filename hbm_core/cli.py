@@ -210,8 +210,44 @@ def _prepare_out(path: str):
         raise ParameterError("--out", path, f"cannot be created ({exc.strerror})") from None
     if not os.access(path, os.W_OK | os.X_OK):
         raise ParameterError("--out", path, "must be a writable folder")
+    _lock_out(path)
     for folder in (path, os.path.join(path, "curves")):
         remove_stale(folder)
+
+
+#: the lock on this command's output folder (an open file; released when the command ends or the process dies)
+_out_lock = None
+LOCK_NAME = ".hbm-core.lock"
+
+
+def _lock_out(path: str):
+    """Only one hbm-core command writes into a folder at a time: two at once mixed their files (one run's
+    summary beside the other's branch.json) or lost one silently. flock is released by the kernel when the
+    process ends, also on SIGKILL, so no stale lock can block a later run."""
+    global _out_lock
+    try:
+        import fcntl
+    except ImportError:  # pragma: no cover - not POSIX: no lock
+        return
+    _unlock_out()
+    fd = os.open(os.path.join(path, LOCK_NAME), os.O_RDWR | os.O_CREAT, 0o666)
+    try:
+        fcntl.flock(fd, fcntl.LOCK_EX | fcntl.LOCK_NB)
+    except OSError:
+        pid = os.read(fd, 32).decode(errors="replace").strip()
+        os.close(fd)
+        raise ParameterError("--out", path, "is in use by another hbm-core command" + (f" (pid {pid})" if pid else "")
+                             + ": wait for it to finish or choose another folder") from None
+    os.ftruncate(fd, 0)
+    os.write(fd, str(os.getpid()).encode())
+    _out_lock = fd
+
+
+def _unlock_out():
+    global _out_lock
+    if _out_lock is not None:
+        os.close(_out_lock)
+        _out_lock = None
 
 
 # -- parameters -------------------------------------------------------------------------------
@@ -290,6 +326,8 @@ def cmd_frf(args):
     params = params_from_args(args)
     if args.omega_n is not None:
         checks.real("--omega-n", args.omega_n, 0.0, lo_open=True)
+        if not args.plot:
+            raise ParameterError("--omega-n", args.omega_n, "labels the plot's Hz axis only: give --plot too")
     checks.integer("--period-doubling-depth", args.period_doubling_depth, 0, 4)
     settings = ContinuationSettings(ds_max=args.ds_max, dp_max=args.dp_max)
     _prepare_out(args.out)
@@ -643,6 +681,9 @@ def cmd_study(args):
     names = list(studies.STUDIES) if args.name == "all" else [args.name]
     if args.harmonics is not None:
         checks.integer("--harmonics", args.harmonics, 1, checks.MAX_HARMONICS)
+    if args.dask_scheduler and args.workers > 1:
+        raise ParameterError("--workers", args.workers, "is for local processes: with --dask-scheduler the "
+                                                        "cluster's workers compute (leave --workers out)")
     _prepare_out(args.out)
     ex, close = studies.make_executor(args.workers, args.dask_scheduler)
     prog = Progress(args.quiet, f"study {args.name}")
@@ -684,10 +725,10 @@ def _range_options(p, lo=0.2, hi=2.5, required=False):
                    metavar="W", help=f"highest {_OMEGA}", **kw)
 
 
-def _omega_n_option(p):
+def _omega_n_option(p, needs=""):
     p.add_argument("--omega-n", type=float, default=None, metavar="RAD_PER_S",
                    help="natural frequency omega_n [rad/s] of the gear pair: adds a mesh-frequency axis in Hz "
-                        "to the plot (default: none, dimensionless axis only)")
+                        f"to the plot{needs} (default: none, dimensionless axis only)")
 
 
 def build_parser():
@@ -720,7 +761,7 @@ def build_parser():
                         "(0: period one only)")
     f.add_argument("--out", required=True, metavar="DIR", help="output folder (created if needed)")
     f.add_argument("--plot", action="store_true", help="also write DIR/frf.png")
-    _omega_n_option(f)
+    _omega_n_option(f, needs=" (with --plot)")
     _common(f)
     f.set_defaults(func=cmd_frf, compiles=True)
 
@@ -900,6 +941,7 @@ def main(argv=None):
             return code
         raise
     finally:
+        _unlock_out()
         for sig, handler in old_handlers.items():
             signal.signal(sig, handler)
 

@@ -106,6 +106,11 @@ class Params:
 
     def replace(self, **changes) -> "Params":
         unknown = [k for k in changes if k not in KEYS]
+        if unknown and unknown[0] == "physical":
+            raise ParameterError("physical", changes["physical"],
+                                 "is the FMU's table (its config_file reads [physical] with I_p, b, ...); the "
+                                 "library and the CLI take the dimensionless parameters of Eq. (31) "
+                                 "(hbm_core.physical.dimensionless converts)")
         if unknown:
             raise ParameterError(unknown[0], changes[unknown[0]],
                                  f"unknown parameter; valid keys: {', '.join(KEYS)}")

@@ -17,6 +17,7 @@ import numpy as np
 import pytest
 
 import hbm_core as hc
+from hbm_core.cli import LOCK_NAME
 from hbm_core import atomic, cli, studies
 from hbm_core.errors import ParameterError
 from hbm_core.params import load_toml, parse_assignment
@@ -160,7 +161,7 @@ def test_cli_outputs_are_0644_under_umask_022(tmp_path):
                                       f"--omega-max 0.35 --out {out} -q"], capture_output=True, text=True)
     assert r.returncode == 0, r.stderr
     assert {f: oct(stat.S_IMODE((out / f).stat().st_mode)) for f in os.listdir(out)} == \
-           {"branch.json": "0o644", "branch.csv": "0o644"}
+           {"branch.json": "0o644", "branch.csv": "0o644", ".hbm-core.lock": "0o644"}
 
 
 # ---------------------------------------------------------------------------- 6. tiny frequencies
@@ -227,6 +228,9 @@ def test_config_must_be_a_small_regular_file(tmp_path, path_kind, capsys):
     (["run", "--periods", "-5", "--out", "X"], "--periods = -5"),
     (["frf", "--plot", "--omega-n", "nan", "--out", "X"], "--omega-n = nan"),
     (["study", "fig7", "--dask-scheduler", "not a url", "--out", "X"], "must be a scheduler address"),
+    (["study", "fig7", "--workers", "2", "--dask-scheduler", "tcp://127.0.0.1:9", "--out", "X"],
+     "--workers = 2 is invalid: is for local processes: with --dask-scheduler"),
+    (["frf", "--omega-n", "4635", "--out", "X"], "--omega-n = 4635.0 is invalid: labels the plot's Hz axis only"),
     (["frf", "--set", "r_k=0.5\nzeta=5", "--out", "X"], "one KEY=VALUE on one line"),
     (["frf", "--set", "r_k=" + "1" * 100000, "--out", "X"], "cannot be read as a number"),
     (["frf", "--set", "r_k=1" + "0" * 400, "--out", "X"], "r_k = <an integer of 401 digits> is invalid: must be finite"),
@@ -236,7 +240,8 @@ def test_bad_sizes_and_values_exit_2_with_one_line(argv, needle, capsys, tmp_pat
     code, err = main_err(argv, capsys)
     assert code == 2
     assert needle in one_line(err)
-    assert not (tmp_path / "out").exists() or not os.listdir(tmp_path / "out")  # refused before any work
+    # refused before any work: nothing but the folder's lock (hbm_core.cli.LOCK_NAME, not an output)
+    assert not (tmp_path / "out").exists() or os.listdir(tmp_path / "out") in ([], [LOCK_NAME])
 
 
 def test_set_with_a_newline_changes_nothing_silently():
@@ -499,3 +504,35 @@ def test_sweep_files_hold_the_nominal_frequencies(tmp_path):
     assert r.returncode == 0, r.stderr
     col = [ln.split(",")[0] for ln in (tmp_path / "sweep.csv").read_text().splitlines()[1:]]
     assert sorted(set(col)) == ["0.5", "0.55", "0.6", "0.65", "0.7"]
+
+
+def test_two_commands_never_write_into_one_folder_at_once(tmp_path):
+    """Two runs into the same --out at once both exited 0 with a mix of their files (the summary of one,
+    the branch of the other). The second is refused at once with exit 2, naming the first; once the first
+    has ended (also when it was killed), the folder is free again."""
+    out = tmp_path / "o"
+    first = subprocess.Popen([sys.executable, "-m", "hbm_core.cli", "sweep", "--omega-min", "0.5", "--omega-max",
+                              "0.7", "--points", "30", "--max-periods", "4000", "--out", str(out), "-q"],
+                             stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    try:
+        deadline = time.time() + 120
+        while not ((out / ".hbm-core.lock").exists() and (out / ".hbm-core.lock").read_text()):
+            assert time.time() < deadline and first.poll() is None
+            time.sleep(0.05)
+        r = run("frf", "--omega-min", "0.3", "--omega-max", "0.35", "--out", out, "-q")
+        assert r.returncode == 2
+        assert f"is in use by another hbm-core command (pid {first.pid})" in one_line(r.stderr)
+        assert not (out / "branch.json").exists()
+    finally:
+        first.kill()
+        first.wait()
+    r = run("frf", "--omega-min", "0.3", "--omega-max", "0.35", "--out", out, "-q")   # the killed one's lock is gone
+    assert r.returncode == 0, r.stderr
+
+
+def test_a_physical_table_in_a_cli_config_says_it_is_the_fmus(tmp_path, capsys):
+    """A [physical] table is right in the FMU's config_file; in --config it was 'unknown parameter'."""
+    f = tmp_path / "p.toml"
+    f.write_text("[physical]\nI_p = 0.03\n")
+    code, err = main_err(["frf", "--config", f, "--out", tmp_path / "o"], capsys)
+    assert code == 2 and "is the FMU's table (its config_file reads [physical]" in one_line(err)
