@@ -464,7 +464,7 @@ class _BackgroundBuild:
 
 
 def cmd_build_fmu(args):
-    path, problems = _fmu_build()(args.out, validate=True, quiet=args.quiet)
+    path, problems = _fmu_build()(args.out, validate=True, quiet=args.quiet, ssp=args.ssp)
     return 1 if problems else 0
 
 
@@ -798,6 +798,8 @@ def build_parser():
                        description="Builds DIR/HypoidGearPair.fmu (pythonfmu, hbm_core bundled), adds units, "
                        "validates it with fmpy.")
     b.add_argument("--out", default="dist", metavar="DIR", help="output folder (created if needed)")
+    b.add_argument("--ssp", action="store_true", help="also write DIR/HypoidGearPair.ssp (SSP 1.0: the FMU and a "
+                   "parameter set that starts it on the HBM orbit, in physical units)")
     _common(b)
     b.set_defaults(func=cmd_build_fmu)
 

@@ -133,3 +133,13 @@ def test_main_job(tmp_path):
         assert (tmp_path / "out" / f).stat().st_size > 0, f
     text = (tmp_path / "out" / "summary.md").read_text()
     assert "| fold |" in text and "| hbm |" in text and "| rest |" in text
+
+
+def test_build_fmu_writes_the_ssp_as_build_fmu_py_does(tmp_path):
+    """The README calls build-fmu the same as python build_fmu.py, which has --ssp; build-fmu had not."""
+    import zipfile
+    r = run("build-fmu", "--out", tmp_path, "--ssp", "-q")
+    assert r.returncode == 0, r.stderr
+    with zipfile.ZipFile(tmp_path / "HypoidGearPair.ssp") as z:
+        names = z.namelist()
+        assert "SystemStructure.ssd" in names and any(n.endswith("HypoidGearPair.fmu") for n in names)
