@@ -8,10 +8,14 @@
   multipliers: [[re, im], [re, im]], contact: "none"|"single"|"double", period}``
   in branch order (``rms`` = RMS of x - mean);
 * ``events``: ``{type, omega, ...}`` in branch order, ``type`` one of
-  ``fold, period_doubling, neimark_sacker, contact_loss, double_sided_impact``.
+  ``fold, period_doubling, neimark_sacker, contact_loss, double_sided_impact``;
+* ``detached``: period-one branches not connected to this one (isolas, high-amplitude branches), each
+  a branch of its own (points, events, ``origin``: the seed that found it), and ``search``: what the
+  detached-branch search did (method, frequencies, seeds, budget, branches found).
 
 ``branch.csv``: the points of the branch and of its period-n sub-branches, one row each, with the
-columns of :data:`CSV_COLUMNS` (``branch`` 0: this branch; k: sub-branch k).
+columns of :data:`CSV_COLUMNS` (``branch`` 0: this branch; k: the k-th of its period-n sub-branches,
+then of its detached branches, :meth:`Branch.all_branches`).
 """
 
 from __future__ import annotations
@@ -117,6 +121,8 @@ class Branch:
     stats: dict = field(default_factory=dict)
     subbranches: list = field(default_factory=list)   # period-2, -4, ... branches (period doubling)
     origin: dict = None                               # for a sub-branch: where it was born
+    detached: list = field(default_factory=list)      # detached period-one branches (isolas), issue 23
+    search: dict = None                               # what the detached-branch search did
 
     # -- arrays ---------------------------------------------------------------------------
     def array(self, name: str) -> np.ndarray:
@@ -156,6 +162,11 @@ class Branch:
         if self.subbranches:
             d["subbranches"] = [{k: v for k, v in s.to_dict(coefficients).items() if k != "params"}
                                 for s in self.subbranches]
+        if self.detached:
+            d["detached"] = [{k: v for k, v in s.to_dict(coefficients).items() if k != "params"}
+                             for s in self.detached]
+        if self.search is not None:
+            d["search"] = self.search
         return d
 
     @classmethod
@@ -166,11 +177,17 @@ class Branch:
                  d.get("message", ""), d.get("stats", {}))
         br.origin = d.get("origin")
         br.subbranches = [cls.from_dict(s, p) for s in d.get("subbranches", [])]
+        br.detached = [cls.from_dict(s, p) for s in d.get("detached", [])]
+        br.search = d.get("search")
         return br
 
     def all_branches(self):
-        """This branch and its period-n sub-branches."""
-        return [self] + list(self.subbranches)
+        """This branch, its period-n sub-branches and its detached branches."""
+        return [self] + list(self.subbranches) + list(self.detached)
+
+    def period_one_branches(self):
+        """This branch and its detached branches: every period-one curve that was found."""
+        return [self] + list(self.detached)
 
     def to_json(self, path=None, coefficients: bool = True) -> str:
         text = json.dumps(_jsonable(self.to_dict(coefficients)), indent=1, allow_nan=True)
@@ -185,7 +202,7 @@ class Branch:
 
     def to_csv(self, path=None) -> str:
         """One row per point of this branch (``branch`` 0) and of each period-n sub-branch (``branch`` k =
-        the k-th entry of ``subbranches`` in branch.json), with its ``period``; plain numbers."""
+        the k-th entry of ``subbranches`` + ``detached`` in branch.json), with its ``period``; plain numbers."""
         buf = io.StringIO()
         w = csv.writer(buf, lineterminator="\n")
         w.writerow(CSV_COLUMNS)

@@ -334,6 +334,7 @@ def trace_window(ctx, omega_min, omega_max, progress=None) -> WindowTrace:
         back = (f"the continuation turned back near omega = {traced[k].omega:.6g} and retraced the branch to its "
                 f"start" if same else f"the branch came back to omega = {lo:.4g} on a second solution there")
         traced = traced[:k + 1] if same else traced
+    out.traced = traced   # the whole trace: the detached-branch search deflates its solutions (issue 23)
     n_seg, missed = _clip(ctx, traced, omega_min, omega_max, out.infos, out.breaks)
     out.end = traced[-1].omega if traced else out.start
     win = f"omega {omega_min:g}-{omega_max:g}"
@@ -358,7 +359,7 @@ def frequency_response(params: Params, omega_min: float = 0.2, omega_max: float 
                        harmonics: int = DEFAULT_R, n_samples: int | None = None, aft: str = "exact",
                        direction: str = "up", settings: ContinuationSettings | None = None,
                        events: bool = True, stability: bool = True, period_doubling_depth: int = 0,
-                       progress=None) -> Branch:
+                       progress=None, search: str = "default") -> Branch:
     """Period-one branch inside [omega_min, omega_max] with Floquet stability and located landmarks.
 
     Any window gives every solution of the branch inside it, wherever it starts (see trace_window: the
@@ -372,7 +373,12 @@ def frequency_response(params: Params, omega_min: float = 0.2, omega_max: float 
     period_doubling_depth: K > 0 switches at every located period doubling onto the period-2 branch,
     and from those on to period 4, ..., 2^K (``Branch.subbranches``).
     progress(omega, n_points) is called for every traced point (n_points: traced so far).
+    search: "none", "default" or "thorough": the budget of the search for detached branches (isolas,
+    high-amplitude branches not connected to the low-frequency end; detached.py): kept in
+    ``Branch.detached``, the search recorded in ``Branch.search`` and summarised in ``message``.
     """
+    from .detached import attach, check_mode   # issue 23
+    check_mode(search)
     omega_min, omega_max = _check_range(omega_min, omega_max)
     if direction not in ("up", "down"):
         raise ParameterError("direction", direction, 'must be "up" or "down"')
@@ -400,6 +406,7 @@ def frequency_response(params: Params, omega_min: float = 0.2, omega_max: float 
                        "traced_range": [float(tr.traced_range[0]), float(tr.traced_range[1])],
                        "start_omega": tr.start},
                       breaks=breaks, stats_extra={"points_traced": tr.points_traced, "segments": segments})
+    attach(ctx, br, tr, search, omega_min, omega_max, events, stability)   # issue 23: detached branches
     if period_doubling_depth and stability and events:
         from .perioddoubling import period_doubling_branches
         # The period-2n branches inside a window can be born at doublings outside it (the baseline's period-2
@@ -408,7 +415,7 @@ def frequency_response(params: Params, omega_min: float = 0.2, omega_max: float 
         lo, hi = min(omega_min, REFERENCE_RANGE[0]), max(omega_max, REFERENCE_RANGE[1])
         parent = br if (lo, hi) == (omega_min, omega_max) else frequency_response(
             params, lo, hi, harmonics=harmonics, n_samples=n_samples, aft=aft, settings=settings,
-            progress=progress)
+            progress=progress, search="none")
         br.subbranches = period_doubling_branches(ctx, parent, period_doubling_depth, lo, hi, progress,
                                                   window=(omega_min, omega_max))
     return br
@@ -506,9 +513,9 @@ def solutions_at(branch: Branch, omega: float, problem: HBMProblem | None = None
     analyzer = analyzer or StabilityAnalyzer(problem.model)
     ctx = _Context(problem, analyzer, None)
     out = []
-    pts = branch.points
-    for i in range(len(pts) - 1):
-        a, b = pts[i], pts[i + 1]
+    pairs = [(p, q) for b in getattr(branch, "period_one_branches", lambda: [branch])()   # detached too
+             for p, q in zip(b.points[:-1], b.points[1:])]
+    for a, b in pairs:
         if not ((a.omega - omega) * (b.omega - omega) <= 0.0 and a.omega != b.omega):
             continue
         s = (omega - a.omega) / (b.omega - a.omega)

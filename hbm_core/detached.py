@@ -1,0 +1,304 @@
+"""Search for detached period-one branches: isolas and high-amplitude branches not connected to the
+low-frequency end that frf.trace_window starts from.
+
+Continuation from the linear end finds every solution on that one curve of S(X, omega) = 0 (Eq. 46),
+nothing else. A gear pair with backlash can have other curves: double-sided-impact ("rattle") orbits
+of large amplitude that never join the primary branch (issue 23). They are searched for at a few
+frequencies, by two kinds of seeds:
+
+* time integration (Eq. 31a, the event-located DOP853 of timedomain.py) from high-energy states, a
+  short run, then the HBM coefficients of the last period fitted by least squares and corrected by
+  Newton: finds attracting orbits, whatever their basin's position, at ~0.1 ms per period;
+* deflated Newton (Farrell, Beentjes & Birkisson 2016, SIAM J. Sci. Comput. 37(4) A2026) on the HBM
+  equations from double-sided-impact shapes: the residual is multiplied by
+  prod_i (||X - X_i||^-2 + 1) over the solutions X_i known at that frequency, so Newton cannot
+  converge to them again; finds unstable orbits too.
+
+Every solution that is not on a known branch seeds a continuation (frf._trace) traced both ways from
+it until it closes on itself (an isola) or leaves the traced range. The search proves nothing: it
+records what it did (``Branch.search``: method, seeds, frequencies, budget, branches found).
+"""
+
+from __future__ import annotations
+
+import time
+
+import numpy as np
+
+from .continuation import ContinuationResult, solve_fixed
+from .errors import ParameterError
+from .fourier import basis
+
+SEARCH_MODES = ("none", "default", "thorough")
+
+#: Budgets of the modes: search frequencies (spread over the traced range), time-integration starts
+#: per frequency and their length in mesh periods, deflated-Newton seeds per frequency.
+BUDGETS = {
+    "none": {"frequencies": 0, "integration_starts": 0, "integration_periods": 0, "deflated_seeds": 0},
+    "default": {"frequencies": 8, "integration_starts": 4, "integration_periods": 150, "deflated_seeds": 0},
+    "thorough": {"frequencies": 24, "integration_starts": 8, "integration_periods": 400, "deflated_seeds": 6},
+}
+
+
+def check_mode(search) -> str:
+    if search not in SEARCH_MODES:
+        raise ParameterError("search", search, "must be one of " + ", ".join(SEARCH_MODES))
+    return search
+
+
+# -- known solutions at one frequency ----------------------------------------------------------------
+def crossings(ctx, infos, omega, closed=False) -> list:
+    """Solutions X of the traced points ``infos`` at ``omega``: Newton from the chord of every pair of
+    neighbours that straddles omega (the chord's coefficients where Newton fails)."""
+    out = []
+    n = len(infos)
+    pairs = [(i, i + 1) for i in range(n - 1)] + ([(n - 1, 0)] if closed and n > 2 else [])
+    for i, j in pairs:
+        a, b = infos[i], infos[j]
+        if not ((a.omega - omega) * (b.omega - omega) <= 0.0 and a.omega != b.omega):
+            continue
+        s = (omega - a.omega) / (b.omega - a.omega)
+        guess = a.u + s * (b.u - a.u)
+        guess[-1] = omega
+        u, _, ok, _ = solve_fixed(ctx.problem.residual_u, guess, ctx.settings.tol)
+        X = u[:-1] if ok and np.max(np.abs(u - guess)) <= np.max(np.abs(b.u - a.u)) else guess[:-1]
+        if not any(_same(X, q) for q in out):
+            out.append(X.copy())
+    return out
+
+
+def _same(X, Y, tol=1e-6) -> bool:
+    return float(np.max(np.abs(X - Y))) < tol * (1.0 + float(np.max(np.abs(Y))))
+
+
+# -- seeds ---------------------------------------------------------------------------------------------
+def deflated_newton(problem, X0, omega, roots, tol=1e-10, maxiter=40, shift=1.0, power=2):
+    """Newton on the deflated residual prod_i (||X - r_i||^-p + shift) S(X, omega) (Farrell et al. 2016,
+    Eq. 3.1): its update is the Newton update of S scaled by 1 / (1 - g . dX), g the gradient of the
+    log of the deflation factor. Returns (X, converged, iterations)."""
+    X = np.array(X0, dtype=float)
+    cap = 2.0 * (1.0 + float(np.max(np.abs(X))))   # a bounded step: far seeds must not fly off
+    for it in range(1, maxiter + 1):
+        S, JX, _ = problem.residual(X, omega)
+        if not np.all(np.isfinite(S)):
+            return X, False, it
+        try:
+            dX = np.linalg.solve(JX, -S)
+        except np.linalg.LinAlgError:
+            return X, False, it
+        g = np.zeros_like(X)
+        for r in roots:
+            d = X - r
+            q = float(np.dot(d, d))
+            if q == 0.0:
+                return X, False, it
+            qp = q ** (-0.5 * power)
+            g += (-power * qp / q) * d / (qp + shift)
+        den = 1.0 - float(np.dot(g, dX))
+        if den > 1e-12:  # else the plain Newton step (deflation would reverse it)
+            dX = dX / den
+        m = float(np.max(np.abs(dX)))
+        if m > cap:
+            dX *= cap / m
+        X = X + dX
+        if np.max(np.abs(S)) < tol and m < 1e3 * tol * (1.0 + np.max(np.abs(X))):
+            return X, True, it
+    S = problem.residual(X, omega, jac=False)
+    return X, bool(np.max(np.abs(S)) < tol), maxiter
+
+
+def integration_starts(model, n) -> list:
+    """n high-energy states (x, x') at phase 0: beyond both flanks, with and without velocity (the
+    starts that found every missed orbit of issue 23 are among the first four)."""
+    xs = model.static_deflection()
+    base = [(xs + 3.0, 0.0), (xs - 3.0, 0.0), (-2.0, 2.0), (2.0, -2.0),
+            (xs + 4.5, 0.0), (xs - 4.5, 0.0), (0.0, 5.0), (0.0, -5.0)]
+    return base[:n]
+
+
+def integration_seed(integ, problem, omega, x0, v0, periods, n_fit=None):
+    """HBM coefficients fitted (least squares) to the last mesh period of a run of ``periods`` periods
+    from (x0, x') at phase 0, or None if the integration failed."""
+    T = 2.0 * np.pi / omega
+    integ.reset(0.0, float(x0), float(v0), 0.0, omega)
+    r = integ.advance(periods * T, omega, wrap_phase=False)
+    if not r.success:
+        return None
+    n_fit = n_fit or 4 * problem.n
+    ph = np.arange(n_fit) * (2.0 * np.pi / n_fit)
+    t0 = integ.t
+    r = integ.advance(t0 + T, omega, t_eval=t0 + ph / omega, wrap_phase=False)
+    if not r.success:
+        return None
+    # uniform samples of one period: the DFT is the least-squares fit (lstsq would cost ~5 ms here)
+    E = basis(ph, problem.R)
+    X = (2.0 / n_fit) * (E.T @ r.y_eval[:, 0])
+    X[0] *= 0.5
+    return X
+
+
+def impact_shapes(problem, omega, n) -> list:
+    """n double-sided-impact shapes x = x_s + A cos(phi - theta) (the orbit reaches both flanks, |x| up
+    to A + x_s), amplitudes 1.5-3.5 growing with the forcing omega^2 |e''|, four phases."""
+    X0 = np.zeros(problem.n)
+    X0[0] = problem.model.static_deflection()
+    out = []
+    for k in range(n):
+        A = (1.6, 2.4, 3.2)[(k // 4) % 3]
+        th = 0.5 * np.pi * (k % 4)
+        X = X0.copy()
+        X[1], X[2] = A * np.cos(th), A * np.sin(th)
+        out.append(X)
+    return out
+
+
+# -- tracing a detached branch -------------------------------------------------------------------------
+def trace_detached(ctx, u0, lo, hi):
+    """The branch through u0 traced both ways over [lo, hi] until it closes on itself (an isola: one
+    trace, the loop closed by repeating its first point) or leaves the range at both ends. Returns
+    (infos in branch order, result, grazing passages, closed)."""
+    from .frf import _trace
+    state = {"far": 0.0, "prev": u0}
+
+    def closes(u):
+        d = float(np.linalg.norm(u - u0))
+        step = float(np.linalg.norm(u - state["prev"]))
+        state["prev"] = u
+        state["far"] = max(state["far"], d)
+        if state["far"] > 5.0 * max(step, 1e-3) and d < 1.5 * step:
+            return "closed on itself (an isola)"
+        return None
+
+    up, res_up, np_up = _trace(ctx, u0, lo, hi, "up", stop=closes)
+    if res_up.success and res_up.message.startswith("closed"):
+        up.append(up[0])
+        return up, res_up, np_up, True
+    state.update(far=0.0, prev=u0)
+    down, res_dn, np_dn = _trace(ctx, u0, lo, hi, "down", stop=closes)
+    for info in down:
+        if info.tangent is not None:
+            info.tangent = -info.tangent
+    infos = down[::-1] + up[1:]
+    ok = res_up.success and res_dn.success
+    msg = (f"traced both ways from omega = {float(u0[-1]):.6g}: down {res_dn.message}; up {res_up.message}")
+    res = ContinuationResult(success=ok, message=msg, nsteps=res_up.nsteps + res_dn.nsteps,
+                             nrejected=res_up.nrejected + res_dn.nrejected, nfev=res_up.nfev + res_dn.nfev)
+    return infos, res, np_up + np_dn, False
+
+
+# -- the search ----------------------------------------------------------------------------------------
+def search_frequencies(lo, hi, n) -> np.ndarray:
+    """n frequencies spread geometrically over [lo, hi] (the resonances of Eq. 31a at 1/k and 2 are
+    spread so), off the ends (a trace starting on a bound leaves at once)."""
+    if n <= 0:
+        return np.zeros(0)
+    return np.geomspace(lo, hi, n + 2)[1:-1]
+
+
+def search(ctx, traced, lo, hi, mode="default", progress=None):
+    """Detached branches of S(X, omega) = 0 over [lo, hi], apart from the traced primary points
+    ``traced`` (frf.PointInfo list). Returns (list of (infos, res, npass, closed, seed record),
+    search record)."""
+    from .timedomain import Integrator
+    b = BUDGETS[check_mode(mode)]
+    t0 = time.perf_counter()
+    prob = ctx.problem
+    freqs = search_frequencies(lo, hi, b["frequencies"])
+    integ = Integrator(prob.model, rtol=1e-8, atol=1e-10) if b["integration_starts"] else None
+    found = []
+    n_seeds = n_conv = n_new = 0
+    for w in freqs:
+        w = float(w)
+        known = crossings(ctx, traced, w)
+        for f in found:
+            known += crossings(ctx, f[0], w, f[3])
+        seeds = []
+        for x0, v0 in integration_starts(prob.model, b["integration_starts"]):
+            X = integration_seed(integ, prob, w, x0, v0, b["integration_periods"])
+            if X is not None:
+                seeds.append(("time integration", (x0, v0), X))
+        seeds += [("deflated Newton", "impact shape", X) for X in impact_shapes(prob, w, b["deflated_seeds"])]
+        for kind, start, X0 in seeds:
+            n_seeds += 1
+            if kind == "time integration" and any(_same(X0, q, 1e-4) for q in known):
+                continue   # the run settled on a known orbit
+            X, ok, _ = deflated_newton(prob, X0, w, known, ctx.settings.tol)
+            if not ok:
+                continue
+            n_conv += 1
+            if any(_same(X, q) for q in known):
+                continue
+            n_new += 1
+            u0 = np.append(X, w)
+            infos, res, npass, closed = trace_detached(ctx, u0, lo, hi)
+            seed = {"method": kind, "start": list(start) if isinstance(start, tuple) else start,
+                    "omega": w, "rms": float(np.sqrt(0.5 * np.sum(X[1:] ** 2)))}
+            found.append((infos, res, npass, closed, seed))
+            known += crossings(ctx, infos, w, closed)
+            if not any(_same(X, q) for q in known):
+                known.append(X)
+    record = {"mode": mode, "method": _METHOD, "budget": dict(b), "range": [float(lo), float(hi)],
+              "frequencies": [float(w) for w in freqs], "seeds": n_seeds, "seeds_converged": n_conv,
+              "new_solutions": n_new, "branches_found": len(found), "time_s": time.perf_counter() - t0}
+    return found, record
+
+
+_METHOD = ("at each search frequency: time integration (DOP853, event-located) from high-energy starts, the "
+           "last period fitted and corrected by deflated Newton; deflated Newton (Farrell et al. 2016) from "
+           "double-sided-impact shapes; known solutions deflated; each new solution traced both ways by "
+           "continuation until it closes (isola) or leaves the range")
+
+
+def attach(ctx, br, tr, mode, omega_min, omega_max, events=True, stability=True):
+    """Run the search (``mode``) over the range the primary branch ``br`` was traced over (``tr``, a
+    frf.WindowTrace), keep each detached branch's part inside [omega_min, omega_max] as a Branch of
+    its own in ``br.detached`` (Floquet and landmarks as for the primary branch), record the search in
+    ``br.search`` and say what was searched in ``br.message``. ``br.success`` stays True only if the
+    primary branch covered the window and every detached branch was traced to its end."""
+    from .frf import _clip, _make_branch, _segments
+    mode = check_mode(mode)
+    lo, hi = tr.traced_range
+    t0 = time.perf_counter()
+    if mode == "none" or not (np.isfinite(lo) and np.isfinite(hi)):
+        found, rec = [], {"mode": mode, "method": "none: only the branch connected to the low-frequency end",
+                          "budget": dict(BUDGETS["none"]), "range": [float(lo), float(hi)], "frequencies": [],
+                          "seeds": 0, "seeds_converged": 0, "new_solutions": 0, "branches_found": 0, "time_s": 0.0}
+    else:
+        found, rec = search(ctx, getattr(tr, "traced", tr.infos), lo, hi, mode)
+    problems, kept = [], []
+    for k, (infos, res, npass, closed, seed) in enumerate(found):
+        clipped, breaks = [], []
+        _clip(ctx, infos, omega_min, omega_max, clipped, breaks)
+        om = [q.omega for q in infos]
+        shape = "an isola" if closed else "a branch leaving the traced range"
+        what = f"{shape} over omega {min(om):.4g}-{max(om):.4g}"
+        if not res.success:
+            problems.append(f"detached branch {k + 1} ({what}) not traced to its end: {res.message}")
+        if not clipped:
+            continue   # it does not enter the window
+        sub = _make_branch(ctx, clipped, res, npass, br.params, events, stability, time.perf_counter(),
+                           {"omega_min": omega_min, "omega_max": omega_max}, breaks=breaks,
+                           stats_extra={"segments": _segments(breaks, len(clipped)), "points_traced": len(infos)})
+        sub.origin = {"type": "detached", "closed": bool(closed), "omega_range": [min(om), max(om)],
+                      "seed": seed}
+        sub.message = f"{what} ({res.message})"
+        kept.append(sub)
+    rec["branches_in_window"] = len(kept)
+    rec["time_total_s"] = time.perf_counter() - t0
+    br.detached, br.search = kept, rec
+    br.stats["time_detached_s"] = rec["time_total_s"]
+    n_f = len(rec["frequencies"])
+    if mode == "none":
+        said = "detached-branch search: none (branches not connected to the low-frequency end were not looked for)"
+    else:
+        said = (f"detached-branch search ({mode}): {rec['seeds']} seeds at {n_f} frequencies, "
+                f"{len(found)} branch{'' if len(found) == 1 else 'es'} found")
+        if len(kept) != len(found):
+            said += f" ({len(kept)} inside the window)"
+        if kept:
+            said += ": " + "; ".join(s.message.split(" (")[0] for s in kept)
+    head = (f"primary branch complete over [{omega_min:g}, {omega_max:g}] ({br.message})" if br.success
+            else br.message)
+    br.message = "; ".join([head, said] + problems)
+    br.success = bool(br.success and not problems)
+    return br
