@@ -1,0 +1,219 @@
+"""Detached period-one branches (issue 23): the search of frequency_response finds the isola of the
+issue's reproducer, checked against time integration, keeps what a window cuts out of it, records what
+it searched, and changes nothing of the primary branch."""
+
+import json
+
+import numpy as np
+import pytest
+
+import hbm_core as hc
+from hbm_core.errors import ParameterError
+from hbm_core.fourier import basis
+from hbm_core.frf import frequency_response, solutions_at
+from hbm_core.hbm import HBMProblem, newton
+from hbm_core.timedomain import Integrator
+
+# issue 23's reproducer: a set of the random check (x[0.5, 2] around Table 1) whose frequency response
+# missed a whole stable double-sided-impact branch
+REPRO = dict(Tp=0.07390453452806227, zeta=0.031304237136294884, sigma=0.4043548507129156, r_k=1.452152830620001,
+             k_d=(-0.025900236191580574, 0.018801652939073304), k_c=(-0.04656265825076843, 0.03380104080426152),
+             lambda_pd=(0.010692061189417823, 0.0), lambda_pc=(0.010692061189417823, 0.0),
+             lambda_gd=(0.01969013894987583, 0.0), lambda_gc=(0.01969013894987583, 0.0), e=(0.0, -0.3326070469303098))
+TABLE = (0.425, 0.482, 0.664, 0.706, 0.845)
+# min x of the missed orbits as the issue lists them (its independent DOP853 shooting)
+ISSUE_MIN_X = {0.482: -1.28, 0.664: -1.86, 0.706: -2.04, 0.845: -2.89}
+STARTS = ((3.0, 0.0), (-3.0, 0.0), (-2.0, 2.0), (2.0, -2.0), (4.0, 0.0), (0.0, 5.0))
+
+
+@pytest.fixture(scope="module")
+def repro():
+    return hc.Params(**REPRO)
+
+
+@pytest.fixture(scope="module")
+def repro_branch(repro):
+    br = frequency_response(repro, 0.2, 2.5)
+    assert br.success, br.message
+    return br
+
+
+def attractors(params, omega, starts=STARTS, periods=1500, rtol=1e-10):
+    """Period-one attractors reached by time integration from ``starts``: (rms, min x, max x, y0) over one
+    period after ``periods`` (the Poincare state repeating to 1e-8), each once."""
+    it = Integrator(params, rtol=rtol, atol=rtol * 1e-2)
+    T = 2 * np.pi / omega
+    out = []
+    for x0, v0 in starts:
+        it.reset(0.0, x0, v0, 0.0, omega)
+        assert it.advance(periods * T, omega, wrap_phase=False).success
+        y0 = it.y[:2].copy()
+        r = it.advance(it.t + T, omega, extrema=True, wrap_phase=False)
+        if np.max(np.abs(it.y[:2] - y0)) > 1e-8 or not len(r.extrema):
+            continue
+        a = (r.rms, float(r.extrema[:, 1].min()), float(r.extrema[:, 1].max()), y0)
+        if not any(abs(a[0] - b[0]) < 1e-6 and abs(a[1] - b[1]) < 1e-6 for b in out):
+            out.append(a)
+    return out
+
+
+def test_reproducer_isola_found_at_every_frequency_of_the_table(repro, repro_branch):
+    """At each frequency of the issue's table, every period-one attractor that time integration reaches
+    from high-energy starts is a solution of the frequency response (RMS to 1e-4, stable); one of them is a
+    double-sided-impact orbit not on the primary branch (search "none") but on a detached branch.
+    (RMS from the integration: 0.96372, 1.05026, 1.44808, 1.58544, 2.23338; the issue's table prints
+    1.0500, 1.4470, 2.2353 for three of them, ~1e-3 off; its min x agree.)"""
+    primary = frequency_response(repro, 0.2, 2.5, search="none")
+    assert primary.detached == []
+    for w in TABLE:
+        sols = solutions_at(repro_branch, w)
+        prim = solutions_at(primary, w)
+        att = attractors(repro, w)
+        assert att, w
+        missed_by_primary = 0
+        for rms, lo, hi, _ in att:
+            match = [s for s in sols if abs(s.rms - rms) < 1e-4 and abs(s.min_x - lo) < 1e-3]
+            assert match, (w, rms, [s.rms for s in sols])
+            assert match[0].stable, (w, rms)
+            if not any(abs(s.rms - rms) < 1e-4 for s in prim):
+                missed_by_primary += 1
+                assert lo < -1.0 and hi > 1.0        # double-sided impact
+                if w in ISSUE_MIN_X:
+                    assert lo == pytest.approx(ISSUE_MIN_X[w], abs=0.006)
+                on = [d for d in repro_branch.detached
+                      if any(abs(s.rms - rms) < 1e-4 for s in solutions_at_one(d, w))]
+                assert on, w
+        assert missed_by_primary == 1, w
+
+
+def solutions_at_one(branch, omega):
+    """The solutions of one branch alone (no detached branches of its own) at omega."""
+    b = hc.Branch(branch.params, branch.solver, branch.points, branch.events)
+    return solutions_at(b, omega)
+
+
+def test_reproducer_isola_extent_its_folds_checked_by_time_integration(repro, repro_branch):
+    """The detached branch is one isola with two located folds; 0.004 inside each fold time integration
+    reaches its stable orbit, 0.005 outside it does not (no double-sided-impact period-one attractor
+    above RMS 0.9 off the primary branch)."""
+    assert len(repro_branch.detached) == 1
+    d = repro_branch.detached[0]
+    assert d.origin["type"] == "detached" and d.origin["closed"]
+    folds = sorted(e.omega for e in d.events_of("fold"))
+    assert len(folds) == 2 and all(e.located for e in d.events_of("fold"))
+    assert 0 <= d.omega.min() - folds[0] < 1e-3 and 0 <= folds[1] - d.omega.max() < 1e-3   # beyond the points
+    assert 0.40 < folds[0] < 0.425 and 0.845 < folds[1] < 0.87
+    primary = frequency_response(repro, 0.2, 2.5, search="none")
+    starts = ((2.0, -2.0), (4.0, 0.0), (0.0, 5.0))
+    for w, inside in ((folds[0] + 0.004, True), (folds[0] - 0.005, False), (folds[1] - 0.004, True),
+                      (folds[1] + 0.005, False)):
+        prim = solutions_at(primary, w)
+        off = [a for a in attractors(repro, w, starts, periods=1200)
+               if not any(abs(s.rms - a[0]) < 1e-4 for s in prim)]
+        assert bool(off) == inside, (w, off)
+        if inside:
+            assert any(abs(s.rms - off[0][0]) < 1e-4 and s.stable for s in solutions_at_one(d, w))
+
+
+def test_search_record_and_summary(repro_branch):
+    s = repro_branch.search
+    assert s["mode"] == "default" and s["branches_found"] == 1 and s["seeds"] > 0
+    assert len(s["frequencies"]) == s["budget"]["frequencies"]
+    assert "time integration" in s["method"] and "deflated Newton" in s["method"]
+    m = repro_branch.message
+    assert m.startswith("primary branch complete over [0.2, 2.5]")
+    assert (f"detached-branch search (default): {s['seeds']} seeds at {len(s['frequencies'])} frequencies, "
+            "1 branch found") in m
+
+
+def test_branch_json_and_csv_keep_the_detached_branch(repro_branch, tmp_path):
+    p = tmp_path / "branch.json"
+    repro_branch.to_json(p)
+    back = hc.Branch.from_json(p)
+    assert len(back.detached) == 1 and back.search == json.loads(p.read_text())["search"]
+    d0, d1 = repro_branch.detached[0], back.detached[0]
+    assert np.allclose(d0.rms, d1.rms, rtol=0, atol=1e-15) and d1.origin["closed"]
+    assert [e.omega for e in d0.events] == [e.omega for e in d1.events]
+    # solutions_at on the file's branch: the detached orbit at 0.706 is there
+    assert any(abs(s.rms - 1.58544) < 1e-4 and s.stable for s in solutions_at(back, 0.706))
+    rows = repro_branch.to_csv().splitlines()[1:]
+    assert sum(1 for r in rows if r.endswith(",1")) == len(d0.points)
+
+
+def test_window_keeps_the_part_of_the_isola_inside(repro, repro_branch):
+    """[0.6, 0.75] cuts the isola twice at each end: two segments with their ends on the window's ends, and
+    the same solutions there as the whole curve."""
+    br = frequency_response(repro, 0.6, 0.75)
+    assert br.success, br.message
+    assert len(br.detached) == 1
+    d = br.detached[0]
+    assert d.omega.min() == pytest.approx(0.6, abs=1e-12) and d.omega.max() == pytest.approx(0.75, abs=1e-12)
+    assert len(d.stats["segments"]) == 2
+    ends = np.sort(d.omega[[i for seg in d.stats["segments"] for i in seg]])
+    assert np.allclose(ends, [0.6, 0.6, 0.75, 0.75], atol=1e-12)
+    for w in (0.6, 0.664, 0.706, 0.75):
+        a = sorted(s.rms for s in solutions_at(br, w))
+        b = sorted(s.rms for s in solutions_at(repro_branch, w))
+        assert np.allclose(a, b, atol=1e-9), (w, a, b)
+    # a window beside the isola has none of it, and says so
+    low = frequency_response(repro, 0.25, 0.35)
+    assert low.detached == [] and "1 branch found (0 inside the window)" in low.message
+
+
+def test_baseline_loses_nothing(baseline_params, baseline_branch):
+    """The search on (default) or off: the same primary points and landmarks to 1e-10; on Table 1 it finds
+    no detached branch."""
+    off = frequency_response(baseline_params, 0.2, 2.5, search="none")
+    on = baseline_branch
+    assert on.success and off.success
+    assert on.detached == [] and on.search["branches_found"] == 0
+    assert len(on.points) == len(off.points)
+    assert np.allclose(on.omega, off.omega, rtol=0, atol=1e-10) and np.allclose(on.rms, off.rms, rtol=0, atol=1e-10)
+    assert [e.type for e in on.events] == [e.type for e in off.events]
+    assert np.allclose([e.omega for e in on.events], [e.omega for e in off.events], rtol=0, atol=1e-10)
+
+
+def test_bad_search_mode_is_a_parameter_error(baseline_params):
+    with pytest.raises(ParameterError, match="search"):
+        frequency_response(baseline_params, 0.2, 2.5, search="everything")
+
+
+# -- property: random parameter sets -------------------------------------------------------------------
+B = hc.baseline()
+
+
+def random_params(rng):
+    """The distribution of issue 23's check: every parameter x[0.5, 2] (log-uniform) around Table 1, r_k
+    0.25-4, the coast-side rotation radii of a third of the sets independent of the drive side's."""
+    f = lambda: float(np.exp(rng.uniform(np.log(0.5), np.log(2.0))))  # noqa: E731
+    lp, lg = B.lambda_pd[0] * f(), B.lambda_gd[0] * f()
+    asym = rng.random() < 1 / 3
+    return B.replace(Tp=B.Tp * f(), zeta=B.zeta * f(), sigma=B.sigma * f(),
+                     r_k=float(np.exp(rng.uniform(np.log(0.25), np.log(4.0)))),
+                     k_d=tuple(c * f() for c in B.k_d), k_c=tuple(c * f() for c in B.k_c),
+                     lambda_pd=(lp, 0.0), lambda_pc=(lp * f() if asym else lp, 0.0),
+                     lambda_gd=(lg, 0.0), lambda_gc=(lg * f() if asym else lg, 0.0), e=(0.0, B.e[1] * f()))
+
+
+@pytest.mark.parametrize("seed", [23, 230, 2300, 23000])
+def test_random_sets_time_integration_finds_no_period_one_attractor_the_response_lacks(seed):
+    rng = np.random.default_rng(seed)
+    p = random_params(rng)
+    br = frequency_response(p, 0.2, 2.5, events=False, stability=False)
+    assert br.success, br.message
+    prob = HBMProblem(p)
+    n = 4 * prob.n
+    E = basis(np.arange(n) * 2 * np.pi / n, prob.R)
+    for w in np.sort(rng.uniform(0.3, 2.4, 3)):
+        sols = solutions_at(br, w)
+        for rms, lo, hi, y0 in attractors(p, w, STARTS[:4], periods=600, rtol=1e-9):
+            # the orbit's HBM coefficients (its period sampled, Newton-polished), compared with the response's
+            it = Integrator(p, rtol=1e-10, atol=1e-12)
+            it.reset(0.0, y0[0], y0[1], 0.0, w)
+            T = 2 * np.pi / w
+            r = it.advance(T, w, t_eval=np.arange(n) * T / n, wrap_phase=False)
+            X = (2.0 / n) * (E.T @ r.y_eval[:, 0])
+            X[0] *= 0.5
+            nr = newton(prob, X, w)
+            assert nr.success, (seed, w, rms)
+            assert any(np.max(np.abs(nr.X - s.X)) < 1e-6 for s in sols), (seed, w, rms, [s.rms for s in sols])
