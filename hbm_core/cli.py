@@ -336,7 +336,7 @@ def cmd_frf(args):
     br = frequency_response(params, args.omega_min, args.omega_max, harmonics=args.harmonics,
                             n_samples=args.samples, aft=args.aft, direction=args.direction,
                             settings=settings, period_doubling_depth=args.period_doubling_depth,
-                            progress=_branch_progress(prog))
+                            progress=_branch_progress(prog), search=args.search)
     wall = time.perf_counter() - t0
     prog.done()
     br.to_json(os.path.join(args.out, "branch.json"))
@@ -353,6 +353,8 @@ def cmd_frf(args):
     for sb in br.subbranches:
         _say(args, f"period-{sb.period} branch from the period doubling at omega = {sb.origin['omega']:.6f}: "
                    f"{len(sb.points)} points, omega {sb.omega.min():.4f}-{sb.omega.max():.4f} ({_plain(sb.message)})")
+    for db in br.detached:   # issue 23
+        _say(args, f"detached period-one branch: {len(db.points)} points ({_plain(db.message)})")
     if br.subbranches:
         _say(args, f"{_n(len(br.subbranches), 'period-doubling sub-branch', 'period-doubling sub-branches')} in {wall - t1:.2f} s; total {wall:.2f} s")
     _say(args, f"wrote {args.out}/branch.json, branch.csv" + (", frf.png" if args.plot else ""))
@@ -759,6 +761,11 @@ def build_parser():
     f.add_argument("--period-doubling-depth", type=int, default=0, metavar="K",
                    help="switch at every period doubling onto the period-2 branch, and so on to period 2^K "
                         "(0: period one only)")
+    f.add_argument("--search", choices=("none", "default", "thorough"), default="default",
+                   help="budget of the search for detached period-one branches (isolas, high-amplitude branches "
+                        "not connected to the low-frequency end): none; default = time integration from 4 "
+                        "high-energy starts at 8 frequencies; thorough = 6 starts and 4 deflated-Newton seeds at "
+                        "16 frequencies")
     f.add_argument("--out", required=True, metavar="DIR", help="output folder (created if needed)")
     f.add_argument("--plot", action="store_true", help="also write DIR/frf.png")
     _omega_n_option(f, needs=" (with --plot)")

@@ -35,8 +35,8 @@ SEARCH_MODES = ("none", "default", "thorough")
 #: per frequency and their length in mesh periods, deflated-Newton seeds per frequency.
 BUDGETS = {
     "none": {"frequencies": 0, "integration_starts": 0, "integration_periods": 0, "deflated_seeds": 0},
-    "default": {"frequencies": 8, "integration_starts": 4, "integration_periods": 150, "deflated_seeds": 0},
-    "thorough": {"frequencies": 24, "integration_starts": 8, "integration_periods": 400, "deflated_seeds": 6},
+    "default": {"frequencies": 8, "integration_starts": 4, "integration_periods": 100, "deflated_seeds": 0},
+    "thorough": {"frequencies": 16, "integration_starts": 6, "integration_periods": 300, "deflated_seeds": 4},
 }
 
 

@@ -246,6 +246,10 @@ def frf_figure(branches, labels=None, sweeps=None, omega_n=None, title=None, xli
         draw_branch(ax1, ax2, b, c, lab, dashes=_dashes(i, n))
         if axz is not None:
             draw_branch(axz, _Null(), b, c, None, dashes=_dashes(i, n))
+        for db in getattr(b, "detached", []):      # detached period-one branches (isolas): the same style
+            draw_branch(ax1, ax2, db, c, None, dashes=_dashes(i, n))
+            if axz is not None:
+                draw_branch(axz, _Null(), db, c, None, dashes=_dashes(i, n))
         for sb in getattr(b, "subbranches", []):   # period-n branches from period doubling
             cs = PERIOD_COLORS.get(sb.period, "C7")
             lab = f"period {sb.period} (HBM)" if sb.period not in seen_periods else None
