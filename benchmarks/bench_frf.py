@@ -2,8 +2,10 @@
 over 40 frequencies (DOP853, rtol 1e-8, events at the switching surfaces), measured in one run.
 ``--windows``: frequency-response windows (every solution inside, traced from the linear end) next to the
 full curve, best-of and median of ``--repeat``, with the load average before and after.
+``--search``: the full curve with the detached-branch search none / default / thorough (issue 23), on the
+baseline and on issue 23's reproducer (which has an isola), wall and CPU time, best-of ``--repeat``.
 
-    python benchmarks/bench_frf.py [--out results.json] [--quick] [--windows]
+    python benchmarks/bench_frf.py [--out results.json] [--quick] [--windows] [--search]
 """
 
 import argparse
@@ -25,11 +27,14 @@ def main(argv=None):
     ap.add_argument("--repeat", type=int, default=5)
     ap.add_argument("--quick", action="store_true", help="baseline sweep over 8 frequencies, scaled to 40")
     ap.add_argument("--windows", action="store_true", help="time windows against the full curve instead")
+    ap.add_argument("--search", action="store_true", help="time the detached-branch search modes instead")
     a = ap.parse_args(argv)
     p = hc.baseline()
     hc.frequency_response(p, 0.2, 2.5)  # warm-up: numba compilation / caches
     if a.windows:
         return windows(p, a)
+    if a.search:
+        return searches(p, a)
     t_min, t_med, br = best_of(lambda: hc.frequency_response(p, 0.2, 2.5), a.repeat)
     n = 8 if a.quick else 40
     om = np.linspace(0.2, 2.5, n)
@@ -64,6 +69,37 @@ def windows(p, a):
         r["ratio_to_full_curve"] = r["seconds_min"] / full
     return report("frf_windows", {"windows": rows, "loadavg_before": load0, "loadavg_after": os.getloadavg()},
                   a.out)
+
+
+#: issue 23's reproducer: a random set around Table 1 with an isola over omega 0.412-0.855
+REPRO = dict(Tp=0.07390453452806227, zeta=0.031304237136294884, sigma=0.4043548507129156, r_k=1.452152830620001,
+             k_d=(-0.025900236191580574, 0.018801652939073304), k_c=(-0.04656265825076843, 0.03380104080426152),
+             lambda_pd=(0.010692061189417823, 0.0), lambda_pc=(0.010692061189417823, 0.0),
+             lambda_gd=(0.01969013894987583, 0.0), lambda_gc=(0.01969013894987583, 0.0), e=(0.0, -0.3326070469303098))
+
+
+def searches(p, a):
+    import time
+    load0 = os.getloadavg()
+    rows = {}
+    for name, q in (("baseline", p), ("issue23_reproducer", hc.Params(**REPRO))):
+        for mode in ("none", "default", "thorough"):
+            cpu = []
+
+            def run():
+                c0 = time.process_time()
+                br = hc.frequency_response(q, 0.2, 2.5, search=mode)
+                cpu.append(time.process_time() - c0)
+                return br
+            t_min, t_med, br = best_of(run, a.repeat if mode != "thorough" else max(1, a.repeat // 2))
+            rows[f"{name}/{mode}"] = {"seconds_min": t_min, "seconds_median": t_med, "cpu_seconds_min": min(cpu),
+                                      "detached": len(br.detached), "seeds": br.search["seeds"],
+                                      "search_s": br.search.get("time_s", 0.0),
+                                      "detached_total_s": br.search.get("time_total_s", 0.0)}
+        base = rows[f"{name}/none"]["cpu_seconds_min"]
+        for mode in ("none", "default", "thorough"):
+            rows[f"{name}/{mode}"]["cpu_ratio_to_none"] = rows[f"{name}/{mode}"]["cpu_seconds_min"] / base
+    return report("frf_search", {"rows": rows, "loadavg_before": load0, "loadavg_after": os.getloadavg()}, a.out)
 
 
 if __name__ == "__main__":

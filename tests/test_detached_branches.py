@@ -217,3 +217,30 @@ def test_random_sets_time_integration_finds_no_period_one_attractor_the_response
             nr = newton(prob, X, w)
             assert nr.success, (seed, w, rms)
             assert any(np.max(np.abs(nr.X - s.X)) < 1e-6 for s in sols), (seed, w, rms, [s.rms for s in sols])
+
+
+# -- the FMU's HBM start chooses among all branches ----------------------------------------------------
+def test_fmu_hbm_stable_max_starts_on_the_isola_and_stays(unzipdir, repro, tmp_path):
+    """At omega 0.706 of the reproducer the primary branch's only solution is unstable; stable-max starts on
+    the isola's stable double-sided-impact orbit (its RMS from time integration) and stays on it: the state
+    repeats each mesh period to 1e-6 over 50 periods."""
+    from fmu_helpers import Runner
+    from hbm_core.params import save_toml
+    w = 0.706
+    (rms, lo, _, y0), = [a for a in attractors(repro, w) if a[1] < -1.0]
+    cfg = tmp_path / "repro.toml"
+    save_toml(repro, cfg)
+    # Tp is an input of the FMU (its start value 0.1 is not the config file's)
+    run = Runner(unzipdir, dict(init="hbm", omega=w, Tp=repro.Tp, hbm_branch="stable-max", config_file=str(cfg)))
+    assert run.get("init_rms") == pytest.approx(rms, abs=1e-4)
+    x0, v0 = run.get("x", "v")
+    assert abs(x0 - y0[0]) < 1e-6 and abs(v0 - y0[1]) < 1e-6
+    T = 2 * np.pi / w
+    drift = 0.0
+    for _ in range(50):
+        for _ in range(20):
+            assert run.step(T / 20) == "ok"
+        x, v = run.get("x", "v")
+        drift = max(drift, abs(x - x0), abs(v - v0))
+    run.free()
+    assert drift <= 1e-6, drift
