@@ -501,7 +501,8 @@ def problem_for(branch: Branch) -> HBMProblem:
 
 def solutions_at(branch: Branch, omega: float, problem: HBMProblem | None = None,
                  analyzer: StabilityAnalyzer | None = None, tol: float = 1e-10) -> list:
-    """All solutions of the branch (of its period) at ``omega``, in branch order, each corrected
+    """All solutions of the branch (of its period) and of its detached branches at ``omega``, in branch
+    order (the primary branch first), each corrected
     exactly onto omega (Newton from the interpolated coefficients) with its stability. An omega outside
     the branch's window is a ParameterError (an empty list would read as "no solution there")."""
     from .hbm import newton

@@ -1,6 +1,6 @@
 """HBM against time integration, point by point, for validation reports.
 
-For every stable period-one point of a branch, the equation is integrated from the HBM state
+For every stable period-one point of a branch and of its detached branches, the equation is integrated from the HBM state
 (the truncated series at phase 0, not polished) until the Poincare samples repeat, and the mean
 and RMS of x over one period are compared with the HBM's. A point where time integration does not
 settle on period-one motion is reported as such.
@@ -31,7 +31,11 @@ def hbm_vs_time_integration(branch_dict: dict, mu_max: float = 0.98, max_periods
     it = Integrator(prob.model, rtol=1e-10, atol=1e-12)
     rows = []
     excluded = {"floquet_not_converged": 0, "grazing": 0}
-    for p in br.points:
+    # the primary branch's points, then those of its detached branches (issue 23; an isola's repeated
+    # first point once)
+    pts = list(br.points) + [p for d in br.detached
+                             for p in (d.points[:-1] if (d.origin or {}).get("closed") else d.points)]
+    for p in pts:
         if not p.stable or not np.all(np.isfinite(p.multipliers)) or np.max(np.abs(p.multipliers)) >= mu_max:
             continue
         if not p.floquet_converged:

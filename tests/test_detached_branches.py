@@ -155,6 +155,12 @@ def test_window_keeps_the_part_of_the_isola_inside(repro, repro_branch):
         a = sorted(s.rms for s in solutions_at(br, w))
         b = sorted(s.rms for s in solutions_at(repro_branch, w))
         assert np.allclose(a, b, atol=1e-9), (w, a, b)
+    # the validation's HBM-vs-time-integration check covers the detached branch's stable points too
+    from hbm_core.validation import hbm_vs_time_integration
+    v = hbm_vs_time_integration(br.to_dict())
+    iso = [r for r in v["rows"] if r[3] > 1.2]
+    assert len(iso) >= len([q for q in d.points if q.stable]) - 2 and all(r[5] == 1 for r in iso)
+    assert max(abs(r[4] - r[3]) / r[3] for r in iso) < 1e-3
     # a window beside the isola has none of it, and says so
     low = frequency_response(repro, 0.25, 0.35)
     assert low.detached == [] and "1 branch found (0 inside the window)" in low.message
