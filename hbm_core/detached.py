@@ -32,11 +32,17 @@ from .fourier import basis
 SEARCH_MODES = ("none", "default", "thorough")
 
 #: Budgets of the modes: search frequencies (spread over the traced range), time-integration starts
-#: per frequency and their length in mesh periods, deflated-Newton seeds per frequency.
+#: per frequency, their length in mesh periods and tolerance, deflated-Newton seeds per frequency and
+#: iterations per Newton solve. Measured (bench_frf.py --search; issue 23's reproducer and two random
+#: sets with isolas, 60 random sets without): the default finds all three isolas, also with 60 periods
+#: or with 4 deflated seeds and no integration; rtol 1e-6 and 20 iterations instead of 1e-8 and 40 cut
+#: its CPU time 0.16 -> 0.12 s on Table 1 (the continuation alone: 0.155 s) and found the same.
 BUDGETS = {
     "none": {"frequencies": 0, "integration_starts": 0, "integration_periods": 0, "deflated_seeds": 0},
-    "default": {"frequencies": 8, "integration_starts": 4, "integration_periods": 100, "deflated_seeds": 0},
-    "thorough": {"frequencies": 16, "integration_starts": 6, "integration_periods": 300, "deflated_seeds": 4},
+    "default": {"frequencies": 8, "integration_starts": 4, "integration_periods": 100, "integration_rtol": 1e-6,
+                "deflated_seeds": 0, "newton_maxiter": 20},
+    "thorough": {"frequencies": 16, "integration_starts": 6, "integration_periods": 300, "integration_rtol": 1e-8,
+                 "deflated_seeds": 4, "newton_maxiter": 40},
 }
 
 
@@ -204,7 +210,8 @@ def search(ctx, traced, lo, hi, mode="default", progress=None):
     t0 = time.perf_counter()
     prob = ctx.problem
     freqs = search_frequencies(lo, hi, b["frequencies"])
-    integ = Integrator(prob.model, rtol=1e-8, atol=1e-10) if b["integration_starts"] else None
+    rtol = b.get("integration_rtol", 1e-8)
+    integ = Integrator(prob.model, rtol=rtol, atol=1e-2 * rtol) if b["integration_starts"] else None
     found = []
     n_seeds = n_conv = n_new = 0
     for w in freqs:
@@ -222,7 +229,7 @@ def search(ctx, traced, lo, hi, mode="default", progress=None):
             n_seeds += 1
             if kind == "time integration" and any(_same(X0, q, 1e-4) for q in known):
                 continue   # the run settled on a known orbit
-            X, ok, _ = deflated_newton(prob, X0, w, known, ctx.settings.tol)
+            X, ok, _ = deflated_newton(prob, X0, w, known, ctx.settings.tol, b.get("newton_maxiter", 40))
             if not ok:
                 continue
             n_conv += 1
