@@ -87,7 +87,8 @@ def signature(harmonics=None) -> str:
     from .hbm import DEFAULT_R
     import dataclasses
     return json.dumps({"version": __version__, "harmonics": harmonics or DEFAULT_R,
-                       "continuation": dataclasses.asdict(ContinuationSettings())}, sort_keys=True)
+                       "continuation": dataclasses.asdict(ContinuationSettings()),
+                       "detached_search": "default"}, sort_keys=True)   # curves cached before it lack it
 
 
 def compute_curve(changes: dict, omega_min: float, omega_max: float, harmonics: int | None = None) -> dict:

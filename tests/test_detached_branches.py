@@ -250,3 +250,29 @@ def test_fmu_hbm_stable_max_starts_on_the_isola_and_stays(unzipdir, repro, tmp_p
         drift = max(drift, abs(x - x0), abs(v - v0))
     run.free()
     assert drift <= 1e-6, drift
+
+
+# -- the command line ----------------------------------------------------------------------------------
+def test_cli_frf_search_option(repro, tmp_path, capsys):
+    from hbm_core.cli import main
+    from hbm_core.params import save_toml
+    cfg = tmp_path / "repro.toml"
+    save_toml(repro, cfg)
+    out = tmp_path / "o"
+    assert main(["frf", "--config", str(cfg), "--omega-min", "0.6", "--omega-max", "0.75", "--out", str(out)]) == 0
+    said = capsys.readouterr().out
+    assert "detached-branch search (default): 32 seeds at 8 frequencies, 1 branch found" in said
+    assert "detached period-one branch: " in said and "an isola over omega 0.412" in said
+    doc = json.loads((out / "branch.json").read_text())
+    assert len(doc["detached"]) == 1 and doc["search"]["mode"] == "default"
+    assert doc["detached"][0]["origin"]["type"] == "detached"
+    out2 = tmp_path / "o2"
+    assert main(["frf", "--config", str(cfg), "--omega-min", "0.6", "--omega-max", "0.75", "--search", "none",
+                 "--out", str(out2), "-q"]) == 0
+    doc = json.loads((out2 / "branch.json").read_text())
+    assert "detached" not in doc and doc["search"]["mode"] == "none"
+    assert "detached-branch search: none" in doc["message"]
+    capsys.readouterr()
+    assert main(["frf", "--search", "all", "--out", str(tmp_path / "o3")]) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and "--search" in err[0] and "'thorough'" in err[0]
