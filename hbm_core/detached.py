@@ -167,17 +167,22 @@ def trace_detached(ctx, u0, lo, hi):
     state = {"far": 0.0, "prev": u0}
 
     def closes(u):
-        d = float(np.linalg.norm(u - u0))
-        step = float(np.linalg.norm(u - state["prev"]))
-        state["prev"] = u
-        state["far"] = max(state["far"], d)
-        if state["far"] > 5.0 * max(step, 1e-3) and d < 1.5 * step:
+        """The step from the previous point to u passed the start u0 (u0 lies on the chord, between its
+        ends), after the branch had gone away from u0: the branch is a closed curve."""
+        prev, state["prev"] = state["prev"], u
+        seg = u - prev
+        L2 = float(np.dot(seg, seg))
+        state["far"] = max(state["far"], float(np.linalg.norm(u - u0)))
+        if L2 == 0.0 or state["far"] <= 5.0 * np.sqrt(L2):
+            return None
+        s = float(np.dot(u0 - prev, seg)) / L2
+        if 0.0 <= s <= 1.0 and np.linalg.norm(prev + s * seg - u0) < 0.5 * np.sqrt(L2):
             return "closed on itself (an isola)"
         return None
 
     up, res_up, np_up = _trace(ctx, u0, lo, hi, "up", stop=closes)
     if res_up.success and res_up.message.startswith("closed"):
-        up.append(up[0])
+        up[-1] = up[0]   # the last step passed the start: end the loop on it
         return up, res_up, np_up, True
     state.update(far=0.0, prev=u0)
     down, res_dn, np_dn = _trace(ctx, u0, lo, hi, "down", stop=closes)

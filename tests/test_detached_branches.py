@@ -99,6 +99,9 @@ def test_reproducer_isola_extent_its_folds_checked_by_time_integration(repro, re
     assert len(repro_branch.detached) == 1
     d = repro_branch.detached[0]
     assert d.origin["type"] == "detached" and d.origin["closed"]
+    assert np.array_equal(d.points[0].X, d.points[-1].X)            # the loop ends on its first point
+    steps = np.diff(np.array([np.append(q.X, q.omega) for q in d.points]), axis=0)
+    assert np.all(np.einsum("ij,ij->i", steps[1:], steps[:-1]) > 0)  # and goes on one way round (no step back)
     folds = sorted(e.omega for e in d.events_of("fold"))
     assert len(folds) == 2 and all(e.located for e in d.events_of("fold"))
     assert 0 <= d.omega.min() - folds[0] < 1e-3 and 0 <= folds[1] - d.omega.max() < 1e-3   # beyond the points
