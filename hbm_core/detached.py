@@ -8,11 +8,11 @@ frequencies, by two kinds of seeds:
 
 * time integration (Eq. 31a, the event-located DOP853 of timedomain.py) from high-energy states, a
   short run, then the HBM coefficients of the last period fitted by least squares and corrected by
-  Newton: finds attracting orbits, whatever their basin's position, at ~0.1 ms per period;
-* deflated Newton (Farrell, Beentjes & Birkisson 2016, SIAM J. Sci. Comput. 37(4) A2026) on the HBM
-  equations from double-sided-impact shapes: the residual is multiplied by
-  prod_i (||X - X_i||^-2 + 1) over the solutions X_i known at that frequency, so Newton cannot
-  converge to them again; finds unstable orbits too.
+  Newton: finds the attracting orbits whose basins hold a start (the dangerous ones), ~0.04 ms a period;
+* Newton from double-sided-impact shapes x = x_s + A cos(phi - theta): finds unstable orbits too; in
+  the thorough mode deflated (Farrell, Beentjes & Birkisson 2016, SIAM J. Sci. Comput. 37(4) A2026):
+  the residual is multiplied by prod_i (||X - X_i||^-2 + 1) over the solutions X_i known at that
+  frequency, so Newton cannot converge to them again. The integration seeds are always deflated.
 
 Every solution that is not on a known branch seeds a continuation (frf._trace) traced both ways from
 it until it closes on itself (an isola) or leaves the traced range. The search proves nothing: it
@@ -32,17 +32,23 @@ from .fourier import basis
 SEARCH_MODES = ("none", "default", "thorough")
 
 #: Budgets of the modes: search frequencies (spread over the traced range), time-integration starts
-#: per frequency, their length in mesh periods and tolerance, deflated-Newton seeds per frequency and
-#: iterations per Newton solve. Measured (bench_frf.py --search; issue 23's reproducer and two random
-#: sets with isolas, 60 random sets without): the default finds all three isolas, also with 60 periods
-#: or with 4 deflated seeds and no integration; rtol 1e-6 and 20 iterations instead of 1e-8 and 40 cut
-#: its CPU time 0.16 -> 0.12 s on Table 1 (the continuation alone: 0.155 s) and found the same.
+#: per frequency, their length in mesh periods and tolerance, Newton seeds of impact shape per frequency
+#: (deflated or not), iterations per Newton solve. Chosen from measurements (issue 23's reproducer and
+#: two random sets with isolas, seeds 26 and 72 of the issue's distribution; at six frequencies inside
+#: each isola): from one frequency inside, 2 integration starts reach the isola at 15 of 18 frequencies,
+#: 2 impact shapes at 16, both together at 17 (none at 0.005 above a lower fold); 8 x 4 starts, 12 x (2 +
+#: 2) and 10 x (2 + 2) all find the three isolas. The default takes 12 frequencies (an isola narrower
+#: than ~20 % of its frequency can fall between them) with 2 + 2 seeds each: search 0.18 s CPU on Table
+#: 1 (8 x 4 starts: 0.13 s; the primary continuation alone 0.16-0.18 s, with Floquet and landmarks about
+#: twice that). Integration rtol 1e-6 (not 1e-8) and 20 Newton iterations (not 40) found the same at
+#: 3/4 of the cost. Newton from the shapes is not deflated in the default: deflated, a seed without a
+#: new solution nearby runs to maxiter (~5 ms), which doubled the search's cost.
 BUDGETS = {
-    "none": {"frequencies": 0, "integration_starts": 0, "integration_periods": 0, "deflated_seeds": 0},
-    "default": {"frequencies": 8, "integration_starts": 4, "integration_periods": 100, "integration_rtol": 1e-6,
-                "deflated_seeds": 0, "newton_maxiter": 20},
-    "thorough": {"frequencies": 16, "integration_starts": 6, "integration_periods": 300, "integration_rtol": 1e-8,
-                 "deflated_seeds": 4, "newton_maxiter": 40},
+    "none": {"frequencies": 0, "integration_starts": 0, "integration_periods": 0, "shape_seeds": 0},
+    "default": {"frequencies": 12, "integration_starts": 2, "integration_periods": 100, "integration_rtol": 1e-6,
+                "shape_seeds": 2, "deflate_shapes": False, "newton_maxiter": 20},
+    "thorough": {"frequencies": 24, "integration_starts": 8, "integration_periods": 300, "integration_rtol": 1e-8,
+                 "shape_seeds": 12, "deflate_shapes": True, "newton_maxiter": 40},
 }
 
 
@@ -114,11 +120,12 @@ def deflated_newton(problem, X0, omega, roots, tol=1e-10, maxiter=40, shift=1.0,
 
 
 def integration_starts(model, n) -> list:
-    """n high-energy states (x, x') at phase 0: beyond both flanks, with and without velocity (the
-    starts that found every missed orbit of issue 23 are among the first four)."""
+    """n high-energy states (x, x') at phase 0, beyond both flanks, with and without velocity; the most
+    productive first (measured on three isolas at six frequencies each: the first two reach them at 15
+    of 18 frequencies, the next two at 13 and 12)."""
     xs = model.static_deflection()
-    base = [(xs + 3.0, 0.0), (xs - 3.0, 0.0), (-2.0, 2.0), (2.0, -2.0),
-            (xs + 4.5, 0.0), (xs - 4.5, 0.0), (0.0, 5.0), (0.0, -5.0)]
+    base = [(-2.0, 2.0), (2.0, -2.0), (xs + 3.0, 0.0), (0.0, 5.0),
+            (xs - 3.0, 0.0), (xs + 4.5, 0.0), (xs - 4.5, 0.0), (0.0, -5.0)]
     return base[:n]
 
 
@@ -144,14 +151,17 @@ def integration_seed(integ, problem, omega, x0, v0, periods, n_fit=None):
 
 
 def impact_shapes(problem, omega, n) -> list:
-    """n double-sided-impact shapes x = x_s + A cos(phi - theta) (the orbit reaches both flanks, |x| up
-    to A + x_s), amplitudes 1.5-3.5 growing with the forcing omega^2 |e''|, four phases."""
+    """n double-sided-impact shapes x = x_s + A cos(phi - theta) (the orbit reaches both flanks), the
+    most productive first (Newton from them reached three isolas at 16 and 15 of 18 frequencies, the
+    first two together at 16): A = 3.2 and 2.4 at theta = 0, then A = 3.2, 2.4, 1.6 at four phases."""
     X0 = np.zeros(problem.n)
     X0[0] = problem.model.static_deflection()
     out = []
+    order = [(3.2, 0), (2.4, 0)] + [(A, q) for A in (3.2, 2.4, 1.6) for q in range(4) if (A, q) not in
+                                    ((3.2, 0), (2.4, 0))]
     for k in range(n):
-        A = (1.6, 2.4, 3.2)[(k // 4) % 3]
-        th = 0.5 * np.pi * (k % 4)
+        A, q = order[k % len(order)]
+        th = 0.5 * np.pi * q
         X = X0.copy()
         X[1], X[2] = A * np.cos(th), A * np.sin(th)
         out.append(X)
@@ -229,12 +239,17 @@ def search(ctx, traced, lo, hi, mode="default", progress=None):
             X = integration_seed(integ, prob, w, x0, v0, b["integration_periods"])
             if X is not None:
                 seeds.append(("time integration", (x0, v0), X))
-        seeds += [("deflated Newton", "impact shape", X) for X in impact_shapes(prob, w, b["deflated_seeds"])]
+        seeds += [("Newton" + (", deflated" if b.get("deflate_shapes", True) else ""), "impact shape", X)
+                  for X in impact_shapes(prob, w, b["shape_seeds"])]
         for kind, start, X0 in seeds:
             n_seeds += 1
             if kind == "time integration" and any(_same(X0, q, 1e-4) for q in known):
                 continue   # the run settled on a known orbit
-            X, ok, _ = deflated_newton(prob, X0, w, known, ctx.settings.tol, b.get("newton_maxiter", 40))
+            # deflation keeps Newton off the known solutions, but from a seed with no new solution nearby it
+            # then runs to maxiter (~5 ms): the default deflates only the integration seeds
+            deflate = kind == "time integration" or kind.endswith("deflated")
+            X, ok, _ = deflated_newton(prob, X0, w, known if deflate else [], ctx.settings.tol,
+                                       b.get("newton_maxiter", 40))
             if not ok:
                 continue
             n_conv += 1
@@ -256,9 +271,9 @@ def search(ctx, traced, lo, hi, mode="default", progress=None):
 
 
 _METHOD = ("at each search frequency: time integration (DOP853, event-located) from high-energy starts, the "
-           "last period fitted and corrected by deflated Newton; deflated Newton (Farrell et al. 2016) from "
-           "double-sided-impact shapes; known solutions deflated; each new solution traced both ways by "
-           "continuation until it closes (isola) or leaves the range")
+           "last period's Fourier coefficients corrected by deflated Newton (Farrell et al. 2016; the solutions "
+           "known there deflated); Newton from double-sided-impact shapes (deflated in the thorough mode); each "
+           "new solution traced both ways by continuation until it closes (isola) or leaves the range")
 
 
 def attach(ctx, br, tr, mode, omega_min, omega_max, events=True, stability=True):

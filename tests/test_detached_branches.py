@@ -264,7 +264,10 @@ def test_cli_frf_search_option(repro, tmp_path, capsys):
     out = tmp_path / "o"
     assert main(["frf", "--config", str(cfg), "--omega-min", "0.6", "--omega-max", "0.75", "--out", str(out)]) == 0
     said = capsys.readouterr().out
-    assert "detached-branch search (default): 32 seeds at 8 frequencies, 1 branch found" in said
+    from hbm_core.detached import BUDGETS
+    b = BUDGETS["default"]
+    n_seeds = b["frequencies"] * (b["integration_starts"] + b["shape_seeds"])
+    assert f"detached-branch search (default): {n_seeds} seeds at {b['frequencies']} frequencies, 1 branch found" in said
     assert "detached period-one branch: " in said and "an isola over omega 0.412" in said
     doc = json.loads((out / "branch.json").read_text())
     assert len(doc["detached"]) == 1 and doc["search"]["mode"] == "default"
