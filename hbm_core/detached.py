@@ -216,10 +216,10 @@ def search_frequencies(lo, hi, n) -> np.ndarray:
     return np.geomspace(lo, hi, n + 2)[1:-1]
 
 
-def search(ctx, traced, lo, hi, mode="default", progress=None):
+def search(ctx, traced, lo, hi, mode="default"):
     """Detached branches of S(X, omega) = 0 over [lo, hi], apart from the traced primary points
     ``traced`` (frf.PointInfo list). Returns (list of (infos, res, npass, closed, seed record),
-    search record)."""
+    search record: the budget, the seeds, and per frequency the solutions known, seeds converged, new)."""
     from .timedomain import Integrator
     b = BUDGETS[check_mode(mode)]
     t0 = time.perf_counter()
@@ -227,13 +227,15 @@ def search(ctx, traced, lo, hi, mode="default", progress=None):
     freqs = search_frequencies(lo, hi, b["frequencies"])
     rtol = b.get("integration_rtol", 1e-8)
     integ = Integrator(prob.model, rtol=rtol, atol=1e-2 * rtol) if b["integration_starts"] else None
-    found = []
+    found, per_freq = [], []
     n_seeds = n_conv = n_new = 0
     for w in freqs:
         w = float(w)
         known = crossings(ctx, traced, w)
         for f in found:
             known += crossings(ctx, f[0], w, f[3])
+        row = {"omega": w, "known": len(known), "seeds": 0, "converged": 0, "new": 0}
+        per_freq.append(row)
         seeds = []
         for x0, v0 in integration_starts(prob.model, b["integration_starts"]):
             X = integration_seed(integ, prob, w, x0, v0, b["integration_periods"])
@@ -243,6 +245,7 @@ def search(ctx, traced, lo, hi, mode="default", progress=None):
                   for X in impact_shapes(prob, w, b["shape_seeds"])]
         for kind, start, X0 in seeds:
             n_seeds += 1
+            row["seeds"] += 1
             if kind == "time integration" and any(_same(X0, q, 1e-4) for q in known):
                 continue   # the run settled on a known orbit
             # deflation keeps Newton off the known solutions, but from a seed with no new solution nearby it
@@ -253,9 +256,11 @@ def search(ctx, traced, lo, hi, mode="default", progress=None):
             if not ok:
                 continue
             n_conv += 1
+            row["converged"] += 1
             if any(_same(X, q) for q in known):
                 continue
             n_new += 1
+            row["new"] += 1
             u0 = np.append(X, w)
             infos, res, npass, closed = trace_detached(ctx, u0, lo, hi)
             seed = {"method": kind, "start": list(start) if isinstance(start, tuple) else start,
@@ -265,8 +270,12 @@ def search(ctx, traced, lo, hi, mode="default", progress=None):
             if not any(_same(X, q) for q in known):
                 known.append(X)
     record = {"mode": mode, "method": _METHOD, "budget": dict(b), "range": [float(lo), float(hi)],
-              "frequencies": [float(w) for w in freqs], "seeds": n_seeds, "seeds_converged": n_conv,
-              "new_solutions": n_new, "branches_found": len(found), "time_s": time.perf_counter() - t0}
+              "frequencies": [float(w) for w in freqs],
+              "integration_starts": [list(q) for q in integration_starts(prob.model, b["integration_starts"])],
+              "shapes": [[float(np.hypot(X[1], X[2])), float(np.arctan2(X[2], X[1]))]
+                         for X in impact_shapes(prob, 1.0, b["shape_seeds"])],
+              "seeds": n_seeds, "seeds_converged": n_conv, "new_solutions": n_new, "branches_found": len(found),
+              "per_frequency": per_freq, "time_s": time.perf_counter() - t0}
     return found, record
 
 

@@ -121,7 +121,11 @@ def test_reproducer_isola_extent_its_folds_checked_by_time_integration(repro, re
 def test_search_record_and_summary(repro_branch):
     s = repro_branch.search
     assert s["mode"] == "default" and s["branches_found"] == 1 and s["seeds"] > 0
-    assert len(s["frequencies"]) == s["budget"]["frequencies"]
+    assert len(s["frequencies"]) == s["budget"]["frequencies"] == len(s["per_frequency"])
+    assert len(s["integration_starts"]) == s["budget"]["integration_starts"]
+    assert len(s["shapes"]) == s["budget"]["shape_seeds"]
+    assert sum(r["seeds"] for r in s["per_frequency"]) == s["seeds"]
+    assert sum(r["new"] for r in s["per_frequency"]) == s["new_solutions"] == 1
     assert "time integration" in s["method"] and "deflated Newton" in s["method"]
     m = repro_branch.message
     assert m.startswith("primary branch complete over [0.2, 2.5]")
