@@ -47,8 +47,8 @@ BUDGETS = {
     "none": {"frequencies": 0, "integration_starts": 0, "integration_periods": 0, "shape_seeds": 0},
     "default": {"frequencies": 12, "integration_starts": 2, "integration_periods": 100, "integration_rtol": 1e-6,
                 "shape_seeds": 2, "deflate_shapes": False, "newton_maxiter": 20},
-    "thorough": {"frequencies": 24, "integration_starts": 8, "integration_periods": 300, "integration_rtol": 1e-8,
-                 "shape_seeds": 12, "deflate_shapes": True, "newton_maxiter": 40},
+    "thorough": {"frequencies": 20, "integration_starts": 6, "integration_periods": 200, "integration_rtol": 1e-8,
+                 "shape_seeds": 8, "deflate_shapes": True, "newton_maxiter": 30},
 }
 
 
