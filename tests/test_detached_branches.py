@@ -197,10 +197,10 @@ B = hc.baseline()
 
 def random_params(rng):
     """The distribution of issue 23's check: every parameter x[0.5, 2] (log-uniform) around Table 1, r_k
-    0.25-4, the coast-side rotation radii of a third of the sets independent of the drive side's."""
+    0.25-4, the coast-side rotation radii of 30 % of the sets independent of the drive side's."""
     f = lambda: float(np.exp(rng.uniform(np.log(0.5), np.log(2.0))))  # noqa: E731
     lp, lg = B.lambda_pd[0] * f(), B.lambda_gd[0] * f()
-    asym = rng.random() < 1 / 3
+    asym = rng.random() < 0.3
     return B.replace(Tp=B.Tp * f(), zeta=B.zeta * f(), sigma=B.sigma * f(),
                      r_k=float(np.exp(rng.uniform(np.log(0.25), np.log(4.0)))),
                      k_d=tuple(c * f() for c in B.k_d), k_c=tuple(c * f() for c in B.k_c),
@@ -208,18 +208,22 @@ def random_params(rng):
                      lambda_gd=(lg, 0.0), lambda_gc=(lg * f() if asym else lg, 0.0), e=(0.0, B.e[1] * f()))
 
 
-@pytest.mark.parametrize("seed", [23, 230, 2300, 23000])
+@pytest.mark.parametrize("seed", [23, 230, 2300, 26, 72])
 def test_random_sets_time_integration_finds_no_period_one_attractor_the_response_lacks(seed):
+    """Random sets (26 and 72 have an isola each: also checked at its middle frequency)."""
     rng = np.random.default_rng(seed)
     p = random_params(rng)
     br = frequency_response(p, 0.2, 2.5, events=False, stability=False)
     assert br.success, br.message
+    assert len(br.detached) == (1 if seed in (26, 72) else 0)
     prob = HBMProblem(p)
     n = 4 * prob.n
     E = basis(np.arange(n) * 2 * np.pi / n, prob.R)
-    for w in np.sort(rng.uniform(0.3, 2.4, 3)):
+    for w in list(np.sort(rng.uniform(0.3, 2.4, 3))) + [0.5 * (d.omega.min() + d.omega.max()) for d in br.detached]:
         sols = solutions_at(br, w)
-        for rms, lo, hi, y0 in attractors(p, w, STARTS[:4], periods=600, rtol=1e-9):
+        # starts other than the search's own (detached.integration_starts begins with (-2, 2), (2, -2))
+        for rms, lo, hi, y0 in attractors(p, w, ((3.0, 0.0), (-3.0, 0.0), (1.0, 4.0), (-1.0, -4.0)), periods=600,
+                                          rtol=1e-9):
             # the orbit's HBM coefficients (its period sampled, Newton-polished), compared with the response's
             it = Integrator(p, rtol=1e-10, atol=1e-12)
             it.reset(0.0, y0[0], y0[1], 0.0, w)
