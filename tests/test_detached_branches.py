@@ -290,3 +290,12 @@ def test_cli_frf_search_option(repro, tmp_path, capsys):
     assert main(["frf", "--search", "all", "--out", str(tmp_path / "o3")]) == 2
     err = capsys.readouterr().err.strip().splitlines()
     assert len(err) == 1 and "--search" in err[0] and "'thorough'" in err[0]
+
+
+def test_frf_figure_draws_the_isola(repro_branch):
+    """The isola's stable and unstable points are on lines of the RMS panel (the primary's style)."""
+    from hbm_core.plotting import frf_figure
+    fig = frf_figure(repro_branch)
+    pts = {(x, y) for line in fig.axes[0].get_lines() for x, y in zip(line.get_xdata(), line.get_ydata())}
+    d = repro_branch.detached[0]
+    assert all((q.omega, q.rms) in pts for q in d.points)
