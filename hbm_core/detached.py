@@ -61,7 +61,8 @@ def check_mode(search) -> str:
 # -- known solutions at one frequency ----------------------------------------------------------------
 def crossings(ctx, infos, omega, closed=False) -> list:
     """Solutions X of the traced points ``infos`` at ``omega``: Newton from the chord of every pair of
-    neighbours that straddles omega (the chord's coefficients where Newton fails)."""
+    neighbours that straddles omega (where Newton fails, the chord's coefficients as a _Chord: a
+    solution within the chord's length of them counts as known, not new)."""
     out = []
     n = len(infos)
     pairs = [(i, i + 1) for i in range(n - 1)] + ([(n - 1, 0)] if closed and n > 2 else [])
@@ -73,13 +74,25 @@ def crossings(ctx, infos, omega, closed=False) -> list:
         guess = a.u + s * (b.u - a.u)
         guess[-1] = omega
         u, _, ok, _ = solve_fixed(ctx.problem.residual_u, guess, ctx.settings.tol)
-        X = u[:-1] if ok and np.max(np.abs(u - guess)) <= np.max(np.abs(b.u - a.u)) else guess[:-1]
-        if not any(_same(X, q) for q in out):
-            out.append(X.copy())
+        exact = ok and np.max(np.abs(u - guess)) <= np.max(np.abs(b.u - a.u))
+        X = u[:-1].copy() if exact else guess[:-1].view(_Chord).copy()
+        if exact and np.all(np.isfinite(X)) and not any(_same(X, q) for q in out):
+            out.append(X)
+        elif not exact:
+            X.reach = float(np.max(np.abs(b.u - a.u)))
+            out.append(X)
     return out
 
 
+class _Chord(np.ndarray):
+    """Coefficients interpolated on a chord of a branch where Newton failed: a solution within the
+    chord's length of them is taken to be the branch's (not new)."""
+    reach = 0.0
+
+
 def _same(X, Y, tol=1e-6) -> bool:
+    if isinstance(Y, _Chord):
+        return float(np.max(np.abs(np.asarray(X) - np.asarray(Y)))) <= Y.reach
     return float(np.max(np.abs(X - Y))) < tol * (1.0 + float(np.max(np.abs(Y))))
 
 
