@@ -184,7 +184,7 @@ def impact_shapes(problem, omega, n) -> list:
 # -- tracing a detached branch -------------------------------------------------------------------------
 def trace_detached(ctx, u0, lo, hi):
     """The branch through u0 traced both ways over [lo, hi] until it closes on itself (an isola: one
-    trace, the loop closed by repeating its first point) or leaves the range at both ends. Returns
+    trace, its last point its first) or leaves the range at both ends. Returns
     (infos in branch order, result, grazing passages, closed)."""
     from .frf import _trace
     state = {"far": 0.0, "prev": u0}
