@@ -24,9 +24,9 @@ sys.path.insert(0, os.path.join(ROOT, "tests"))
 from common import best_of, report  # noqa: E402
 
 import hbm_core as hc  # noqa: E402
-from hbm_core.cosim import GearPairCoSim  # noqa: E402
-from hbm_core.initial import start_state  # noqa: E402
-from hbm_core.timedomain import integrate  # noqa: E402
+from fmu_src.cosim import GearPairCoSim  # noqa: E402
+from hbm_core.frf.initial import start_state  # noqa: E402
+from hbm_core.timedomain.integrator import integrate  # noqa: E402
 
 
 def c_host(master, unzip, md, vr, w, h, n, repeat, native=True):

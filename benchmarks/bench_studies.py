@@ -14,7 +14,7 @@ from concurrent.futures import ProcessPoolExecutor
 sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
 from common import report  # noqa: E402
 
-from hbm_core import studies  # noqa: E402
+from hbm_core.studies import runner as studies  # noqa: E402
 
 
 def timed(names, executor):

@@ -15,8 +15,8 @@ from common import best_of, report  # noqa: E402
 import plain_scipy  # noqa: E402
 
 import hbm_core as hc  # noqa: E402
-from hbm_core.model import Model  # noqa: E402
-from hbm_core.timedomain import integrate  # noqa: E402
+from hbm_core.model.equation import Model  # noqa: E402
+from hbm_core.timedomain.integrator import integrate  # noqa: E402
 
 
 def main(argv=None):

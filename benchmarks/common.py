@@ -44,6 +44,6 @@ def report(name, data, out=None):
     text = json.dumps(data, indent=1)
     print(text)
     if out:
-        from hbm_core.atomic import write_text
+        from hbm_core.common.atomic import write_text
         write_text(out, text + "\n")
     return data

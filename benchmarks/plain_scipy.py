@@ -5,7 +5,7 @@ It calls the library's equation of motion, so both sides integrate the same mode
 import numpy as np
 from scipy.integrate import solve_ivp
 
-from hbm_core.model import Model
+from hbm_core.model.equation import Model
 
 
 def make_rhs(model, omega):

@@ -22,14 +22,15 @@ import numpy as np
 ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
 sys.path.insert(0, ROOT)
 
-from hbm_core import __version__, studies  # noqa: E402
-from hbm_core.branch import Branch  # noqa: E402
-from hbm_core.convergence import compare_landmarks  # noqa: E402
-from hbm_core.frf import frequency_response  # noqa: E402
-from hbm_core.hbm import DEFAULT_R  # noqa: E402
-from hbm_core.params import baseline  # noqa: E402
-from hbm_core.physical import PAPER_SECTION_41, PhysicalParams, dimensionless  # noqa: E402
-from hbm_core.validation import hbm_vs_time_integration, non_period_one_ranges  # noqa: E402
+from hbm_core import __version__  # noqa: E402
+from hbm_core.studies import runner as studies  # noqa: E402
+from hbm_core.results.branch import Branch  # noqa: E402
+from hbm_core.frf.convergence import compare_landmarks  # noqa: E402
+from hbm_core.frf.response import frequency_response  # noqa: E402
+from hbm_core.hbm.problem import DEFAULT_R  # noqa: E402
+from hbm_core.model.params import baseline  # noqa: E402
+from hbm_core.model.physical import PAPER_SECTION_41, PhysicalParams, dimensionless  # noqa: E402
+from hbm_core.studies.validation import hbm_vs_time_integration, non_period_one_ranges  # noqa: E402
 
 PAPER = {"contact_loss": 0.8064, "double_sided_impact": 0.7116, "peak": 0.8439}
 
@@ -123,7 +124,7 @@ def run_all(out, workers, log):
             futs = [(c["label"], ex.submit(hbm_vs_time_integration, c["branch"])) for c in res[name].curves
                     if c["status"] == "ok"]
             cmp[name] = {label: f.result() for label, f in futs}
-            from hbm_core.atomic import write_text
+            from hbm_core.common.atomic import write_text
             write_text(path, json.dumps({"signature": sig, "results": cmp[name]}))
             log(f"{name}: HBM vs time integration done")
     finally:
@@ -214,7 +215,7 @@ def main(argv=None):
     for name in ("fig3", "fig4", "fig5", "fig6", "fig7"):
         rows = cmp[name]
         allrows = [r for s in rows.values() for r in s["rows"]]
-        from hbm_core.validation import summarize
+        from hbm_core.studies.validation import summarize
         s = summarize(allrows)
         ex1 = sum(v["excluded"]["floquet_not_converged"] for v in rows.values())
         ex2 = sum(v["excluded"]["grazing"] for v in rows.values())
@@ -377,7 +378,7 @@ def main(argv=None):
         unst = [p.omega for p in dbl if not p.stable and p.omega > ds + 1e-3]
         folds_dbl = sorted(e.omega for e in br.events_of("fold") if e.min_x < -1.0 and e.omega > ds + 1e-3)
         # time integration: a fine down sweep from the single-sided branch through the double-sided onset
-        from hbm_core.sweeps import sweep
+        from hbm_core.timedomain.sweeps import sweep
         rk = float(lab.split("=")[1])
         lo = (min(folds_dbl) - 0.01) if folds_dbl else 0.5
         om = np.r_[np.round(np.arange(0.66, 0.60, -0.01), 3), np.round(np.arange(0.60, lo, -0.001), 4)]
@@ -407,8 +408,8 @@ def main(argv=None):
     # ---------------------------------------------------------------------------------- bifurcation
     w("## 5. Beyond period one: the baseline bifurcation diagram")
     w("")
-    from hbm_core.bifurcation import diagram
-    from hbm_core.plotting import bifurcation_figure, save
+    from hbm_core.timedomain.bifurcation import diagram
+    from hbm_core.plotting.figures import bifurcation_figure, save
     deep = frequency_response(baseline(), 0.2, 2.5, period_doubling_depth=2)
     om = np.round(np.linspace(0.2, 2.5, 116), 4)
     dpts = [p.to_dict() for p in diagram(baseline(), om)]
@@ -449,7 +450,7 @@ def main(argv=None):
     pp, sc = dimensionless(phys)
     w("Inputs quoted by the paper: I_p = 0.03 kg m^2, I_g = 0.08 kg m^2, lambda_pd1 = 0.026 m, "
       "lambda_gd1 = 0.1119 m, k_d1 = 1.2e8 N/m, b = 20 um, input torque 0.5 N m. Converted by Eqs. (18)-(31) "
-      "(`hbm_core.physical`):")
+      "(`hbm_core.model.physical`):")
     w("")
     w("| quantity | ours | paper |")
     w("|---|---|---|")
@@ -467,7 +468,7 @@ def main(argv=None):
       "s^-1; the consistent form divides by omega_n^2.)")
     w("")
     w(f"_Generated in {time.perf_counter() - t_all:.0f} s._")
-    from hbm_core.atomic import write_text
+    from hbm_core.common.atomic import write_text
     write_text(a.doc, "\n".join(L) + "\n")
     print(f"wrote {a.doc}")
 

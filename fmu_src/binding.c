@@ -1,5 +1,5 @@
 /* The FMU's binary: an FMI 2.0 Co-Simulation binding that embeds CPython and drives the Python
- * slave (hbm_core.fmu_slave.GearPairSlave, written against pythonfmu's Fmi2Slave).
+ * slave (fmu_src.slave.GearPairSlave, written against pythonfmu's Fmi2Slave).
  *
  * What is here, and only this (no model knowledge): the FMI 2.0 state machine and its status rules
  * (modelled on the Reference-FMUs' fmi2Functions.c), logging, the Python interpreter (started once per

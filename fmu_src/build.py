@@ -1,6 +1,6 @@
 """Build dist/HypoidGearPair.fmu: pythonfmu's model description, the project's own binary, fmpy validation.
 
-pythonfmu generates the model description from the slave (hbm_core.fmu_slave.GearPairSlave); its 0.7
+pythonfmu generates the model description from the slave (fmu_src.slave.GearPairSlave); its 0.7
 binary is replaced by the project's FMI 2.0 binding (binding.c, compiled here with the system C
 compiler against this Python's headers and libpython, and runtime.py, its Python half): it loads in
 any FMI host on this machine with no environment settings, finds this Python and its site-packages,
@@ -39,7 +39,10 @@ ROOT = HERE.parent
 SCRIPT = HERE / "hypoid_gear_pair.py"
 BINDING = HERE / "binding.c"
 RUNTIME = HERE / "runtime.py"
-PACKAGES = ("hbm_core",)
+PACKAGES = ("hbm_core", "fmu_src")
+#: what the FMU does not bundle: the command line and the plots (hbm_core), the binding's sources and this
+#: build (fmu_src); the FMU's Python needs only the library and the slave's package
+BUNDLE_IGNORE = {"hbm_core": ("cli", "plotting"), "fmu_src": ("*.c", "*.h", "build.py")}
 
 # unit name -> SI base-unit exponents
 UNIT_DEFS = {
@@ -243,8 +246,8 @@ def build_fmu(script: Path, dest: str | os.PathLike, packages=(), key: str | Non
         tmp = Path(tmp)
         # a clean copy of the library (no caches) to bundle
         for pkg in packages:
-            shutil.copytree(ROOT / pkg, tmp / pkg, ignore=shutil.ignore_patterns("__pycache__", "*.nbi", "*.nbc",
-                                                                                 ".*"))
+            shutil.copytree(ROOT / pkg, tmp / pkg, ignore=shutil.ignore_patterns(
+                "__pycache__", "*.nbi", "*.nbc", ".*", *BUNDLE_IGNORE.get(pkg, ())))
         saved_path = list(sys.path)
         try:
             raw = FmuBuilder.build_FMU(script, dest=tmp, project_files=[tmp / p for p in packages],
@@ -296,7 +299,7 @@ def build(dest: str | os.PathLike = "dist", validate: bool = True, quiet: bool =
     from hbm_core import __version__
     from .fmudoc import render
     out, problems = build_fmu(SCRIPT, dest, PACKAGES, key=f"{PACKAGES[0]}-{__version__}",
-                              warm_up="hbm_core.fmu_slave:warm_up", documentation=render, validate=validate,
+                              warm_up="fmu_src.slave:warm_up", documentation=render, validate=validate,
                               quiet=quiet)
     if ssp:
         from .ssp import write_hbm_ssp

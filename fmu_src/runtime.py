@@ -184,7 +184,7 @@ def instantiate(name, resources, visible, logging_on):
 
 # --------------------------------------------------------------------------------------- errors
 def _is_interrupt(exc):
-    # hbm_core.errors.is_interrupt, again: this module runs before (and without) the slave's packages
+    # hbm_core.common.errors.is_interrupt, again: this module runs before (and without) the slave's packages
     seen = set()
     while exc is not None and id(exc) not in seen:
         if isinstance(exc, KeyboardInterrupt):

@@ -13,23 +13,23 @@ and ``hbm-core --help`` do not load numpy, scipy and numba
 from __future__ import annotations
 
 import importlib
-import sys
-import types
 from typing import TYPE_CHECKING
 
 __version__ = "0.1.0"
 
-from .errors import ParameterError  # noqa: E402 - no third-party imports
+from .common.errors import ParameterError  # noqa: E402 - no third-party imports
 
-# public name -> module that defines it
+# public name -> module that defines it (the layers: see each subpackage's docstring, CONTRIBUTING.md)
 _LAZY = {
-    "Params": "params", "baseline": "params", "load_toml": "params", "save_toml": "params", "preset": "params",
-    "Model": "model",
-    "HBMProblem": "hbm", "newton": "hbm",
-    "ContinuationSettings": "continuation", "continuation": "continuation",
-    "frequency_response": "frf",
-    "Branch": "branch",
-    "Integrator": "timedomain", "Profile": "timedomain", "integrate": "timedomain",
+    "Params": "model.params", "baseline": "model.params", "load_toml": "model.params",
+    "save_toml": "model.params", "preset": "model.params",
+    "Model": "model.equation",
+    "HBMProblem": "hbm.problem", "newton": "hbm.problem",
+    "ContinuationSettings": "analysis.continuation", "continuation": "analysis.continuation",
+    "frequency_response": "frf.response", "solutions_at": "frf.response", "problem_for": "frf.response",
+    "Branch": "results.branch",
+    "Integrator": "timedomain.integrator", "Profile": "timedomain.integrator", "integrate": "timedomain.integrator",
+    "sweep": "timedomain.sweeps",
 }
 
 __all__ = ["ParameterError", *_LAZY, "__version__"]
@@ -48,23 +48,12 @@ def __dir__():
     return sorted(set(globals()) | set(_LAZY))
 
 
-class _Package(types.ModuleType):
-    def __setattr__(self, name, value):
-        # importing the submodule hbm_core.continuation binds it here; the package's name
-        # ``continuation`` is the function (as it was with eager imports)
-        if name == "continuation" and isinstance(value, types.ModuleType):
-            value = getattr(value, "continuation")
-        super().__setattr__(name, value)
-
-
-sys.modules[__name__].__class__ = _Package
-
-
 if TYPE_CHECKING:  # pragma: no cover - for type checkers and IDEs
-    from .branch import Branch
-    from .continuation import ContinuationSettings, continuation
-    from .frf import frequency_response
-    from .hbm import HBMProblem, newton
-    from .model import Model
-    from .params import Params, baseline, load_toml, preset, save_toml
-    from .timedomain import Integrator, Profile, integrate
+    from .results.branch import Branch
+    from .analysis.continuation import ContinuationSettings, continuation
+    from .frf.response import frequency_response, problem_for, solutions_at
+    from .hbm.problem import HBMProblem, newton
+    from .model.equation import Model
+    from .model.params import Params, baseline, load_toml, preset, save_toml
+    from .timedomain.integrator import Integrator, Profile, integrate
+    from .timedomain.sweeps import sweep

@@ -7,10 +7,10 @@ import pytest
 
 import hbm_core as hc
 from hbm_core import ParameterError
-from hbm_core.continuation import ContinuationSettings
-from hbm_core.hbm import HBMProblem
-from hbm_core.sweeps import sweep
-from hbm_core.timedomain import Integrator, Profile
+from hbm_core.analysis.continuation import ContinuationSettings
+from hbm_core.hbm.problem import HBMProblem
+from hbm_core.timedomain.sweeps import sweep
+from hbm_core.timedomain.integrator import Integrator, Profile
 
 
 @pytest.mark.parametrize("kw,name", [

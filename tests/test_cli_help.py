@@ -8,7 +8,7 @@ import sys
 
 import pytest
 
-from hbm_core import cli
+from hbm_core.cli import app as cli
 
 ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
 README = open(os.path.join(ROOT, "README.md"), encoding="utf-8").read()
@@ -105,15 +105,15 @@ def test_readme_metavars_are_the_help_metavars():
 
 
 def test_default_harmonics_shown_in_help_is_the_solver_default():
-    from hbm_core.hbm import DEFAULT_R
+    from hbm_core.hbm.problem import DEFAULT_R
     assert cli.DEFAULT_R == DEFAULT_R
 
 
 def test_help_and_import_load_no_numerics():
     """`hbm-core --help` and `import hbm_core` import no numpy/scipy/numba/matplotlib/fmpy/dask (they cost
     0.6 s at every start: benchmarks/bench_startup.py); the names of the package are still there."""
-    code = ("import sys, hbm_core, hbm_core.cli\n"
-            "hbm_core.cli.build_parser().format_help()\n"
+    code = ("import sys, hbm_core, hbm_core.cli.app\n"
+            "hbm_core.cli.app.build_parser().format_help()\n"
             "heavy = ('numpy', 'scipy', 'numba', 'matplotlib', 'fmpy', 'dask', 'distributed', 'pythonfmu')\n"
             "print(sorted(m for m in heavy if m in sys.modules))\n"
             "print(callable(hbm_core.frequency_response), hbm_core.baseline().Tp > 0)\n")
@@ -126,8 +126,8 @@ def test_help_and_import_load_no_numerics():
 
 def test_package_names_resolve_lazily_and_stay_the_same_objects():
     import hbm_core as hc
-    from hbm_core.continuation import continuation
-    from hbm_core.frf import frequency_response
+    from hbm_core.analysis.continuation import continuation
+    from hbm_core.frf.response import frequency_response
     assert hc.frequency_response is frequency_response
     assert hc.continuation is continuation          # the function, not the submodule of the same name
     assert set(hc.__all__) <= set(dir(hc))

@@ -5,9 +5,9 @@ import numpy as np
 import pytest
 
 import hbm_core as hc
-from hbm_core.hbm import HBMProblem
-from hbm_core.sweeps import steady_state
-from hbm_core.timedomain import Integrator
+from hbm_core.hbm.problem import HBMProblem
+from hbm_core.timedomain.sweeps import steady_state
+from hbm_core.timedomain.integrator import Integrator
 
 
 @pytest.mark.parametrize("kw", [{"r_p": 0.85, "r_g": 0.85}, {"r_p": 1.15, "r_g": 1.15}, {"r_k": 0.25}, {"r_k": 4.0}])

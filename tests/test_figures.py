@@ -15,7 +15,7 @@ from hbm_core.cli import main
 mpimg = pytest.importorskip("matplotlib.image")
 from matplotlib.colors import to_rgba  # noqa: E402
 
-from hbm_core import plotting  # noqa: E402
+from hbm_core.plotting import figures as plotting  # noqa: E402
 
 
 @pytest.fixture(autouse=True)
@@ -166,7 +166,7 @@ def test_study_figure_colours_landmarks_as_their_curve_and_interleaves_dashes():
 
 
 def test_sweep_figure_markers_by_period_and_direction():
-    from hbm_core.sweeps import SweepPoint
+    from hbm_core.timedomain.sweeps import SweepPoint
     pts = [SweepPoint(0.5, d, 1.0, 0.1 * (k + 1), 1.0, 0.5, 1.5, per, 10, [])
            for k, per in enumerate((1, 2, 3, 4, 0)) for d in ("up", "down")]
     fig = plotting.sweep_figure(pts, title="t")
@@ -230,7 +230,7 @@ def test_a_windows_segments_are_not_joined_by_a_line():
     """[0.3, 0.45]: the branch leaves the window at 0.45 in contact and comes back on the impacting orbit
     through the fold at 0.4419; the plot must not draw a line between the two pieces."""
     import hbm_core as hc
-    from hbm_core.plotting import frf_figure
+    from hbm_core.plotting.figures import frf_figure
     br = hc.frequency_response(hc.baseline(), 0.3, 0.45)
     (s0, e0), (s1, e1) = br.stats["segments"]
     fig = frf_figure(br)
@@ -252,7 +252,7 @@ def test_simulate_plots_another_fmus_outputs(tmp_path):
 
 def test_simulate_in_physical_units_has_a_time_axis_in_seconds(fmu_path, tmp_path):
     import matplotlib.pyplot as plt
-    from hbm_core import plotting
+    from hbm_core.plotting import figures as plotting
     figs = []
     real = plotting.save
     plotting.save = lambda fig, path: (figs.append(fig.axes[-1].get_xlabel()), real(fig, path))
@@ -268,7 +268,7 @@ def test_bifurcation_figure_does_not_join_a_windows_segments():
     """[0.55, 0.7]: the period-one branch leaves the window and comes back twice (three segments); the
     diagram's HBM lines must not join one segment's end to the next one's start (false vertical lines at
     the window's edges), as frf_figure does not (draw_branch)."""
-    from hbm_core.bifurcation import hbm_poincare
+    from hbm_core.timedomain.bifurcation import hbm_poincare
     br = hc.frequency_response(hc.baseline(), 0.55, 0.7)
     segments = br.stats["segments"]
     assert len(segments) >= 2
@@ -344,7 +344,7 @@ def test_tick_labels_are_plain_decimals(window):
 
 
 def test_tick_labels_are_plain_decimals_in_sweep_bifurcation_and_fmu_figures():
-    from hbm_core.sweeps import SweepPoint
+    from hbm_core.timedomain.sweeps import SweepPoint
     pts = [SweepPoint(w, d, 1.0, r, 1.0, 0.5, 1.5, 1, 10, []) for w, r in ((0.6, 0.6), (0.62, 2.0))
            for d in ("up", "down")]
     _assert_plain_decimals(plotting.sweep_figure(pts))                  # it labelled 6x10^-1 and 2x10^0

@@ -32,7 +32,7 @@ def test_first_run_says_it_compiles_once_and_the_cache_is_reused(tmp_path):
 
 CHECK_NOTICE = """
 import contextlib, io, numba
-from hbm_core import cli
+from hbm_core.cli import app as cli
 
 def fresh():
     return numba.njit(cache=False)(lambda x: x + 1.0)

@@ -11,11 +11,11 @@ import pytest
 from scipy.integrate import solve_ivp
 
 import hbm_core as hc
-from hbm_core.floquet import monodromy as hbm_series_monodromy
-from hbm_core.frf import solutions_at
-from hbm_core.hbm import HBMProblem
-from hbm_core.model import Model
-from hbm_core.timedomain import integrate
+from hbm_core.analysis.floquet import monodromy as hbm_series_monodromy
+from hbm_core.frf.response import solutions_at
+from hbm_core.hbm.problem import HBMProblem
+from hbm_core.model.equation import Model
+from hbm_core.timedomain.integrator import integrate
 
 
 def scipy_monodromy(model, y0, w):
@@ -90,7 +90,7 @@ def test_multipliers_match_independent_variational_integration(kw, w, kind):
     assert sols
     sol = max(sols, key=lambda s: s.rms)
     model = Model(br.params)
-    from hbm_core.stability import StabilityAnalyzer
+    from hbm_core.analysis.stability import StabilityAnalyzer
     prob = HBMProblem(br.params)
     st = StabilityAnalyzer(model).analyze(
         prob.state(sol.X, w), w)
@@ -116,7 +116,7 @@ def test_collocation_along_hbm_series_agrees_at_high_R(baseline_branch, w):
     same multipliers; R = 96 orbits are accurate to ~1e-9 here."""
     sols = solutions_at(baseline_branch, w)
     prob = HBMProblem(baseline_branch.params, R=96)
-    from hbm_core.hbm import newton
+    from hbm_core.hbm.problem import newton
     for s in sols:
         X = np.zeros(prob.n)
         X[: s.X.size] = s.X
@@ -131,10 +131,10 @@ def test_stability_at_points_next_to_a_non_smooth_fold():
     """r_p = r_g = 0.95 near the lower fold of the upper branch (double-sided corner, 0.433): every point's
     multipliers belong to its own orbit; points reported unstable are left by time integration from the
     polished orbit, points reported stable are kept."""
-    from hbm_core.hbm import HBMProblem
-    from hbm_core.stability import StabilityAnalyzer
-    from hbm_core.sweeps import steady_state
-    from hbm_core.timedomain import Integrator
+    from hbm_core.hbm.problem import HBMProblem
+    from hbm_core.analysis.stability import StabilityAnalyzer
+    from hbm_core.timedomain.sweeps import steady_state
+    from hbm_core.timedomain.integrator import Integrator
     p = hc.baseline().replace(r_p=0.95, r_g=0.95)
     br = hc.frequency_response(p, 0.2, 0.9, events=False)
     prob = HBMProblem(p)

@@ -18,8 +18,8 @@ import pytest
 from fmpy.validation import validate_fmu
 
 import hbm_core as hc
-from hbm_core.frf import solutions_at
-from hbm_core.hbm import HBMProblem, newton
+from hbm_core.frf.response import solutions_at
+from hbm_core.hbm.problem import HBMProblem, newton
 
 from fmu_helpers import Runner
 
@@ -45,7 +45,7 @@ def test_model_description_quality(fmu_path):
     with zipfile.ZipFile(fmu_path) as z:
         root = ET.fromstring(z.read("modelDescription.xml"))
         names = z.namelist()
-    assert "resources/hbm_core/model.py" in names and "resources/hypoid_gear_pair.py" in names
+    assert "resources/hbm_core/model/equation.py" in names and "resources/hypoid_gear_pair.py" in names
     assert "resources/hgp_runtime.py" in names and "resources/hgp_runtime.json" in names
     # the project's binary only (pythonfmu 0.7's would turn every error into Fatal)
     assert [n for n in names if n.startswith("binaries/")] == ["binaries/linux64/HypoidGearPair.so"]
@@ -128,7 +128,7 @@ def test_different_starts_reach_different_coexisting_solutions(unzipdir, baselin
     stable = [s for s in solutions_at(baseline_branch, w) if s.stable]
     assert len(stable) == 2
     reached = set()
-    # the small solution's basin is a thin band (found by a scan with hbm_core.sweeps.steady_state);
+    # the small solution's basin is a thin band (found by a scan with hbm_core.timedomain.sweeps.steady_state);
     # (1.5, 0.625) lies inside it, the others in the large solution's basin
     for x0, v0 in ((1.175, 0.0), (1.5, 0.625), (3.0, 0.0)):
         run = Runner(unzipdir, dict(init="state", omega=w, x0=x0, v0=v0))
@@ -293,7 +293,7 @@ def test_two_instances_stay_independent(unzipdir):
 # --------------------------------------------------------------------------------------------- physical units
 def test_physical_units_follow_the_converter(unzipdir, tmp_path):
     """[physical] table: time in s, mesh frequency in rad/s, torque in N.m, DTE in m, force in N."""
-    from hbm_core.physical import PhysicalParams, dimensionless
+    from hbm_core.model.physical import PhysicalParams, dimensionless
     phys = dict(I_p=0.03, I_g=0.08, lambda_pd1=0.026, lambda_pc1=0.026, lambda_gd1=0.1119, lambda_gc1=0.1119,
                 k_d1=1.2e8, k_c1=1.2e8, c_d1=400.0, c_c1=400.0, b=20e-6, T_p=0.5)
     p, sc = dimensionless(PhysicalParams(**phys))

@@ -16,8 +16,8 @@ import numpy as np
 import pytest
 
 import hbm_core as hc
-from hbm_core.hbm import HBMProblem, newton
-from hbm_core.initial import start_state
+from hbm_core.hbm.problem import HBMProblem, newton
+from hbm_core.frf.initial import start_state
 
 from test_fmu_interface import SCALES, Z_P, expected_port_outputs
 

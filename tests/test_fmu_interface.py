@@ -20,11 +20,11 @@ import pytest
 from fmpy import read_model_description
 
 import hbm_core as hc
-from hbm_core.fmu_slave import ENUMERATIONS, PHYSICAL_DEFAULTS, physical_starts
-from hbm_core.hbm import HBMProblem, newton
-from hbm_core.initial import start_state
-from hbm_core.model import Model, rotation_radii
-from hbm_core.physical import pinion_scales
+from fmu_src.slave import ENUMERATIONS, PHYSICAL_DEFAULTS, physical_starts
+from hbm_core.hbm.problem import HBMProblem, newton
+from hbm_core.frf.initial import start_state
+from hbm_core.model.equation import Model, rotation_radii
+from hbm_core.model.physical import pinion_scales
 
 from fmu_helpers import FmpyScript, Runner, c_master, enum_items, run_c, vr_of
 
@@ -394,7 +394,7 @@ def test_a_master_with_only_reals_and_integers_chooses_everything(master, unzipd
     """The C master sets only Reals and Integers (the Enumerations through fmi2SetInteger, once by their
     value references and once through the Integer twins): physical units, pinion speed, init = hbm on
     solution 1 (hbm_branch = index), 200 steps; both agree bit for bit, with fmpy, and start on solution 1."""
-    from hbm_core.frf import solutions_at
+    from hbm_core.frf.response import solutions_at
     w = 0.6
     speed = w * SCALES.omega_n / Z_P
     h = 2 * np.pi / (w * SCALES.omega_n) / 50

@@ -3,8 +3,8 @@
 import numpy as np
 
 import hbm_core as hc
-from hbm_core.convergence import compare_landmarks
-from hbm_core.hbm import DEFAULT_R
+from hbm_core.frf.convergence import compare_landmarks
+from hbm_core.hbm.problem import DEFAULT_R
 
 
 def test_landmarks_R_vs_2R(baseline_branch):

@@ -5,7 +5,7 @@ import numpy as np
 import pytest
 
 import hbm_core as hc
-from hbm_core.hbm import HBMProblem
+from hbm_core.hbm.problem import HBMProblem
 
 
 def _fd(prob, X, w, h=1e-7):
@@ -62,8 +62,8 @@ def test_pure_python_fallback_gives_the_same_residual(tmp_path):
     import os
     import subprocess
     import sys
-    code = ("import numpy as np, hbm_core as hc; from hbm_core._jit import HAVE_NUMBA; assert not HAVE_NUMBA;"
-            "from hbm_core.hbm import HBMProblem; p = HBMProblem(hc.baseline().replace(r_p=1.15), R=10);"
+    code = ("import numpy as np, hbm_core as hc; from hbm_core.common.jit import HAVE_NUMBA; assert not HAVE_NUMBA;"
+            "from hbm_core.hbm.problem import HBMProblem; p = HBMProblem(hc.baseline().replace(r_p=1.15), R=10);"
             "X = np.zeros(p.n); X[0] = 0.2; X[1] = 1.6; X[4] = 0.1;"
             "S, J = p.residual_u(np.append(X, 0.8)); import sys; np.save(sys.argv[1], np.column_stack((S, J)))")
     # the arrays go through a file: np.save to a pipe fails in numpy 2.4 ("obtaining file position failed")

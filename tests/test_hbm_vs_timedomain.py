@@ -4,8 +4,8 @@ baseline, up and down sweeps settle on an HBM solution; mean and RMS agree withi
 import numpy as np
 import pytest
 
-from hbm_core.frf import solutions_at
-from hbm_core.sweeps import sweep
+from hbm_core.frf.response import solutions_at
+from hbm_core.timedomain.sweeps import sweep
 
 
 def _stable_ranges(branch):
@@ -52,9 +52,9 @@ def test_both_coexisting_stable_solutions_are_reached(baseline_params, baseline_
 def test_period_detection_is_not_fooled_by_a_rotating_transient(baseline_params, baseline_branch):
     """Just above the period doubling at 1.805 the period-one orbit is stable with multipliers near -0.8 +- 0.3i:
     a transient rotates by ~160 degrees per period and matches lag 2 before lag 1. It is period one."""
-    from hbm_core.hbm import HBMProblem
-    from hbm_core.sweeps import steady_state
-    from hbm_core.timedomain import Integrator
+    from hbm_core.hbm.problem import HBMProblem
+    from hbm_core.timedomain.sweeps import steady_state
+    from hbm_core.timedomain.integrator import Integrator
     for w in (1.85, 1.9):
         (s,) = solutions_at(baseline_branch, w)
         assert s.stable and abs(np.angle(s.multipliers[0])) > 2.5

@@ -17,10 +17,12 @@ import numpy as np
 import pytest
 
 import hbm_core as hc
-from hbm_core.cli import LOCK_NAME
-from hbm_core import atomic, cli, studies
-from hbm_core.errors import ParameterError
-from hbm_core.params import load_toml, parse_assignment
+from hbm_core.cli.app import LOCK_NAME
+from hbm_core.cli import app as cli
+from hbm_core.common import atomic
+from hbm_core.studies import runner as studies
+from hbm_core.common.errors import ParameterError
+from hbm_core.model.params import load_toml, parse_assignment
 
 EXE = [sys.executable, "-m", "hbm_core.cli"]
 
@@ -168,8 +170,8 @@ def test_cli_outputs_are_0644_under_umask_022(tmp_path):
 @pytest.mark.parametrize("call", [
     lambda: hc.frequency_response(hc.baseline(), 1e-9, 1e-8),
     lambda: hc.frequency_response(hc.baseline(), 1e-4, 0.5),
-    lambda: __import__("hbm_core.sweeps", fromlist=["sweep"]).sweep(hc.baseline(), [1e-6]),
-    lambda: __import__("hbm_core.initial", fromlist=["x"]).start_state(hc.baseline(), 1e-7),
+    lambda: __import__("hbm_core.timedomain.sweeps", fromlist=["sweep"]).sweep(hc.baseline(), [1e-6]),
+    lambda: __import__("hbm_core.frf.initial", fromlist=["x"]).start_state(hc.baseline(), 1e-7),
 ], ids=["frf", "frf-window", "sweep", "hbm-start"])
 def test_tiny_frequencies_are_refused_with_the_bound(call):
     with pytest.raises(ParameterError, match=r">= 0.001 \(below it the response is quasi-static"):
@@ -412,7 +414,7 @@ def test_unreachable_dask_scheduler_is_one_line(monkeypatch, capsys, tmp_path):
 
 # ------------------------------------------------------------------------------------ 22. too quiet
 def test_quiet_still_says_why_a_run_failed(monkeypatch, capsys, tmp_path):
-    import hbm_core.frf as frf
+    import hbm_core.frf.response as frf
     real = frf.frequency_response
 
     def stalled(*a, **kw):
@@ -458,7 +460,7 @@ def test_ctrl_c_during_the_fmu_runs_is_an_interruption(tmp_path):
 
 def test_hbm_start_refuses_to_pick_from_an_incomplete_branch(monkeypatch):
     """stable-max over a list that may lack the largest stable orbit would start on the wrong one."""
-    from hbm_core import initial
+    from hbm_core.frf import initial
     real = initial.frequency_response
 
     def cut(*a, **kw):

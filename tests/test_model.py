@@ -4,7 +4,7 @@ import numpy as np
 import pytest
 
 import hbm_core as hc
-from hbm_core.model import Model, forces
+from hbm_core.model.equation import Model, forces
 
 
 def _params_all_asymmetric():

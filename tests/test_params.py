@@ -6,9 +6,9 @@ import numpy as np
 import pytest
 
 import hbm_core as hc
-from hbm_core.errors import ParameterError
-from hbm_core.params import KEYS, Params, dumps_toml, from_dict, load_toml, parse_assignment, save_toml
-from hbm_core.physical import PAPER_SECTION_41, PhysicalParams, dimensionless
+from hbm_core.common.errors import ParameterError
+from hbm_core.model.params import KEYS, Params, dumps_toml, from_dict, load_toml, parse_assignment, save_toml
+from hbm_core.model.physical import PAPER_SECTION_41, PhysicalParams, dimensionless
 
 
 def test_baseline_is_table_1():

@@ -6,12 +6,12 @@ import numpy as np
 import pytest
 
 import hbm_core as hc
-from hbm_core.bifurcation import diagram, hbm_poincare
-from hbm_core.fourier import trig_poly
-from hbm_core.hbm import HBMProblem
-from hbm_core.perioddoubling import embed, odd_norm
-from hbm_core.sweeps import steady_state
-from hbm_core.timedomain import Integrator
+from hbm_core.timedomain.bifurcation import diagram, hbm_poincare
+from hbm_core.hbm.fourier import trig_poly
+from hbm_core.hbm.problem import HBMProblem
+from hbm_core.frf.perioddoubling import embed, odd_norm
+from hbm_core.timedomain.sweeps import steady_state
+from hbm_core.timedomain.integrator import Integrator
 
 
 @pytest.fixture(scope="module")
@@ -78,8 +78,8 @@ def test_no_stable_period_one_or_two_is_where_time_integration_is_higher_period(
     pts = diagram(br.params, om, samples=16, lyapunov_periods=50, max_periods=2000)
 
     def stable_at(b, w):
-        from hbm_core.frf import solutions_at
-        from hbm_core.frf import problem_for
+        from hbm_core.frf.response import solutions_at
+        from hbm_core.frf.response import problem_for
         prob = HBMProblem(b.params, R=b.solver["harmonics"], period=b.period)
         return [s for s in solutions_at(b, w, problem=prob) if s.stable and s.floquet_converged]
 
@@ -104,8 +104,8 @@ def test_no_stable_period_one_or_two_is_where_time_integration_is_higher_period(
 
 def test_lyapunov_sign(deep_branch):
     """Negative on a stable period-one orbit (= ln|mu|/T), positive in the chaotic band."""
-    from hbm_core.bifurcation import largest_lyapunov
-    from hbm_core.frf import solutions_at
+    from hbm_core.timedomain.bifurcation import largest_lyapunov
+    from hbm_core.frf.response import solutions_at
     m = hc.Model(hc.baseline())
     w = 0.3
     (s,) = solutions_at(deep_branch, w)

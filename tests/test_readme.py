@@ -132,7 +132,7 @@ def test_python_snippet_runs(code, scratch):
 
 @pytest.mark.parametrize("text", TOMLS, ids=[f"toml{i}" for i in range(len(TOMLS))])
 def test_toml_snippet_loads(text, tmp_path):
-    from hbm_core.params import load_toml
+    from hbm_core.model.params import load_toml
     f = tmp_path / "p.toml"
     f.write_text(text)
     load_toml(f)

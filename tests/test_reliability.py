@@ -20,8 +20,8 @@ import pytest
 from hypothesis import HealthCheck, given, settings, strategies as st
 
 import hbm_core as hc
-from hbm_core.continuation import ContinuationSettings
-from hbm_core.hbm import HBMProblem
+from hbm_core.analysis.continuation import ContinuationSettings
+from hbm_core.hbm.problem import HBMProblem
 
 from fmu_helpers import Runner
 
@@ -139,7 +139,7 @@ def test_fmu_1000_lifecycles_in_one_process(unzipdir):
         r.free()
     gc.collect()
     per_cycle = (rss() - m0) / 1000
-    from hbm_core.cosim import GearPairCoSim
+    from fmu_src.cosim import GearPairCoSim
     alive = sum(type(o) is GearPairCoSim for o in gc.get_objects())  # isinstance trips on dead weak proxies
     assert alive <= 5, alive
     assert per_cycle < 10, per_cycle
@@ -253,7 +253,7 @@ def test_interrupted_frf_leaves_no_partial_file(tmp_path):
 def test_ctrl_c_reported_by_numba_as_system_error_is_an_interruption(monkeypatch, capsys):
     """A Ctrl-C that lands in numba's boxing of a returned array surfaces as SystemError caused by
     KeyboardInterrupt (seen in the test above): the CLI still exits 130, other SystemErrors propagate."""
-    from hbm_core import cli
+    from hbm_core.cli import app as cli
 
     def numba_style(*_):
         try:
@@ -274,7 +274,7 @@ def test_ctrl_c_reported_by_numba_as_system_error_is_an_interruption(monkeypatch
 
 
 def test_integrator_failure_in_a_step_is_reported_and_rolled_back():
-    from hbm_core.cosim import GearPairCoSim
+    from fmu_src.cosim import GearPairCoSim
     sim = GearPairCoSim(hc.baseline(), max_steps_per_step=3)
     # a state off balance (at the balance x'' = 0, and the integrator's first step guess is tiny)
     sim.start(0.0, 0.7, 0.1, "state", x0=1.175, v0=0.0)

@@ -7,8 +7,8 @@ from concurrent.futures import Executor, ProcessPoolExecutor
 
 import pytest
 
-from hbm_core import studies
-from hbm_core.studies import Curve, SerialExecutor, Study
+from hbm_core.studies import runner as studies
+from hbm_core.studies.runner import Curve, SerialExecutor, Study
 
 
 def _strip(doc):

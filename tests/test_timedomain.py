@@ -10,8 +10,8 @@ import pytest
 from scipy.integrate import solve_ivp
 
 import hbm_core as hc
-from hbm_core.model import Model
-from hbm_core.timedomain import Integrator, Profile, integrate
+from hbm_core.model.equation import Model
+from hbm_core.timedomain.integrator import Integrator, Profile, integrate
 
 
 def test_crossings_lie_on_the_levels_and_alternate():
@@ -91,7 +91,7 @@ def test_many_short_advances_match_one_long_one():
 
 
 def test_pure_python_fallback_gives_the_same_trajectory():
-    code = ("import numpy as np, hbm_core as hc; from hbm_core._jit import HAVE_NUMBA; assert not HAVE_NUMBA;"
+    code = ("import numpy as np, hbm_core as hc; from hbm_core.common.jit import HAVE_NUMBA; assert not HAVE_NUMBA;"
             "r = hc.integrate(hc.baseline(), 1.1, 0.0, (0, 20.0), omega=0.7); print(repr(r.integrator.x))")
     out = subprocess.run([sys.executable, "-c", code], env=dict(os.environ, HBM_CORE_NO_JIT="1"),
                          capture_output=True, text=True, timeout=600)

@@ -8,9 +8,9 @@ and RMS are accurate to ~1e-8), which is the initial perturbation here.
 
 import numpy as np
 
-from hbm_core.hbm import HBMProblem
-from hbm_core.stability import StabilityAnalyzer
-from hbm_core.timedomain import integrate
+from hbm_core.hbm.problem import HBMProblem
+from hbm_core.analysis.stability import StabilityAnalyzer
+from hbm_core.timedomain.integrator import integrate
 
 
 def _run(br, pt, periods):

@@ -7,11 +7,11 @@ import pytest
 from hypothesis import HealthCheck, assume, given, settings, strategies as st
 
 import hbm_core as hc
-from hbm_core.continuation import ContinuationSettings
-from hbm_core.frf import problem_for, solutions_at
-from hbm_core.initial import periodic_solutions
-from hbm_core.sweeps import steady_state
-from hbm_core.timedomain import Integrator
+from hbm_core.analysis.continuation import ContinuationSettings
+from hbm_core.frf.response import problem_for, solutions_at
+from hbm_core.frf.initial import periodic_solutions
+from hbm_core.timedomain.sweeps import steady_state
+from hbm_core.timedomain.integrator import Integrator
 
 # issue 15's reproducers (random parameter sets within x[0.5, 2] of Table 1)
 P_START = hc.baseline().replace(   # every window started inside the impact range: Newton failed at the start
@@ -76,7 +76,7 @@ def test_window_that_folds_back_out_of_its_start_has_the_three_solutions(baselin
 
 def test_cli_window_writes_every_solution(tmp_path, baseline_branch):
     """frf --omega-min 0.55 --omega-max 1.0 exited 0 with 8 points over 0.55-0.567 (issue 13 item 10)."""
-    from hbm_core.branch import Branch
+    from hbm_core.results.branch import Branch
     from hbm_core.cli import main
     assert main(["frf", "--omega-min", "0.55", "--omega-max", "1.0", "--out", str(tmp_path), "-q"]) == 0
     br = Branch.from_json(tmp_path / "branch.json")

@@ -1,0 +1,522 @@
+"""Frequency response with stability: HBM + continuation + Floquet + landmarks -> Branch.
+
+The driver on top of the layers (params -> model -> hbm -> continuation ->
+stability -> branch). The continuation sees only ``HBMProblem.residual_u``.
+"""
+
+from __future__ import annotations
+
+import math
+import time
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from .. import __version__
+from ..common import checks
+from ..results.branch import Branch, BranchPoint, Event, contact_state
+from ..analysis.continuation import ContinuationResult, ContinuationSettings, unit_tangent, continuation, correct, solve_fixed
+from ..common.errors import ParameterError
+from ..hbm.problem import DEFAULT_R, HBMProblem
+from ..analysis import grazing
+from ..model.equation import jump_levels
+from ..analysis.landmarks import locate, sign_changes, test_value, test_values
+from ..model.params import Params
+from ..analysis.stability import StabilityAnalyzer
+
+
+class PointInfo:
+    """A solution u = (X, omega) with its tangent, extrema and (lazily) its stability."""
+
+    def __init__(self, ctx, u, J, tangent):
+        self.ctx, self.u, self.J, self.tangent = ctx, u, J, tangent
+        self.X, self.omega = u[:-1], float(u[-1])
+        self.min_x, self.max_x = ctx.problem.extrema(self.X)
+        self._stab = None
+
+    @property
+    def stability(self):
+        if self._stab is None:
+            p = self.ctx.problem
+            y0 = p.state(self.X, self.omega)
+            # the polish starts at this point's own HBM state: a start carried over from the neighbour
+            # can converge onto the neighbouring orbit across a fold (measured: it did)
+            self._stab = self.ctx.analyzer.analyze(y0, self.omega, periods=p.period)
+        return self._stab
+
+    def point(self, stability: bool = True) -> BranchPoint:
+        X = self.X
+        rms = float(np.sqrt(0.5 * np.sum(X[1:] ** 2)))  # Parseval
+        if stability:
+            mu, stable, conv = self.stability.multipliers, self.stability.stable, self.stability.polished
+        else:
+            mu, stable, conv = np.full(2, np.nan + 0j), False, False
+        return BranchPoint(self.omega, X.copy(), float(X[0]), rms, float(math.hypot(X[0], rms)),
+                           self.min_x, self.max_x, mu, stable, contact_state(self.min_x, self.max_x),
+                           self.ctx.problem.period, conv, self.graze_distance)
+
+    @property
+    def graze_distance(self) -> float:
+        g = grazing.closest_graze(self.ctx.problem, self.X, self.ctx.problem.model.levels)
+        return abs(g[0]) if g is not None else float("nan")
+
+
+class _Context:
+    def __init__(self, problem, analyzer, settings):
+        self.problem, self.analyzer, self.settings = problem, analyzer, settings
+
+
+def _check_range(omega_min, omega_max):
+    omega_min, omega_max = checks.frequency("omega_min", omega_min), checks.frequency("omega_max", omega_max)
+    if not omega_min < omega_max:
+        raise ParameterError("omega range", (omega_min, omega_max), "needs omega_min < omega_max")
+    return omega_min, omega_max
+
+
+def _trace(ctx, u_start, omega_min, omega_max, direction, orient=None, progress=None, stop=None, dp_max=None):
+    """Continue one branch (through grazing corners) from the solution u_start until it leaves
+    [omega_min, omega_max]. Returns (infos, res, passages). ``dp_max(omega)``: see continuation()."""
+    problem, settings = ctx.problem, ctx.settings
+    infos = []
+    skip = [False]
+
+    def on_point(u, J, t):
+        if skip[0]:  # the restart point of a continuation after a grazing passage
+            skip[0] = False
+            return
+        infos.append(PointInfo(ctx, u.copy(), J, t.copy()))
+        if progress:
+            progress(float(u[-1]), len(infos))
+
+    levels = jump_levels(problem.model)
+    seen_passages = set()
+    nsteps = nrej = nfev = npass = 0
+    while True:
+        res = continuation(problem.residual_u, u_start, omega_min, omega_max,
+                           +1 if direction == "up" else -1, settings, on_point, orientation=orient, stop=stop,
+                           dp_max=dp_max)
+        nsteps, nrej, nfev = nsteps + res.nsteps, nrej + res.nrejected, nfev + res.nfev
+        if res.success or levels.size == 0 or not infos or npass >= settings.max_steps // 50:
+            break
+        # stalled: a corner at a grazing point of a discontinuity level? pass it with the gap as parameter
+        pts = grazing.passage(problem, infos[-1].u, levels, tol=settings.tol,
+                              u_prev=infos[-2].u if len(infos) > 1 else None)
+        if not pts or not (omega_min <= pts[-1][-1] <= omega_max):
+            break
+        key = (round(float(infos[-1].u[-1]), 9), round(float(pts[-1][-1]), 9))
+        if key in seen_passages:
+            res.message += " (the branch returned to a grazing corner it had passed: a closed loop)"
+            break
+        seen_passages.add(key)
+        npass += 1
+        prev = infos[-1].u
+        g_prev = None
+        for u in pts:
+            _, J = problem.residual_u(u)
+            info = PointInfo(ctx, u, J, unit_tangent(J, u - prev, np.ones(u.size)))
+            g = grazing.closest_graze(problem, u[:-1], levels)[0]
+            info.corner = g == 0.0 or (g_prev is not None and abs(g) < 1e-9 < abs(g_prev))
+            infos.append(info)
+            prev, g_prev = u, g
+        u_start, orient = pts[-1], pts[-1] - pts[-2]
+        skip[0] = True
+    res.nsteps, res.nrejected, res.nfev = nsteps, nrej, nfev
+    return infos, res, npass
+
+
+def _make_branch(ctx, infos, res, npass, params, events, stability, t_start, extra=None, breaks=(),
+                 stats_extra=None):
+    """Branch of the points ``infos`` (Floquet and landmarks computed here, for these points only).
+    ``breaks``: indices i where points i and i + 1 are not neighbours on the branch (it left the window
+    between them): no landmark is looked for there."""
+    problem, settings, analyzer = ctx.problem, ctx.settings, ctx.analyzer
+    t_cont = time.perf_counter()
+    points = [info.point(stability) for info in infos]
+    t_stab = time.perf_counter()
+    evs = locate_events(ctx, infos, breaks) if (events and stability and len(infos) > 1) else []
+    t_ev = time.perf_counter()
+    solver = {"method": "multi-term HBM with AFT, pseudo-arclength continuation",
+              "harmonics": problem.R, "samples": problem.n_samples, "aft": problem.aft, "period": problem.period,
+              "gauss_nodes": problem.rule.q, "newton_tol": settings.tol, "ds_max": settings.ds_max,
+              "dp_max": settings.dp_max,
+              "floquet": "shooting-polished orbit, event-located DOP853 variational integration",
+              "floquet_rtol": analyzer.integ.rtol, "version": __version__, **(extra or {})}
+    stats = {"grazing_passages": npass, "steps": res.nsteps, "rejected": res.nrejected, "nfev": res.nfev,
+             **(stats_extra or {}),
+             "time_continuation_s": t_cont - t_start, "time_stability_s": t_stab - t_cont,
+             "time_events_s": t_ev - t_stab, "time_total_s": t_ev - t_start}
+    br = Branch(params, solver, points, evs, res.success, res.message, stats)
+    br.infos = infos  # kept in memory for branch switching (not serialised)
+    return br
+
+
+# -- windows ------------------------------------------------------------------------------------------
+#: The reference range of the dimensionless mesh frequency (units of the drive-side natural frequency):
+#: the superharmonic resonances down to 1/4, the primary resonance with its folds and the principal
+#: parametric resonance at 2. Every window's branch is traced over this range joined with the window.
+REFERENCE_RANGE = (0.2, 2.5)
+#: Beyond a window's upper end the branch is followed at least this much further (relative), so that
+#: small excursions above omega_max (grazing folds) are followed back in.
+UPPER_MARGIN = 0.1
+
+
+@dataclass
+class WindowTrace:
+    """The branch through a window: the points inside it (``infos``, branch order from the low-frequency
+    end), the ``breaks`` between its segments, what was covered (``success``, ``message``) and the work."""
+
+    infos: list = field(default_factory=list)
+    breaks: list = field(default_factory=list)
+    success: bool = False
+    message: str = ""
+    start: float = float("nan")          # omega of the linear start
+    end: float = float("nan")            # omega where the trace ended
+    traced_range: tuple = (float("nan"), float("nan"))
+    points_traced: int = 0
+    nsteps: int = 0
+    nrejected: int = 0
+    nfev: int = 0
+    npass: int = 0
+
+
+def _contact_kept(problem, min_x, max_x, margin=1e-6) -> bool:
+    """The orbit stays inside one region of Eq. (31a) that has mesh contact (no switching level is
+    crossed, the mesh never separates): there the equation is linear, with one periodic solution."""
+    m = problem.model
+    r = m.region(min_x - margin)
+    if r != m.region(max_x + margin):
+        return False
+    hi, lo = m.region_flags[r][:2]
+    return bool(hi or lo)
+
+
+def _anchor(ctx, omega, floor=1.0 / 32.0):
+    """A start on the linear low-frequency end of the branch: the linear response (static deflection
+    plus the response to e'', HBMProblem.initial_guess) corrected by Newton at omega, accepted when the
+    orbit keeps contact (Eq. 31a linear there, one periodic solution); else at omega / 1.5, ... down to
+    floor * omega. Returns (u, None) or (None, reason)."""
+    prob, st = ctx.problem, ctx.settings
+    w = float(omega)
+    last = ""
+    while w >= floor * omega:
+        u, _, ok, _ = solve_fixed(prob.residual_u, np.append(prob.initial_guess(w), w), st.tol)
+        if ok:
+            lo, hi = prob.extrema(u[:-1])
+            if _contact_kept(prob, lo, hi):
+                return u, None
+            last = f"at omega = {w:.4g} the response loses contact (min x = {lo:.4g}, max x = {hi:.4g})"
+        else:
+            last = f"at omega = {w:.4g} Newton did not converge from the linear response"
+        w /= 1.5
+    return None, (f"no contact-keeping (linear) response found at omega {floor * omega:.3g}-{omega:.3g} to "
+                  f"start the branch from ({last})")
+
+
+def _window_dp(settings, omega_min, omega_max):
+    """Largest omega step at omega: the settings' dp_max, finer inside a window narrower than 20 dp_max
+    and, outside it, at most half the distance to the window (a step, curvature included, does not jump
+    into or over it: the window keeps its resolution from its ends on). Longer
+    steps outside the window would save ~15 % of the continuation but change the path near grazing
+    corners: with 2.5 dp_max outside, one random parameter set stalled below a window [1, 2] whose
+    full curve passes."""
+    dp_in = min(settings.dp_max, (omega_max - omega_min) / 20.0)
+    dp_out = settings.dp_max
+
+    def dp(w):
+        d = omega_min - w if w < omega_min else (w - omega_max if w > omega_max else 0.0)
+        return dp_in if d <= 0.0 else max(dp_in, min(dp_out, 0.5 * d))
+    return dp
+
+
+def _crossing(ctx, a, b, c):
+    """The branch point at omega = c between the traced points a and b (c between their omegas): Newton at
+    omega = c from the chord's point there, else from the nearer of a and b, accepted within a chord length
+    of the chord's point (not another solution at c). None if neither converges there."""
+    s = (c - a.omega) / (b.omega - a.omega)
+    chord = a.u + s * (b.u - a.u)
+    reach = np.max(np.abs(b.u - a.u))
+    for guess in (chord.copy(), (a.u if s < 0.5 else b.u).copy()):
+        guess[-1] = c
+        u, J, ok, _ = solve_fixed(ctx.problem.residual_u, guess, ctx.settings.tol)
+        if ok and np.all(np.isfinite(u)) and np.max(np.abs(u - chord)) <= reach:
+            return PointInfo(ctx, u, J, unit_tangent(J, b.u - a.u, np.ones(u.size)))
+    return None
+
+
+def _clip(ctx, traced, omega_min, omega_max, out, breaks):
+    """Append to ``out`` the traced points inside [omega_min, omega_max] and the branch's crossings of
+    the window's ends (placed exactly on them); a segment boundary (the branch left the window) is
+    recorded in ``breaks``. Returns (segments started, omegas of crossings that could not be solved)."""
+    def inside(w):
+        return omega_min <= w <= omega_max
+
+    n_seg = 0
+    missed = []
+    outside = True            # the branch is outside the window since the last point in ``out``
+
+    def add(info):
+        nonlocal outside, n_seg
+        if outside:
+            if out:
+                breaks.append(len(out) - 1)
+            n_seg += 1
+        out.append(info)
+        outside = False
+
+    for k, b in enumerate(traced):
+        if k > 0:
+            a = traced[k - 1]
+            lo, hi = sorted((a.omega, b.omega))
+            cs = [c for c in (omega_min, omega_max) if lo < c < hi]
+            for c in (cs if b.omega > a.omega else cs[::-1]):   # in branch order
+                q = _crossing(ctx, a, b, c)
+                if q is not None:
+                    add(q)
+                else:
+                    missed.append(0.5 * (a.omega + b.omega))
+        if inside(b.omega):
+            add(b)
+        else:
+            outside = True
+    return n_seg, missed
+
+
+def trace_window(ctx, omega_min, omega_max, progress=None) -> WindowTrace:
+    """Every period-one solution of the branch inside [omega_min, omega_max], for any window.
+
+    Method: the branch is traced (continuation only: no Floquet, no landmarks) over the reference
+    range joined with the window, [min(omega_min, 0.2), max(2.5, 1.1 omega_max)], from its linear
+    low-frequency end, and what lies inside the window is kept, with the window's ends placed exactly.
+    Why so:
+
+    * The start is robust: at low frequency the forcing omega^2 e'' is small and the mesh keeps
+      contact, so the linear response is an excellent guess and, Eq. (31a) being linear there, the
+      periodic solution it converges to is the only contact-keeping one. Starting at omega_min
+      instead fails when omega_min lies in the impact range (the linear guess does not converge).
+    * It is complete: a branch can leave a window and come back (folds outside it), also after
+      leaving it into a contact-keeping regime: on the Table 1 baseline the branch leaves [0.3, 0.45]
+      at 0.45 with the mesh in contact and comes back at the fold at 0.4419 on the double-sided-impact
+      orbit (three solutions at 0.445; time integration confirms the large orbit). No local test at
+      the window's ends tells that the branch will not return, so it is followed over the whole
+      reference range, where the resonances of Eq. (31a) lie, and a margin above the window.
+    * It is cheap: the continuation is about half the cost of a curve; Floquet and landmarks, the other
+      half, run only for the points inside the window. Seeding from time integration instead would find
+      only stable orbits, one per run and after a transient, at more cost than this whole trace.
+
+    ``success`` is True when the trace left the traced range at its upper end (back at the lower end,
+    the continuation has turned round: the solution there is unique) and every crossing of the window's
+    ends was solved; otherwise ``message`` names the part of the branch that was not covered.
+    """
+    prob, st = ctx.problem, ctx.settings
+    out = WindowTrace()
+    lo = min(omega_min, REFERENCE_RANGE[0])
+    hi = max(REFERENCE_RANGE[1], (1.0 + UPPER_MARGIN) * omega_max)
+    u0, why = _anchor(ctx, lo)
+    if u0 is None:
+        out.message = f"not covered: omega {omega_min:g}-{omega_max:g} ({why})"
+        out.traced_range = (lo, hi)
+        return out
+    lo = min(lo, float(u0[-1]))
+    out.traced_range, out.start = (lo, hi), float(u0[-1])
+    traced, res, npass = _trace(ctx, u0, lo, hi, "up", progress=progress,
+                                dp_max=_window_dp(st, omega_min, omega_max))
+    out.nsteps, out.nrejected, out.nfev, out.npass = res.nsteps, res.nrejected, res.nfev, npass
+    out.points_traced = len(traced)
+    back = ""
+    if res.success and res.exit < 0:
+        # Back at the low-frequency end, where the branch started on the only contact-keeping solution: the
+        # continuation turned round (at a grazing corner) and traced the branch a second time, backwards.
+        # The turn is about half-way along the traced arclength; what follows it is dropped.
+        res.success = False
+        u = np.array([q.u for q in traced])
+        s_len = np.concatenate(([0.0], np.cumsum(np.linalg.norm(np.diff(u, axis=0), axis=1))))
+        k = int(np.searchsorted(s_len, 0.5 * s_len[-1]))
+        same = np.max(np.abs(traced[-1].X - traced[0].X)) < 1e-6 * (1.0 + np.max(np.abs(traced[0].X)))
+        back = (f"the continuation turned back near omega = {traced[k].omega:.6g} and retraced the branch to its "
+                f"start" if same else f"the branch came back to omega = {lo:.4g} on a second solution there")
+        traced = traced[:k + 1] if same else traced
+    n_seg, missed = _clip(ctx, traced, omega_min, omega_max, out.infos, out.breaks)
+    out.end = traced[-1].omega if traced else out.start
+    win = f"omega {omega_min:g}-{omega_max:g}"
+    segs = f" in {n_seg} segments (the branch leaves the window and comes back)" if n_seg > 1 else ""
+    if res.success and not missed:
+        out.success = True
+        out.message = (f"covered {win}: the branch traced from its linear end at omega = {out.start:.4g} "
+                       f"to {out.end:.4g}{segs}")
+    elif res.success:
+        out.message = (f"not covered: the branch's crossing of the window's end near omega = "
+                       f"{', '.join(f'{w:.6g}' for w in missed)} (Newton did not converge there); the rest of "
+                       f"{win} is covered{segs}")
+    else:
+        where = "inside the window" if omega_min <= out.end <= omega_max else "outside the window"
+        out.message = (f"not covered: the branch beyond omega = {out.end:.6g} ({where}), where the continuation "
+                       f"stopped: {back or res.message}; {win} is covered along the branch from omega = "
+                       f"{out.start:.4g} up to there{segs}")
+    return out
+
+
+def frequency_response(params: Params, omega_min: float = 0.2, omega_max: float = 2.5, *,
+                       harmonics: int = DEFAULT_R, n_samples: int | None = None, aft: str = "exact",
+                       direction: str = "up", settings: ContinuationSettings | None = None,
+                       events: bool = True, stability: bool = True, period_doubling_depth: int = 0,
+                       progress=None) -> Branch:
+    """Period-one branch inside [omega_min, omega_max] with Floquet stability and located landmarks.
+
+    Any window gives every solution of the branch inside it, wherever it starts (see trace_window: the
+    branch is traced from its linear low-frequency end over 0.2-2.5 joined with the window, and clipped);
+    ``success`` is True only if the whole window was covered, else ``message`` says what was not. Where
+    the branch leaves the window and comes back, the points form segments (``stats["segments"]``, index
+    ranges; no landmark is looked for between segments).
+    direction: order of the points, "up" from the omega_min end of the branch, "down" from the omega_max
+    end (the same solutions either way).
+    stability=False skips Floquet (and events): points then carry NaN multipliers.
+    period_doubling_depth: K > 0 switches at every located period doubling onto the period-2 branch,
+    and from those on to period 4, ..., 2^K (``Branch.subbranches``).
+    progress(omega, n_points) is called for every traced point (n_points: traced so far).
+    """
+    omega_min, omega_max = _check_range(omega_min, omega_max)
+    if direction not in ("up", "down"):
+        raise ParameterError("direction", direction, 'must be "up" or "down"')
+    if isinstance(period_doubling_depth, bool) or not isinstance(period_doubling_depth, (int, np.integer)) \
+            or not 0 <= period_doubling_depth <= 4:
+        raise ParameterError("period_doubling_depth", period_doubling_depth, "must be an integer 0 ... 4")
+    settings = settings or ContinuationSettings()
+    t_start = time.perf_counter()
+    problem = HBMProblem(params, R=harmonics, n_samples=n_samples, aft=aft)
+    analyzer = StabilityAnalyzer(problem.model)
+    ctx = _Context(problem, analyzer, settings)
+    tr = trace_window(ctx, float(omega_min), float(omega_max), progress)
+    infos, breaks = tr.infos, tr.breaks
+    if direction == "down":
+        infos = infos[::-1]
+        for info in infos:
+            if info.tangent is not None:
+                info.tangent = -info.tangent
+        breaks = [len(infos) - 2 - b for b in breaks[::-1]]
+    segments = _segments(breaks, len(infos))
+    res = ContinuationResult(success=tr.success, message=tr.message, nsteps=tr.nsteps, nrejected=tr.nrejected,
+                             nfev=tr.nfev)
+    br = _make_branch(ctx, infos, res, tr.npass, params, events, stability, t_start,
+                      {"direction": direction, "omega_min": omega_min, "omega_max": omega_max,
+                       "traced_range": [float(tr.traced_range[0]), float(tr.traced_range[1])],
+                       "start_omega": tr.start},
+                      breaks=breaks, stats_extra={"points_traced": tr.points_traced, "segments": segments})
+    if period_doubling_depth and stability and events:
+        from .perioddoubling import period_doubling_branches
+        # The period-2n branches inside a window can be born at doublings outside it (the baseline's period-2
+        # branch over 0.657-1.805 crosses [0.8, 1.0]): they are switched onto from the period-one branch over
+        # the reference range joined with the window, traced over that range, and clipped to the window.
+        lo, hi = min(omega_min, REFERENCE_RANGE[0]), max(omega_max, REFERENCE_RANGE[1])
+        parent = br if (lo, hi) == (omega_min, omega_max) else frequency_response(
+            params, lo, hi, harmonics=harmonics, n_samples=n_samples, aft=aft, settings=settings,
+            progress=progress)
+        br.subbranches = period_doubling_branches(ctx, parent, period_doubling_depth, lo, hi, progress,
+                                                  window=(omega_min, omega_max))
+    return br
+
+
+def _segments(breaks, n):
+    """Index ranges [first, last] of the pieces of n points that ``breaks`` (indices i: i, i + 1 are no
+    neighbours) cut a branch into."""
+    bounds = [-1] + sorted(breaks) + [n - 1]
+    return [[bounds[k] + 1, bounds[k + 1]] for k in range(len(bounds) - 1)] if n else []
+
+
+def locate_events(ctx, infos, breaks=()) -> list:
+    """Find sign changes of the test functions between consecutive points (not across ``breaks``) and
+    locate each."""
+    prob, st = ctx.problem, ctx.settings
+    tests = [test_values(i) for i in infos]
+    w = np.ones(infos[0].u.size) if infos else None
+    out = []
+    breaks = set(breaks)
+    for i in range(len(infos) - 1):
+        if i in breaks:
+            continue
+        a, b = infos[i], infos[i + 1]
+        kinds = sign_changes(tests[i], tests[i + 1])
+        if not kinds:
+            continue
+        chord = b.u - a.u
+        d = chord / np.linalg.norm(chord)
+
+        def evaluate(tau, a=a, chord=chord, d=d):
+            up = a.u + tau * chord
+            u, J, _, ok, _, t = correct(prob.residual_u, up, d, w, st.tol, 2 * st.max_newton)
+            if not ok:
+                return None
+            info = PointInfo(ctx, u, J, t)  # tangent oriented from a to b
+            info.tau = tau
+            return info
+
+        found = []
+        for kind in kinds:
+            info, ok = locate(kind, evaluate, a, b, tests[i][kind], tests[i + 1][kind])
+            X = info.X
+            rms = float(np.sqrt(0.5 * np.sum(X[1:] ** 2)))
+            mu = info.stability.multipliers if kind in ("period_doubling", "neimark_sacker", "fold") else None
+            tau = getattr(info, "tau", 0.0 if info is a else 1.0)
+            corner = a if getattr(a, "corner", False) else (b if getattr(b, "corner", False) else None)
+            if not ok and corner is None and prob.has_jumps:
+                uc = grazing.corner_between(prob, a.u, b.u, jump_levels(prob.model), st.tol)
+                if uc is not None:
+                    _, Jc = prob.residual_u(uc)
+                    corner = PointInfo(ctx, uc, Jc, unit_tangent(Jc, chord, w))
+            if not ok and corner is not None:
+                # the sign change is at the corner of a grazing point: the event is that point
+                X, rms = corner.X, float(np.sqrt(0.5 * np.sum(corner.X[1:] ** 2)))
+                mu = corner.stability.multipliers if kind in ("period_doubling", "neimark_sacker", "fold") else None
+                found.append((0.0 if corner is a else 1.0,
+                              Event(kind, corner.omega, i, float(X[0]), rms, corner.min_x, mu, True,
+                                    "non-smooth: at the corner of a grazing point")))
+                continue
+            if not ok:
+                # keep it, honestly marked, at the interpolated omega
+                fa, fb = tests[i][kind], tests[i + 1][kind]
+                s = fa / (fa - fb)
+                wint = a.omega + s * (b.omega - a.omega)
+                found.append((tau, Event(kind, float(wint), i, float(X[0]), rms, info.min_x, mu, False,
+                                         "not converged: omega interpolated between points")))
+            else:
+                ev = Event(kind, info.omega, i, float(X[0]), rms, info.min_x, mu, True)
+                ev.info = info  # in memory: the located solution (for branch switching)
+                found.append((tau, ev))
+        found.sort(key=lambda te: te[0])  # branch order inside the interval
+        out.extend(e for _, e in found)
+    return out
+
+
+def problem_for(branch: Branch) -> HBMProblem:
+    """The HBMProblem a branch was computed with."""
+    s = branch.solver
+    return HBMProblem(branch.params, R=s["harmonics"], n_samples=s["samples"], aft=s.get("aft", "exact"),
+                      period=s.get("period", 1))
+
+
+def solutions_at(branch: Branch, omega: float, problem: HBMProblem | None = None,
+                 analyzer: StabilityAnalyzer | None = None, tol: float = 1e-10) -> list:
+    """All solutions of the branch (of its period) at ``omega``, in branch order, each corrected
+    exactly onto omega (Newton from the interpolated coefficients) with its stability. An omega outside
+    the branch's window is a ParameterError (an empty list would read as "no solution there")."""
+    from ..hbm.problem import newton
+    lo, hi = branch.solver.get("omega_min"), branch.solver.get("omega_max")
+    if lo is not None and hi is not None and not (lo - 1e-12 * abs(lo) <= omega <= hi + 1e-12 * abs(hi)):
+        raise ParameterError("omega", omega, f"is outside the branch's window [{lo:g}, {hi:g}] (compute the "
+                                             "frequency response over a window that contains it)")
+    problem = problem or problem_for(branch)
+    analyzer = analyzer or StabilityAnalyzer(problem.model)
+    ctx = _Context(problem, analyzer, None)
+    out = []
+    pts = branch.points
+    for i in range(len(pts) - 1):
+        a, b = pts[i], pts[i + 1]
+        if not ((a.omega - omega) * (b.omega - omega) <= 0.0 and a.omega != b.omega):
+            continue
+        s = (omega - a.omega) / (b.omega - a.omega)
+        r = newton(problem, a.X + s * (b.X - a.X), omega, tol=tol)
+        if not r.success:
+            continue
+        if any(np.max(np.abs(r.X - q.X)) < 1e-7 for q in out):
+            continue  # the same solution reached from both sides of a point
+        out.append(PointInfo(ctx, np.append(r.X, omega), None, None).point())
+    return out

@@ -1,0 +1,228 @@
+"""Multi-term harmonic balance with AFT, Eqs. (32)-(47): residual, analytic Jacobian, Newton.
+
+The residual of the period-one solution ``x(phi) = E(phi) X`` (Eq. 32, phi = omega t) is
+
+    S(X, omega) = omega^2 D2 X + F[N(phi, x, omega x_phi)] + omega^2 F[e_phiphi]     (46)
+
+For a period-n solution (``period = n``) the same machinery runs in the subharmonic phase
+psi = phi / n: the harmonics are those of omega / n, the mesh series are evaluated at phi = n psi,
+the velocity is (omega / n) x_psi, and the excitation's harmonic r becomes harmonic n r.
+
+where F[.] are the Fourier coefficients (42)-(45) and N the forces of
+:func:`hbm_core.model.equation.forces`. Errata applied: the mean balance is
+S1 = Fda1 + Fk1 - Fp1 - Fg1 (the paper prints +Fq1 in 46a), and the excitation
+enters as +e'' on the left, i.e. -(r omega)^2 e_r, following -e~'' on the right
+of (31a) (the paper prints +(r omega)^2 e in 46b,c).
+
+The Jacobian is analytic through the AFT: the products N_x * basis and
+N_v * basis' are assembled from 2R harmonics of N_x and N_v (Toeplitz-Hankel),
+plus, with the ``exact`` sampling rule, the boundary terms of the moving
+crossing phases where the forces jump.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from . import aft
+from ..common import checks
+from . import fourier
+from ..common.errors import ParameterError
+from ..model.equation import E_PHIPHI, Model, forces
+from ..model.params import Params
+
+DEFAULT_R = 24
+
+
+def default_samples(R: int, aft: str = "exact", q: int = 8) -> int:
+    """Default samples per period. Exact rule: q = 8 Gauss nodes in each of max(16, 2R) cells, which
+    integrates the projections to ~1e-15 (residual) and ~1e-10 (Jacobian) at R = 24; uniform: 8R
+    rounded up to a power of 2."""
+    if aft == "uniform":
+        return int(2 ** np.ceil(np.log2(max(16, 8 * R))))
+    return q * int(max(16, 2 * R))
+
+
+@dataclass
+class NewtonResult:
+    """Outcome of a Newton solve (``success`` and ``message`` as in scipy's OptimizeResult)."""
+
+    X: np.ndarray
+    omega: float
+    success: bool
+    message: str
+    nit: int
+    nfev: int
+    residual: float
+
+
+class HBMProblem:
+    """Period-one harmonic balance of Eq. (31a) for R harmonics.
+
+    Parameters
+    ----------
+    params : Params or Model
+    R : int >= 1, harmonics of the solution
+    n_samples : int > 2R, samples per period of the forces (default from R)
+    aft : "exact" (crossing-located Gauss pieces, default) or "uniform" (the paper's DFT)
+    """
+
+    def __init__(self, params, R: int = DEFAULT_R, n_samples: int | None = None,
+                 aft: str = "exact", q: int = 8, period: int = 1):
+        model = params if isinstance(params, Model) else Model(params)
+        period = checks.integer("period", period, 1)  # mesh periods per solution period
+        R = checks.integer("R (harmonics)", R, 1, checks.MAX_HARMONICS * period)
+        if aft not in ("exact", "uniform"):
+            raise ParameterError("aft", aft, 'must be "exact" or "uniform"')
+        q = checks.integer("q (Gauss nodes per piece)", q, 1, 64)
+        if n_samples is None:
+            n_samples = default_samples(int(R), aft, q)
+        n_samples = checks.integer("n_samples", n_samples, 2 * R + 1, checks.MAX_SAMPLES * period)
+        if aft == "exact" and n_samples % q:
+            raise ParameterError("n_samples", n_samples, f"must be a multiple of q = {q} for aft='exact'")
+        self.period = int(period)
+        self.model = model
+        self.params = model.params
+        self.R = int(R)
+        self.n = 2 * self.R + 1
+        self.aft = aft
+        self.n_samples = int(n_samples)
+        self.rule = fourier.SamplingRule(model, self.R, self.n_samples, aft, q, self.period)
+        self.scale = fourier.projection_scale(self.R)
+        self.r = fourier.harmonic_numbers(self.R).astype(float)
+        self.d2 = -self.r**2
+        self.assembler = fourier.product_assembler(self.R)
+        self._diag = np.diag_indices(self.n)
+        K = model.A.shape[1]
+        ecc = np.zeros(self.n)   # coefficients of d2e/dphi2 in the harmonics of omega / period
+        for r in range(1, K + 1):
+            k = r * self.period
+            if k <= self.R:
+                ecc[2 * k - 1], ecc[2 * k] = model.A[E_PHIPHI, r - 1], model.B[E_PHIPHI, r - 1]
+        self.ecc = ecc
+        a = self.assembler   # the problem's fixed data of aft.evaluate
+        self.kernel_data = (self.scale, self.d2, ecc, a.i1.ravel(), a.i2.ravel(), a.c1.ravel(),
+                            a.c2.ravel())
+        self.nfev = 0
+        self.njev = 0
+        self._exact_rule = None
+        self._cache = {}
+        from ..model.equation import jump_levels
+        self.has_jumps = jump_levels(model).size > 0   # else the Leibniz terms vanish
+
+    # ------------------------------------------------------------------ residual
+    def residual(self, X, omega, jac: bool = True):
+        """S(X, omega) and, if ``jac``, dS/dX (n, n) and dS/domega (n,): one compiled call (aft.py)."""
+        if not jac:
+            return self.residual_u(np.append(X, omega), False)
+        S, J = self.residual_u(np.append(X, omega))
+        return S, J[:, :-1], J[:, -1]
+
+    def crossing_jumps(self, X, omega, smp):
+        """Jump N(before) - N(after), in phase order, of the forces at each located crossing of the
+        samples ``smp``, and x' = dx/dphi there (the saltation matrices of floquet.py; the AFT's
+        Leibniz terms use the same kernel)."""
+        m = self.model
+        return aft._jumps(smp.cross_phi, smp.cross_level, smp.cross_dir, np.ascontiguousarray(X, dtype=float),
+                          self.R, omega / self.period, float(self.period), m.mean, m.A, m.B, m.P, float(m.Tp),
+                          float(m.params.x_switch), float(m.params.x_switch_g))
+
+    def samples(self, X):
+        """Samples of the AFT rule for X (the last one is cached)."""
+        return self._cached("samples", X, self.rule.samples)
+
+    def exact_samples(self, X):
+        """Samples of the crossing-located rule (used by Floquet whatever the AFT rule)."""
+        if self.aft == "exact":
+            return self.samples(X)
+        return self._cached("exact samples", X, self._exact_rule_get().samples)
+
+    def _exact_rule_get(self):
+        if self._exact_rule is None:
+            self._exact_rule = fourier.SamplingRule(self.model, self.R, default_samples(self.R), "exact",
+                                                    period=self.period)
+        return self._exact_rule
+
+    def _cached(self, key, X, compute):
+        """compute(X), remembered for the last X under ``key`` (results are shared: do not modify)."""
+        hit = self._cache.get(key)
+        if hit is not None and np.array_equal(hit[0], X):
+            return hit[1]
+        val = compute(X)
+        self._cache[key] = (np.array(X, dtype=float, copy=True), val)
+        return val
+
+    def residual_u(self, u, jac: bool = True):
+        """Continuation form: u = [X, omega] -> (S, [dS/dX | dS/domega]) (NLvib-style (R, dR))."""
+        self.nfev += 1
+        self.njev += bool(jac)
+        S, J = aft.evaluate(self, u[:-1], u[-1], jac)
+        return (S, J) if jac else S
+
+    # ------------------------------------------------------------------ orbit
+    def orbit(self, X, phi, deriv: int = 0):
+        return fourier.basis(phi, self.R, deriv) @ np.asarray(X)
+
+    def state(self, X, omega, phi: float = 0.0) -> np.ndarray:
+        """(x, dx/dt) of the HBM orbit at mesh phase phi (dt = dphi / omega; X in harmonics of omega/period)."""
+        psi = phi / self.period
+        return np.array([self.orbit(X, psi)[0], omega / self.period * self.orbit(X, psi, 1)[0]])
+
+    def extremum_phases(self, X):
+        """Phases of the local extrema of x (roots of x', located to round-off; the last X is cached:
+        a branch point asks for its extrema and for its distance to grazing)."""
+        rule = self.rule if self.aft == "exact" else self._exact_rule_get()
+        return self._cached("extrema", X, rule.extrema)
+
+    def extrema(self, X):
+        """(min x, max x) over the period: x at the located roots of x' and at the cell edges."""
+        X = np.asarray(X, dtype=float)
+        rule = self.rule if self.aft == "exact" else self._exact_rule_get()
+        ph = np.concatenate((rule.cell_edges, self.extremum_phases(X)))
+        vals = fourier.trig_poly(ph, X, self.R)[0]
+        return float(vals.min()), float(vals.max())
+
+    def initial_guess(self, omega: float) -> np.ndarray:
+        """Static deflection plus the linear response to e'' on the contact side."""
+        X = np.zeros(self.n)
+        X[0] = self.model.static_deflection()
+        # linear single-side response: x'' + 2 zeta (1+sigma) x' + x = omega^2 r^2 e_r
+        zeta, sigma = self.params.zeta, self.params.sigma
+        for r in range(1, self.R + 1):
+            c, s = 2 * r - 1, 2 * r
+            f = -omega**2 * np.array([self.ecc[c], self.ecc[s]])
+            if not f.any():
+                continue  # unexcited harmonic (0/0 at an undamped resonance r omega = 1 with zeta = 0)
+            w = r * omega
+            a, b = 1.0 - w**2, 2 * zeta * (1 + sigma) * w
+            det = a * a + b * b
+            if det == 0.0:
+                continue  # excited harmonic exactly at an undamped resonance: no linear guess
+            X[c] = (a * f[0] - b * f[1]) / det
+            X[s] = (b * f[0] + a * f[1]) / det
+        return X
+
+
+def newton(problem: HBMProblem, X0, omega: float, tol: float = 1e-10, maxiter: int = 30) -> NewtonResult:
+    """Newton-Raphson on S(X, omega) = 0 at fixed omega (Eq. 47)."""
+    X = np.array(X0, dtype=float)
+    nf0 = problem.nfev
+    res = np.inf
+    for it in range(1, maxiter + 1):
+        S, JX, _ = problem.residual(X, omega)
+        res = float(np.max(np.abs(S)))
+        if not np.isfinite(res):
+            return NewtonResult(X, omega, False, "residual is not finite", it, problem.nfev - nf0, res)
+        try:
+            dX = np.linalg.solve(JX, -S)
+        except np.linalg.LinAlgError:
+            return NewtonResult(X, omega, False, "singular Jacobian", it, problem.nfev - nf0, res)
+        X = X + dX
+        if res < tol and np.max(np.abs(dX)) < 1e3 * tol * (1 + np.max(np.abs(X))):
+            res = float(np.max(np.abs(problem.residual(X, omega, jac=False))))
+            if res < tol:
+                return NewtonResult(X, omega, True, "converged", it, problem.nfev - nf0, res)
+    return NewtonResult(X, omega, False, f"no convergence in {maxiter} iterations (|S| = {res:.2e})",
+                        maxiter, problem.nfev - nf0, res)

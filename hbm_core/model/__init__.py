@@ -1,0 +1,9 @@
+"""The model: the parameters of Eq. (31a), their physical scales, and the equation of motion itself.
+
+* ``params``: the dimensionless parameter set (Table 1 baseline, presets, TOML);
+* ``physical``: an SI gear pair <-> the dimensionless scales (Eqs. 18-31);
+* ``equation``: Eq. (31a) (``Model``: mesh coefficients, forces, derivatives, switching levels), defined
+  once and vectorised; every solver calls it.
+
+Imports: ``hbm_core.common`` only.
+"""

@@ -1,0 +1,258 @@
+"""The dimensionless parameter set of Eq. (31), the Table 1 preset, and TOML I/O.
+
+Fourier series are stored *after their mean*, in the paper's indexing:
+``k_d = (k_d2, k_d3, k_d4, k_d5, ...)`` means
+``k~_d(phi) = 1 + k_d2 cos(phi) + k_d3 sin(phi) + k_d4 cos(2 phi) + ...``
+(Eqs. 22-29; phi = omega~ t~ is the mesh phase). The transmission error ``e``
+has zero mean (Eq. 30, read consistently as e~_j = e_j / b for every j).
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import os
+import stat
+from dataclasses import dataclass, field
+from typing import Any, Mapping
+
+from ..common import checks
+from ..common.errors import ParameterError
+
+try:  # Python >= 3.11
+    import tomllib as _toml
+except ModuleNotFoundError:  # pragma: no cover - Python 3.10
+    import tomli as _toml
+
+#: Scalar keys, with the valid range and a one-line description.
+SCALARS: dict[str, tuple[str, str]] = {
+    "Tp": ("finite", "dimensionless pinion torque T~p (Eq. 31d); T~g = sigma T~p (31e)"),
+    "zeta": (">= 0", "damping ratio zeta (Eq. 31b)"),
+    "sigma": ("> 0", "inertia/radius ratio sigma (Eq. 31c)"),
+    "r_k": (">= 0", "coast/drive mean mesh stiffness ratio r_k (Eq. 31i)"),
+    "r_da": (">= 0", "coast/drive mean mesh damping ratio r_da (Eq. 31g)"),
+    "r_p": ("> 0", "coast/drive mean pinion rotation radius ratio r_p (Eq. 31n)"),
+    "r_g": ("> 0", "coast/drive mean gear rotation radius ratio r_g (Eq. 31o)"),
+    "x_switch": ("finite", "x~ at which c, k, lambda_p, lambda_g switch drive/coast "
+                 "(Eqs. 31f, h, l, m print 1)"),
+    "x_switch_g": ("finite", "x~ at which g switches drive/coast (Eq. 31k prints 0)"),
+}
+
+#: Fourier-series keys (coefficients after the mean, paper index 2, 3, ...).
+SERIES: dict[str, str] = {
+    "k_d": "drive-side mesh stiffness k~_d (Eq. 22)",
+    "k_c": "coast-side mesh stiffness k~_c (Eq. 23)",
+    "c_d": "drive-side mesh damping c~_d (Eq. 24)",
+    "c_c": "coast-side mesh damping c~_c (Eq. 25)",
+    "lambda_pd": "pinion drive-side rotation radius lambda~_pd (Eq. 26)",
+    "lambda_pc": "pinion coast-side rotation radius lambda~_pc (Eq. 27)",
+    "lambda_gd": "gear drive-side rotation radius lambda~_gd (Eq. 28)",
+    "lambda_gc": "gear coast-side rotation radius lambda~_gc (Eq. 29)",
+    "e": "kinematic transmission error e~ / b, zero mean (Eq. 30)",
+}
+
+KEYS = tuple(SCALARS) + tuple(SERIES)
+
+
+#: rule of SCALARS -> (lower bound or None, whether it is open)
+RULE_BOUNDS: dict[str, tuple[float | None, bool]] = {"finite": (None, False), ">= 0": (0.0, False),
+                                                     "> 0": (0.0, True)}
+
+
+def _check_scalar(name: str, value: Any) -> float:
+    lo, lo_open = RULE_BOUNDS[SCALARS[name][0]]
+    return checks.real(name, value, lo, lo_open=lo_open)
+
+
+def _check_series(name: str, value: Any) -> tuple[float, ...]:
+    if isinstance(value, (str, bytes, Mapping)) or not hasattr(value, "__iter__"):
+        raise ParameterError(name, value, "must be a list of finite real numbers "
+                             "(Fourier coefficients after the mean: cos 1, sin 1, cos 2, ...)")
+    return tuple(checks.real(f"{name}[{i}]", c) for i, c in enumerate(value))
+
+
+@dataclass(frozen=True)
+class Params:
+    """Validated, immutable dimensionless parameters of Eq. (31a).
+
+    Construct with keywords (missing keys take the Table 1 value), or with
+    :func:`baseline`, :meth:`replace`, :func:`from_dict`, :func:`load_toml`.
+    Every value is checked; bad input raises :class:`ParameterError`.
+    """
+
+    Tp: float = 0.1
+    zeta: float = 0.03
+    sigma: float = 0.75
+    r_k: float = 1.0
+    r_da: float = 1.0
+    r_p: float = 1.0
+    r_g: float = 1.0
+    x_switch: float = 1.0
+    x_switch_g: float = 0.0
+    k_d: tuple = (-0.0405, 0.0294)
+    k_c: tuple = (-0.0405, 0.0294)
+    c_d: tuple = ()
+    c_c: tuple = ()
+    lambda_pd: tuple = (0.01, 0.0)
+    lambda_pc: tuple = (0.01, 0.0)
+    lambda_gd: tuple = (0.01, 0.0)
+    lambda_gc: tuple = (0.01, 0.0)
+    e: tuple = (0.0, -0.5)
+
+    def __post_init__(self):
+        for k in SCALARS:
+            object.__setattr__(self, k, _check_scalar(k, getattr(self, k)))
+        for k in SERIES:
+            object.__setattr__(self, k, _check_series(k, getattr(self, k)))
+
+    def replace(self, **changes) -> "Params":
+        unknown = [k for k in changes if k not in KEYS]
+        if unknown and unknown[0] == "physical":
+            raise ParameterError("physical", changes["physical"],
+                                 "is the FMU's table (its config_file reads [physical] with I_p, b, ...); the "
+                                 "library and the CLI take the dimensionless parameters of Eq. (31) "
+                                 "(hbm_core.model.physical.dimensionless converts)")
+        if unknown:
+            raise ParameterError(unknown[0], changes[unknown[0]],
+                                 f"unknown parameter; valid keys: {', '.join(KEYS)}")
+        return dataclasses.replace(self, **changes)
+
+    def to_dict(self) -> dict:
+        """All keys, TOML names; series as lists."""
+        d = {}
+        for k in KEYS:
+            v = getattr(self, k)
+            d[k] = list(v) if isinstance(v, tuple) else v
+        return d
+
+    @property
+    def harmonics(self) -> int:
+        """Highest harmonic present in any series."""
+        return max((len(getattr(self, k)) + 1) // 2 for k in SERIES)
+
+
+def as_params(obj) -> Params:
+    """``obj`` if it is a Params; a clear error otherwise (a dict is not silently taken as one)."""
+    if isinstance(obj, Params):
+        return obj
+    hint = (" (for a dict use hbm_core.model.params.from_dict(d), which starts from Table 1)"
+            if isinstance(obj, Mapping) else "")
+    raise ParameterError("params", type(obj).__name__, f"must be a hbm_core.Params{hint}")
+
+
+def baseline() -> Params:
+    """Table 1 of the paper: the light-load hypoid baseline."""
+    return Params()
+
+
+PRESETS = {"baseline": baseline}
+
+
+def preset(name: str) -> Params:
+    try:
+        return PRESETS[name]()
+    except KeyError:
+        raise ParameterError("preset", name, f"must be one of {', '.join(PRESETS)}") from None
+
+
+def from_dict(d: Mapping[str, Any], base: Params | None = None) -> Params:
+    """Override ``base`` (default: baseline) with the keys of ``d``; unknown keys are errors."""
+    base = baseline() if base is None else base
+    if not isinstance(d, Mapping):
+        raise ParameterError("parameters", d, "must be a table of key = value")
+    return base.replace(**dict(d))
+
+
+_BOMS = ((b"\xef\xbb\xbf", "UTF-8"), (b"\xff\xfe\x00\x00", "UTF-32"), (b"\x00\x00\xfe\xff", "UTF-32"),
+         (b"\xff\xfe", "UTF-16"), (b"\xfe\xff", "UTF-16"))
+
+
+def read_toml(path: str | os.PathLike, name: str = "config file") -> dict:
+    """The tables of a TOML file; an unreadable or malformed file is a ParameterError naming ``name``.
+
+    Only a regular file of at most ``checks.MAX_CONFIG_BYTES``, in UTF-8 without a byte-order mark,
+    is read (a device such as /dev/zero, or a FIFO, would never end or never start).
+    """
+    limit = checks.MAX_CONFIG_BYTES
+    try:
+        st = os.stat(path)
+        if not stat.S_ISREG(st.st_mode):
+            raise ParameterError(name, str(path), "must be a regular file (not a directory, device or pipe)")
+        if st.st_size > limit:
+            raise ParameterError(name, str(path), f"is {st.st_size} bytes; a parameter file must be at most "
+                                 f"{limit} bytes")
+        with open(path, "rb") as fh:
+            raw = fh.read(limit + 1)
+    except OSError as exc:
+        raise ParameterError(name, str(path), f"must be a readable file ({exc.strerror})") from None
+    if len(raw) > limit:
+        raise ParameterError(name, str(path), f"must be at most {limit} bytes")
+    for bom, enc in _BOMS:
+        if raw.startswith(bom):
+            raise ParameterError(name, str(path), f"starts with a {enc} byte-order mark; TOML files must be "
+                                 "UTF-8 without one (re-save it as UTF-8)")
+    try:
+        text = raw.decode("utf-8")
+    except UnicodeDecodeError as exc:
+        line = raw[: exc.start].count(b"\n") + 1
+        raise ParameterError(name, str(path), f"is not UTF-8 (byte 0x{raw[exc.start]:02x} on line {line}); "
+                             "TOML files must be UTF-8 (re-save it as UTF-8)") from None
+    try:
+        return _toml.loads(text)
+    except _toml.TOMLDecodeError as exc:
+        raise ParameterError(name, str(path), f"is not valid TOML: {exc}") from None
+    except ValueError as exc:  # e.g. an integer of more than 4300 digits
+        raise ParameterError(name, str(path), f"holds a number that cannot be read ({_why(exc)})") from None
+
+
+def _why(exc: ValueError) -> str:
+    if "digits" in str(exc):  # Python's limit on int <-> str conversion
+        return "an integer of more than 4300 digits; a parameter must be a finite float"
+    return str(exc).splitlines()[0] if str(exc) else type(exc).__name__
+
+
+def load_toml(path: str | os.PathLike, base: Params | None = None) -> Params:
+    """Read a TOML parameter file; its keys override ``base`` (default: baseline).
+
+    A ``[params]`` table is accepted as well as top-level keys.
+    """
+    data = read_toml(path)
+    if set(data) == {"params"} and isinstance(data["params"], dict):
+        data = data["params"]
+    return from_dict(data, base)
+
+
+def _toml_value(v) -> str:
+    if isinstance(v, (list, tuple)):
+        return "[" + ", ".join(_toml_value(c) for c in v) + "]"
+    return repr(float(v))
+
+
+def dumps_toml(p: Params) -> str:
+    lines = ["# hbm-core dimensionless parameters (Eq. 31); series: coefficients after the mean,",
+             "# paper index 2, 3, 4, 5, ... = cos 1, sin 1, cos 2, sin 2, ..."]
+    lines += [f"{k} = {_toml_value(v)}" for k, v in p.to_dict().items()]
+    return "\n".join(lines) + "\n"
+
+
+def save_toml(p: Params, path: str | os.PathLike) -> None:
+    from ..common.atomic import write_text
+    write_text(path, dumps_toml(p))
+
+
+def parse_assignment(text: str) -> tuple[str, Any]:
+    """Parse ``KEY=VALUE`` (``VALUE`` a TOML value, e.g. ``k_d=[-0.0405,0.0294]``): exactly one assignment."""
+    if "=" not in text:
+        raise ParameterError("--set", text, "must be KEY=VALUE")
+    key, _, val = text.partition("=")
+    key = key.strip()
+    if any(c in text for c in "\n\r\x00"):
+        raise ParameterError("--set", text, "must be one KEY=VALUE on one line (use one --set per parameter)")
+    try:
+        doc = _toml.loads(f"v = {val.strip()}")
+    except _toml.TOMLDecodeError:
+        raise ParameterError(key, val, "must be a number or a list of numbers such as [0.1, 0]") from None
+    except ValueError as exc:  # e.g. an integer of more than 4300 digits
+        raise ParameterError(key, f"<{len(val)} characters>", f"cannot be read as a number ({_why(exc)})") from None
+    if set(doc) != {"v"}:
+        raise ParameterError("--set", text, "must be one KEY=VALUE (use one --set per parameter)")
+    return key, doc["v"]

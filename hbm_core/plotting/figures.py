@@ -1,0 +1,526 @@
+"""Figures (matplotlib, optional extra ``plot``): frequency responses in the paper's style, sweeps,
+bifurcation diagrams and FMU runs.
+
+Conventions in every figure: HBM solutions stable solid, unstable dashed; a curve's landmarks in the
+curve's colour, one marker shape (and size) per landmark type, so that coinciding landmarks stay
+readable (an open triangle around a filled star); time-integration points as markers, one shape and
+colour per detected period, up sweeps filled inside the open markers of down sweeps; legends outside
+the data. ``omega_n`` (rad/s) adds a mesh-frequency axis in Hz.
+"""
+
+from __future__ import annotations
+
+import io
+import re
+
+import numpy as np
+
+from ..common.atomic import write_bytes
+from ..common.errors import ParameterError
+
+# type: (marker, legend label, name in tables, marker size, filled, z-order). Large open markers lie
+# under small filled ones, so that a fold and an impact onset at the same frequency show both.
+EVENT_STYLE = {
+    "fold": ("v", "fold", "fold", 10, False, 5),
+    "period_doubling": ("s", "period doubling", "period doubling", 8, False, 5.1),
+    "neimark_sacker": ("D", "Neimark-Sacker", "Neimark-Sacker", 8, False, 5.1),
+    "contact_loss": ("^", "contact loss (min x = 1)", "contact loss", 6, True, 5.3),
+    "double_sided_impact": ("*", "double-sided impact (min x = -1)", "double-sided impact", 8, True, 5.4),
+}
+
+PERIOD_COLORS = {1: "C0", 2: "C1", 4: "C2", 8: "C4", 16: "C5"}
+
+# time-integration points by detected period (0: not periodic within the limit)
+SAMPLE_STYLE = {1: ("o", "k"), 2: ("h", "C1"), 3: ("<", "C6"), 4: ("d", "C2"), 0: ("X", "C7")}
+SAMPLE_OTHER = ("p", "C8")   # period >= 5
+
+RMS_LABEL = r"$\mathrm{RMS}(\tilde x-\bar x)$"
+MEAN_LABEL = r"mean $\bar x$ of $\tilde x$"
+OMEGA_LABEL = r"dimensionless mesh frequency $\tilde\omega$"
+X_LABEL = r"$\tilde x$ (dynamic displacement / half backlash)"
+
+
+def _plt():
+    try:
+        import matplotlib
+        matplotlib.use("Agg")
+        import matplotlib.pyplot as plt
+    except ImportError:  # pragma: no cover
+        raise ParameterError("--plot", True, "needs matplotlib: pip install 'hbm-core[plot]'") from None
+    return plt
+
+
+def _plain_number(x):
+    """A tick value as a plain decimal (0.5575, 0.001, 20), at most 6 significant digits."""
+    return np.format_float_positional(float(x), precision=6, unique=True, fractional=False, trim="-")
+
+
+def _plain_log_formatter(fmt):
+    """A log axis' formatter with the same choice of labelled ticks (decades; the minor ticks in a window of
+    about a decade or less), labelled as plain decimals (0.1, 0.6, 2, 0.5575; not 10^-1, 6x10^-1) from 1e-4
+    to 1e6 and in powers of ten beyond."""
+    from matplotlib.ticker import LogFormatterSciNotation
+
+    class PlainLogFormatter(LogFormatterSciNotation):
+        def __call__(self, x, pos=None):
+            label = super().__call__(x, pos)
+            return self.fix_minus(_plain_number(x)) if label and 1e-4 <= abs(x) < 1e6 else label
+
+    return PlainLogFormatter(fmt._base, labelOnlyBase=fmt.labelOnlyBase, minor_thresholds=fmt.minor_thresholds)
+
+
+def _readable_ticks(fig):
+    """Every axis of ``fig`` (secondary axes too) with plain decimal tick labels: linear axes without an
+    offset ('1e-5+1.175') or a power of ten, log axes by :func:`_plain_log_formatter`. Fixed labels (the
+    contact axis) stay."""
+    from matplotlib.ticker import LogFormatter, ScalarFormatter
+    for ax in fig.axes + [c for a in fig.axes for c in a.child_axes]:
+        for axis in (ax.xaxis, ax.yaxis):
+            for fmt, setter in ((axis.get_major_formatter(), axis.set_major_formatter),
+                                (axis.get_minor_formatter(), axis.set_minor_formatter)):
+                if isinstance(fmt, ScalarFormatter):
+                    fmt.set_useOffset(False)
+                    fmt.set_scientific(False)
+                elif isinstance(fmt, LogFormatter):
+                    setter(_plain_log_formatter(fmt))
+    return fig
+
+
+def _figure(make):
+    """Decorator of the figure functions: the figure they return has readable ticks (_readable_ticks)."""
+    import functools
+
+    @functools.wraps(make)
+    def wrapped(*args, **kwargs):
+        return _readable_ticks(make(*args, **kwargs))
+    return wrapped
+
+
+def _runs(stable):
+    """Index runs of equal stability; consecutive runs share their boundary point."""
+    runs, start = [], 0
+    for i in range(1, len(stable) + 1):
+        if i == len(stable) or stable[i] != stable[start]:
+            runs.append((start, min(i + 1, len(stable)), bool(stable[start])))
+            start = i
+    return runs
+
+
+def _dashes(i, n):
+    """Dash pattern of curve i of n: the dashes of n coinciding unstable curves interleave (each colour
+    visible in turn) instead of hiding each other."""
+    if n <= 1:
+        return "--"
+    on = 3.0
+    return (i * on, (on, (n - 1) * on))
+
+
+def _pieces(branch, stable=None):
+    """Index ranges [a, b) of a branch's points to draw as one line each, with their stability: runs of
+    equal stability within each segment. A window's branch can leave it and come back: its segments
+    (``stats["segments"]``) are drawn apart, not joined by a line. ``stable``: the points' stability, if
+    not ``branch.stable``."""
+    st = branch.stable if stable is None else np.asarray(stable)
+    segments = (getattr(branch, "stats", None) or {}).get("segments") or [[0, len(st) - 1]]
+    for s0, s1 in segments:
+        for a, b, s in _runs(st[s0:s1 + 1]):
+            yield s0 + a, s0 + b, s
+
+
+def draw_branch(ax_rms, ax_mean, branch, color="C0", label=None, events=True, lw=1.4, dashes="--"):
+    w = branch.omega
+    rms, mean = branch.rms, branch.mean
+    first = True
+    for a, b, s in _pieces(branch):
+        kw = dict(color=color, lw=lw, ls="-" if s else dashes)
+        ax_rms.plot(w[a:b], rms[a:b], label=label if (first and label) else None, **kw)
+        ax_mean.plot(w[a:b], mean[a:b], **kw)
+        first = False
+    if events:
+        draw_events(ax_rms, ax_mean, branch.events, color)
+
+
+def draw_events(ax_rms, ax_mean, events, color):
+    for e in events:
+        m, _, _, ms, filled, z = EVENT_STYLE[e.type]
+        for ax, y in ((ax_rms, e.rms), (ax_mean, e.mean)):
+            ax.plot(e.omega, y, m, ms=ms, mfc=color if filled else "white", mec=color if not filled else "k",
+                    mew=1.1 if not filled else 0.5, zorder=z)
+
+
+def _period_style(period):
+    return SAMPLE_STYLE.get(period, SAMPLE_OTHER)
+
+
+def _period_name(period):
+    return "not periodic" if period == 0 else ("period one" if period == 1 else f"period {period}")
+
+
+_SWEEP_KW = {"down": dict(ms=8, mew=1.0, zorder=4), "up": dict(ms=4, mew=1.0, zorder=6)}
+
+
+def _sweep_kw(direction, color):
+    kw = dict(_SWEEP_KW[direction], ls="none", mec=color)
+    kw["mfc"] = color if direction == "up" else "none"
+    return kw
+
+
+def draw_sweeps(ax_rms, ax_mean, points):
+    """Time-integration points: one marker and colour per detected period; up sweeps small filled markers
+    inside the large open markers of down sweeps (legend entries: :func:`sweep_handles`)."""
+    for d in ("down", "up"):
+        pts = [p for p in points if p.direction == d]
+        for per in sorted({p.period for p in pts}):
+            sel = [p for p in pts if p.period == per]
+            m, c = _period_style(per)
+            ax_rms.plot([p.omega for p in sel], [p.rms for p in sel], m, **_sweep_kw(d, c))
+            ax_mean.plot([p.omega for p in sel], [p.mean for p in sel], m, **_sweep_kw(d, c))
+
+
+def sweep_handles(points):
+    """Legend entries of draw_sweeps: one per detected period, the up marker drawn inside the down marker."""
+    from matplotlib.lines import Line2D
+    out = []
+    dirs = {p.direction for p in points}
+    for per in sorted({p.period for p in points}, key=lambda q: (q == 0, q)):
+        m, c = _period_style(per)
+        parts = tuple(Line2D([], [], marker=m, **_sweep_kw(d, c)) for d in ("down", "up") if d in dirs)
+        out.append((parts, f"time integration: {_period_name(per)}"))
+    if len(dirs) == 2 and out:
+        out[0] = (out[0][0], out[0][1] + " (filled: up sweep, open: down sweep)")
+    return out
+
+
+def _hz_axis(ax, omega_n):
+    sec = ax.secondary_xaxis("top", functions=(lambda w: w * omega_n / (2 * np.pi),
+                                               lambda f: f * 2 * np.pi / omega_n))
+    sec.set_xlabel(f"mesh frequency [Hz] (omega_n = {omega_n:g} rad/s)")
+    return sec
+
+
+def _style_handles(events_seen, color="0.3"):
+    from matplotlib.lines import Line2D
+    h = [Line2D([], [], color="k", ls="-", label="stable (HBM)"),
+         Line2D([], [], color="k", ls="--", label="unstable (HBM)")]
+    for t, (m, lab, _, ms, filled, _) in EVENT_STYLE.items():
+        if t in events_seen:
+            h.append(Line2D([], [], marker=m, ls="none", ms=ms * 0.8, mfc=color if filled else "white",
+                            mec=color if not filled else "k", mew=1.0, label=lab))
+    return h
+
+
+def math_name(text: str) -> str:
+    """Parameter names of Eq. (31) in mathtext: lambda_pd2 -> $\\lambda_{pd2}$, r_k -> $r_{k}$."""
+    def sub(m):
+        head = r"\lambda" if m.group(1) == "lambda" else m.group(1)
+        return f"${head}_{{{m.group(2)}}}$"
+    return re.sub(r"\b(lambda|k|r|c|e)_([a-z]*\d*)\b", sub, text)
+
+
+@_figure
+def frf_figure(branches, labels=None, sweeps=None, omega_n=None, title=None, xlim=None, zoom=None,
+               log_rms=True, markers=(), legend_title=None):
+    """Panels (a) RMS of x - mean and (b) mean over omega; with ``zoom=(w0, w1)`` (the paper's Figs. 4-7)
+    (a) RMS, (b) the RMS around the primary resonance, enlarged, and (c) the mean.
+
+    labels: one per branch (legend, under ``legend_title``); a branch's period-n sub-branches are drawn too.
+    sweeps: time-integration SweepPoints drawn over the branches.
+    markers: extra points (omega, rms, mean, style, label): style "hbm" (large open red diamond) or
+    "rest" (small black dot inside it), e.g. the FMU's final state.
+    """
+    plt = _plt()
+    if not isinstance(branches, (list, tuple)):
+        branches = [branches]
+    n = len(branches)
+    if zoom is None:
+        fig, (ax1, ax2) = plt.subplots(2, 1, figsize=(7.5, 9.0), constrained_layout=True)
+        axz = None
+    else:
+        fig, (ax1, axz, ax2) = plt.subplots(3, 1, figsize=(7.5, 12.0), constrained_layout=True,
+                                            gridspec_kw={"height_ratios": [1.0, 1.0, 0.8]})
+    has_sub = any(getattr(b, "subbranches", None) for b in branches)
+    seen_periods = set()
+    for i, b in enumerate(branches):
+        c = f"C{i % 10}" if n > 1 else PERIOD_COLORS[1]
+        lab = labels[i] if labels else ("period one (HBM)" if has_sub else None)
+        draw_branch(ax1, ax2, b, c, lab, dashes=_dashes(i, n))
+        if axz is not None:
+            draw_branch(axz, _Null(), b, c, None, dashes=_dashes(i, n))
+        for sb in getattr(b, "subbranches", []):   # period-n branches from period doubling
+            cs = PERIOD_COLORS.get(sb.period, "C7")
+            lab = f"period {sb.period} (HBM)" if sb.period not in seen_periods else None
+            seen_periods.add(sb.period)
+            draw_branch(ax1, ax2, sb, cs, lab, lw=1.1)
+            if axz is not None:
+                draw_branch(axz, _Null(), sb, cs, None, lw=1.1)
+    if sweeps:
+        draw_sweeps(ax1, ax2, sweeps)
+        if axz is not None:
+            draw_sweeps(axz, _Null(), sweeps)
+    for w, r, m, style, lab in markers:
+        hbm = style in ("hbm", "D")
+        kw = dict(ms=13, mfc="none", mec="C3", mew=1.6, zorder=7) if hbm else \
+            dict(ms=4.5, mfc="k", mec="k", zorder=8)
+        for ax, y in ((ax1, r), (ax2, m)) + (((axz, r),) if axz is not None else ()):
+            ax.plot([w], [y], "D" if hbm else "o", ls="none", label=lab if ax is ax1 else None, **kw)
+    ax1.set_ylabel(RMS_LABEL)
+    ax1.set_title("(a) RMS of the dynamic displacement", loc="left")
+    ax2.set_ylabel(MEAN_LABEL)
+    ax2.set_title(f"({'b' if axz is None else 'c'}) mean value", loc="left")
+    axes = [ax1, ax2]
+    if axz is not None:
+        axz.set_xlim(*zoom)
+        ys = np.concatenate([b.rms[(b.omega >= zoom[0]) & (b.omega <= zoom[1])] for b in branches] or [np.ones(1)])
+        if ys.size:
+            axz.set_ylim(0.8 * ys.min(), 1.25 * ys.max())
+        axz.set_ylabel(RMS_LABEL)
+        axz.set_title(f"(b) primary resonance, enlarged ({zoom[0]:g}-{zoom[1]:g})", loc="left")
+        axes.insert(1, axz)
+    if log_rms:
+        ax1.set_yscale("log")
+        if axz is not None:
+            axz.set_yscale("log")
+    for ax in axes:
+        ax.set_xlabel(OMEGA_LABEL)
+        ax.grid(True, lw=0.3, alpha=0.6)
+        if xlim and ax is not axz:
+            ax.set_xlim(*xlim)
+        if omega_n:
+            _hz_axis(ax, omega_n)
+    handles, labs = ax1.get_legend_handles_labels()
+    seen = {e.type for b in branches for bb in b.all_branches() for e in bb.events}
+    extra = _style_handles(seen, "C0" if n == 1 else "0.3")
+    _figure_legend(fig, handles + extra, sweeps, title=math_name(legend_title) if legend_title else None)
+    if title:
+        fig.suptitle(title, fontsize=10)
+    return fig
+
+
+def _figure_legend(fig, handles, sweeps=None, title=None, ncols=None):
+    """One legend for the figure, below the panels (never over the data)."""
+    from matplotlib.legend_handler import HandlerTuple
+    labels = [h.get_label() for h in handles]
+    if sweeps:
+        for parts, lab in sweep_handles(sweeps):
+            handles.append(parts)
+            labels.append(lab)
+    n = len(handles)
+    fig.legend(handles, labels, loc="outside lower center", ncols=ncols or (2 if n < 17 else 3), fontsize=8,
+               title=title, title_fontsize=8, frameon=False, handler_map={tuple: HandlerTuple(ndivide=None)})
+
+
+class _Null:
+    """Axes stand-in that ignores drawing (to reuse draw_branch for one panel)."""
+
+    def plot(self, *a, **k):
+        return []
+
+
+@_figure
+def sweep_figure(points, branch=None, title=None):
+    """Time-integration sweep points (RMS and mean) over the HBM period-one branch of the same range."""
+    plt = _plt()
+    fig, (a1, a2) = plt.subplots(2, 1, figsize=(7.5, 8.5), constrained_layout=True, sharex=True)
+    if branch is not None:
+        for b in branch.all_branches():
+            draw_branch(a1, a2, b, PERIOD_COLORS.get(b.period, "C7"),
+                        "HBM period one" if b.period == 1 else f"HBM period {b.period}", lw=1.0)
+    draw_sweeps(a1, a2, points)
+    a1.set_yscale("log")
+    a1.set_ylabel(RMS_LABEL)
+    a1.set_title("(a) RMS of the dynamic displacement", loc="left")
+    a2.set_ylabel(MEAN_LABEL)
+    a2.set_title("(b) mean value", loc="left")
+    for a in (a1, a2):
+        a.grid(True, lw=0.3, alpha=0.6)
+    a2.set_xlabel(OMEGA_LABEL)
+    handles, _ = a1.get_legend_handles_labels()
+    if branch is not None:
+        handles += _style_handles({e.type for b in branch.all_branches() for e in b.events}, "C0")
+    _figure_legend(fig, handles, points)
+    if title:
+        fig.suptitle(title, fontsize=10)
+    return fig
+
+
+@_figure
+def bifurcation_figure(points, branch=None, title=None):
+    """Poincare samples of x (once per mesh period) against omega from time integration, by detected period,
+    over the HBM branches' Poincare points (period one and period n; stable solid, unstable dashed)."""
+    plt = _plt()
+    from matplotlib.lines import Line2D
+    from ..timedomain.bifurcation import hbm_poincare
+    fig, axs = plt.subplots(2, 1, figsize=(8, 9.5), sharex=True, constrained_layout=True)
+    handles = {}
+    for ax, d in zip(axs, ("up", "down")):
+        pts = [p for p in points if p["direction"] == d]
+        periods = sorted({int(p["period"]) for p in pts if str(p["classification"]).startswith("period")})
+        groups = [(f"period {q}" if q > 1 else "period one", lambda p, q=q: (
+                   str(p["classification"]).startswith("period") and int(p["period"]) == q), q) for q in periods]
+        groups += [("chaotic (Lyapunov exponent > 0)", lambda p: p["classification"] == "chaotic", "chaotic"),
+                   ("not periodic, not chaotic", lambda p: p["classification"] == "non-periodic", "non-periodic")]
+        for lab, sel_fn, key in groups:
+            sel = [p for p in pts if sel_fn(p)]
+            xs = [p["omega"] for p in sel for _ in p["poincare"]]
+            ys = [v for p in sel for v in p["poincare"]]
+            if not xs:
+                continue
+            if key == "chaotic":
+                m, c, ms = "o", "C3", 1.0
+            elif key == "non-periodic":
+                m, c, ms = "o", "C7", 1.0
+            else:
+                m, c = _period_style(key)
+                ms = 3.0
+            ax.plot(xs, ys, m, ms=ms, color=c, ls="none", zorder=4)
+            handles.setdefault("time integration: " + lab,
+                               Line2D([], [], marker=m, ms=5, color=c, ls="none", label="time integration: " + lab))
+        if branch is not None:
+            for b in branch.all_branches():
+                pc = hbm_poincare(b)
+                if not pc:
+                    continue
+                c = PERIOD_COLORS.get(b.period, "C7")
+                w = np.array([q[0] for q in pc])
+                y = np.array([q[1] for q in pc])
+                st = np.array([q[2] for q in pc])
+                for a, e, s_ in _pieces(b, st):
+                    for k in range(y.shape[1]):
+                        ax.plot(w[a:e], y[a:e, k], color=c, lw=1.0, ls="-" if s_ else "--", zorder=3)
+                lab = "HBM period one" if b.period == 1 else f"HBM period {b.period}"
+                handles.setdefault(lab, Line2D([], [], color=c, lw=1.2, label=lab))
+        ax.axhline(1.0, color="0.6", lw=0.6, ls=":", zorder=1)
+        ax.axhline(-1.0, color="0.6", lw=0.6, ls=":", zorder=1)
+        ax.set_ylabel(r"$\tilde x$ at mesh phase 0 (Poincare section)")
+        ax.set_title(f"({'a' if d == 'up' else 'b'}) {d} sweep", loc="left")
+        ax.grid(True, lw=0.3, alpha=0.6)
+    axs[-1].set_xlabel(OMEGA_LABEL)
+    hs = list(handles.values())
+    if branch is not None:
+        hs += [Line2D([], [], color="k", ls="-", label="HBM stable"), Line2D([], [], color="k", ls="--",
+                                                                           label="HBM unstable")]
+    hs.append(Line2D([], [], color="0.6", ls=":", label=r"$\tilde x=\pm 1$: the flanks"))
+    _figure_legend(fig, hs, ncols=3 if len(hs) > 8 else 2)
+    if title:
+        fig.suptitle(title, fontsize=10)
+    return fig
+
+
+def _contact_axis(ax):
+    ax.set_yticks([-1, 0, 1], ["coast", "separated", "drive"])
+    ax.set_ylim(-1.4, 1.4)
+    ax.set_ylabel("contact")
+    ax.grid(True, axis="x", lw=0.3, alpha=0.6)
+
+
+def _backlash_lines(ax):
+    for y in (1.0, -1.0):
+        ax.axhline(y, color="0.45", lw=0.7, ls=":", zorder=1)
+
+
+@_figure
+def fmu_runs_figure(runs, omega, title=None, zoom_periods=5, failed=None):
+    """The FMU runs ({name: structured array with time, x, contact, impacts}) against mesh periods: the
+    whole run with the impacts per mesh period, and the last ``zoom_periods`` periods with the flanks
+    x = +-1 and the contact state. ``failed``: {name: reason} of runs that failed (their samples, if
+    any, are drawn; the reason is written over them)."""
+    plt = _plt()
+    from matplotlib.ticker import MaxNLocator
+    T = 2 * np.pi / omega
+    failed = failed or {}
+    names = list(runs) + [n for n in failed if n not in runs]
+    fig = plt.figure(figsize=(11, 3.6 * len(names) + 0.4), constrained_layout=True)
+    gs = fig.add_gridspec(2 * len(names), 2, height_ratios=[3, 1.1] * len(names), width_ratios=[1.5, 1])
+    what = {"hbm": "from the HBM initialiser", "rest": "from rest"}
+    for k, name in enumerate(names):
+        if name not in runs:   # failed before its first sample
+            ax = fig.add_subplot(gs[2 * k:2 * k + 2, :])
+            ax.set_axis_off()
+            ax.text(0.5, 0.5, f"FMU {what.get(name, name)} failed: {failed[name]}", ha="center", va="center",
+                    fontsize=9, wrap=True, color="C3", transform=ax.transAxes)
+            continue
+        r = runs[name]
+        t, x, c = r["time"] / T, r["x"], r["contact"]
+        imp = np.asarray(r["impacts"], dtype=float)
+        t_end = t[-1]
+        z = t >= t_end - zoom_periods - 1e-9
+        n_imp = int(imp[-1] - imp[z][0]) if imp.size else 0
+        ax_full = fig.add_subplot(gs[2 * k, 0])
+        ax_zoom = fig.add_subplot(gs[2 * k, 1])
+        ax_if = fig.add_subplot(gs[2 * k + 1, 0], sharex=ax_full)
+        ax_cz = fig.add_subplot(gs[2 * k + 1, 1], sharex=ax_zoom)
+        ax_full.plot(t, x, lw=0.5, color="C0")
+        ax_full.axvspan(t_end - zoom_periods, t_end, color="C1", alpha=0.18, lw=0)
+        ax_zoom.plot(t[z], x[z], lw=1.2, color="C0")
+        for ax in (ax_full, ax_zoom):
+            _backlash_lines(ax)
+            ax.set_ylabel(r"$\tilde x$ (dotted: the flanks $\pm 1$)")
+            ax.grid(True, lw=0.3, alpha=0.6)
+            ax.tick_params(labelbottom=False)
+        # impacts (entries into contact) per mesh period: the transient shows where it changes
+        edges = np.arange(0, int(np.floor(t_end + 1e-9)) + 1)
+        if edges.size > 1 and imp.size:
+            counts = np.diff(np.interp(edges, t, imp))
+            ax_if.step(edges[:-1], counts, where="post", lw=0.9, color="k")
+        ax_if.set_ylabel("impacts\nper period")
+        ax_if.set_ylim(bottom=0)
+        ax_if.yaxis.set_major_locator(MaxNLocator(integer=True))
+        ax_if.grid(True, lw=0.3, alpha=0.6)
+        ax_cz.step(t[z], c[z], where="post", lw=1.0, color="k")
+        _contact_axis(ax_cz)
+        ax_full.set_title(f"({chr(97 + 2 * k)}) FMU {what.get(name, name)}: {int(imp[-1]) if imp.size else 0} "
+                          "impacts in all (shaded: enlarged on the right)", loc="left", fontsize=9)
+        ax_zoom.set_title(f"({chr(98 + 2 * k)}) the last {zoom_periods} mesh periods: {n_imp} impacts",
+                          loc="left", fontsize=9)
+        if name in failed:
+            ax_full.text(0.5, 0.5, f"failed: {failed[name]}", transform=ax_full.transAxes, ha="center",
+                         va="center", fontsize=8, wrap=True, color="C3")
+    for ax in fig.axes:
+        if ax.get_ylabel() in ("contact", "impacts\nper period"):
+            ax.set_xlabel("mesh periods")
+    if title:
+        fig.suptitle(title, fontsize=10)
+    return fig
+
+
+@_figure
+def simulation_figure(res, physical=False, title=None):
+    """x and the contact state of a gear-pair FMU simulation (structured array with time, x, contact);
+    for another FMU, each of its outputs against time."""
+    plt = _plt()
+    if "x" not in res.dtype.names:
+        names = [n for n in res.dtype.names if n != "time"][:8]
+        fig, axs = plt.subplots(max(1, len(names)), 1, figsize=(8, max(4.0, 1.2 + 1.6 * len(names))), sharex=True,
+                                constrained_layout=True, squeeze=False)
+        for a, n in zip(axs[:, 0], names):
+            a.plot(res["time"], res[n], lw=0.8)
+            a.set_ylabel(n)
+            a.grid(True, lw=0.3, alpha=0.6)
+        axs[-1, 0].set_xlabel("time")
+        if title:
+            fig.suptitle(title, fontsize=10)
+        return fig
+    has_contact = "contact" in res.dtype.names
+    fig, axs = plt.subplots(2 if has_contact else 1, 1, figsize=(8, 6 if has_contact else 4), sharex=True,
+                            constrained_layout=True, squeeze=False,
+                            gridspec_kw={"height_ratios": [3, 1] if has_contact else [1]})
+    a1 = axs[0, 0]
+    a1.plot(res["time"], res["x"], lw=0.8)
+    _backlash_lines(a1)
+    a1.set_ylabel(r"$\tilde x$ (dotted: the flanks $\pm 1$)")
+    a1.grid(True, lw=0.3, alpha=0.6)
+    if has_contact:
+        a2 = axs[1, 0]
+        a2.step(res["time"], res["contact"], where="post", lw=0.8, color="k")
+        _contact_axis(a2)
+    axs[-1, 0].set_xlabel("time [s]" if physical else r"dimensionless time $\tilde t=\omega_n t$")
+    if title:
+        fig.suptitle(title, fontsize=10)
+    return fig
+
+
+def save(fig, path, dpi=130):
+    buf = io.BytesIO()
+    fig.savefig(buf, format="png", dpi=dpi)
+    write_bytes(path, buf.getvalue())
+    _plt().close(fig)

@@ -1,0 +1,223 @@
+"""Results of a continuation: Branch, its points and events, with JSON and CSV I/O.
+
+``branch.json`` schema (keys beyond these may be added):
+
+* ``params``: the full dimensionless parameter set (TOML key names);
+* ``solver``: harmonics, samples, tolerances, version, ...;
+* ``points``: ``{omega, mean, rms, rms_total, min_x, max_x, stable,
+  multipliers: [[re, im], [re, im]], contact: "none"|"single"|"double", period}``
+  in branch order (``rms`` = RMS of x - mean);
+* ``events``: ``{type, omega, ...}`` in branch order, ``type`` one of
+  ``fold, period_doubling, neimark_sacker, contact_loss, double_sided_impact``.
+
+``branch.csv``: the points of the branch and of its period-n sub-branches, one row each, with the
+columns of :data:`CSV_COLUMNS` (``branch`` 0: this branch; k: sub-branch k).
+"""
+
+from __future__ import annotations
+
+import csv
+import io
+import json
+from dataclasses import dataclass, field
+from typing import Any
+
+import numpy as np
+
+from ..common.atomic import write_text
+from ..model.params import Params, from_dict
+
+EVENT_TYPES = ("fold", "period_doubling", "neimark_sacker", "contact_loss", "double_sided_impact")
+CSV_COLUMNS = ("index", "omega", "mean", "rms", "rms_total", "min_x", "max_x", "stable",
+               "mu1_re", "mu1_im", "mu2_re", "mu2_im", "contact", "period", "floquet_converged", "graze_distance",
+               "branch")
+
+
+def contact_state(min_x: float, max_x: float) -> str:
+    """'none': never leaves one flank (or never touches); 'single': leaves the drive flank without
+    reaching the coast flank (single-sided impact); 'double': reaches both (double-sided impact)."""
+    if min_x <= -1.0 and max_x >= 1.0:
+        return "double"
+    if min_x >= 1.0 or max_x <= -1.0 or (min_x > -1.0 and max_x < 1.0):
+        return "none"
+    return "single"
+
+
+@dataclass
+class BranchPoint:
+    omega: float
+    X: np.ndarray
+    mean: float
+    rms: float
+    rms_total: float
+    min_x: float
+    max_x: float
+    multipliers: np.ndarray
+    stable: bool
+    contact: str
+    period: int = 1
+    floquet_converged: bool = True   # the shooting polish reached the integrator's accuracy
+    graze_distance: float = float("nan")  # nearest distance of an extremum of x to a switching level
+
+    def to_dict(self, coefficients: bool = True) -> dict:
+        d = {"omega": self.omega, "mean": self.mean, "rms": self.rms, "rms_total": self.rms_total,
+             "min_x": self.min_x, "max_x": self.max_x, "stable": bool(self.stable),
+             "multipliers": [[float(m.real), float(m.imag)] for m in self.multipliers],
+             "contact": self.contact, "period": int(self.period),
+             "floquet_converged": bool(self.floquet_converged), "graze_distance": float(self.graze_distance)}
+        if coefficients:
+            d["coefficients"] = [float(c) for c in self.X]
+        return d
+
+    @classmethod
+    def from_dict(cls, d: dict) -> "BranchPoint":
+        mu = np.array([complex(a, b) for a, b in d["multipliers"]])
+        return cls(d["omega"], np.array(d.get("coefficients", [])), d["mean"], d["rms"], d["rms_total"],
+                   d["min_x"], d["max_x"], mu, d["stable"], d["contact"], d.get("period", 1),
+                   d.get("floquet_converged", True), d.get("graze_distance", float("nan")))
+
+
+@dataclass
+class Event:
+    type: str
+    omega: float
+    index: int                  # the event lies between points index and index + 1
+    mean: float = float("nan")
+    rms: float = float("nan")
+    min_x: float = float("nan")
+    multipliers: Any = None
+    located: bool = True        # False if the bisection did not converge (omega is then interpolated)
+    detail: str = ""
+
+    def to_dict(self) -> dict:
+        d = {"type": self.type, "omega": self.omega, "index": self.index, "mean": self.mean,
+             "rms": self.rms, "min_x": self.min_x, "located": self.located}
+        if self.multipliers is not None:
+            d["multipliers"] = [[float(m.real), float(m.imag)] for m in self.multipliers]
+        if self.detail:
+            d["detail"] = self.detail
+        return d
+
+    @classmethod
+    def from_dict(cls, d: dict) -> "Event":
+        mu = d.get("multipliers")
+        mu = None if mu is None else np.array([complex(a, b) for a, b in mu])
+        return cls(d["type"], d["omega"], d["index"], d.get("mean", np.nan), d.get("rms", np.nan),
+                   d.get("min_x", np.nan), mu, d.get("located", True), d.get("detail", ""))
+
+
+@dataclass
+class Branch:
+    params: Params
+    solver: dict
+    points: list = field(default_factory=list)
+    events: list = field(default_factory=list)
+    success: bool = True
+    message: str = ""
+    stats: dict = field(default_factory=dict)
+    subbranches: list = field(default_factory=list)   # period-2, -4, ... branches (period doubling)
+    origin: dict = None                               # for a sub-branch: where it was born
+
+    # -- arrays ---------------------------------------------------------------------------
+    def array(self, name: str) -> np.ndarray:
+        return np.array([getattr(p, name) for p in self.points])
+
+    @property
+    def omega(self):
+        return self.array("omega")
+
+    @property
+    def rms(self):
+        return self.array("rms")
+
+    @property
+    def mean(self):
+        return self.array("mean")
+
+    @property
+    def stable(self):
+        return self.array("stable").astype(bool)
+
+    def events_of(self, kind: str) -> list:
+        return [e for e in self.events if e.type == kind]
+
+    # -- I/O ------------------------------------------------------------------------------
+    @property
+    def period(self) -> int:
+        return int(self.solver.get("period", 1))
+
+    def to_dict(self, coefficients: bool = True) -> dict:
+        d = {"params": self.params.to_dict(), "solver": self.solver, "period": self.period,
+             "success": self.success, "message": self.message, "stats": self.stats,
+             "points": [p.to_dict(coefficients) for p in self.points],
+             "events": [e.to_dict() for e in self.events]}
+        if self.origin is not None:
+            d["origin"] = self.origin
+        if self.subbranches:
+            d["subbranches"] = [{k: v for k, v in s.to_dict(coefficients).items() if k != "params"}
+                                for s in self.subbranches]
+        return d
+
+    @classmethod
+    def from_dict(cls, d: dict, params: Params | None = None) -> "Branch":
+        p = from_dict(d["params"]) if "params" in d else params
+        br = cls(p, d["solver"], [BranchPoint.from_dict(q) for q in d["points"]],
+                 [Event.from_dict(e) for e in d["events"]], d.get("success", True),
+                 d.get("message", ""), d.get("stats", {}))
+        br.origin = d.get("origin")
+        br.subbranches = [cls.from_dict(s, p) for s in d.get("subbranches", [])]
+        return br
+
+    def all_branches(self):
+        """This branch and its period-n sub-branches."""
+        return [self] + list(self.subbranches)
+
+    def to_json(self, path=None, coefficients: bool = True) -> str:
+        text = json.dumps(_jsonable(self.to_dict(coefficients)), indent=1, allow_nan=True)
+        if path is not None:
+            write_text(path, text)
+        return text
+
+    @classmethod
+    def from_json(cls, path) -> "Branch":
+        with open(path, encoding="utf-8") as fh:
+            return cls.from_dict(json.load(fh))
+
+    def to_csv(self, path=None) -> str:
+        """One row per point of this branch (``branch`` 0) and of each period-n sub-branch (``branch`` k =
+        the k-th entry of ``subbranches`` in branch.json), with its ``period``; plain numbers."""
+        buf = io.StringIO()
+        w = csv.writer(buf, lineterminator="\n")
+        w.writerow(CSV_COLUMNS)
+        f = _plain
+        for k, b in enumerate(self.all_branches()):
+            for i, p in enumerate(b.points):
+                m = list(p.multipliers) + [complex(np.nan)] * (2 - len(p.multipliers))
+                w.writerow([i, f(p.omega), f(p.mean), f(p.rms), f(p.rms_total), f(p.min_x), f(p.max_x),
+                            int(p.stable), f(m[0].real), f(m[0].imag), f(m[1].real), f(m[1].imag), p.contact,
+                            int(p.period), int(p.floquet_converged), f(p.graze_distance), k])
+        text = buf.getvalue()
+        if path is not None:
+            write_text(path, text)
+        return text
+
+
+def _plain(v) -> str:
+    """repr of the value as a Python float: numpy 2 writes its scalars as np.float64(...)."""
+    return repr(float(v))
+
+
+def _jsonable(o):
+    if isinstance(o, dict):
+        return {k: _jsonable(v) for k, v in o.items()}
+    if isinstance(o, (list, tuple)):
+        return [_jsonable(v) for v in o]
+    if isinstance(o, (np.floating, float)):
+        return float(o)
+    if isinstance(o, (np.integer,)):
+        return int(o)
+    if isinstance(o, np.bool_):
+        return bool(o)
+    if isinstance(o, np.ndarray):
+        return _jsonable(o.tolist())
+    return o
