@@ -19,6 +19,7 @@ import numpy as np
 
 from ..analysis.continuation import correct
 from ..hbm.problem import HBMProblem
+from . import driver
 
 
 def embed(X, R_from: int) -> np.ndarray:
@@ -41,7 +42,6 @@ def odd_norm(X, R) -> float:
 def switch(ctx, info, eps: float = 3e-3):
     """(context of the period-2n problem, first point u on its branch, orientation) at the period
     doubling ``info`` (a located PointInfo of the period-n branch), or None."""
-    from .response import _Context
     pn = ctx.problem
     p2 = HBMProblem(pn.params, R=2 * pn.R, aft=pn.aft, period=2 * pn.period)
     X2 = embed(info.X, pn.R)
@@ -57,7 +57,7 @@ def switch(ctx, info, eps: float = 3e-3):
     for e in (eps, 3 * eps, 10 * eps):
         u, J, _, ok, _, _ = correct(p2.residual_u, np.append(X2 + e * scale * v, w), t, ones, ctx.settings.tol, 30)
         if ok and odd_norm(u[:-1], p2.R) > 0.1 * e * scale:
-            ctx2 = _Context(p2, ctx.analyzer, ctx.settings)
+            ctx2 = driver.Context(p2, ctx.analyzer, ctx.settings)
             return ctx2, u, t, float(sv[-1] / sv[0])
     return None
 
@@ -67,7 +67,6 @@ def period_doubling_branches(ctx, branch, depth, omega_min, omega_max, progress=
     traced over [omega_min, omega_max]; with ``window`` = (lo, hi) each is clipped to it (in segments where
     it leaves and comes back; one that never enters it is left out), its stability and landmarks computed
     there only."""
-    from .response import _clip, _make_branch, _segments, _trace
     out = []
     pds = [e for e in branch.events if e.type == "period_doubling" and e.located and hasattr(e, "info")]
     done = set()  # doublings a branch already ended at (rejoined there): not started again
@@ -97,13 +96,13 @@ def period_doubling_branches(ctx, branch, depth, omega_min, omega_max, progress=
                         % (ctx.problem.period, pd_w[np.argmin(np.abs(pd_w - w))]))
             return None
 
-        infos, res, npass = _trace(ctx2, u0, omega_min, omega_max, "up", orient=orient, progress=progress,
+        infos, res, npass = driver.trace(ctx2, u0, omega_min, omega_max, "up", orient=orient, progress=progress,
                                    stop=stop)
         if not infos:
             continue
         clip = window is not None and window != (omega_min, omega_max)
         whole = not clip or depth > 1     # Floquet and landmarks on the whole sub-branch: it is output or a parent
-        sub = _make_branch(ctx2, infos, res, npass, branch.params, whole, whole, t0,
+        sub = driver.make_branch(ctx2, infos, res, npass, branch.params, whole, whole, t0,
                            {"omega_min": omega_min, "omega_max": omega_max})
         sub.origin = {"type": "period_doubling", "omega": e.omega, "parent_period": ctx.problem.period,
                       "odd_block_singularity": sing}
@@ -117,11 +116,11 @@ def period_doubling_branches(ctx, branch, depth, omega_min, omega_max, progress=
             out.append(sub)
         else:
             clipped, breaks = [], []
-            _clip(ctx2, infos, window[0], window[1], clipped, breaks)
+            driver.clip(ctx2, infos, window[0], window[1], clipped, breaks)
             if clipped:
-                part = _make_branch(ctx2, clipped, res, npass, branch.params, True, True, t0,
+                part = driver.make_branch(ctx2, clipped, res, npass, branch.params, True, True, t0,
                                     {"omega_min": window[0], "omega_max": window[1]}, breaks=breaks,
-                                    stats_extra={"segments": _segments(breaks, len(clipped))})
+                                    stats_extra={"segments": driver.segments(breaks, len(clipped))})
                 part.origin = sub.origin
                 out.append(part)
         if depth > 1:   # born on the whole sub-branch, clipped as this one

@@ -1,69 +1,27 @@
 """Frequency response with stability: HBM + continuation + Floquet + landmarks -> Branch.
 
-The driver on top of the layers (params -> model -> hbm -> continuation ->
-stability -> branch). The continuation sees only ``HBMProblem.residual_u``.
+The period-one response over any window (trace_window, frequency_response) and the solutions at one
+frequency (solutions_at), on the tracing driver of ``driver`` that the period-n branches share. The
+continuation sees only ``HBMProblem.residual_u``.
 """
 
 from __future__ import annotations
 
-import math
 import time
 from dataclasses import dataclass, field
 
 import numpy as np
 
-from .. import __version__
+from ..analysis.continuation import ContinuationResult, ContinuationSettings, solve_fixed
+from ..analysis.stability import StabilityAnalyzer
 from ..common import checks
-from ..results.branch import Branch, BranchPoint, Event, contact_state
-from ..analysis.continuation import ContinuationResult, ContinuationSettings, unit_tangent, continuation, correct, solve_fixed
 from ..common.errors import ParameterError
 from ..hbm.problem import DEFAULT_R, HBMProblem
-from ..analysis import grazing
-from ..model.equation import jump_levels
-from ..analysis.landmarks import locate, sign_changes, test_value, test_values
 from ..model.params import Params
-from ..analysis.stability import StabilityAnalyzer
-
-
-class PointInfo:
-    """A solution u = (X, omega) with its tangent, extrema and (lazily) its stability."""
-
-    def __init__(self, ctx, u, J, tangent):
-        self.ctx, self.u, self.J, self.tangent = ctx, u, J, tangent
-        self.X, self.omega = u[:-1], float(u[-1])
-        self.min_x, self.max_x = ctx.problem.extrema(self.X)
-        self._stab = None
-
-    @property
-    def stability(self):
-        if self._stab is None:
-            p = self.ctx.problem
-            y0 = p.state(self.X, self.omega)
-            # the polish starts at this point's own HBM state: a start carried over from the neighbour
-            # can converge onto the neighbouring orbit across a fold (measured: it did)
-            self._stab = self.ctx.analyzer.analyze(y0, self.omega, periods=p.period)
-        return self._stab
-
-    def point(self, stability: bool = True) -> BranchPoint:
-        X = self.X
-        rms = float(np.sqrt(0.5 * np.sum(X[1:] ** 2)))  # Parseval
-        if stability:
-            mu, stable, conv = self.stability.multipliers, self.stability.stable, self.stability.polished
-        else:
-            mu, stable, conv = np.full(2, np.nan + 0j), False, False
-        return BranchPoint(self.omega, X.copy(), float(X[0]), rms, float(math.hypot(X[0], rms)),
-                           self.min_x, self.max_x, mu, stable, contact_state(self.min_x, self.max_x),
-                           self.ctx.problem.period, conv, self.graze_distance)
-
-    @property
-    def graze_distance(self) -> float:
-        g = grazing.closest_graze(self.ctx.problem, self.X, self.ctx.problem.model.levels)
-        return abs(g[0]) if g is not None else float("nan")
-
-
-class _Context:
-    def __init__(self, problem, analyzer, settings):
-        self.problem, self.analyzer, self.settings = problem, analyzer, settings
+from ..results.branch import Branch
+from . import driver
+from .perioddoubling import period_doubling_branches
+from .driver import Context, PointInfo
 
 
 def _check_range(omega_min, omega_max):
@@ -71,83 +29,6 @@ def _check_range(omega_min, omega_max):
     if not omega_min < omega_max:
         raise ParameterError("omega range", (omega_min, omega_max), "needs omega_min < omega_max")
     return omega_min, omega_max
-
-
-def _trace(ctx, u_start, omega_min, omega_max, direction, orient=None, progress=None, stop=None, dp_max=None):
-    """Continue one branch (through grazing corners) from the solution u_start until it leaves
-    [omega_min, omega_max]. Returns (infos, res, passages). ``dp_max(omega)``: see continuation()."""
-    problem, settings = ctx.problem, ctx.settings
-    infos = []
-    skip = [False]
-
-    def on_point(u, J, t):
-        if skip[0]:  # the restart point of a continuation after a grazing passage
-            skip[0] = False
-            return
-        infos.append(PointInfo(ctx, u.copy(), J, t.copy()))
-        if progress:
-            progress(float(u[-1]), len(infos))
-
-    levels = jump_levels(problem.model)
-    seen_passages = set()
-    nsteps = nrej = nfev = npass = 0
-    while True:
-        res = continuation(problem.residual_u, u_start, omega_min, omega_max,
-                           +1 if direction == "up" else -1, settings, on_point, orientation=orient, stop=stop,
-                           dp_max=dp_max)
-        nsteps, nrej, nfev = nsteps + res.nsteps, nrej + res.nrejected, nfev + res.nfev
-        if res.success or levels.size == 0 or not infos or npass >= settings.max_steps // 50:
-            break
-        # stalled: a corner at a grazing point of a discontinuity level? pass it with the gap as parameter
-        pts = grazing.passage(problem, infos[-1].u, levels, tol=settings.tol,
-                              u_prev=infos[-2].u if len(infos) > 1 else None)
-        if not pts or not (omega_min <= pts[-1][-1] <= omega_max):
-            break
-        key = (round(float(infos[-1].u[-1]), 9), round(float(pts[-1][-1]), 9))
-        if key in seen_passages:
-            res.message += " (the branch returned to a grazing corner it had passed: a closed loop)"
-            break
-        seen_passages.add(key)
-        npass += 1
-        prev = infos[-1].u
-        g_prev = None
-        for u in pts:
-            _, J = problem.residual_u(u)
-            info = PointInfo(ctx, u, J, unit_tangent(J, u - prev, np.ones(u.size)))
-            g = grazing.closest_graze(problem, u[:-1], levels)[0]
-            info.corner = g == 0.0 or (g_prev is not None and abs(g) < 1e-9 < abs(g_prev))
-            infos.append(info)
-            prev, g_prev = u, g
-        u_start, orient = pts[-1], pts[-1] - pts[-2]
-        skip[0] = True
-    res.nsteps, res.nrejected, res.nfev = nsteps, nrej, nfev
-    return infos, res, npass
-
-
-def _make_branch(ctx, infos, res, npass, params, events, stability, t_start, extra=None, breaks=(),
-                 stats_extra=None):
-    """Branch of the points ``infos`` (Floquet and landmarks computed here, for these points only).
-    ``breaks``: indices i where points i and i + 1 are not neighbours on the branch (it left the window
-    between them): no landmark is looked for there."""
-    problem, settings, analyzer = ctx.problem, ctx.settings, ctx.analyzer
-    t_cont = time.perf_counter()
-    points = [info.point(stability) for info in infos]
-    t_stab = time.perf_counter()
-    evs = locate_events(ctx, infos, breaks) if (events and stability and len(infos) > 1) else []
-    t_ev = time.perf_counter()
-    solver = {"method": "multi-term HBM with AFT, pseudo-arclength continuation",
-              "harmonics": problem.R, "samples": problem.n_samples, "aft": problem.aft, "period": problem.period,
-              "gauss_nodes": problem.rule.q, "newton_tol": settings.tol, "ds_max": settings.ds_max,
-              "dp_max": settings.dp_max,
-              "floquet": "shooting-polished orbit, event-located DOP853 variational integration",
-              "floquet_rtol": analyzer.integ.rtol, "version": __version__, **(extra or {})}
-    stats = {"grazing_passages": npass, "steps": res.nsteps, "rejected": res.nrejected, "nfev": res.nfev,
-             **(stats_extra or {}),
-             "time_continuation_s": t_cont - t_start, "time_stability_s": t_stab - t_cont,
-             "time_events_s": t_ev - t_stab, "time_total_s": t_ev - t_start}
-    br = Branch(params, solver, points, evs, res.success, res.message, stats)
-    br.infos = infos  # kept in memory for branch switching (not serialised)
-    return br
 
 
 # -- windows ------------------------------------------------------------------------------------------
@@ -228,59 +109,6 @@ def _window_dp(settings, omega_min, omega_max):
     return dp
 
 
-def _crossing(ctx, a, b, c):
-    """The branch point at omega = c between the traced points a and b (c between their omegas): Newton at
-    omega = c from the chord's point there, else from the nearer of a and b, accepted within a chord length
-    of the chord's point (not another solution at c). None if neither converges there."""
-    s = (c - a.omega) / (b.omega - a.omega)
-    chord = a.u + s * (b.u - a.u)
-    reach = np.max(np.abs(b.u - a.u))
-    for guess in (chord.copy(), (a.u if s < 0.5 else b.u).copy()):
-        guess[-1] = c
-        u, J, ok, _ = solve_fixed(ctx.problem.residual_u, guess, ctx.settings.tol)
-        if ok and np.all(np.isfinite(u)) and np.max(np.abs(u - chord)) <= reach:
-            return PointInfo(ctx, u, J, unit_tangent(J, b.u - a.u, np.ones(u.size)))
-    return None
-
-
-def _clip(ctx, traced, omega_min, omega_max, out, breaks):
-    """Append to ``out`` the traced points inside [omega_min, omega_max] and the branch's crossings of
-    the window's ends (placed exactly on them); a segment boundary (the branch left the window) is
-    recorded in ``breaks``. Returns (segments started, omegas of crossings that could not be solved)."""
-    def inside(w):
-        return omega_min <= w <= omega_max
-
-    n_seg = 0
-    missed = []
-    outside = True            # the branch is outside the window since the last point in ``out``
-
-    def add(info):
-        nonlocal outside, n_seg
-        if outside:
-            if out:
-                breaks.append(len(out) - 1)
-            n_seg += 1
-        out.append(info)
-        outside = False
-
-    for k, b in enumerate(traced):
-        if k > 0:
-            a = traced[k - 1]
-            lo, hi = sorted((a.omega, b.omega))
-            cs = [c for c in (omega_min, omega_max) if lo < c < hi]
-            for c in (cs if b.omega > a.omega else cs[::-1]):   # in branch order
-                q = _crossing(ctx, a, b, c)
-                if q is not None:
-                    add(q)
-                else:
-                    missed.append(0.5 * (a.omega + b.omega))
-        if inside(b.omega):
-            add(b)
-        else:
-            outside = True
-    return n_seg, missed
-
-
 def trace_window(ctx, omega_min, omega_max, progress=None) -> WindowTrace:
     """Every period-one solution of the branch inside [omega_min, omega_max], for any window.
 
@@ -318,7 +146,7 @@ def trace_window(ctx, omega_min, omega_max, progress=None) -> WindowTrace:
         return out
     lo = min(lo, float(u0[-1]))
     out.traced_range, out.start = (lo, hi), float(u0[-1])
-    traced, res, npass = _trace(ctx, u0, lo, hi, "up", progress=progress,
+    traced, res, npass = driver.trace(ctx, u0, lo, hi, "up", progress=progress,
                                 dp_max=_window_dp(st, omega_min, omega_max))
     out.nsteps, out.nrejected, out.nfev, out.npass = res.nsteps, res.nrejected, res.nfev, npass
     out.points_traced = len(traced)
@@ -335,7 +163,7 @@ def trace_window(ctx, omega_min, omega_max, progress=None) -> WindowTrace:
         back = (f"the continuation turned back near omega = {traced[k].omega:.6g} and retraced the branch to its "
                 f"start" if same else f"the branch came back to omega = {lo:.4g} on a second solution there")
         traced = traced[:k + 1] if same else traced
-    n_seg, missed = _clip(ctx, traced, omega_min, omega_max, out.infos, out.breaks)
+    n_seg, missed = driver.clip(ctx, traced, omega_min, omega_max, out.infos, out.breaks)
     out.end = traced[-1].omega if traced else out.start
     win = f"omega {omega_min:g}-{omega_max:g}"
     segs = f" in {n_seg} segments (the branch leaves the window and comes back)" if n_seg > 1 else ""
@@ -384,7 +212,7 @@ def frequency_response(params: Params, omega_min: float = 0.2, omega_max: float 
     t_start = time.perf_counter()
     problem = HBMProblem(params, R=harmonics, n_samples=n_samples, aft=aft)
     analyzer = StabilityAnalyzer(problem.model)
-    ctx = _Context(problem, analyzer, settings)
+    ctx = Context(problem, analyzer, settings)
     tr = trace_window(ctx, float(omega_min), float(omega_max), progress)
     infos, breaks = tr.infos, tr.breaks
     if direction == "down":
@@ -393,16 +221,15 @@ def frequency_response(params: Params, omega_min: float = 0.2, omega_max: float 
             if info.tangent is not None:
                 info.tangent = -info.tangent
         breaks = [len(infos) - 2 - b for b in breaks[::-1]]
-    segments = _segments(breaks, len(infos))
+    segments = driver.segments(breaks, len(infos))
     res = ContinuationResult(success=tr.success, message=tr.message, nsteps=tr.nsteps, nrejected=tr.nrejected,
                              nfev=tr.nfev)
-    br = _make_branch(ctx, infos, res, tr.npass, params, events, stability, t_start,
+    br = driver.make_branch(ctx, infos, res, tr.npass, params, events, stability, t_start,
                       {"direction": direction, "omega_min": omega_min, "omega_max": omega_max,
                        "traced_range": [float(tr.traced_range[0]), float(tr.traced_range[1])],
                        "start_omega": tr.start},
                       breaks=breaks, stats_extra={"points_traced": tr.points_traced, "segments": segments})
     if period_doubling_depth and stability and events:
-        from .perioddoubling import period_doubling_branches
         # The period-2n branches inside a window can be born at doublings outside it (the baseline's period-2
         # branch over 0.657-1.805 crosses [0.8, 1.0]): they are switched onto from the period-one branch over
         # the reference range joined with the window, traced over that range, and clipped to the window.
@@ -413,77 +240,6 @@ def frequency_response(params: Params, omega_min: float = 0.2, omega_max: float 
         br.subbranches = period_doubling_branches(ctx, parent, period_doubling_depth, lo, hi, progress,
                                                   window=(omega_min, omega_max))
     return br
-
-
-def _segments(breaks, n):
-    """Index ranges [first, last] of the pieces of n points that ``breaks`` (indices i: i, i + 1 are no
-    neighbours) cut a branch into."""
-    bounds = [-1] + sorted(breaks) + [n - 1]
-    return [[bounds[k] + 1, bounds[k + 1]] for k in range(len(bounds) - 1)] if n else []
-
-
-def locate_events(ctx, infos, breaks=()) -> list:
-    """Find sign changes of the test functions between consecutive points (not across ``breaks``) and
-    locate each."""
-    prob, st = ctx.problem, ctx.settings
-    tests = [test_values(i) for i in infos]
-    w = np.ones(infos[0].u.size) if infos else None
-    out = []
-    breaks = set(breaks)
-    for i in range(len(infos) - 1):
-        if i in breaks:
-            continue
-        a, b = infos[i], infos[i + 1]
-        kinds = sign_changes(tests[i], tests[i + 1])
-        if not kinds:
-            continue
-        chord = b.u - a.u
-        d = chord / np.linalg.norm(chord)
-
-        def evaluate(tau, a=a, chord=chord, d=d):
-            up = a.u + tau * chord
-            u, J, _, ok, _, t = correct(prob.residual_u, up, d, w, st.tol, 2 * st.max_newton)
-            if not ok:
-                return None
-            info = PointInfo(ctx, u, J, t)  # tangent oriented from a to b
-            info.tau = tau
-            return info
-
-        found = []
-        for kind in kinds:
-            info, ok = locate(kind, evaluate, a, b, tests[i][kind], tests[i + 1][kind])
-            X = info.X
-            rms = float(np.sqrt(0.5 * np.sum(X[1:] ** 2)))
-            mu = info.stability.multipliers if kind in ("period_doubling", "neimark_sacker", "fold") else None
-            tau = getattr(info, "tau", 0.0 if info is a else 1.0)
-            corner = a if getattr(a, "corner", False) else (b if getattr(b, "corner", False) else None)
-            if not ok and corner is None and prob.has_jumps:
-                uc = grazing.corner_between(prob, a.u, b.u, jump_levels(prob.model), st.tol)
-                if uc is not None:
-                    _, Jc = prob.residual_u(uc)
-                    corner = PointInfo(ctx, uc, Jc, unit_tangent(Jc, chord, w))
-            if not ok and corner is not None:
-                # the sign change is at the corner of a grazing point: the event is that point
-                X, rms = corner.X, float(np.sqrt(0.5 * np.sum(corner.X[1:] ** 2)))
-                mu = corner.stability.multipliers if kind in ("period_doubling", "neimark_sacker", "fold") else None
-                found.append((0.0 if corner is a else 1.0,
-                              Event(kind, corner.omega, i, float(X[0]), rms, corner.min_x, mu, True,
-                                    "non-smooth: at the corner of a grazing point")))
-                continue
-            if not ok:
-                # keep it, honestly marked, at the interpolated omega
-                fa, fb = tests[i][kind], tests[i + 1][kind]
-                s = fa / (fa - fb)
-                wint = a.omega + s * (b.omega - a.omega)
-                found.append((tau, Event(kind, float(wint), i, float(X[0]), rms, info.min_x, mu, False,
-                                         "not converged: omega interpolated between points")))
-            else:
-                ev = Event(kind, info.omega, i, float(X[0]), rms, info.min_x, mu, True)
-                ev.info = info  # in memory: the located solution (for branch switching)
-                found.append((tau, ev))
-        found.sort(key=lambda te: te[0])  # branch order inside the interval
-        out.extend(e for _, e in found)
-    return out
 
 
 def problem_for(branch: Branch) -> HBMProblem:
@@ -505,7 +261,7 @@ def solutions_at(branch: Branch, omega: float, problem: HBMProblem | None = None
                                              "frequency response over a window that contains it)")
     problem = problem or problem_for(branch)
     analyzer = analyzer or StabilityAnalyzer(problem.model)
-    ctx = _Context(problem, analyzer, None)
+    ctx = Context(problem, analyzer, None)
     out = []
     pts = branch.points
     for i in range(len(pts) - 1):
