@@ -32,20 +32,20 @@ def test_first_run_says_it_compiles_once_and_the_cache_is_reused(tmp_path):
 
 CHECK_NOTICE = """
 import contextlib, io, numba
-from hbm_core.cli import app as cli
+from hbm_core.cli import progress as cli_progress
 
 def fresh():
     return numba.njit(cache=False)(lambda x: x + 1.0)
 
 err = io.StringIO()
 with contextlib.redirect_stderr(err):
-    with cli._compile_notice(quiet=False) as watch:
+    with cli_progress._compile_notice(quiet=False) as watch:
         fresh()(1.0)
         fresh()(2.0)
 print(err.getvalue().count("compiling the numerical kernels"), watch.count, watch.seconds > 0)
 err = io.StringIO()
 with contextlib.redirect_stderr(err):
-    with cli._compile_notice(quiet=True) as watch:
+    with cli_progress._compile_notice(quiet=True) as watch:
         fresh()(1.0)
 fresh()(1.0)   # outside: nothing is watched any more
 print(repr(err.getvalue()), watch.count)

@@ -17,7 +17,7 @@ import numpy as np
 import pytest
 
 import hbm_core as hc
-from hbm_core.cli.app import LOCK_NAME
+from hbm_core.cli.outdir import LOCK_NAME
 from hbm_core.cli import app as cli
 from hbm_core.common import atomic
 from hbm_core.studies import runner as studies
@@ -242,7 +242,7 @@ def test_bad_sizes_and_values_exit_2_with_one_line(argv, needle, capsys, tmp_pat
     code, err = main_err(argv, capsys)
     assert code == 2
     assert needle in one_line(err)
-    # refused before any work: nothing but the folder's lock (hbm_core.cli.LOCK_NAME, not an output)
+    # refused before any work: nothing but the folder's lock (hbm_core.cli.outdir.LOCK_NAME, not an output)
     assert not (tmp_path / "out").exists() or os.listdir(tmp_path / "out") in ([], [LOCK_NAME])
 
 

@@ -1,0 +1,69 @@
+"""``hbm-core frf``: the period-one frequency response with stability."""
+
+from __future__ import annotations
+
+import os
+import time
+
+from ..common.errors import ParameterError
+from .console import _fail, _n, _plain, _say
+from .options import params_from_args, params_label
+from .outdir import _prepare_out
+from .progress import Progress, _branch_progress, _compile_note, _compiled
+
+
+def _landmark_lines(br):
+    """Landmarks of a branch by frequency (the JSON keeps the branch order)."""
+    from ..plotting.figures import EVENT_STYLE
+    return [f"  {EVENT_STYLE[e.type][1]:34s} omega = {e.omega:.6f}  RMS = {e.rms:.5f}  mean = {e.mean:.5f}"
+            + ("" if e.located else "  (not located: interpolated)")
+            for e in sorted(br.events, key=lambda e: e.omega)]
+
+
+def cmd_frf(args):
+    from ..analysis.continuation import ContinuationSettings
+    from ..frf.response import frequency_response
+    from ..common import checks
+    params = params_from_args(args)
+    if args.omega_n is not None:
+        checks.real("--omega-n", args.omega_n, 0.0, lo_open=True)
+        if not args.plot:
+            raise ParameterError("--omega-n", args.omega_n, "labels the plot's Hz axis only: give --plot too")
+    checks.integer("--period-doubling-depth", args.period_doubling_depth, 0, 4)
+    settings = ContinuationSettings(ds_max=args.ds_max, dp_max=args.dp_max)
+    _prepare_out(args.out)
+    prog = Progress(args.quiet, "frf")
+    t0, c0 = time.perf_counter(), _compiled()
+    br = frequency_response(params, args.omega_min, args.omega_max, harmonics=args.harmonics,
+                            n_samples=args.samples, aft=args.aft, direction=args.direction,
+                            settings=settings, period_doubling_depth=args.period_doubling_depth,
+                            progress=_branch_progress(prog))
+    wall = time.perf_counter() - t0
+    prog.done()
+    br.to_json(os.path.join(args.out, "branch.json"))
+    br.to_csv(os.path.join(args.out, "branch.csv"))
+    if args.plot:
+        from ..plotting.figures import frf_figure, save
+        save(frf_figure(br, title=_frf_title(params_label(args), br), omega_n=args.omega_n),
+             os.path.join(args.out, "frf.png"))
+    t1 = br.stats["time_total_s"]
+    _say(args, f"period-one branch: {len(br.points)} points, {_n(len(br.events), 'landmark')} in {t1:.2f} s "
+               f"({_plain(br.message)}{_compile_note(c0)})")
+    for line in _landmark_lines(br):
+        _say(args, line)
+    for sb in br.subbranches:
+        _say(args, f"period-{sb.period} branch from the period doubling at omega = {sb.origin['omega']:.6f}: "
+                   f"{len(sb.points)} points, omega {sb.omega.min():.4f}-{sb.omega.max():.4f} ({_plain(sb.message)})")
+    if br.subbranches:
+        _say(args, f"{_n(len(br.subbranches), 'period-doubling sub-branch', 'period-doubling sub-branches')} in {wall - t1:.2f} s; total {wall:.2f} s")
+    _say(args, f"wrote {args.out}/branch.json, branch.csv" + (", frf.png" if args.plot else ""))
+    if not br.success:
+        _fail(f"the frequency response did not complete: {br.message}")
+    return 0 if br.success else 1
+
+
+def _frf_title(preset, br, extra=""):
+    periods = sorted({sb.period for sb in br.subbranches})
+    what = "period-one HBM" if not periods else \
+        "HBM, period one and period " + ", ".join(str(q) for q in periods) + " (period doubling)"
+    return f"{preset}: {what} (R = {br.solver['harmonics']}){extra}"

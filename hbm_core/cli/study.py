@@ -1,0 +1,48 @@
+"""``hbm-core study``: the paper's studies fig3..fig7."""
+
+from __future__ import annotations
+
+import os
+import sys
+import time
+
+from ..common.errors import ParameterError
+from .console import _say
+from .outdir import _prepare_out
+from .progress import Progress
+
+
+def cmd_study(args):
+    from ..studies import runner as studies
+    from ..common import checks
+    names = list(studies.STUDIES) if args.name == "all" else [args.name]
+    if args.harmonics is not None:
+        checks.integer("--harmonics", args.harmonics, 1, checks.MAX_HARMONICS)
+    if args.dask_scheduler and args.workers > 1:
+        raise ParameterError("--workers", args.workers, "is for local processes: with --dask-scheduler the "
+                                                        "cluster's workers compute (leave --workers out)")
+    _prepare_out(args.out)
+    ex, close = studies.make_executor(args.workers, args.dask_scheduler)
+    prog = Progress(args.quiet, f"study {args.name}")
+    prog("computing the curves" + (f" on {args.workers} processes" if args.workers > 1 else ""))
+    t0 = time.perf_counter()
+
+    def progress(k, n, label):
+        prog(f"{k}/{n} curves done (last: {label})")
+        prog.say(args, f"  {k}/{n} {label} ({time.perf_counter() - t0:.1f} s)")
+    try:
+        results = studies.run_many(names, args.out, ex, harmonics=args.harmonics, resume=not args.no_resume,
+                                   progress=progress, subdirs=args.name == "all")
+    finally:
+        close()
+        prog.done()
+    failed = 0
+    for res in results:
+        n = res.study.name
+        where = os.path.join(args.out, n) if args.name == "all" else args.out
+        _say(args, f"{n}: {len(res.curves)} curves; wrote {where}/{n}.json, {n}.png and a CSV per curve")
+        for c in res.failed:
+            failed += 1
+            print(f"hbm-core: curve {c['label']} ({c['changes']}) {c['status']}: {c['error']}", file=sys.stderr)
+    _say(args, f"{sum(len(r.curves) for r in results)} curves in {time.perf_counter() - t0:.1f} s")
+    return 0 if not failed else 1
