@@ -143,3 +143,30 @@ def test_build_fmu_writes_the_ssp_as_build_fmu_py_does(tmp_path):
     with zipfile.ZipFile(tmp_path / "HypoidGearPair.ssp") as z:
         names = z.namelist()
         assert "SystemStructure.ssd" in names and any(n.endswith("HypoidGearPair.fmu") for n in names)
+
+
+@pytest.mark.parametrize("args", [
+    ["frf", "--omega-min", "1.0", "--omega-max", "0.3"],
+    ["frf", "-R", "0"],
+    ["frf", "--omega-min", "0"],
+    ["sweep", "--omega-min", "1", "--omega-max", "2", "--points", "0"],
+    ["frf", "--set", "bogus=1"],
+], ids=["range", "R0", "omega0", "points0", "key"])
+def test_a_refused_command_creates_no_folder_and_no_lock(tmp_path, args):
+    """Bad arguments exit 2 and leave nothing: not the --out folder (nor its missing parents), and in a folder
+    that existed, no lock file (its earlier content stays as it was)."""
+    new = tmp_path / "a" / "b"
+    assert main(args + ["--out", str(new), "-q"]) == 2
+    assert not (tmp_path / "a").exists()
+    old = tmp_path / "old"
+    old.mkdir()
+    (old / "branch.json").write_text("{}")
+    assert main(args + ["--out", str(old), "-q"]) == 2
+    assert sorted(os.listdir(old)) == ["branch.json"]
+
+
+def test_a_dangling_symlink_as_out_is_named(tmp_path):
+    link = tmp_path / "gone"
+    link.symlink_to(tmp_path / "nowhere")
+    r = run("frf", "--out", str(link))
+    assert r.returncode == 2 and "dangling symbolic link" in r.stderr and len(r.stderr.strip().splitlines()) == 1

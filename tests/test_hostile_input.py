@@ -17,7 +17,6 @@ import numpy as np
 import pytest
 
 import hbm_core as hc
-from hbm_core.cli.outdir import LOCK_NAME
 from hbm_core.cli import app as cli
 from hbm_core.common import atomic
 from hbm_core.studies import runner as studies
@@ -178,7 +177,8 @@ def test_tiny_frequencies_are_refused_with_the_bound(call):
         call()
 
 
-def test_tiny_frequencies_in_the_cli(capsys):
+def test_tiny_frequencies_in_the_cli(capsys, monkeypatch, tmp_path):
+    monkeypatch.chdir(tmp_path)  # --out X is relative: never into the checkout
     for argv in (["frf", "--omega-min", "1e-9", "--omega-max", "1e-8", "--out", "X"],
                  ["sweep", "--omega-min", "1e-6", "--omega-max", "1e-6", "--points", "1", "--out", "X"]):
         code, err = main_err(argv, capsys)
@@ -242,8 +242,8 @@ def test_bad_sizes_and_values_exit_2_with_one_line(argv, needle, capsys, tmp_pat
     code, err = main_err(argv, capsys)
     assert code == 2
     assert needle in one_line(err)
-    # refused before any work: nothing but the folder's lock (hbm_core.cli.outdir.LOCK_NAME, not an output)
-    assert not (tmp_path / "out").exists() or os.listdir(tmp_path / "out") in ([], [LOCK_NAME])
+    # refused before any work: no output folder, no lock file (hbm_core.cli.outdir.LOCK_NAME)
+    assert not (tmp_path / "out").exists()
 
 
 def test_set_with_a_newline_changes_nothing_silently():

@@ -18,7 +18,7 @@ from .build_fmu import cmd_build_fmu
 from .console import UserError
 from .frf import cmd_frf
 from .options import DEFAULT_R, _common, _omega_n_option, _param_options, _positive_float, _range_options
-from .outdir import _unlock_out
+from .outdir import _discard_out, _made, _unlock_out
 from .progress import _run_command
 from .run import cmd_run
 from .signals import _install_signals, _interrupted, _signalled
@@ -182,6 +182,7 @@ def build_parser():
 def main(argv=None):
     parser = build_parser()
     _signalled.clear()
+    _made.clear()
     old_handlers = _install_signals()
     try:
         args = parser.parse_args(argv)
@@ -193,15 +194,21 @@ def main(argv=None):
         return _run_command(args)
     except UserError as e:
         print(str(e), file=sys.stderr)
+        _discard_out()
         return 2
     except ParameterError as e:
-        return _interrupted(e) or _error_line(e)
+        code = _interrupted(e)
+        if code:
+            return code
+        _discard_out()
+        return _error_line(e)
     except OSError as e:
         code = _interrupted(e)
         if code:
             return code
         where = f"{e.filename}: " if e.filename else ""
         print(f"hbm-core: error: {where}{e.strerror or e}", file=sys.stderr)
+        _discard_out()
         return 2
     except BaseException as e:
         code = _interrupted(e)

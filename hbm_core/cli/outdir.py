@@ -13,16 +13,29 @@ def _prepare_out(path: str):
     from ..common.atomic import remove_stale
     if os.path.exists(path) and not os.path.isdir(path):
         raise ParameterError("--out", path, "must be a folder (a file of that name exists)")
+    if os.path.islink(path) and not os.path.exists(path):
+        raise ParameterError("--out", path, f"is a dangling symbolic link (to {os.readlink(path)}, which does not "
+                                            "exist)")
+    missing = []                       # the folders this command creates, outermost first
+    p = os.path.abspath(path)
+    while not os.path.lexists(p) and p != os.path.dirname(p):
+        missing.insert(0, p)
+        p = os.path.dirname(p)
     try:
         os.makedirs(path, exist_ok=True)
     except OSError as exc:
         raise ParameterError("--out", path, f"cannot be created ({exc.strerror})") from None
+    _made[:] = missing
     if not os.access(path, os.W_OK | os.X_OK):
         raise ParameterError("--out", path, "must be a writable folder")
     _lock_out(path)
     for folder in (path, os.path.join(path, "curves")):
         remove_stale(folder)
 
+
+#: what _prepare_out created for this command (folders, outermost first, then the lock file): removed again
+#: when the command is refused (exit 2), so that bad arguments leave nothing behind
+_made = []
 
 #: the lock on this command's output folder (an open file; released when the command ends or the process dies)
 _out_lock = None
@@ -41,7 +54,9 @@ def _lock_out(path: str):
     except ImportError:  # pragma: no cover - not POSIX: no lock
         return
     _unlock_out()
-    fd = os.open(os.path.join(path, LOCK_NAME), os.O_RDWR | os.O_CREAT, 0o666)
+    lock = os.path.join(path, LOCK_NAME)
+    existed = os.path.lexists(lock)
+    fd = os.open(lock, os.O_RDWR | os.O_CREAT, 0o666)
     try:
         fcntl.flock(fd, fcntl.LOCK_EX | fcntl.LOCK_NB)
     except OSError:
@@ -52,6 +67,8 @@ def _lock_out(path: str):
     os.ftruncate(fd, 0)
     os.write(fd, str(os.getpid()).encode())
     _out_lock = fd
+    if not existed:
+        _made.append(lock)
 
 
 def _unlock_out():
@@ -59,3 +76,17 @@ def _unlock_out():
     if _out_lock is not None:
         os.close(_out_lock)
         _out_lock = None
+
+
+def _discard_out():
+    """The command was refused (bad input, exit 2): remove what _prepare_out created, the lock file and the
+    folders, if nothing else was written there (a refusal after some output keeps it)."""
+    for p in reversed(_made):
+        try:
+            if os.path.isdir(p) and not os.path.islink(p):
+                os.rmdir(p)            # only if empty
+            else:
+                os.unlink(p)
+        except OSError:
+            break                      # not empty (or gone): keep it and everything around it
+    _made.clear()
