@@ -8,11 +8,11 @@ import numpy as np
 import pytest
 
 import hbm_core as hc
-from hbm_core.errors import ParameterError
-from hbm_core.fourier import basis
-from hbm_core.frf import frequency_response, solutions_at
-from hbm_core.hbm import HBMProblem, newton
-from hbm_core.timedomain import Integrator
+from hbm_core.common.errors import ParameterError
+from hbm_core.frf.response import frequency_response, solutions_at
+from hbm_core.hbm.fourier import basis
+from hbm_core.hbm.problem import HBMProblem, newton
+from hbm_core.timedomain.integrator import Integrator
 
 # issue 23's reproducer: a set of the random check (x[0.5, 2] around Table 1) whose frequency response
 # missed a whole stable double-sided-impact branch
@@ -163,7 +163,7 @@ def test_window_keeps_the_part_of_the_isola_inside(repro, repro_branch):
         b = sorted(s.rms for s in solutions_at(repro_branch, w))
         assert np.allclose(a, b, atol=1e-9), (w, a, b)
     # the validation's HBM-vs-time-integration check covers the detached branch's stable points too
-    from hbm_core.validation import hbm_vs_time_integration
+    from hbm_core.studies.validation import hbm_vs_time_integration
     v = hbm_vs_time_integration(br.to_dict())
     iso = [r for r in v["rows"] if r[3] > 1.2]
     assert len(iso) >= len([q for q in d.points if q.stable]) - 2 and all(r[5] == 1 for r in iso)
@@ -242,7 +242,7 @@ def test_fmu_hbm_stable_max_starts_on_the_isola_and_stays(unzipdir, repro, tmp_p
     the isola's stable double-sided-impact orbit (its RMS from time integration) and stays on it: the state
     repeats each mesh period to 1e-6 over 50 periods."""
     from fmu_helpers import Runner
-    from hbm_core.params import save_toml
+    from hbm_core.model.params import save_toml
     w = 0.706
     (rms, lo, _, y0), = [a for a in attractors(repro, w) if a[1] < -1.0]
     cfg = tmp_path / "repro.toml"
@@ -266,13 +266,13 @@ def test_fmu_hbm_stable_max_starts_on_the_isola_and_stays(unzipdir, repro, tmp_p
 # -- the command line ----------------------------------------------------------------------------------
 def test_cli_frf_search_option(repro, tmp_path, capsys):
     from hbm_core.cli import main
-    from hbm_core.params import save_toml
+    from hbm_core.model.params import save_toml
     cfg = tmp_path / "repro.toml"
     save_toml(repro, cfg)
     out = tmp_path / "o"
     assert main(["frf", "--config", str(cfg), "--omega-min", "0.6", "--omega-max", "0.75", "--out", str(out)]) == 0
     said = capsys.readouterr().out
-    from hbm_core.detached import BUDGETS
+    from hbm_core.frf.detached import BUDGETS
     b = BUDGETS["default"]
     n_seeds = b["frequencies"] * (b["integration_starts"] + b["shape_seeds"])
     assert f"detached-branch search (default): {n_seeds} seeds at {b['frequencies']} frequencies, 1 branch found" in said
@@ -294,7 +294,7 @@ def test_cli_frf_search_option(repro, tmp_path, capsys):
 
 def test_frf_figure_draws_the_isola(repro_branch):
     """The isola's stable and unstable points are on lines of the RMS panel (the primary's style)."""
-    from hbm_core.plotting import frf_figure
+    from hbm_core.plotting.figures import frf_figure
     fig = frf_figure(repro_branch)
     pts = {(x, y) for line in fig.axes[0].get_lines() for x, y in zip(line.get_xdata(), line.get_ydata())}
     d = repro_branch.detached[0]

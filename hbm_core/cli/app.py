@@ -1,0 +1,235 @@
+"""The ``hbm-core`` command.
+
+Exit codes: 0 success; 1 a computation that ran but did not succeed (e.g. the
+continuation stalled; the partial result is still written); 2 bad input, with
+one line on stderr naming the problem.
+"""
+
+from __future__ import annotations
+
+import argparse
+import signal
+import sys
+
+from .. import __version__
+from ..common.errors import ParameterError
+from .bifurcation import cmd_bifurcation
+from .build_fmu import cmd_build_fmu
+from .console import UserError
+from .frf import cmd_frf
+from .options import DEFAULT_R, _common, _omega_n_option, _param_options, _positive_float, _range_options
+from .outdir import _discard_out, _made, _unlock_out
+from .progress import _run_command
+from .run import cmd_run
+from .signals import _install_signals, _interrupted, _signalled
+from .simulate import cmd_simulate
+from .study import cmd_study
+from .sweep import cmd_sweep
+
+
+class _HelpFormatter(argparse.HelpFormatter):
+    """Every option's help line ends with its default: "(default: X)", "(default: off)" for a flag,
+    "(required)". A help text that states its default itself is left as it is."""
+
+    def _get_help_string(self, action):
+        text = action.help or ""
+        if not action.option_strings or action.default is argparse.SUPPRESS or "(default" in text:
+            return text
+        if action.required:
+            return f"{text} (required)"
+        d = action.default
+        if isinstance(action, argparse._StoreTrueAction):
+            shown = "off"
+        elif d is None or d == []:
+            shown = "none"
+        else:
+            shown = "%(default)s"
+        return f"{text} (default: {shown})"
+
+
+class _Parser(argparse.ArgumentParser):
+    def __init__(self, *a, **kw):
+        kw.setdefault("formatter_class", _HelpFormatter)
+        super().__init__(*a, **kw)
+
+    def error(self, message):  # one line, exit 2 (argparse prints usage + error otherwise)
+        raise UserError(f"{self.prog}: {message}")
+
+
+def build_parser():
+    p = _Parser(prog="hbm-core", description="Nonlinear dynamics of right-angle gear pairs (Eq. 31a): "
+                "harmonic balance with stability, time integration, FMU.")
+    p.add_argument("--version", action="version", version=f"hbm-core {__version__}")
+    sub = p.add_subparsers(dest="command", metavar="COMMAND", parser_class=_Parser)
+
+    f = sub.add_parser("frf", help="period-one frequency response with stability (HBM + continuation)",
+                       description="Continuation of the period-one HBM solution over a frequency range, "
+                       "with Floquet stability and located folds, bifurcations and impact onsets.")
+    _param_options(f)
+    _range_options(f)
+    f.add_argument("--harmonics", "-R", type=int, default=None, metavar="R",
+                   help=f"harmonics R of the HBM solution (default: {DEFAULT_R})")
+    f.add_argument("--samples", type=int, default=None, metavar="N",
+                   help="force samples per period of the AFT, > 2R (default: 8 Gauss nodes in each of max(16, 2R) "
+                        "cells for --aft exact, i.e. 384 at R = 24; 8R rounded up to a power of 2 for uniform)")
+    f.add_argument("--aft", choices=("exact", "uniform"), default="exact",
+                   help="sampling of the forces: Gauss pieces split at the located contact crossings (exact), "
+                        "or the paper's uniform DFT (uniform)")
+    f.add_argument("--direction", choices=("up", "down"), default="up",
+                   help="start at omega-min and continue up, or at omega-max and continue down")
+    f.add_argument("--ds-max", type=float, default=0.15, metavar="DS",
+                   help="largest continuation step (arclength in coefficients and omega)")
+    f.add_argument("--dp-max", type=float, default=0.02, metavar="DW",
+                   help="largest frequency step per continuation step (0.02 resolves the super-harmonic peaks)")
+    f.add_argument("--period-doubling-depth", type=int, default=0, metavar="K",
+                   help="switch at every period doubling onto the period-2 branch, and so on to period 2^K "
+                        "(0: period one only)")
+    f.add_argument("--search", choices=("none", "default", "thorough"), default="default",
+                   help="budget of the search for detached period-one branches (isolas, high-amplitude branches "
+                        "not connected to the low-frequency end): none; default = time integration from 2 "
+                        "high-energy starts and Newton from 2 impact shapes at 12 frequencies; thorough = 6 "
+                        "starts and 8 deflated-Newton shapes at 20 frequencies")
+    f.add_argument("--out", required=True, metavar="DIR", help="output folder (created if needed)")
+    f.add_argument("--plot", action="store_true", help="also write DIR/frf.png")
+    _omega_n_option(f, needs=" (with --plot)")
+    _common(f)
+    f.set_defaults(func=cmd_frf, compiles=True)
+
+    s = sub.add_parser("sweep", help="time-integration frequency sweep (steady state, period detection)",
+                       description="Up/down sweeps by event-located time integration, carrying the state "
+                       "from one frequency to the next.")
+    _param_options(s)
+    _range_options(s, required=True)
+    s.add_argument("--points", type=int, required=True, metavar="N", help="frequencies, evenly spaced")
+    s.add_argument("--direction", choices=("up", "down", "both"), default="both",
+                   help="sweep up, down, or up and then down")
+    s.add_argument("--max-periods", type=int, default=4000, metavar="N",
+                   help="mesh periods per frequency before the motion is called non-periodic")
+    s.add_argument("--out", required=True, metavar="DIR", help="output folder (created if needed)")
+    s.add_argument("--plot", action="store_true",
+                   help="also write DIR/sweep.png, over the HBM period-one branch of the same range")
+    _common(s)
+    s.set_defaults(func=cmd_sweep, compiles=True)
+
+    r = sub.add_parser("run", help="the main job: build the FMU, baseline FRF with stability, FMU runs, plot, summary",
+                       description="Builds the FMU, computes the frequency response with stability, runs the FMU "
+                       "from its HBM initialiser and from rest, and writes the plot and a summary table to DIR.")
+    _param_options(r)
+    r.add_argument("--out", default="out", metavar="DIR", help="output folder (created if needed)")
+    _range_options(r)
+    r.add_argument("--omega", type=_positive_float("--omega"), default=0.6, metavar="W",
+                   help="frequency of the FMU runs (0.6 lies in the multi-valued range)")
+    r.add_argument("--periods", type=int, default=150, metavar="N", help="mesh periods of each FMU run")
+    _omega_n_option(r)
+    _common(r)
+    r.set_defaults(func=cmd_run, compiles=True)
+
+    b = sub.add_parser("build-fmu", help="build and validate the HypoidGearPair FMU",
+                       description="Builds DIR/HypoidGearPair.fmu (pythonfmu, hbm_core bundled), adds units, "
+                       "validates it with fmpy.")
+    b.add_argument("--out", default="dist", metavar="DIR", help="output folder (created if needed)")
+    b.add_argument("--ssp", action="store_true", help="also write DIR/HypoidGearPair.ssp (SSP 1.0: the FMU and a "
+                   "parameter set that starts it on the HBM orbit, in physical units)")
+    _common(b)
+    b.set_defaults(func=cmd_build_fmu)
+
+    m = sub.add_parser("simulate", help="run an FMU through fmpy and write CSV (and a plot)",
+                       description="Simulates an FMU with fmpy: start values, an input CSV, stop time and step.")
+    m.add_argument("fmu", metavar="FMU.fmu", help="the FMU file, e.g. out/HypoidGearPair.fmu")
+    m.add_argument("--start", metavar="NAME=VALUE", action="append", default=[],
+                   help="start value of an FMU variable, e.g. --start init=hbm --start omega=0.6 (repeatable)")
+    m.add_argument("--input", metavar="CSV", help="input signals: a 'time' column and FMU input columns")
+    m.add_argument("--stop-time", type=float, default=100.0, metavar="T",
+                   help="end of the simulation, in the FMU's time unit (dimensionless unless units = physical)")
+    m.add_argument("--step", type=float, default=0.05, metavar="H",
+                   help="communication step (and output interval), same unit")
+    m.add_argument("--out", required=True, metavar="DIR", help="output folder (created if needed)")
+    m.add_argument("--no-plot", action="store_true", help="write the CSV only, not DIR/simulation.png")
+    _common(m)
+    m.set_defaults(func=cmd_simulate, compiles=True)
+
+    d = sub.add_parser("bifurcation", help="bifurcation diagram: Poincare samples of time-integration sweeps "
+                       "over the HBM period-one and period-n branches",
+                       description="Up and down time-integration sweeps sampled once per mesh period, "
+                       "classified (period-n, chaotic by the largest Lyapunov exponent, non-periodic), drawn over "
+                       "the HBM branches with period doubling switched to the given depth.")
+    _param_options(d)
+    _range_options(d)
+    d.add_argument("--points", type=int, default=116, metavar="N", help="frequencies per sweep, evenly spaced")
+    d.add_argument("--depth", type=int, default=2, metavar="K",
+                   help="period-doubling depth of the HBM branches (2: up to period 4)")
+    d.add_argument("--samples", type=int, default=64, metavar="N",
+                   help="Poincare samples drawn for motion that is not periodic")
+    d.add_argument("--max-periods", type=int, default=3000, metavar="N",
+                   help="mesh periods per frequency before the motion is called non-periodic")
+    d.add_argument("--out", required=True, metavar="DIR", help="output folder (created if needed)")
+    _common(d)
+    d.set_defaults(func=cmd_bifurcation, compiles=True)
+
+    y = sub.add_parser("study", help="the paper's studies fig3..fig7 (HBM branches, Fig. 3 with sweeps)",
+                       description="Runs one of the paper's studies: fig3 (baseline HBM vs time integration), "
+                       "fig4 (lambda variation), fig5 (lambda asymmetry r_p = r_g), fig6 (stiffness variation), "
+                       "fig7 (stiffness asymmetry r_k). Curves finished by an earlier run in DIR are reused.")
+    y.add_argument("name", choices=("fig3", "fig4", "fig5", "fig6", "fig7", "all"),
+                   help="a study, or 'all' (each into DIR/<name>)")
+    y.add_argument("--out", required=True, metavar="DIR", help="output folder (created if needed)")
+    y.add_argument("--workers", type=int, default=1, metavar="N", help="local processes (1: serial)")
+    y.add_argument("--dask-scheduler", metavar="ADDRESS",
+                   help="run the curves on a Dask cluster, e.g. tcp://host:8786 (default: none, local)")
+    y.add_argument("--harmonics", "-R", type=int, default=None, metavar="R",
+                   help=f"harmonics R of the HBM solutions (default: {DEFAULT_R})")
+    y.add_argument("--no-resume", action="store_true", help="recompute curves already in DIR/curves")
+    _common(y)
+    y.set_defaults(func=cmd_study, compiles=True)
+    return p
+
+
+def main(argv=None):
+    parser = build_parser()
+    _signalled.clear()
+    _made.clear()
+    old_handlers = _install_signals()
+    try:
+        args = parser.parse_args(argv)
+        if not getattr(args, "func", None):
+            parser.print_help()
+            return 2
+        if getattr(args, "harmonics", 0) is None and args.command != "study":
+            args.harmonics = DEFAULT_R
+        return _run_command(args)
+    except UserError as e:
+        print(str(e), file=sys.stderr)
+        _discard_out()
+        return 2
+    except ParameterError as e:
+        code = _interrupted(e)
+        if code:
+            return code
+        _discard_out()
+        return _error_line(e)
+    except OSError as e:
+        code = _interrupted(e)
+        if code:
+            return code
+        where = f"{e.filename}: " if e.filename else ""
+        print(f"hbm-core: error: {where}{e.strerror or e}", file=sys.stderr)
+        _discard_out()
+        return 2
+    except BaseException as e:
+        code = _interrupted(e)
+        if code:
+            return code
+        raise
+    finally:
+        _unlock_out()
+        for sig, handler in old_handlers.items():
+            signal.signal(sig, handler)
+
+
+def _error_line(e) -> int:
+    print(f"hbm-core: error: {e}", file=sys.stderr)
+    return 2
+
+
+if __name__ == "__main__":  # pragma: no cover
+    sys.exit(main())

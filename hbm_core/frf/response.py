@@ -1,0 +1,286 @@
+"""Frequency response with stability: HBM + continuation + Floquet + landmarks -> Branch.
+
+The period-one response over any window (trace_window, frequency_response) and the solutions at one
+frequency (solutions_at), on the tracing driver of ``driver`` that the period-n branches share. The
+continuation sees only ``HBMProblem.residual_u``.
+"""
+
+from __future__ import annotations
+
+import time
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from ..analysis.continuation import ContinuationResult, ContinuationSettings, solve_fixed
+from ..analysis.stability import StabilityAnalyzer
+from ..common import checks
+from ..common.errors import ParameterError
+from ..hbm.problem import DEFAULT_R, HBMProblem
+from ..model.params import Params
+from ..results.branch import Branch
+from . import driver
+from .perioddoubling import period_doubling_branches
+from .driver import Context, PointInfo
+
+
+def _check_range(omega_min, omega_max):
+    omega_min, omega_max = checks.frequency("omega_min", omega_min), checks.frequency("omega_max", omega_max)
+    if not omega_min < omega_max:
+        raise ParameterError("omega range", (omega_min, omega_max), "needs omega_min < omega_max")
+    return omega_min, omega_max
+
+
+# -- windows ------------------------------------------------------------------------------------------
+#: The reference range of the dimensionless mesh frequency (units of the drive-side natural frequency):
+#: the superharmonic resonances down to 1/4, the primary resonance with its folds and the principal
+#: parametric resonance at 2. Every window's branch is traced over this range joined with the window.
+REFERENCE_RANGE = (0.2, 2.5)
+#: Beyond a window's upper end the branch is followed at least this much further (relative), so that
+#: small excursions above omega_max (grazing folds) are followed back in.
+UPPER_MARGIN = 0.1
+
+
+@dataclass
+class WindowTrace:
+    """The branch through a window: the points inside it (``infos``, branch order from the low-frequency
+    end), the ``breaks`` between its segments, what was covered (``success``, ``message``) and the work."""
+
+    infos: list = field(default_factory=list)
+    breaks: list = field(default_factory=list)
+    success: bool = False
+    message: str = ""
+    start: float = float("nan")          # omega of the linear start
+    end: float = float("nan")            # omega where the trace ended
+    traced_range: tuple = (float("nan"), float("nan"))
+    points_traced: int = 0
+    nsteps: int = 0
+    nrejected: int = 0
+    nfev: int = 0
+    npass: int = 0
+
+
+def _contact_kept(problem, min_x, max_x, margin=1e-6) -> bool:
+    """The orbit stays inside one region of Eq. (31a) that has mesh contact (no switching level is
+    crossed, the mesh never separates): there the equation is linear, with one periodic solution."""
+    m = problem.model
+    r = m.region(min_x - margin)
+    if r != m.region(max_x + margin):
+        return False
+    hi, lo = m.region_flags[r][:2]
+    return bool(hi or lo)
+
+
+def _anchor(ctx, omega, floor=1.0 / 32.0):
+    """A start on the linear low-frequency end of the branch: the linear response (static deflection
+    plus the response to e'', HBMProblem.initial_guess) corrected by Newton at omega, accepted when the
+    orbit keeps contact (Eq. 31a linear there, one periodic solution); else at omega / 1.5, ... down to
+    floor * omega. Returns (u, None) or (None, reason)."""
+    prob, st = ctx.problem, ctx.settings
+    w = float(omega)
+    last = ""
+    while w >= floor * omega:
+        u, _, ok, _ = solve_fixed(prob.residual_u, np.append(prob.initial_guess(w), w), st.tol)
+        if ok:
+            lo, hi = prob.extrema(u[:-1])
+            if _contact_kept(prob, lo, hi):
+                return u, None
+            last = f"at omega = {w:.4g} the response loses contact (min x = {lo:.4g}, max x = {hi:.4g})"
+        else:
+            last = f"at omega = {w:.4g} Newton did not converge from the linear response"
+        w /= 1.5
+    return None, (f"no contact-keeping (linear) response found at omega {floor * omega:.3g}-{omega:.3g} to "
+                  f"start the branch from ({last})")
+
+
+def _window_dp(settings, omega_min, omega_max):
+    """Largest omega step at omega: the settings' dp_max, finer inside a window narrower than 20 dp_max
+    and, outside it, at most half the distance to the window (a step, curvature included, does not jump
+    into or over it: the window keeps its resolution from its ends on). Longer
+    steps outside the window would save ~15 % of the continuation but change the path near grazing
+    corners: with 2.5 dp_max outside, one random parameter set stalled below a window [1, 2] whose
+    full curve passes."""
+    dp_in = min(settings.dp_max, (omega_max - omega_min) / 20.0)
+    dp_out = settings.dp_max
+
+    def dp(w):
+        d = omega_min - w if w < omega_min else (w - omega_max if w > omega_max else 0.0)
+        return dp_in if d <= 0.0 else max(dp_in, min(dp_out, 0.5 * d))
+    return dp
+
+
+def trace_window(ctx, omega_min, omega_max, progress=None) -> WindowTrace:
+    """Every period-one solution of the branch inside [omega_min, omega_max], for any window.
+
+    Method: the branch is traced (continuation only: no Floquet, no landmarks) over the reference
+    range joined with the window, [min(omega_min, 0.2), max(2.5, 1.1 omega_max)], from its linear
+    low-frequency end, and what lies inside the window is kept, with the window's ends placed exactly.
+    Why so:
+
+    * The start is robust: at low frequency the forcing omega^2 e'' is small and the mesh keeps
+      contact, so the linear response is an excellent guess and, Eq. (31a) being linear there, the
+      periodic solution it converges to is the only contact-keeping one. Starting at omega_min
+      instead fails when omega_min lies in the impact range (the linear guess does not converge).
+    * It is complete: a branch can leave a window and come back (folds outside it), also after
+      leaving it into a contact-keeping regime: on the Table 1 baseline the branch leaves [0.3, 0.45]
+      at 0.45 with the mesh in contact and comes back at the fold at 0.4419 on the double-sided-impact
+      orbit (three solutions at 0.445; time integration confirms the large orbit). No local test at
+      the window's ends tells that the branch will not return, so it is followed over the whole
+      reference range, where the resonances of Eq. (31a) lie, and a margin above the window.
+    * It is cheap: the continuation is about half the cost of a curve; Floquet and landmarks, the other
+      half, run only for the points inside the window. Seeding from time integration instead would find
+      only stable orbits, one per run and after a transient, at more cost than this whole trace.
+
+    ``success`` is True when the trace left the traced range at its upper end (back at the lower end,
+    the continuation has turned round: the solution there is unique) and every crossing of the window's
+    ends was solved; otherwise ``message`` names the part of the branch that was not covered.
+    """
+    prob, st = ctx.problem, ctx.settings
+    out = WindowTrace()
+    lo = min(omega_min, REFERENCE_RANGE[0])
+    hi = max(REFERENCE_RANGE[1], (1.0 + UPPER_MARGIN) * omega_max)
+    u0, why = _anchor(ctx, lo)
+    if u0 is None:
+        out.message = f"not covered: omega {omega_min:g}-{omega_max:g} ({why})"
+        out.traced_range = (lo, hi)
+        return out
+    lo = min(lo, float(u0[-1]))
+    out.traced_range, out.start = (lo, hi), float(u0[-1])
+    traced, res, npass = driver.trace(ctx, u0, lo, hi, "up", progress=progress,
+                                dp_max=_window_dp(st, omega_min, omega_max))
+    out.nsteps, out.nrejected, out.nfev, out.npass = res.nsteps, res.nrejected, res.nfev, npass
+    out.points_traced = len(traced)
+    back = ""
+    if res.success and res.exit < 0:
+        # Back at the low-frequency end, where the branch started on the only contact-keeping solution: the
+        # continuation turned round (at a grazing corner) and traced the branch a second time, backwards.
+        # The turn is about half-way along the traced arclength; what follows it is dropped.
+        res.success = False
+        u = np.array([q.u for q in traced])
+        s_len = np.concatenate(([0.0], np.cumsum(np.linalg.norm(np.diff(u, axis=0), axis=1))))
+        k = int(np.searchsorted(s_len, 0.5 * s_len[-1]))
+        same = np.max(np.abs(traced[-1].X - traced[0].X)) < 1e-6 * (1.0 + np.max(np.abs(traced[0].X)))
+        back = (f"the continuation turned back near omega = {traced[k].omega:.6g} and retraced the branch to its "
+                f"start" if same else f"the branch came back to omega = {lo:.4g} on a second solution there")
+        traced = traced[:k + 1] if same else traced
+    out.traced = traced   # the whole trace: the detached-branch search deflates its solutions (issue 23)
+    n_seg, missed = driver.clip(ctx, traced, omega_min, omega_max, out.infos, out.breaks)
+    out.end = traced[-1].omega if traced else out.start
+    win = f"omega {omega_min:g}-{omega_max:g}"
+    segs = f" in {n_seg} segments (the branch leaves the window and comes back)" if n_seg > 1 else ""
+    if res.success and not missed:
+        out.success = True
+        out.message = (f"covered {win}: the branch traced from its linear end at omega = {out.start:.4g} "
+                       f"to {out.end:.4g}{segs}")
+    elif res.success:
+        out.message = (f"not covered: the branch's crossing of the window's end near omega = "
+                       f"{', '.join(f'{w:.6g}' for w in missed)} (Newton did not converge there); the rest of "
+                       f"{win} is covered{segs}")
+    else:
+        where = "inside the window" if omega_min <= out.end <= omega_max else "outside the window"
+        out.message = (f"not covered: the branch beyond omega = {out.end:.6g} ({where}), where the continuation "
+                       f"stopped: {back or res.message}; {win} is covered along the branch from omega = "
+                       f"{out.start:.4g} up to there{segs}")
+    return out
+
+
+def frequency_response(params: Params, omega_min: float = 0.2, omega_max: float = 2.5, *,
+                       harmonics: int = DEFAULT_R, n_samples: int | None = None, aft: str = "exact",
+                       direction: str = "up", settings: ContinuationSettings | None = None,
+                       events: bool = True, stability: bool = True, period_doubling_depth: int = 0,
+                       progress=None, search: str = "default") -> Branch:
+    """Period-one branch inside [omega_min, omega_max] with Floquet stability and located landmarks.
+
+    Any window gives every solution of the branch inside it, wherever it starts (see trace_window: the
+    branch is traced from its linear low-frequency end over 0.2-2.5 joined with the window, and clipped);
+    ``success`` is True only if the whole window was covered, else ``message`` says what was not. Where
+    the branch leaves the window and comes back, the points form segments (``stats["segments"]``, index
+    ranges; no landmark is looked for between segments).
+    direction: order of the points, "up" from the omega_min end of the branch, "down" from the omega_max
+    end (the same solutions either way).
+    stability=False skips Floquet (and events): points then carry NaN multipliers.
+    period_doubling_depth: K > 0 switches at every located period doubling onto the period-2 branch,
+    and from those on to period 4, ..., 2^K (``Branch.subbranches``).
+    progress(omega, n_points) is called for every traced point (n_points: traced so far).
+    search: "none", "default" or "thorough": the budget of the search for detached branches (isolas,
+    high-amplitude branches not connected to the low-frequency end; detached.py): kept in
+    ``Branch.detached``, the search recorded in ``Branch.search`` and summarised in ``message``.
+    """
+    from .detached import attach, check_mode   # issue 23
+    check_mode(search)
+    omega_min, omega_max = _check_range(omega_min, omega_max)
+    if direction not in ("up", "down"):
+        raise ParameterError("direction", direction, 'must be "up" or "down"')
+    if isinstance(period_doubling_depth, bool) or not isinstance(period_doubling_depth, (int, np.integer)) \
+            or not 0 <= period_doubling_depth <= 4:
+        raise ParameterError("period_doubling_depth", period_doubling_depth, "must be an integer 0 ... 4")
+    settings = settings or ContinuationSettings()
+    t_start = time.perf_counter()
+    problem = HBMProblem(params, R=harmonics, n_samples=n_samples, aft=aft)
+    analyzer = StabilityAnalyzer(problem.model)
+    ctx = Context(problem, analyzer, settings)
+    tr = trace_window(ctx, float(omega_min), float(omega_max), progress)
+    infos, breaks = tr.infos, tr.breaks
+    if direction == "down":
+        infos = infos[::-1]
+        for info in infos:
+            if info.tangent is not None:
+                info.tangent = -info.tangent
+        breaks = [len(infos) - 2 - b for b in breaks[::-1]]
+    segments = driver.segments(breaks, len(infos))
+    res = ContinuationResult(success=tr.success, message=tr.message, nsteps=tr.nsteps, nrejected=tr.nrejected,
+                             nfev=tr.nfev)
+    br = driver.make_branch(ctx, infos, res, tr.npass, params, events, stability, t_start,
+                      {"direction": direction, "omega_min": omega_min, "omega_max": omega_max,
+                       "traced_range": [float(tr.traced_range[0]), float(tr.traced_range[1])],
+                       "start_omega": tr.start},
+                      breaks=breaks, stats_extra={"points_traced": tr.points_traced, "segments": segments})
+    attach(ctx, br, tr, search, omega_min, omega_max, events, stability)   # issue 23: detached branches
+    if period_doubling_depth and stability and events:
+        # The period-2n branches inside a window can be born at doublings outside it (the baseline's period-2
+        # branch over 0.657-1.805 crosses [0.8, 1.0]): they are switched onto from the period-one branch over
+        # the reference range joined with the window, traced over that range, and clipped to the window.
+        lo, hi = min(omega_min, REFERENCE_RANGE[0]), max(omega_max, REFERENCE_RANGE[1])
+        parent = br if (lo, hi) == (omega_min, omega_max) else frequency_response(
+            params, lo, hi, harmonics=harmonics, n_samples=n_samples, aft=aft, settings=settings,
+            progress=progress, search="none")
+        br.subbranches = period_doubling_branches(ctx, parent, period_doubling_depth, lo, hi, progress,
+                                                  window=(omega_min, omega_max))
+    return br
+
+
+def problem_for(branch: Branch) -> HBMProblem:
+    """The HBMProblem a branch was computed with."""
+    s = branch.solver
+    return HBMProblem(branch.params, R=s["harmonics"], n_samples=s["samples"], aft=s.get("aft", "exact"),
+                      period=s.get("period", 1))
+
+
+def solutions_at(branch: Branch, omega: float, problem: HBMProblem | None = None,
+                 analyzer: StabilityAnalyzer | None = None, tol: float = 1e-10) -> list:
+    """All solutions of the branch (of its period) and of its detached branches at ``omega``, in branch
+    order (the primary branch first), each corrected
+    exactly onto omega (Newton from the interpolated coefficients) with its stability. An omega outside
+    the branch's window is a ParameterError (an empty list would read as "no solution there")."""
+    from ..hbm.problem import newton
+    lo, hi = branch.solver.get("omega_min"), branch.solver.get("omega_max")
+    if lo is not None and hi is not None and not (lo - 1e-12 * abs(lo) <= omega <= hi + 1e-12 * abs(hi)):
+        raise ParameterError("omega", omega, f"is outside the branch's window [{lo:g}, {hi:g}] (compute the "
+                                             "frequency response over a window that contains it)")
+    problem = problem or problem_for(branch)
+    analyzer = analyzer or StabilityAnalyzer(problem.model)
+    ctx = Context(problem, analyzer, None)
+    out = []
+    pairs = [(p, q) for b in getattr(branch, "period_one_branches", lambda: [branch])()   # detached too
+             for p, q in zip(b.points[:-1], b.points[1:])]
+    for a, b in pairs:
+        if not ((a.omega - omega) * (b.omega - omega) <= 0.0 and a.omega != b.omega):
+            continue
+        s = (omega - a.omega) / (b.omega - a.omega)
+        r = newton(problem, a.X + s * (b.X - a.X), omega, tol=tol)
+        if not r.success:
+            continue
+        if any(np.max(np.abs(r.X - q.X)) < 1e-7 for q in out):
+            continue  # the same solution reached from both sides of a point
+        out.append(PointInfo(ctx, np.append(r.X, omega), None, None).point())
+    return out
