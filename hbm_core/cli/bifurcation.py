@@ -34,9 +34,10 @@ def cmd_bifurcation(args):
     prog = Progress(args.quiet, "bifurcation")
     br = frequency_response(params, args.omega_min, args.omega_max, period_doubling_depth=args.depth,
                             progress=_branch_progress(prog))
+    prog("time integration", 0, 2 * len(om))   # the count (and its time estimate) starts here
     pts = diagram(params, om, samples=args.samples, max_periods=args.max_periods,
                   progress=lambda k, n, p: prog(f"time integration {k}/{n}: omega = {p.omega:.4f} ({p.direction} "
-                                                f"sweep), {p.classification}"))
+                                                f"sweep), {p.classification}", k, n))
     prog.done()
     doc = {"params": params.to_dict(), "version": __version__, "points": [p.to_dict() for p in pts],
            "branches": {"period_doubling_depth": args.depth, "branch": br.to_dict(coefficients=False)}}

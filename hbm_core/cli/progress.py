@@ -12,16 +12,20 @@ class Progress:
     """A one-line progress indicator on stderr, only when stderr is a terminal and not --quiet.
 
     The line is redrawn every second with the elapsed time even when no new text arrives (a long
-    compilation or the stability of a long branch), so the command never looks stalled.
+    compilation or the stability of a long branch), so the command never looks stalled. Where the
+    command knows how much there is to do, it passes ``done`` of ``total`` (sweep points, curves, mesh
+    periods) and the line adds an estimate of the time left (:meth:`eta`).
     """
 
     active = []   # started and not done (the compile notice writes into the newest one)
 
-    def __init__(self, quiet: bool, label: str, tick: float = 1.0):
+    def __init__(self, quiet: bool, label: str, tick: float = 1.0, clock=time.perf_counter):
         self.on = (not quiet) and sys.stderr.isatty()
         self.label = label
-        self.t0 = time.perf_counter()
+        self.clock = clock
+        self.t0 = clock()
         self.text, self.note = "", ""
+        self._count = None   # (t, done) where the count started, (t, done, total) of the latest count
         self._lock = threading.Lock()
         self._stop = threading.Event()
         self._wrote = False
@@ -38,13 +42,42 @@ class Progress:
             return
         with self._lock:
             text = "; ".join(t for t in (self.text, self.note) if t) or "working"
-            sys.stderr.write(f"\r[{self.label}] {text} ({time.perf_counter() - self.t0:.1f} s)\x1b[K")
+            eta = self.eta()
+            eta = f", {_duration(eta)} left" if eta is not None else ""
+            sys.stderr.write(f"\r[{self.label}] {text} ({self.clock() - self.t0:.1f} s{eta})\x1b[K")
             sys.stderr.flush()
             self._wrote = True
 
-    def __call__(self, text: str):
+    def __call__(self, text: str, done=None, total=None):
+        """New text; with ``done`` of ``total`` units (total known) the count behind the time estimate."""
         self.text = text
+        if done is not None and total:
+            self.count(done, total)
         self._draw()
+
+    def count(self, done: float, total: float):
+        """``done`` of ``total`` units finished. The rate is measured from where the count started: the
+        first count (0 when a command announces its total before the work) or, if the first count
+        already has work done, the start of the line; a count that goes back or a new total starts it
+        again."""
+        now = self.clock()
+        c = self._count
+        if c is None or total != c[1][2] or done < c[1][1]:
+            start = (now, float(done)) if done == 0 or c is not None else (self.t0, 0.0)
+        else:
+            start = c[0]
+        self._count = (start, (now, float(done), float(total)))
+
+    def eta(self):
+        """Seconds left by the rate so far (the latest count's estimate, counted down since), or None
+        while there is no rate: no total, or nothing done since the count started."""
+        if self._count is None:
+            return None
+        (t_s, d_s), (t, d, total) = self._count
+        if d <= d_s or t <= t_s:
+            return None
+        left = (t - t_s) / (d - d_s) * max(total - d, 0.0)
+        return max(left - (self.clock() - t), 0.0)
 
     def set_note(self, note: str):
         self.note = note
@@ -85,6 +118,16 @@ class Progress:
     def stop_all(cls):
         for p in list(cls.active):
             p.done()
+
+
+def _duration(seconds: float) -> str:
+    """A time estimate as a user reads it: '8 s', '2 min 10 s', '1 h 05 min'."""
+    s = int(round(seconds))
+    if s < 60:
+        return f"{s} s"
+    if s < 3600:
+        return f"{s // 60} min {s % 60:02d} s"
+    return f"{s // 3600} h {s % 3600 // 60:02d} min"
 
 
 @contextlib.contextmanager

@@ -63,7 +63,8 @@ def cmd_run(args):
         r, failure = fmurun.simulate(str(fmu), sv, stop, T / 100,
                                      ["x", "v", "dte", "mesh_force", "contact", "impacts"],
                                      progress=(lambda t, prog=prog: prog(f"{t / T:.0f} of {args.periods} mesh "
-                                                                         "periods")) if prog.on else None)
+                                                                         "periods", t / T, args.periods))
+                                     if prog.on else None)
         prog.done()
         _raise_if_signalled()  # an FMU reports a Ctrl-C that landed inside it as a failed call
         if failure:

@@ -28,7 +28,7 @@ def cmd_simulate(args):
     integers = {v.name for v in md.modelVariables if v.type in ("Integer", "Boolean", "Enumeration")}
     prog = Progress(args.quiet, "simulate")
     res, failure = fmurun.simulate(args.fmu, start, stop, step, outputs, inp,
-                                   progress=(lambda t: prog(f"t = {t:.4g} of {stop:g}")) if prog.on else None)
+                                   progress=(lambda t: prog(f"t = {t:.4g} of {stop:g}", t, stop)) if prog.on else None)
     prog.done()
     _raise_if_signalled()  # an FMU reports a Ctrl-C that landed inside it as a failed call
     from ..common.atomic import write_text

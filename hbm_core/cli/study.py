@@ -28,7 +28,7 @@ def cmd_study(args):
     t0 = time.perf_counter()
 
     def progress(k, n, label):
-        prog(f"{k}/{n} curves done (last: {label})")
+        prog(f"{k}/{n} curves done (last: {label})", k, n)
         prog.say(args, f"  {k}/{n} {label} ({time.perf_counter() - t0:.1f} s)")
     try:
         results = studies.run_many(names, args.out, ex, harmonics=args.harmonics, resume=not args.no_resume,

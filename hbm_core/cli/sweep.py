@@ -39,7 +39,7 @@ def cmd_sweep(args):
     _prepare_out(args.out)
     prog = Progress(args.quiet, "sweep")
     pts = sweep(params, om, args.direction, max_periods=args.max_periods,
-                progress=lambda k, n, p: prog(f"{k}/{n} omega = {p.omega:.4f} ({p.direction})"))
+                progress=lambda k, n, p: prog(f"{k}/{n} omega = {p.omega:.4f} ({p.direction})", k, n))
     prog.done()
     keys = ("omega", "direction", "mean", "rms", "rms_total", "min_x", "max_x", "period", "periods")
     doc = {"params": params.to_dict(), "points": [{k: getattr(p, k) for k in keys} | {"poincare": p.poincare}
