@@ -147,7 +147,7 @@ def test_frf_figure_names_the_period_one_curve_with_subbranches():
     assert "period one (HBM)" in texts and "period 2 (HBM)" in texts
 
 
-def test_study_figure_colours_landmarks_as_their_curve_and_interleaves_dashes():
+def test_study_figure_colours_landmarks_as_their_curve_and_gives_each_curve_its_dashes():
     brs = [hc.frequency_response(hc.baseline().replace(r_k=v), 0.4, 1.0) for v in (0.5, 1.0)]
     fig = plotting.frf_figure(brs, labels=["0.5", "1"], zoom=(0.4, 1.0), legend_title="r_k")
     assert len(fig.axes) == 3 and "mean" in fig.axes[2].get_title(loc="left")      # (c) the mean
@@ -160,8 +160,8 @@ def test_study_figure_colours_landmarks_as_their_curve_and_interleaves_dashes():
             assert any(colour in (to_rgba(ln.get_markeredgecolor()), to_rgba(ln.get_markerfacecolor()))
                        for ln in lines), e      # (curves that share a landmark have a marker each)
     dashed = [ln for ln in ax.get_lines() if len(ln.get_xdata()) > 1 and ln.get_linestyle() != "-"]
-    offsets = {ln._unscaled_dash_pattern[0] for ln in dashed}
-    assert len(offsets) == 2        # the unstable curves' dashes are shifted against each other
+    patterns = {tuple(ln._unscaled_dash_pattern[1]) for ln in dashed}
+    assert len(patterns) == 2       # each curve's unstable stretches in a dash pattern of its own
     assert "$r_{k}$" in fig.legends[0].get_title().get_text()
 
 
@@ -360,3 +360,151 @@ def test_tick_labels_are_plain_decimals_in_sweep_bifurcation_and_fmu_figures():
     run = np.array(list(zip(tt, 1.0 + 1e-6 * np.cos(0.6 * tt), np.ones(1201), np.zeros(1201))),
                    dtype=[("time", "f8"), ("x", "f8"), ("contact", "f8"), ("impacts", "f8")])
     _assert_plain_decimals(plotting.fmu_runs_figure({"hbm": run}, 0.6, zoom_periods=5))
+
+
+# -- issue 24, items 19-22: what the figures draw ---------------------------------------------------
+
+
+@pytest.fixture(scope="module")
+def rk_branches():
+    """Fig. 7's outer curves: r_k = 4 has its upper fold at 1.17, beyond the study's zoom (0.4, 1.0)."""
+    return [hc.frequency_response(hc.baseline().replace(r_k=v), 0.2, 2.5) for v in (0.25, 4.0)]
+
+
+def _unstable_runs(br):
+    """[first, last] point indices of each contiguous unstable stretch within each of the branch's segments
+    (written out here, independent of the plotting code)."""
+    runs = []
+    for s0, s1 in (br.stats or {}).get("segments") or [[0, len(br.omega) - 1]]:
+        k = s0
+        while k <= s1:
+            if br.stable[k]:
+                k += 1
+                continue
+            j = k
+            while j + 1 <= s1 and not br.stable[j + 1]:
+                j += 1
+            runs.append((k, j))
+            k = j + 1
+    return runs
+
+
+def test_study_figure_draws_each_unstable_stretch_as_one_line_in_distinct_styles(rk_branches):
+    """Item 20: one Line2D per contiguous unstable stretch (its dash pattern runs on along the stretch, not
+    restarted per piece), in the curve's colour; the curves in distinct colours and dash patterns, dashes
+    with white gaps (coinciding curves: the top one shows, not stripes of every colour)."""
+    fig = plotting.frf_figure(rk_branches, labels=["0.25", "4"], zoom=(0.4, 1.0), legend_title="r_k")
+    ax = fig.axes[0]
+    styles = set()
+    for i, br in enumerate(rk_branches):
+        colour = to_rgba(f"C{i}")
+        dashed = [ln for ln in ax.get_lines() if len(ln.get_xdata()) > 1 and ln.get_linestyle() != "-"
+                  and to_rgba(ln.get_color()) == colour]
+        runs = _unstable_runs(br)
+        assert len(runs) >= 3 and len(dashed) == len(runs), (len(dashed), runs)
+        for a, b in runs:
+            pts = set(zip(br.omega[a:b + 1], br.rms[a:b + 1]))
+            assert sum(pts <= set(zip(ln.get_xdata(), ln.get_ydata())) for ln in dashed) == 1, (a, b)
+        assert all(to_rgba(ln.get_gapcolor()) == to_rgba("white") for ln in dashed)
+        solid = [ln for ln in ax.get_lines() if len(ln.get_xdata()) > 1 and ln.get_linestyle() == "-"
+                 and to_rgba(ln.get_color()) == colour]
+        assert solid and all(ln.get_zorder() > max(d.get_zorder() for d in dashed) for ln in solid)
+        styles.add((colour, tuple(dashed[0]._unscaled_dash_pattern[1])))
+    assert len({c for c, _ in styles}) == 2 and len({d for _, d in styles}) == 2
+
+
+def test_enlarged_panel_contains_every_fold_of_the_curves(rk_branches):
+    """Item 21: the (b) panel's limits come from the data: every fold marker of the curves drawn in it lies
+    inside its x and y limits (r_k = 4's fold at 1.17 was cut off by the fixed 0.4-1.0)."""
+    fig = plotting.frf_figure(rk_branches, labels=["0.25", "4"], zoom=(0.4, 1.0), legend_title="r_k")
+    axz = fig.axes[1]
+    assert "enlarged" in axz.get_title(loc="left")
+    (x0, x1), (y0, y1) = axz.get_xlim(), axz.get_ylim()
+    folds = [e for br in rk_branches for b in br.all_branches() for e in b.events if e.type == "fold"]
+    assert max(e.omega for e in folds) > 1.1
+    for e in folds:
+        assert x0 < e.omega < x1 and y0 < e.rms < y1, (e.omega, e.rms, (x0, x1), (y0, y1))
+    drawn = {(ln.get_xdata()[0], ln.get_ydata()[0]) for ln in _markers(axz, {"v"})}
+    assert {(e.omega, e.rms) for e in folds} <= drawn
+    assert x0 <= 0.4 and abs(x0 - 0.4) < 0.05                      # still the primary resonance, enlarged
+
+
+def _run(periods, omega=0.6, per_period=100):
+    T = 2 * np.pi / omega
+    t = np.linspace(0, periods * T, periods * per_period + 1)
+    x = (0.2 + 1.3 * (1 - np.exp(-t / (30 * T)))) * np.cos(omega * t) + 0.4
+    contact = np.where(x >= 1, 1, np.where(x <= -1, -1, 0))
+    imp = np.cumsum(np.r_[0, (np.diff(contact) != 0) & (contact[1:] != 0)])
+    return np.array(list(zip(t, x, contact, imp)), dtype=[("time", "f8"), ("x", "f8"), ("contact", "f8"),
+                                                        ("impacts", "f8")])
+
+
+def test_fmu_runs_figure_draws_a_long_run_as_its_envelope_per_period():
+    """Item 19: 150 periods at 100 samples each are no solid 'barcode': the whole-run panel draws each mesh
+    period's max and min of x (lines and the band between), not the 15001 samples; the enlarged panel keeps
+    the last periods at full resolution."""
+    run = _run(150)
+    fig = plotting.fmu_runs_figure({"hbm": run}, 0.6, zoom_periods=5)
+    full = next(ax for ax in fig.axes if "impacts in all" in ax.get_title(loc="left"))
+    zoom = next(ax for ax in fig.axes if "last 5 mesh periods" in ax.get_title(loc="left"))
+    lines = [ln for ln in full.get_lines() if len(ln.get_xdata()) > 2]
+    assert lines and all(len(ln.get_xdata()) <= 150 for ln in lines)
+    x = run["x"][:-1].reshape(150, 100)
+    ys = [np.asarray(ln.get_ydata()) for ln in lines]
+    assert any(y.shape == (150,) and np.allclose(y, x.max(axis=1)) for y in ys)
+    assert any(y.shape == (150,) and np.allclose(y, x.min(axis=1)) for y in ys)
+    assert full.collections                                            # the band between them
+    assert "max and min" in full.get_title(loc="left")
+    assert max(len(ln.get_xdata()) for ln in zoom.get_lines()) >= 5 * 100
+    short = plotting.fmu_runs_figure({"hbm": _run(12)}, 0.6, zoom_periods=5)   # short runs: every sample
+    full = next(ax for ax in short.axes if "impacts in all" in ax.get_title(loc="left"))
+    assert max(len(ln.get_xdata()) for ln in full.get_lines()) == 12 * 100 + 1
+
+
+def _diagram_points():
+    pts = []
+    for d in ("up", "down"):
+        for k, (cls, per, n) in enumerate((("period-1", 1, 1), ("period-2", 2, 2), ("period-3", 3, 3),
+                                           ("period-4", 4, 4), ("period-6", 6, 6), ("chaotic", 0, 16),
+                                           ("non-periodic", 0, 16))):
+            w = 0.5 + 0.03 * k
+            pts.append({"omega": w, "direction": d, "period": per, "classification": cls,
+                        "lyapunov": 0.05 if cls == "chaotic" else -0.01 * (k + 1),
+                        "poincare": list(np.linspace(0.2, 1.4, n) + (0.01 if d == "up" else 0.0))})
+    return pts
+
+
+def test_bifurcation_figure_separates_time_integration_and_hbm_colours_and_shows_lyapunov():
+    """Item 22: time-integration markers in colours none of the HBM lines has; period 6 and 'not periodic,
+    not chaotic' markers large enough to see, each class explained in the legend; a panel of the largest
+    Lyapunov exponent against omega, every point's exponent drawn."""
+    pts = _diagram_points()
+    br = hc.frequency_response(hc.baseline(), 0.5, 0.7, period_doubling_depth=1)
+    assert br.subbranches
+    fig = plotting.bifurcation_figure(pts, br)
+    assert len(fig.axes) == 3
+    marker_colours, hbm_colours = set(), set()
+    for ax in fig.axes[:2]:
+        for ln in ax.get_lines():
+            if ln.get_linestyle() in ("None", "none", ""):
+                marker_colours.add(to_rgba(ln.get_markerfacecolor()))
+                assert ln.get_markersize() >= 2.0
+            elif len(ln.get_xdata()) > 2:
+                hbm_colours.add(to_rgba(ln.get_color()))
+    assert len(hbm_colours) >= 2 and len(marker_colours) == 7
+    assert not marker_colours & hbm_colours
+    rare = [ln for ax in fig.axes[:2] for ln in ax.get_lines() if ln.get_marker() in ("p", "X")]
+    assert len(rare) == 4 and all(ln.get_markersize() >= 6 for ln in rare)    # period 6, non-periodic
+    texts = _legend_texts(fig)
+    for name in ("period one", "period 2", "period 3", "period 4", "period 6"):
+        assert f"time integration: {name}" in texts
+    chaotic = next(t for t in texts if t.startswith("time integration: chaotic"))
+    other = next(t for t in texts if t.startswith("time integration: not periodic, not chaotic"))
+    assert "Lyapunov exponent > 0" in chaotic and "Lyapunov exponent <= 0" in other
+    lyap = fig.axes[2]
+    assert "Lyapunov" in lyap.get_ylabel() and "Lyapunov" in lyap.get_title(loc="left")
+    drawn = {(round(float(ln.get_xdata()[0]), 9), round(float(ln.get_ydata()[0]), 9), ln.get_markerfacecolor()
+              == "white") for ln in lyap.get_lines() if len(ln.get_xdata()) == 1}
+    want = {(round(p["omega"], 9), round(p["lyapunov"], 9), p["direction"] == "down") for p in pts}
+    assert want <= drawn
+    assert any(np.all(np.asarray(ln.get_ydata()) == 0.0) for ln in lyap.get_lines())   # the zero line

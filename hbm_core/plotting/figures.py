@@ -106,13 +106,18 @@ def _runs(stable):
     return runs
 
 
+# unstable dash patterns of a figure's curves, one each (in line widths): short gaps, so that a short
+# unstable stretch still shows a dash and coinciding curves do not break into stripes of alternating
+# colours; long, short, dash-dot, dotted, dash-dot-dot read apart where the curves separate
+DASH_PATTERNS = ((5.0, 1.6), (2.0, 1.6), (7.0, 1.6, 1.6, 1.6), (1.0, 1.3), (8.0, 1.6, 1.6, 1.6, 1.6, 1.6),
+                 (10.0, 2.5), (3.5, 1.2, 1.0, 1.2))
+
+
 def _dashes(i, n):
-    """Dash pattern of curve i of n: the dashes of n coinciding unstable curves interleave (each colour
-    visible in turn) instead of hiding each other."""
+    """Dash pattern of the unstable stretches of curve i of n: its own pattern (DASH_PATTERNS) for n > 1."""
     if n <= 1:
         return "--"
-    on = 3.0
-    return (i * on, (on, (n - 1) * on))
+    return (0.0, DASH_PATTERNS[i % len(DASH_PATTERNS)])
 
 
 def _pieces(branch, stable=None):
@@ -127,12 +132,19 @@ def _pieces(branch, stable=None):
             yield s0 + a, s0 + b, s
 
 
-def draw_branch(ax_rms, ax_mean, branch, color="C0", label=None, events=True, lw=1.4, dashes="--"):
+def draw_branch(ax_rms, ax_mean, branch, color="C0", label=None, events=True, lw=1.4, dashes="--", zorder=2.0,
+                gapcolor=None):
+    """One Line2D per run of equal stability within a segment (an unstable stretch is one path, its dash
+    pattern continuous along it); stable solid, unstable ``dashes``; ``zorder`` and ``gapcolor`` (the
+    colour between its dashes): of the unstable lines (curves that coincide: the one on top shows, in its
+    own colour only)."""
     w = branch.omega
     rms, mean = branch.rms, branch.mean
     first = True
     for a, b, s in _pieces(branch):
-        kw = dict(color=color, lw=lw, ls="-" if s else dashes)
+        kw = dict(color=color, lw=lw, ls="-" if s else dashes, zorder=2.0 if s else zorder)
+        if gapcolor is not None and not s:
+            kw["gapcolor"] = gapcolor
         ax_rms.plot(w[a:b], rms[a:b], label=label if (first and label) else None, **kw)
         ax_mean.plot(w[a:b], mean[a:b], **kw)
         first = False
@@ -198,10 +210,11 @@ def _hz_axis(ax, omega_n):
     return sec
 
 
-def _style_handles(events_seen, color="0.3"):
+def _style_handles(events_seen, color="0.3", own_dashes=False):
     from matplotlib.lines import Line2D
     h = [Line2D([], [], color="k", ls="-", label="stable (HBM)"),
-         Line2D([], [], color="k", ls="--", label="unstable (HBM)")]
+         Line2D([], [], color="k", ls="--", label="unstable (HBM)" + ("; each curve its own dashes, as in its "
+                                                                       "legend entry" if own_dashes else ""))]
     for t, (m, lab, _, ms, filled, _) in EVENT_STYLE.items():
         if t in events_seen:
             h.append(Line2D([], [], marker=m, ls="none", ms=ms * 0.8, mfc=color if filled else "white",
@@ -243,9 +256,12 @@ def frf_figure(branches, labels=None, sweeps=None, omega_n=None, title=None, xli
     for i, b in enumerate(branches):
         c = f"C{i % 10}" if n > 1 else PERIOD_COLORS[1]
         lab = labels[i] if labels else ("period one (HBM)" if has_sub else None)
-        draw_branch(ax1, ax2, b, c, lab, dashes=_dashes(i, n))
+        # several curves: unstable under the stable lines, the first curve's on top of the others', with
+        # white gaps (no stripes of the colours of the coinciding curves below it)
+        zu, gc = (1.9 - 0.01 * i, "white") if n > 1 else (2.0, None)
+        draw_branch(ax1, ax2, b, c, lab, dashes=_dashes(i, n), zorder=zu, gapcolor=gc)
         if axz is not None:
-            draw_branch(axz, _Null(), b, c, None, dashes=_dashes(i, n))
+            draw_branch(axz, _Null(), b, c, None, dashes=_dashes(i, n), zorder=zu, gapcolor=gc)
         for sb in getattr(b, "subbranches", []):   # period-n branches from period doubling
             cs = PERIOD_COLORS.get(sb.period, "C7")
             lab = f"period {sb.period} (HBM)" if sb.period not in seen_periods else None
@@ -269,12 +285,17 @@ def frf_figure(branches, labels=None, sweeps=None, omega_n=None, title=None, xli
     ax2.set_title(f"({'b' if axz is None else 'c'}) mean value", loc="left")
     axes = [ax1, ax2]
     if axz is not None:
-        axz.set_xlim(*zoom)
-        ys = np.concatenate([b.rms[(b.omega >= zoom[0]) & (b.omega <= zoom[1])] for b in branches] or [np.ones(1)])
+        lo, hi = _zoom_limits(branches, zoom)
+        axz.set_xlim(lo, hi)
+        folds = [e.rms for b in branches for bb in b.all_branches() for e in bb.events if e.type == "fold"
+                 and lo <= e.omega <= hi]
+        ys = np.concatenate([b.rms[(b.omega >= lo) & (b.omega <= hi)] for b in branches] + [np.asarray(folds)])
+        ys = ys[np.isfinite(ys) & (ys > 0)] if log_rms else ys[np.isfinite(ys)]
         if ys.size:
             axz.set_ylim(0.8 * ys.min(), 1.25 * ys.max())
         axz.set_ylabel(RMS_LABEL)
-        axz.set_title(f"(b) primary resonance, enlarged ({zoom[0]:g}-{zoom[1]:g})", loc="left")
+        axz.set_title(f"(b) primary resonance, enlarged ({lo:.3g}-{hi:.3g}"
+                      f"{', widened to its folds' if (lo, hi) != tuple(zoom) else ''})", loc="left")
         axes.insert(1, axz)
     if log_rms:
         ax1.set_yscale("log")
@@ -288,25 +309,46 @@ def frf_figure(branches, labels=None, sweeps=None, omega_n=None, title=None, xli
         if omega_n:
             _hz_axis(ax, omega_n)
     handles, labs = ax1.get_legend_handles_labels()
+    if n > 1 and labels:   # each curve: its colour solid (stable) and in its own dashes (unstable)
+        from matplotlib.lines import Line2D
+        curve = {f"C{i % 10}": i for i in range(n)}
+        handles = [(Line2D([], [], color=h.get_color(), lw=1.4, label=h.get_label()),
+                    Line2D([], [], color=h.get_color(), lw=1.4, ls=_dashes(curve[h.get_color()], n)))
+                   if h.get_label() in labels and h.get_color() in curve else h for h in handles]
     seen = {e.type for b in branches for bb in b.all_branches() for e in bb.events}
-    extra = _style_handles(seen, "C0" if n == 1 else "0.3")
-    _figure_legend(fig, handles + extra, sweeps, title=math_name(legend_title) if legend_title else None)
+    extra = _style_handles(seen, "C0" if n == 1 else "0.3", n > 1 and bool(labels))
+    _figure_legend(fig, handles + extra, sweeps, title=math_name(legend_title) if legend_title else None,
+                   handlelength=4.0 if n > 1 and labels else 2.0)   # room for a curve's solid and dashed line
     if title:
         fig.suptitle(title, fontsize=10)
     return fig
 
 
-def _figure_legend(fig, handles, sweeps=None, title=None, ncols=None):
+def _zoom_limits(branches, zoom):
+    """The enlarged panel's omega window: ``zoom``, widened to every fold of the curves (and their period-n
+    branches) that lies in their plotted range, with a margin, so that no fold marker is cut off."""
+    lo, hi = map(float, zoom)
+    w = [e.omega for b in branches for bb in b.all_branches() for e in bb.events if e.type == "fold"]
+    pad = 0.03 * (hi - lo)
+    if w and min(w) < lo + pad:
+        lo = min(w) - pad
+    if w and max(w) > hi - pad:
+        hi = max(w) + pad
+    return lo, hi
+
+
+def _figure_legend(fig, handles, sweeps=None, title=None, ncols=None, handlelength=2.0):
     """One legend for the figure, below the panels (never over the data)."""
     from matplotlib.legend_handler import HandlerTuple
-    labels = [h.get_label() for h in handles]
+    labels = [(h[0] if isinstance(h, tuple) else h).get_label() for h in handles]
     if sweeps:
         for parts, lab in sweep_handles(sweeps):
             handles.append(parts)
             labels.append(lab)
     n = len(handles)
     fig.legend(handles, labels, loc="outside lower center", ncols=ncols or (2 if n < 17 else 3), fontsize=8,
-               title=title, title_fontsize=8, frameon=False, handler_map={tuple: HandlerTuple(ndivide=None)})
+               title=title, title_fontsize=8, frameon=False, handler_map={tuple: HandlerTuple(ndivide=None)},
+               handlelength=handlelength)
 
 
 class _Null:
@@ -343,38 +385,62 @@ def sweep_figure(points, branch=None, title=None):
     return fig
 
 
+# time-integration points of the bifurcation diagram: (marker, colour, size) by detected period, in a
+# colour set of their own (none of PERIOD_COLORS, the HBM lines' colours), the rare classes large
+BIF_TI_STYLE = {1: ("o", "k", 4.0), 2: ("h", "#e7298a", 5.0), 3: ("<", "#6a3d9a", 5.0), 4: ("d", "#17becf", 5.5)}
+BIF_TI_OTHER = ("p", "#808000", 7.5)          # period >= 5
+BIF_CHAOTIC = ("o", "#d62728", 2.0)
+BIF_NONPERIODIC = ("X", "0.3", 6.5)
+
+
+def _bif_style(p):
+    """(key, marker, colour, size) of a diagram point (a dictionary of DiagramPoint.to_dict)."""
+    cls = str(p["classification"])
+    if cls.startswith("period"):
+        q = int(p["period"])
+        return (q,) + BIF_TI_STYLE.get(q, BIF_TI_OTHER)
+    return (cls,) + (BIF_CHAOTIC if cls == "chaotic" else BIF_NONPERIODIC)
+
+
+def _bif_label(key):
+    if key == "chaotic":
+        return "time integration: chaotic\n(largest Lyapunov exponent > 0, panel c)"
+    if key == "non-periodic":
+        return ("time integration: not periodic, not chaotic\n(no period found, Lyapunov exponent <= 0:\n"
+                "quasi-periodic or a long period)")
+    return "time integration: " + ("period one" if key == 1 else f"period {key}")
+
+
 @_figure
 def bifurcation_figure(points, branch=None, title=None):
     """Poincare samples of x (once per mesh period) against omega from time integration, by detected period,
-    over the HBM branches' Poincare points (period one and period n; stable solid, unstable dashed)."""
+    over the HBM branches' Poincare points (period one and period n; stable solid, unstable dashed), and the
+    points' largest Lyapunov exponent against omega (panel c, when the points carry it)."""
     plt = _plt()
     from matplotlib.lines import Line2D
     from ..timedomain.bifurcation import hbm_poincare
-    fig, axs = plt.subplots(2, 1, figsize=(8, 9.5), sharex=True, constrained_layout=True)
+    lyap = [p for p in points if np.isfinite(float(p.get("lyapunov", np.nan)))]
+    if lyap:
+        fig, axs = plt.subplots(3, 1, figsize=(8, 12.5), sharex=True, constrained_layout=True,
+                                gridspec_kw={"height_ratios": [1.0, 1.0, 0.55]})
+    else:
+        fig, axs = plt.subplots(2, 1, figsize=(8, 9.5), sharex=True, constrained_layout=True)
     handles = {}
+    order = lambda k: (0, k) if isinstance(k, int) else (1, k != "chaotic")
     for ax, d in zip(axs, ("up", "down")):
         pts = [p for p in points if p["direction"] == d]
-        periods = sorted({int(p["period"]) for p in pts if str(p["classification"]).startswith("period")})
-        groups = [(f"period {q}" if q > 1 else "period one", lambda p, q=q: (
-                   str(p["classification"]).startswith("period") and int(p["period"]) == q), q) for q in periods]
-        groups += [("chaotic (Lyapunov exponent > 0)", lambda p: p["classification"] == "chaotic", "chaotic"),
-                   ("not periodic, not chaotic", lambda p: p["classification"] == "non-periodic", "non-periodic")]
-        for lab, sel_fn, key in groups:
-            sel = [p for p in pts if sel_fn(p)]
+        groups = {}
+        for p in pts:
+            groups.setdefault(_bif_style(p), []).append(p)
+        for (key, m, c, ms), sel in sorted(groups.items(), key=lambda kv: order(kv[0][0])):
             xs = [p["omega"] for p in sel for _ in p["poincare"]]
             ys = [v for p in sel for v in p["poincare"]]
             if not xs:
                 continue
-            if key == "chaotic":
-                m, c, ms = "o", "C3", 1.0
-            elif key == "non-periodic":
-                m, c, ms = "o", "C7", 1.0
-            else:
-                m, c = _period_style(key)
-                ms = 3.0
-            ax.plot(xs, ys, m, ms=ms, color=c, ls="none", zorder=4)
-            handles.setdefault("time integration: " + lab,
-                               Line2D([], [], marker=m, ms=5, color=c, ls="none", label="time integration: " + lab))
+            ax.plot(xs, ys, m, ms=ms, color=c, mec=c, ls="none", zorder=4)
+            lab = _bif_label(key)
+            handles.setdefault((0,) + order(key), Line2D([], [], marker=m, ms=max(ms, 5.0), color=c, ls="none",
+                                                         label=lab))
         if branch is not None:
             for b in branch.all_branches():
                 pc = hbm_poincare(b)
@@ -388,19 +454,36 @@ def bifurcation_figure(points, branch=None, title=None):
                     for k in range(y.shape[1]):
                         ax.plot(w[a:e], y[a:e, k], color=c, lw=1.0, ls="-" if s_ else "--", zorder=3)
                 lab = "HBM period one" if b.period == 1 else f"HBM period {b.period}"
-                handles.setdefault(lab, Line2D([], [], color=c, lw=1.2, label=lab))
+                handles.setdefault((1, b.period), Line2D([], [], color=c, lw=1.2, label=lab))
         ax.axhline(1.0, color="0.6", lw=0.6, ls=":", zorder=1)
         ax.axhline(-1.0, color="0.6", lw=0.6, ls=":", zorder=1)
         ax.set_ylabel(r"$\tilde x$ at mesh phase 0 (Poincare section)")
         ax.set_title(f"({'a' if d == 'up' else 'b'}) {d} sweep", loc="left")
         ax.grid(True, lw=0.3, alpha=0.6)
+    if lyap:
+        ax = axs[2]
+        for d, ls in (("up", "-"), ("down", "--")):
+            sel = sorted((p for p in lyap if p["direction"] == d), key=lambda p: p["omega"])
+            if not sel:
+                continue
+            ax.plot([p["omega"] for p in sel], [p["lyapunov"] for p in sel], color="0.55", lw=0.8, ls=ls,
+                    zorder=2)
+            for p in sel:
+                _, m, c, ms = _bif_style(p)
+                ax.plot([p["omega"]], [p["lyapunov"]], m, ms=min(max(ms, 4.0), 6.0), mec=c,
+                        mfc=c if d == "up" else "white", ls="none", zorder=4)
+        ax.axhline(0.0, color="k", lw=0.7, zorder=1)
+        ax.set_ylabel("largest Lyapunov exponent\n" + r"(per unit time $\tilde t$)")
+        ax.set_title("(c) largest Lyapunov exponent (filled, solid: up sweep; open, dashed: down sweep)",
+                     loc="left")
+        ax.grid(True, lw=0.3, alpha=0.6)
     axs[-1].set_xlabel(OMEGA_LABEL)
-    hs = list(handles.values())
+    hs = [h for _, h in sorted(handles.items())]   # time integration by period, then the HBM lines
     if branch is not None:
         hs += [Line2D([], [], color="k", ls="-", label="HBM stable"), Line2D([], [], color="k", ls="--",
                                                                            label="HBM unstable")]
     hs.append(Line2D([], [], color="0.6", ls=":", label=r"$\tilde x=\pm 1$: the flanks"))
-    _figure_legend(fig, hs, ncols=3 if len(hs) > 8 else 2)
+    _figure_legend(fig, hs, ncols=2)
     if title:
         fig.suptitle(title, fontsize=10)
     return fig
@@ -418,10 +501,25 @@ def _backlash_lines(ax):
         ax.axhline(y, color="0.45", lw=0.7, ls=":", zorder=1)
 
 
+ENVELOPE_PERIODS = 20   # fmu_runs_figure: longer runs are drawn as their envelope per mesh period
+
+
+def period_envelope(t, x):
+    """(mid-period times, min, max) of x over each whole mesh period [k, k + 1) of ``t`` (in mesh periods,
+    increasing), periods without a sample left out."""
+    t, x = np.asarray(t, float), np.asarray(x, float)
+    edges = np.arange(np.floor(t[0] + 1e-9), np.floor(t[-1] + 1e-9) + 1.0)
+    idx = np.searchsorted(t, edges - 1e-9)
+    keep = idx[:-1] < idx[1:]
+    starts, x = idx[:-1][keep], x[:idx[-1]]      # (samples of a last, partial period left out)
+    return edges[:-1][keep] + 0.5, np.minimum.reduceat(x, starts), np.maximum.reduceat(x, starts)
+
+
 @_figure
 def fmu_runs_figure(runs, omega, title=None, zoom_periods=5, failed=None):
     """The FMU runs ({name: structured array with time, x, contact, impacts}) against mesh periods: the
-    whole run with the impacts per mesh period, and the last ``zoom_periods`` periods with the flanks
+    whole run (over ENVELOPE_PERIODS periods as the band of each period's min and max of x) with the impacts
+    per mesh period, and the last ``zoom_periods`` periods with the flanks
     x = +-1 and the contact state. ``failed``: {name: reason} of runs that failed (their samples, if
     any, are drawn; the reason is written over them)."""
     plt = _plt()
@@ -449,7 +547,14 @@ def fmu_runs_figure(runs, omega, title=None, zoom_periods=5, failed=None):
         ax_zoom = fig.add_subplot(gs[2 * k, 1])
         ax_if = fig.add_subplot(gs[2 * k + 1, 0], sharex=ax_full)
         ax_cz = fig.add_subplot(gs[2 * k + 1, 1], sharex=ax_zoom)
-        ax_full.plot(t, x, lw=0.5, color="C0")
+        envelope = t_end > ENVELOPE_PERIODS
+        if envelope:   # a line through 100 samples per period over many periods would fill a solid block
+            w, lo, hi = period_envelope(t, x)
+            ax_full.fill_between(w, lo, hi, color="C0", alpha=0.3, lw=0)
+            ax_full.plot(w, hi, lw=0.9, color="C0")
+            ax_full.plot(w, lo, lw=0.9, color="C0")
+        else:
+            ax_full.plot(t, x, lw=0.5, color="C0")
         ax_full.axvspan(t_end - zoom_periods, t_end, color="C1", alpha=0.18, lw=0)
         ax_zoom.plot(t[z], x[z], lw=1.2, color="C0")
         for ax in (ax_full, ax_zoom):
@@ -469,7 +574,8 @@ def fmu_runs_figure(runs, omega, title=None, zoom_periods=5, failed=None):
         ax_cz.step(t[z], c[z], where="post", lw=1.0, color="k")
         _contact_axis(ax_cz)
         ax_full.set_title(f"({chr(97 + 2 * k)}) FMU {what.get(name, name)}: {int(imp[-1]) if imp.size else 0} "
-                          "impacts in all (shaded: enlarged on the right)", loc="left", fontsize=9)
+                          "impacts in all" + (";\nband: max and min of x in each mesh period" if envelope else "")
+                          + " (shaded: enlarged on the right)", loc="left", fontsize=9)
         ax_zoom.set_title(f"({chr(98 + 2 * k)}) the last {zoom_periods} mesh periods: {n_imp} impacts",
                           loc="left", fontsize=9)
         if name in failed:
