@@ -508,3 +508,36 @@ def test_bifurcation_figure_separates_time_integration_and_hbm_colours_and_shows
     want = {(round(p["omega"], 9), round(p["lyapunov"], 9), p["direction"] == "down") for p in pts}
     assert want <= drawn
     assert any(np.all(np.asarray(ln.get_ydata()) == 0.0) for ln in lyap.get_lines())   # the zero line
+
+
+def test_driveline_figure_panels_units_torques_apart_and_the_jump_annotated():
+    """Item 23 (docs/driveline.md's figure): a title and panel letters, x in µm, the pinion's and the gear's
+    torque each on its own axis in its own colour and not hairline-thin, legend texts that read, and the
+    jump (the amplitude falling for good at 0.44 s) found and annotated."""
+    from matplotlib.text import Annotation
+    t = np.arange(6000) * 1e-4
+    speed = np.interp(t, [0.05, 0.55], [174.0, 188.0])
+    tq = np.where(t < 0.44, 190.0, 45.0) * np.sin(2 * np.pi * 290 * t) + 10.9
+    x = np.where(t < 0.44, 75e-6, 30e-6) * np.sin(2 * np.pi * 290 * t + 0.3)
+    fig = plotting.driveline_figure(t, speed, tq, 4.3 * tq, x, fold_speed=182.2, title="a speed ramp")
+    assert fig._suptitle.get_text() == "a speed ramp"
+    axs = fig.axes
+    assert [ax.get_title(loc="left")[:3] for ax in axs] == ["(a)", "(b)", "(c)", "(d)"]
+    assert "µm" in axs[3].get_ylabel() and "um" not in axs[3].get_ylabel().replace("µm", "")
+    longest = lambda ax: max(ax.get_lines(), key=lambda ln: len(ln.get_xdata()))
+    np.testing.assert_allclose(longest(axs[3]).get_ydata(), x * 1e6)
+    np.testing.assert_allclose(longest(axs[0]).get_ydata(), speed * 30 / np.pi)
+    pin, gear = longest(axs[1]), longest(axs[2])
+    np.testing.assert_allclose(pin.get_ydata(), tq)
+    np.testing.assert_allclose(gear.get_ydata(), 4.3 * tq)
+    assert to_rgba(pin.get_color()) != to_rgba(gear.get_color())
+    assert min(pin.get_linewidth(), gear.get_linewidth()) >= 0.6
+    assert "pinion" in axs[1].get_title(loc="left") and "gear" in axs[2].get_title(loc="left")
+    texts = [t.get_text() for ax in axs if ax.get_legend() for t in ax.get_legend().get_texts()]
+    assert any("fold" in s and "1740 rpm" in s for s in texts) and not any("lambda" in s for s in texts)
+    notes = [c for c in axs[0].get_children() if isinstance(c, Annotation)]
+    assert len(notes) == 1 and "jump" in notes[0].get_text() and "0.44 s" in notes[0].get_text()
+    assert abs(notes[0].xy[0] - 0.44) < 0.01
+    for ax in axs:   # the jump's line in every panel
+        assert any(len(set(ln.get_xdata())) == 1 and abs(ln.get_xdata()[0] - 0.44) < 0.01 for ln in ax.get_lines())
+    assert plotting.find_jump(t, np.sin(2 * np.pi * 290 * t)) is None      # no jump: none annotated

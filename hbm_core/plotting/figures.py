@@ -625,6 +625,67 @@ def simulation_figure(res, physical=False, title=None):
     return fig
 
 
+def find_jump(t, y, chunks: int = 100, drop: float = 0.5):
+    """Time of a jump down of a signal's amplitude: ``y`` cut into ``chunks`` equal pieces, the end of the
+    last piece whose range (max - min) is at least ``drop`` times the largest piece's: after it the motion
+    stays small. None without such a jump (the large pieces not at least two, or not followed by two)."""
+    t, y = np.asarray(t, float), np.asarray(y, float)
+    if y.size < 4 * chunks:
+        return None
+    parts = np.array_split(np.arange(y.size), chunks)
+    ptp = np.array([np.ptp(y[p]) for p in parts])
+    big = np.nonzero(ptp >= drop * ptp.max())[0]
+    k = int(big[-1])
+    if k < 2 or k > chunks - 3 or big.size < 2:
+        return None
+    return float(t[parts[k][-1]])
+
+
+@_figure
+def driveline_figure(t, pinion_speed, pinion_torque, gear_torque, x, fold_speed=None, title=None):
+    """A gear pair in a driveline against time, in SI (docs/driveline.md): (a) the pinion speed [rpm] with
+    the speed of the HBM branch's upper fold (``fold_speed``, rad/s), (b) the torque of the mesh on the
+    pinion and (c) on the gear [N m], each on its own axis (the gear's is lambda_gd1 / lambda_pd1 times
+    larger), (d) the displacement x [µm]; the jump down to the small solution (find_jump on the pinion
+    torque) marked in every panel and annotated."""
+    plt = _plt()
+    t = np.asarray(t, float)
+    rpm = np.asarray(pinion_speed, float) * 30 / np.pi
+    fig, axs = plt.subplots(4, 1, figsize=(8, 9.5), sharex=True, constrained_layout=True,
+                            gridspec_kw={"height_ratios": [0.8, 1, 1, 1]})
+    a1, a2, a3, a4 = axs
+    a1.plot(t, rpm, lw=1.2, color="k", label="pinion speed (the motor's ramp)")
+    if fold_speed is not None:
+        a1.axhline(fold_speed * 30 / np.pi, color="C3", ls=":", lw=1.0,
+                   label=f"upper fold of the HBM branch ({fold_speed * 30 / np.pi:.0f} rpm)")
+    a1.set_ylabel("pinion speed [rpm]")
+    a1.legend(loc="lower right", fontsize=8)
+    a1.set_title("(a) pinion speed", loc="left", fontsize=10)
+    a2.plot(t, pinion_torque, lw=0.6, color="C0")
+    a2.set_ylabel("torque [N m]")
+    a2.set_title("(b) torque of the mesh on the pinion", loc="left", fontsize=10)
+    a3.plot(t, gear_torque, lw=0.6, color="C1")
+    a3.set_ylabel("torque [N m]")
+    a3.set_title("(c) torque of the mesh on the gear", loc="left", fontsize=10)
+    a4.plot(t, np.asarray(x, float) * 1e6, lw=0.6, color="C2")
+    a4.set_ylabel("x [µm]")
+    a4.set_title("(d) dynamic displacement x along the line of action", loc="left", fontsize=10)
+    a4.set_xlabel("time [s]")
+    for a in axs:
+        a.grid(True, lw=0.3, alpha=0.6)
+    tj = find_jump(t, pinion_torque)
+    if tj is not None:
+        for a in axs:
+            a.axvline(tj, color="0.35", ls="--", lw=0.9, zorder=1)
+        sj = float(np.interp(tj, t, rpm))
+        a1.annotate(f"jump to the small solution\nat {tj:.2f} s ({sj:.0f} rpm)", xy=(tj, sj),
+                    xytext=(0.45, 0.8), textcoords="axes fraction", ha="right", va="center", fontsize=8,
+                    arrowprops=dict(arrowstyle="->", color="0.2", lw=0.8))
+    if title:
+        fig.suptitle(title, fontsize=10)
+    return fig
+
+
 def save(fig, path, dpi=130):
     buf = io.BytesIO()
     fig.savefig(buf, format="png", dpi=dpi)
