@@ -448,13 +448,15 @@ def test_fmu_runs_figure_draws_a_long_run_as_its_envelope_per_period():
     full = next(ax for ax in fig.axes if "impacts in all" in ax.get_title(loc="left"))
     zoom = next(ax for ax in fig.axes if "last 5 mesh periods" in ax.get_title(loc="left"))
     lines = [ln for ln in full.get_lines() if len(ln.get_xdata()) > 2]
-    assert lines and all(len(ln.get_xdata()) <= 150 for ln in lines)
+    assert lines and all(len(ln.get_xdata()) <= 151 for ln in lines)   # (per period, and the end)
     x = run["x"][:-1].reshape(150, 100)
     ys = [np.asarray(ln.get_ydata()) for ln in lines]
     assert any(y.shape == (150,) and np.allclose(y, x.max(axis=1)) for y in ys)
     assert any(y.shape == (150,) and np.allclose(y, x.min(axis=1)) for y in ys)
     assert full.collections                                            # the band between them
     assert "max and min" in full.get_title(loc="left")
+    dots = [ln for ln in full.get_lines() if ln.get_marker() == "."]      # and x once per period
+    assert len(dots) == 1 and np.allclose(dots[0].get_ydata(), run["x"][::100])
     assert max(len(ln.get_xdata()) for ln in zoom.get_lines()) >= 5 * 100
     short = plotting.fmu_runs_figure({"hbm": _run(12)}, 0.6, zoom_periods=5)   # short runs: every sample
     full = next(ax for ax in short.axes if "impacts in all" in ax.get_title(loc="left"))

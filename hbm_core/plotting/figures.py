@@ -553,6 +553,8 @@ def fmu_runs_figure(runs, omega, title=None, zoom_periods=5, failed=None):
             ax_full.fill_between(w, lo, hi, color="C0", alpha=0.3, lw=0)
             ax_full.plot(w, hi, lw=0.9, color="C0")
             ax_full.plot(w, lo, lw=0.9, color="C0")
+            ks = np.arange(np.ceil(t[0] - 1e-9), np.floor(t_end + 1e-9) + 1.0)   # x once per period (phase 0)
+            ax_full.plot(ks, np.interp(ks, t, x), ".", ms=2.5, color="k", zorder=3)
         else:
             ax_full.plot(t, x, lw=0.5, color="C0")
         ax_full.axvspan(t_end - zoom_periods, t_end, color="C1", alpha=0.18, lw=0)
@@ -574,8 +576,9 @@ def fmu_runs_figure(runs, omega, title=None, zoom_periods=5, failed=None):
         ax_cz.step(t[z], c[z], where="post", lw=1.0, color="k")
         _contact_axis(ax_cz)
         ax_full.set_title(f"({chr(97 + 2 * k)}) FMU {what.get(name, name)}: {int(imp[-1]) if imp.size else 0} "
-                          "impacts in all" + (";\nband: max and min of x in each mesh period" if envelope else "")
-                          + " (shaded: enlarged on the right)", loc="left", fontsize=9)
+                          "impacts in all (shaded: enlarged on the right)"
+                          + (";\nband: max and min of x per mesh period, dots: x at its start" if envelope else ""),
+                          loc="left", fontsize=9)
         ax_zoom.set_title(f"({chr(98 + 2 * k)}) the last {zoom_periods} mesh periods: {n_imp} impacts",
                           loc="left", fontsize=9)
         if name in failed:
