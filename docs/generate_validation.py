@@ -420,7 +420,8 @@ def main(argv=None):
     w("Poincare samples (x at phase 0, once per mesh period) of up and down time-integration sweeps over 116 "
       "frequencies, each classified by its detected period or, if not periodic, by the sign of its largest "
       "Lyapunov exponent; drawn over the HBM branches with period doubling switched to depth 2 "
-      "(`hbm-core bifurcation`, `hbm-core frf --period-doubling-depth 2`).")
+      "(`hbm-core bifurcation`, `hbm-core frf --period-doubling-depth 2`); panel (c): each point's largest "
+      "Lyapunov exponent.")
     w("")
     w("| branch | born at (period doubling) | omega range | points | stable points |")
     w("|---|---|---|---|---|")
