@@ -213,8 +213,7 @@ def main(argv=None):
             return code
         where = f"{e.filename}: " if e.filename else ""
         print(f"hbm-core: error: {where}{e.strerror or e}", file=sys.stderr)
-        _discard_out()
-        return 2
+        return 2   # the folder stays: a failed write (a full disk) is not a refusal of the arguments
     except BaseException as e:
         code = _interrupted(e)
         if code:

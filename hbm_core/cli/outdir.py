@@ -79,7 +79,8 @@ def _unlock_out():
 
 
 def _discard_out():
-    """The command was refused (bad input, exit 2): remove what _prepare_out created, the lock file and the
+    """The command was refused (bad arguments or parameters: exit 2 with a UserError or ParameterError):
+    remove what _prepare_out created, the lock file and the
     folders, if nothing else was written there (a refusal after some output keeps it)."""
     for p in reversed(_made):
         try:
