@@ -111,6 +111,9 @@ class Params:
                                  "is the FMU's table (its config_file reads [physical] with I_p, b, ...); the "
                                  "library and the CLI take the dimensionless parameters of Eq. (31) "
                                  "(hbm_core.model.physical.dimensionless converts)")
+        if unknown and unknown[0] == "gear_pair":
+            raise ParameterError("gear_pair", "{...}", "is the SI description of a gear pair: give the file "
+                                 "with --gear-pair FILE (hbm_core.model.physical.load_gear_pair reads it)")
         if unknown:
             raise ParameterError(unknown[0], changes[unknown[0]],
                                  f"unknown parameter; valid keys: {', '.join(KEYS)}")

@@ -20,7 +20,7 @@ scales follow from I_p, lambda_pd1, k_d1, b and sigma alone (:func:`pinion_scale
 from __future__ import annotations
 
 import math
-from dataclasses import asdict, dataclass, fields
+from dataclasses import MISSING as dataclasses_MISSING, asdict, dataclass, fields
 
 from ..common import checks
 from .params import Params
@@ -124,3 +124,360 @@ def pinion_scales(sigma: float, b: float, k_d1: float, I_p: float, lambda_pd1: f
 
 #: Table 2 / Section 4.1 of the paper (the quantities it quotes; damping and coast side not given).
 PAPER_SECTION_41 = dict(I_p=0.03, I_g=0.08, lambda_pd1=0.026, lambda_gd1=0.1119, k_d1=1.2e8, b=20e-6, T_p=0.5)
+
+
+# ------------------------------------------------------------------------------------------------
+# One SI description of a gear pair (issue 20): every excitation term explicit, nothing inherited.
+# ------------------------------------------------------------------------------------------------
+
+class PhysicalWarning(UserWarning):
+    """A physical value outside the range usual for automotive / industrial gear pairs."""
+
+
+#: field -> (unit, description). Series are Fourier coefficients after the mean, in the paper's order
+#: cos 1, sin 1, cos 2, sin 2, ... of the mesh phase (Eqs. 22-30), in the unit of the field.
+GEAR_PAIR_FIELDS: dict[str, tuple[str, str]] = {
+    "z_p": ("1", "pinion tooth count (mesh frequency = z_p x pinion speed)"),
+    "z_g": ("1", "gear tooth count"),
+    "I_p": ("kg m^2", "pinion inertia"),
+    "I_g": ("kg m^2", "gear inertia"),
+    "lambda_pd1": ("m", "mean pinion drive-side rotation radius (Eq. 26)"),
+    "lambda_gd1": ("m", "mean gear drive-side rotation radius (Eq. 28)"),
+    "lambda_pc1": ("m", "mean pinion coast-side rotation radius (Eq. 27; default: lambda_pd1)"),
+    "lambda_gc1": ("m", "mean gear coast-side rotation radius (Eq. 29; default: lambda_gd1)"),
+    "lambda_pd": ("m", "variation of lambda_pd by mesh harmonic (default: none)"),
+    "lambda_pc": ("m", "variation of lambda_pc by mesh harmonic (default: none)"),
+    "lambda_gd": ("m", "variation of lambda_gd by mesh harmonic (default: none)"),
+    "lambda_gc": ("m", "variation of lambda_gc by mesh harmonic (default: none)"),
+    "k_d1": ("N/m", "mean drive-side mesh stiffness (Eq. 22)"),
+    "k_c1": ("N/m", "mean coast-side mesh stiffness (Eq. 23; default: k_d1)"),
+    "k_d": ("N/m", "drive-side mesh stiffness harmonics (default: none)"),
+    "k_c": ("N/m", "coast-side mesh stiffness harmonics (default: none)"),
+    "damping_ratio": ("1", "mesh damping ratio c_d1 / (2 sqrt(k_d1 m_ed1)) (give it or c_d1, not both)"),
+    "c_d1": ("N s/m", "mean drive-side mesh damping (give it or damping_ratio, not both)"),
+    "c_c1": ("N s/m", "mean coast-side mesh damping (with c_d1 only; default: c_d1)"),
+    "b": ("m", "half backlash"),
+    "te": ("m", "kinematic transmission error by mesh harmonic, zero mean (Eq. 30; default: none)"),
+    "T_p": ("N m", "pinion torque (the gear torque balances it: T_g = T_p lambda_gd1 / lambda_pd1, Eq. 31e)"),
+}
+_GP_SERIES = ("k_d", "k_c", "lambda_pd", "lambda_pc", "lambda_gd", "lambda_gc", "te")
+_GP_OPTIONAL = ("lambda_pc1", "lambda_gc1", "k_c1", "damping_ratio", "c_d1", "c_c1")
+#: usual ranges (a value outside gives a PhysicalWarning naming the range)
+USUAL = {"damping_ratio": (0.005, 0.2), "k_d1": (1e7, 1e10), "b": (1e-6, 1e-3), "z_p": (3, 200),
+         "z_g": (3, 400), "I_p": (1e-6, 1e2), "I_g": (1e-6, 1e3), "lambda_pd1": (1e-3, 1.0),
+         "lambda_gd1": (1e-3, 2.0)}
+
+
+def _series_si(name, value):
+    if isinstance(value, (str, bytes, dict)) or not hasattr(value, "__iter__"):
+        from ..common.errors import ParameterError
+        raise ParameterError(name, value, "must be a list of finite numbers (coefficients after the mean: "
+                             "cos 1, sin 1, cos 2, ... of the mesh phase)")
+    return tuple(checks.real(f"{name}[{i}]", c) for i, c in enumerate(value))
+
+
+def _amplitude(coeffs) -> float:
+    """Largest possible |sum of the harmonics| (the sum of the harmonic amplitudes), a bound on the peak."""
+    c = list(coeffs) + [0.0] * (len(coeffs) % 2)
+    return sum(math.hypot(c[i], c[i + 1]) for i in range(0, len(c), 2))
+
+
+@dataclass(frozen=True)
+class GearPair:
+    """A gear pair in SI units (fields and units: :data:`GEAR_PAIR_FIELDS`).
+
+    Nothing is inherited from the paper's dimensionless Table 1: an excitation term (stiffness harmonics,
+    rotation-radius variation, transmission error) not given is zero, and :meth:`dimensionless` reports
+    which were zero. Damping is a mesh damping ratio or c_d1 [N s/m], not both. Bad values raise
+    ParameterError; implausible ones give a :class:`PhysicalWarning` naming the usual range.
+    """
+
+    z_p: int
+    z_g: int
+    I_p: float
+    I_g: float
+    lambda_pd1: float
+    lambda_gd1: float
+    k_d1: float
+    b: float
+    T_p: float
+    damping_ratio: float | None = None
+    c_d1: float | None = None
+    c_c1: float | None = None
+    lambda_pc1: float | None = None
+    lambda_gc1: float | None = None
+    k_c1: float | None = None
+    k_d: tuple = ()
+    k_c: tuple = ()
+    lambda_pd: tuple = ()
+    lambda_pc: tuple = ()
+    lambda_gd: tuple = ()
+    lambda_gc: tuple = ()
+    te: tuple = ()
+
+    def __post_init__(self):
+        from ..common.errors import ParameterError
+        set_ = lambda k, v: object.__setattr__(self, k, v)
+        for k in ("z_p", "z_g"):
+            set_(k, checks.integer(k, getattr(self, k), 1, 10000))
+        for k in ("I_p", "I_g", "lambda_pd1", "lambda_gd1", "k_d1", "b"):
+            set_(k, checks.real(k, getattr(self, k), 0.0, lo_open=True))
+        set_("T_p", checks.real("T_p", self.T_p))
+        for k in ("lambda_pc1", "lambda_gc1"):
+            if getattr(self, k) is not None:
+                set_(k, checks.real(k, getattr(self, k), 0.0, lo_open=True))
+        if self.k_c1 is not None:
+            set_("k_c1", checks.real("k_c1", self.k_c1, 0.0))
+        if (self.damping_ratio is None) == (self.c_d1 is None):
+            raise ParameterError("damping_ratio/c_d1", (self.damping_ratio, self.c_d1),
+                                 "give exactly one: the mesh damping ratio (e.g. 0.05) or c_d1 [N s/m]")
+        if self.damping_ratio is not None:
+            set_("damping_ratio", checks.real("damping_ratio", self.damping_ratio, 0.0))
+            if self.c_c1 is not None:
+                raise ParameterError("c_c1", self.c_c1, "goes with c_d1 [N s/m]; with damping_ratio the coast "
+                                     "side has the drive side's damping (give c_d1 and c_c1 instead)")
+        else:
+            set_("c_d1", checks.real("c_d1", self.c_d1, 0.0))
+            if self.c_c1 is not None:
+                set_("c_c1", checks.real("c_c1", self.c_c1, 0.0))
+        for k in _GP_SERIES:
+            set_(k, _series_si(k, getattr(self, k)))
+        self._warn()
+
+    # -- derived quantities ------------------------------------------------------------------
+    @property
+    def m_ed1(self) -> float:
+        """Equivalent mass [kg] at the mean drive-side radii (Eq. 18c)."""
+        return 1.0 / (self.lambda_pd1**2 / self.I_p + self.lambda_gd1**2 / self.I_g)
+
+    @property
+    def omega_n(self) -> float:
+        """Natural frequency sqrt(k_d1 / m_ed1) [rad/s] (Eqs. 20-21)."""
+        return math.sqrt(self.k_d1 / self.m_ed1)
+
+    @property
+    def c_d1_value(self) -> float:
+        """Mean drive-side mesh damping [N s/m] (from the damping ratio if that was given)."""
+        if self.c_d1 is not None:
+            return self.c_d1
+        return 2.0 * self.damping_ratio * math.sqrt(self.k_d1 * self.m_ed1)
+
+    @property
+    def damping_ratio_value(self) -> float:
+        """Mesh damping ratio c_d1 / (2 sqrt(k_d1 m_ed1)) = zeta (1 + sigma) of Eq. (31a)."""
+        if self.damping_ratio is not None:
+            return self.damping_ratio
+        return self.c_d1 / (2.0 * math.sqrt(self.k_d1 * self.m_ed1))
+
+    def _warn(self):
+        import warnings
+        def w(text):
+            warnings.warn(text, PhysicalWarning, stacklevel=4)
+        vals = dict(damping_ratio=self.damping_ratio_value, k_d1=self.k_d1, b=self.b, z_p=self.z_p,
+                    z_g=self.z_g, I_p=self.I_p, I_g=self.I_g, lambda_pd1=self.lambda_pd1,
+                    lambda_gd1=self.lambda_gd1)
+        for k, (lo, hi) in USUAL.items():
+            if not lo <= vals[k] <= hi:
+                w(f"{k} = {vals[k]:.4g} {GEAR_PAIR_FIELDS[k][0]} is outside the usual range {lo:g} ... {hi:g}"
+                  + (" (the mesh damping ratio; c_d1 = 2 ratio sqrt(k_d1 m_ed1))" if k == "damping_ratio" else ""))
+        te = _amplitude(self.te)
+        if te > self.b:
+            w(f"te: transmission error amplitude up to {te:.4g} m exceeds the half backlash b = {self.b:.4g} m "
+              "(TE is usually a few um, a fraction of the backlash)")
+        for k, mean in (("k_d", self.k_d1), ("k_c", self.k_c1 if self.k_c1 is not None else self.k_d1)):
+            a = _amplitude(getattr(self, k))
+            if mean > 0 and a > 0.5 * mean:
+                w(f"{k}: stiffness variation up to {a:.4g} N/m exceeds 50 % of the mean {mean:.4g} N/m "
+                  "(usually 5 ... 30 %; above 100 % the stiffness turns negative)")
+        for k, mean in (("lambda_pd", self.lambda_pd1), ("lambda_gd", self.lambda_gd1),
+                        ("lambda_pc", self.lambda_pc1 or self.lambda_pd1),
+                        ("lambda_gc", self.lambda_gc1 or self.lambda_gd1)):
+            a = _amplitude(getattr(self, k))
+            if a > 0.25 * mean:
+                w(f"{k}: rotation-radius variation up to {a:.4g} m exceeds 25 % of the mean {mean:.4g} m "
+                  "(usually below 5 %)")
+        for k, coast, drive in (("k_c1", self.k_c1, self.k_d1), ("lambda_pc1", self.lambda_pc1, self.lambda_pd1),
+                                ("lambda_gc1", self.lambda_gc1, self.lambda_gd1)):
+            if coast is not None and not 0.2 <= coast / drive <= 5.0:
+                w(f"{k} = {coast:.4g} is {coast / drive:.3g} x the drive side (usually 0.2 ... 5)")
+
+    # -- conversion ------------------------------------------------------------------------------
+    def physical_params(self) -> PhysicalParams:
+        """The mean quantities as :class:`PhysicalParams` (coast sides defaulting to the drive side)."""
+        c_d1 = self.c_d1_value
+        return PhysicalParams(I_p=self.I_p, I_g=self.I_g, lambda_pd1=self.lambda_pd1,
+                              lambda_pc1=self.lambda_pc1 if self.lambda_pc1 is not None else self.lambda_pd1,
+                              lambda_gd1=self.lambda_gd1,
+                              lambda_gc1=self.lambda_gc1 if self.lambda_gc1 is not None else self.lambda_gd1,
+                              k_d1=self.k_d1, k_c1=self.k_c1 if self.k_c1 is not None else self.k_d1,
+                              c_d1=c_d1, c_c1=self.c_c1 if self.c_c1 is not None else c_d1,
+                              b=self.b, T_p=self.T_p)
+
+    def dimensionless(self) -> "Conversion":
+        """(Params, Scales) of Eqs. (18)-(31) through :func:`dimensionless`, with every series given
+        (so nothing comes from Table 1) and the list of excitation terms that are zero."""
+        ph = self.physical_params()
+        series = {"k_d": [c / ph.k_d1 for c in self.k_d],
+                  "k_c": [c / ph.k_c1 for c in self.k_c] if ph.k_c1 > 0 else [],
+                  "c_d": [], "c_c": [],
+                  "lambda_pd": [c / ph.lambda_pd1 for c in self.lambda_pd],
+                  "lambda_pc": [c / ph.lambda_pc1 for c in self.lambda_pc],
+                  "lambda_gd": [c / ph.lambda_gd1 for c in self.lambda_gd],
+                  "lambda_gc": [c / ph.lambda_gc1 for c in self.lambda_gc],
+                  "e_m": list(self.te)}
+        params, scales = dimensionless(ph, **series)
+        if self.damping_ratio is not None:   # exact, not through c_d1 and back
+            params = params.replace(zeta=self.damping_ratio / (1.0 + params.sigma))
+        zero = [k for k in _GP_SERIES if not any(getattr(self, k))]
+        return Conversion(self, params, scales, tuple(zero))
+
+    # -- I/O ----------------------------------------------------------------------------------------
+    def to_dict(self) -> dict:
+        """The fields that are set (None left out; series as lists)."""
+        d = {}
+        for f in fields(self):
+            v = getattr(self, f.name)
+            if v is None or (isinstance(v, tuple) and not v):
+                continue
+            d[f.name] = list(v) if isinstance(v, tuple) else v
+        return d
+
+    def describe(self) -> list:
+        """One line per field: name = value unit (description); absent excitation terms as 0."""
+        out = []
+        for k, (unit, text) in GEAR_PAIR_FIELDS.items():
+            v = getattr(self, k)
+            if v is None:
+                continue
+            shown = (", ".join(f"{c:.6g}" for c in v) or "0") if isinstance(v, tuple) else f"{v:.6g}"
+            out.append(f"{k} = {shown} {unit}  ({text})")
+        return out
+
+
+def gear_pair_from_dict(d, name: str = "gear_pair") -> GearPair:
+    """A :class:`GearPair` from a table (TOML names = field names); unknown or missing keys are errors."""
+    from ..common.errors import ParameterError
+    if not isinstance(d, dict):
+        raise ParameterError(name, d, "must be a table of key = value")
+    unknown = [k for k in d if k not in GEAR_PAIR_FIELDS]
+    if unknown:
+        raise ParameterError(f"{name}.{unknown[0]}", d[unknown[0]],
+                             f"unknown field; valid: {', '.join(GEAR_PAIR_FIELDS)}")
+    required = [f.name for f in fields(GearPair) if f.default is dataclasses_MISSING]
+    missing = [k for k in required if k not in d]
+    if missing:
+        raise ParameterError(f"{name}.{missing[0]}", None, f"is required ({GEAR_PAIR_FIELDS[missing[0]][0]}: "
+                             f"{GEAR_PAIR_FIELDS[missing[0]][1]}); required: {', '.join(required)}")
+    return GearPair(**d)
+
+
+def load_gear_pair(path) -> GearPair:
+    """Read a TOML file with a ``[gear_pair]`` table (through the size-limited reader of params.py)."""
+    from ..common.errors import ParameterError
+    from .params import read_toml
+    data = read_toml(path, name="gear pair file")
+    if "gear_pair" not in data:
+        raise ParameterError("gear pair file", str(path), "needs a [gear_pair] table (fields: "
+                             f"{', '.join(GEAR_PAIR_FIELDS)})")
+    extra = [k for k in data if k != "gear_pair"]
+    if extra:
+        raise ParameterError(f"gear pair file {path}", extra[0], "holds only the [gear_pair] table; the "
+                             "dimensionless keys belong in a --config file")
+    return gear_pair_from_dict(data["gear_pair"])
+
+
+def dumps_gear_pair(gp: GearPair) -> str:
+    lines = ["# hbm-core gear pair in SI units; series: coefficients after the mean, cos 1, sin 1, cos 2, ...",
+             "[gear_pair]"]
+    for k, v in gp.to_dict().items():
+        val = "[" + ", ".join(repr(float(c)) for c in v) + "]" if isinstance(v, list) else \
+            (str(v) if isinstance(v, int) else repr(float(v)))
+        lines.append(f"{k} = {val}   # {GEAR_PAIR_FIELDS[k][0]}")
+    return "\n".join(lines) + "\n"
+
+
+
+@dataclass(frozen=True)
+class Conversion:
+    """A :class:`GearPair` in the dimensionless form: ``params`` (Eq. 31), ``scales`` (Eqs. 18-31) and
+    the speed axes. ``zero``: the excitation terms that were not given (zero)."""
+
+    gear_pair: GearPair
+    params: Params
+    scales: Scales
+    zero: tuple
+
+    @property
+    def z_p(self) -> int:
+        return self.gear_pair.z_p
+
+    def omega_from_rpm(self, rpm):
+        """omega~ = z_p * (2 pi rpm / 60) / omega_n for a pinion speed in rpm."""
+        return self.z_p * (2.0 * math.pi / 60.0) * rpm / self.scales.omega_n
+
+    def rpm_from_omega(self, omega):
+        """Pinion speed [rpm] for a dimensionless mesh frequency omega~."""
+        return omega * self.scales.omega_n * 60.0 / (2.0 * math.pi * self.z_p)
+
+    def omega_from_mesh_hz(self, hz):
+        """omega~ = 2 pi f_mesh / omega_n for a mesh frequency in Hz."""
+        return 2.0 * math.pi * hz / self.scales.omega_n
+
+    def mesh_hz_from_omega(self, omega):
+        """Mesh frequency [Hz] for omega~."""
+        return omega * self.scales.omega_n / (2.0 * math.pi)
+
+    @property
+    def static_force(self) -> float:
+        """Static mesh force T_p / lambda_pd1 [N] (the force that balances the pinion torque)."""
+        return self.gear_pair.T_p / self.gear_pair.lambda_pd1
+
+    def summary(self) -> list:
+        """Lines for a run's summary: the conversion and the terms that were zero."""
+        sc, p = self.scales, self.params
+        lines = [f"omega_n = {sc.omega_n:.6g} rad/s ({sc.omega_n / (2 * math.pi):.6g} Hz), m_ed1 = {sc.m_ed1:.6g} kg, "
+                 f"sigma = {p.sigma:.6g}, zeta (Eq. 31b) = {p.zeta:.6g} (mesh damping ratio "
+                 f"{self.gear_pair.damping_ratio_value:.6g}), T~p = {p.Tp:.6g}",
+                 f"speed: omega~ 1 = {self.rpm_from_omega(1.0):.6g} pinion rpm = {self.mesh_hz_from_omega(1.0):.6g} "
+                 "mesh Hz"]
+        lines.append("zero (not given): " + (", ".join(self.zero) if self.zero else "none"))
+        return lines
+
+
+def paper_section_41() -> GearPair:
+    """The paper's Section 4.1 / Table 2 gear pair in SI, each value stated.
+
+    From the paper: tooth counts 10/43 (Table 2), I_p = 0.03 kg m^2, I_g = 0.08 kg m^2, lambda_pd1 =
+    0.026 m, lambda_gd1 = 0.1119 m, k_d1 = 1.2e8 N/m, b = 20 um, T_p = 0.5 N m (Section 4.1). The
+    excitation of Table 1 in SI: stiffness harmonics (-0.0405, 0.0294) x k_d1, rotation-radius variation
+    0.01 x the mean radius (cos 1), TE e~3 = -0.5 -> -0.5 b = -10 um (sin 1); coast side = drive side
+    (r_k = r_p = r_g = r_da = 1). Not given by the paper: the damping, taken as a mesh damping ratio
+    of 0.05 (Table 1's zeta = 0.03 with this pair's sigma = 6.95 would be a ratio of 0.24).
+    """
+    k, lp, lg, b = 1.2e8, 0.026, 0.1119, 20e-6
+    return GearPair(z_p=10, z_g=43, I_p=0.03, I_g=0.08, lambda_pd1=lp, lambda_gd1=lg, k_d1=k, b=b, T_p=0.5,
+                    damping_ratio=0.05, k_d=(-0.0405 * k, 0.0294 * k), k_c=(-0.0405 * k, 0.0294 * k),
+                    lambda_pd=(0.01 * lp, 0.0), lambda_pc=(0.01 * lp, 0.0), lambda_gd=(0.01 * lg, 0.0),
+                    lambda_gc=(0.01 * lg, 0.0), te=(0.0, -0.5 * b))
+
+
+def truck_axle() -> GearPair:
+    """A second, realistic gear pair (defined here, not from the paper): a truck rear-axle hypoid,
+    11/41 teeth, pinion 0.012 kg m^2, gear 0.9 kg m^2, radii 0.035 / 0.13 m, mesh stiffness 3e8 N/m with
+    8 % / 3 % first and second mesh harmonics, coast side 0.85 x, half backlash 75 um, TE 2 um (order 1)
+    and 0.6 um (order 2), mesh damping ratio 0.06, pinion torque 600 N m."""
+    k = 3e8
+    return GearPair(z_p=11, z_g=41, I_p=0.012, I_g=0.9, lambda_pd1=0.035, lambda_gd1=0.13, k_d1=k, b=75e-6,
+                    T_p=600.0, damping_ratio=0.06, k_c1=0.85 * k, k_d=(-0.08 * k, 0.0, 0.03 * k, 0.0),
+                    k_c=(-0.08 * 0.85 * k, 0.0), te=(2e-6, 0.0, 0.0, 0.6e-6))
+
+
+GEAR_PAIR_PRESETS = {"paper-4.1": paper_section_41, "truck-axle": truck_axle}
+
+
+def gear_pair_preset(name: str) -> GearPair:
+    from ..common.errors import ParameterError
+    try:
+        return GEAR_PAIR_PRESETS[name]()
+    except KeyError:
+        raise ParameterError("gear pair preset", name, f"must be one of {', '.join(GEAR_PAIR_PRESETS)}") from None

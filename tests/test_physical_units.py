@@ -1,0 +1,163 @@
+"""Physical units first (issue 20): the SI gear pair, its conversion to Eq. (31), the SI outputs (DTE, mesh
+force, orders), the CLI's physical path and the run-up.
+
+The two gear pairs: the paper's Section 4.1 / Table 2 numbers (``paper-4.1``: light load, impacts near
+resonance) and a loaded truck-axle hypoid defined in hbm_core.model.physical (``truck-axle``)."""
+
+from __future__ import annotations
+
+import math
+import warnings
+
+import numpy as np
+import pytest
+
+from hbm_core import ParameterError
+from hbm_core.model import physical as ph
+from hbm_core.model.equation import Model
+
+PAIRS = {"paper-4.1": ph.paper_section_41, "truck-axle": ph.truck_axle}
+
+
+def _quiet(fn, *a, **kw):
+    with warnings.catch_warnings():
+        warnings.simplefilter("error", ph.PhysicalWarning)   # the presets are plausible: no warning
+        return fn(*a, **kw)
+
+
+# ------------------------------------------------------------------ 1. the SI description and its conversion
+@pytest.mark.parametrize("name", PAIRS)
+def test_conversion_follows_eqs_18_31(name):
+    """Each dimensionless parameter from its defining equation, written out here (1e-12)."""
+    gp = _quiet(PAIRS[name])
+    c = gp.dimensionless()
+    p, sc = c.params, c.scales
+    m_e = 1.0 / (gp.lambda_pd1**2 / gp.I_p + gp.lambda_gd1**2 / gp.I_g)                 # (18c)
+    wn = math.sqrt(gp.k_d1 / m_e)
+    sigma = gp.lambda_gd1**2 * gp.I_p / (gp.lambda_pd1**2 * gp.I_g)                       # (31c)
+    rel = dict(rel=1e-12, abs=0)
+    assert sc.omega_n == pytest.approx(wn, **rel)
+    assert p.sigma == pytest.approx(sigma, **rel)
+    assert p.Tp == pytest.approx(gp.lambda_pd1 * gp.T_p / (gp.b * wn**2 * gp.I_p), **rel)  # (31d) consistent
+    # the mesh damping ratio c / (2 sqrt(k m_e)) is zeta (1 + sigma) of Eq. (31a), (31b)
+    c_d1 = 2 * gp.damping_ratio * math.sqrt(gp.k_d1 * m_e)
+    assert p.zeta == pytest.approx(gp.lambda_pd1**2 * c_d1 / (2 * gp.I_p * wn), **rel)
+    assert p.e == pytest.approx(tuple(v / gp.b for v in gp.te), **rel)
+    assert p.k_d == pytest.approx(tuple(v / gp.k_d1 for v in gp.k_d), **rel)
+    assert p.lambda_gd == pytest.approx(tuple(v / gp.lambda_gd1 for v in gp.lambda_gd), **rel)
+    assert p.r_k == pytest.approx((gp.k_c1 or gp.k_d1) / gp.k_d1, **rel)
+    # nothing from Table 1: damping series are empty, and so is every series the pair does not give
+    assert p.c_d == () and p.c_c == ()
+    for k in c.zero:
+        assert getattr(p, {"te": "e"}.get(k, k)) == ()
+
+
+def test_damping_ratio_is_the_mesh_modes():
+    """In Eq. (31a) at the mean coefficients (no radius variation) the linear mesh oscillator has
+    stiffness dN/dx and damping dN/dx': its damping ratio is the one given."""
+    gp = ph.truck_axle()
+    m = Model(gp.dimensionless().params)
+    x = np.array([3.0])
+    _, kx, cv = m.forces(m.mean.reshape(-1, 1), x, np.array([0.0]))
+    assert cv[0] / (2 * math.sqrt(kx[0])) == pytest.approx(gp.damping_ratio, rel=1e-12)
+    # c_d1 instead of the ratio: the same pair
+    gc = ph.GearPair(**(gp.to_dict() | {"damping_ratio": None, "c_d1": gp.c_d1_value}))
+    assert gc.dimensionless().params.zeta == pytest.approx(gp.dimensionless().params.zeta, rel=1e-12)
+    assert gc.damping_ratio_value == pytest.approx(gp.damping_ratio, rel=1e-12)
+
+
+def test_nothing_inherited_and_zero_terms_reported():
+    gp = ph.GearPair(z_p=10, z_g=43, I_p=0.03, I_g=0.08, lambda_pd1=0.026, lambda_gd1=0.1119, k_d1=1.2e8,
+                     b=50e-6, T_p=20.0, damping_ratio=0.05)
+    c = gp.dimensionless()
+    p = c.params
+    for k in ("k_d", "k_c", "c_d", "c_c", "lambda_pd", "lambda_pc", "lambda_gd", "lambda_gc", "e"):
+        assert getattr(p, k) == (), k
+    assert set(c.zero) == {"k_d", "k_c", "lambda_pd", "lambda_pc", "lambda_gd", "lambda_gc", "te"}
+    assert "zero (not given): k_d, k_c" in "\n".join(c.summary())
+    # changing b does not change a TE given in metres
+    te = ph.GearPair(**(gp.to_dict() | {"te": (0.0, 2e-6)}))
+    te2 = ph.GearPair(**(gp.to_dict() | {"te": (0.0, 2e-6), "b": 100e-6}))
+    assert te.dimensionless().params.e[1] * 50e-6 == pytest.approx(te2.dimensionless().params.e[1] * 100e-6,
+                                                                   rel=1e-15)
+
+
+def test_section_41_preset_states_the_papers_numbers():
+    gp = ph.paper_section_41()
+    assert (gp.z_p, gp.z_g, gp.I_p, gp.I_g, gp.lambda_pd1, gp.lambda_gd1, gp.k_d1, gp.b, gp.T_p) == \
+        (10, 43, 0.03, 0.08, 0.026, 0.1119, 1.2e8, 20e-6, 0.5)
+    p = gp.dimensionless().params
+    # Table 1's excitation, now in SI and back
+    assert p.k_d == pytest.approx((-0.0405, 0.0294), rel=1e-14) and p.e == pytest.approx((0.0, -0.5), rel=1e-14)
+    assert p.lambda_pd == pytest.approx((0.01, 0.0), rel=1e-14)
+    text = "\n".join(gp.describe())
+    for field in ph.GEAR_PAIR_FIELDS:
+        if getattr(gp, field) is not None:
+            assert text.count(f"\n{field} = ") + text.startswith(f"{field} = ") == 1, field
+
+
+@pytest.mark.parametrize("changes, name", [
+    ({"damping_ratio": 0.05, "c_d1": 100.0}, "damping_ratio/c_d1"),
+    ({"damping_ratio": None}, "damping_ratio/c_d1"),
+    ({"c_c1": 10.0}, "c_c1"),
+    ({"b": 0.0}, "b"),
+    ({"k_d1": -1.0}, "k_d1"),
+    ({"z_p": 0}, "z_p"),
+    ({"te": "0.1"}, "te"),
+    ({"k_d": [1.0, float("nan")]}, "k_d[1]"),
+])
+def test_refusals(changes, name):
+    d = ph.truck_axle().to_dict() | changes
+    d = {k: v for k, v in d.items() if v is not None}
+    with pytest.raises(ParameterError) as e:
+        ph.GearPair(**d)
+    assert e.value.name == name
+
+
+@pytest.mark.parametrize("changes, words", [
+    ({"damping_ratio": 0.3}, "damping_ratio = 0.3 1 is outside the usual range 0.005 ... 0.2"),
+    ({"damping_ratio": 0.001}, "outside the usual range 0.005 ... 0.2"),
+    ({"te": (80e-6, 0.0)}, "exceeds the half backlash"),
+    ({"k_d1": 1e5}, "k_d1 = 1e+05 N/m is outside the usual range"),
+    ({"b": 5e-3}, "b = 0.005 m is outside the usual range"),
+    ({"k_d": (2e8, 0.0)}, "exceeds 50 % of the mean"),
+    ({"lambda_pd": (0.02, 0.0)}, "exceeds 25 % of the mean"),
+    ({"k_c1": 1e7}, "x the drive side"),
+])
+def test_warnings_name_the_usual_range(changes, words):
+    d = ph.truck_axle().to_dict() | changes
+    with pytest.warns(ph.PhysicalWarning, match=words.replace("+", r"\+").replace(".", r"\.")):
+        ph.GearPair(**d)
+
+
+def test_toml_table_same_fields_same_checks(tmp_path):
+    gp = ph.truck_axle()
+    f = tmp_path / "pair.toml"
+    f.write_text(ph.dumps_gear_pair(gp), encoding="utf-8")
+    assert ph.load_gear_pair(f) == gp
+    f.write_text("[gear_pair]\nz_p = 10\n", encoding="utf-8")
+    with pytest.raises(ParameterError, match="is required"):
+        ph.load_gear_pair(f)
+    f.write_text(ph.dumps_gear_pair(gp).replace("[gear_pair]", "[gear_pair]\nzeta = 0.1"), encoding="utf-8")
+    with pytest.raises(ParameterError, match="unknown field"):
+        ph.load_gear_pair(f)
+    f.write_text(ph.dumps_gear_pair(gp) + "c_d1 = 100.0\n", encoding="utf-8")
+    with pytest.raises(ParameterError, match="give exactly one"):
+        ph.load_gear_pair(f)
+    f.write_text("r_k = 0.5\n", encoding="utf-8")
+    with pytest.raises(ParameterError, match=r"needs a \[gear_pair\] table"):
+        ph.load_gear_pair(f)
+    # the dimensionless reader points to the SI one
+    from hbm_core.model.params import load_toml
+    f.write_text(ph.dumps_gear_pair(gp), encoding="utf-8")
+    with pytest.raises(ParameterError, match="--gear-pair"):
+        load_toml(f)
+
+
+def test_speed_axes():
+    c = ph.paper_section_41().dimensionless()
+    rpm = 3000.0
+    w = c.omega_from_rpm(rpm)
+    assert c.mesh_hz_from_omega(w) == pytest.approx(10 * rpm / 60, rel=1e-14)
+    assert c.rpm_from_omega(w) == pytest.approx(rpm, rel=1e-14)
+    assert c.omega_from_mesh_hz(500.0) == pytest.approx(2 * math.pi * 500 / c.scales.omega_n, rel=1e-14)
