@@ -161,3 +161,144 @@ def test_speed_axes():
     assert c.mesh_hz_from_omega(w) == pytest.approx(10 * rpm / 60, rel=1e-14)
     assert c.rpm_from_omega(w) == pytest.approx(rpm, rel=1e-14)
     assert c.omega_from_mesh_hz(500.0) == pytest.approx(2 * math.pi * 500 / c.scales.omega_n, rel=1e-14)
+
+
+# ------------------------------------------------------------------ 3. SI outputs from the HBM coefficients
+from hbm_core.frf import nvh  # noqa: E402
+
+
+@pytest.fixture(scope="module")
+def branches():
+    from hbm_core.frf.response import frequency_response
+    out = {}
+    for name, make in PAIRS.items():
+        c = make().dimensionless()
+        out[name] = (c, nvh.attach(frequency_response(c.params, 0.3, 1.5), c))
+    return out
+
+
+def _hand_params(gp):
+    """Eq. (31) written out from the SI numbers (independent of GearPair.dimensionless)."""
+    from hbm_core.model.params import Params
+    m_e = 1.0 / (gp.lambda_pd1**2 / gp.I_p + gp.lambda_gd1**2 / gp.I_g)
+    wn = math.sqrt(gp.k_d1 / m_e)
+    sigma = gp.lambda_gd1**2 * gp.I_p / (gp.lambda_pd1**2 * gp.I_g)
+    kc = gp.k_c1 or gp.k_d1
+    p = Params(Tp=gp.lambda_pd1 * gp.T_p / (gp.b * wn**2 * gp.I_p), zeta=gp.damping_ratio / (1 + sigma),
+               sigma=sigma, r_k=kc / gp.k_d1, k_d=[v / gp.k_d1 for v in gp.k_d], k_c=[v / kc for v in gp.k_c],
+               c_d=[], c_c=[], lambda_pd=[v / gp.lambda_pd1 for v in gp.lambda_pd],
+               lambda_pc=[v / gp.lambda_pd1 for v in gp.lambda_pc],
+               lambda_gd=[v / gp.lambda_gd1 for v in gp.lambda_gd],
+               lambda_gc=[v / gp.lambda_gd1 for v in gp.lambda_gc], e=[v / gp.b for v in gp.te])
+    return p, wn
+
+
+@pytest.mark.parametrize("name", PAIRS)
+def test_si_dte_rms_equals_the_dimensionless_path(name, branches):
+    """DTE RMS [um] at several pinion speeds: the SI API (GearPair -> solutions_at -> nvh columns) against the
+    dimensionless path by hand (Params from the equations, omega~ = z_p 2 pi rpm / 60 / omega_n, x~ + e~ of
+    the HBM orbit, times b), to 1e-12 where the solution is unique."""
+    from hbm_core.frf.response import solutions_at
+    from hbm_core.hbm.fourier import basis
+    from hbm_core.hbm.problem import HBMProblem, newton
+    c, br = branches[name]
+    gp = c.gear_pair
+    hp, wn = _hand_params(gp)
+    prob = HBMProblem(hp)
+    rpm_max = c.rpm_from_omega(1.5)
+    for rpm in (0.25 * rpm_max, 0.4 * rpm_max, 0.95 * rpm_max):
+        sols = solutions_at(br, c.omega_from_rpm(rpm))
+        assert len(sols) == 1
+        si = nvh.point_columns(sols[0], br.params, c)
+        w = gp.z_p * 2 * math.pi * rpm / 60 / wn
+        r = newton(prob, sols[0].X, w, tol=1e-13)
+        assert r.success
+        phi = 2 * np.pi * np.arange(512) / 512
+        te = sum(e * (np.cos if j % 2 == 0 else np.sin)((j // 2 + 1) * phi) for j, e in enumerate(hp.e))
+        dte = basis(phi, prob.R) @ r.X + te                                   # Eq. (16): delta = x + e
+        assert si["dte_rms_um"] == pytest.approx(1e6 * gp.b * np.std(dte), rel=1e-12)
+        assert si["rpm"] == pytest.approx(rpm, rel=1e-13)
+
+
+def test_mean_mesh_force_is_the_static_force(branches):
+    """Without rotation-radius variation g is constant, and the mean of x'' over a period vanishes: the mean of
+    the mesh force W is T_p / lambda_pd1 exactly (Eq. 31a), also with contact loss."""
+    c, br = branches["truck-axle"]
+    for p in br.points[::10]:
+        h = nvh.time_history(p, br.params, c)
+        assert np.mean(h.force) == pytest.approx(c.static_force, rel=1e-8)
+
+
+def test_dimensionless_history_and_absent_columns(branches, tmp_path):
+    c, br = branches["truck-axle"]
+    p = br.points[5]
+    h0, h1 = nvh.time_history(p, br.params), nvh.time_history(p, br.params, c)
+    assert not h0.si and h1.si
+    np.testing.assert_allclose(h1.dte, h0.dte * c.gear_pair.b, rtol=1e-15)
+    np.testing.assert_allclose(h1.t, h0.t / c.scales.omega_n, rtol=1e-15)
+    # files: the SI columns by name in the CSV and in every JSON point; a dimensionless branch has none
+    from hbm_core.results.branch import Branch
+    br.to_csv(tmp_path / "b.csv")
+    br.to_json(tmp_path / "b.json")
+    head = (tmp_path / "b.csv").read_text().splitlines()[0].split(",")
+    assert head[-len(nvh.COLUMN_NAMES):] == list(nvh.COLUMN_NAMES)
+    back = Branch.from_json(tmp_path / "b.json")
+    np.testing.assert_array_equal(back.columns["dte_rms_um"], br.columns["dte_rms_um"])
+    assert back.physical["zero"] == list(c.zero)
+    plain = Branch(br.params, br.solver, br.points)
+    assert "dte_rms_um" not in plain.to_csv() and "dte_rms_um" not in plain.to_json()
+
+
+def _integrated_period(params, point, n=256, settle=0):
+    """One period of the time integration started on the HBM orbit's state at phase 0 (after ``settle``
+    periods), n samples: DTE and mesh force (dimensionless) through the same nvh code path."""
+    from hbm_core.timedomain.integrator import integrate
+    from hbm_core.timedomain.sweeps import SweepPoint
+    x0, v0 = nvh.time_history(point, params).x[0], nvh.time_history(point, params).v[0]
+    T = 2 * np.pi / point.omega
+    if settle:
+        r = integrate(params, x0, v0, (0.0, settle * T), omega=point.omega, rtol=1e-12, atol=1e-14)
+        x0, v0 = r.integrator.x, r.integrator.v
+    sp = SweepPoint(point.omega, "", 0, 0, 0, 0, 0, 1, 1, [], x0, v0)
+    return nvh.sweep_time_history(sp, params, n_per_mesh=n, rtol=1e-12, atol=1e-14)
+
+
+def test_orders_from_coefficients_equal_fft_of_time_integration(branches):
+    """No contact loss (the truck axle at low speed): the HBM's order amplitudes equal the FFT of one
+    integrated period to 1e-8 (relative to the order-1 amplitude)."""
+    c, br = branches["truck-axle"]
+    pts = [p for p in br.points if p.min_x > 1.05 and p.stable][:: 6]
+    assert len(pts) >= 3
+    for p in pts:
+        h = nvh.time_history(p, br.params, n_per_mesh=256)
+        ti = _integrated_period(br.params, p)
+        for a, b in ((h.dte, ti.dte), (h.force, ti.force)):
+            oa, ob = nvh.order_amplitudes(a, 1), nvh.order_amplitudes(b, 1)
+            assert np.max(np.abs(oa - ob)) <= 1e-8 * oa[0], (p.omega, oa, ob)
+
+
+def test_orders_on_an_impacting_orbit_within_the_truncation(branches):
+    """An impacting stable orbit (the paper's pair near resonance, contact loss): the HBM (R = 24) order
+    amplitudes against the FFT of the settled time integration differ by no more than twice the difference
+    between the R and 2R HBM solutions (the HBM's own truncation), plus 1e-9 of the order-1 amplitude."""
+    from hbm_core.hbm.problem import HBMProblem, newton
+    c, br = branches["paper-4.1"]
+    pts = [p for p in br.points if p.contact != "none" and p.stable]
+    assert pts
+    p = min(pts, key=lambda q: np.max(np.abs(q.multipliers)))   # the fastest to settle
+    assert np.max(np.abs(p.multipliers)) < 0.8
+    R = (len(p.X) - 1) // 2
+    X2 = np.zeros(4 * R + 1)
+    X2[: len(p.X)] = p.X
+    r2 = newton(HBMProblem(br.params, R=2 * R), X2, p.omega, tol=1e-12)
+    assert r2.success
+    p2 = type(p)(**{**p.__dict__, "X": r2.X})
+    ti = _integrated_period(br.params, p, n=512, settle=200)
+    for which in ("dte", "force"):
+        # the same 512 samples per period on both sides: the force is kinked at contact loss, and its DFT
+        # carries an aliasing error O(n^-2) that is the same for both orbits (this compares the orbits)
+        o1 = nvh.order_amplitudes(getattr(nvh.time_history(p, br.params, n_per_mesh=512), which), 1)
+        o2 = nvh.order_amplitudes(getattr(nvh.time_history(p2, br.params, n_per_mesh=512), which), 1)
+        ot = nvh.order_amplitudes(getattr(ti, which), 1)
+        trunc = np.abs(o1 - o2)
+        assert np.all(np.abs(o1 - ot) <= 2 * trunc + 1e-9 * o1[0]), (which, o1 - ot, trunc)

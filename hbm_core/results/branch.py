@@ -12,6 +12,11 @@
 
 ``branch.csv``: the points of the branch and of its period-n sub-branches, one row each, with the
 columns of :data:`CSV_COLUMNS` (``branch`` 0: this branch; k: sub-branch k).
+
+A branch of an SI gear pair (``hbm_core.frf.nvh.attach``) has extra ``columns`` (names with units:
+``rpm, mesh_hz, dte_rms_um, ..., force_o5_N``): each JSON point carries them as keys, the CSV as
+columns after ``branch``, and ``physical`` holds the gear pair, its scales and its zero terms. A
+dimensionless branch has none of them (absent, not NaN).
 """
 
 from __future__ import annotations
@@ -117,6 +122,10 @@ class Branch:
     stats: dict = field(default_factory=dict)
     subbranches: list = field(default_factory=list)   # period-2, -4, ... branches (period doubling)
     origin: dict = None                               # for a sub-branch: where it was born
+    #: extra per-point columns (name with its unit -> one value per point), e.g. the SI columns of
+    #: hbm_core.frf.nvh; written into each point of branch.json and as extra columns of branch.csv
+    columns: dict = field(default_factory=dict)
+    physical: dict = None                             # the SI gear pair and its scales, if known
 
     # -- arrays ---------------------------------------------------------------------------
     def array(self, name: str) -> np.ndarray:
@@ -151,10 +160,15 @@ class Branch:
              "success": self.success, "message": self.message, "stats": self.stats,
              "points": [p.to_dict(coefficients) for p in self.points],
              "events": [e.to_dict() for e in self.events]}
+        for name, vals in self.columns.items():
+            for q, v in zip(d["points"], vals):
+                q[name] = float(v)
+        if self.physical is not None:
+            d["physical"] = self.physical
         if self.origin is not None:
             d["origin"] = self.origin
         if self.subbranches:
-            d["subbranches"] = [{k: v for k, v in s.to_dict(coefficients).items() if k != "params"}
+            d["subbranches"] = [{k: v for k, v in s.to_dict(coefficients).items() if k not in ("params", "physical")}
                                 for s in self.subbranches]
         return d
 
@@ -165,6 +179,10 @@ class Branch:
                  [Event.from_dict(e) for e in d["events"]], d.get("success", True),
                  d.get("message", ""), d.get("stats", {}))
         br.origin = d.get("origin")
+        br.physical = d.get("physical")
+        std = set(BranchPoint(0.0, np.zeros(1), 0, 0, 0, 0, 0, np.zeros(0), True, "none").to_dict())
+        extra = [k for k in (d["points"][0] if d["points"] else {}) if k not in std]
+        br.columns = {k: np.array([q.get(k, np.nan) for q in d["points"]], dtype=float) for k in extra}
         br.subbranches = [cls.from_dict(s, p) for s in d.get("subbranches", [])]
         return br
 
@@ -188,14 +206,17 @@ class Branch:
         the k-th entry of ``subbranches`` in branch.json), with its ``period``; plain numbers."""
         buf = io.StringIO()
         w = csv.writer(buf, lineterminator="\n")
-        w.writerow(CSV_COLUMNS)
+        extra = list(self.columns)   # extra columns (SI): the same names on every sub-branch
+        w.writerow(CSV_COLUMNS + tuple(extra))
         f = _plain
         for k, b in enumerate(self.all_branches()):
+            cols = [b.columns.get(c, [np.nan] * len(b.points)) for c in extra]
             for i, p in enumerate(b.points):
                 m = list(p.multipliers) + [complex(np.nan)] * (2 - len(p.multipliers))
                 w.writerow([i, f(p.omega), f(p.mean), f(p.rms), f(p.rms_total), f(p.min_x), f(p.max_x),
                             int(p.stable), f(m[0].real), f(m[0].imag), f(m[1].real), f(m[1].imag), p.contact,
-                            int(p.period), int(p.floquet_converged), f(p.graze_distance), k])
+                            int(p.period), int(p.floquet_converged), f(p.graze_distance), k]
+                           + [f(c[i]) for c in cols])
         text = buf.getvalue()
         if path is not None:
             write_text(path, text)
