@@ -101,7 +101,8 @@ def test_readme_metavars_are_the_help_metavars():
                 continue
             for opt, meta in re.findall(r"(--[a-z-]+) ([A-Z][A-Z_.=]+)\b", line.split("|")[1]):
                 act = next(a for a in p._actions if opt in a.option_strings)
-                assert act.metavar == meta, f"{command} {opt}: README {meta}, --help {act.metavar}"
+                first = act.metavar[0] if isinstance(act.metavar, tuple) else act.metavar   # --rpm MIN MAX
+                assert first == meta, f"{command} {opt}: README {meta}, --help {act.metavar}"
 
 
 def test_default_harmonics_shown_in_help_is_the_solver_default():

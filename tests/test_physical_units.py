@@ -302,3 +302,218 @@ def test_orders_on_an_impacting_orbit_within_the_truncation(branches):
         ot = nvh.order_amplitudes(getattr(ti, which), 1)
         trunc = np.abs(o1 - o2)
         assert np.all(np.abs(o1 - ot) <= 2 * trunc + 1e-9 * o1[0]), (which, o1 - ot, trunc)
+
+
+# ------------------------------------------------------------------ 2. the command line's physical path
+import csv  # noqa: E402
+import json  # noqa: E402
+import subprocess  # noqa: E402
+import sys  # noqa: E402
+
+
+def _cli(*args):
+    return subprocess.run([sys.executable, "-m", "hbm_core.cli", *args], capture_output=True, text=True, timeout=900)
+
+
+def _rows(path):
+    with open(path, newline="") as fh:
+        return list(csv.DictReader(fh))
+
+
+def test_cli_frf_in_rpm_equals_the_api(tmp_path):
+    """frf --gear-pair FILE --rpm: the branch of the converted parameters over the converted range, with the
+    SI columns of the API (the same numbers), and the summary lists what was zero."""
+    from hbm_core.frf.response import frequency_response
+    gp = ph.truck_axle()
+    f = tmp_path / "pair.toml"
+    f.write_text(ph.dumps_gear_pair(gp), encoding="utf-8")
+    r = _cli("frf", "--gear-pair", str(f), "--rpm", "2000", "6000", "--out", str(tmp_path / "o"), "--plot",
+             "--panels", "dte,force,dynamic-factor,orders")
+    assert r.returncode == 0, r.stderr
+    assert "zero (not given): lambda_pd, lambda_pc, lambda_gd, lambda_gc" in r.stdout
+    rows = _rows(tmp_path / "o" / "branch.csv")
+    c = gp.dimensionless()
+    br = nvh.attach(frequency_response(c.params, c.omega_from_rpm(2000.0), c.omega_from_rpm(6000.0)), c)
+    assert len(rows) == len(br.points)
+    for name in ("rpm", "dte_rms_um", "force_max_N", "dynamic_factor", "dte_o1_um", "force_o3_N"):
+        np.testing.assert_allclose([float(q[name]) for q in rows], br.columns[name], rtol=1e-12)
+    assert float(rows[0]["rpm"]) == pytest.approx(2000.0, rel=1e-12)
+    doc = json.loads((tmp_path / "o" / "branch.json").read_text())
+    assert doc["physical"]["gear_pair"]["z_p"] == 11 and "dte_o5_um" in doc["points"][0]
+    assert (tmp_path / "o" / "frf.png").stat().st_size > 10_000
+
+
+def test_cli_dimensionless_has_no_si_columns(tmp_path):
+    r = _cli("frf", "--omega-min", "0.3", "--omega-max", "0.5", "--out", str(tmp_path / "o"), "-q")
+    assert r.returncode == 0, r.stderr
+    head = (tmp_path / "o" / "branch.csv").read_text().splitlines()[0]
+    assert "rpm" not in head and "dte_rms_um" not in head
+    assert "dte_rms_um" not in json.loads((tmp_path / "o" / "branch.json").read_text())["points"][0]
+
+
+def test_cli_sweep_in_rpm_matches_the_hbm(tmp_path):
+    """sweep --gear-pair --rpm: time integration at nominal rpm; each period-one point's DTE RMS [um] equals
+    the stable HBM solution's there (1e-6: both resolve the same orbit)."""
+    from hbm_core.frf.response import frequency_response, solutions_at
+    r = _cli("sweep", "--gear-pair", "truck-axle", "--rpm", "2000", "4000", "--points", "3", "--direction", "up",
+             "--out", str(tmp_path / "o"), "-q")
+    assert r.returncode == 0, r.stderr
+    rows = _rows(tmp_path / "o" / "sweep.csv")
+    assert [float(q["rpm"]) for q in rows] == [2000.0, 3000.0, 4000.0]
+    c = ph.truck_axle().dimensionless()
+    br = frequency_response(c.params, c.omega_from_rpm(1900.0), c.omega_from_rpm(4100.0))
+    for q in rows:
+        assert q["period"] == "1"
+        (s,) = [s for s in solutions_at(br, float(q["omega"])) if s.stable]
+        hbm = nvh.point_columns(s, br.params, c)
+        for k in ("dte_rms_um", "force_max_N", "dte_o1_um", "dte_o2_um"):
+            assert float(q[k]) == pytest.approx(hbm[k], rel=1e-6), k
+
+
+@pytest.mark.parametrize("args, words", [
+    (["frf", "--omega-min", "1000", "--omega-max", "5000"], "--omega-min = 1000 looks like a speed in rpm"),
+    (["frf", "--gear-pair", "paper-4.1", "--omega-min", "1000", "--omega-max", "5000"],
+     "1000 rpm is omega~ = 0.2259"),
+    (["sweep", "--omega-min", "0.5", "--omega-max", "3000", "--points", "3"], "--omega-max = 3000 looks like"),
+    (["run", "--omega", "4000"], "--at-rpm RPM"),
+    (["frf", "--rpm", "1000", "2000"], "--rpm needs --gear-pair"),
+    (["sweep", "--mesh-hz", "100", "200", "--points", "3"], "--mesh-hz needs --gear-pair"),
+    (["frf", "--gear-pair", "truck-axle", "--set", "r_k=1"], "--gear-pair replaces --preset/--config/--set"),
+    (["frf", "--gear-pair", "truck-axle", "--omega-n", "100"], "--omega-n"),
+    (["frf", "--gear-pair", "no-such-pair"], "gear pair file = 'no-such-pair'"),
+    (["sweep", "--points", "3"], "are required (or --rpm MIN MAX"),
+    (["frf", "--panels", "dte,bogus"], "--panels must be"),
+])
+def test_cli_refusals_before_any_work(tmp_path, args, words):
+    out = tmp_path / "o"
+    r = _cli(*args, "--out", str(out))
+    assert r.returncode == 2
+    lines = r.stderr.strip().splitlines()
+    assert len(lines) == 1 and words in lines[0], r.stderr
+    assert not out.exists()
+
+
+def test_cli_warns_in_one_line(tmp_path):
+    gp = ph.truck_axle().to_dict() | {"damping_ratio": 0.5}
+    f = tmp_path / "pair.toml"
+    with pytest.warns(ph.PhysicalWarning):
+        f.write_text(ph.dumps_gear_pair(ph.GearPair(**gp)), encoding="utf-8")
+    r = _cli("frf", "--gear-pair", str(f), "--rpm", "1000", "1500", "--out", str(tmp_path / "o"), "-q")
+    assert r.returncode == 0, r.stderr
+    assert r.stderr.strip() == ("hbm-core: warning: damping_ratio = 0.5 1 is outside the usual range 0.005 ... 0.2 "
+                                "(the mesh damping ratio; c_d1 = 2 ratio sqrt(k_d1 m_ed1))")
+
+
+def test_run_passes_every_series_to_the_fmu():
+    """run's FMU start values: every series coefficient the FMU has, 0 where the parameter set has none (not the
+    FMU's Table 1 start values)."""
+    from hbm_core.cli.run import _fmu_params
+    p = ph.truck_axle().dimensionless().params
+    s = _fmu_params(p)
+    assert (s["k_d2"], s["k_d3"], s["k_d4"], s["k_d5"], s["k_d6"]) == (p.k_d[0], 0.0, p.k_d[2], 0.0, 0.0)
+    assert s["lambda_pd2"] == 0.0 and s["e2"] == p.e[0] and s["e5"] == p.e[3]
+    with pytest.raises(ParameterError, match="harmonics"):
+        _fmu_params(p.replace(k_d=[0.0] * 7 + [0.01]))
+
+
+# ------------------------------------------------------------------ 5. run-up / run-down with order tracking
+@pytest.fixture(scope="module")
+def light_load_runs():
+    """The light-load pair (contact loss and folds near resonance): its HBM branch with SI columns and a slow
+    run-up and run-down (2000 rpm/s: the mesh mode's decay time 1 / (zeta omega_n) = 2.8 ms is 6 rpm)."""
+    from hbm_core.frf.response import frequency_response
+    from hbm_core.timedomain.runup import rate_from_rpm_per_s, run_up
+    c = ph.light_load().dimensionless()
+    lo, hi = c.omega_from_rpm(4000.0), c.omega_from_rpm(7000.0)
+    br = nvh.attach(frequency_response(c.params, lo, hi), c)
+    w = rate_from_rpm_per_s(2000.0, c)
+    runs = {d: run_up(c.params, a, b, w).in_si(c, 2000.0) for d, (a, b) in (("up", (lo, hi)), ("down", (hi, lo)))}
+    return c, br, runs
+
+
+def _stable_pieces(br, name="dte_o1_um"):
+    from hbm_core.plotting.figures import _pieces
+    rpm, y = br.columns["rpm"], br.columns[name]
+    return [(rpm[a:b], y[a:b]) for a, b, s in _pieces(br) if s and b - a >= 2]
+
+
+def _fold_rpms(c, br):
+    return sorted(c.rpm_from_omega(e.omega) for e in br.events_of("fold"))
+
+
+def test_runup_follows_the_stable_hbm_branch(light_load_runs):
+    """Away from the folds (3 % in rpm) the tracked order-1 DTE amplitude equals that of a stable HBM solution at
+    the same speed within 2 %, on the run-up and on the run-down."""
+    c, br, runs = light_load_runs
+    folds = _fold_rpms(c, br)
+    assert len(folds) == 2
+    pieces = _stable_pieces(br)
+    for d, r in runs.items():
+        assert r.success
+        checked = 0
+        for rpm, amp in zip(r.rpm, r.orders[:, 0]):
+            if min(abs(rpm - f) / f for f in folds) < 0.03 or not 4100 < rpm < 6900:
+                continue
+            cands = [np.interp(rpm, x[np.argsort(x)], y[np.argsort(x)]) for x, y in pieces
+                     if x.min() <= rpm <= x.max()]
+            assert cands, (d, rpm)
+            err = min(abs(amp - v) / v for v in cands)
+            assert err < 0.02, (d, rpm, amp, cands)
+            checked += 1
+        assert checked > 50
+
+
+def test_runup_jumps_at_the_folds(light_load_runs):
+    """The largest step of the tracked order-1 amplitude lies within 2 % in rpm of the HBM's fold: the upper fold
+    on the run-up (jump up), the lower fold on the run-down (jump down)."""
+    c, br, runs = light_load_runs
+    lower, upper = _fold_rpms(c, br)
+    for d, fold, sign in (("up", upper, 1), ("down", lower, -1)):
+        r = runs[d]
+        step = np.diff(r.orders[:, 0])
+        i = int(np.argmax(np.abs(step)))
+        assert abs(0.5 * (r.rpm[i] + r.rpm[i + 1]) - fold) / fold < 0.02, (d, r.rpm[i], fold)
+        assert np.sign(step[i]) == sign
+        # a jump, not a slope: across 2 % of speed around it the amplitude changes by more than 30 %
+        rc = 0.5 * (r.rpm[i] + r.rpm[i + 1])
+        a0, a1 = (np.interp(rc * (1 - sign * 0.01 * k), r.rpm[::sign], r.orders[::sign, 0]) for k in (1, -1))
+        assert abs(a1 - a0) > 0.3 * min(a0, a1), (d, a0, a1)
+
+
+def test_order_tracking_of_a_known_signal():
+    """track_orders on y = 2 cos(phi) + 0.5 sin(3 phi) sampled unevenly in phase: the amplitudes 2, 0, 0.5."""
+    from hbm_core.timedomain.runup import track_orders, waterfall
+    t = np.linspace(0, 40, 20001)
+    phi = 3.0 * t + 0.05 * t**2
+    y = 2 * np.cos(phi) + 0.5 * np.sin(3 * phi)
+    _, a = track_orders(phi, y, window=4, orders=3)
+    np.testing.assert_allclose(a, np.tile([2.0, 0.0, 0.5], (len(a), 1)), atol=2e-4)
+    st, f, spec = waterfall(t, 1.5 * np.sin(2 * np.pi * 1.25 * t), block=2048)
+    assert f[np.argmax(spec[3])] == pytest.approx(1.25, abs=f[1])
+    assert spec[3].max() == pytest.approx(1.5, rel=0.02)
+
+
+@pytest.mark.parametrize("kw, name", [({"rate": 0.0}, "rate"), ({"omega_end": 0.5}, "omega_start/omega_end"),
+                                      ({"orders": 20}, "orders"), ({"omega_start": 0.0}, "omega_start")])
+def test_runup_refusals(kw, name):
+    from hbm_core.timedomain.runup import run_up
+    args = dict(omega_start=0.5, omega_end=0.6, rate=1e-4) | kw
+    with pytest.raises(ParameterError) as e:
+        run_up(ph.light_load().dimensionless().params, **args)
+    assert e.value.name == name
+
+
+def test_cli_runup(tmp_path):
+    r = _cli("runup", "--gear-pair", "light-load", "--rpm", "4000", "7000", "--rate", "4000", "--out",
+             str(tmp_path / "o"), "--plot")
+    assert r.returncode == 0, r.stderr
+    rows = _rows(tmp_path / "o" / "runup.csv")
+    assert {q["direction"] for q in rows} == {"up", "down"} and "dte_o3_um" in rows[0]
+    assert "HBM fold (a jump of a run-up or run-down) at" in r.stdout
+    assert (tmp_path / "o" / "runup.png").stat().st_size > 20_000
+    for args, words in ((["--rpm", "4000", "7000"], "runup needs --gear-pair"),
+                        (["--gear-pair", "light-load"], "runup needs --rpm"),
+                        (["--gear-pair", "light-load", "--rpm", "4000", "7000", "--rate", "1e-6"], "mesh periods")):
+        r = _cli("runup", *args, "--out", str(tmp_path / "x"))
+        assert r.returncode == 2 and words in r.stderr and len(r.stderr.strip().splitlines()) == 1, r.stderr
+        assert not (tmp_path / "x").exists()

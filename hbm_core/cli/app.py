@@ -17,10 +17,11 @@ from .bifurcation import cmd_bifurcation
 from .build_fmu import cmd_build_fmu
 from .console import UserError
 from .frf import cmd_frf
-from .options import DEFAULT_R, _common, _omega_n_option, _param_options, _positive_float, _range_options
+from .options import DEFAULT_R, _common, _omega_n_option, _param_options, _positive_float, _range_options, _si_options
 from .outdir import _discard_out, _made, _unlock_out
 from .progress import _run_command
 from .run import cmd_run
+from .runup import cmd_runup
 from .signals import _install_signals, _interrupted, _signalled
 from .simulate import cmd_simulate
 from .study import cmd_study
@@ -67,6 +68,7 @@ def build_parser():
                        "with Floquet stability and located folds, bifurcations and impact onsets.")
     _param_options(f)
     _range_options(f)
+    _si_options(f, panels=True)
     f.add_argument("--harmonics", "-R", type=int, default=None, metavar="R",
                    help=f"harmonics R of the HBM solution (default: {DEFAULT_R})")
     f.add_argument("--samples", type=int, default=None, metavar="N",
@@ -94,7 +96,8 @@ def build_parser():
                        description="Up/down sweeps by event-located time integration, carrying the state "
                        "from one frequency to the next.")
     _param_options(s)
-    _range_options(s, required=True)
+    _range_options(s, lo=None, hi=None)   # required: these or --rpm / --mesh-hz (checked in cmd_sweep)
+    _si_options(s)
     s.add_argument("--points", type=int, required=True, metavar="N", help="frequencies, evenly spaced")
     s.add_argument("--direction", choices=("up", "down", "both"), default="both",
                    help="sweep up, down, or up and then down")
@@ -115,9 +118,28 @@ def build_parser():
     r.add_argument("--omega", type=_positive_float("--omega"), default=0.6, metavar="W",
                    help="frequency of the FMU runs (0.6 lies in the multi-valued range)")
     r.add_argument("--periods", type=int, default=150, metavar="N", help="mesh periods of each FMU run")
+    _si_options(r, fmu_speed=True)
     _omega_n_option(r)
     _common(r)
     r.set_defaults(func=cmd_run, compiles=True)
+
+    u = sub.add_parser("runup", help="run-up / run-down of an SI gear pair at a rate in rpm/s: order tracking of the "
+                       "mesh orders over the HBM's order-1 response, and a waterfall",
+                       description="Time integration through a speed ramp (pinion rpm at --rate rpm/s) after a "
+                       "steady start, order tracking of the mesh orders of the DTE [um], the HBM frequency "
+                       "response of the same range (its folds are where the runs jump), and a waterfall.")
+    _si_options(u, mesh_hz=False)
+    u.add_argument("--rate", type=_positive_float("--rate"), default=1000.0, metavar="RPM_PER_S",
+                   help="pinion speed rate of the ramp [rpm/s]")
+    u.add_argument("--direction", choices=("up", "down", "both"), default="both",
+                   help="run-up (from the lower --rpm), run-down (from the higher), or both")
+    u.add_argument("--orders", type=int, default=3, metavar="N", help="mesh orders tracked (1 ... 8)")
+    u.add_argument("--window", type=int, default=8, metavar="N", help="mesh periods per order-tracking window")
+    u.add_argument("--no-hbm", action="store_true", help="skip the HBM frequency response under the runs")
+    u.add_argument("--out", required=True, metavar="DIR", help="output folder (created if needed)")
+    u.add_argument("--plot", action="store_true", help="also write DIR/runup.png (order 1 over the HBM, waterfall)")
+    _common(u)
+    u.set_defaults(func=cmd_runup, compiles=True)
 
     b = sub.add_parser("build-fmu", help="build and validate the HypoidGearPair FMU",
                        description="Builds DIR/HypoidGearPair.fmu (pythonfmu, hbm_core bundled), adds units, "

@@ -7,15 +7,16 @@ import time
 
 from ..common.errors import ParameterError
 from .console import _fail, _n, _plain, _say
-from .options import params_from_args, params_label
+from .options import gear_pair_from_args, gear_pair_label
 from .outdir import _prepare_out
 from .progress import Progress, _branch_progress, _compile_note, _compiled
 
 
-def _landmark_lines(br):
-    """Landmarks of a branch by frequency (the JSON keeps the branch order)."""
+def _landmark_lines(br, conv=None):
+    """Landmarks of a branch by frequency (the JSON keeps the branch order); with a gear pair also in rpm."""
     from ..plotting.figures import EVENT_STYLE
     return [f"  {EVENT_STYLE[e.type][1]:34s} omega = {e.omega:.6f}  RMS = {e.rms:.5f}  mean = {e.mean:.5f}"
+            + (f"  ({conv.rpm_from_omega(e.omega):.1f} pinion rpm)" if conv is not None else "")
             + ("" if e.located else "  (not located: interpolated)")
             for e in sorted(br.events, key=lambda e: e.omega)]
 
@@ -24,7 +25,9 @@ def cmd_frf(args):
     from ..analysis.continuation import ContinuationSettings
     from ..frf.response import frequency_response
     from ..common import checks
-    params = params_from_args(args)
+    params, conv = gear_pair_from_args(args)
+    if conv is not None and args.omega_n is not None:
+        raise ParameterError("--omega-n", args.omega_n, "comes from the gear pair (--gear-pair): leave it out")
     if args.omega_n is not None:
         checks.real("--omega-n", args.omega_n, 0.0, lo_open=True)
         if not args.plot:
@@ -40,17 +43,27 @@ def cmd_frf(args):
                             progress=_branch_progress(prog))
     wall = time.perf_counter() - t0
     prog.done()
+    if conv is not None:   # the SI columns (issue 20): one vectorised pass over the branch (hbm_core.frf.nvh)
+        from ..frf.nvh import attach
+        attach(br, conv)
     br.to_json(os.path.join(args.out, "branch.json"))
     br.to_csv(os.path.join(args.out, "branch.csv"))
     if args.plot:
         from ..plotting.figures import frf_figure, save
-        save(frf_figure(br, title=_frf_title(params_label(args), br), omega_n=args.omega_n),
-             os.path.join(args.out, "frf.png"))
+        if conv is not None:
+            from ..plotting.figures import si_frf_figure
+            fig = si_frf_figure(br, panels=args.panels, title=_frf_title(gear_pair_label(args, conv), br))
+        else:
+            fig = frf_figure(br, title=_frf_title(gear_pair_label(args, conv), br), omega_n=args.omega_n)
+        save(fig, os.path.join(args.out, "frf.png"))
     t1 = br.stats["time_total_s"]
     _say(args, f"period-one branch: {len(br.points)} points, {_n(len(br.events), 'landmark')} in {t1:.2f} s "
                f"({_plain(br.message)}{_compile_note(c0)})")
-    for line in _landmark_lines(br):
+    for line in _landmark_lines(br, conv):
         _say(args, line)
+    if conv is not None:
+        for line in conv.summary():
+            _say(args, "gear pair: " + line)
     for sb in br.subbranches:
         _say(args, f"period-{sb.period} branch from the period doubling at omega = {sb.origin['omega']:.6f}: "
                    f"{len(sb.points)} points, omega {sb.omega.min():.4f}-{sb.omega.max():.4f} ({_plain(sb.message)})")

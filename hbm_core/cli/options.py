@@ -64,3 +64,103 @@ def _omega_n_option(p, needs=""):
     p.add_argument("--omega-n", type=float, default=None, metavar="RAD_PER_S",
                    help="natural frequency omega_n [rad/s] of the gear pair: adds a mesh-frequency axis in Hz "
                         f"to the plot{needs} (default: none, dimensionless axis only)")
+
+
+# -- the SI gear pair and speed ranges in rpm / mesh Hz (issue 20) ---------------------------------------------
+#: a dimensionless range above this is refused as "looks like rpm or Hz" (50 x the natural frequency; the
+#: paper's figures end at 2.5)
+OMEGA_LOOKS_PHYSICAL = 50.0
+
+
+PANELS = ("dte", "dte-pp", "force", "dynamic-factor", "orders", "force-orders")   # = plotting.figures.SI_PANELS
+
+
+def _panels(s):
+    items = [x.strip() for x in s.split(",") if x.strip()]
+    bad = [x for x in items if x not in PANELS]
+    if bad or not items:
+        raise argparse.ArgumentTypeError(f"--panels must be a comma-separated list of {', '.join(PANELS)}, got {s!r}")
+    return tuple(items)
+
+
+def _si_options(p, fmu_speed=False, panels=False, mesh_hz=True):
+    g = p.add_argument_group("gear pair in SI units (instead of --preset/--config/--set)")
+    g.add_argument("--gear-pair", metavar="PAIR",
+                   help="the gear pair in SI: PAIR is a TOML file with a [gear_pair] table (z_p, z_g, I_p, I_g, lambda_pd1, "
+                        "lambda_gd1, k_d1, b, T_p, damping_ratio or c_d1, optional k_d, k_c, te, ... [SI]; every "
+                        "excitation term not given is zero), or a preset: paper-4.1, truck-axle, light-load. Adds the SI "
+                        "columns (rpm, mesh_hz, dte_rms_um, ..., force_o5_N) to the output files")
+    r = g.add_mutually_exclusive_group()
+    r.add_argument("--rpm", nargs=2, type=_positive_float("--rpm"), metavar=("MIN", "MAX"),
+                   help="speed range as pinion rpm (needs --gear-pair; replaces --omega-min/--omega-max)")
+    if mesh_hz:
+        r.add_argument("--mesh-hz", nargs=2, type=_positive_float("--mesh-hz"), metavar=("MIN", "MAX"),
+                       help="speed range as mesh frequency in Hz (needs --gear-pair; replaces --omega-min/--omega-max)")
+    if panels:
+        g.add_argument("--panels", type=_panels, default=("dte", "force"), metavar="LIST",
+                       help=f"panels of the SI plot (with --gear-pair and --plot), comma-separated from: "
+                            f"{', '.join(PANELS)} (default: dte,force)")
+    if fmu_speed:
+        g.add_argument("--at-rpm", type=_positive_float("--at-rpm"), metavar="RPM",
+                       help="pinion speed of the FMU runs (needs --gear-pair; replaces --omega)")
+
+
+def gear_pair_from_args(args):
+    """(Params, Conversion or None) and, with a gear pair, the ranges in rpm / mesh Hz converted into
+    args.omega_min/omega_max (and --at-rpm into args.omega). Every refusal before any work (ParameterError or
+    UserError, exit 2). A dimensionless range that looks like rpm or Hz is refused with the conversion."""
+    from .console import UserError
+    spec = getattr(args, "gear_pair", None)
+    conv = None
+    if spec is None:
+        for opt in ("rpm", "mesh_hz", "at_rpm"):
+            if getattr(args, opt, None) is not None:
+                raise UserError(f"hbm-core: error: --{opt.replace('_', '-')} needs --gear-pair PAIR "
+                                "(the tooth count and omega_n convert it to omega~)")
+        params = params_from_args(args)
+    else:
+        args.omega_min = getattr(args, "omega_min", None)
+        args.omega_max = getattr(args, "omega_max", None)
+        if getattr(args, "config", None) or getattr(args, "set", None) or getattr(args, "preset", "baseline") != "baseline":
+            raise UserError("hbm-core: error: --gear-pair replaces --preset/--config/--set (the gear pair is the "
+                            "whole parameter set; put every value into its [gear_pair] table)")
+        from ..model import physical
+        import sys
+        import warnings
+        with warnings.catch_warnings(record=True) as seen:   # each PhysicalWarning as one line on stderr
+            warnings.simplefilter("always", physical.PhysicalWarning)
+            gp = physical.gear_pair_preset(spec) if spec in physical.GEAR_PAIR_PRESETS and not os.path.exists(spec) \
+                else physical.load_gear_pair(spec)
+        for w in seen:
+            print(f"hbm-core: warning: {w.message}", file=sys.stderr)
+        conv = gp.dimensionless()
+        params = conv.params
+        if args.rpm is not None:
+            args.omega_min, args.omega_max = (float(conv.omega_from_rpm(v)) for v in args.rpm)
+        elif getattr(args, "mesh_hz", None) is not None:
+            args.omega_min, args.omega_max = (float(conv.omega_from_mesh_hz(v)) for v in args.mesh_hz)
+        if getattr(args, "at_rpm", None) is not None:
+            args.omega = float(conv.omega_from_rpm(args.at_rpm))
+    for name in ("omega_min", "omega_max", "omega"):
+        v = getattr(args, name, None)
+        if v is not None and v > OMEGA_LOOKS_PHYSICAL and (conv is None or (args.rpm is None and getattr(args, "mesh_hz", None) is None)):
+            opt = "--" + name.replace("_", "-")
+            give = "--at-rpm RPM" if name == "omega" else "--rpm MIN MAX or --mesh-hz MIN MAX"
+            if conv is not None:
+                how = (f"with this gear pair omega~ = {v:g} is {conv.rpm_from_omega(v):.6g} pinion rpm "
+                       f"({conv.mesh_hz_from_omega(v):.6g} mesh Hz); {v:g} rpm is omega~ = {conv.omega_from_rpm(v):.4g}, "
+                       f"{v:g} mesh Hz is omega~ = {conv.omega_from_mesh_hz(v):.4g}: give {give}")
+            else:
+                how = ("omega~ = z_p x 2 pi rpm / 60 / omega_n = 2 pi f_mesh / omega_n (the paper's Section 4.1 pair: "
+                       f"1000 rpm is omega~ = {1000 * 10 * 2 * 3.141592653589793 / 60 / 4635.34:.4g}); give --gear-pair "
+                       f"FILE.toml with {give}")
+            raise UserError(f"hbm-core: error: {opt} = {v:g} looks like a speed in rpm or Hz, not the dimensionless "
+                            f"omega~ (mesh frequency / natural frequency, usually 0.1 ... 5; refused above "
+                            f"{OMEGA_LOOKS_PHYSICAL:g}): {how}")
+    return params, conv
+
+
+def gear_pair_label(args, conv):
+    if conv is None:
+        return params_label(args)
+    return os.path.basename(args.gear_pair)

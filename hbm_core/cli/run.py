@@ -10,7 +10,7 @@ from .build_fmu import _BackgroundBuild
 from .console import _fail, _n, _plain, _say
 from .csvout import _records_csv
 from .frf import _frf_title
-from .options import params_from_args, params_label
+from .options import gear_pair_from_args, gear_pair_label
 from .outdir import _prepare_out
 from .progress import Progress, _branch_progress, _compile_note, _compiled
 from .signals import _raise_if_signalled
@@ -23,7 +23,9 @@ def cmd_run(args):
     from ..plotting.figures import EVENT_STYLE, fmu_runs_figure, frf_figure, save
     from ..common import checks
     from . import fmurun
-    params = params_from_args(args)
+    params, conv = gear_pair_from_args(args)
+    if conv is not None and args.omega_n is not None:
+        raise ParameterError("--omega-n", args.omega_n, "comes from the gear pair (--gear-pair): leave it out")
     lo, hi = checks.frequency("--omega-min", args.omega_min), checks.frequency("--omega-max", args.omega_max)
     if not lo < hi:
         raise ParameterError("--omega-min/--omega-max", (lo, hi), "needs omega-min < omega-max")
@@ -31,6 +33,9 @@ def cmd_run(args):
     checks.integer("--periods", args.periods, 1, checks.MAX_OUTPUT_SAMPLES // 100)
     if args.omega_n is not None:
         checks.real("--omega-n", args.omega_n, 0.0, lo_open=True)
+    if conv is not None:
+        args.omega_n = conv.scales.omega_n
+    pset = _fmu_params(params)   # refuses a series the FMU cannot hold, before any work
     _prepare_out(args.out)
     t0 = time.perf_counter()
     _say(args, "1/4 building the FMU (in a second process, while the frequency response is computed)")
@@ -42,6 +47,9 @@ def cmd_run(args):
         br = frequency_response(params, args.omega_min, args.omega_max, progress=_branch_progress(prog))
         prog.done()
         compiled = _compile_note(c0)
+        if conv is not None:
+            from ..frf.nvh import attach
+            attach(br, conv)
         br.to_json(os.path.join(args.out, "branch.json"))
         br.to_csv(os.path.join(args.out, "branch.csv"))
         _say(args, f"    {len(br.points)} points, {_n(len(br.events), 'landmark')} in {br.stats['time_total_s']:.2f} s"
@@ -53,7 +61,6 @@ def cmd_run(args):
     _say(args, f"3/4 FMU runs at omega = {args.omega}: from the HBM initialiser and from rest")
     T = 2 * np.pi / args.omega
     stop = args.periods * T
-    pset = {k: v for k, v in params.to_dict().items() if not isinstance(v, list) and k != "Tp"}
     what = {"hbm": "the HBM initialiser", "rest": "rest"}
     runs, failed = {}, {}
     unwritten = []
@@ -83,9 +90,9 @@ def cmd_run(args):
     last = slice(-101, -1)   # the last mesh period (100 samples)
     marks = [(args.omega, float(np.std(runs[n]["x"][last])), float(np.mean(runs[n]["x"][last])), n,
               f"FMU from {what[n]}, last period") for n in ("hbm", "rest") if n in runs and n not in failed]
-    fig = frf_figure(br, title=_frf_title(params_label(args), br, " and the FMU"), markers=marks, omega_n=args.omega_n)
+    fig = frf_figure(br, title=_frf_title(gear_pair_label(args, conv), br, " and the FMU"), markers=marks, omega_n=args.omega_n)
     save(fig, os.path.join(args.out, "frf.png"))
-    save(fmu_runs_figure(runs, args.omega, title=f"{params_label(args)}: the FMU at omega = {args.omega:g}, "
+    save(fmu_runs_figure(runs, args.omega, title=f"{gear_pair_label(args, conv)}: the FMU at omega = {args.omega:g}, "
                          f"{args.periods} mesh periods", failed=failed), os.path.join(args.out, "fmu_runs.png"))
     # summary: landmarks by frequency, fixed precision
     rows = ["| landmark | omega | RMS | mean |", "|---|---|---|---|"]
@@ -108,7 +115,7 @@ def cmd_run(args):
     unit = "" if not args.omega_n else f" (mesh frequency {args.omega_n * args.omega / (2 * np.pi):.4g} Hz)"
     files = ["HypoidGearPair.fmu", "branch.json", "branch.csv", "frf.png", "fmu_runs.png",
              *(f"fmu_{n}.csv" for n in ("hbm", "rest") if f"fmu_{n}.csv" not in unwritten), "summary.md"]
-    text = "\n".join([f"# hbm-core run: {params_label(args)}", "",
+    text = "\n".join([f"# hbm-core run: {gear_pair_label(args, conv)}", "",
                        f"Frequency response {args.omega_min}-{args.omega_max}: {len(br.points)} points, "
                        f"{br.stats['time_total_s']:.2f} s{compiled}; {_plain(br.message)}.", "",
                        "Landmarks, by frequency (RMS of x - mean, and mean, of the solution there):", "",
@@ -116,6 +123,7 @@ def cmd_run(args):
                        f"## Period-one solutions at omega = {args.omega}{unit}", "", *sol_rows, "",
                        "Stable: every Floquet multiplier mu inside the unit circle.", "",
                        f"## FMU ({args.periods} mesh periods, step T/100; RMS from 100 samples)", "", *fmu_rows, "",
+                       *_gear_pair_section(conv, sols, br.params),
                        f"Total {time.perf_counter() - t0:.1f} s. Files: {', '.join(files)}"
                        + (f" (not written: {', '.join(unwritten)}: no samples)" if unwritten else "")
                        + ". branch.json holds every parameter.", ""])
@@ -124,3 +132,35 @@ def cmd_run(args):
     if not br.success:
         _fail(f"the frequency response did not complete: {br.message}")
     return 0 if br.success and not problems and not failed else 1
+
+
+def _fmu_params(params):
+    """The FMU's start values of a parameter set: the scalars but Tp (an input) and every series coefficient
+    the FMU has (k_d2 ... k_d7, ...; the ones a series does not give are 0, not the FMU's Table 1 start values)."""
+    from ..model.params import SERIES
+    from fmu_src.slave import SERIES_HARMONICS, series_names
+    pset = {k: v for k, v in params.to_dict().items() if not isinstance(v, list) and k != "Tp"}
+    for key in SERIES:
+        names = series_names(key)
+        coeffs = list(getattr(params, key))
+        if any(coeffs[len(names):]):
+            raise ParameterError(key, coeffs, f"has more than the FMU's {SERIES_HARMONICS} harmonics "
+                                 f"({len(names)} coefficients) for the FMU runs of 'run'")
+        coeffs += [0.0] * (len(names) - len(coeffs))
+        pset.update(zip(names, coeffs[:len(names)]))
+    return pset
+
+
+def _gear_pair_section(conv, sols, params):
+    """The summary's section on the SI gear pair: the conversion, the terms that were zero, and the SI
+    values of the period-one solutions at the FMU's speed."""
+    if conv is None:
+        return []
+    from ..frf.nvh import point_columns
+    rows = ["| solution | rpm | DTE RMS [um] | DTE p-p [um] | mesh force max [N] | dynamic factor | "
+            "order 1 [um] |", "|---|---|---|---|---|---|---|"]
+    for i, s in enumerate(sols):
+        c = point_columns(s, params, conv)
+        rows.append(f"| {i} | {c['rpm']:.1f} | {c['dte_rms_um']:.4g} | {c['dte_pp_um']:.4g} | {c['force_max_N']:.5g} | "
+                    f"{c['dynamic_factor']:.4g} | {c['dte_o1_um']:.4g} |")
+    return ["## Gear pair (SI)", "", *[f"- {line}" for line in conv.summary()], "", *rows, ""]

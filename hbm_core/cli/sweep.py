@@ -9,7 +9,7 @@ from .. import __version__
 from ..common.errors import ParameterError
 from .console import _say
 from .csvout import _csv_value
-from .options import params_from_args, params_label
+from .options import gear_pair_from_args, gear_pair_label
 from .outdir import _prepare_out
 from .progress import Progress, _branch_progress
 
@@ -26,7 +26,10 @@ def cmd_sweep(args):
     from ..common.atomic import write_text
     from ..timedomain.sweeps import sweep
     from ..common import checks
-    params = params_from_args(args)
+    params, conv = gear_pair_from_args(args)
+    if args.omega_min is None or args.omega_max is None:
+        raise ParameterError("--omega-min/--omega-max", (args.omega_min, args.omega_max),
+                             "are required (or --rpm MIN MAX / --mesh-hz MIN MAX with --gear-pair)")
     checks.integer("--points", args.points, 1, 100_000)
     lo, hi = checks.frequency("--omega-min", args.omega_min), checks.frequency("--omega-max", args.omega_max)
     if not lo <= hi:
@@ -36,16 +39,30 @@ def cmd_sweep(args):
                                                       "a single frequency (omega-min = omega-max)")
     checks.integer("--max-periods", args.max_periods, 1, checks.MAX_PERIODS)
     om = _grid(args.omega_min, args.omega_max, args.points)
+    if conv is not None and args.rpm is not None:      # equally spaced in rpm: the nominal rpm in the files
+        om = conv.omega_from_rpm(np.round(np.linspace(*args.rpm, args.points), 9))
+    elif conv is not None and args.mesh_hz is not None:
+        om = conv.omega_from_mesh_hz(np.round(np.linspace(*args.mesh_hz, args.points), 9))
     _prepare_out(args.out)
     prog = Progress(args.quiet, "sweep")
     pts = sweep(params, om, args.direction, max_periods=args.max_periods,
                 progress=lambda k, n, p: prog(f"{k}/{n} omega = {p.omega:.4f} ({p.direction})"))
     prog.done()
     keys = ("omega", "direction", "mean", "rms", "rms_total", "min_x", "max_x", "period", "periods")
-    doc = {"params": params.to_dict(), "points": [{k: getattr(p, k) for k in keys} | {"poincare": p.poincare}
-                                                  for p in pts], "version": __version__}
+    # SI columns of each periodic point (one period integrated again from its end state; NaN if not periodic)
+    si = [{} for _ in pts]
+    if conv is not None:
+        from ..frf.nvh import sweep_columns
+        si = sweep_columns(pts, params, conv)
+    doc = {"params": params.to_dict(), "points": [{k: getattr(p, k) for k in keys} | {"poincare": p.poincare} | c
+                                                  for p, c in zip(pts, si)], "version": __version__}
+    if conv is not None:
+        doc["physical"] = {"gear_pair": conv.gear_pair.to_dict(), "scales": conv.scales.to_dict(),
+                           "zero": list(conv.zero)}
     write_text(os.path.join(args.out, "sweep.json"), json.dumps(doc, indent=1))
-    lines = [",".join(keys)] + [",".join(_csv_value(getattr(p, k)) for k in keys) for p in pts]
+    extra = list(si[0]) if si and si[0] else []
+    lines = [",".join(keys + tuple(extra))] + [",".join([_csv_value(getattr(p, k)) for k in keys]
+                                                        + [_csv_value(c[k]) for k in extra]) for p, c in zip(pts, si)]
     write_text(os.path.join(args.out, "sweep.csv"), "\n".join(lines) + "\n")
     if args.plot:
         from ..plotting.figures import save, sweep_figure
@@ -55,8 +72,11 @@ def cmd_sweep(args):
             prog = Progress(args.quiet, "sweep")
             br = frequency_response(params, args.omega_min, args.omega_max, progress=_branch_progress(prog))
             prog.done()
-        save(sweep_figure(pts, br, title=f"{params_label(args)}: time-integration sweep ({args.direction})"
+        save(sweep_figure(pts, br, title=f"{gear_pair_label(args, conv)}: time-integration sweep ({args.direction})"
                           + (" over the HBM period-one branch" if br is not None else "")),
              os.path.join(args.out, "sweep.png"))
+    if conv is not None:
+        for line in conv.summary():
+            _say(args, "gear pair: " + line)
     _say(args, f"{len(pts)} points; wrote {args.out}/sweep.json, sweep.csv" + (", sweep.png" if args.plot else ""))
     return 0

@@ -33,7 +33,7 @@ N_PER_MESH = 256
 #: SI columns of a branch point or sweep point, in this order
 SI_COLUMNS = (("rpm", "pinion speed [rpm]"), ("mesh_hz", "mesh frequency [Hz]"),
               ("dte_rms_um", "RMS of DTE - its mean [um]"), ("dte_pp_um", "peak-to-peak DTE [um]"),
-              ("mean_deflection_um", "mean of DTE = mean mesh deflection [um]"),
+              ("mean_deflection_um", "mean of DTE, from the centre of the backlash (+b: drive-flank contact) [um]"),
               ("force_rms_N", "RMS of the dynamic mesh force W - its mean [N]"),
               ("force_max_N", "maximum mesh force [N]"),
               ("dynamic_factor", "max mesh force / static mesh force T_p / lambda_pd1 [1]")) \

@@ -472,7 +472,17 @@ def truck_axle() -> GearPair:
                     k_c=(-0.08 * 0.85 * k, 0.0), te=(2e-6, 0.0, 0.0, 0.6e-6))
 
 
-GEAR_PAIR_PRESETS = {"paper-4.1": paper_section_41, "truck-axle": truck_axle}
+def light_load() -> GearPair:
+    """A passenger-car final drive at light load (defined here, the README's worked example): 9/41 teeth,
+    pinion 2e-3 kg m^2, gear 0.25 kg m^2, radii 0.03 / 0.12 m, mesh stiffness 1e8 N/m with an 8 % first
+    harmonic (both flanks), half backlash 50 um, TE 5 um (sine, order 1), mesh damping ratio 0.05, pinion
+    torque 20 N m. Its response loses contact near resonance and folds: run-ups jump at about 5840 rpm,
+    run-downs at about 4780 rpm."""
+    return GearPair(z_p=9, z_g=41, I_p=2.0e-3, I_g=0.25, lambda_pd1=0.030, lambda_gd1=0.120, k_d1=1.0e8,
+                    k_d=(8e6, 0.0), k_c=(8e6, 0.0), damping_ratio=0.05, b=50e-6, te=(0.0, 5e-6), T_p=20.0)
+
+
+GEAR_PAIR_PRESETS = {"paper-4.1": paper_section_41, "truck-axle": truck_axle, "light-load": light_load}
 
 
 def gear_pair_preset(name: str) -> GearPair:

@@ -524,3 +524,129 @@ def save(fig, path, dpi=130):
     fig.savefig(buf, format="png", dpi=dpi)
     write_bytes(path, buf.getvalue())
     _plt().close(fig)
+
+
+# -- SI figures of a gear pair (issue 20): rpm axis, mesh Hz on top, um and N on the value axes --------------
+#: panel -> (columns drawn, value-axis label, log scale)
+SI_PANELS = {
+    "dte": (("dte_rms_um",), "DTE RMS [um]", True),
+    "dte-pp": (("dte_pp_um",), "DTE peak-to-peak [um]", True),
+    "force": (("force_rms_N", "force_max_N"), "mesh force [N]: RMS (dynamic), max", True),
+    "dynamic-factor": (("dynamic_factor",), "dynamic factor (max / static mesh force)", False),
+    "orders": (("dte_o1_um", "dte_o2_um", "dte_o3_um", "dte_o4_um", "dte_o5_um"),
+               "DTE mesh-order amplitude [um]", True),
+    "force-orders": (("force_o1_N", "force_o2_N", "force_o3_N", "force_o4_N", "force_o5_N"),
+                     "mesh-force order amplitude [N]", True),
+}
+
+
+def _mesh_hz_axis(ax, hz_per_rpm):
+    sec = ax.secondary_xaxis("top", functions=(lambda r: r * hz_per_rpm, lambda f: f / hz_per_rpm))
+    sec.set_xlabel("mesh frequency [Hz]")
+    return sec
+
+
+def _hz_per_rpm(branch):
+    rpm, hz = branch.columns["rpm"], branch.columns["mesh_hz"]
+    return float(hz[0] / rpm[0]) if len(rpm) else 1.0
+
+
+@_figure
+def si_frf_figure(branch, panels=("dte", "force"), title=None, markers=None):
+    """An SI frequency response (``branch.columns`` from hbm_core.frf.nvh.attach) against pinion rpm with the
+    mesh frequency in Hz on top: one panel per entry of ``panels`` (keys of :data:`SI_PANELS`), stable
+    solid, unstable dashed, the branch's folds and impact onsets marked (jumps of a run-up / run-down at
+    the folds). ``markers``: optional [(rpm, value, label)] drawn on the first panel."""
+    plt = _plt()
+    if not getattr(branch, "columns", None) or "rpm" not in branch.columns:
+        raise ParameterError("branch", "without SI columns", "needs a gear pair (hbm_core.frf.nvh.attach)")
+    for p in panels:
+        if p not in SI_PANELS:
+            raise ParameterError("panels", p, f"must be among {', '.join(SI_PANELS)}")
+    fig, axs = plt.subplots(len(panels), 1, figsize=(8, 1.0 + 2.8 * len(panels)), sharex=True,
+                            constrained_layout=True, squeeze=False)
+    rpm = branch.columns["rpm"]
+    om = np.asarray([p.omega for p in branch.points])
+    seen = set()
+    for ax, panel in zip(axs[:, 0], panels):
+        cols, label, log = SI_PANELS[panel]
+        for j, c in enumerate(cols):
+            y = branch.columns[c]
+            color = f"C{j}"
+            name = c.replace("_um", " [um]").replace("_N", " [N]")
+            for a, b, s in _pieces(branch):
+                ax.plot(rpm[a:b], y[a:b], "-" if s else "--", color=color, lw=1.3,
+                        label=name if (a == 0 and len(cols) > 1) else None)
+            for e in branch.events:
+                if e.type not in ("fold", "contact_loss", "double_sided_impact"):
+                    continue
+                k = min(int(e.index), len(om) - 2)
+                t = (e.omega - om[k]) / (om[k + 1] - om[k]) if om[k + 1] != om[k] else 0.0
+                m, _, _, size, filled, z = EVENT_STYLE[e.type]
+                ax.plot(rpm[k] + t * (rpm[k + 1] - rpm[k]), y[k] + t * (y[k + 1] - y[k]), m, ms=size * 0.8,
+                        color=color, mfc=color if filled else "none", zorder=z)
+                seen.add(e.type)
+        if log and all(np.all(branch.columns[c] > 0) for c in cols):
+            ax.set_yscale("log")
+        ax.set_ylabel(label)
+        ax.grid(True, lw=0.3, alpha=0.6)
+        if len(cols) > 1:
+            ax.legend(fontsize=7, ncols=min(5, len(cols)), loc="best")
+    if markers:
+        for r, v, lab in markers:
+            axs[0, 0].plot(r, v, "o", color="k", mfc="none", ms=7, label=lab)
+    axs[-1, 0].set_xlabel("pinion speed [rpm]")
+    _mesh_hz_axis(axs[0, 0], _hz_per_rpm(branch))
+    handles = _style_handles(seen)
+    fig.legend(handles=handles, loc="outside lower center", ncols=min(5, len(handles)), fontsize=8)
+    if title:
+        fig.suptitle(title, fontsize=10)
+    return fig
+
+
+@_figure
+def runup_figure(runs, branch=None, title=None, order=1):
+    """Run-up / run-down order tracking against pinion rpm: the order-``order`` DTE amplitude [um] of each run
+    (``runs``: objects with rpm, orders (n, 3) [um], direction) over the HBM's order-``order`` FRF (stable
+    solid, unstable dashed, folds marked: where the runs jump), and a waterfall of the first run (DTE
+    spectrum [um] against rpm and frequency, the mesh orders 1-3 as lines)."""
+    plt = _plt()
+    fig, (a1, a2) = plt.subplots(2, 1, figsize=(8, 8.5), constrained_layout=True,
+                                 gridspec_kw={"height_ratios": [1.2, 1]})
+    if branch is not None and getattr(branch, "columns", None):
+        rpm = branch.columns["rpm"]
+        y = branch.columns[f"dte_o{order}_um"]
+        for a, b, s in _pieces(branch):
+            a1.plot(rpm[a:b], y[a:b], "-" if s else "--", color="0.35", lw=1.3)
+        om = np.asarray([p.omega for p in branch.points])
+        for e in branch.events_of("fold"):
+            k = min(int(e.index), len(om) - 2)
+            t = (e.omega - om[k]) / (om[k + 1] - om[k]) if om[k + 1] != om[k] else 0.0
+            a1.plot(rpm[k] + t * (rpm[k + 1] - rpm[k]), y[k] + t * (y[k + 1] - y[k]), "v", ms=9, color="0.35",
+                    mfc="none", zorder=5)
+    colors = {"up": "C3", "down": "C0"}
+    for r in runs:
+        a1.plot(r.rpm, r.orders[:, order - 1], "-", lw=0.9, color=colors.get(r.direction, "C2"),
+                label=f"run-{r.direction} {r.rate_rpm_s:g} rpm/s, order {order}")
+    a1.plot([], [], "-", color="0.35", label=f"HBM order {order} (stable; dashed unstable)")
+    a1.plot([], [], "v", color="0.35", mfc="none", label="HBM fold (jump)")
+    a1.set_ylabel(f"DTE order {order} amplitude [um]")
+    a1.set_xlabel("pinion speed [rpm]")
+    a1.grid(True, lw=0.3, alpha=0.6)
+    a1.legend(fontsize=8)
+    if runs and runs[0].hz_per_rpm:
+        _mesh_hz_axis(a1, runs[0].hz_per_rpm)
+    if runs and getattr(runs[0], "spectrum", None) is not None:
+        r = runs[0]
+        S = np.maximum(r.spectrum, 1e-6 * max(np.max(r.spectrum), 1e-300))
+        a2.pcolormesh(r.spectrum_rpm, r.spectrum_hz, 20 * np.log10(S.T), shading="auto", cmap="magma")
+        for m in (1, 2, 3):
+            a2.plot(r.spectrum_rpm, m * r.hz_per_rpm * np.asarray(r.spectrum_rpm), "--", lw=0.7, color="w")
+            a2.text(r.spectrum_rpm[-1], m * r.hz_per_rpm * r.spectrum_rpm[-1], f" {m}", color="k", fontsize=8,
+                    va="center")
+        a2.set_ylim(0, min(r.spectrum_hz[-1], 3.6 * r.hz_per_rpm * r.spectrum_rpm[-1]))
+        a2.set_ylabel("frequency [Hz]")
+        a2.set_xlabel(f"pinion speed [rpm] (run-{r.direction}; colour: DTE amplitude, dB re 1 um)")
+    if title:
+        fig.suptitle(title, fontsize=10)
+    return fig

@@ -1,0 +1,95 @@
+"""``hbm-core runup``: run-up / run-down of an SI gear pair at a rate in rpm/s, with order tracking of the mesh
+orders and a waterfall, over the HBM's order-1 frequency response (issue 20)."""
+
+from __future__ import annotations
+
+import json
+import os
+
+from .. import __version__
+from ..common.errors import ParameterError
+from .console import UserError, _say
+from .csvout import _csv_value
+from .options import gear_pair_from_args, gear_pair_label
+from .outdir import _prepare_out
+from .progress import Progress, _branch_progress
+
+
+def cmd_runup(args):
+    import numpy as np
+    from ..common import checks
+    from ..common.atomic import write_text
+    from ..timedomain.runup import rate_from_rpm_per_s, run_up
+    if args.gear_pair is None:
+        raise UserError("hbm-core: error: runup needs --gear-pair PAIR (a TOML file with a [gear_pair] table, or "
+                        "paper-4.1, truck-axle, light-load): its speeds are pinion rpm")
+    if args.rpm is None:
+        raise UserError("hbm-core: error: runup needs --rpm MIN MAX (pinion rpm; the run-up goes from MIN to MAX, the run-down back)")
+    params, conv = gear_pair_from_args(args)
+    rate = checks.real("--rate", args.rate, 0.0, lo_open=True)
+    checks.integer("--orders", args.orders, 1, 8)
+    checks.integer("--window", args.window, 1, 10_000)
+    lo, hi = sorted((args.omega_min, args.omega_max))
+    checks.frequency("--rpm", lo)
+    if lo == hi:
+        raise ParameterError("--rpm", args.rpm, "needs two different speeds")
+    w = rate_from_rpm_per_s(rate, conv)
+    periods = 0.5 * (lo + hi) * (hi - lo) / w / (2 * np.pi)
+    if periods > checks.MAX_PERIODS:
+        raise ParameterError("--rate", rate, f"gives {periods:.3g} mesh periods per run; at most "
+                             f"{checks.MAX_PERIODS} (a faster rate or a shorter range)")
+    _prepare_out(args.out)
+    dirs = {"up": [(lo, hi)], "down": [(hi, lo)], "both": [(lo, hi), (hi, lo)]}[args.direction]
+    runs = []
+    for a, b in dirs:
+        prog = Progress(args.quiet, "runup")
+        prog(f"run-{'up' if b > a else 'down'} {conv.rpm_from_omega(a):.0f} -> {conv.rpm_from_omega(b):.0f} rpm "
+             f"at {rate:g} rpm/s ({periods:.0f} mesh periods)")
+        r = run_up(params, a, b, w, orders=args.orders, window=args.window)
+        prog.done()
+        if not r.success:
+            raise RuntimeError(f"the time integration of the run-{r.direction} failed: {r.message}")
+        runs.append(r.in_si(conv, rate))
+    br = None
+    if not args.no_hbm:
+        from ..frf.nvh import attach
+        from ..frf.response import frequency_response
+        prog = Progress(args.quiet, "frf")
+        br = attach(frequency_response(params, lo, hi, progress=_branch_progress(prog)), conv)
+        prog.done()
+    cols = ["direction", "rpm", "mesh_hz"] + [f"dte_o{m}_um" for m in range(1, args.orders + 1)]
+    lines = [",".join(cols)]
+    for r in runs:
+        for i, rpm in enumerate(r.rpm):
+            lines.append(",".join([r.direction, _csv_value(rpm), _csv_value(rpm * r.hz_per_rpm)]
+                                  + [_csv_value(v) for v in r.orders[i]]))
+    write_text(os.path.join(args.out, "runup.csv"), "\n".join(lines) + "\n")
+    doc = {"gear_pair": conv.gear_pair.to_dict(), "scales": conv.scales.to_dict(), "zero": list(conv.zero),
+           "rate_rpm_s": rate, "window_mesh_periods": args.window, "version": __version__,
+           "runs": [{"direction": r.direction, "rpm": r.rpm.tolist(),
+                     "orders_um": r.orders.tolist()} for r in runs]}
+    write_text(os.path.join(args.out, "runup.json"), json.dumps(doc, indent=1))
+    files = ["runup.csv", "runup.json"]
+    if br is not None:
+        br.to_json(os.path.join(args.out, "branch.json"))
+        br.to_csv(os.path.join(args.out, "branch.csv"))
+        files += ["branch.json", "branch.csv"]
+    if args.plot:
+        from ..plotting.figures import runup_figure, save
+        save(runup_figure(runs, br, title=f"{gear_pair_label(args, conv)}: run-up/down at {rate:g} rpm/s, "
+                          "order tracking" + (" over the HBM" if br is not None else "")),
+             os.path.join(args.out, "runup.png"))
+        files.append("runup.png")
+    for line in conv.summary():
+        _say(args, "gear pair: " + line)
+    if br is not None:
+        for e in sorted(br.events_of("fold"), key=lambda e: e.omega):
+            _say(args, f"HBM fold (a jump of a run-up or run-down) at {conv.rpm_from_omega(e.omega):.1f} rpm")
+    for r in runs:
+        d = np.abs(np.diff(r.orders[:, 0]))
+        if d.size:
+            i = int(np.argmax(d))
+            _say(args, f"run-{r.direction}: largest step of order 1 between {r.rpm[i]:.1f} and {r.rpm[i + 1]:.1f} "
+                       f"rpm ({r.orders[i, 0]:.4g} -> {r.orders[i + 1, 0]:.4g} um)")
+    _say(args, f"wrote {args.out}/" + ", ".join(files))
+    return 0

@@ -1,0 +1,179 @@
+"""Run-up and run-down as on a test rig: time integration of Eq. (31a) through a speed ramp, with order
+tracking of the mesh orders and a waterfall (issue 20).
+
+The mesh frequency follows a :class:`~hbm_core.timedomain.integrator.Profile` ramp (the integrator integrates
+the mesh phase, phi' = omega~, so the orders stay exact in phase through the ramp). Order tracking is
+computed in the phase domain: the DTE (b (x~ + e~), Eq. 16) is resampled at equal phase steps, and each
+window of ``window`` mesh periods gives the Fourier coefficients of orders 1..n over that window (zero
+to peak amplitudes), placed at the speed of the window's centre. The waterfall is a short-time Fourier
+transform (Hann window) of the DTE in time.
+
+Rates are dimensionless here (d omega~ / d t~); :func:`rate_from_rpm_per_s` converts a rate in pinion rpm/s
+with a gear pair's scales: d omega~/d t~ = z_p (2 pi / 60) rate / omega_n^2.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+
+from ..common import checks
+from ..common.errors import ParameterError
+from ..model.equation import Model
+from .integrator import Integrator, Profile
+
+
+@dataclass
+class RunUp:
+    """A run-up (``direction`` "up") or run-down ("down").
+
+    omega : dimensionless mesh frequency at the centre of each tracking window
+    orders : (n_windows, n_orders) zero-to-peak DTE amplitude of mesh orders 1..n, in x~ units (times b: m)
+    spectrum_t, spectrum_omega : the waterfall's block centres (t~) and frequencies (in units of omega_n)
+    spectrum : (n_blocks, n_freq) DTE amplitude spectrum (x~ units) of each block
+    success, message : whether the integration reached the end
+    Speed in rpm and amplitudes in um: :meth:`in_si`.
+    """
+
+    direction: str
+    rate: float
+    omega: np.ndarray
+    orders: np.ndarray
+    spectrum_t: np.ndarray
+    spectrum_omega_t: np.ndarray
+    spectrum_freq: np.ndarray
+    spectrum: np.ndarray
+    success: bool
+    message: str
+    periods: float
+
+    def in_si(self, conversion, rate_rpm_s: float | None = None) -> "RunUpSI":
+        """The run in an engineer's units: pinion rpm, DTE order amplitudes [um], waterfall against rpm
+        and frequency [Hz] (``conversion``: a hbm_core.model.physical.Conversion)."""
+        b = conversion.gear_pair.b
+        hz = conversion.scales.omega_n / (2 * math.pi)
+        return RunUpSI(self.direction, rate_rpm_s if rate_rpm_s is not None else math.nan,
+                       conversion.rpm_from_omega(self.omega), self.orders * b * 1e6,
+                       conversion.rpm_from_omega(self.spectrum_omega_t), self.spectrum_freq * hz,
+                       self.spectrum * b * 1e6, float(conversion.mesh_hz_from_omega(1.0) / conversion.rpm_from_omega(1.0)),
+                       self.success, self.message)
+
+
+@dataclass
+class RunUpSI:
+    """A run in SI: rpm [rpm], orders [um] (n_windows, n_orders), the waterfall (spectrum_rpm: block speeds,
+    spectrum_hz [Hz], spectrum [um]), hz_per_rpm = z_p / 60 (mesh Hz per pinion rpm)."""
+
+    direction: str
+    rate_rpm_s: float
+    rpm: np.ndarray
+    orders: np.ndarray
+    spectrum_rpm: np.ndarray
+    spectrum_hz: np.ndarray
+    spectrum: np.ndarray
+    hz_per_rpm: float
+    success: bool
+    message: str
+
+
+def rate_from_rpm_per_s(rate_rpm_s: float, conversion) -> float:
+    """d omega~ / d t~ for a pinion run-up rate in rpm/s: z_p (2 pi / 60) rate / omega_n^2."""
+    wn = conversion.scales.omega_n
+    return conversion.z_p * (2 * math.pi / 60.0) * rate_rpm_s / wn**2
+
+
+def track_orders(phi, y, window: int = 8, orders: int = 3):
+    """Order tracking in the phase domain: for each window of ``window`` whole mesh periods of the phase
+    ``phi`` (increasing), the zero-to-peak amplitude of orders 1..orders of ``y``; returns (the window
+    centres' phases, (n_windows, orders) amplitudes). The integrals over phase are trapezoidal on the samples
+    (exact for the sampled trig polynomial to O(h^2))."""
+    phi = np.asarray(phi, dtype=float)
+    y = np.asarray(y, dtype=float)
+    span = 2 * np.pi * window
+    k0 = math.ceil(phi[0] / span)
+    k1 = math.floor(phi[-1] / span)
+    centres, amps = [], []
+    m = np.arange(1, orders + 1)[:, None]
+    for k in range(k0, k1):
+        a, bnd = k * span, (k + 1) * span
+        i0, i1 = np.searchsorted(phi, [a, bnd])
+        ph = np.concatenate(([a], phi[i0:i1], [bnd]))
+        yy = np.concatenate(([np.interp(a, phi, y)], y[i0:i1], [np.interp(bnd, phi, y)]))
+        c = np.trapezoid(yy * np.cos(m * ph), ph, axis=1) / (np.pi * window)
+        s = np.trapezoid(yy * np.sin(m * ph), ph, axis=1) / (np.pi * window)
+        centres.append(0.5 * (a + bnd))
+        amps.append(np.hypot(c, s))
+    return np.array(centres), np.array(amps).reshape(-1, orders)
+
+
+def waterfall(t, y, block: int = 1024, hop: int | None = None):
+    """Short-time amplitude spectra of y sampled at the uniform times t: Hann-windowed blocks of ``block``
+    samples (hop default block / 2); amplitude-corrected (a sine of amplitude A shows as A). Returns (block
+    centre times, frequencies [1 / time unit, cycles], (n_blocks, n_freq) amplitudes)."""
+    t = np.asarray(t, dtype=float)
+    y = np.asarray(y, dtype=float)
+    hop = hop or block // 2
+    if y.size < block:
+        block = max(8, y.size)
+        hop = block
+    w = np.hanning(block)
+    dt = t[1] - t[0]
+    starts = range(0, y.size - block + 1, hop)
+    spec = np.array([2.0 * np.abs(np.fft.rfft((y[i:i + block] - y[i:i + block].mean()) * w)) / w.sum()
+                     for i in starts])
+    centres = np.array([t[i + block // 2] for i in starts])
+    return centres, np.fft.rfftfreq(block, dt), spec
+
+
+def run_up(params, omega_start: float, omega_end: float, rate: float, *, settle_periods: int = 300,
+           n_per_mesh: int = 32, window: int = 8, orders: int = 3, block: int = 1024, rtol: float = 1e-8,
+           atol: float = 1e-10) -> RunUp:
+    """Integrate Eq. (31a) through the ramp omega~ = omega_start -> omega_end at |d omega~/d t~| = ``rate``
+    (a run-up if omega_end > omega_start, else a run-down), after ``settle_periods`` mesh periods at
+    omega_start from the static deflection (the rig's steady start). Order tracking of mesh orders 1..orders
+    of the DTE over windows of ``window`` mesh periods; a waterfall of ``block``-sample blocks.
+    ``n_per_mesh``: DTE samples per mesh period at the highest speed."""
+    w0 = checks.frequency("omega_start", omega_start)
+    w1 = checks.frequency("omega_end", omega_end)
+    rate = checks.real("rate", rate, 0.0, lo_open=True)
+    if w0 == w1:
+        raise ParameterError("omega_start/omega_end", (w0, w1), "must differ (a run-up or run-down)")
+    settle_periods = checks.integer("settle_periods", settle_periods, 0, checks.MAX_PERIODS)
+    n_per_mesh = checks.integer("n_per_mesh", n_per_mesh, 8, 4096)
+    window = checks.integer("window", window, 1, 10_000)
+    orders = checks.integer("orders", orders, 1, 64)
+    if 2 * orders >= n_per_mesh:
+        raise ParameterError("orders", orders, f"must be < n_per_mesh / 2 = {n_per_mesh // 2}")
+    T = abs(w1 - w0) / rate
+    periods = 0.5 * (w0 + w1) * T / (2 * np.pi)
+    if periods + settle_periods > checks.MAX_PERIODS:
+        raise ParameterError("rate", rate, f"gives {periods:.3g} mesh periods; at most {checks.MAX_PERIODS} "
+                             "(a faster rate or a shorter range)")
+    model = params if isinstance(params, Model) else Model(params)
+    integ = Integrator(model, rtol=rtol, atol=atol)
+    integ.reset(0.0, model.static_deflection(), 0.0, 0.0, w0)
+    t_settle = settle_periods * 2 * np.pi / w0
+    if settle_periods:
+        r = integ.advance(t_settle, w0, wrap_phase=False)
+        if not r.success:
+            return RunUp("up" if w1 > w0 else "down", rate, np.zeros(0), np.zeros((0, orders)), np.zeros(0),
+                         np.zeros(0), np.zeros(0), np.zeros((0, 0)), False, r.message, 0.0)
+    phi_start = integ.y[2]
+    dt = 2 * np.pi / max(w0, w1) / n_per_mesh
+    te = t_settle + np.arange(0.0, T, dt)
+    prof = Profile.ramp(t_settle, w0, t_settle + T, w1)
+    r = integ.advance(t_settle + T, prof, t_eval=te, wrap_phase=False)
+    y = r.y_eval
+    te = r.t_eval
+    phi = y[:, 2]
+    dte = model.transmission_error(phi, y[:, 0])
+    c_phi, amps = track_orders(phi - phi_start, dte, window, orders)
+    # omega at each window centre: the phase is the integral of the ramp, phi(t) - phi_start = w0 s + (w1 - w0) s^2 / (2T)
+    s = np.interp(c_phi, phi - phi_start, te - t_settle)
+    om = w0 + (w1 - w0) * s / T
+    st, sf, spec = waterfall(te, dte, block)
+    om_t = w0 + (w1 - w0) * (st - t_settle) / T
+    return RunUp("up" if w1 > w0 else "down", rate, om, amps, st, om_t, sf * 2 * np.pi, spec, r.success,
+                 r.message, float(periods))
