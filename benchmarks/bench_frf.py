@@ -1,9 +1,11 @@
 """Full baseline frequency response 0.2-2.5 with stability (hbm-core) vs a plain scipy solve_ivp sweep
 over 40 frequencies (DOP853, rtol 1e-8, events at the switching surfaces), measured in one run.
+``--si``: the SI columns of issue 20 (hbm_core.frf.nvh.attach: DTE, mesh force, orders) for the paper's Section
+4.1 and the truck-axle gear pairs: frf alone and frf + SI columns, best-of and median of ``--repeat``.
 ``--windows``: frequency-response windows (every solution inside, traced from the linear end) next to the
 full curve, best-of and median of ``--repeat``, with the load average before and after.
 
-    python benchmarks/bench_frf.py [--out results.json] [--quick] [--windows]
+    python benchmarks/bench_frf.py [--out results.json] [--quick] [--windows] [--si]
 """
 
 import argparse
@@ -25,7 +27,10 @@ def main(argv=None):
     ap.add_argument("--repeat", type=int, default=5)
     ap.add_argument("--quick", action="store_true", help="baseline sweep over 8 frequencies, scaled to 40")
     ap.add_argument("--windows", action="store_true", help="time windows against the full curve instead")
+    ap.add_argument("--si", action="store_true", help="time the SI columns (DTE, force, orders) against the frf")
     a = ap.parse_args(argv)
+    if a.si:
+        return si(a)
     p = hc.baseline()
     hc.frequency_response(p, 0.2, 2.5)  # warm-up: numba compilation / caches
     if a.windows:
@@ -64,6 +69,25 @@ def windows(p, a):
         r["ratio_to_full_curve"] = r["seconds_min"] / full
     return report("frf_windows", {"windows": rows, "loadavg_before": load0, "loadavg_after": os.getloadavg()},
                   a.out)
+
+
+def si(a):
+    """frf with and without the SI columns, two gear pairs, 0.2-2.5: the columns alone (one vectorised pass over
+    the branch) and their share of the frf."""
+    from hbm_core.frf.nvh import attach
+    from hbm_core.model import physical
+    rows = {}
+    for name in ("paper-4.1", "truck-axle"):
+        c = physical.gear_pair_preset(name).dimensionless()
+        hc.frequency_response(c.params, 0.2, 2.5)   # warm-up
+        t_frf, t_frf_med, br = best_of(lambda: hc.frequency_response(c.params, 0.2, 2.5), a.repeat)
+        t_both, t_both_med, _ = best_of(lambda: attach(hc.frequency_response(c.params, 0.2, 2.5), c), a.repeat)
+        t_cols, t_cols_med, _ = best_of(lambda: attach(br, c), a.repeat)
+        rows[name] = {"points": len(br.points), "frf_s_min": t_frf, "frf_s_median": t_frf_med,
+                      "frf_plus_si_s_min": t_both, "frf_plus_si_s_median": t_both_med,
+                      "si_columns_s_min": t_cols, "si_columns_s_median": t_cols_med,
+                      "si_share_of_frf": t_cols / t_frf}
+    return report("frf_si_columns", {"pairs": rows, "loadavg": os.getloadavg()}, a.out)
 
 
 if __name__ == "__main__":

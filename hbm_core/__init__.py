@@ -30,6 +30,9 @@ _LAZY = {
     "Branch": "results.branch",
     "Integrator": "timedomain.integrator", "Profile": "timedomain.integrator", "integrate": "timedomain.integrator",
     "sweep": "timedomain.sweeps",
+    "GearPair": "model.physical", "load_gear_pair": "model.physical", "gear_pair_preset": "model.physical",
+    "time_history": "frf.nvh", "order_amplitudes": "frf.nvh", "branch_columns": "frf.nvh",
+    "run_up": "timedomain.runup",
 }
 
 __all__ = ["ParameterError", *_LAZY, "__version__"]
@@ -57,3 +60,6 @@ if TYPE_CHECKING:  # pragma: no cover - for type checkers and IDEs
     from .model.params import Params, baseline, load_toml, preset, save_toml
     from .timedomain.integrator import Integrator, Profile, integrate
     from .timedomain.sweeps import sweep
+    from .frf.nvh import branch_columns, order_amplitudes, time_history
+    from .model.physical import GearPair, gear_pair_preset, load_gear_pair
+    from .timedomain.runup import run_up

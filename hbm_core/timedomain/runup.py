@@ -31,8 +31,10 @@ class RunUp:
 
     omega : dimensionless mesh frequency at the centre of each tracking window
     orders : (n_windows, n_orders) zero-to-peak DTE amplitude of mesh orders 1..n, in x~ units (times b: m)
-    spectrum_t, spectrum_omega : the waterfall's block centres (t~) and frequencies (in units of omega_n)
+    spectrum_t, spectrum_omega_t : the waterfall's block centres (t~) and the mesh frequency omega~ there
+    spectrum_freq : the waterfall's angular frequencies in units of omega_n
     spectrum : (n_blocks, n_freq) DTE amplitude spectrum (x~ units) of each block
+    periods : mesh periods of the ramp
     success, message : whether the integration reached the end
     Speed in rpm and amplitudes in um: :meth:`in_si`.
     """
