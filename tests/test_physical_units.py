@@ -517,3 +517,52 @@ def test_cli_runup(tmp_path):
         r = _cli("runup", *args, "--out", str(tmp_path / "x"))
         assert r.returncode == 2 and words in r.stderr and len(r.stderr.strip().splitlines()) == 1, r.stderr
         assert not (tmp_path / "x").exists()
+
+
+# ------------------------------------------------------------------ the FMU in physical mode (its current interface)
+@pytest.mark.parametrize("name, rpms", [("truck-axle", (2500.0, 4000.0)), ("light-load", (3000.0, 8000.0))])
+def test_fmu_physical_mode_dte_rms_equals_the_si_path(unzipdir, name, rpms):
+    """The FMU in units = physical, started on the HBM orbit (init = hbm) at a pinion speed in rad/s and the
+    pinion torque in N.m, with the gear pair's dimensionless set (run's _fmu_params: every series coefficient)
+    and its scales (b, k_d1, I_p, lambda_pd1, lambda_gd1, z_p): the RMS of dte_m over one mesh period equals the
+    SI column of the HBM solution at that speed, to 1e-7 (time integration at rtol 1e-10 on a trapezoidal rule of
+    256 samples of a smooth orbit)."""
+    from fmu_helpers import Runner
+    from hbm_core.cli.run import _fmu_params
+    from hbm_core.frf.response import frequency_response, solutions_at
+    gp = PAIRS.get(name, ph.light_load)()
+    c = gp.dimensionless()
+    for rpm in rpms:
+        w = c.omega_from_rpm(rpm)
+        (s,) = solutions_at(frequency_response(c.params, 0.9 * w, 1.1 * w), w)
+        si = nvh.point_columns(s, c.params, c)
+        start = _fmu_params(c.params) | dict(
+            units="physical", frequency_input="pinion_speed", pinion_speed=rpm * 2 * math.pi / 60,
+            pinion_torque=gp.T_p, b=gp.b, k_d1=gp.k_d1, I_p=gp.I_p, lambda_pd1=gp.lambda_pd1,
+            lambda_gd1=gp.lambda_gd1, z_p=gp.z_p, z_g=gp.z_g, init="hbm", rtol=1e-10, atol=1e-12)
+        run = Runner(unzipdir, start)
+        T = 2 * math.pi / (w * c.scales.omega_n)      # one mesh period [s]
+        dte = []
+        for _ in range(256):
+            assert run.step(T / 256) == "ok"
+            dte.append(run.get("dte_m"))
+        run.free()
+        rms = 1e6 * float(np.std(dte))
+        assert rms == pytest.approx(si["dte_rms_um"], rel=1e-7), (name, rpm)
+
+
+# ------------------------------------------------------------------ 4. figures
+def test_si_figures(branches, tmp_path):
+    from hbm_core.plotting.figures import SI_PANELS, save, si_frf_figure
+    from hbm_core.results.branch import Branch
+    c, br = branches["paper-4.1"]
+    fig = si_frf_figure(br, panels=tuple(SI_PANELS))
+    axes = [a for a in fig.axes if a.get_label() != "<colorbar>"]
+    assert [a.get_ylabel() for a in axes[:len(SI_PANELS)]] == [v[1] for v in SI_PANELS.values()]
+    assert axes[-1].get_xlabel() == "pinion speed [rpm]"
+    assert any(ch.get_xlabel() == "mesh frequency [Hz]" for a in axes for ch in a.child_axes)
+    save(fig, tmp_path / "f.png")
+    with pytest.raises(ParameterError, match="needs a gear pair"):
+        si_frf_figure(Branch(br.params, br.solver, br.points))
+    with pytest.raises(ParameterError, match="panels"):
+        si_frf_figure(br, panels=("bogus",))
