@@ -617,7 +617,7 @@ def runup_figure(runs, branch=None, title=None, order=1):
         rpm = branch.columns["rpm"]
         y = branch.columns[f"dte_o{order}_um"]
         for a, b, s in _pieces(branch):
-            a1.plot(rpm[a:b], y[a:b], "-" if s else "--", color="0.35", lw=1.3)
+            a1.plot(rpm[a:b], y[a:b], "-" if s else "--", color="0.6" if s else "0.35", lw=3.5 if s else 1.3)
         om = np.asarray([p.omega for p in branch.points])
         for e in branch.events_of("fold"):
             k = min(int(e.index), len(om) - 2)
@@ -628,7 +628,8 @@ def runup_figure(runs, branch=None, title=None, order=1):
     for r in runs:
         a1.plot(r.rpm, r.orders[:, order - 1], "-", lw=0.9, color=colors.get(r.direction, "C2"),
                 label=f"run-{r.direction} {r.rate_rpm_s:g} rpm/s, order {order}")
-    a1.plot([], [], "-", color="0.35", label=f"HBM order {order} (stable; dashed unstable)")
+    a1.plot([], [], "-", color="0.6", lw=3.5, label=f"HBM order {order}, stable")
+    a1.plot([], [], "--", color="0.35", label=f"HBM order {order}, unstable")
     a1.plot([], [], "v", color="0.35", mfc="none", label="HBM fold (jump)")
     a1.set_ylabel(f"DTE order {order} amplitude [um]")
     a1.set_xlabel("pinion speed [rpm]")
