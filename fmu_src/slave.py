@@ -546,6 +546,9 @@ class GearPairSlave(Fmi2Slave):
                 pp, scales = dimensionless(phys)
                 p = p.replace(**{k: getattr(pp, k) for k in ("Tp", "zeta", "sigma", "r_k", "r_da", "r_p", "r_g")})
                 phys = scales
+            gp_tab = data.pop("gear_pair", None)
+            if gp_tab is not None:   # the SI description (issue 20): the whole parameter set and its scales
+                p, phys = self._gear_pair_config(gp_tab, data, phys)
             p = _params.from_dict(data, base=p)
         changes = {}
         for k in _params.SCALARS:
@@ -564,6 +567,24 @@ class GearPairSlave(Fmi2Slave):
         if changes:
             p = p.replace(**changes)
         return p, phys
+
+    def _gear_pair_config(self, tab, rest, phys):
+        """(Params, Scales) of a config_file's [gear_pair] table (hbm_core.model.physical.GearPair: I_g, the damping
+        ratio or c_d1, TE in m, ...; nothing from Table 1). It is the whole parameter set: dimensionless keys or a
+        [physical] table beside it are an error; each PhysicalWarning is logged with status Warning."""
+        import warnings
+        from hbm_core.model.physical import PhysicalWarning, gear_pair_from_dict
+        if phys is not None or rest:
+            raise ParameterError("config_file [gear_pair]", sorted(rest) or "[physical]",
+                                 "is the whole parameter set (SI): put no dimensionless keys or [physical] table "
+                                 "beside it")
+        with warnings.catch_warnings(record=True) as seen:
+            warnings.simplefilter("always", PhysicalWarning)
+            conv = gear_pair_from_dict(tab, "config_file [gear_pair]").dimensionless()
+        for w in seen:
+            self.log(f"config_file [gear_pair]: {w.message}", status=Fmi2Status.warning, category="logStatusWarning")
+        self.log("config_file [gear_pair]: " + "; ".join(conv.summary()), category="logInit")
+        return conv.params, conv.scales
 
     def _scales(self, p, from_config):
         """The physical scales (always known: the outputs come in SI units in both unit modes): the

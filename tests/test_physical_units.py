@@ -566,3 +566,40 @@ def test_si_figures(branches, tmp_path):
         si_frf_figure(Branch(br.params, br.solver, br.points))
     with pytest.raises(ParameterError, match="panels"):
         si_frf_figure(br, panels=("bogus",))
+
+
+def test_fmu_config_file_gear_pair_table(unzipdir, tmp_path):
+    """The FMU's config_file takes the [gear_pair] table (the SI description: I_g, damping ratio, TE in m):
+    in units = physical with the pinion speed and torque in SI, the DTE RMS of one mesh period equals the SI
+    path's (1e-7); the table's PhysicalWarnings are logged as Warnings; dimensionless keys beside it: Error."""
+    from fmu_helpers import Runner
+    from hbm_core.frf.response import frequency_response, solutions_at
+    gp = ph.light_load()
+    c = gp.dimensionless()
+    cfg = tmp_path / "pair.toml"
+    cfg.write_text(ph.dumps_gear_pair(gp), encoding="utf-8")
+    rpm = 3000.0
+    w = c.omega_from_rpm(rpm)
+    (s,) = solutions_at(frequency_response(c.params, 0.9 * w, 1.1 * w), w)
+    si = nvh.point_columns(s, c.params, c)
+    run = Runner(unzipdir, dict(units="physical", config_file=str(cfg), frequency_input="pinion_speed",
+                                pinion_speed=rpm * 2 * math.pi / 60, pinion_torque=gp.T_p, z_p=gp.z_p, z_g=gp.z_g,
+                                init="hbm", rtol=1e-10, atol=1e-12))
+    T = 2 * math.pi / (w * c.scales.omega_n)
+    dte = []
+    for _ in range(256):
+        assert run.step(T / 256) == "ok"
+        dte.append(run.get("dte_m"))
+    run.free()
+    assert 1e6 * float(np.std(dte)) == pytest.approx(si["dte_rms_um"], rel=1e-7)
+    bad = tmp_path / "bad.toml"
+    with pytest.warns(ph.PhysicalWarning):
+        bad.write_text(ph.dumps_gear_pair(ph.GearPair(**(gp.to_dict() | {"damping_ratio": 0.5}))), encoding="utf-8")
+    run = Runner(unzipdir, dict(units="physical", config_file=str(bad), init="rest"))
+    assert any("damping_ratio = 0.5" in m and "usual range" in m for m in run.messages("warning"))
+    run.free()
+    bad.write_text("zeta = 0.05\n" + ph.dumps_gear_pair(gp), encoding="utf-8")
+    run = Runner(unzipdir, dict(units="physical", config_file=str(bad)), init=False)
+    assert run.initialize() == "error"
+    assert any("[gear_pair]" in m and "whole parameter set" in m for m in run.errors())
+    run.free()
