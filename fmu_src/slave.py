@@ -528,8 +528,44 @@ class GearPairSlave(Fmi2Slave):
             raise ParameterError("config_file", path, "must hold a TOML table")
         return path, data
 
+    #: parameters that read back the value in use (issue 20): those of Eq. (31), the scales, the tooth counts
+    def _readback_names(self):
+        names = [k for k in _params.SCALARS if k != "Tp"] + [n for key in _params.SERIES for n in series_names(key)]
+        return names + ["b", "k_d1", "I_p", "lambda_pd1", "lambda_gd1", "z_p", "z_g"]
+
+    def _read_back(self, p, from_config, z=None):
+        """Every parameter the importer did not set reads back the value in use, also when it came from
+        config_file (issue 20): the dimensionless set, and, from a [physical] or [gear_pair] table, the scale
+        parameters and (from [gear_pair]) the tooth counts. Without a table the scale parameters are the
+        ones in use already (no round trip through the scales: they read back bit for bit)."""
+        starts = self._param_starts
+        for k in self._readback_names():
+            if k not in self._touched:
+                setattr(self, k, starts[k])        # a previous config_file's values do not stay
+        for k in _params.SCALARS:
+            if k != "Tp" and k not in self._touched:
+                setattr(self, k, getattr(p, k))
+        for key in _params.SERIES:
+            c = list(getattr(p, key)) + [0.0] * (2 * SERIES_HARMONICS)
+            for i, n in enumerate(series_names(key)):
+                if n not in self._touched:
+                    setattr(self, n, float(c[i]))
+        if from_config is not None:
+            sc = from_config
+            vals = {"b": sc.length, "k_d1": sc.force / sc.length, "lambda_pd1": sc.lambda_pd1,
+                    "lambda_gd1": sc.lambda_gd1, "I_p": sc.torque * sc.lambda_pd1 / (sc.length * sc.omega_n**2)}
+            for k, v in vals.items():
+                if k not in self._touched and math.isfinite(v):
+                    setattr(self, k, float(v))
+        for k, v in (z or {}).items():
+            if k not in self._touched:
+                setattr(self, k, int(v))
+
     def _build_params(self):
         """Baseline <- config_file <- parameters set by the importer; (Params, Scales from [physical] or None)."""
+        if not hasattr(self, "_param_starts"):   # the start values, before any read-back
+            self._param_starts = {k: getattr(self, k) for k in self._readback_names()}
+        self._z_from_config = None
         p = _params.baseline()
         phys = None
         if self.config_file:
@@ -566,6 +602,7 @@ class GearPairSlave(Fmi2Slave):
                 changes[key] = c
         if changes:
             p = p.replace(**changes)
+        self._read_back(p, phys, self._z_from_config)
         return p, phys
 
     def _gear_pair_config(self, tab, rest, phys):
@@ -584,6 +621,7 @@ class GearPairSlave(Fmi2Slave):
         for w in seen:
             self.log(f"config_file [gear_pair]: {w.message}", status=Fmi2Status.warning, category="logStatusWarning")
         self.log("config_file [gear_pair]: " + "; ".join(conv.summary()), category="logInit")
+        self._z_from_config = {"z_p": conv.gear_pair.z_p, "z_g": conv.gear_pair.z_g}
         return conv.params, conv.scales
 
     def _scales(self, p, from_config):

@@ -603,3 +603,29 @@ def test_fmu_config_file_gear_pair_table(unzipdir, tmp_path):
     assert run.initialize() == "error"
     assert any("[gear_pair]" in m and "whole parameter set" in m for m in run.errors())
     run.free()
+
+
+def test_fmu_parameters_read_back_the_values_in_use(unzipdir, tmp_path):
+    """After initialisation every parameter reads back the value in use, also from config_file: a [gear_pair]
+    table gives sigma, zeta, the series, b, k_d1, I_p, lambda_pd1, lambda_gd1, z_p, z_g; a parameter the
+    importer set keeps its value; without a file the start values read back unchanged, bit for bit."""
+    from fmu_helpers import Runner
+    gp = ph.light_load()
+    c = gp.dimensionless()
+    cfg = tmp_path / "pair.toml"
+    cfg.write_text(ph.dumps_gear_pair(gp), encoding="utf-8")
+    run = Runner(unzipdir, dict(units="physical", config_file=str(cfg), init="rest", r_da=0.9))
+    names = ("sigma", "zeta", "r_k", "r_da", "k_d2", "k_d3", "e3", "lambda_pd2", "b", "k_d1", "I_p", "lambda_pd1",
+             "lambda_gd1", "z_p", "z_g", "omega_n")
+    got = dict(zip(names, run.get(*names)))
+    run.free()
+    want = dict(sigma=c.params.sigma, zeta=c.params.zeta, r_k=1.0, r_da=0.9, k_d2=0.08, k_d3=0.0, e3=0.1,
+                lambda_pd2=0.0, b=gp.b, k_d1=gp.k_d1, I_p=gp.I_p, lambda_pd1=gp.lambda_pd1, lambda_gd1=gp.lambda_gd1,
+                z_p=9, z_g=41, omega_n=c.scales.omega_n)
+    for k, v in want.items():
+        assert got[k] == pytest.approx(v, rel=1e-12), k
+    run = Runner(unzipdir, dict(init="rest"))
+    md_start = {v.name: v.start for v in run.md.modelVariables}
+    for k in ("sigma", "zeta", "k_d2", "e3", "b", "k_d1", "I_p", "z_p"):
+        assert run.get(k) == type(run.get(k))(md_start[k]), k
+    run.free()
