@@ -197,7 +197,8 @@ def _hand_params(gp):
 def test_si_dte_rms_equals_the_dimensionless_path(name, branches):
     """DTE RMS [um] at several pinion speeds: the SI API (GearPair -> solutions_at -> nvh columns) against the
     dimensionless path by hand (Params from the equations, omega~ = z_p 2 pi rpm / 60 / omega_n, x~ + e~ of
-    the HBM orbit, times b), to 1e-12 where the solution is unique."""
+    the HBM orbit, times b), to 1e-12, for every solution there (the detached-branch search finds a
+    double-sided-impact branch of paper-4.1 beside the primary one)."""
     from hbm_core.frf.response import solutions_at
     from hbm_core.hbm.fourier import basis
     from hbm_core.hbm.problem import HBMProblem, newton
@@ -208,16 +209,17 @@ def test_si_dte_rms_equals_the_dimensionless_path(name, branches):
     rpm_max = c.rpm_from_omega(1.5)
     for rpm in (0.25 * rpm_max, 0.4 * rpm_max, 0.95 * rpm_max):
         sols = solutions_at(br, c.omega_from_rpm(rpm))
-        assert len(sols) == 1
-        si = nvh.point_columns(sols[0], br.params, c)
-        w = gp.z_p * 2 * math.pi * rpm / 60 / wn
-        r = newton(prob, sols[0].X, w, tol=1e-13)
-        assert r.success
-        phi = 2 * np.pi * np.arange(512) / 512
-        te = sum(e * (np.cos if j % 2 == 0 else np.sin)((j // 2 + 1) * phi) for j, e in enumerate(hp.e))
-        dte = basis(phi, prob.R) @ r.X + te                                   # Eq. (16): delta = x + e
-        assert si["dte_rms_um"] == pytest.approx(1e6 * gp.b * np.std(dte), rel=1e-12)
-        assert si["rpm"] == pytest.approx(rpm, rel=1e-13)
+        assert len(sols) >= 1
+        for sol in sols:
+            si = nvh.point_columns(sol, br.params, c)
+            w = gp.z_p * 2 * math.pi * rpm / 60 / wn
+            r = newton(prob, sol.X, w, tol=1e-13)
+            assert r.success
+            phi = 2 * np.pi * np.arange(512) / 512
+            te = sum(e * (np.cos if j % 2 == 0 else np.sin)((j // 2 + 1) * phi) for j, e in enumerate(hp.e))
+            dte = basis(phi, prob.R) @ r.X + te                                   # Eq. (16): delta = x + e
+            assert si["dte_rms_um"] == pytest.approx(1e6 * gp.b * np.std(dte), rel=1e-12)
+            assert si["rpm"] == pytest.approx(rpm, rel=1e-13)
 
 
 def test_mean_mesh_force_is_the_static_force(branches):
