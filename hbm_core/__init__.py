@@ -23,16 +23,19 @@ from .common.errors import ParameterError  # noqa: E402 - no third-party imports
 _LAZY = {
     "Params": "model.params", "baseline": "model.params", "load_toml": "model.params",
     "save_toml": "model.params", "preset": "model.params",
+    "PhysicalParams": "model.physical", "Scales": "model.physical", "dimensionless": "model.physical",
     "Model": "model.equation",
-    "HBMProblem": "hbm.problem", "newton": "hbm.problem",
+    "HBMProblem": "hbm.problem", "newton": "hbm.problem", "NewtonResult": "hbm.problem",
     "ContinuationSettings": "analysis.continuation", "continuation": "analysis.continuation",
     "frequency_response": "frf.response", "solutions_at": "frf.response", "problem_for": "frf.response",
-    "Branch": "results.branch",
+    "Branch": "results.branch", "BranchPoint": "results.branch", "Event": "results.branch",
     "Integrator": "timedomain.integrator", "Profile": "timedomain.integrator", "integrate": "timedomain.integrator",
-    "sweep": "timedomain.sweeps",
+    "AdvanceResult": "timedomain.integrator",
+    "sweep": "timedomain.sweeps", "SweepPoint": "timedomain.sweeps",
 }
 
 __all__ = ["ParameterError", *_LAZY, "__version__"]
+_PUBLIC = frozenset(__all__)
 
 
 def __getattr__(name):
@@ -45,15 +48,18 @@ def __getattr__(name):
 
 
 def __dir__():
-    return sorted(set(globals()) | set(_LAZY))
+    # only the public names: not the helpers of this module (annotations, importlib, ...) nor the
+    # subpackages that importing a name binds here (they stay importable as hbm_core.frf, ...)
+    return sorted(_PUBLIC)
 
 
 if TYPE_CHECKING:  # pragma: no cover - for type checkers and IDEs
-    from .results.branch import Branch
+    from .results.branch import Branch, BranchPoint, Event
     from .analysis.continuation import ContinuationSettings, continuation
     from .frf.response import frequency_response, problem_for, solutions_at
-    from .hbm.problem import HBMProblem, newton
+    from .hbm.problem import HBMProblem, NewtonResult, newton
+    from .model.physical import PhysicalParams, Scales, dimensionless
     from .model.equation import Model
     from .model.params import Params, baseline, load_toml, preset, save_toml
-    from .timedomain.integrator import Integrator, Profile, integrate
-    from .timedomain.sweeps import sweep
+    from .timedomain.integrator import AdvanceResult, Integrator, Profile, integrate
+    from .timedomain.sweeps import SweepPoint, sweep

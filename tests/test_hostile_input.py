@@ -162,7 +162,8 @@ def test_cli_outputs_are_0644_under_umask_022(tmp_path):
                                       f"--omega-max 0.35 --out {out} -q"], capture_output=True, text=True)
     assert r.returncode == 0, r.stderr
     assert {f: oct(stat.S_IMODE((out / f).stat().st_mode)) for f in os.listdir(out)} == \
-           {"branch.json": "0o644", "branch.csv": "0o644", ".hbm-core.lock": "0o644"}
+           {"branch.json": "0o644", "branch.csv": "0o644", "branch.csv.provenance.json": "0o644",
+            ".hbm-core.lock": "0o644"}
 
 
 # ---------------------------------------------------------------------------- 6. tiny frequencies

@@ -23,13 +23,39 @@ from ..common.errors import ParameterError
 
 @dataclass(frozen=True)
 class ContinuationSettings:
-    """Continuation parameters.
+    """Settings of the pseudo-arclength continuation (:func:`continuation`, :func:`frequency_response`).
 
-    ds: initial step; ds_min, ds_max: bounds; max_steps: bound on accepted+rejected steps;
-    tol: Newton tolerance on max|F| and on the update; max_newton: iterations per corrector;
-    max_angle: largest accepted angle between successive tangents (rad);
-    p_weight: weight of the parameter in the arclength norm;
-    dp_max: largest change of the parameter per step (resolution of narrow peaks).
+    Parameters
+    ----------
+    ds : float
+        Initial arclength step, > 0.
+    ds_min, ds_max : float
+        Bounds of the step, 0 < ds_min <= ds_max.
+    max_steps : int
+        Bound on accepted + rejected steps, >= 1.
+    tol : float
+        Newton tolerance on max abs(F) and on the update, > 0.
+    max_newton : int
+        Iterations per corrector, >= 1.
+    max_angle : float
+        Largest accepted angle between successive tangents (rad), > 0.
+    p_weight : float
+        Weight of the parameter (omega) in the arclength norm, > 0.
+    dp_max : float
+        Largest change of the parameter per step (the resolution of narrow peaks), > 0.
+
+    Raises
+    ------
+    ParameterError
+        For a value of the wrong type, NaN or out of range.
+
+    Examples
+    --------
+    >>> import hbm_core as hc
+    >>> st = hc.ContinuationSettings(dp_max=0.01)
+    >>> br = hc.frequency_response(hc.baseline(), 0.2, 0.3, settings=st)
+    >>> br.solver["dp_max"]
+    0.01
     """
 
     ds: float = 0.02
@@ -45,7 +71,7 @@ class ContinuationSettings:
     def __post_init__(self):
         for name in ("ds", "ds_min", "ds_max", "tol", "max_angle", "p_weight", "dp_max"):
             v = getattr(self, name)
-            if not (isinstance(v, (int, float)) and np.isfinite(v) and v > 0):
+            if isinstance(v, bool) or not (isinstance(v, (int, float)) and np.isfinite(v) and v > 0):
                 raise ParameterError(name, v, "must be a finite number > 0")
         if self.ds_min > self.ds_max:
             raise ParameterError("ds_min", self.ds_min, f"must be <= ds_max = {self.ds_max}")
@@ -148,15 +174,75 @@ def solve_fixed(fun, u0, tol=1e-10, max_newton=30):
 
 def continuation(fun, u0, p_min, p_max, direction=+1, settings: ContinuationSettings | None = None,
                  on_point=None, orientation=None, stop=None, dp_max=None) -> ContinuationResult:
-    """Follow the solution curve through u0 from p = u0[-1] in ``direction`` until p leaves [p_min, p_max].
+    """Pseudo-arclength continuation of F(u) = 0, u = (y, p), for any (F, J).
 
-    ``on_point(u, J, t)`` is called for every accepted point (its return value is ignored).
-    ``orientation``: a vector the initial tangent should point along (default: increasing p
-    for direction > 0). ``stop(u) -> reason or None`` ends the curve at an accepted point (success,
-    with the reason as message). The last point is placed exactly on the bound that was left.
-    ``dp_max(p) -> float``: the largest change of p per step from a point at p (default: the settings'
-    constant ``dp_max``), e.g. a finer resolution inside a window of interest than outside it.
+    Follows the solution curve through ``u0`` from p = u0[-1] in ``direction`` until p leaves
+    [p_min, p_max], through folds (tangent predictor, corrector orthogonal to it). The last point is placed
+    exactly on the bound that was left.
+
+    Parameters
+    ----------
+    fun : callable
+        ``fun(u, jac=True) -> (F, J)`` with F of shape (n,) and J of shape (n, n + 1) (``jac=False``: F).
+    u0 : array_like, shape (n + 1,)
+        A point near the curve (corrected by Newton at fixed p first).
+    p_min, p_max : float
+        The parameter range, p_min < p_max.
+    direction : {1, -1}, optional
+        Increasing or decreasing p at the start.
+    settings : ContinuationSettings, optional
+    on_point : callable, optional
+        ``on_point(u, J, t)`` for every accepted point (its return value is ignored).
+    orientation : array_like, optional
+        A vector the initial tangent should point along (default: increasing p for direction > 0).
+    stop : callable, optional
+        ``stop(u) -> reason or None`` ends the curve at an accepted point (success, with the reason as
+        message).
+    dp_max : callable, optional
+        ``dp_max(p) -> float``: the largest change of p per step from a point at p (default: the
+        settings' constant ``dp_max``).
+
+    Returns
+    -------
+    ContinuationResult
+        ``u`` (the accepted points), ``success``, ``message``, ``nsteps``, ``nrejected``, ``nfev``.
+
+    Raises
+    ------
+    ParameterError
+        If ``fun`` is not callable, ``u0`` not a finite 1-D array, the range or ``direction`` invalid.
+
+    Examples
+    --------
+    The unit circle y^2 + p^2 = 1 from (y, p) = (-1, 0), through its fold at p = 1 and back:
+
+    >>> import numpy as np, hbm_core as hc
+    >>> def circle(u, jac=True):
+    ...     F = np.array([u[0] ** 2 + u[1] ** 2 - 1.0])
+    ...     return (F, np.array([[2 * u[0], 2 * u[1]]])) if jac else F
+    >>> res = hc.continuation(circle, [-1.0, 0.0], -0.5, 2.0)
+    >>> u = np.array(res.u)
+    >>> res.success, bool(u[:, 0].max() > 0.5)            # round the fold onto y > 0
+    (True, True)
+    >>> bool(np.allclose(u[:, 0] ** 2 + u[:, 1] ** 2, 1.0))   # every point on the circle
+    True
     """
+    if not callable(fun):
+        raise ParameterError("fun", type(fun).__name__, "must be a function fun(u, jac=True) -> (F, J)")
+    try:
+        u0 = np.array(u0, dtype=float)
+    except (TypeError, ValueError, OverflowError):
+        raise ParameterError("u0", u0, "must be a 1-D array of finite numbers") from None
+    if u0.ndim != 1 or u0.size < 2 or not np.all(np.isfinite(u0)):
+        raise ParameterError("u0", u0, "must be a 1-D array of at least 2 finite numbers (y, p)")
+    from ..common import checks
+    p_min, p_max = checks.real("p_min", p_min), checks.real("p_max", p_max)
+    if not p_min < p_max:
+        raise ParameterError("p_max", p_max, f"must be > p_min = {p_min:g}")
+    if isinstance(direction, bool) or direction not in (1, -1):
+        raise ParameterError("direction", direction, "must be +1 or -1")
+    if settings is not None and not isinstance(settings, ContinuationSettings):
+        raise ParameterError("settings", type(settings).__name__, "must be a hbm_core.ContinuationSettings")
     st = settings or ContinuationSettings()
     res = ContinuationResult()
     u, J, ok, nf = solve_fixed(fun, u0, st.tol, 30)

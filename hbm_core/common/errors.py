@@ -2,10 +2,28 @@
 
 
 class ParameterError(ValueError):
-    """A parameter (model, solver or file) is invalid.
+    """A parameter (model, solver or file) is invalid: the one exception for bad input.
 
-    ``name`` is the parameter, ``value`` what was given, ``valid`` the valid
-    range in words. ``str(err)`` is a single line naming all three.
+    A subclass of ValueError. ``str(err)`` is a single line naming the parameter, the value given and
+    the valid range.
+
+    Parameters
+    ----------
+    name : str
+        The parameter (``err.name``).
+    value : object
+        What was given (``err.value``).
+    valid : str
+        The valid range in words (``err.valid``).
+
+    Examples
+    --------
+    >>> import hbm_core as hc
+    >>> try:
+    ...     hc.baseline().replace(zeta=-1)
+    ... except hc.ParameterError as err:
+    ...     print(err.name, "|", err)
+    zeta | zeta = -1 is invalid: must be >= 0
     """
 
     def __init__(self, name, value, valid):
@@ -13,6 +31,9 @@ class ParameterError(ValueError):
         self.value = value
         self.valid = str(valid)
         super().__init__(f"{self.name} = {show_value(value)} is invalid: {self.valid}")
+
+
+ParameterError.__module__ = "hbm_core"   # its public name (tracebacks, docs): hbm_core.ParameterError
 
 
 def show_value(value, limit: int = 120) -> str:

@@ -18,6 +18,7 @@ from ..common import checks
 from ..common.errors import ParameterError
 from ..hbm.problem import DEFAULT_R, HBMProblem
 from ..model.params import Params
+from ..results import provenance
 from ..results.branch import Branch
 from . import driver
 from .perioddoubling import period_doubling_branches
@@ -190,20 +191,92 @@ def frequency_response(params: Params, omega_min: float = 0.2, omega_max: float 
                        progress=None) -> Branch:
     """Period-one branch inside [omega_min, omega_max] with Floquet stability and located landmarks.
 
-    Any window gives every solution of the branch inside it, wherever it starts (see trace_window: the
-    branch is traced from its linear low-frequency end over 0.2-2.5 joined with the window, and clipped);
-    ``success`` is True only if the whole window was covered, else ``message`` says what was not. Where
-    the branch leaves the window and comes back, the points form segments (``stats["segments"]``, index
-    ranges; no landmark is looked for between segments).
-    direction: order of the points, "up" from the omega_min end of the branch, "down" from the omega_max
-    end (the same solutions either way).
-    stability=False skips Floquet (and events): points then carry NaN multipliers.
-    period_doubling_depth: K > 0 switches at every located period doubling onto the period-2 branch,
-    and from those on to period 4, ..., 2^K (``Branch.subbranches``).
-    progress(omega, n_points) is called for every traced point (n_points: traced so far).
+    Multi-term harmonic balance (``harmonics`` harmonics, alternating frequency-time scheme with the
+    contact/separation crossings located exactly) and pseudo-arclength continuation through folds and
+    grazing corners; Floquet multipliers at every point (polished by shooting); folds, period doublings,
+    Neimark-Sacker points, contact loss and double-sided impact located by bisection.
+
+    Any window gives every solution of the branch inside it, wherever it starts: the branch is traced from
+    its linear low-frequency end over 0.2-2.5 joined with the window, and clipped to it. ``success`` is
+    True only if the whole window was covered, else ``message`` says what was not. Where the branch leaves
+    the window and comes back, the points form segments (``stats["segments"]``, index ranges; no landmark is
+    looked for between segments).
+
+    Parameters
+    ----------
+    params : Params
+        The gear pair (dimensionless, Eq. 31).
+    omega_min, omega_max : float, optional
+        The window of the dimensionless mesh frequency (units of the drive-side natural frequency
+        omega_n), ``1e-3 <= omega_min < omega_max``.
+    harmonics : int, optional
+        Number of harmonics R of the HBM, 1 ... 256.
+    n_samples : int, optional
+        Force samples per period of the AFT (default: enough for ``harmonics``), <= 65536.
+    aft : {"exact", "uniform"}, optional
+        ``exact``: Gauss quadrature split at the located crossings (converges spectrally); ``uniform``:
+        equidistant samples and FFT.
+    direction : {"up", "down"}, optional
+        Order of the points: from the omega_min end of the branch, or from the omega_max end (the same
+        solutions either way).
+    settings : ContinuationSettings, optional
+        Step sizes and tolerances of the continuation.
+    events : bool, optional
+        Locate the landmarks.
+    stability : bool, optional
+        Compute Floquet multipliers; False skips them (and the events): points carry NaN multipliers.
+    period_doubling_depth : int, optional
+        K = 0 ... 4: K > 0 switches at every located period doubling onto the period-2 branch, and from
+        those on to period 4, ..., 2^K (``Branch.subbranches``).
+    progress : callable, optional
+        ``progress(omega, n_points)``, called for every traced point (n_points: traced so far).
+
+    Returns
+    -------
+    Branch
+        The points in branch order with their stability, the events, ``success`` and ``message`` (what
+        was covered), the settings in ``solver`` and the ``provenance`` (versions, call, start time).
+
+    Raises
+    ------
+    ParameterError
+        For a parameter of the wrong type, NaN or out of range (the window, ``harmonics``,
+        ``n_samples``, ``aft``, ``direction``, ``period_doubling_depth``, ``settings``).
+
+    See Also
+    --------
+    solutions_at : every solution of the branch at one frequency.
+    problem_for : the HBM problem of a branch (time histories from its coefficients).
+
+    Examples
+    --------
+    >>> import hbm_core as hc
+    >>> br = hc.frequency_response(hc.baseline(), 0.2, 2.5)
+    >>> br.success
+    True
+    >>> sorted({e.type for e in br.events})
+    ['contact_loss', 'double_sided_impact', 'fold', 'period_doubling']
+    >>> float(br.omega.min()), float(br.omega.max())      # the window's ends, placed exactly
+    (0.2, 2.5)
+
+    A window has every solution of the branch inside it, also where the branch leaves it and comes back:
+
+    >>> w = hc.frequency_response(hc.baseline(), 0.55, 0.65)
+    >>> w.success, len(hc.solutions_at(w, 0.6))
+    (True, 3)
     """
+    _call = provenance.call_of("frequency_response", locals())
+    if not isinstance(params, Params):
+        from ..model.params import as_params
+        as_params(params)
     omega_min, omega_max = _check_range(omega_min, omega_max)
-    if direction not in ("up", "down"):
+    if not isinstance(aft, str) or aft not in ("exact", "uniform"):
+        raise ParameterError("aft", aft, 'must be "exact" or "uniform"')
+    if settings is not None and not isinstance(settings, ContinuationSettings):
+        raise ParameterError("settings", type(settings).__name__, "must be a hbm_core.ContinuationSettings")
+    if progress is not None and not callable(progress):
+        raise ParameterError("progress", type(progress).__name__, "must be a function progress(omega, n_points)")
+    if not isinstance(direction, str) or direction not in ("up", "down"):
         raise ParameterError("direction", direction, 'must be "up" or "down"')
     if isinstance(period_doubling_depth, bool) or not isinstance(period_doubling_depth, (int, np.integer)) \
             or not 0 <= period_doubling_depth <= 4:
@@ -239,11 +312,43 @@ def frequency_response(params: Params, omega_min: float = 0.2, omega_max: float 
             progress=progress)
         br.subbranches = period_doubling_branches(ctx, parent, period_doubling_depth, lo, hi, progress,
                                                   window=(omega_min, omega_max))
+    from dataclasses import asdict
+    br.provenance = provenance.collect(_call, {**br.solver, "continuation": asdict(settings), "events": events,
+                                              "stability": stability,
+                                              "period_doubling_depth": period_doubling_depth})
     return br
 
 
 def problem_for(branch: Branch) -> HBMProblem:
-    """The HBMProblem a branch was computed with."""
+    """The HBM problem a branch was computed with (same harmonics, samples, AFT and period).
+
+    Its :meth:`~hbm_core.HBMProblem.orbit` gives the time history of a point from its coefficients:
+    x(phi) = ``problem_for(br).orbit(point.X, phi)`` at mesh phases phi = omega t.
+
+    Parameters
+    ----------
+    branch : Branch
+
+    Returns
+    -------
+    HBMProblem
+
+    Raises
+    ------
+    ParameterError
+        If ``branch`` is not a Branch.
+
+    Examples
+    --------
+    >>> import numpy as np, hbm_core as hc
+    >>> br = hc.frequency_response(hc.baseline(), 0.2, 0.3)
+    >>> prob = hc.problem_for(br)
+    >>> x = prob.orbit(br.points[0].X, np.linspace(0, 2 * np.pi, 64))
+    >>> bool(abs(x.min() - br.points[0].min_x) < 1e-3)
+    True
+    """
+    if not isinstance(branch, Branch):
+        raise ParameterError("branch", type(branch).__name__, "must be a hbm_core.Branch")
     s = branch.solver
     return HBMProblem(branch.params, R=s["harmonics"], n_samples=s["samples"], aft=s.get("aft", "exact"),
                       period=s.get("period", 1))
@@ -251,10 +356,50 @@ def problem_for(branch: Branch) -> HBMProblem:
 
 def solutions_at(branch: Branch, omega: float, problem: HBMProblem | None = None,
                  analyzer: StabilityAnalyzer | None = None, tol: float = 1e-10) -> list:
-    """All solutions of the branch (of its period) at ``omega``, in branch order, each corrected
-    exactly onto omega (Newton from the interpolated coefficients) with its stability. An omega outside
-    the branch's window is a ParameterError (an empty list would read as "no solution there")."""
+    """All solutions of the branch (of its period) at ``omega``, in branch order.
+
+    Each is corrected exactly onto omega (Newton from the coefficients interpolated between the two points
+    around it) and given its Floquet stability. Where the branch folds, there are several.
+
+    Parameters
+    ----------
+    branch : Branch
+        From :func:`frequency_response` (or :meth:`hbm_core.Branch.from_json` of a file written with coefficients).
+    omega : float
+        Dimensionless mesh frequency inside the branch's window.
+    problem : HBMProblem, optional
+        The branch's problem (default :func:`problem_for` of it).
+    analyzer : optional
+        The stability analyser (default: one for the branch's model).
+    tol : float, optional
+        Newton tolerance on the residual, > 0.
+
+    Returns
+    -------
+    list of BranchPoint
+        In branch order; empty if the branch does not pass omega.
+
+    Raises
+    ------
+    ParameterError
+        If ``branch`` is not a Branch, ``omega`` is not a finite number or lies outside the branch's
+        window (an empty list would read as "no solution there"), or ``tol`` is invalid.
+
+    Examples
+    --------
+    >>> import numpy as np, hbm_core as hc
+    >>> br = hc.frequency_response(hc.baseline(), 0.2, 2.5)
+    >>> sols = hc.solutions_at(br, 0.6)
+    >>> [s.stable for s in sols]             # two stable orbits around an unstable one
+    [True, False, True]
+    >>> bool(np.abs(sols[1].multipliers).max() > 1)
+    True
+    """
     from ..hbm.problem import newton
+    if not isinstance(branch, Branch):
+        raise ParameterError("branch", type(branch).__name__, "must be a hbm_core.Branch")
+    omega = checks.frequency("omega", omega)
+    tol = checks.real("tol", tol, 0.0, lo_open=True)
     lo, hi = branch.solver.get("omega_min"), branch.solver.get("omega_max")
     if lo is not None and hi is not None and not (lo - 1e-12 * abs(lo) <= omega <= hi + 1e-12 * abs(hi)):
         raise ParameterError("omega", omega, f"is outside the branch's window [{lo:g}, {hi:g}] (compute the "

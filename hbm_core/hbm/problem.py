@@ -47,7 +47,31 @@ def default_samples(R: int, aft: str = "exact", q: int = 8) -> int:
 
 @dataclass
 class NewtonResult:
-    """Outcome of a Newton solve (``success`` and ``message`` as in scipy's OptimizeResult)."""
+    """Outcome of :func:`newton` (``success`` and ``message`` as in scipy's OptimizeResult).
+
+    Attributes
+    ----------
+    X : ndarray, shape (2R + 1,)
+        The Fourier coefficients of x (mean, cos/sin of harmonics 1..R) at the last iterate.
+    omega : float
+        The (fixed) dimensionless mesh frequency.
+    success : bool
+        The residual fell below the tolerance.
+    message : str
+        Why it stopped.
+    nit, nfev : int
+        Iterations and residual evaluations.
+    residual : float
+        max abs(S(X, omega)) at the end.
+
+    Examples
+    --------
+    >>> import hbm_core as hc
+    >>> prob = hc.HBMProblem(hc.baseline(), R=8)
+    >>> r = hc.newton(prob, prob.initial_guess(0.3), 0.3)
+    >>> r.success, r.X.shape, r.residual < 1e-10
+    (True, (17,), True)
+    """
 
     X: np.ndarray
     omega: float
@@ -59,14 +83,39 @@ class NewtonResult:
 
 
 class HBMProblem:
-    """Period-one harmonic balance of Eq. (31a) for R harmonics.
+    """Harmonic balance of Eq. (31a) for R harmonics: residual S(X, omega) and its Jacobian (Eq. 47).
+
+    x(phi) = X[0] + sum_r X[2r-1] cos(r phi / period) + X[2r] sin(r phi / period), phi = omega t the mesh
+    phase; the nonlinear forces are evaluated in time and transformed back (alternating frequency-time).
 
     Parameters
     ----------
     params : Params or Model
-    R : int >= 1, harmonics of the solution
-    n_samples : int > 2R, samples per period of the forces (default from R)
-    aft : "exact" (crossing-located Gauss pieces, default) or "uniform" (the paper's DFT)
+        The gear pair.
+    R : int, optional
+        Harmonics of the solution, 1 ... 256 (times ``period``).
+    n_samples : int, optional
+        Force samples per period (default from R), > 2R.
+    aft : {"exact", "uniform"}, optional
+        ``exact``: Gauss pieces split at the located crossings (default); ``uniform``: the paper's DFT.
+    q : int, optional
+        Gauss nodes per piece (``exact``), 1 ... 64.
+    period : int, optional
+        Mesh periods per solution period (2, 4, ... for period-n branches).
+
+    Raises
+    ------
+    ParameterError
+        For a parameter of the wrong type or out of range.
+
+    Examples
+    --------
+    >>> import numpy as np, hbm_core as hc
+    >>> prob = hc.HBMProblem(hc.baseline(), R=8)
+    >>> X = hc.newton(prob, prob.initial_guess(0.3), 0.3).X
+    >>> x = prob.orbit(X, np.linspace(0, 2 * np.pi, 5))     # x at five mesh phases
+    >>> x.shape, bool((x > 1).all())                        # in drive-side contact at 0.3
+    ((5,), True)
     """
 
     def __init__(self, params, R: int = DEFAULT_R, n_samples: int | None = None,
@@ -74,7 +123,7 @@ class HBMProblem:
         model = params if isinstance(params, Model) else Model(params)
         period = checks.integer("period", period, 1)  # mesh periods per solution period
         R = checks.integer("R (harmonics)", R, 1, checks.MAX_HARMONICS * period)
-        if aft not in ("exact", "uniform"):
+        if not isinstance(aft, str) or aft not in ("exact", "uniform"):
             raise ParameterError("aft", aft, 'must be "exact" or "uniform"')
         q = checks.integer("q (Gauss nodes per piece)", q, 1, 64)
         if n_samples is None:
@@ -163,6 +212,8 @@ class HBMProblem:
 
     # ------------------------------------------------------------------ orbit
     def orbit(self, X, phi, deriv: int = 0):
+        """x (or its ``deriv``-th derivative with respect to the phase) of the coefficients ``X`` at the
+        phases ``phi`` (array; rad of the basis' period: for a period-one problem the mesh phase omega t)."""
         return fourier.basis(phi, self.R, deriv) @ np.asarray(X)
 
     def state(self, X, omega, phi: float = 0.0) -> np.ndarray:
@@ -206,8 +257,49 @@ class HBMProblem:
 
 
 def newton(problem: HBMProblem, X0, omega: float, tol: float = 1e-10, maxiter: int = 30) -> NewtonResult:
-    """Newton-Raphson on S(X, omega) = 0 at fixed omega (Eq. 47)."""
-    X = np.array(X0, dtype=float)
+    """Newton-Raphson on the harmonic-balance residual S(X, omega) = 0 at fixed omega (Eq. 47).
+
+    Parameters
+    ----------
+    problem : HBMProblem
+    X0 : array_like, shape (2R + 1,)
+        Starting coefficients (e.g. ``problem.initial_guess(omega)`` or a branch point's ``X``).
+    omega : float
+        Dimensionless mesh frequency, >= 1e-3.
+    tol : float, optional
+        Tolerance on max abs(S), > 0.
+    maxiter : int, optional
+        Largest number of iterations, >= 1.
+
+    Returns
+    -------
+    NewtonResult
+
+    Raises
+    ------
+    ParameterError
+        For a wrong ``problem`` type, ``X0`` of the wrong shape or not finite, or ``omega``, ``tol``,
+        ``maxiter`` out of range.
+
+    Examples
+    --------
+    >>> import hbm_core as hc
+    >>> prob = hc.HBMProblem(hc.baseline(), R=8)
+    >>> r = hc.newton(prob, prob.initial_guess(0.3), 0.3)
+    >>> r.success, r.message
+    (True, 'converged')
+    """
+    if not isinstance(problem, HBMProblem):
+        raise ParameterError("problem", type(problem).__name__, "must be a hbm_core.HBMProblem")
+    omega = checks.frequency("omega", omega)
+    tol = checks.real("tol", tol, 0.0, lo_open=True)
+    maxiter = checks.integer("maxiter", maxiter, 1, 10_000)
+    try:
+        X = np.array(X0, dtype=float)
+    except (TypeError, ValueError, OverflowError):
+        raise ParameterError("X0", X0, f"must be {problem.n} finite coefficients") from None
+    if X.shape != (problem.n,) or not np.all(np.isfinite(X)):
+        raise ParameterError("X0", f"shape {X.shape}", f"must be {problem.n} finite coefficients (2R + 1)")
     nf0 = problem.nfev
     res = np.inf
     for it in range(1, maxiter + 1):

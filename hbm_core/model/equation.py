@@ -129,11 +129,33 @@ region_flags_jit = jit(region_flags)
 
 
 class Model:
-    """Eq. (31a) for one parameter set: packed coefficients, levels, regions.
+    """Eq. (31a) for one parameter set: packed coefficients, switching levels, contact regions.
+
+    The one implementation of the equation of motion; the HBM, the integrator and the FMU all evaluate
+    it through this class and its kernels.
+
+    Parameters
+    ----------
+    params : Params
+
+    Raises
+    ------
+    ParameterError
+        If ``params`` is not a Params.
+
+    Examples
+    --------
+    >>> import hbm_core as hc
+    >>> m = hc.Model(hc.baseline())
+    >>> x0 = m.static_deflection()   # 1 + (1 + sigma) Tp at the mean stiffness: drive-side contact
+    >>> round(x0, 4)
+    1.175
+    >>> abs(float(m.acceleration(0.0, x0, 0.0, 0.0)[0])) < 0.01   # nearly balanced at phase 0 (k varies)
+    True
 
     Attributes
     ----------
-    mean, A, B : series table (see :func:`series`)
+    mean, A, B : series table (see ``hbm_core.model.equation.series``)
     P : packed constants (zeta, sigma, Tp, r_k, r_da, r_p, r_g)
     levels : sorted distinct switching levels of x~ (dead zone +-1, x_switch, x_switch_g)
     region_flags : (n_levels + 1, 4) flags (hi, lo, up, gp) of each region, region r
@@ -197,6 +219,7 @@ class Model:
         return -N + excitation(s, omega, domega)
 
     def mesh_force(self, phi, x, v):
+        """The dimensionless dynamic mesh force W~ = k(x) f(x) + 2 zeta (1 + sigma) c(x) x' at (phi, x, v)."""
         s = self.series(phi)
         hi, lo, up, _ = self.flags(x)
         return mesh_force(s, x, v, hi, lo, up, self.P)

@@ -74,9 +74,45 @@ def _check_series(name: str, value: Any) -> tuple[float, ...]:
 class Params:
     """Validated, immutable dimensionless parameters of Eq. (31a).
 
-    Construct with keywords (missing keys take the Table 1 value), or with
-    :func:`baseline`, :meth:`replace`, :func:`from_dict`, :func:`load_toml`.
-    Every value is checked; bad input raises :class:`ParameterError`.
+    Construct with keywords (missing keys take the Table 1 value), or with :func:`hbm_core.baseline`,
+    :meth:`hbm_core.Params.replace`, :func:`hbm_core.load_toml`. Every value is checked; bad input raises
+    :class:`ParameterError`. Series are Fourier coefficients *after the mean*, in the paper's indexing
+    (index 2, 3, 4, 5, ... = cos phi, sin phi, cos 2 phi, sin 2 phi, ...; Eqs. 22-30).
+
+    Parameters
+    ----------
+    Tp : float
+        Dimensionless pinion torque T~p (Eq. 31d); T~g = sigma T~p (31e).
+    zeta : float
+        Damping ratio (Eq. 31b), >= 0.
+    sigma : float
+        Inertia/radius ratio (Eq. 31c), > 0.
+    r_k, r_da : float
+        Coast/drive ratios of the mean mesh stiffness and damping (Eqs. 31i, g), >= 0.
+    r_p, r_g : float
+        Coast/drive ratios of the mean pinion and gear rotation radii (Eqs. 31n, o), > 0.
+    x_switch, x_switch_g : float
+        x~ at which c, k, lambda_p, lambda_g switch drive/coast, and at which g does (Eqs. 31f-m).
+    k_d, k_c, c_d, c_c : tuple of float
+        Drive/coast mesh stiffness and damping series (each 1 + series; Eqs. 22-25).
+    lambda_pd, lambda_pc, lambda_gd, lambda_gc : tuple of float
+        Rotation radius series (each 1 + series; Eqs. 26-29).
+    e : tuple of float
+        Kinematic transmission error / half backlash b, zero mean (Eq. 30).
+
+    Raises
+    ------
+    ParameterError
+        For a value of the wrong type, NaN, or out of its range.
+
+    Examples
+    --------
+    >>> import hbm_core as hc
+    >>> p = hc.Params(zeta=0.05)
+    >>> p.zeta, p.r_k, p.k_d
+    (0.05, 1.0, (-0.0405, 0.0294))
+    >>> p.replace(r_k=0.5).r_k
+    0.5
     """
 
     Tp: float = 0.1
@@ -105,6 +141,28 @@ class Params:
             object.__setattr__(self, k, _check_series(k, getattr(self, k)))
 
     def replace(self, **changes) -> "Params":
+        """A copy with some keys changed (the others kept), validated.
+
+        Parameters
+        ----------
+        **changes
+            Keys of Eq. (31) (see the class) and their new values.
+
+        Returns
+        -------
+        Params
+
+        Raises
+        ------
+        ParameterError
+            For an unknown key or an invalid value.
+
+        Examples
+        --------
+        >>> import hbm_core as hc
+        >>> hc.baseline().replace(r_k=0.5, k_c=[0.0]).k_c
+        (0.0,)
+        """
         unknown = [k for k in changes if k not in KEYS]
         if unknown and unknown[0] == "physical":
             raise ParameterError("physical", changes["physical"],
@@ -117,7 +175,14 @@ class Params:
         return dataclasses.replace(self, **changes)
 
     def to_dict(self) -> dict:
-        """All keys, TOML names; series as lists."""
+        """All keys (TOML names) and values; series as lists.
+
+        Examples
+        --------
+        >>> import hbm_core as hc
+        >>> hc.baseline().to_dict()["e"]
+        [0.0, -0.5]
+        """
         d = {}
         for k in KEYS:
             v = getattr(self, k)
@@ -126,7 +191,14 @@ class Params:
 
     @property
     def harmonics(self) -> int:
-        """Highest harmonic present in any series."""
+        """Highest harmonic present in any series.
+
+        Examples
+        --------
+        >>> import hbm_core as hc
+        >>> hc.baseline().harmonics
+        1
+        """
         return max((len(getattr(self, k)) + 1) // 2 for k in SERIES)
 
 
@@ -140,7 +212,19 @@ def as_params(obj) -> Params:
 
 
 def baseline() -> Params:
-    """Table 1 of the paper: the light-load hypoid baseline."""
+    """Table 1 of the paper: the light-load hypoid baseline.
+
+    Returns
+    -------
+    Params
+
+    Examples
+    --------
+    >>> import hbm_core as hc
+    >>> p = hc.baseline()
+    >>> p.Tp, p.zeta, p.sigma
+    (0.1, 0.03, 0.75)
+    """
     return Params()
 
 
@@ -148,6 +232,30 @@ PRESETS = {"baseline": baseline}
 
 
 def preset(name: str) -> Params:
+    """A named parameter set (the CLI's ``--preset``).
+
+    Parameters
+    ----------
+    name : str
+        ``"baseline"`` (Table 1).
+
+    Returns
+    -------
+    Params
+
+    Raises
+    ------
+    ParameterError
+        For an unknown name.
+
+    Examples
+    --------
+    >>> import hbm_core as hc
+    >>> hc.preset("baseline") == hc.baseline()
+    True
+    """
+    if not isinstance(name, str):
+        raise ParameterError("preset", name, f"must be one of {', '.join(PRESETS)}")
     try:
         return PRESETS[name]()
     except KeyError:
@@ -211,10 +319,38 @@ def _why(exc: ValueError) -> str:
 
 
 def load_toml(path: str | os.PathLike, base: Params | None = None) -> Params:
-    """Read a TOML parameter file; its keys override ``base`` (default: baseline).
+    """Read a TOML parameter file; its keys override ``base`` (default: the baseline).
 
     A ``[params]`` table is accepted as well as top-level keys.
+
+    Parameters
+    ----------
+    path : str or path-like
+        The file (at most 1 MiB).
+    base : Params, optional
+        The values of the keys the file does not set.
+
+    Returns
+    -------
+    Params
+
+    Raises
+    ------
+    ParameterError
+        For an unreadable or malformed file (naming the line), an unknown key or an invalid value.
+
+    Examples
+    --------
+    >>> import os, tempfile, hbm_core as hc
+    >>> f = os.path.join(tempfile.mkdtemp(), "p.toml")
+    >>> with open(f, "w") as fh:
+    ...     _ = fh.write("r_k = 0.25\\nk_d = [-0.0405, 0.0294, 0.01, 0.0]\\n")
+    >>> p = hc.load_toml(f)
+    >>> p.r_k, p.zeta
+    (0.25, 0.03)
     """
+    if base is not None and not isinstance(base, Params):
+        as_params(base)
     data = read_toml(path)
     if set(data) == {"params"} and isinstance(data["params"], dict):
         data = data["params"]
@@ -235,6 +371,31 @@ def dumps_toml(p: Params) -> str:
 
 
 def save_toml(p: Params, path: str | os.PathLike) -> None:
+    """Write every key of ``p`` as a TOML parameter file (atomically), readable by :func:`load_toml`.
+
+    Parameters
+    ----------
+    p : Params
+    path : str or path-like
+
+    Returns
+    -------
+    None
+
+    Raises
+    ------
+    ParameterError
+        If ``p`` is not a Params.
+
+    Examples
+    --------
+    >>> import os, tempfile, hbm_core as hc
+    >>> f = os.path.join(tempfile.mkdtemp(), "p.toml")
+    >>> hc.save_toml(hc.baseline().replace(zeta=0.05), f)
+    >>> hc.load_toml(f).zeta
+    0.05
+    """
+    as_params(p)
     from ..common.atomic import write_text
     write_text(path, dumps_toml(p))
 

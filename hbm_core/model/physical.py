@@ -28,8 +28,36 @@ from .params import Params
 
 @dataclass(frozen=True)
 class PhysicalParams:
-    """SI inputs: inertias [kg m^2], mean rotation radii [m], mean mesh stiffness [N/m],
-    mean mesh damping [N s/m], half backlash b [m], pinion torque [N m]."""
+    """A gear pair in SI units, the input of :func:`dimensionless`.
+
+    Parameters
+    ----------
+    I_p, I_g : float
+        Pinion and gear inertias [kg m^2], > 0.
+    lambda_pd1, lambda_pc1, lambda_gd1, lambda_gc1 : float
+        Mean drive/coast rotation radii of pinion and gear [m], > 0.
+    k_d1, k_c1 : float
+        Mean drive/coast mesh stiffness [N/m] (k_d1 > 0, k_c1 >= 0).
+    c_d1, c_c1 : float
+        Mean drive/coast mesh damping [N s/m], >= 0.
+    b : float
+        Half backlash [m], > 0.
+    T_p : float
+        Pinion torque [N m].
+
+    Raises
+    ------
+    ParameterError
+        For a value of the wrong type, NaN or out of range.
+
+    Examples
+    --------
+    >>> import hbm_core as hc
+    >>> ph = hc.PhysicalParams(I_p=1e-3, I_g=5e-3, lambda_pd1=0.03, lambda_pc1=0.03, lambda_gd1=0.1,
+    ...                        lambda_gc1=0.1, k_d1=2e8, k_c1=2e8, c_d1=500.0, c_c1=500.0, b=5e-5, T_p=50.0)
+    >>> ph.b
+    5e-05
+    """
 
     I_p: float
     I_g: float
@@ -55,6 +83,34 @@ class PhysicalParams:
 
 @dataclass(frozen=True)
 class Scales:
+    """The scales of Eqs. (18)-(31) between the dimensionless quantities and SI.
+
+    Attributes
+    ----------
+    m_ed1 : float
+        Equivalent mass [kg] (Eq. 18c at the mean radii).
+    omega_n : float
+        Drive-side natural frequency [rad/s]: omega [rad/s] = omega_n omega~.
+    time : float
+        Seconds per unit of t~ (1 / omega_n).
+    length : float
+        Metres per unit of x~ (the half backlash b).
+    force : float
+        Newtons per unit of the mesh force W~ (k_d1 b).
+    torque : float
+        Newton metres per unit of T~p (b omega_n^2 I_p / lambda_pd1).
+    lambda_pd1, lambda_gd1 : float
+        Mean drive-side rotation radii [m] (mesh torques on pinion and gear).
+
+    Examples
+    --------
+    >>> import hbm_core as hc
+    >>> ph = hc.PhysicalParams(I_p=1e-3, I_g=5e-3, lambda_pd1=0.03, lambda_pc1=0.03, lambda_gd1=0.1,
+    ...                        lambda_gc1=0.1, k_d1=2e8, k_c1=2e8, c_d1=500.0, c_c1=500.0, b=5e-5, T_p=50.0)
+    >>> p, sc = hc.dimensionless(ph)
+    >>> sc.length == ph.b, abs(sc.time * sc.omega_n - 1) < 1e-15
+    (True, True)
+    """
     m_ed1: float          # kg, Eq. (18c) at the mean radii
     omega_n: float        # rad/s, sqrt(k_d1 / m_ed1)
     time: float           # s per unit of t~ (1/omega_n)
@@ -65,7 +121,25 @@ class Scales:
     lambda_gd1: float = math.nan   # m, mean gear drive-side rotation radius (mesh torque on the gear)
 
     def hz(self, omega_dimless):
-        """Mesh frequency in Hz for a dimensionless frequency."""
+        """Mesh frequency in Hz for a dimensionless frequency.
+
+        Parameters
+        ----------
+        omega_dimless : float or ndarray
+            Dimensionless mesh frequency omega~.
+
+        Returns
+        -------
+        float or ndarray
+            omega~ omega_n / (2 pi), in Hz.
+
+        Examples
+        --------
+        >>> import math, hbm_core as hc
+        >>> sc = hc.Scales(1.0, 2 * math.pi * 1000.0, 1.0, 1.0, 1.0, 1.0)
+        >>> round(sc.hz(0.5), 9)
+        500.0
+        """
         return omega_dimless * self.omega_n / (2 * math.pi)
 
     def to_dict(self):
@@ -73,12 +147,44 @@ class Scales:
 
 
 def dimensionless(phys: PhysicalParams, **series) -> tuple[Params, Scales]:
-    """(Params, Scales) from physical quantities.
+    """The dimensionless parameters of Eq. (31) and the scales, from SI quantities (Eqs. 18-31).
 
-    ``series``: optional Fourier coefficients after the mean of Eqs. (22)-(29) as
-    ratios (k_d, k_c, c_d, c_c, lambda_pd, ...), and ``e_m``: the transmission error
-    coefficients in metres (divided by b, Eq. 30).
+    Eq. (31d) as printed is not dimensionless; the consistent form T~p = lambda_pd1 T_p /
+    (b omega_n^2 I_p) is used.
+
+    Parameters
+    ----------
+    phys : PhysicalParams
+        The gear pair in SI units.
+    **series
+        Optional Fourier coefficients after the mean of Eqs. (22)-(29), as ratios (``k_d``, ``k_c``,
+        ``c_d``, ``c_c``, ``lambda_pd``, ...), and ``e_m``: the transmission-error coefficients in metres
+        (divided by b, Eq. 30).
+
+    Returns
+    -------
+    params : Params
+    scales : Scales
+
+    Raises
+    ------
+    ParameterError
+        If ``phys`` is not a PhysicalParams, or for an invalid series.
+
+    Examples
+    --------
+    >>> import hbm_core as hc
+    >>> ph = hc.PhysicalParams(I_p=1e-3, I_g=5e-3, lambda_pd1=0.03, lambda_pc1=0.03, lambda_gd1=0.1,
+    ...                        lambda_gc1=0.1, k_d1=2e8, k_c1=1e8, c_d1=500.0, c_c1=500.0, b=5e-5, T_p=50.0)
+    >>> p, sc = hc.dimensionless(ph, e_m=[0.0, -2.5e-5])
+    >>> p.r_k, p.e
+    (0.5, (0.0, -0.5))
+    >>> round(sc.hz(1.0))   # omega_n / 2 pi: m_ed1 = 1 / (0.9 + 2) kg, sqrt(2e8 / m_ed1) = 24083 rad/s
+    3833
     """
+    if not isinstance(phys, PhysicalParams):
+        from ..common.errors import ParameterError
+        raise ParameterError("phys", type(phys).__name__, "must be a hbm_core.PhysicalParams")
     p = phys
     m_ed1 = 1.0 / (p.lambda_pd1**2 / p.I_p + p.lambda_gd1**2 / p.I_g)            # (18c)
     omega_n = math.sqrt(p.k_d1 / m_ed1)

@@ -45,6 +45,45 @@ def contact_state(min_x: float, max_x: float) -> str:
 
 @dataclass
 class BranchPoint:
+    """One periodic solution on a :class:`Branch` (all quantities dimensionless).
+
+    Attributes
+    ----------
+    omega : float
+        Mesh frequency (units of omega_n).
+    X : ndarray, shape (2R + 1,)
+        Fourier coefficients of x (mean, then cos/sin pairs of harmonics 1..R of the branch's period);
+        ``problem_for(branch).orbit(X, phi)`` gives x at the mesh phases ``phi``.
+    mean : float
+        Mean of x (half backlashes).
+    rms : float
+        RMS of x - mean (the dynamic part).
+    rms_total : float
+        RMS of x.
+    min_x, max_x : float
+        Extrema of x over the period.
+    multipliers : ndarray of complex, shape (2,)
+        Floquet multipliers (NaN if stability was not computed).
+    stable : bool
+        All multipliers inside the unit circle.
+    contact : str
+        ``"none"`` (no impact), ``"single"`` (leaves the drive flank), ``"double"`` (hits the coast flank).
+    period : int
+        In mesh periods (1 period-one; 2, 4, ... on period-n branches).
+    floquet_converged : bool
+        The shooting polish of the multipliers reached the integrator's accuracy.
+    graze_distance : float
+        Smallest distance of an extremum of x to a switching level (a small value: near grazing).
+
+    Examples
+    --------
+    >>> import hbm_core as hc
+    >>> br = hc.frequency_response(hc.baseline(), 0.2, 0.3)
+    >>> pt = br.points[0]
+    >>> pt.contact, pt.period, len(pt.multipliers)
+    ('none', 1, 2)
+    """
+
     omega: float
     X: np.ndarray
     mean: float
@@ -79,6 +118,34 @@ class BranchPoint:
 
 @dataclass
 class Event:
+    """A landmark located on a branch.
+
+    Attributes
+    ----------
+    type : str
+        One of ``fold``, ``period_doubling``, ``neimark_sacker``, ``contact_loss``,
+        ``double_sided_impact``.
+    omega : float
+        Where it lies (dimensionless mesh frequency), located by bisection.
+    index : int
+        It lies between ``points[index]`` and ``points[index + 1]``.
+    mean, rms, min_x : float
+        Of the solution there.
+    multipliers : ndarray of complex or None
+        Floquet multipliers there.
+    located : bool
+        False if the bisection did not converge (``omega`` is then interpolated).
+    detail : str
+        Extra information in words.
+
+    Examples
+    --------
+    >>> import hbm_core as hc
+    >>> br = hc.frequency_response(hc.baseline(), 0.2, 2.5)
+    >>> sorted({e.type for e in br.events})
+    ['contact_loss', 'double_sided_impact', 'fold', 'period_doubling']
+    """
+
     type: str
     omega: float
     index: int                  # the event lies between points index and index + 1
@@ -108,6 +175,49 @@ class Event:
 
 @dataclass
 class Branch:
+    """A branch of periodic solutions over a frequency window, with its landmarks and what it covered.
+
+    Returned by :func:`hbm_core.frequency_response`. The array properties (``omega``, ``rms``, ``mean``,
+    ``stable``) run over the points in branch order (along the curve, which folds back: ``omega`` is not
+    monotonic there).
+
+    Attributes
+    ----------
+    params : Params
+        The parameter set.
+    solver : dict
+        The settings: ``harmonics``, ``samples``, ``aft``, tolerances, the window (``omega_min``,
+        ``omega_max``), ``period``, the version.
+    points : list of BranchPoint
+        The solutions in branch order.
+    events : list of Event
+        The located landmarks in branch order.
+    success : bool
+        True if the whole window was covered.
+    message : str
+        What was covered, or what was not and why.
+    stats : dict
+        Work counters and ``segments`` (index ranges where the branch leaves the window and comes back).
+    subbranches : list of Branch
+        Period-2, -4, ... branches born at period doublings (``period_doubling_depth``).
+    origin : dict or None
+        For a sub-branch: where it was born.
+    provenance : dict or None
+        How the branch was made (``hbm_core.results.provenance``): the call and its settings, the
+        versions, the git commit, the start time. Written into ``branch.json``.
+
+    Examples
+    --------
+    >>> import hbm_core as hc
+    >>> br = hc.frequency_response(hc.baseline(), 0.2, 2.5)
+    >>> br.success, br.omega.shape == br.rms.shape == br.stable.shape
+    (True, True)
+    >>> bool(br.stable[0]), br.period
+    (True, 1)
+    >>> len(br.events_of("fold")) > 0          # backlash bends the resonance over: folds
+    True
+    """
+
     params: Params
     solver: dict
     points: list = field(default_factory=list)
@@ -117,42 +227,110 @@ class Branch:
     stats: dict = field(default_factory=dict)
     subbranches: list = field(default_factory=list)   # period-2, -4, ... branches (period doubling)
     origin: dict = None                               # for a sub-branch: where it was born
+    provenance: dict = None                           # how it was made (results.provenance)
 
     # -- arrays ---------------------------------------------------------------------------
     def array(self, name: str) -> np.ndarray:
+        """One attribute of every point, in branch order.
+
+        Parameters
+        ----------
+        name : str
+            An attribute of :class:`BranchPoint`: ``omega``, ``mean``, ``rms``, ``rms_total``, ``min_x``,
+            ``max_x``, ``stable``, ``period``, ``graze_distance``, ``multipliers`` (shape (n, 2)), ...
+
+        Returns
+        -------
+        ndarray, shape (n,) or (n, ...)
+
+        Raises
+        ------
+        ParameterError
+            If ``name`` is not an attribute of BranchPoint.
+
+        Examples
+        --------
+        >>> import hbm_core as hc
+        >>> br = hc.frequency_response(hc.baseline(), 0.2, 0.3)
+        >>> br.array("max_x").shape == br.omega.shape
+        True
+        """
+        if not isinstance(name, str) or name not in BranchPoint.__dataclass_fields__:
+            from ..common.errors import ParameterError
+            raise ParameterError("name", name, "must be a field of BranchPoint: "
+                                 + ", ".join(BranchPoint.__dataclass_fields__))
         return np.array([getattr(p, name) for p in self.points])
 
     @property
-    def omega(self):
+    def omega(self) -> np.ndarray:
+        """Mesh frequency of every point (dimensionless, units of omega_n), in branch order."""
         return self.array("omega")
 
     @property
-    def rms(self):
+    def rms(self) -> np.ndarray:
+        """RMS of x - mean of every point (half backlashes b)."""
         return self.array("rms")
 
     @property
-    def mean(self):
+    def mean(self) -> np.ndarray:
+        """Mean of x of every point (half backlashes b)."""
         return self.array("mean")
 
     @property
-    def stable(self):
+    def stable(self) -> np.ndarray:
+        """Floquet stability of every point (bool array)."""
         return self.array("stable").astype(bool)
 
     def events_of(self, kind: str) -> list:
+        """The events of one type, in branch order.
+
+        Parameters
+        ----------
+        kind : str
+            One of ``fold``, ``period_doubling``, ``neimark_sacker``, ``contact_loss``,
+            ``double_sided_impact``.
+
+        Returns
+        -------
+        list of Event
+
+        Raises
+        ------
+        ParameterError
+            If ``kind`` is not an event type.
+
+        Examples
+        --------
+        >>> import hbm_core as hc
+        >>> br = hc.frequency_response(hc.baseline(), 0.2, 2.5)
+        >>> len(br.events_of("contact_loss")) >= 1
+        True
+        """
+        if kind not in EVENT_TYPES:
+            from ..common.errors import ParameterError
+            raise ParameterError("kind", kind, f"must be one of {', '.join(EVENT_TYPES)}")
         return [e for e in self.events if e.type == kind]
 
     # -- I/O ------------------------------------------------------------------------------
     @property
     def period(self) -> int:
+        """The period of the branch's solutions in mesh periods (1, 2, 4, ...)."""
         return int(self.solver.get("period", 1))
 
     def to_dict(self, coefficients: bool = True) -> dict:
+        # wall times go with the provenance (they differ from run to run; the rest of the file does not)
+        timings = {k: v for k, v in self.stats.items() if k.startswith("time_")}
+        stats = {k: v for k, v in self.stats.items() if k not in timings}
         d = {"params": self.params.to_dict(), "solver": self.solver, "period": self.period,
-             "success": self.success, "message": self.message, "stats": self.stats,
+             "success": self.success, "message": self.message, "stats": stats,
              "points": [p.to_dict(coefficients) for p in self.points],
              "events": [e.to_dict() for e in self.events]}
         if self.origin is not None:
             d["origin"] = self.origin
+        if self.provenance is not None:
+            d["provenance"] = dict(self.provenance)
+            if timings:
+                d["provenance"]["durations_s"] = timings
         if self.subbranches:
             d["subbranches"] = [{k: v for k, v in s.to_dict(coefficients).items() if k != "params"}
                                 for s in self.subbranches]
@@ -165,14 +343,53 @@ class Branch:
                  [Event.from_dict(e) for e in d["events"]], d.get("success", True),
                  d.get("message", ""), d.get("stats", {}))
         br.origin = d.get("origin")
+        br.provenance = d.get("provenance")
         br.subbranches = [cls.from_dict(s, p) for s in d.get("subbranches", [])]
         return br
 
     def all_branches(self):
-        """This branch and its period-n sub-branches."""
+        """This branch and its period-n sub-branches.
+
+        Returns
+        -------
+        list of Branch
+
+        Examples
+        --------
+        >>> import hbm_core as hc
+        >>> br = hc.frequency_response(hc.baseline(), 0.2, 0.3)
+        >>> len(br.all_branches())
+        1
+        """
         return [self] + list(self.subbranches)
 
     def to_json(self, path=None, coefficients: bool = True) -> str:
+        """The branch as JSON (``branch.json``), written atomically to ``path`` if given.
+
+        Parameters
+        ----------
+        path : str or path-like, optional
+            File to write (temporary file + rename).
+        coefficients : bool, optional
+            Include every point's Fourier coefficients (needed by :func:`hbm_core.solutions_at` after
+            :meth:`from_json`).
+
+        Returns
+        -------
+        str
+            The JSON text: ``params``, ``solver``, ``points``, ``events``, ``success``, ``message``,
+            ``stats``, ``provenance``, and ``subbranches`` if any.
+
+        Examples
+        --------
+        >>> import json, hbm_core as hc
+        >>> br = hc.frequency_response(hc.baseline(), 0.2, 0.3)
+        >>> d = json.loads(br.to_json())
+        >>> sorted(d)[:4], d["provenance"]["hbm_core"]
+        (['events', 'message', 'params', 'period'], '0.1.0')
+        >>> hc.Branch.from_dict(d).omega.shape == br.omega.shape
+        True
+        """
         text = json.dumps(_jsonable(self.to_dict(coefficients)), indent=1, allow_nan=True)
         if path is not None:
             write_text(path, text)
@@ -180,12 +397,52 @@ class Branch:
 
     @classmethod
     def from_json(cls, path) -> "Branch":
+        """Read a branch written by :meth:`to_json`.
+
+        Parameters
+        ----------
+        path : str or path-like
+
+        Returns
+        -------
+        Branch
+
+        Examples
+        --------
+        >>> import os, tempfile, hbm_core as hc
+        >>> br = hc.frequency_response(hc.baseline(), 0.2, 0.3)
+        >>> f = os.path.join(tempfile.mkdtemp(), "branch.json")
+        >>> _ = br.to_json(f)
+        >>> hc.Branch.from_json(f).points[0].omega == br.points[0].omega
+        True
+        """
         with open(path, encoding="utf-8") as fh:
             return cls.from_dict(json.load(fh))
 
     def to_csv(self, path=None) -> str:
-        """One row per point of this branch (``branch`` 0) and of each period-n sub-branch (``branch`` k =
-        the k-th entry of ``subbranches`` in branch.json), with its ``period``; plain numbers."""
+        """The points as CSV (``branch.csv``), written atomically to ``path`` if given.
+
+        One row per point of this branch (``branch`` 0) and of each period-n sub-branch (``branch`` k =
+        the k-th entry of ``subbranches`` in branch.json), with its ``period``; plain numbers. The
+        columns are ``hbm_core.results.branch.CSV_COLUMNS``. With ``path``, the provenance goes into a sidecar
+        ``<path>.provenance.json`` (so the CSV stays plain for csv, numpy and pandas readers).
+
+        Parameters
+        ----------
+        path : str or path-like, optional
+
+        Returns
+        -------
+        str
+            The CSV text.
+
+        Examples
+        --------
+        >>> import hbm_core as hc
+        >>> br = hc.frequency_response(hc.baseline(), 0.2, 0.3)
+        >>> br.to_csv().splitlines()[0].split(",")[:4]
+        ['index', 'omega', 'mean', 'rms']
+        """
         buf = io.StringIO()
         w = csv.writer(buf, lineterminator="\n")
         w.writerow(CSV_COLUMNS)
@@ -199,6 +456,9 @@ class Branch:
         text = buf.getvalue()
         if path is not None:
             write_text(path, text)
+            if self.provenance is not None:
+                from .provenance import write_sidecar
+                write_sidecar(path, self.provenance)
         return text
 
 

@@ -25,6 +25,39 @@ from .integrator import Integrator
 
 @dataclass
 class SweepPoint:
+    """The steady state at one frequency of a time-integration :func:`sweep` (dimensionless).
+
+    Attributes
+    ----------
+    omega : float
+        Mesh frequency (units of omega_n).
+    direction : str
+        ``"up"`` or ``"down"``: the sweep it belongs to.
+    mean : float
+        Mean of x (half backlashes) over the last n periods.
+    rms : float
+        RMS of x - mean.
+    rms_total : float
+        RMS of x.
+    min_x, max_x : float
+        Extrema of x (located at x' = 0).
+    period : int
+        1 period-one, n period-n, 0 not periodic within ``max_periods``.
+    periods : int
+        Mesh periods integrated at this frequency.
+    poincare : list of float
+        The last Poincare samples of x (at phase 0 mod 2 pi; period-n: n values).
+    x0, v0 : float
+        The state at the end (the start of the next frequency).
+
+    Examples
+    --------
+    >>> import hbm_core as hc
+    >>> pt = hc.sweep(hc.baseline(), [0.3])[0]
+    >>> pt.period, pt.direction, len(pt.poincare)
+    (1, 'up', 1)
+    """
+
     omega: float
     direction: str
     mean: float
@@ -130,13 +163,65 @@ def frequencies(omegas) -> np.ndarray:
 
 def sweep(params, omegas, direction: str = "up", x0: float | None = None, v0: float = 0.0,
           rtol: float = 1e-10, atol: float = 1e-12, progress=None, **kw) -> list:
-    """Up, down or both ("both" = up then down) sweeps over the frequencies ``omegas``.
+    """Time-integration frequency sweep: steady state, period and RMS at each frequency.
 
-    The state is carried from one frequency to the next. Extra keywords go to
-    :func:`steady_state`. Returns a list of SweepPoint in sweep order.
+    The state is carried from one frequency to the next (as in a slowly swept experiment), so an up and
+    a down sweep land on different branches where the response is multivalued. At each frequency the
+    equation is integrated period by period until the Poincare samples repeat (period detection).
+
+    Parameters
+    ----------
+    params : Params or Model
+        The gear pair.
+    omegas : array_like of float
+        Dimensionless mesh frequencies (any order; each sweep sorts them), each >= 1e-3.
+    direction : {"up", "down", "both"}, optional
+        ``both``: up, then down.
+    x0 : float, optional
+        Start displacement (default the static deflection).
+    v0 : float, optional
+        Start velocity.
+    rtol, atol : float, optional
+        Integrator tolerances, > 0.
+    progress : callable, optional
+        ``progress(k, n, point)`` after each frequency.
+    **kw
+        Passed on to the steady-state search: ``max_periods`` (largest number of periods per frequency,
+        default 4000), ``min_periods`` (20), ``tol`` (Poincare match, 1e-8), ``max_period`` (largest
+        period detected, 8), ``stats_periods`` (periods averaged when not periodic, 64).
+
+    Returns
+    -------
+    list of SweepPoint
+        In sweep order.
+
+    Raises
+    ------
+    ParameterError
+        For a parameter of the wrong type, shape, NaN or out of range.
+
+    Examples
+    --------
+    Up and down below the primary resonance, where the mesh keeps contact (Eq. 31a is linear there):
+    period-one orbits, the same either way.
+
+    >>> import hbm_core as hc
+    >>> pts = hc.sweep(hc.baseline(), [0.3, 0.35], "both")
+    >>> [(p.direction, p.omega, p.period) for p in pts]
+    [('up', 0.3, 1), ('up', 0.35, 1), ('down', 0.35, 1), ('down', 0.3, 1)]
+    >>> abs(pts[0].rms - pts[3].rms) < 1e-6
+    True
     """
     om = frequencies(omegas)
-    if direction not in ("up", "down", "both"):
+    if x0 is not None:
+        x0 = checks.real("x0", x0)
+    v0 = checks.real("v0", v0)
+    if progress is not None and not callable(progress):
+        raise ParameterError("progress", type(progress).__name__, "must be a function progress(k, n, point)")
+    unknown = set(kw) - {"min_periods", "max_periods", "tol", "max_period", "stats_periods"}
+    if unknown:
+        raise ParameterError(sorted(unknown)[0], kw[sorted(unknown)[0]], "is not a setting of sweep")
+    if not isinstance(direction, str) or direction not in ("up", "down", "both"):
         raise ParameterError("direction", direction, 'must be "up", "down" or "both"')
     model = params if isinstance(params, Model) else Model(params)
     integ = Integrator(model, rtol=rtol, atol=atol)

@@ -1,0 +1,129 @@
+"""The documentation: every public name documented with an example that runs, and the Sphinx build.
+
+* Every name ``hbm_core`` exports has a numpydoc docstring (a Parameters/Attributes section where it takes
+  or holds anything, Returns for a function that returns, Examples), and its examples run as doctests.
+* The pages build with warnings as errors and nitpicky cross-references (``sphinx-build -W -n``), offline,
+  from a copy of docs/ (sphinx-gallery writes the executed tutorial into its source folder), and the
+  tutorial runs in that build: a cell that fails fails the build.
+* The built pages exist and hold their figures: the landing page, the API page of frequency_response with
+  its sections, the tutorial with one figure per plot.
+"""
+
+from __future__ import annotations
+
+import doctest
+import inspect
+import os
+import re
+import shutil
+import subprocess
+import sys
+from pathlib import Path
+
+import pytest
+
+import hbm_core as hc
+
+ROOT = Path(__file__).resolve().parents[1]
+PUBLIC = [n for n in hc.__all__ if not n.startswith("_")]
+
+
+def _doc(name):
+    return inspect.getdoc(getattr(hc, name)) or ""
+
+
+@pytest.mark.parametrize("name", PUBLIC)
+def test_every_public_name_has_a_numpydoc_docstring_with_examples(name):
+    obj = getattr(hc, name)
+    doc = _doc(name)
+    assert doc, f"{name} has no docstring"
+    assert re.search(r"^Examples\n-{8}", doc, re.M), f"{name}: no Examples section"
+    assert ">>> " in doc, f"{name}: the Examples section has no example"
+    if inspect.isfunction(obj) and inspect.signature(obj).parameters:
+        assert re.search(r"^Parameters\n-{10}", doc, re.M), f"{name}: no Parameters section"
+        assert re.search(r"^Returns\n-{7}", doc, re.M), f"{name}: no Returns section"
+        assert re.search(r"^Raises\n-{6}", doc, re.M), f"{name}: no Raises section"
+    if inspect.isclass(obj) and not issubclass(obj, BaseException):
+        assert re.search(r"^(Parameters|Attributes)\n-{10}", doc, re.M), f"{name}: no Parameters/Attributes"
+
+
+def _doctests():
+    """Every docstring of the public names and of their documented members."""
+    finder = doctest.DocTestFinder(recurse=False)
+    tests = []
+    for name in PUBLIC:
+        obj = getattr(hc, name)
+        tests += finder.find(obj, f"hbm_core.{name}", globs={})
+        if inspect.isclass(obj):
+            for attr, member in vars(obj).items():
+                if attr.startswith("_"):
+                    continue
+                target = member.__func__ if isinstance(member, (classmethod, staticmethod)) else member
+                target = target.fget if isinstance(target, property) else target
+                if getattr(target, "__doc__", None) and ">>>" in target.__doc__:
+                    tests += doctest.DocTestFinder(recurse=False).find(target, f"hbm_core.{name}.{attr}",
+                                                                       globs={})
+    return [t for t in tests if t.examples]
+
+
+DOCTESTS = _doctests()
+
+
+@pytest.mark.parametrize("test", DOCTESTS, ids=[t.name for t in DOCTESTS])
+def test_docstring_examples_run(test):
+    report = []
+    runner = doctest.DocTestRunner(optionflags=doctest.ELLIPSIS | doctest.NORMALIZE_WHITESPACE)
+    runner.run(test, out=report.append)
+    assert runner.failures == 0, "".join(report)
+
+
+@pytest.fixture(scope="module")
+def built(tmp_path_factory):
+    """docs/ copied and built into html with -W -n; the build's stderr for the record."""
+    pytest.importorskip("sphinx")
+    pytest.importorskip("numpydoc")
+    pytest.importorskip("sphinx_gallery")
+    d = tmp_path_factory.mktemp("docs")
+    src = d / "src"
+    shutil.copytree(ROOT / "docs", src, ignore=shutil.ignore_patterns("_build", "tutorial", "screenshots",
+                                                                      "__pycache__"))
+    html = d / "html"
+    env = dict(os.environ, MPLBACKEND="Agg", HBM_CORE_DOCS_ROOT=str(ROOT))
+    r = subprocess.run([sys.executable, "-m", "sphinx", "-W", "-n", "--keep-going", "-q", "-b", "html",
+                        "-d", str(d / "doctrees"), str(src), str(html)], env=env, capture_output=True,
+                       text=True, timeout=900, cwd=d)
+    assert r.returncode == 0, f"sphinx-build -W -n failed:\n{r.stdout[-4000:]}\n{r.stderr[-6000:]}"
+    return html
+
+
+def test_the_landing_page_links_the_tutorial_api_and_guide(built):
+    text = (built / "index.html").read_text(encoding="utf-8")
+    for page in ("tutorial/plot_tutorial.html", "api/index.html", "guide.html"):
+        assert page in text, page
+    assert "numpydoc" in text and "Sphinx" in text   # the choice of tool, and why
+
+
+def test_the_api_page_of_frequency_response_has_its_sections(built):
+    text = (built / "api" / "frequency_response.html").read_text(encoding="utf-8")
+    assert 'id="hbm_core.frequency_response"' in text
+    for section in ("Parameters", "Returns", "Raises", "Examples"):
+        assert f">{section}" in text, section
+    for name in ("Branch", "solutions_at", "problem_for", "BranchPoint", "Event"):
+        assert f'id="hbm_core.{name}"' in text, name
+
+
+def test_the_tutorial_page_holds_its_figures_and_output(built):
+    page = built / "tutorial" / "plot_tutorial.html"
+    text = page.read_text(encoding="utf-8")
+    imgs = re.findall(r'<img[^>]+src="([^"]+\.png)"', text)
+    figs = [i for i in imgs if "sphx_glr_plot_tutorial" in i]
+    assert len(figs) >= 5, imgs        # FRF, solutions, time integration, FMU, Dask study
+    for src in figs:
+        assert (page.parent / src).is_file() and (page.parent / src).stat().st_size > 5000, src
+    for text_out in ("lands on solution", "max |x_FMU - x_HBM|", "zeta = 0.05"):
+        assert text_out in text, text_out
+
+
+def test_the_guide_pages_are_built(built):
+    for page in ("validation", "performance", "reliability", "driveline"):
+        assert (built / f"{page}.html").is_file(), page
