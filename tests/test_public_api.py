@@ -1,0 +1,156 @@
+"""The public surface: what ``hbm_core`` exports, and ParameterError for bad input to every public function.
+
+Each public function is called with a wrong type, a wrong shape, NaN and a value out of range, and must
+raise :class:`hbm_core.ParameterError` (never a raw TypeError, numpy's "truth value is ambiguous", ...).
+"""
+
+from __future__ import annotations
+
+import math
+import subprocess
+import sys
+
+import numpy as np
+import pytest
+
+import hbm_core as hc
+
+NAN = float("nan")
+
+
+def test_dir_lists_only_public_names():
+    names = dir(hc)
+    assert names == sorted(hc.__all__)
+    for private in ("annotations", "importlib", "TYPE_CHECKING", "sys", "types", "frf", "model"):
+        assert private not in names, private
+
+
+def test_the_names_the_tutorial_uses_are_exported():
+    for name in ("frequency_response", "solutions_at", "problem_for", "sweep", "integrate", "Profile",
+                 "Branch", "AdvanceResult", "dimensionless", "PhysicalParams", "Scales", "ParameterError"):
+        assert name in hc.__all__ and getattr(hc, name) is not None, name
+
+
+def test_import_stays_lazy():
+    code = "import sys, hbm_core; dir(hbm_core); print('numpy' in sys.modules)"
+    r = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=60)
+    assert r.stdout.strip() == "False", r.stderr
+
+
+def test_time_domain_results_have_scipy_oriented_accessors():
+    r = hc.integrate(hc.baseline(), 1.1, 0.0, (0.0, 10.0), omega=0.6, t_eval=np.linspace(0, 10, 11))
+    assert r.t.shape == (11,) and r.y.shape == (5, 11)
+    assert np.array_equal(r.y[0], r.x) and np.array_equal(r.y[1], r.v)
+    assert r.t_final == 10.0 and r.x[0] == 1.1
+
+
+P = hc.baseline()
+
+
+def _branch():
+    return hc.frequency_response(P, 0.3, 0.35)
+
+
+# (function, bad calls): each lambda must raise ParameterError
+CASES = {
+    "integrate": [
+        lambda: hc.integrate(P, 1.1, 0, 100),                     # t_span a number
+        lambda: hc.integrate(P, [1.1, 0], 0, (0, 10)),            # x0 a list
+        lambda: hc.integrate(P, NAN, 0, (0, 10)),                 # NaN
+        lambda: hc.integrate(P, 1.1, 0, (10, 0)),                 # t1 < t0
+        lambda: hc.integrate(P, 1.1, 0, (0, 10), omega="fast"),   # wrong type
+        lambda: hc.integrate(P, 1.1, 0, (0, 10), omega=-1.0),     # out of range
+        lambda: hc.integrate(P, 1.1, 0, (0, 10), t_eval=[[1, 2]]),  # wrong shape
+        lambda: hc.integrate(P, 1.1, 0, (0, 10), rtol=NAN),
+        lambda: hc.integrate({"zeta": 0.1}, 1.1, 0, (0, 10)),     # a dict for params
+    ],
+    "frequency_response": [
+        lambda: hc.frequency_response(P, "0.2", 2.5),
+        lambda: hc.frequency_response(P, [0.2, 0.3], 2.5),
+        lambda: hc.frequency_response(P, NAN, 2.5),
+        lambda: hc.frequency_response(P, 2.5, 0.2),
+        lambda: hc.frequency_response(P, 0.2, 2.5, harmonics=0),
+        lambda: hc.frequency_response(P, 0.2, 2.5, aft=["exact"]),
+        lambda: hc.frequency_response(P, 0.2, 2.5, direction=np.array(["up", "down"])),
+        lambda: hc.frequency_response(P, 0.2, 2.5, settings={"ds": 0.1}),
+        lambda: hc.frequency_response(None, 0.2, 2.5),
+    ],
+    "solutions_at": [
+        lambda: hc.solutions_at(None, 0.6),
+        lambda: hc.solutions_at(_branch(), [0.31, 0.32]),
+        lambda: hc.solutions_at(_branch(), NAN),
+        lambda: hc.solutions_at(_branch(), 0.9),                  # outside the window
+    ],
+    "problem_for": [lambda: hc.problem_for("branch.json"), lambda: hc.problem_for(None)],
+    "sweep": [
+        lambda: hc.sweep(P, "0.5"),
+        lambda: hc.sweep(P, [[0.5, 0.6]]),
+        lambda: hc.sweep(P, [0.5, NAN]),
+        lambda: hc.sweep(P, [0.0]),
+        lambda: hc.sweep(P, [0.5], direction=["up"]),
+        lambda: hc.sweep(P, [0.5], x0=NAN),
+        lambda: hc.sweep(P, [0.5], max_periods=0),
+        lambda: hc.sweep(P, [0.5], max_periodz=10),
+    ],
+    "newton": [
+        lambda: hc.newton("problem", np.zeros(3), 0.5),
+        lambda: hc.newton(hc.HBMProblem(P, R=2), np.zeros(3), 0.5),      # wrong shape (2R + 1 = 5)
+        lambda: hc.newton(hc.HBMProblem(P, R=2), np.full(5, NAN), 0.5),
+        lambda: hc.newton(hc.HBMProblem(P, R=2), np.zeros(5), -1.0),
+        lambda: hc.newton(hc.HBMProblem(P, R=2), np.zeros(5), 0.5, maxiter=0),
+    ],
+    "continuation": [
+        lambda: hc.continuation(None, [0.0, 0.0], 0, 1),
+        lambda: hc.continuation(lambda u, jac=True: u, [[0.0, 0.0]], 0, 1),
+        lambda: hc.continuation(lambda u, jac=True: u, [NAN, 0.0], 0, 1),
+        lambda: hc.continuation(lambda u, jac=True: u, [0.0, 0.0], 1, 0),
+        lambda: hc.continuation(lambda u, jac=True: u, [0.0, 0.0], 0, 1, direction=2),
+    ],
+    "Params": [lambda: hc.Params(zeta="0.1"), lambda: hc.Params(k_d=1.0), lambda: hc.Params(zeta=NAN),
+               lambda: hc.Params(sigma=-1.0)],
+    "baseline().replace": [lambda: hc.baseline().replace(zetta=0.1)],
+    "preset": [lambda: hc.preset(["baseline"]), lambda: hc.preset("nope")],
+    "load_toml": [lambda: hc.load_toml("/nonexistent/p.toml"), lambda: hc.load_toml(__file__, base={"a": 1})],
+    "save_toml": [lambda: hc.save_toml({"zeta": 0.1}, "p.toml")],
+    "dimensionless": [lambda: hc.dimensionless({"I_p": 1.0})],
+    "PhysicalParams": [lambda: hc.PhysicalParams(*([1.0] * 10), NAN, 1.0),
+                       lambda: hc.PhysicalParams(*(["1"] * 12)),
+                       lambda: hc.PhysicalParams(*([1.0] * 10), -1.0, 1.0)],
+    "HBMProblem": [lambda: hc.HBMProblem(P, R="8"), lambda: hc.HBMProblem(P, R=0),
+                   lambda: hc.HBMProblem(P, aft=np.array(["exact", "uniform"])),
+                   lambda: hc.HBMProblem(P, n_samples=NAN)],
+    "Model": [lambda: hc.Model({"zeta": 0.1})],
+    "ContinuationSettings": [lambda: hc.ContinuationSettings(ds=NAN), lambda: hc.ContinuationSettings(ds="1"),
+                             lambda: hc.ContinuationSettings(max_steps=0),
+                             lambda: hc.ContinuationSettings(ds=True)],
+    "Integrator": [lambda: hc.Integrator(P, rtol=-1), lambda: hc.Integrator(P, max_step=NAN),
+                   lambda: hc.Integrator(P, max_steps="many"), lambda: hc.Integrator(None)],
+    "Integrator.reset": [lambda: hc.Integrator(P).reset(x=NAN), lambda: hc.Integrator(P).reset(x=[1.0])],
+    "Integrator.advance": [lambda: hc.Integrator(P).advance(NAN), lambda: hc.Integrator(P).advance([1.0]),
+                           lambda: hc.Integrator(P).advance(-1.0),
+                           lambda: hc.Integrator(P).advance(1.0, omega=[0.5, 0.6]),
+                           lambda: hc.Integrator(P).advance(1.0, t_eval=[2.0])],
+    "Integrator.set_state": [lambda: hc.Integrator(P).set_state({"t": 0}),
+                             lambda: hc.Integrator(P).set_state({"t": 0, "y": [0.0], "h": 0, "region": 0,
+                                                                  "counters": [0, 0, 0]})],
+    "Profile": [lambda: hc.Profile((0, 1), (1,)), lambda: hc.Profile((1, 0), (1, 2)),
+                lambda: hc.Profile((0, NAN), (1, 2)), lambda: hc.Profile.ramp(0, 1, 0, 2),
+                lambda: hc.Profile.from_function(math.sin, 0, 1, n=1),
+                lambda: hc.Profile.from_function("sin", 0, 1)],
+    "Branch.array": [lambda: _branch().array("nope")],
+    "Branch.events_of": [lambda: _branch().events_of("folds")],
+}
+
+
+@pytest.mark.parametrize("name,k", [(n, k) for n, calls in CASES.items() for k in range(len(calls))],
+                         ids=[f"{n}-{k}" for n, calls in CASES.items() for k in range(len(calls))])
+def test_bad_input_is_a_parameter_error(name, k):
+    with pytest.raises(hc.ParameterError) as exc:
+        CASES[name][k]()
+    assert "\n" not in str(exc.value) and exc.value.name
+
+
+def test_every_public_function_has_bad_input_cases():
+    funcs = [n for n in hc.__all__ if callable(getattr(hc, n)) and not n[0].isupper()]
+    covered = {n.split(".")[0] for n in CASES} | {"baseline"}   # baseline takes no argument
+    assert set(funcs) <= covered, sorted(set(funcs) - covered)
