@@ -186,6 +186,8 @@ def main(argv=None):
     old_handlers = _install_signals()
     try:
         args = parser.parse_args(argv)
+        from ..results import provenance   # stdlib only: the command line goes into every result file
+        provenance.set_command(sys.argv[1:] if argv is None else argv)
         if not getattr(args, "func", None):
             parser.print_help()
             return 2
@@ -217,6 +219,7 @@ def main(argv=None):
         raise
     finally:
         _unlock_out()
+        sys.modules.get("hbm_core.results.provenance") and sys.modules["hbm_core.results.provenance"].set_command(None)
         for sig, handler in old_handlers.items():
             signal.signal(sig, handler)
 

@@ -18,7 +18,7 @@ from .sweep import _grid
 def cmd_bifurcation(args):
     import numpy as np
     from ..common.atomic import write_text
-    from ..timedomain.bifurcation import diagram
+    from ..timedomain.bifurcation import diagram, largest_lyapunov
     from ..frf.response import frequency_response
     from ..common import checks
     params = params_from_args(args)
@@ -32,6 +32,9 @@ def cmd_bifurcation(args):
     _prepare_out(args.out)
     om = _grid(args.omega_min, args.omega_max, args.points)
     prog = Progress(args.quiet, "bifurcation")
+    from ..results import provenance
+    call = provenance.call_of("diagram", {"params": params, "omegas": om, "samples": args.samples,
+                                          "max_periods": args.max_periods})
     br = frequency_response(params, args.omega_min, args.omega_max, period_doubling_depth=args.depth,
                             progress=_branch_progress(prog))
     pts = diagram(params, om, samples=args.samples, max_periods=args.max_periods,
@@ -39,12 +42,18 @@ def cmd_bifurcation(args):
                                                 f"sweep), {p.classification}"))
     prog.done()
     doc = {"params": params.to_dict(), "version": __version__, "points": [p.to_dict() for p in pts],
-           "branches": {"period_doubling_depth": args.depth, "branch": br.to_dict(coefficients=False)}}
+           "branches": {"period_doubling_depth": args.depth, "branch": {k: v for k, v in br.to_dict(coefficients=False).items()
+                                                                      if k != "provenance"}}}   # in the top level
+    doc["provenance"] = provenance.collect(call, provenance.cli_settings(
+        args, omegas=om, **{**provenance.defaults_of(diagram), "rtol": 1e-10, "atol": 1e-12,   # diagram's integrator
+                            "lyapunov": provenance.defaults_of(largest_lyapunov), "samples": args.samples,
+                            "max_periods": args.max_periods, "hbm": br.provenance["settings"]}))
     write_text(os.path.join(args.out, "bifurcation.json"), json.dumps(doc, indent=1))
     rows = ["omega,direction,period,classification,lyapunov,poincare_x"]
     rows += [",".join([_csv_value(p.omega), p.direction, str(int(p.period)), p.classification,
                        _csv_value(p.lyapunov), _csv_value(v)]) for p in pts for v in p.poincare]
     write_text(os.path.join(args.out, "bifurcation.csv"), "\n".join(rows) + "\n")
+    provenance.write_sidecar(os.path.join(args.out, "bifurcation.csv"), doc["provenance"])
     from ..plotting.figures import bifurcation_figure, save
     periods = [str(q) for q in sorted({b.period for b in br.all_branches()})]   # each period once
     periods = " and ".join([", ".join(periods[:-1]), periods[-1]] if len(periods) > 1 else periods)

@@ -78,6 +78,9 @@ def cmd_run(args):
             continue
         runs[name] = r
         write_text(os.path.join(args.out, f"fmu_{name}.csv"), _records_csv(r, ("contact", "impacts")))
+        from ..results import provenance
+        provenance.write_sidecar(os.path.join(args.out, f"fmu_{name}.csv"), provenance.collect(
+            None, provenance.cli_settings(args, fmu_start=name)))
     sols = solutions_at(br, args.omega)
     _say(args, "4/4 plot and summary")
     last = slice(-101, -1)   # the last mesh period (100 samples)
@@ -119,7 +122,8 @@ def cmd_run(args):
                        f"Total {time.perf_counter() - t0:.1f} s. Files: {', '.join(files)}"
                        + (f" (not written: {', '.join(unwritten)}: no samples)" if unwritten else "")
                        + ". branch.json holds every parameter.", ""])
-    write_text(os.path.join(args.out, "summary.md"), text)
+    from ..results import provenance
+    write_text(os.path.join(args.out, "summary.md"), text + "\n" + provenance.markdown(br.provenance))
     _say(args, text)
     if not br.success:
         _fail(f"the frequency response did not complete: {br.message}")

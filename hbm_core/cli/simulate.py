@@ -34,6 +34,9 @@ def cmd_simulate(args):
     from ..common.atomic import write_text
     if res is not None and len(res):
         write_text(os.path.join(args.out, "simulation.csv"), _records_csv(res, integers))
+        from ..results import provenance
+        provenance.write_sidecar(os.path.join(args.out, "simulation.csv"),
+                                 provenance.collect(None, provenance.cli_settings(args)))
     if failure and (res is None or not len(res)):
         # the FMU refused what it was given (a start value, the combination) before its first step: bad input
         raise UserError(f"hbm-core: error: the FMU did not start with these start values: {failure}")

@@ -38,15 +38,23 @@ def cmd_sweep(args):
     om = _grid(args.omega_min, args.omega_max, args.points)
     _prepare_out(args.out)
     prog = Progress(args.quiet, "sweep")
+    from ..results import provenance
+    from ..timedomain.sweeps import steady_state
+    call = provenance.call_of("sweep", {"params": params, "omegas": om, "direction": args.direction,
+                                        "max_periods": args.max_periods})
     pts = sweep(params, om, args.direction, max_periods=args.max_periods,
                 progress=lambda k, n, p: prog(f"{k}/{n} omega = {p.omega:.4f} ({p.direction})"))
     prog.done()
     keys = ("omega", "direction", "mean", "rms", "rms_total", "min_x", "max_x", "period", "periods")
     doc = {"params": params.to_dict(), "points": [{k: getattr(p, k) for k in keys} | {"poincare": p.poincare}
                                                   for p in pts], "version": __version__}
+    doc["provenance"] = provenance.collect(call, provenance.cli_settings(
+        args, omegas=om, **{**provenance.defaults_of(sweep), **provenance.defaults_of(steady_state),
+                            "max_periods": args.max_periods}))
     write_text(os.path.join(args.out, "sweep.json"), json.dumps(doc, indent=1))
     lines = [",".join(keys)] + [",".join(_csv_value(getattr(p, k)) for k in keys) for p in pts]
     write_text(os.path.join(args.out, "sweep.csv"), "\n".join(lines) + "\n")
+    provenance.write_sidecar(os.path.join(args.out, "sweep.csv"), doc["provenance"])
     if args.plot:
         from ..plotting.figures import save, sweep_figure
         br = None

@@ -117,6 +117,21 @@ def collect(call: dict | None, settings: dict, durations: dict | None = None) ->
     return rec
 
 
+def cli_settings(args, **library) -> dict:
+    """Every option of a CLI command (its argparse namespace, without the handler) and ``library``: the
+    settings the command leaves at the library's defaults (tolerances, ...)."""
+    out = {k: v for k, v in sorted(vars(args).items()) if k != "func" and not callable(v)}
+    out.update(library)
+    return _plain(out)
+
+
+def defaults_of(fn) -> dict:
+    """The keyword defaults of a function (the settings a caller did not change)."""
+    import inspect
+    return {k: p.default for k, p in inspect.signature(fn).parameters.items()
+            if p.default is not inspect.Parameter.empty and p.default is not None and not callable(p.default)}
+
+
 def stable_part(record: dict) -> dict:
     """The record without the entries that change from run to run (:data:`VOLATILE`)."""
     return {k: v for k, v in record.items() if k not in VOLATILE}
