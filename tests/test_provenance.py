@@ -109,3 +109,19 @@ def test_the_summary_of_run_holds_the_provenance(tmp_path):
     rec = provenance.collect({"call": "f()", "started": provenance.now()}, {"omega": 0.6})
     text = provenance.markdown(rec)
     assert text.startswith("## Provenance") and "omega = 0.6" in text and f"numpy: {metadata.version('numpy')}" in text
+
+
+def test_a_study_document_and_its_csvs_hold_provenance(tmp_path, monkeypatch):
+    from hbm_core.studies import runner
+    st = runner.Study("small", "two curves", "-", "r_k", (runner.Curve("a", {"r_k": 2.0}), runner.Curve("b", {})),
+                      omega_min=0.3, omega_max=0.35)
+    monkeypatch.setitem(runner.STUDIES, "small", st)
+    runner.run("small", str(tmp_path), runner.SerialExecutor(), plot=False)
+    doc = json.loads((tmp_path / "small.json").read_text())
+    rec = doc["provenance"]
+    _check_record(rec)
+    assert rec["settings"]["curves"] == {"a": {"r_k": 2.0}, "b": {}}
+    assert rec["settings"]["signature"]["harmonics"] == 24 and rec["settings"]["omega_range"] == [0.3, 0.35]
+    assert all("provenance" not in c["branch"] for c in doc["curves"])   # one record for the document
+    side = json.loads((tmp_path / "small_a.csv.provenance.json").read_text())
+    assert side["file"] == "small_a.csv" and side["provenance"] == rec

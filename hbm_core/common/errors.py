@@ -32,6 +32,11 @@ class ParameterError(ValueError):
         self.valid = str(valid)
         super().__init__(f"{self.name} = {show_value(value)} is invalid: {self.valid}")
 
+    def __reduce__(self):
+        # pickled with its three arguments: a process pool or Dask worker sends it back to the caller (the
+        # default, from the message alone, failed to unpickle there and broke the whole pool)
+        return (type(self), (self.name, self.value, self.valid))
+
 
 ParameterError.__module__ = "hbm_core"   # its public name (tracebacks, docs): hbm_core.ParameterError
 

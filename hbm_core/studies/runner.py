@@ -96,7 +96,9 @@ def compute_curve(changes: dict, omega_min: float, omega_max: float, harmonics: 
     from ..hbm.problem import DEFAULT_R
     p = baseline().replace(**changes)
     br = frequency_response(p, omega_min, omega_max, harmonics=harmonics or DEFAULT_R)
-    return br.to_dict()
+    d = br.to_dict()
+    d.pop("provenance", None)   # the study's document has one record for all its curves (_write)
+    return d
 
 
 def compute_sweep(changes: dict, omegas, direction: str) -> list:
@@ -161,6 +163,8 @@ class StudyResult:
     curves: list = field(default_factory=list)     # dicts: label, changes, status, error, branch
     sweeps: list = field(default_factory=list)     # fig3: list of sweep point dicts
     seconds: float = 0.0
+    started: str = ""                              # UTC start time (provenance)
+    signature: str = "{}"                          # the settings every curve was computed with
 
     def branches(self):
         return [(c["label"], Branch.from_dict(c["branch"])) for c in self.curves if c["status"] == "ok"]
@@ -168,6 +172,11 @@ class StudyResult:
     @property
     def failed(self):
         return [c for c in self.curves if c["status"] != "ok"]
+
+
+def _now():
+    from ..results.provenance import now
+    return now()
 
 
 def _slug(label):
@@ -278,7 +287,7 @@ def _submit(st: Study, out: str, ex: Executor, harmonics, resume, notify, tick=l
             else:
                 sweep_futs.append((d, ex.submit(compute_sweep, {}, st.sweep_omegas, d), None))
     return {"study": st, "out": out, "cdir": cdir, "futures": futures, "records": records, "sig": sig,
-            "sweeps": sweep_futs, "t0": time.perf_counter()}
+            "sweeps": sweep_futs, "t0": time.perf_counter(), "started": _now()}
 
 
 def _record(c: Curve, f: Future, sig: str) -> dict:
@@ -314,7 +323,8 @@ def _collect(pend: dict, plot: bool) -> StudyResult:
             data = f.result()
             write_text(os.path.join(cdir, f"sweep_{d}.json"), json.dumps({"signature": sig, "points": data}))
         sweeps.extend(data)
-    res = StudyResult(st, [records[c.label] for c in st.curves], sweeps, time.perf_counter() - pend["t0"])
+    res = StudyResult(st, [records[c.label] for c in st.curves], sweeps, time.perf_counter() - pend["t0"],
+                      pend["started"], sig)
     _write(res, pend["out"], plot)
     return res
 
@@ -331,9 +341,16 @@ def _write(res: StudyResult, out: str, plot: bool):
                                             for c in res.failed]}
     if st.sweeps:
         doc["sweeps"] = res.sweeps
+    from ..results import provenance
+    doc["provenance"] = provenance.collect(
+        {"call": f"hbm_core.studies.runner.run({st.name!r}, ...)", "started": res.started},
+        {"study": st.name, "omega_range": [st.omega_min, st.omega_max], "signature": json.loads(res.signature),
+         "curves": {c.label: _jsonable(c.changes) for c in st.curves}, "sweeps": bool(st.sweeps)},
+        {"total": res.seconds})
     write_text(os.path.join(out, f"{st.name}.json"), json.dumps(doc, indent=1))
     for label, br in res.branches():
         br.to_csv(os.path.join(out, f"{st.name}_{_slug(label)}.csv"))
+        provenance.write_sidecar(os.path.join(out, f"{st.name}_{_slug(label)}.csv"), doc["provenance"])
     if plot:
         from ..plotting.figures import frf_figure, save
         from ..timedomain.sweeps import SweepPoint
