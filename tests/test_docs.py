@@ -87,6 +87,7 @@ def built(tmp_path_factory):
     src = d / "src"
     shutil.copytree(ROOT / "docs", src, ignore=shutil.ignore_patterns("_build", "tutorial", "screenshots",
                                                                       "__pycache__"))
+    shutil.copy(ROOT / "README.md", d / "README.md")   # docs/cli.md includes its command-line section
     html = d / "html"
     env = dict(os.environ, MPLBACKEND="Agg", HBM_CORE_DOCS_ROOT=str(ROOT))
     r = subprocess.run([sys.executable, "-m", "sphinx", "-W", "-n", "--keep-going", "-q", "-b", "html",
@@ -125,5 +126,16 @@ def test_the_tutorial_page_holds_its_figures_and_output(built):
 
 
 def test_the_guide_pages_are_built(built):
-    for page in ("validation", "performance", "reliability", "driveline"):
+    for page in ("guide", "cli", "units", "fmu", "validation", "performance", "reliability", "driveline"):
         assert (built / f"{page}.html").is_file(), page
+    cli = (built / "cli.html").read_text(encoding="utf-8")
+    assert "<table" in cli and "bifurcation.json" in cli and "simulation.csv" in cli   # the README table
+    assert "fmi2Discard" in (built / "fmu.html").read_text(encoding="utf-8")
+    for img in re.findall(r'<img[^>]+src="([^"]+)"', (built / "validation.html").read_text(encoding="utf-8")):
+        assert (built / img).is_file(), img
+
+
+def test_the_screenshots_are_kept():
+    for name in ("landing", "api_frequency_response", "tutorial"):
+        png = ROOT / "docs" / "screenshots" / f"{name}.png"
+        assert png.is_file() and png.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n", name

@@ -1,4 +1,5 @@
-"""The README is a test: every command line and snippet it shows runs here and succeeds.
+"""The README is a test: every command line and snippet it shows runs here and succeeds (and those of the
+guide's pages that hold its former sections, ``GUIDE``).
 
 * The quick start's two commands are exactly what `.ci/run` runs (CI runs them on a clean clone).
 * Every other command line in a code block (bash) runs from a scratch folder, as written or, where
@@ -22,7 +23,10 @@ import pytest
 
 ROOT = Path(__file__).resolve().parents[1]
 README = (ROOT / "README.md").read_text(encoding="utf-8")
-BLOCKS = re.findall(r"^```(\w*)\n(.*?)^```", README, re.S | re.M)
+#: the user guide's pages that hold the README's former sections: their commands and snippets run here too
+GUIDE = ("docs/guide.md", "docs/units.md", "docs/fmu.md")
+TEXT = "\n".join([README, *((ROOT / g).read_text(encoding="utf-8") for g in GUIDE)])
+BLOCKS = re.findall(r"^```(\w*)\n(.*?)^```", TEXT, re.S | re.M)
 QUICK = re.search(r"## Quick start.*?^```\w*\n(.*?)^```", README, re.S | re.M).group(1)
 
 #: README command -> what the suite runs instead (same command, smaller or redirected)
@@ -57,7 +61,7 @@ def _commands():
     for lang, body in BLOCKS:
         if lang in ("", "bash", "sh", "shell", "console"):
             cmds += [c for c in _shell_lines(body) if c not in quick]
-    for span in re.findall(r"`([^`\n]+)`", README):
+    for span in re.findall(r"`([^`\n]+)`", TEXT):
         if span.startswith(EXECUTABLES) and not _is_synopsis(span) and span not in cmds and span not in quick:
             cmds.append(span)
     return cmds
