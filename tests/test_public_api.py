@@ -154,3 +154,11 @@ def test_every_public_function_has_bad_input_cases():
     funcs = [n for n in hc.__all__ if callable(getattr(hc, n)) and not n[0].isupper()]
     covered = {n.split(".")[0] for n in CASES} | {"baseline"}   # baseline takes no argument
     assert set(funcs) <= covered, sorted(set(funcs) - covered)
+
+
+def test_no_public_name_is_shadowed_by_a_module():
+    """``hbm_core.<name>`` is one thing: no submodule of that name (import hbm_core.continuation once bound
+    the function's name to a module)."""
+    import importlib.util
+    for name in hc.__all__:
+        assert importlib.util.find_spec(f"hbm_core.{name}") is None, name
