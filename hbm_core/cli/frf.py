@@ -37,7 +37,7 @@ def cmd_frf(args):
     br = frequency_response(params, args.omega_min, args.omega_max, harmonics=args.harmonics,
                             n_samples=args.samples, aft=args.aft, direction=args.direction,
                             settings=settings, period_doubling_depth=args.period_doubling_depth,
-                            progress=_branch_progress(prog))
+                            progress=_branch_progress(prog), search=args.search)
     wall = time.perf_counter() - t0
     prog.done()
     br.to_json(os.path.join(args.out, "branch.json"))
@@ -54,6 +54,8 @@ def cmd_frf(args):
     for sb in br.subbranches:
         _say(args, f"period-{sb.period} branch from the period doubling at omega = {sb.origin['omega']:.6f}: "
                    f"{len(sb.points)} points, omega {sb.omega.min():.4f}-{sb.omega.max():.4f} ({_plain(sb.message)})")
+    for db in br.detached:   # issue 23
+        _say(args, f"detached period-one branch: {len(db.points)} points ({_plain(db.message)})")
     if br.subbranches:
         _say(args, f"{_n(len(br.subbranches), 'period-doubling sub-branch', 'period-doubling sub-branches')} in {wall - t1:.2f} s; total {wall:.2f} s")
     _say(args, f"wrote {args.out}/branch.json, branch.csv" + (", frf.png" if args.plot else ""))

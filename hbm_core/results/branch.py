@@ -8,10 +8,14 @@
   multipliers: [[re, im], [re, im]], contact: "none"|"single"|"double", period}``
   in branch order (``rms`` = RMS of x - mean);
 * ``events``: ``{type, omega, ...}`` in branch order, ``type`` one of
-  ``fold, period_doubling, neimark_sacker, contact_loss, double_sided_impact``.
+  ``fold, period_doubling, neimark_sacker, contact_loss, double_sided_impact``;
+* ``detached``: period-one branches not connected to this one (isolas, high-amplitude branches), each
+  a branch of its own (points, events, ``origin``: the seed that found it), and ``search``: what the
+  detached-branch search did (method, frequencies, seeds, budget, branches found).
 
 ``branch.csv``: the points of the branch and of its period-n sub-branches, one row each, with the
-columns of :data:`CSV_COLUMNS` (``branch`` 0: this branch; k: sub-branch k).
+columns of :data:`CSV_COLUMNS` (``branch`` 0: this branch; k: the k-th of its period-n sub-branches,
+then of its detached branches, :meth:`Branch.all_branches`).
 """
 
 from __future__ import annotations
@@ -202,6 +206,11 @@ class Branch:
         Period-2, -4, ... branches born at period doublings (``period_doubling_depth``).
     origin : dict or None
         For a sub-branch: where it was born.
+    detached : list of Branch
+        Detached period-one branches (isolas, high-amplitude branches not connected to this one), found by
+        the search of :func:`hbm_core.frequency_response` (``search``).
+    search : dict or None
+        What the detached-branch search did (method, frequencies, seeds, budget, branches found).
     provenance : dict or None
         How the branch was made (``hbm_core.results.provenance``): the call and its settings, the
         versions, the git commit, the start time. Written into ``branch.json``.
@@ -228,6 +237,8 @@ class Branch:
     subbranches: list = field(default_factory=list)   # period-2, -4, ... branches (period doubling)
     origin: dict = None                               # for a sub-branch: where it was born
     provenance: dict = None                           # how it was made (results.provenance)
+    detached: list = field(default_factory=list)      # detached period-one branches (isolas), issue 23
+    search: dict = None                               # what the detached-branch search did
 
     # -- arrays ---------------------------------------------------------------------------
     def array(self, name: str) -> np.ndarray:
@@ -334,6 +345,11 @@ class Branch:
         if self.subbranches:
             d["subbranches"] = [{k: v for k, v in s.to_dict(coefficients).items() if k != "params"}
                                 for s in self.subbranches]
+        if self.detached:
+            d["detached"] = [{k: v for k, v in s.to_dict(coefficients).items() if k != "params"}
+                             for s in self.detached]
+        if self.search is not None:
+            d["search"] = self.search
         return d
 
     @classmethod
@@ -345,10 +361,12 @@ class Branch:
         br.origin = d.get("origin")
         br.provenance = d.get("provenance")
         br.subbranches = [cls.from_dict(s, p) for s in d.get("subbranches", [])]
+        br.detached = [cls.from_dict(s, p) for s in d.get("detached", [])]
+        br.search = d.get("search")
         return br
 
     def all_branches(self):
-        """This branch and its period-n sub-branches.
+        """This branch, its period-n sub-branches and its detached branches.
 
         Returns
         -------
@@ -361,7 +379,23 @@ class Branch:
         >>> len(br.all_branches())
         1
         """
-        return [self] + list(self.subbranches)
+        return [self] + list(self.subbranches) + list(self.detached)
+
+    def period_one_branches(self):
+        """This branch and its detached branches: every period-one curve that was found.
+
+        Returns
+        -------
+        list of Branch
+
+        Examples
+        --------
+        >>> import hbm_core as hc
+        >>> br = hc.frequency_response(hc.baseline(), 0.2, 0.3)
+        >>> br.period_one_branches()[0] is br
+        True
+        """
+        return [self] + list(self.detached)
 
     def to_json(self, path=None, coefficients: bool = True) -> str:
         """The branch as JSON (``branch.json``), written atomically to ``path`` if given.
@@ -423,7 +457,7 @@ class Branch:
         """The points as CSV (``branch.csv``), written atomically to ``path`` if given.
 
         One row per point of this branch (``branch`` 0) and of each period-n sub-branch (``branch`` k =
-        the k-th entry of ``subbranches`` in branch.json), with its ``period``; plain numbers. The
+        the k-th entry of ``subbranches`` + ``detached`` in branch.json), with its ``period``; plain numbers. The
         columns are ``hbm_core.results.branch.CSV_COLUMNS``. With ``path``, the provenance goes into a sidecar
         ``<path>.provenance.json`` (so the CSV stays plain for csv, numpy and pandas readers).
 
