@@ -349,7 +349,9 @@ class Branch:
             d["detached"] = [{k: v for k, v in s.to_dict(coefficients).items() if k != "params"}
                              for s in self.detached]
         if self.search is not None:
-            d["search"] = self.search
+            d["search"] = _without_times(self.search)   # its wall times: in provenance.durations_s
+            if self.provenance is not None:
+                d["provenance"].setdefault("durations_s", {})["search"] = _times_of(self.search)
         return d
 
     @classmethod
@@ -494,6 +496,28 @@ class Branch:
                 from .provenance import write_sidecar
                 write_sidecar(path, self.provenance)
         return text
+
+
+def _without_times(o):
+    """``o`` without its wall-clock entries (keys ``time_*``), at any depth."""
+    if isinstance(o, dict):
+        return {k: _without_times(v) for k, v in o.items() if not str(k).startswith("time_")}
+    if isinstance(o, list):
+        return [_without_times(v) for v in o]
+    return o
+
+
+def _times_of(o):
+    """Only the wall-clock entries of ``o`` (keys ``time_*``), keeping the structure that holds them."""
+    if isinstance(o, dict):
+        out = {k: v for k, v in o.items() if str(k).startswith("time_")}
+        out.update({k: t for k, t in ((k, _times_of(v)) for k, v in o.items() if not str(k).startswith("time_"))
+                    if t not in (None, {}, [])})
+        return out
+    if isinstance(o, list):
+        t = [_times_of(v) for v in o]
+        return t if any(t) else None
+    return None
 
 
 def _plain(v) -> str:
