@@ -136,9 +136,10 @@ def test_package_names_resolve_lazily_and_stay_the_same_objects():
 
 
 def test_readme_fmu_snippet_uses_the_fmu_the_quick_start_writes():
-    snippets = re.findall(r"```python\n(.*?)```", README, re.S)
+    fmu_page = open(os.path.join(ROOT, "docs", "fmu.md"), encoding="utf-8").read()   # the README's FMU section
+    snippets = re.findall(r"```python\n(.*?)```", README + fmu_page, re.S)
     fmus = [p for s in snippets for p in re.findall(r"[\"']([\w./-]+\.fmu)[\"']", s)]
-    assert fmus, "the README shows how to load the FMU"
+    assert fmus, "the README or its FMU page (docs/fmu.md) shows how to load the FMU"
     quick = _section("Quick start")
     for path in fmus:
         assert path == "out/HypoidGearPair.fmu" and "--out out" in quick, path
