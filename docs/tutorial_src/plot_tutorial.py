@@ -70,6 +70,7 @@ last = r.x
 dist = [np.max(np.abs(last - prob.orbit(s.X, omega * r.t))) for s in sols]
 k_land = int(np.argmin(dist))
 print(f"lands on solution {k_land} (max |x - x_HBM| = {min(dist):.2e}), stable: {sols[k_land].stable}")
+assert min(dist) < 1e-3 and sols[k_land].stable   # the build fails if it does not land on a stable HBM orbit
 fig, ax = plt.subplots(figsize=(7, 3.5))
 ax.plot(r.t, r.x, "k-", lw=2, label="time integration, last period")
 ax.plot(r.t, prob.orbit(sols[k_land].X, omega * r.t), "y--", label=f"HBM solution {k_land}")
@@ -98,7 +99,12 @@ ax.plot(res["time"], res["x"], "b-", label="FMU (fmpy), init = hbm")
 ax.plot(res["time"], prob.orbit(big.X, omega * res["time"]), "y--", label="HBM, stable solution of largest RMS")
 ax.set(xlabel="t", ylabel="x")
 ax.legend()
-print("max |x_FMU - x_HBM| =", float(np.max(np.abs(res["x"] - prob.orbit(big.X, omega * res["time"])))))
+fmu_err = float(np.max(np.abs(res["x"] - prob.orbit(big.X, omega * res["time"]))))
+print("max |x_FMU - x_HBM| =", fmu_err)
+assert fmu_err < 1e-3   # started on the HBM orbit, the FMU stays on it
+import shutil
+
+shutil.rmtree(tmp)   # the FMU was built for this run only
 
 # %%
 # A small parametric study on Dask
