@@ -45,6 +45,10 @@ def cmd_sweep(args):
         om = conv.omega_from_mesh_hz(np.round(np.linspace(*args.mesh_hz, args.points), 9))
     _prepare_out(args.out)
     prog = Progress(args.quiet, "sweep")
+    from ..results import provenance
+    from ..timedomain.sweeps import steady_state
+    call = provenance.call_of("sweep", {"params": params, "omegas": om, "direction": args.direction,
+                                        "max_periods": args.max_periods})
     pts = sweep(params, om, args.direction, max_periods=args.max_periods,
                 progress=lambda k, n, p: prog(f"{k}/{n} omega = {p.omega:.4f} ({p.direction})", k, n))
     prog.done()
@@ -59,11 +63,15 @@ def cmd_sweep(args):
     if conv is not None:
         doc["physical"] = {"gear_pair": conv.gear_pair.to_dict(), "scales": conv.scales.to_dict(),
                            "zero": list(conv.zero)}
+    doc["provenance"] = provenance.collect(call, provenance.cli_settings(
+        args, omegas=om, **{**provenance.defaults_of(sweep), **provenance.defaults_of(steady_state),
+                            "max_periods": args.max_periods}))
     write_text(os.path.join(args.out, "sweep.json"), json.dumps(doc, indent=1))
     extra = list(si[0]) if si and si[0] else []
     lines = [",".join(keys + tuple(extra))] + [",".join([_csv_value(getattr(p, k)) for k in keys]
                                                         + [_csv_value(c[k]) for k in extra]) for p, c in zip(pts, si)]
     write_text(os.path.join(args.out, "sweep.csv"), "\n".join(lines) + "\n")
+    provenance.write_sidecar(os.path.join(args.out, "sweep.csv"), doc["provenance"])
     if args.plot:
         from ..plotting.figures import save, sweep_figure
         br = None
