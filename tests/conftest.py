@@ -30,3 +30,26 @@ def fmu_path(tmp_path_factory):
 def unzipdir(fmu_path):
     from fmpy import extract
     return extract(fmu_path)
+
+
+@pytest.fixture(scope="session", autouse=True)
+def no_process_left_behind():
+    """Issue 24, item 1: at the end of the session no child of pytest and no process that a test started
+    (tests/procs.py) is still alive; any that is, is named and killed, and the session fails."""
+    yield
+    import os
+    import signal
+    import time
+    import procs
+    left = procs.leftovers()
+    deadline = time.monotonic() + 10.0   # a child that was just killed may not have been reaped yet
+    while left and time.monotonic() < deadline:
+        time.sleep(0.2)
+        left = procs.leftovers()
+    for pid, _, _ in left:
+        try:
+            os.kill(pid, signal.SIGKILL)
+        except OSError:
+            pass
+    assert not left, "processes left behind by the suite (now killed):\n" + "\n".join(
+        f"  pid {pid} (parent {ppid}): {cmd[:200]}" for pid, ppid, cmd in left)

@@ -4,13 +4,14 @@ run the same way in fmpy (this process) and in the C master tests/fmi2_master.c 
 import ctypes
 import os
 import shutil
-import subprocess
 import uuid
 from ctypes import byref
 
 from fmpy import read_model_description
 from fmpy.fmi1 import FMICallException
 from fmpy.fmi2 import FMU2Slave, fmi2CallbackFunctions, fmi2CallbackLoggerTYPE, defaultCallbacks
+
+import procs
 
 STATUS = ["ok", "warning", "discard", "error", "fatal", "pending"]
 HERE = os.path.dirname(os.path.abspath(__file__))
@@ -130,8 +131,8 @@ def c_master(out_dir):
     cc = shutil.which("cc") or shutil.which("gcc")
     assert cc, "a C compiler (cc) is needed to build the test master"
     exe = os.path.join(out_dir, "fmi2_master")
-    r = subprocess.run([cc, "-O2", "-Wall", "-Werror", "-std=c11", "-D_GNU_SOURCE", f"-I{ROOT}/fmu_src",
-                        os.path.join(HERE, "fmi2_master.c"), "-o", exe, "-ldl"], capture_output=True, text=True)
+    r = procs.run([cc, "-O2", "-Wall", "-Werror", "-std=c11", "-D_GNU_SOURCE", f"-I{ROOT}/fmu_src",
+                   os.path.join(HERE, "fmi2_master.c"), "-o", exe, "-ldl"], timeout=300)
     assert r.returncode == 0, r.stderr
     return exe
 
@@ -144,8 +145,8 @@ def run_c(exe, unzipdir, commands, env=None, timeout=600):
     """Run a script in the C master in a fresh process (by default with only PATH in the environment).
     Returns (returncode, stdout lines, log lines)."""
     md = read_model_description(unzipdir)
-    r = subprocess.run([exe, unzipdir, md.coSimulation.modelIdentifier, md.guid, *map(str, commands)],
-                       capture_output=True, text=True, env=only_path_env() if env is None else env, timeout=timeout)
+    r = procs.run([exe, unzipdir, md.coSimulation.modelIdentifier, md.guid, *map(str, commands)],
+                  env=only_path_env() if env is None else env, timeout=timeout)
     logs = [ln for ln in r.stderr.splitlines() if ln.startswith("LOG ")]
     return r.returncode, r.stdout.splitlines(), logs, r.stderr
 

@@ -3,12 +3,13 @@
 import argparse
 import os
 import re
-import subprocess
 import sys
 
 import pytest
 
 from hbm_core import cli
+
+import procs
 
 ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
 README = open(os.path.join(ROOT, "README.md"), encoding="utf-8").read()
@@ -85,8 +86,7 @@ def test_every_option_has_a_help_line_with_its_default(command):
         if "(default: %(default)s)" in text:
             shown = text % {"default": a.default}
             assert f"(default: {a.default})" in shown
-    out = subprocess.run([sys.executable, "-m", "hbm_core.cli", command, "--help"], capture_output=True,
-                         text=True, timeout=120).stdout
+    out = procs.run([sys.executable, "-m", "hbm_core.cli", command, "--help"], timeout=120).stdout
     for a in p._actions:
         for s in a.option_strings:
             assert s in out
@@ -117,7 +117,7 @@ def test_help_and_import_load_no_numerics():
             "heavy = ('numpy', 'scipy', 'numba', 'matplotlib', 'fmpy', 'dask', 'distributed', 'pythonfmu')\n"
             "print(sorted(m for m in heavy if m in sys.modules))\n"
             "print(callable(hbm_core.frequency_response), hbm_core.baseline().Tp > 0)\n")
-    r = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=120)
+    r = procs.run([sys.executable, "-c", code], timeout=120)
     assert r.returncode == 0, r.stderr
     first, second = r.stdout.splitlines()
     assert first == "[]"

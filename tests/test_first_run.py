@@ -2,17 +2,17 @@
 needs, and the next run reuses the cache (no compilation, no notice)."""
 
 import os
-import subprocess
 import sys
+
+import procs
 
 NOTICE = "compiling the numerical kernels"
 
 
 def _sweep(out, cache):
     env = dict(os.environ, NUMBA_CACHE_DIR=str(cache))
-    return subprocess.run([sys.executable, "-m", "hbm_core.cli", "sweep", "--omega-min", "0.6", "--omega-max", "0.6",
-                           "--points", "1", "--direction", "up", "--out", str(out)],
-                          capture_output=True, text=True, env=env, timeout=900)
+    return procs.run([sys.executable, "-m", "hbm_core.cli", "sweep", "--omega-min", "0.6", "--omega-max", "0.6",
+                      "--points", "1", "--direction", "up", "--out", str(out)], env=env, timeout=900)
 
 
 def test_first_run_says_it_compiles_once_and_the_cache_is_reused(tmp_path):
@@ -55,6 +55,6 @@ print(repr(err.getvalue()), watch.count)
 def test_compile_notice_once_and_not_with_quiet():
     """The notice comes with the first compilation only, and not at all with --quiet (real numba compilations
     of throw-away functions, in a child process: they leave dead weak proxies in llvmlite's objects)."""
-    r = subprocess.run([sys.executable, "-c", CHECK_NOTICE], capture_output=True, text=True, timeout=300)
+    r = procs.run([sys.executable, "-c", CHECK_NOTICE], timeout=300)
     assert r.returncode == 0, r.stderr
     assert r.stdout.splitlines() == ["1 2 True", "'' 1"]

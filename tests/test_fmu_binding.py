@@ -9,10 +9,8 @@ issue 13 (5, 7, 11, 14, 15, 19, 23).
 import os
 import pickle
 import signal
-import subprocess
 import sys
 import textwrap
-import time
 
 import numpy as np
 import pytest
@@ -21,6 +19,8 @@ from fmpy import read_model_description
 import hbm_core as hc
 
 from fmu_helpers import FmpyScript, Runner, c_master, only_path_env, run_c, vr_of
+import procs
+from procs import Child
 
 HERE = os.path.dirname(os.path.abspath(__file__))
 
@@ -72,16 +72,19 @@ def test_c_host_runs_20_times_cleanly_and_agrees_with_fmpy(master, unzipdir, vr)
         return sum("compiled the numerical kernels once" in ln for ln in err.splitlines())
 
     # the first may compile the kernels (once per machine); the other 19 load them, two at a time
-    r = subprocess.run(cmd, capture_output=True, text=True, env=only_path_env(), timeout=600)
+    r = procs.run(cmd, env=only_path_env(), timeout=600)
     compiled += check(r.returncode, r.stdout, r.stderr)
     runs = 1
     while runs < 20:
-        procs = [subprocess.Popen(cmd, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
-                                  env=only_path_env()) for _ in range(min(2, 20 - runs))]
-        for p in procs:
-            out, err = p.communicate(timeout=600)
-            compiled += check(p.returncode, out, err)
-            runs += 1
+        children = [Child(cmd, env=only_path_env()) for _ in range(min(2, 20 - runs))]
+        try:
+            for p in children:
+                rc, out, err = p.finish(timeout=600)
+                compiled += check(rc, out, err)
+                runs += 1
+        finally:
+            for p in children:
+                p.close()
     assert runs == 20
     assert len(folders) == 1 and compiled <= 1, (folders, compiled)
 
@@ -151,21 +154,19 @@ def test_ctrl_c_still_stops_a_c_host(master, unzipdir, vr):
     md = read_model_description(unzipdir)
     cmd = [master, unzipdir, md.coSimulation.modelIdentifier, md.guid, "inst", "g", "setup", 0, "enter", "exit"]
     cmd += ["step", 9e5] * 20 + ["free"]
-    pr = subprocess.Popen([str(c) for c in cmd], stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
-                          env=only_path_env(), preexec_fn=lambda: signal.signal(signal.SIGINT, signal.SIG_DFL))
-    assert pr.stdout.readline().startswith("inst 0 ok")
-    while pr.stdout.readline().strip() != "exit ok":
-        pass
-    time.sleep(1.0)
-    pr.send_signal(signal.SIGINT)
-    out, err = pr.communicate(timeout=120)
-    assert pr.returncode == -signal.SIGINT, (pr.returncode, out[-500:], err[-1000:])
+    with Child(cmd, env=only_path_env(), sigint_default=True) as pr:
+        # initialised (after a first-use compile, if any): the host goes on into the first of the long steps
+        out = pr.wait_for_line(lambda ln: ln == "exit ok", timeout=900, what="'exit ok'")
+        assert out.startswith("inst 0 ok"), out
+        pr.send_signal(signal.SIGINT)
+        rc, out, err = pr.finish(timeout=120)
+    assert rc == -signal.SIGINT, (rc, out[-500:], err[-1000:])
 
 
 def test_wrong_guid_or_model_exchange_is_refused_with_a_message(master, unzipdir):
     md = read_model_description(unzipdir)
-    r = subprocess.run([master, unzipdir, md.coSimulation.modelIdentifier, "not-the-guid", "inst", "g"],
-                       capture_output=True, text=True, env=only_path_env(), timeout=300)
+    r = procs.run([master, unzipdir, md.coSimulation.modelIdentifier, "not-the-guid", "inst", "g"],
+                  env=only_path_env(), timeout=300)
     assert r.returncode == 0 and "inst 0 null" in r.stdout
     assert "GUID not-the-guid does not match" in r.stderr
 
@@ -488,9 +489,14 @@ def test_restoring_a_state_of_an_instance_with_other_parameters_restores_them(un
 @pytest.mark.parametrize("native", ["1", "0"])
 def test_ctrl_c_in_an_fmpy_host_reaches_the_host_as_keyboard_interrupt(fmu_path, tmp_path, native):
     """Issue 13 item 23: Ctrl-C while fmpy is inside the FMU gives the host a KeyboardInterrupt (not an
-    FMI error or a fatal status); the instance can still be freed."""
+    FMI error or a fatal status); the instance can still be freed.
+
+    Issue 24 item 1: the test waits for the state it needs, whatever comes before it (on a cold cache the
+    first-use compile logs a warning first, and takes tens of seconds): a thread of the host says
+    'stepping' once the main thread is inside fmi2DoStep (a step takes seconds), and the host says where
+    the KeyboardInterrupt came from."""
     script = textwrap.dedent(f"""
-        import sys
+        import sys, threading, time
         from fmpy import extract, read_model_description
         from fmpy.fmi1 import FMICallException
         from fmpy.fmi2 import FMU2Slave
@@ -502,14 +508,22 @@ def test_ctrl_c_in_an_fmpy_host_reaches_the_host_as_keyboard_interrupt(fmu_path,
         fmu.setupExperiment(startTime=0.0)
         fmu.enterInitializationMode()
         fmu.exitInitializationMode()
-        print('stepping', flush=True)
+        calls = done = 0
+
+        def watch():   # runs whenever the main thread gives up the GIL: in a step, natively or in its Python
+            while not calls > done:
+                time.sleep(0.01)
+            print('stepping', flush=True)
+        threading.Thread(target=watch, daemon=True).start()
         t = 0.0
         try:
             while True:
+                calls += 1
                 fmu.doStep(t, 5e5)
+                done += 1
                 t += 5e5
         except KeyboardInterrupt:
-            print('interrupted', flush=True)
+            print('interrupted', 'inside fmi2DoStep' if calls > done else 'between steps', flush=True)
             fmu.freeInstance()
             sys.exit(130)
         except FMICallException as e:
@@ -517,14 +531,11 @@ def test_ctrl_c_in_an_fmpy_host_reaches_the_host_as_keyboard_interrupt(fmu_path,
             sys.exit(1)
     """)
     env = dict(os.environ, HBM_CORE_FMU_NATIVE=native)
-    pr = subprocess.Popen([sys.executable, "-c", script], stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
-                          env=env, cwd=tmp_path, preexec_fn=lambda: signal.signal(signal.SIGINT, signal.SIG_DFL))
-    line = pr.stdout.readline()
-    assert line.strip() == "stepping", pr.stderr.read()
-    time.sleep(1.5)
-    pr.send_signal(signal.SIGINT)
-    out, err = pr.communicate(timeout=300)
-    assert pr.returncode == 130 and "interrupted" in out, (pr.returncode, out, err[-2000:])
+    with Child([sys.executable, "-c", script], env=env, cwd=tmp_path, sigint_default=True) as pr:
+        pr.wait_for_line(lambda ln: ln == "stepping", timeout=900, what="'stepping' (inside fmi2DoStep)")
+        pr.send_signal(signal.SIGINT)
+        rc, out, err = pr.finish(timeout=300)
+    assert rc == 130 and "interrupted inside fmi2DoStep" in out, (rc, out, err[-2000:])
 
 
 # ----------------------------------------------------------------------------------- cold start

@@ -60,7 +60,7 @@ def test_dft_rule_is_the_papers_eqs_42_45():
 def test_pure_python_fallback_gives_the_same_residual(tmp_path):
     """aft.evaluate runs uncompiled with HBM_CORE_NO_JIT=1: the same S and J at an impacting orbit."""
     import os
-    import subprocess
+    import procs
     import sys
     code = ("import numpy as np, hbm_core as hc; from hbm_core._jit import HAVE_NUMBA; assert not HAVE_NUMBA;"
             "from hbm_core.hbm import HBMProblem; p = HBMProblem(hc.baseline().replace(r_p=1.15), R=10);"
@@ -68,8 +68,8 @@ def test_pure_python_fallback_gives_the_same_residual(tmp_path):
             "S, J = p.residual_u(np.append(X, 0.8)); import sys; np.save(sys.argv[1], np.column_stack((S, J)))")
     # the arrays go through a file: np.save to a pipe fails in numpy 2.4 ("obtaining file position failed")
     path = tmp_path / "SJ.npy"
-    out = subprocess.run([sys.executable, "-c", code, str(path)], env=dict(os.environ, HBM_CORE_NO_JIT="1"),
-                         capture_output=True, timeout=600)
+    out = procs.run([sys.executable, "-c", code, str(path)], env=dict(os.environ, HBM_CORE_NO_JIT="1"),
+                    text=False, timeout=600)
     assert out.returncode == 0, out.stderr.decode()
     SJ = np.load(path)
     p = HBMProblem(hc.baseline().replace(r_p=1.15), R=10)

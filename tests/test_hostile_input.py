@@ -22,11 +22,14 @@ from hbm_core import atomic, cli, studies
 from hbm_core.errors import ParameterError
 from hbm_core.params import load_toml, parse_assignment
 
+import procs
+from procs import Child
+
 EXE = [sys.executable, "-m", "hbm_core.cli"]
 
 
 def run(*args, timeout=600, **kw):
-    return subprocess.run(EXE + [str(a) for a in args], capture_output=True, text=True, timeout=timeout, **kw)
+    return procs.run(EXE + [str(a) for a in args], timeout=timeout, **kw)
 
 
 def main_err(argv, capsys):
@@ -98,23 +101,23 @@ def test_damaged_curve_file_through_the_cli_is_one_line(fig7_dir, tmp_path, caps
 # ----------------------------------------------------------------- 3. SIGTERM, killed writers
 def test_sigterm_is_handled_like_sigint(tmp_path):
     out = tmp_path / "o"
-    p = subprocess.Popen(EXE + ["frf", "--period-doubling-depth", "2", "--out", str(out)],
-                         stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
-                         preexec_fn=lambda: signal.signal(signal.SIGINT, signal.SIG_DFL))
-    deadline = time.time() + 120
-    while time.time() < deadline and not out.exists():  # the output folder is made before the work
-        time.sleep(0.05)
-    time.sleep(1.0)
-    p.send_signal(signal.SIGTERM)
-    _, err = p.communicate(timeout=120)
-    assert p.returncode == 143, err
+    lock = out / LOCK_NAME
+    with Child(EXE + ["frf", "--period-doubling-depth", "2", "--out", out], sigint_default=True) as p:
+        # the command holds its output folder (its signal handlers are in place) and has started the work
+        deadline = time.monotonic() + 300
+        while not (lock.exists() and lock.read_text()):
+            assert time.monotonic() < deadline and p.proc.poll() is None, p.err
+            time.sleep(0.05)
+        p.send_signal(signal.SIGTERM)
+        rc, _, err = p.finish(timeout=120)
+    assert rc == 143, err
     assert one_line(err) == "hbm-core: terminated (SIGTERM)"
     assert [f for f in os.listdir(out) if f.endswith(".tmp")] == []
 
 
 def _dead_pid():
     p = subprocess.Popen([sys.executable, "-c", "pass"])
-    p.wait()
+    p.wait(timeout=120)
     return p.pid
 
 
@@ -157,8 +160,8 @@ def test_output_files_follow_the_umask(tmp_path, mask, mode):
 
 def test_cli_outputs_are_0644_under_umask_022(tmp_path):
     out = tmp_path / "o"
-    r = subprocess.run(["bash", "-c", f"umask 022 && {sys.executable} -m hbm_core.cli frf --omega-min 0.3 "
-                                      f"--omega-max 0.35 --out {out} -q"], capture_output=True, text=True)
+    r = procs.run(["bash", "-c", f"umask 022 && {sys.executable} -m hbm_core.cli frf --omega-min 0.3 "
+                                 f"--omega-max 0.35 --out {out} -q"], timeout=600)
     assert r.returncode == 0, r.stderr
     assert {f: oct(stat.S_IMODE((out / f).stat().st_mode)) for f in os.listdir(out)} == \
            {"branch.json": "0o644", "branch.csv": "0o644", ".hbm-core.lock": "0o644"}
@@ -441,16 +444,16 @@ def test_bad_out_is_refused_before_the_work(tmp_path, capsys):
 
 # ------------------------------------------------------------------ 23. Ctrl-C during the FMU runs
 def test_ctrl_c_during_the_fmu_runs_is_an_interruption(tmp_path):
-    p = subprocess.Popen(EXE + ["run", "--out", str(tmp_path), "--periods", "4000"], stdout=subprocess.PIPE,
-                         stderr=subprocess.PIPE, text=True,
-                         preexec_fn=lambda: signal.signal(signal.SIGINT, signal.SIG_DFL))
-    for line in p.stdout:
-        if line.startswith("3/4"):
-            break
-    time.sleep(1.5)
-    p.send_signal(signal.SIGINT)
-    _, err = p.communicate(timeout=300)
-    assert p.returncode == 130, err
+    """Issue 24 item 1: the Ctrl-C is sent once the FMU steps (its progress line on the terminal counts
+    mesh periods), not at a fixed delay after the '3/4' line: that line sits in the pipe's buffer until
+    the end when stdout is not a terminal and PYTHONUNBUFFERED is unset (env -i), and a cold numba
+    cache moves the FMU runs by tens of seconds."""
+    with Child(EXE + ["run", "--out", tmp_path, "--periods", "4000"], stderr_pty=True, sigint_default=True) as p:
+        p.wait_for(lambda err: "of 4000 mesh periods" in err, key="err", timeout=900, what="the FMU's progress")
+        p.send_signal(signal.SIGINT)
+        rc, out, err = p.finish(timeout=300)
+    assert rc == 130, err
+    assert "3/4 FMU runs" in out and "4/4" not in out, out
     assert err.strip().splitlines()[-1] == "hbm-core: interrupted"
     assert "Traceback" not in err
     assert [f for f in os.listdir(tmp_path) if f.endswith(".tmp")] == []
@@ -511,21 +514,17 @@ def test_two_commands_never_write_into_one_folder_at_once(tmp_path):
     the branch of the other). The second is refused at once with exit 2, naming the first; once the first
     has ended (also when it was killed), the folder is free again."""
     out = tmp_path / "o"
-    first = subprocess.Popen([sys.executable, "-m", "hbm_core.cli", "sweep", "--omega-min", "0.5", "--omega-max",
-                              "0.7", "--points", "30", "--max-periods", "4000", "--out", str(out), "-q"],
-                             stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
-    try:
-        deadline = time.time() + 120
+    with Child([sys.executable, "-m", "hbm_core.cli", "sweep", "--omega-min", "0.5", "--omega-max", "0.7",
+                "--points", "30", "--max-periods", "4000", "--out", out, "-q"]) as first:
+        deadline = time.monotonic() + 300
         while not ((out / ".hbm-core.lock").exists() and (out / ".hbm-core.lock").read_text()):
-            assert time.time() < deadline and first.poll() is None
+            assert time.monotonic() < deadline and first.proc.poll() is None, first.err
             time.sleep(0.05)
         r = run("frf", "--omega-min", "0.3", "--omega-max", "0.35", "--out", out, "-q")
         assert r.returncode == 2
         assert f"is in use by another hbm-core command (pid {first.pid})" in one_line(r.stderr)
         assert not (out / "branch.json").exists()
-    finally:
-        first.kill()
-        first.wait()
+    # (leaving the block killed the first with SIGKILL)
     r = run("frf", "--omega-min", "0.3", "--omega-max", "0.35", "--out", out, "-q")   # the killed one's lock is gone
     assert r.returncode == 0, r.stderr
 

@@ -11,7 +11,6 @@ import json
 import math
 import os
 import signal
-import subprocess
 import sys
 import time
 
@@ -23,7 +22,9 @@ import hbm_core as hc
 from hbm_core.continuation import ContinuationSettings
 from hbm_core.hbm import HBMProblem
 
+import procs
 from fmu_helpers import Runner
+from procs import Child
 
 PARAMS = st.fixed_dictionaries({
     "Tp": st.floats(0.05, 0.3), "zeta": st.floats(0.01, 0.08), "sigma": st.floats(0.3, 3.0),
@@ -179,29 +180,23 @@ def _no_temp_files(folder):
     return bad
 
 
-def _default_sigint():
-    # A child inherits an ignored SIGINT (any shell's background job ignores it), and Python then
-    # never raises KeyboardInterrupt: give the child the default disposition, as a terminal would.
-    signal.signal(signal.SIGINT, signal.SIG_DFL)
-
-
 def test_interrupted_study_leaves_no_partial_file_and_resumes(tmp_path):
     out = tmp_path / "st"
     cmd = [sys.executable, "-m", "hbm_core.cli", "study", "fig5", "--out", str(out), "-q"]
-    pr = subprocess.Popen(cmd, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
-                          preexec_fn=_default_sigint)
     cdir = out / "curves"
-    assert _wait_for(lambda: cdir.exists() and len(list(cdir.glob("*.json"))) >= 2, 300)
-    pr.send_signal(signal.SIGINT)
-    _, err = pr.communicate(timeout=120)
-    assert pr.returncode == 130 and "interrupted" in err
+    with Child(cmd, sigint_default=True) as pr:
+        assert _wait_for(lambda: cdir.exists() and len(list(cdir.glob("*.json"))) >= 2 or pr.proc.poll() is not None,
+                         900), "no two curves within 900 s"
+        pr.send_signal(signal.SIGINT)
+        rc, _, err = pr.finish(timeout=120)
+    assert rc == 130 and "interrupted" in err, (rc, err)
     assert _no_temp_files(out) == []
     done = {f.name: f.stat().st_mtime_ns for f in cdir.glob("*.json")}
     assert 2 <= len(done) < 5
     for f in cdir.glob("*.json"):
         json.loads(f.read_text())  # every file is complete
     assert not (out / "fig5.json").exists()
-    r = subprocess.run(cmd, capture_output=True, text=True, timeout=600)
+    r = procs.run(cmd, timeout=600)
     assert r.returncode == 0, r.stderr
     for name, mtime in done.items():  # the finished curves were reused, not recomputed
         assert (cdir / name).stat().st_mtime_ns == mtime
@@ -209,40 +204,15 @@ def test_interrupted_study_leaves_no_partial_file_and_resumes(tmp_path):
     assert len(doc["curves"]) == 5 and not doc["failed"]
 
 
-def _read_pty(fd, until=None, timeout=300.0):
-    """Read a pseudo-terminal until ``until`` appears (or EOF / timeout)."""
-    import select
-    buf = b""
-    deadline = time.monotonic() + timeout
-    while time.monotonic() < deadline and (until is None or until not in buf):
-        if select.select([fd], [], [], 1.0)[0]:
-            try:
-                chunk = os.read(fd, 4096)
-            except OSError:  # EIO: the child closed the terminal
-                break
-            if not chunk:
-                break
-            buf += chunk
-    return buf.decode(errors="replace")
-
-
 def test_interrupted_frf_leaves_no_partial_file(tmp_path):
     """Ctrl-C during the continuation (stderr is a terminal, so the progress line tells when it runs)."""
-    import pty
     out = tmp_path / "o"
-    master, slave = pty.openpty()
-    pr = subprocess.Popen([sys.executable, "-m", "hbm_core.cli", "frf", "--out", str(out), "--dp-max", "0.002"],
-                          stdout=subprocess.PIPE, stderr=slave, text=True, preexec_fn=_default_sigint)
-    os.close(slave)
-    try:
-        assert "points" in _read_pty(master, b"points")
-        time.sleep(0.5)
+    with Child([sys.executable, "-m", "hbm_core.cli", "frf", "--out", out, "--dp-max", "0.002"],
+               stderr_pty=True, sigint_default=True) as pr:
+        pr.wait_for(lambda err: "points" in err, key="err", timeout=900, what="the continuation's progress")
         pr.send_signal(signal.SIGINT)
-        err = _read_pty(master)
-        pr.wait(timeout=120)
-    finally:
-        os.close(master)
-    assert pr.returncode == 130, err
+        rc, _, err = pr.finish(timeout=120)
+    assert rc == 130, err
     assert "interrupted" in err and "Traceback" not in err
     if out.exists():
         assert _no_temp_files(out) == []

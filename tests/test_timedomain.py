@@ -2,7 +2,6 @@
 agreement with scipy, determinism, and exact continuation from a saved state."""
 
 import os
-import subprocess
 import sys
 
 import numpy as np
@@ -12,6 +11,8 @@ from scipy.integrate import solve_ivp
 import hbm_core as hc
 from hbm_core.model import Model
 from hbm_core.timedomain import Integrator, Profile, integrate
+
+import procs
 
 
 def test_crossings_lie_on_the_levels_and_alternate():
@@ -93,8 +94,7 @@ def test_many_short_advances_match_one_long_one():
 def test_pure_python_fallback_gives_the_same_trajectory():
     code = ("import numpy as np, hbm_core as hc; from hbm_core._jit import HAVE_NUMBA; assert not HAVE_NUMBA;"
             "r = hc.integrate(hc.baseline(), 1.1, 0.0, (0, 20.0), omega=0.7); print(repr(r.integrator.x))")
-    out = subprocess.run([sys.executable, "-c", code], env=dict(os.environ, HBM_CORE_NO_JIT="1"),
-                         capture_output=True, text=True, timeout=600)
+    out = procs.run([sys.executable, "-c", code], env=dict(os.environ, HBM_CORE_NO_JIT="1"), timeout=600)
     assert out.returncode == 0, out.stderr
     x_py = float(out.stdout.strip().replace("np.float64(", "").rstrip(")"))
     r = integrate(hc.baseline(), 1.1, 0.0, (0, 20.0), omega=0.7)
