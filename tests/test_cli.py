@@ -3,18 +3,19 @@
 import csv
 import json
 import os
-import subprocess
 import sys
 
 import pytest
 
 from hbm_core.cli import main
 
+import procs
+
 EXE = [sys.executable, "-m", "hbm_core.cli"]
 
 
 def run(*args, **kw):
-    return subprocess.run(EXE + list(args), capture_output=True, text=True, timeout=900, **kw)
+    return procs.run(EXE + list(args), timeout=900, **kw)
 
 
 def test_frf_outputs_match_the_schema(tmp_path):

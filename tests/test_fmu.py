@@ -7,7 +7,6 @@ test_bundled_copy_runs_without_the_repo runs the bundled copy in a subprocess.
 import json
 import math
 import os
-import subprocess
 import sys
 import textwrap
 import zipfile
@@ -21,6 +20,7 @@ import hbm_core as hc
 from hbm_core.frf import solutions_at
 from hbm_core.hbm import HBMProblem, newton
 
+import procs
 from fmu_helpers import Runner
 
 ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
@@ -437,8 +437,7 @@ def test_bundled_copy_runs_without_the_repo(fmu_path, tmp_path):
     """)
     cache = tmp_path / "cache"
     env = dict(os.environ, HBM_CORE_NO_JIT="1", PYTHONPATH="", HBM_CORE_FMU_CACHE=str(cache))
-    out = subprocess.run([sys.executable, "-c", script], capture_output=True, text=True, cwd=tmp_path, env=env,
-                         timeout=900)
+    out = procs.run([sys.executable, "-c", script], cwd=tmp_path, env=env, timeout=900)
     assert out.returncode == 0, out.stderr[-3000:]
     res = json.loads(out.stdout.strip().splitlines()[-1])
     assert not res["file"].startswith(ROOT) and res["file"].startswith(str(cache))

@@ -8,7 +8,6 @@ written.
 
 import os
 import re
-import subprocess
 import sys
 from pathlib import Path
 
@@ -19,6 +18,7 @@ import hbm_core as hc
 from hbm_core.hbm import HBMProblem, newton
 from hbm_core.initial import start_state
 
+import procs
 from test_fmu_interface import SCALES, Z_P, expected_port_outputs
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -100,8 +100,7 @@ def test_docs_driveline_example_runs_as_written(tmp_path):
     blocks = re.findall(r"^```python\n(.*?)^```", text, re.S | re.M)
     assert len(blocks) == 1
     env = dict(os.environ, PYTHONPATH=str(ROOT), MPLBACKEND="Agg")
-    r = subprocess.run([sys.executable, "-c", blocks[0]], cwd=tmp_path, env=env, capture_output=True, text=True,
-                       timeout=600)
+    r = procs.run([sys.executable, "-c", blocks[0]], cwd=tmp_path, env=env, timeout=600)
     assert r.returncode == 0, r.stderr[-3000:]
     assert (tmp_path / "driveline.png").stat().st_size > 10_000
     m = re.search(r"fold at ([\d.]+) rad/s; pinion torque peak-to-peak (\d+) N m below it, (\d+) N m above it",

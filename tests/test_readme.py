@@ -14,11 +14,12 @@ import os
 import re
 import shlex
 import shutil
-import subprocess
 import sys
 from pathlib import Path
 
 import pytest
+
+import procs
 
 ROOT = Path(__file__).resolve().parents[1]
 README = (ROOT / "README.md").read_text(encoding="utf-8")
@@ -119,13 +120,13 @@ def test_every_subcommand_in_the_table_has_a_running_example():
 @pytest.mark.parametrize("cmd", COMMANDS)
 def test_command_runs(cmd, scratch):
     run = ADAPT.get(cmd, cmd)
-    r = subprocess.run(["bash", "-c", run], cwd=scratch, env=_env(), capture_output=True, text=True, timeout=900)
+    r = procs.run(["bash", "-c", run], cwd=scratch, env=_env(), timeout=900)
     assert r.returncode == 0, f"{run}\nstdout:\n{r.stdout[-3000:]}\nstderr:\n{r.stderr[-3000:]}"
 
 
 @pytest.mark.parametrize("code", SNIPPETS, ids=[f"snippet{i}" for i in range(len(SNIPPETS))])
 def test_python_snippet_runs(code, scratch):
-    r = subprocess.run([sys.executable, "-c", code], cwd=scratch, env=_env(), capture_output=True, text=True,
+    r = procs.run([sys.executable, "-c", code], cwd=scratch, env=_env(),
                        timeout=900)
     assert r.returncode == 0, f"{code}\nstderr:\n{r.stderr[-3000:]}"
 
