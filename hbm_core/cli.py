@@ -83,9 +83,9 @@ class Progress:
             return
         with self._lock:
             text = "; ".join(t for t in (self.text, self.note) if t) or "working"
+            self._wrote = True   # first: a Ctrl-C during the write must still end the line (done())
             sys.stderr.write(f"\r[{self.label}] {text} ({time.perf_counter() - self.t0:.1f} s)\x1b[K")
             sys.stderr.flush()
-            self._wrote = True
 
     def __call__(self, text: str):
         self.text = text
@@ -917,6 +917,12 @@ def main(argv=None):
     parser = build_parser()
     _signalled.clear()
     old_handlers = _install_signals()
+    old_hook = sys.unraisablehook
+
+    def quiet_interrupts(u):  # an interrupt raised where Python can only print it (a ctypes callback of
+        if not (u.exc_type and issubclass(u.exc_type, KeyboardInterrupt) and _signalled):  # numba's compiler)
+            old_hook(u)
+    sys.unraisablehook = quiet_interrupts
     try:
         args = parser.parse_args(argv)
         if not getattr(args, "func", None):
@@ -924,7 +930,10 @@ def main(argv=None):
             return 2
         if getattr(args, "harmonics", 0) is None and args.command != "study":
             args.harmonics = DEFAULT_R
-        return _run_command(args)
+        code = _run_command(args)
+        # a signal whose exception was swallowed (raised in a ctypes callback of numba's compiler: "Exception
+        # ignored on calling ctypes callback function") still ends the command as an interruption
+        return _interrupted(None) if _signalled else code
     except UserError as e:
         print(str(e), file=sys.stderr)
         return 2
@@ -943,6 +952,7 @@ def main(argv=None):
             return code
         raise
     finally:
+        sys.unraisablehook = old_hook
         _unlock_out()
         for sig, handler in old_handlers.items():
             signal.signal(sig, handler)

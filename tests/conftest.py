@@ -32,6 +32,15 @@ def unzipdir(fmu_path):
     return extract(fmu_path)
 
 
+def pytest_configure(config):
+    # a terminated pytest (CI's time limit, a closed terminal) takes the children's groups with it
+    import signal
+    import procs
+    for sig in (signal.SIGTERM, signal.SIGHUP):
+        if signal.getsignal(sig) == signal.SIG_DFL:
+            signal.signal(sig, procs.kill_all_groups)
+
+
 @pytest.fixture(scope="session", autouse=True)
 def no_process_left_behind():
     """Issue 24, item 1: at the end of the session no child of pytest and no process that a test started

@@ -11,25 +11,53 @@ ever; pytest blocked for good and the child leaked. Here:
   timeout the whole group is killed (``subprocess.run`` kills only the child, and a grandchild that
   holds the pipes open, such as the FMU build of ``hbm-core run`` or a command under ``bash -c``, ran on).
 * :data:`GROUPS` holds the groups started here; conftest.py fails the session if a process of one of
-  them, or a child of pytest, is still alive at its end.
+  them, or a child of pytest, is still alive at its end, and kills them all if pytest is terminated
+  (SIGTERM, SIGHUP); a child dies with pytest also when pytest is killed (PR_SET_PDEATHSIG).
 """
 
 from __future__ import annotations
 
+import functools
 import os
 import signal
 import subprocess
 import threading
 import time
 
-#: process-group ids (= pids, as each child leads its own session) of every child started here
+#: process-group ids (= pids, as each child leads its own session) of the children started here and
+#: not yet closed (a closed child's group was killed and its leader reaped)
 GROUPS: set[int] = set()
 
 
-def _default_sigint():
-    # A child inherits an ignored SIGINT (any shell's background job ignores it), and Python then never
-    # raises KeyboardInterrupt: give the child the default disposition, as a terminal would.
-    signal.signal(signal.SIGINT, signal.SIG_DFL)
+try:
+    import ctypes
+    _prctl = ctypes.CDLL(None, use_errno=True).prctl   # resolved here, not in the forked child
+except (OSError, AttributeError):  # pragma: no cover - not Linux
+    _prctl = None
+_PR_SET_PDEATHSIG = 1
+
+
+def _child_setup(parent, sigint_default):
+    """In the forked child, before exec: it gets SIGKILL when pytest dies, also by SIGKILL (in a
+    session of its own it would miss a signal sent to pytest's process group, as `timeout` sends)."""
+    if _prctl is not None:
+        _prctl(_PR_SET_PDEATHSIG, signal.SIGKILL, 0, 0, 0)
+        if os.getppid() != parent:  # pytest died before the prctl
+            os._exit(1)
+    if sigint_default:
+        # A child inherits an ignored SIGINT (any shell's background job ignores it), and Python then
+        # never raises KeyboardInterrupt: give the child the default disposition, as a terminal would.
+        signal.signal(signal.SIGINT, signal.SIG_DFL)
+
+
+def kill_all_groups(signum=None, frame=None):
+    """Kill every group started here; installed by conftest.py for SIGTERM and SIGHUP to pytest (then
+    pytest dies of the signal as it would have), so that the children's own children die too."""
+    for pgid in list(GROUPS):
+        kill_group(pgid)
+    if signum is not None:
+        signal.signal(signum, signal.SIG_DFL)
+        os.kill(os.getpid(), signum)
 
 
 def kill_group(pgid: int):
@@ -63,7 +91,8 @@ class Child:
         try:
             self.proc = subprocess.Popen(self.cmd, stdin=subprocess.DEVNULL, stdout=subprocess.PIPE,
                                          stderr=slave if stderr_pty else subprocess.PIPE, start_new_session=True,
-                                         preexec_fn=_default_sigint if sigint_default else None, **kw)
+                                         preexec_fn=functools.partial(_child_setup, os.getpid(), sigint_default),
+                                         **kw)
         except BaseException:
             if stderr_pty:
                 os.close(master)
@@ -169,6 +198,8 @@ class Child:
             pass
         try:
             self.proc.wait(timeout=60)
+            # reaped: its pid may be reused, and a group of that number would be someone else's
+            GROUPS.discard(self.proc.pid)
         except subprocess.TimeoutExpired:  # pragma: no cover (SIGKILL of a child in D state)
             pass
         for t in self._threads:

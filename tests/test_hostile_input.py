@@ -115,6 +115,23 @@ def test_sigterm_is_handled_like_sigint(tmp_path):
     assert [f for f in os.listdir(out) if f.endswith(".tmp")] == []
 
 
+def test_a_ctrl_c_swallowed_in_a_ctypes_callback_still_ends_the_command(monkeypatch, capsys, tmp_path):
+    """Seen with SIGTERM during numba's compilation (issue 24, found by the SIGTERM test above once it no
+    longer slept): the handler's exception, raised inside one of llvmlite's ctypes callbacks, was printed
+    as "Exception ignored on calling ctypes callback function" with a traceback and dropped, and the
+    command exited 0. Now it exits 130 with its one line."""
+    import ctypes
+    callback = ctypes.CFUNCTYPE(None)(lambda: os.kill(os.getpid(), signal.SIGINT))  # the handler raises in it
+
+    def frf(args):
+        callback()
+        return 0
+    monkeypatch.setattr(cli, "cmd_frf", frf)
+    code, err = main_err(["frf", "--out", tmp_path / "o", "-q"], capsys)
+    assert code == 130
+    assert one_line(err) == "hbm-core: interrupted"
+
+
 def _dead_pid():
     p = subprocess.Popen([sys.executable, "-c", "pass"])
     p.wait(timeout=120)
