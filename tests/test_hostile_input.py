@@ -196,9 +196,10 @@ def test_tiny_frequencies_are_refused_with_the_bound(call):
         call()
 
 
-def test_tiny_frequencies_in_the_cli(capsys):
-    for argv in (["frf", "--omega-min", "1e-9", "--omega-max", "1e-8", "--out", "X"],
-                 ["sweep", "--omega-min", "1e-6", "--omega-max", "1e-6", "--points", "1", "--out", "X"]):
+def test_tiny_frequencies_in_the_cli(capsys, tmp_path):
+    # (--out X in the working directory left X/.hbm-core.lock in the checkout, and it was committed)
+    for argv in (["frf", "--omega-min", "1e-9", "--omega-max", "1e-8", "--out", tmp_path / "X"],
+                 ["sweep", "--omega-min", "1e-6", "--omega-max", "1e-6", "--points", "1", "--out", tmp_path / "X"]):
         code, err = main_err(argv, capsys)
         assert code == 2 and ">= 0.001" in one_line(err)
 
