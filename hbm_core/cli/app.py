@@ -211,6 +211,12 @@ def main(argv=None):
     _signalled.clear()
     _made.clear()
     old_handlers = _install_signals()
+    old_hook = sys.unraisablehook
+
+    def quiet_interrupts(u):  # an interrupt raised where Python can only print it (a ctypes callback of
+        if not (u.exc_type and issubclass(u.exc_type, KeyboardInterrupt) and _signalled):  # numba's compiler)
+            old_hook(u)
+    sys.unraisablehook = quiet_interrupts
     try:
         args = parser.parse_args(argv)
         from ..results import provenance   # stdlib only: the command line goes into every result file
@@ -220,7 +226,10 @@ def main(argv=None):
             return 2
         if getattr(args, "harmonics", 0) is None and args.command != "study":
             args.harmonics = DEFAULT_R
-        return _run_command(args)
+        code = _run_command(args)
+        # a signal whose exception was swallowed (raised in a ctypes callback of numba's compiler: "Exception
+        # ignored on calling ctypes callback function") still ends the command as an interruption
+        return _interrupted(None) if _signalled else code
     except UserError as e:
         print(str(e), file=sys.stderr)
         _discard_out()
@@ -244,6 +253,7 @@ def main(argv=None):
             return code
         raise
     finally:
+        sys.unraisablehook = old_hook
         _unlock_out()
         sys.modules.get("hbm_core.results.provenance") and sys.modules["hbm_core.results.provenance"].set_command(None)
         for sig, handler in old_handlers.items():

@@ -44,9 +44,9 @@ class Progress:
             text = "; ".join(t for t in (self.text, self.note) if t) or "working"
             eta = self.eta()
             eta = f", {_duration(eta)} left" if eta is not None else ""
+            self._wrote = True   # first: a Ctrl-C during the write must still end the line (done())
             sys.stderr.write(f"\r[{self.label}] {text} ({self.clock() - self.t0:.1f} s{eta})\x1b[K")
             sys.stderr.flush()
-            self._wrote = True
 
     def __call__(self, text: str, done=None, total=None):
         """New text; with ``done`` of ``total`` units (total known) the count behind the time estimate."""
