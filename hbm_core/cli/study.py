@@ -33,8 +33,12 @@ def cmd_study(args):
     try:
         results = studies.run_many(names, args.out, ex, harmonics=args.harmonics, resume=not args.no_resume,
                                    progress=progress, subdirs=args.name == "all")
-    finally:
+    except BaseException:
+        close(abort=True)  # Ctrl-C or an error: the workers are stopped, not waited for
+        raise
+    else:
         close()
+    finally:
         prog.done()
     failed = 0
     for res in results:

@@ -146,13 +146,38 @@ def make_executor(workers: int = 1, dask_scheduler: str | None = None):
             why = str(exc) or type(exc).__name__
             raise ParameterError("--dask-scheduler", dask_scheduler,
                                  f"no Dask scheduler answers there within {DASK_CONNECT_TIMEOUT} s ({why})") from None
-        return client.get_executor(), client.close
+        return client.get_executor(), lambda abort=False: client.close()
     workers = checks.integer("--workers", workers, 1, 1024)
     if workers == 1:
-        return SerialExecutor(), lambda: None
+        return SerialExecutor(), lambda abort=False: None
     from concurrent.futures import ProcessPoolExecutor
-    ex = ProcessPoolExecutor(workers)
-    return ex, lambda: ex.shutdown(cancel_futures=True)
+    ex = ProcessPoolExecutor(workers, initializer=_worker_ignores_sigint)
+    return ex, lambda abort=False: _close_pool(ex, abort)
+
+
+def _worker_ignores_sigint():
+    """A terminal's Ctrl-C goes to the whole process group: the workers ignore it and the main
+    process alone decides (cancels, kills the workers, exits 130). A worker that raised
+    KeyboardInterrupt itself left the pool's pipes half-read and the main process waiting for good."""
+    import signal
+    signal.signal(signal.SIGINT, signal.SIG_IGN)
+
+
+def _close_pool(ex, abort: bool):
+    """Normal end: wait for the pool. After an interrupt or an error: cancel what has not started and
+    kill the workers (a running curve is lost anyway; the finished ones are saved already)."""
+    if not abort:
+        ex.shutdown(cancel_futures=True)
+        return
+    procs = list((getattr(ex, "_processes", None) or {}).values())
+    ex.shutdown(wait=False, cancel_futures=True)
+    for pr in procs:
+        try:
+            pr.kill()
+        except (OSError, ValueError):  # gone already
+            pass
+    for pr in procs:
+        pr.join(10)
 
 
 @dataclass
@@ -256,7 +281,7 @@ def _submit(st: Study, out: str, ex: Executor, harmonics, resume, notify, tick=l
     os.makedirs(cdir, exist_ok=True)
     for folder in (out, cdir):
         remove_stale(folder)  # temporary files of a run that was killed
-    futures, records = {}, {}
+    futures, records, errors = {}, {}, []
     sig = signature(harmonics)
     for c in st.curves:
         path = os.path.join(cdir, _slug(c.label) + ".json")
@@ -267,8 +292,10 @@ def _submit(st: Study, out: str, ex: Executor, harmonics, resume, notify, tick=l
             continue
         f = ex.submit(compute_curve, dict(c.changes), st.omega_min, st.omega_max, harmonics)
         # saved the moment it finishes (an interrupted study keeps every finished curve)
-        f.add_done_callback(lambda f, c=c: (_save(cdir, _record(c, f, sig)), tick(c.label)))
+        f.add_done_callback(_saver(c, cdir, sig, tick, errors))
         futures[c.label] = f
+        if errors:  # a curve could not be saved (a full disk): stop here, reported as one line
+            raise errors[0]
     sweep_futs = []
     if st.sweeps:
         for d in ("up", "down"):
@@ -278,7 +305,23 @@ def _submit(st: Study, out: str, ex: Executor, harmonics, resume, notify, tick=l
             else:
                 sweep_futs.append((d, ex.submit(compute_sweep, {}, st.sweep_omegas, d), None))
     return {"study": st, "out": out, "cdir": cdir, "futures": futures, "records": records, "sig": sig,
-            "sweeps": sweep_futs, "t0": time.perf_counter()}
+            "sweeps": sweep_futs, "t0": time.perf_counter(), "errors": errors}
+
+
+def _saver(c: Curve, cdir: str, sig: str, tick, errors: list):
+    """The done-callback of a curve: save it and tick. It runs in the pool's thread, where an error
+    would only be printed as "exception calling callback" tracebacks: it is kept in ``errors`` and
+    raised in the main thread instead. A cancelled curve (after Ctrl-C) is neither saved nor counted."""
+    def done(f):
+        if f.cancelled():
+            return
+        try:
+            _save(cdir, _record(c, f, sig))
+        except BaseException as exc:  # noqa: BLE001 - raised again by _submit / _collect
+            errors.append(exc)
+            return
+        tick(c.label)
+    return done
 
 
 def _record(c: Curve, f: Future, sig: str) -> dict:
@@ -307,6 +350,8 @@ def _collect(pend: dict, plot: bool) -> StudyResult:
             continue
         f = pend["futures"][c.label]
         f.exception()  # wait (a KeyboardInterrupt here leaves the finished curves saved)
+        if pend["errors"]:
+            raise pend["errors"][0]
         records[c.label] = _record(c, f, sig)
     sweeps = []
     for d, f, data in pend["sweeps"]:
