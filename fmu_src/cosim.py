@@ -78,7 +78,7 @@ def step_core(st, inp, y, cross, counters, work, knots, pw, pT, no_eval, no_out,
         return BAD_STEP
     t_now = st[T]
     t_req = (t - st[T0]) * st[TSCALE]
-    if abs(t_req - t_now) > 1e-9 * max(1.0, abs(t_now)) * 10:
+    if not abs(t_req - t_now) <= 1e-9 * max(1.0, abs(t_now)) * 10:  # "not <=": a NaN time is refused too
         return BAD_TIME
     if h * st[TSCALE] > st[MAXSPAN]:
         return TOO_LONG

@@ -319,6 +319,10 @@ def _status_rows(vr, cfg):
         "step", 0.1], "step ok")
     row("step-wrong-time", "fmi2DoStep", "StepComplete", "from t = 3", ["stepat", 3, 0.1], "stepat error",
         "must continue from the last communication point")
+    row("step-at-nan", "fmi2DoStep", "StepComplete", "currentCommunicationPoint NaN", ["stepat", nan, 0.1],
+        "stepat error", "must continue from the last communication point")
+    row("step-at-nan-last-time", "fmi2GetRealStatus", "StepComplete", "fmi2LastSuccessfulTime after a step at NaN",
+        ["step", 0.1, "stepat", nan, 0.1, "grstatus", 2], "grstatus ok 0.1")
     row("step-huge", "fmi2DoStep", "StepComplete", "h 1e9", ["step", 1e9], "step error",
         "exceeds the limit of 1e+06 dimensionless time units")
     row("step-to-stop", "fmi2DoStep", "StepComplete, stopTime 1", "h 0.5 twice (ends at stopTime)",
