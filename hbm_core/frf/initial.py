@@ -52,7 +52,7 @@ def periodic_solutions(params, omega, harmonics=DEFAULT_R, omega_range=(0.2, 2.5
     which has every solution of the branch inside it whatever the window (frf.trace_window); if the
     branch's ``success`` is False the list may be incomplete (its message says what was not covered)."""
     omega = checks.frequency("omega", omega)
-    lo = min(omega_range[0], 0.5 * omega)
+    lo = max(checks.OMEGA_MIN, min(omega_range[0], 0.5 * omega))  # widened, never below the valid range
     hi = max(omega_range[1], 1.5 * omega)
     br = frequency_response(params, lo, hi, harmonics=harmonics, events=False, stability=False)
     return solutions_at(br, omega), br
