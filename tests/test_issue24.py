@@ -92,3 +92,35 @@ def test_ctrl_c_to_the_process_group_of_a_study_with_two_workers_exits_130_promp
         pr.wait(timeout=10)
         pr.stdout.close()
         pr.stderr.close()
+
+
+# -- item 15: init = hbm at 0.001 <= omega < 0.002 -----------------------------------------------------
+@pytest.mark.parametrize("omega", [0.001, 0.0015])
+def test_hbm_start_at_the_lowest_valid_frequencies_is_the_quasi_static_orbit(omega):
+    """The window is widened to 0.5 omega, but never below checks.OMEGA_MIN (it asked for 0.0005, a
+    value the user never gave). Far below resonance the orbit is quasi-static: x(0) is the static
+    balance at the start phase (Eq. 31a without inertia and damping)."""
+    import hbm_core as hc
+    from hbm_core.frf import initial
+    p = hc.baseline()
+    s = initial.start_state(p, omega)
+    assert s.point.stable
+    assert abs(s.x - hc.Model(p).static_deflection(0.0)) < 1e-4
+
+
+# -- item 4: a parameter series has a length limit ------------------------------------------------------
+def test_a_series_longer_than_the_highest_harmonic_is_one_error(tmp_path):
+    import hbm_core as hc
+    from hbm_core.common import checks
+    assert checks.MAX_SERIES == 2 * checks.MAX_HARMONICS
+    hc.baseline().replace(k_d=[0.0] * checks.MAX_SERIES)  # the limit itself is accepted
+    with pytest.raises(hc.ParameterError) as ei:
+        hc.baseline().replace(k_d=[0.0] * 5000)
+    msg = str(ei.value)
+    assert msg.startswith("k_d = <a list of 5000 coefficients> is invalid") and "512" in msg and "\n" not in msg
+    cfg = tmp_path / "long.toml"
+    cfg.write_text("k_d = [" + ", ".join(["0.0"] * 5000) + "]\n")
+    r = subprocess.run([sys.executable, "-m", "hbm_core.cli", "frf", "--config", str(cfg), "--out",
+                        str(tmp_path / "o")], capture_output=True, text=True, timeout=120)
+    assert r.returncode == 2 and len(r.stderr.strip().splitlines()) == 1, r.stderr[-2000:]
+    assert "at most 512 coefficients" in r.stderr

@@ -21,6 +21,10 @@ OMEGA_MIN = 1e-3
 #: is (2R+1)^2 and the AFT holds samples x (2R+1) values (R = 256, N = 65536: 270 MB)
 MAX_HARMONICS = 256
 MAX_SAMPLES = 1 << 16
+#: most coefficients of a parameter's Fourier series (cos 1, sin 1, ..., cos R, sin R): a harmonic above
+#: MAX_HARMONICS is beyond every HBM this program solves, and the cost of every force evaluation grows
+#: with the length (measured: 1000 coefficients 32 s for a frf, 5000 past 100 s)
+MAX_SERIES = 2 * MAX_HARMONICS
 #: largest configuration (TOML) file read
 MAX_CONFIG_BYTES = 1 << 20
 #: largest number of periods a sweep or a bifurcation point integrates per frequency

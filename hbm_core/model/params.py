@@ -10,6 +10,7 @@ has zero mean (Eq. 30, read consistently as e~_j = e_j / b for every j).
 from __future__ import annotations
 
 import dataclasses
+import itertools
 import os
 import stat
 from dataclasses import dataclass, field
@@ -63,11 +64,24 @@ def _check_scalar(name: str, value: Any) -> float:
     return checks.real(name, value, lo, lo_open=lo_open)
 
 
+class _Shown(str):
+    """A value shown in a message as it is (no quotes)."""
+
+    def __repr__(self):
+        return str(self)
+
+
 def _check_series(name: str, value: Any) -> tuple[float, ...]:
     if isinstance(value, (str, bytes, Mapping)) or not hasattr(value, "__iter__"):
         raise ParameterError(name, value, "must be a list of finite real numbers "
                              "(Fourier coefficients after the mean: cos 1, sin 1, cos 2, ...)")
-    return tuple(checks.real(f"{name}[{i}]", c) for i, c in enumerate(value))
+    values = list(itertools.islice(value, checks.MAX_SERIES + 1))  # an endless iterator stops here too
+    if len(values) > checks.MAX_SERIES:
+        n = len(value) if hasattr(value, "__len__") else f"more than {checks.MAX_SERIES}"
+        raise ParameterError(name, _Shown(f"<a list of {n} coefficients>"),
+                             f"must have at most {checks.MAX_SERIES} coefficients ({checks.MAX_HARMONICS} "
+                             f"harmonics, the highest any HBM here resolves)")
+    return tuple(checks.real(f"{name}[{i}]", c) for i, c in enumerate(values))
 
 
 @dataclass(frozen=True)
