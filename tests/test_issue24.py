@@ -124,3 +124,44 @@ def test_a_series_longer_than_the_highest_harmonic_is_one_error(tmp_path):
                         str(tmp_path / "o")], capture_output=True, text=True, timeout=120)
     assert r.returncode == 2 and len(r.stderr.strip().splitlines()) == 1, r.stderr[-2000:]
     assert "at most 512 coefficients" in r.stderr
+
+
+# -- item 10: a TOML file nested thousands deep --------------------------------------------------------
+_DEEP = {"array": lambda n: "k_d = " + "[" * n + "]" * n + "\n",
+         "inline-table": lambda n: "zeta = " + "{a = " * n + "1" + "}" * n + "\n",
+         "dotted-key": lambda n: "zeta" + ".a" * n + " = 1\n"}
+
+
+@pytest.mark.parametrize("kind", sorted(_DEEP))
+def test_a_toml_file_nested_thousands_deep_is_one_parameter_error(tmp_path, kind):
+    import hbm_core as hc
+    from hbm_core.model import params
+    for n in (3000, 5000):
+        f = tmp_path / f"deep{n}.toml"
+        f.write_text(_DEEP[kind](n))
+        with pytest.raises(hc.ParameterError) as ei:
+            params.load_toml(f)
+        assert "\n" not in str(ei.value) and len(str(ei.value)) < 600
+
+
+def test_a_deeply_nested_toml_is_exit_2_with_one_line(tmp_path):
+    f = tmp_path / "deep.toml"
+    f.write_text(_DEEP["array"](5000))
+    r = subprocess.run([sys.executable, "-m", "hbm_core.cli", "frf", "--config", str(f), "--out",
+                        str(tmp_path / "o")], capture_output=True, text=True, timeout=120)
+    assert r.returncode == 2 and len(r.stderr.strip().splitlines()) == 1, r.stderr[-2000:]
+    assert "too deeply" in r.stderr
+
+
+def test_a_deeply_nested_config_file_of_the_fmu_is_an_error_naming_it(tmp_path, unzipdir):
+    from fmu_helpers import Runner
+    f = tmp_path / "deep.toml"
+    f.write_text(_DEEP["array"](5000))
+    r = Runner(unzipdir, start={"config_file": str(f)}, init=False)
+    try:
+        assert r.initialize() == "error"
+        errs = r.errors()
+        assert any("too deeply" in m and "config_file" in m for m in errs), errs
+        assert not any("internal error" in m or "Traceback" in m for m in errs), errs
+    finally:
+        r.free()

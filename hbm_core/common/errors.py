@@ -18,6 +18,13 @@ class ParameterError(ValueError):
 def show_value(value, limit: int = 120) -> str:
     """repr of the value as a user wrote it: plain numbers (numpy 2 prints np.float64(...)), at most
     ``limit`` characters (a 5000-digit input is not echoed back whole)."""
+    try:
+        return _show(value, limit)
+    except RecursionError:  # a list or table nested thousands deep (a hostile TOML file)
+        return f"<a {type(value).__name__} nested too deeply to show>"
+
+
+def _show(value, limit: int) -> str:
     if hasattr(value, "item") and getattr(value, "ndim", None) == 0:  # numpy scalar
         value = value.item()
     if isinstance(value, int) and not isinstance(value, bool) and abs(value) > 10**30:
@@ -25,7 +32,7 @@ def show_value(value, limit: int = 120) -> str:
             return f"<an integer of {len(str(abs(value)))} digits>"
         return f"<an integer of about {int(value.bit_length() * 0.30103) + 1} digits>"
     elif isinstance(value, (tuple, list)):
-        text = ", ".join(show_value(v, limit) for v in value)
+        text = ", ".join(_show(v, limit) for v in value)
         text = f"({text})" if isinstance(value, tuple) else f"[{text}]"
         return text if len(text) <= limit else text[: limit - 5] + " ...]"
     text = repr(value)

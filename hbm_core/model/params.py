@@ -214,6 +214,9 @@ def read_toml(path: str | os.PathLike, name: str = "config file") -> dict:
         return _toml.loads(text)
     except _toml.TOMLDecodeError as exc:
         raise ParameterError(name, str(path), f"is not valid TOML: {exc}") from None
+    except RecursionError:  # tomllib parses nested arrays and tables by recursion
+        raise ParameterError(name, str(path), "nests arrays, inline tables or dotted keys too deeply to be "
+                             "read (a parameter file needs at most two levels)") from None
     except ValueError as exc:  # e.g. an integer of more than 4300 digits
         raise ParameterError(name, str(path), f"holds a number that cannot be read ({_why(exc)})") from None
 
