@@ -165,3 +165,14 @@ def test_a_deeply_nested_config_file_of_the_fmu_is_an_error_naming_it(tmp_path, 
         assert not any("internal error" in m or "Traceback" in m for m in errs), errs
     finally:
         r.free()
+
+
+# -- item 6: a window the continuation never reaches ---------------------------------------------------
+def test_a_window_the_continuation_never_reaches_claims_no_coverage():
+    """frf 1e5..1e6: the continuation from the linear end at 0.2 stops (max_steps) near omega = 97,
+    below the window: the message must not claim the window is covered "from 0.2 up to there"."""
+    import hbm_core as hc
+    br = hc.frequency_response(hc.baseline(), 1e5, 1e6, events=False, stability=False)
+    assert not br.success and not br.points
+    assert "covered along the branch" not in br.message
+    assert "below omega 100000-1e+06" in br.message and "no part of the window is covered" in br.message

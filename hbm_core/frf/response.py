@@ -175,6 +175,9 @@ def trace_window(ctx, omega_min, omega_max, progress=None) -> WindowTrace:
         out.message = (f"not covered: the branch's crossing of the window's end near omega = "
                        f"{', '.join(f'{w:.6g}' for w in missed)} (Newton did not converge there); the rest of "
                        f"{win} is covered{segs}")
+    elif n_seg == 0 and out.end < omega_min:  # stopped before it reached the window: nothing covered
+        out.message = (f"not covered: the continuation from omega = {out.start:.4g} stopped at omega = "
+                       f"{out.end:.6g}, below {win}: {back or res.message}; no part of the window is covered")
     else:
         where = "inside the window" if omega_min <= out.end <= omega_max else "outside the window"
         out.message = (f"not covered: the branch beyond omega = {out.end:.6g} ({where}), where the continuation "
