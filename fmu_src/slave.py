@@ -66,6 +66,8 @@ def _real_bounds(name):
         return None, cosim.ATOL_MAX
     if name in ("hbm_omega_min", "hbm_omega_max"):
         return checks.OMEGA_MIN, None
+    if name in ("b", "k_d1", "I_p", "lambda_pd1", "lambda_gd1"):
+        return checks.PHYS_MIN, checks.PHYS_MAX
     return None, None
 
 #: FMI 2.0 enumeration types (TypeDefinitions/SimpleType): items in order, values 1, 2, ...
@@ -234,7 +236,7 @@ class GearPairSlave(Fmi2Slave):
                 ("lambda_gd1", "m", "mean gear drive-side directional rotation radius (Eq. 12): base radius of "
                                     "gear_mesh_torque")):
             setattr(self, name, float(PHYSICAL_DEFAULTS[name]))
-            self._reg_param(name, f"{desc}; > 0", unit)
+            self._reg_param(name, f"{desc}; {checks.PHYS_MIN:g} ... {checks.PHYS_MAX:g}", unit)
         for name, desc in (("z_p", "pinion tooth count: mesh frequency = z_p pinion_speed"),
                            ("z_g", "gear tooth count: gear_ratio = z_g / z_p")):
             setattr(self, name, int(PHYSICAL_DEFAULTS[name]))
@@ -391,7 +393,7 @@ class GearPairSlave(Fmi2Slave):
             elif name in _INT_RANGES:
                 checks.integer(name, v, *_INT_RANGES[name])
             elif name in ("b", "k_d1", "I_p", "lambda_pd1", "lambda_gd1"):
-                checks.real(name, v, 0.0, lo_open=True)
+                checks.physical(name, v)  # PHYS_MIN ... PHYS_MAX: the scales stay normal floats
             elif isinstance(v, float):
                 checks.real(name, v)
             if isinstance(v, str) and any("\udc80" <= c <= "\udcff" for c in v):

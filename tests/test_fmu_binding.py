@@ -287,7 +287,7 @@ def _status_rows(vr, cfg):
     row("set-teeth-0", "fmi2SetInteger", "Instantiated", "z_p 0", ["seti", vr["z_p"], 0], "seti error",
         "z_p = 0 is invalid: must be an integer 1 ... 10000")
     row("set-b-0", "fmi2SetReal", "Instantiated", "b 0", ["setr", vr["b"], 0], "setr error",
-        "b = 0.0 is invalid: must be > 0")
+        "b = 0.0 is invalid: must be >= 1e-30 and <= 1e+30")
     row("set-omega_n", "fmi2SetReal", "Instantiated", "omega_n (calculated)", ["setr", vr["omega_n"], 5000],
         "setr error", "omega_n is a calculated parameter")
     row("set-harmonics-0", "fmi2SetInteger", "Instantiated", "hbm_harmonics 0", ["seti", vr["hbm_harmonics"], 0],

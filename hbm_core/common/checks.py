@@ -25,6 +25,12 @@ MAX_SAMPLES = 1 << 16
 #: MAX_HARMONICS is beyond every HBM this program solves, and the cost of every force evaluation grows
 #: with the length (measured: 1000 coefficients 32 s for a frf, 5000 past 100 s)
 MAX_SERIES = 2 * MAX_HARMONICS
+#: range of a physical (SI) quantity that sets a scale: inertias, mean radii and stiffness, half backlash,
+#: [physical] table entries. Inside it every scale of Eqs. (18c), (20), (31) (m_ed1 = I_p / (lambda_pd1^2
+#: (1 + sigma)), omega_n, its square, force k_d1 b, torque b omega_n^2 I_p / lambda_pd1) is a normal float
+#: (within 1e-210 ... 1e210); a gear pair is nowhere near either end. Outside it 5e-324 underflowed to 0
+#: and the start divided by zero.
+PHYS_MIN, PHYS_MAX = 1e-30, 1e30
 #: largest configuration (TOML) file read
 MAX_CONFIG_BYTES = 1 << 20
 #: largest number of periods a sweep or a bifurcation point integrates per frequency
@@ -82,3 +88,15 @@ def frequency(name, value) -> float:
         raise ParameterError(name, value, f"must be >= {OMEGA_MIN:g} (below it the response is quasi-static, "
                              f"and the periods that Floquet and sweeps integrate grow as 1/omega)")
     return v
+
+
+def physical(name, value, zero_ok: bool = False) -> float:
+    """A physical (SI) quantity that sets a scale: PHYS_MIN <= value <= PHYS_MAX (or 0 if ``zero_ok``)."""
+    if zero_ok and isinstance(value, numbers.Real) and not isinstance(value, bool) and value == 0:
+        return 0.0
+    return real(name, value, PHYS_MIN, PHYS_MAX)
+
+
+def normal_positive(value) -> bool:
+    """True for a derived scale that is usable: finite, > 0, a normal float, its reciprocal finite."""
+    return math.isfinite(value) and value >= 2.2250738585072014e-308 and math.isfinite(1.0 / value)

@@ -23,6 +23,7 @@ import math
 from dataclasses import asdict, dataclass, fields
 
 from ..common import checks
+from ..common.errors import ParameterError
 from .params import Params
 
 
@@ -48,9 +49,9 @@ class PhysicalParams:
         for f in fields(self):
             v = getattr(self, f.name)
             if f.name == "T_p":
-                checks.real(f.name, v)
-            else:
-                checks.real(f.name, v, 0.0, lo_open=f.name not in ("c_c1", "c_d1", "k_c1"))
+                checks.real(f.name, v, -checks.PHYS_MAX, checks.PHYS_MAX)
+            else:  # within PHYS_MIN ... PHYS_MAX: every scale stays a normal float
+                checks.physical(f.name, v, zero_ok=f.name in ("c_c1", "c_d1", "k_c1"))
 
 
 @dataclass(frozen=True)
@@ -112,14 +113,21 @@ def pinion_scales(sigma: float, b: float, k_d1: float, I_p: float, lambda_pd1: f
     """Scales from the pinion side and sigma: m_ed1 = I_p / (lambda_pd1^2 (1 + sigma)) (Eqs. 18c, 31c),
     omega_n = sqrt(k_d1 / m_ed1) (Eqs. 20-21), force k_d1 b, torque b omega_n^2 I_p / lambda_pd1.
     ParameterError names a value that is not > 0."""
-    for name, v in (("sigma", sigma), ("b", b), ("k_d1", k_d1), ("I_p", I_p), ("lambda_pd1", lambda_pd1)):
-        checks.real(name, v, 0.0, lo_open=True)
+    checks.real("sigma", sigma, 0.0, lo_open=True)
+    for name, v in (("b", b), ("k_d1", k_d1), ("I_p", I_p), ("lambda_pd1", lambda_pd1)):
+        checks.physical(name, v)
     if not math.isnan(lambda_gd1):
-        checks.real("lambda_gd1", lambda_gd1, 0.0, lo_open=True)
+        checks.physical("lambda_gd1", lambda_gd1)
     m_ed1 = I_p / (lambda_pd1**2 * (1.0 + sigma))
     omega_n = math.sqrt(k_d1 / m_ed1)
-    return Scales(m_ed1, omega_n, 1.0 / omega_n, float(b), k_d1 * b, b * omega_n**2 * I_p / lambda_pd1,
-                  float(lambda_pd1), float(lambda_gd1))
+    torque = b * omega_n**2 * I_p / lambda_pd1
+    # the SI inputs are within PHYS_MIN ... PHYS_MAX, so only an extreme sigma can push a scale out of range
+    for name, v in (("m_ed1", m_ed1), ("omega_n", omega_n), ("torque scale", torque)):
+        if not checks.normal_positive(v):
+            raise ParameterError("sigma", sigma, f"gives {name} = {v:.3g} with b = {b:g}, k_d1 = {k_d1:g}, "
+                                 f"I_p = {I_p:g}, lambda_pd1 = {lambda_pd1:g} (Eqs. 18c, 20, 31c), beyond a "
+                                 f"float's range (sigma of a gear pair is of order 0.1 ... 10)")
+    return Scales(m_ed1, omega_n, 1.0 / omega_n, float(b), k_d1 * b, torque, float(lambda_pd1), float(lambda_gd1))
 
 
 #: Table 2 / Section 4.1 of the paper (the quantities it quotes; damping and coast side not given).
