@@ -92,6 +92,16 @@ ENUMERATIONS = {
 PHYSICAL_DEFAULTS = dict(b=20e-6, k_d1=1.2e8, I_p=0.03, lambda_pd1=0.026, lambda_gd1=0.1119, z_p=10, z_g=43)
 
 
+def _warned(caught) -> str:
+    """Caught warnings in one line: message (file:line), each once."""
+    seen = []
+    for w in caught:
+        t = f"{w.category.__name__}: {w.message} ({os.path.basename(w.filename)}:{w.lineno})"
+        if t not in seen:
+            seen.append(t)
+    return "; ".join(seen[:5]) + (f"; and {len(seen) - 5} more" if len(seen) > 5 else "")
+
+
 class FmiError(Exception):
     """A user-caused problem: the FMI call returns fmi2Error (the binding logs the message)."""
     fmi_status = int(Fmi2Status.error)
@@ -629,6 +639,21 @@ class GearPairSlave(Fmi2Slave):
         return [n for i, n in enumerate(_INPUTS) if i not in used and float(self._in[i]) != self._input_starts[n]]
 
     def _start(self):
+        """_start_checked, with the numerical warnings (numpy RuntimeWarnings of an overflow) caught: they go
+        through the FMI logger (part of the error message if the start fails), not to the host's stderr."""
+        import warnings
+        with warnings.catch_warnings(record=True) as caught:
+            warnings.simplefilter("always")
+            try:
+                self._start_checked()
+            except FmiError as exc:
+                if caught:
+                    raise FmiError(f"{exc} (numerical warnings on the way: {_warned(caught)})") from None
+                raise
+        if caught:
+            self.log(f"numerical warnings during initialisation: {_warned(caught)}", category="logInit")
+
+    def _start_checked(self):
         """Build the simulation from the parameters and inputs and compute its start (the initial unknowns)."""
         try:
             if not self.hbm_omega_min < self.hbm_omega_max:

@@ -176,3 +176,71 @@ def test_a_window_the_continuation_never_reaches_claims_no_coverage():
     assert not br.success and not br.points
     assert "covered along the branch" not in br.message
     assert "below omega 100000-1e+06" in br.message and "no part of the window is covered" in br.message
+
+
+# -- item 12: tiny positive physical parameters -------------------------------------------------------
+@pytest.mark.parametrize("name,value", [("k_d1", 5e-324), ("I_p", 5e-324), ("lambda_pd1", 1e-300), ("b", 1e40)])
+def test_a_physical_quantity_that_would_break_a_scale_is_refused_naming_it(name, value):
+    import hbm_core as hc
+    from hbm_core.common import checks
+    from hbm_core.model.physical import PAPER_SECTION_41, PhysicalParams, pinion_scales
+    d = dict(b=20e-6, k_d1=1.2e8, I_p=0.03, lambda_pd1=0.026)
+    sc = pinion_scales(0.75, **d)  # the documented range holds the paper's gear pair
+    assert all(checks.normal_positive(v) for v in (sc.m_ed1, sc.omega_n, sc.torque, sc.force))
+    d[name] = value
+    with pytest.raises(hc.ParameterError, match=rf"^{name} = .* must be >= 1e-30 and <= 1e\+30"):
+        pinion_scales(0.75, **d)
+    tab = dict(PAPER_SECTION_41, lambda_pc1=0.026, lambda_gc1=0.1119, k_c1=1.2e8, c_d1=100.0, c_c1=100.0)
+    tab[name] = value
+    with pytest.raises(hc.ParameterError, match=rf"^{name} = "):
+        PhysicalParams(**tab)
+
+
+def test_an_extreme_sigma_names_sigma_not_omega_n():
+    import hbm_core as hc
+    from hbm_core.model.physical import pinion_scales
+    with pytest.raises(hc.ParameterError, match=r"^sigma = 1e\+308 is invalid: gives"):
+        pinion_scales(1e308, 20e-6, 1.2e8, 0.03, 0.026)
+
+
+def test_tiny_physical_parameters_are_refused_by_fmi2SetReal_naming_them(unzipdir):
+    from fmpy import read_model_description
+    from fmu_helpers import Runner
+    md = {v.name: v for v in read_model_description(unzipdir).modelVariables}
+    for name, value in (("k_d1", 5e-324), ("I_p", 5e-324), ("lambda_pd1", 1e-300)):
+        assert float(md[name].min) == 1e-30 and float(md[name].max) == 1e30  # declared as checked
+        r = Runner(unzipdir, init=False)
+        try:
+            assert r.set(units="physical") == "ok"
+            assert r.set(**{name: value}) == "error"
+            assert any(name in m and "1e-30" in m for m in r.errors()), r.errors()
+            assert not any("internal error" in m for m in r.errors())
+        finally:
+            r.free()
+
+
+# -- item 13: huge values inside the documented ranges -------------------------------------------------
+@pytest.mark.parametrize("changes,named", [({"zeta": 1e308}, "zeta"), ({"lambda_pd": (1e308, 0.0)}, "lambda_pd"),
+                                           ({"k_d": (-1.0, 0.0)}, "k_d")])
+def test_a_parameter_without_a_static_balance_is_named(changes, named, recwarn):
+    """Eq. (31a) at rest: the balance x = -N(0) / (dN/dx) is not finite (an overflow, or a stiffness
+    1 + k_d2 cos(phi) that reaches 0): the error names the parameter, not "x = nan"."""
+    import hbm_core as hc
+    with pytest.raises(hc.ParameterError, match=rf"^{named} = .* gives no static balance of Eq. \(31a\)"):
+        hc.Model(hc.baseline().replace(**changes)).static_deflection(0.0)
+    assert not [w for w in recwarn if issubclass(w.category, RuntimeWarning)]
+
+
+@pytest.mark.parametrize("start,named", [({"zeta": 1e308}, "zeta = 1e+308"), ({"lambda_pd2": 1e308}, "lambda_pd"),
+                                         ({"k_d2": -1.0}, "k_d"), ({"sigma": 1e308}, "sigma = 1e+308")])
+def test_the_fmu_names_a_huge_parameter_and_keeps_numpy_warnings_off_stderr(unzipdir, capfd, start, named):
+    from fmu_helpers import Runner
+    r = Runner(unzipdir, start=start, init=False)
+    try:
+        assert r.initialize() == "error"
+        errs = r.errors()
+        assert any(named in m for m in errs), errs
+        assert not any(f"{q} is invalid" in m for q in ("x = nan", "x = inf", "omega_n = inf") for m in errs), errs
+    finally:
+        r.free()
+    assert "RuntimeWarning" not in capfd.readouterr().err

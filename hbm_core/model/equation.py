@@ -21,6 +21,7 @@ from __future__ import annotations
 import numpy as np
 
 from ..common.jit import HAVE_NUMBA, jit
+from ..common.errors import ParameterError
 from .params import Params, as_params
 
 if HAVE_NUMBA:  # helpers that the compiled kernels call (plain functions when run from Python)
@@ -216,9 +217,34 @@ class Model:
         # Solve in the contact region the preload pushes into; forces are affine there.
         x_try = np.array([2.0 if Tp > 0 else -2.0])
         flags = self.flags(x_try)
-        n0 = forces(s, x_try * 0.0, 0.0, *flags, self.P, Tp)[0]
-        kx = forces(s, x_try, 0.0, *flags, self.P, Tp)[1]
-        return float((-n0 / kx)[0])
+        with np.errstate(all="ignore"):  # an overflow is named below, not printed as a RuntimeWarning
+            n0 = forces(s, x_try * 0.0, 0.0, *flags, self.P, Tp)[0]
+            kx = forces(s, x_try, 0.0, *flags, self.P, Tp)[1]
+            x = float((-n0 / kx)[0])
+        if not np.isfinite(x):
+            raise self._no_balance(phi, float(kx[0]), x)
+        return x
+
+    def _no_balance(self, phi, kx, x):
+        """The ParameterError for a static balance that is not finite, naming the parameter that causes it:
+        the first one that differs from Table 1 and, set back to Table 1, gives a finite balance."""
+        from .params import KEYS, baseline
+        where = "at the mean coefficients" if phi is None else f"at the mesh phase {float(phi):.6g}"
+        why = (f"the mesh stiffness there, d(force)/dx = {kx:.3g}, is not > 0" if np.isfinite(kx) and kx <= 0
+               else "the forces of Eq. (31a) overflow there")
+        base, p = baseline(), self.params
+        for k in KEYS:
+            if k == "Tp" or getattr(p, k) == getattr(base, k):
+                continue
+            try:
+                trial = Model(p.replace(**{k: getattr(base, k)})).static_deflection(phi)
+            except ParameterError:
+                continue
+            if np.isfinite(trial):
+                return ParameterError(k, getattr(p, k), f"gives no static balance of Eq. (31a) {where} (x = {x}: "
+                                                        f"{why})")
+        return ParameterError("params", "these parameters", f"give no static balance of Eq. (31a) {where} "
+                                                            f"(x = {x}: {why})")
 
     @staticmethod
     def contact_state(x):
