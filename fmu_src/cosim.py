@@ -51,6 +51,10 @@ N_ST = 27
 # ---- step codes: 0 done; > 0 done with events (bits, each reported once); < 0 not done, state unchanged
 EV_FIRST_IMPACT, EV_COAST_CONTACT = 1, 2
 NOT_STARTED, BAD_STEP, BAD_TIME, TOO_LONG, BAD_INPUT, NEG_FREQ, FAILED = -1, -2, -3, -4, -5, -6, -7
+#: shortest communication step, relative to max(1, |t|) in dimensionless time: the integrator cannot resolve
+#: less (its own step must stay above the floating-point resolution of t: h = 1e-15 at t = 1 and
+#: h = 5e-324 at t = 0 failed as "required step size fell below the floating-point resolution")
+MIN_STEP_SPAN = 1e-12
 
 # ---- output kinds (output_core): dimensionless, then physical (0 without scales)
 X, V, PHASE, TIME, DTE, FORCE_OUT, DTE_M, FORCE_N, X_M, V_MS, TORQUE_P, TORQUE_G = range(12)
@@ -77,6 +81,8 @@ def step_core(st, inp, y, cross, counters, work, knots, pw, pT, no_eval, no_out,
     if not (h > 0.0 and h < np.inf):
         return BAD_STEP
     t_now = st[T]
+    if h * st[TSCALE] < MIN_STEP_SPAN * max(1.0, abs(t_now)):
+        return BAD_STEP
     t_req = (t - st[T0]) * st[TSCALE]
     if not abs(t_req - t_now) <= 1e-9 * max(1.0, abs(t_now)) * 10:  # "not <=": a NaN time is refused too
         return BAD_TIME
@@ -178,15 +184,18 @@ def output_core(kind, st, inp, y, mean, A, B, P, rflags):
     return f * st[FORCE] * (st[LAMP] * lam_p if kind == TORQUE_P else st[LAMG] * lam_g)
 
 
-#: the integrator tolerances the co-simulation accepts: RTOL_MIN <= rtol <= RTOL_MAX, 0 < atol <= ATOL_MAX
-RTOL_MIN, RTOL_MAX, ATOL_MAX = 1e-14, 0.1, 0.1
+#: the integrator tolerances the co-simulation accepts: RTOL_MIN <= rtol <= RTOL_MAX, ATOL_MIN <= atol <= ATOL_MAX.
+#: ATOL_MIN: a state component at 0 (v at rest) is held to atol alone; measured, atol = 1e-200 and below
+#: fails at t = 0 ("required step size fell below the floating-point resolution"), 1e-150 works; 1e-100
+#: keeps a wide margin (rest and HBM starts, rtol 1e-14 ... 1e-8).
+RTOL_MIN, RTOL_MAX, ATOL_MIN, ATOL_MAX = 1e-14, 0.1, 1e-100, 0.1
 
 
 def validate_tolerances(rtol, atol):
     """The integrator tolerances the co-simulation accepts (ParameterError otherwise): an rtol below
     1e-14 cannot be met in double precision, one above 0.1 is no longer an integration."""
     checks.real("rtol", rtol, RTOL_MIN, RTOL_MAX)
-    checks.real("atol", atol, 0.0, ATOL_MAX, lo_open=True)
+    checks.real("atol", atol, ATOL_MIN, ATOL_MAX)
 
 
 class GearPairCoSim:
@@ -350,7 +359,11 @@ class GearPairCoSim:
         if code == NOT_STARTED:
             return "doStep before initialisation"
         if code == BAD_STEP:
-            return f"communication step size {h!r} must be a finite number > 0"
+            unit = " s" if self.physical_io else ""
+            return (f"communication step size {h!r} must be a finite number > 0, and at least "
+                    f"{MIN_STEP_SPAN:g} x max(1, |t|) dimensionless time units"
+                    f"{f' = {self._min_step():.3g}{unit}' if math.isfinite(h) and h > 0 else ''} here "
+                    f"(the integrator resolves no less)")
         if code == BAD_TIME:
             return (f"doStep from t = {t!r}, but the FMU is at t = {self.fmu_time():.12g} "
                     f"(steps must continue from the last communication point)")
@@ -367,6 +380,9 @@ class GearPairCoSim:
             return (f"time integration failed at t = {self.fmu_time(self.st[KT]):.12g}: "
                     f"{MESSAGES[int(self.st[KSTATUS])]}")
         return f"step code {code}"
+
+    def _min_step(self):
+        return MIN_STEP_SPAN * max(1.0, abs(float(self.st[T]))) / float(self.st[TSCALE])
 
     def fmu_time(self, t_dimless=None):
         t = self.st[T] if t_dimless is None else t_dimless

@@ -63,7 +63,7 @@ def _real_bounds(name):
     if name == "rtol":
         return cosim.RTOL_MIN, cosim.RTOL_MAX
     if name == "atol":
-        return None, cosim.ATOL_MAX
+        return cosim.ATOL_MIN, cosim.ATOL_MAX
     if name in ("hbm_omega_min", "hbm_omega_max"):
         return checks.OMEGA_MIN, None
     if name in ("b", "k_d1", "I_p", "lambda_pd1", "lambda_gd1"):
@@ -279,7 +279,7 @@ class GearPairSlave(Fmi2Slave):
         self.rtol, self.atol = 1e-8, 1e-10
         self._reg_param("rtol", f"relative tolerance of the integrator; {cosim.RTOL_MIN:g} ... {cosim.RTOL_MAX:g}",
                         "1")
-        self._reg_param("atol", f"absolute tolerance of the integrator (dimensionless x); > 0 and <= "
+        self._reg_param("atol", f"absolute tolerance of the integrator (dimensionless x); {cosim.ATOL_MIN:g} ... "
                         f"{cosim.ATOL_MAX:g}", "1")
         # ---- inputs ------------------------------------------------------------------------------
         starts = physical_starts()

@@ -323,6 +323,10 @@ def _status_rows(vr, cfg):
         "stepat error", "must continue from the last communication point")
     row("step-at-nan-last-time", "fmi2GetRealStatus", "StepComplete", "fmi2LastSuccessfulTime after a step at NaN",
         ["step", 0.1, "stepat", nan, 0.1, "grstatus", 2], "grstatus ok 0.1")
+    row("step-tiny", "fmi2DoStep", "StepComplete", "h 5e-324 (below the integrator's resolution)", ["step", 5e-324],
+        "step discard", "and at least 1e-12 x max(1, |t|) dimensionless time units")
+    row("set-atol-tiny", "fmi2SetReal", "Instantiated", "atol 1e-200 (cannot be met)", ["setr", vr["atol"], 1e-200],
+        "setr error", "atol = 1e-200 is invalid: must be >= 1e-100 and <= 0.1")
     row("step-huge", "fmi2DoStep", "StepComplete", "h 1e9", ["step", 1e9], "step error",
         "exceeds the limit of 1e+06 dimensionless time units")
     row("step-to-stop", "fmi2DoStep", "StepComplete, stopTime 1", "h 0.5 twice (ends at stopTime)",

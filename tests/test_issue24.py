@@ -244,3 +244,88 @@ def test_the_fmu_names_a_huge_parameter_and_keeps_numpy_warnings_off_stderr(unzi
     finally:
         r.free()
     assert "RuntimeWarning" not in capfd.readouterr().err
+
+
+# -- item 14: tolerance and step ranges that can work ----------------------------------------------------
+def test_the_declared_tolerance_and_step_ranges_work_at_their_ends(unzipdir):
+    """atol down to ATOL_MIN (with rtol at RTOL_MIN) and a communication step of MIN_STEP_SPAN integrate;
+    below them the FMU refuses (status rows set-atol-tiny, step-tiny), where before every step was
+    discarded with "required step size fell below the floating-point resolution"."""
+    import hbm_core as hc
+    from fmpy import read_model_description
+    from fmu_src import cosim
+    md = {v.name: v for v in read_model_description(unzipdir).modelVariables}
+    assert float(md["atol"].min) == cosim.ATOL_MIN and float(md["atol"].max) == cosim.ATOL_MAX
+    for init in ("rest", "hbm"):
+        sim = cosim.GearPairCoSim(hc.baseline(), rtol=cosim.RTOL_MIN, atol=cosim.ATOL_MIN)
+        sim.start(0.0, 0.6, 0.1, init, 0, 0, 0, "stable-max", 7, (0.2, 2.5))
+        t = 0.0
+        for h in (cosim.MIN_STEP_SPAN, 1.0, 1.0):
+            ok, msg, _ = sim.step(t, h)
+            assert ok, (init, h, msg)
+            t += h
+    sim = cosim.GearPairCoSim(hc.baseline())
+    sim.start(0.0, 0.6, 0.1, "rest", 0, 0, 0, "stable-max", 7, (0.2, 2.5))
+    ok, msg, _ = sim.step(0.0, 0.5 * cosim.MIN_STEP_SPAN)
+    assert not ok and "at least 1e-12" in msg
+    with pytest.raises(hc.ParameterError, match="atol = 1e-200 is invalid"):
+        cosim.validate_tolerances(1e-8, 1e-200)
+
+
+# -- item 17: "did you mean", study names, file-name-friendly CSVs ----------------------------------------
+@pytest.mark.parametrize("argv,line", [
+    (["frf", "--set", "damping=0.05"], "damping = 0.05 is invalid: unknown parameter (did you mean zeta?)"),
+    (["frf", "--set", "stiffness ratio=2"], "(did you mean r_k?)"),
+    (["frf", "--set", "zetta=0.05"], "(did you mean zeta?)"),
+    (["study", "fig8"], "hbm-core study: study = 'fig8' is invalid: must be one of fig3, fig4, fig5, fig6, fig7, all"),
+    (["study", "Fig5"], "(did you mean fig5?)"),
+    (["frf", "--aft", "exakt"], "--aft = 'exakt' is invalid: must be one of exact, uniform (did you mean exact?)"),
+])
+def test_mistyped_names_get_one_line_with_the_likely_one(tmp_path, capsys, argv, line):
+    from hbm_core.cli import main
+    assert main(argv + ["--out", str(tmp_path / "o")]) == 2
+    err = capsys.readouterr().err
+    assert line in err and len(err.strip().splitlines()) == 1, err
+    assert "invalid choice" not in err
+    if argv[-1] == "fig8":
+        assert "did you mean" not in err  # fig3 is no likelier than any other
+
+
+def test_a_mistyped_fmu_start_value_suggests_the_variable(unzipdir):
+    import hbm_core as hc
+    from fmpy import read_model_description
+    from hbm_core.cli.fmurun import start_values
+    md = read_model_description(unzipdir)
+    with pytest.raises(hc.ParameterError, match=r"omgea' is invalid: is not a variable of the FMU \(did you mean omega\?\)"):
+        start_values(md, ["omgea=0.6"])
+
+
+def test_study_files_have_file_name_friendly_names_and_old_names_are_reused(tmp_path):
+    """fig5's curves were r_p=r_g=0.85.json and fig5_r_p=r_g=0.85.csv: now r_p_r_g_0.85; a folder of an
+    earlier version resumes (its curve files are taken over under the new name, not recomputed)."""
+    from concurrent.futures import Executor
+    from hbm_core.studies import runner
+    from hbm_core.studies.runner import SerialExecutor
+
+    class Counting(Executor):
+        n = 0
+
+        def submit(self, fn, *a, **k):
+            Counting.n += 1
+            return SerialExecutor().submit(fn, *a, **k)
+    first = tmp_path / "a"
+    runner.run("fig5", str(first), Counting(), plot=False)
+    names = sorted(p.name for p in first.iterdir() if p.is_file())
+    assert "fig5_r_p_r_g_0.85.csv" in names and not any(set(n) & set("=,()") for n in names), names
+    # an earlier version's folder: curves under the old names
+    old = tmp_path / "b"
+    (old / "curves").mkdir(parents=True)
+    for p in (first / "curves").glob("*.json"):
+        label = json.loads(p.read_text())["label"]
+        (old / "curves" / (runner._old_slug(label) + ".json")).write_bytes(p.read_bytes())
+    (old / "fig5_r_p=r_g=0.85.csv").write_text("stale\n")
+    Counting.n = 0
+    runner.run("fig5", str(old), Counting(), plot=False)
+    assert Counting.n == 0  # all five reused
+    assert not list(old.rglob("*=*"))  # no file of the old names left beside the new ones
+    assert (old / "fig5_r_p_r_g_0.85.csv").read_text() == (first / "fig5_r_p_r_g_0.85.csv").read_text()
