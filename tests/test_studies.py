@@ -92,7 +92,7 @@ def test_resume_computes_only_missing_curves(tmp_path):
     studies.run("fig5", str(tmp_path), ex, plot=False)
     assert ex.n == 5
     first = json.loads((tmp_path / "fig5.json").read_text())
-    os.remove(tmp_path / "curves" / "r_p=r_g=0.95.json")
+    os.remove(tmp_path / "curves" / "r_p_r_g_0.95.json")
     ex2 = CountingExecutor()
     studies.run("fig5", str(tmp_path), ex2, plot=False)
     assert ex2.n == 1

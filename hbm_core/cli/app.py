@@ -8,10 +8,12 @@ one line on stderr naming the problem.
 from __future__ import annotations
 
 import argparse
+import re
 import signal
 import sys
 
 from .. import __version__
+from ..common import checks
 from ..common.errors import ParameterError
 from .bifurcation import cmd_bifurcation
 from .build_fmu import cmd_build_fmu
@@ -53,6 +55,14 @@ class _Parser(argparse.ArgumentParser):
         super().__init__(*a, **kw)
 
     def error(self, message):  # one line, exit 2 (argparse prints usage + error otherwise)
+        m = re.fullmatch(r"argument (\S+): invalid choice: '(.*)' \(choose from (.*)\)", message)
+        if m:  # "study fig8": the valid values in words, and the likely one if the value is a near miss
+            arg, value = m.group(1).split("/")[0], m.group(2)
+            if arg == "name":  # the positional of "study"
+                arg = self.prog.split()[-1]
+            valid = [c.strip().strip("'") for c in m.group(3).split(",")]
+            message = (f"{arg} = {value!r} is invalid: must be one of {', '.join(valid)}"
+                       f"{checks.did_you_mean(value, valid, cutoff=0.8)}")
         raise UserError(f"{self.prog}: {message}")
 
 

@@ -66,7 +66,9 @@ def start_values(md, items) -> dict:
         k, _, text = it.partition("=")
         k, text = k.strip(), text.strip()
         if k not in names:
-            raise ParameterError("--start", k, "is not a variable of the FMU")
+            raise ParameterError("--start", k, "is not a variable of the FMU"
+                                 + checks.did_you_mean(k, [n for n, v in names.items()
+                                                           if v.causality in ("parameter", "input")]))
         var = names[k]
         # FMI 2.0: only parameters and inputs take a start value from the importer (fmpy raises otherwise)
         if var.causality not in ("parameter", "input") or var.variability == "constant":

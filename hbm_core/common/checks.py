@@ -100,3 +100,18 @@ def physical(name, value, zero_ok: bool = False) -> float:
 def normal_positive(value) -> bool:
     """True for a derived scale that is usable: finite, > 0, a normal float, its reciprocal finite."""
     return math.isfinite(value) and value >= 2.2250738585072014e-308 and math.isfinite(1.0 / value)
+
+
+def did_you_mean(name, candidates, aliases=None, cutoff: float = 0.6) -> str:
+    """' (did you mean X?)' for a mistyped or everyday name, else ''. ``aliases`` maps words users write
+    (lower case, '_' for spaces) to the key; otherwise the closest candidate by difflib."""
+    import difflib
+    key = str(name).strip().lower().replace(" ", "_").replace("-", "_")
+    hit = (aliases or {}).get(key)
+    if hit is None:
+        close = difflib.get_close_matches(str(name), list(candidates), n=1, cutoff=cutoff)
+        if not close:  # case-insensitive second try (Tp vs tp)
+            low = {c.lower(): c for c in candidates}
+            close = [low[m] for m in difflib.get_close_matches(key, list(low), n=1, cutoff=cutoff)]
+        hit = close[0] if close else None
+    return f" (did you mean {hit}?)" if hit is not None and hit != name else ""

@@ -53,6 +53,14 @@ SERIES: dict[str, str] = {
 
 KEYS = tuple(SCALARS) + tuple(SERIES)
 
+#: everyday names of the keys, for "did you mean" (lower case, '_' for spaces)
+ALIASES: dict[str, str] = {
+    "damping": "zeta", "damping_ratio": "zeta", "torque": "Tp", "pinion_torque": "Tp", "tp": "Tp",
+    "load": "Tp", "inertia_ratio": "sigma", "mass_ratio": "sigma", "stiffness_ratio": "r_k",
+    "stiffness_asymmetry": "r_k", "damping_asymmetry": "r_da", "coast_damping_ratio": "r_da",
+    "stiffness": "k_d", "mesh_stiffness": "k_d", "transmission_error": "e", "te": "e",
+}
+
 
 #: rule of SCALARS -> (lower bound or None, whether it is open)
 RULE_BOUNDS: dict[str, tuple[float | None, bool]] = {"finite": (None, False), ">= 0": (0.0, False),
@@ -126,8 +134,9 @@ class Params:
                                  "library and the CLI take the dimensionless parameters of Eq. (31) "
                                  "(hbm_core.model.physical.dimensionless converts)")
         if unknown:
+            hint = checks.did_you_mean(unknown[0], KEYS, ALIASES)
             raise ParameterError(unknown[0], changes[unknown[0]],
-                                 f"unknown parameter; valid keys: {', '.join(KEYS)}")
+                                 f"unknown parameter{hint}; valid keys: {', '.join(KEYS)}")
         return dataclasses.replace(self, **changes)
 
     def to_dict(self) -> dict:

@@ -196,7 +196,30 @@ class StudyResult:
 
 
 def _slug(label):
+    """A file-name-friendly form of a curve label: letters, digits, '.', '-', '_' only ("r_p=r_g=0.85" ->
+    "r_p_r_g_0.85", "k2,k3=(-0.0405,0.0294)" -> "k2_k3_-0.0405_0.0294"): no '=' or ',' that shells,
+    Windows tools or URLs treat specially."""
+    import re
+    return re.sub(r"_+", "_", "".join(ch if ch.isalnum() or ch in ".-_" else "_" for ch in label)).strip("_")
+
+
+def _old_slug(label):
+    """The name of earlier versions (kept '='): their cached curves are still reused, under the new name."""
     return "".join(ch if ch.isalnum() or ch in "=.-_" else "_" for ch in label)
+
+
+def _adopt_old_name(folder, label, ext, prefix=""):
+    """Rename a file of an earlier version's name to the current one (a resumed study reuses it)."""
+    old = os.path.join(folder, prefix + _old_slug(label) + ext)
+    new = os.path.join(folder, prefix + _slug(label) + ext)
+    if old != new and os.path.exists(old):
+        try:
+            if os.path.exists(new):
+                os.remove(old)  # the current name wins; the old file is a stale copy
+            else:
+                os.replace(old, new)
+        except OSError:
+            pass
 
 
 def run(name: str, out: str, executor: Executor | None = None, harmonics: int | None = None,
@@ -284,6 +307,7 @@ def _submit(st: Study, out: str, ex: Executor, harmonics, resume, notify, tick=l
     futures, records, errors = {}, {}, []
     sig = signature(harmonics)
     for c in st.curves:
+        _adopt_old_name(cdir, c.label, ".json")
         path = os.path.join(cdir, _slug(c.label) + ".json")
         rec = _cached(path, _check_curve(c.label, sig), notify) if resume else None
         if rec is not None:
@@ -378,6 +402,7 @@ def _write(res: StudyResult, out: str, plot: bool):
         doc["sweeps"] = res.sweeps
     write_text(os.path.join(out, f"{st.name}.json"), json.dumps(doc, indent=1))
     for label, br in res.branches():
+        _adopt_old_name(out, label, ".csv", f"{st.name}_")  # replaced below: no second copy of the old name
         br.to_csv(os.path.join(out, f"{st.name}_{_slug(label)}.csv"))
     if plot:
         from ..plotting.figures import frf_figure, save
