@@ -268,19 +268,14 @@ def build_fmu(script: Path, dest: str | os.PathLike, packages=(), key: str | Non
         so = compile_binary(tmp / f"{model_id}.so", guid, "hgp_runtime_" + "".join(c for c in guid if c.isalnum()))
         out = dest / f"{model_id}.fmu"
         part = dest / f".{model_id}.fmu.part"
-        with zipfile.ZipFile(part, "w", zipfile.ZIP_DEFLATED) as zout:
-            for item, data in items:
-                if item.filename.startswith("binaries/") or item.filename.startswith("documentation/"):
-                    continue  # pythonfmu's binaries: replaced by ours
-                if item.filename == "modelDescription.xml":
-                    data = xml
-                zout.writestr(item, data)
-            zout.write(so, f"binaries/linux64/{model_id}.so")
-            zout.write(RUNTIME, "resources/hgp_runtime.py")
-            zout.writestr("resources/hgp_runtime.json", json.dumps(manifest, indent=1) + "\n")
-            if documentation is not None:
-                zout.writestr("documentation/index.html", documentation(xml, interface))
-        os.replace(part, out)  # atomic
+        try:
+            _write_fmu(part, out, items, xml, so, model_id, manifest, documentation, interface)
+        except OSError as exc:  # a full disk: no half-written .part left, and the error names the FMU
+            try:
+                os.unlink(part)
+            except OSError:
+                pass
+            raise OSError(exc.errno, exc.strerror or str(exc), str(out)) from exc
     problems = []
     if validate:
         from fmpy.validation import validate_fmu
@@ -291,6 +286,23 @@ def build_fmu(script: Path, dest: str | os.PathLike, packages=(), key: str | Non
         for p in problems:
             print("  " + p)
     return out, problems
+
+
+def _write_fmu(part, out, items, xml, so, model_id, manifest, documentation, interface):
+    """The FMU's zip into ``part``, then renamed to ``out`` (atomic)."""
+    with zipfile.ZipFile(part, "w", zipfile.ZIP_DEFLATED) as zout:
+        for item, data in items:
+            if item.filename.startswith("binaries/") or item.filename.startswith("documentation/"):
+                continue  # pythonfmu's binaries: replaced by ours
+            if item.filename == "modelDescription.xml":
+                data = xml
+            zout.writestr(item, data)
+        zout.write(so, f"binaries/linux64/{model_id}.so")
+        zout.write(RUNTIME, "resources/hgp_runtime.py")
+        zout.writestr("resources/hgp_runtime.json", json.dumps(manifest, indent=1) + "\n")
+        if documentation is not None:
+            zout.writestr("documentation/index.html", documentation(xml, interface))
+    os.replace(part, out)  # atomic
 
 
 def build(dest: str | os.PathLike = "dist", validate: bool = True, quiet: bool = False, ssp: bool = False):
@@ -329,5 +341,9 @@ def main(argv=None):
         _, problems = build(a.out, not a.no_validate, a.quiet, ssp=a.ssp)
     except BuildError as exc:
         print(f"build_fmu.py: error: {exc}", file=sys.stderr)
+        return 2
+    except OSError as exc:  # a full disk, a folder that cannot be written: one line naming the file
+        where = f"{exc.filename}: " if exc.filename else ""
+        print(f"build_fmu.py: error: {where}{exc.strerror or exc}", file=sys.stderr)
         return 2
     return 1 if problems else 0

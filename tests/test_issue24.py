@@ -329,3 +329,42 @@ def test_study_files_have_file_name_friendly_names_and_old_names_are_reused(tmp_
     assert Counting.n == 0  # all five reused
     assert not list(old.rglob("*=*"))  # no file of the old names left beside the new ones
     assert (old / "fig5_r_p_r_g_0.85.csv").read_text() == (first / "fig5_r_p_r_g_0.85.csv").read_text()
+
+
+# -- item 11: a full disk ---------------------------------------------------------------------------------
+def _enospc(*_a, **_k):
+    raise OSError(errno.ENOSPC, "No space left on device")
+
+
+def test_a_study_on_a_full_disk_is_one_line_without_callback_tracebacks(tmp_path, monkeypatch, capsys, caplog):
+    from hbm_core.cli import main
+    from hbm_core.studies import runner
+    monkeypatch.setattr(runner, "write_text", _enospc)  # every result file write fails, as on a full disk
+    assert main(["study", "fig5", "--out", str(tmp_path / "o"), "-q"]) == 2
+    err = capsys.readouterr().err
+    assert "exception calling callback" not in err + caplog.text and "Traceback" not in err, err
+    assert len(err.strip().splitlines()) == 1 and "No space left on device" in err, err
+
+
+@pytest.mark.parametrize("how", ["cli", "script"])
+def test_building_the_fmu_on_a_full_disk_names_it_and_leaves_no_part_file(tmp_path, monkeypatch, capsys, how):
+    import zipfile
+    real = zipfile.ZipFile.writestr
+
+    def writestr(self, *a, **k):  # the destination folder is full (the build's temporary folder is not)
+        if str(self.filename).endswith(".part"):
+            real(self, *a, **k)  # something is written, then the disk is full
+            _enospc()
+        return real(self, *a, **k)
+    monkeypatch.setattr(zipfile.ZipFile, "writestr", writestr)
+    out = tmp_path / "dist"
+    if how == "cli":
+        from hbm_core.cli import main
+        assert main(["build-fmu", "--out", str(out), "-q"]) == 2
+    else:
+        from fmu_src.build import main
+        assert main(["--out", str(out), "-q"]) == 2
+    err = capsys.readouterr().err
+    assert len(err.strip().splitlines()) == 1 and "Traceback" not in err, err
+    assert "HypoidGearPair.fmu: No space left on device" in err, err
+    assert not [p.name for p in out.iterdir()] if out.exists() else True
