@@ -30,6 +30,8 @@ def cmd_frf(args):
         if not args.plot:
             raise ParameterError("--omega-n", args.omega_n, "labels the plot's Hz axis only: give --plot too")
     checks.integer("--period-doubling-depth", args.period_doubling_depth, 0, 4)
+    from ..frf.response import check_depth
+    check_depth(args.period_doubling_depth, args.harmonics, "--period-doubling-depth")
     settings = ContinuationSettings(ds_max=args.ds_max, dp_max=args.dp_max)
     _prepare_out(args.out)
     prog = Progress(args.quiet, "frf")

@@ -186,6 +186,22 @@ def trace_window(ctx, omega_min, omega_max, progress=None) -> WindowTrace:
     return out
 
 
+def check_depth(depth, harmonics, name: str = "period_doubling_depth") -> int:
+    """The period-2^K branch is an HBM of R 2^K harmonics (each doubling doubles R, perioddoubling.switch):
+    it must stay within checks.MAX_HARMONICS. The work grows fast with it (measured on the baseline at
+    R = 24: depth 2 19 s and 317 MB, depth 3 128 s and 1.33 GB, depth 4, R = 384, still running at 600 s
+    past 6.2 GB)."""
+    depth = checks.integer(name, depth, 0, 4)
+    R = checks.integer("harmonics", harmonics, 1, checks.MAX_HARMONICS)
+    if R * 2 ** depth > checks.MAX_HARMONICS:
+        deepest = max(k for k in range(5) if R * 2 ** k <= checks.MAX_HARMONICS)
+        raise ParameterError(name, depth, f"needs R x 2^{depth} = {R * 2 ** depth} harmonics on the period-"
+                             f"{2 ** depth} branch, above the limit of {checks.MAX_HARMONICS}: at R = {R} the "
+                             f"depth must be <= {deepest} (or R <= {checks.MAX_HARMONICS // 2 ** depth} for "
+                             f"depth {depth})")
+    return depth
+
+
 def frequency_response(params: Params, omega_min: float = 0.2, omega_max: float = 2.5, *,
                        harmonics: int = DEFAULT_R, n_samples: int | None = None, aft: str = "exact",
                        direction: str = "up", settings: ContinuationSettings | None = None,
@@ -211,6 +227,7 @@ def frequency_response(params: Params, omega_min: float = 0.2, omega_max: float 
     if isinstance(period_doubling_depth, bool) or not isinstance(period_doubling_depth, (int, np.integer)) \
             or not 0 <= period_doubling_depth <= 4:
         raise ParameterError("period_doubling_depth", period_doubling_depth, "must be an integer 0 ... 4")
+    check_depth(period_doubling_depth, harmonics)
     settings = settings or ContinuationSettings()
     t_start = time.perf_counter()
     problem = HBMProblem(params, R=harmonics, n_samples=n_samples, aft=aft)
