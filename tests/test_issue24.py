@@ -384,3 +384,17 @@ def test_a_period_doubling_depth_beyond_the_harmonics_limit_is_refused_at_once(t
                         str(tmp_path / "o")], capture_output=True, text=True, timeout=120)
     assert r.returncode == 2 and len(r.stderr.strip().splitlines()) == 1, r.stderr[-2000:]
     assert "at R = 24 the depth must be <= 3" in r.stderr
+
+
+# -- item 8: the README's validation figure is the report's -----------------------------------------------
+def test_the_readmes_largest_hbm_vs_time_integration_difference_is_the_reports():
+    import re
+    root = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
+    readme = open(os.path.join(root, "README.md"), encoding="utf-8").read()
+    report = open(os.path.join(root, "docs", "validation.md"), encoding="utf-8").read()
+    claimed = float(re.search(r"HBM against\s+time integration at every stable point of every study \(median "
+                              r"difference ~[\d.e+-]+, largest ([\d.e+-]+)", readme).group(1))
+    rows = [ln.split("|") for ln in report.splitlines() if re.match(r"\| fig\d \| \d+ \|", ln)]
+    assert len(rows) == 5
+    largest = max(max(float(r[5]), float(r[7])) for r in rows)  # max rel. diff. of the mean and the RMS
+    assert math.isclose(claimed, largest, rel_tol=0.05), (claimed, largest)
