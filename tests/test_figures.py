@@ -66,7 +66,8 @@ def test_run_figures(out):
     assert "reached p" not in text and " p = " not in text        # the continuation's parameter is omega
     omegas = [float(line.split("|")[2]) for line in text.splitlines() if line.startswith("| ") and
               line.split("|")[1].strip() in ("fold", "period doubling", "contact loss", "double-sided impact",
-                                             "Neimark-Sacker")]
+                                             "Neimark-Sacker", "contact regained", "coast flank left",
+                                             "non-smooth turning point")]
     assert len(omegas) >= 5 and omegas == sorted(omegas)       # landmarks by frequency
     rows = [line for line in text.splitlines() if line.startswith("| ") and "---" not in line]
     for line in rows:   # one precision per column: every number of a column has the same decimals
@@ -126,12 +127,12 @@ def test_frf_figure_labels_landmarks_and_legend(baseline_branch):
     lb = fig.legends[0].get_window_extent()
     for ax in (ax1, ax2):
         assert not lb.overlaps(ax.get_window_extent())
-    # the fold at 0.441882 and the double-sided impact at 0.441892: two markers, different shape and size,
-    # the smaller one on top
-    near = [ln for ln in _markers(ax1, {"v", "*"}) if abs(ln.get_xdata()[0] - 0.44189) < 1e-4]
-    assert {ln.get_marker() for ln in near} == {"v", "*"}
+    # the fold at 0.441882 and the double-sided impact at 0.441892 (min x rises back through -1 as omega
+    # rises there: "coast flank left", issue 24): two markers, different shape and size, the smaller on top
+    near = [ln for ln in _markers(ax1, {"v", "P"}) if abs(ln.get_xdata()[0] - 0.44189) < 1e-4]
+    assert {ln.get_marker() for ln in near} == {"v", "P"}
     fold = next(ln for ln in near if ln.get_marker() == "v")
-    star = next(ln for ln in near if ln.get_marker() == "*")
+    star = next(ln for ln in near if ln.get_marker() == "P")
     assert fold.get_markersize() > star.get_markersize() and star.get_zorder() > fold.get_zorder()
     # the FMU from rest is drawn inside, on top of, the HBM-start marker
     fmu = [ln for ln in ax1.get_lines() if ln.get_label() in ("FMU from HBM", "FMU from rest")]
@@ -155,7 +156,7 @@ def test_study_figure_colours_landmarks_as_their_curve_and_interleaves_dashes():
     for i, br in enumerate(brs):
         colour = to_rgba(f"C{i}")
         for e in br.events:
-            m = plotting.EVENT_STYLE[e.type][0]
+            m = plotting.EVENT_STYLE[e.kind][0]
             lines = [ln for ln in _markers(ax, {m}) if ln.get_xdata()[0] == e.omega and ln.get_ydata()[0] == e.rms]
             assert any(colour in (to_rgba(ln.get_markeredgecolor()), to_rgba(ln.get_markerfacecolor()))
                        for ln in lines), e      # (curves that share a landmark have a marker each)

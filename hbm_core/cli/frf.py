@@ -15,7 +15,7 @@ from .progress import Progress, _branch_progress, _compile_note, _compiled
 def _landmark_lines(br):
     """Landmarks of a branch by frequency (the JSON keeps the branch order)."""
     from ..plotting.figures import EVENT_STYLE
-    return [f"  {EVENT_STYLE[e.type][1]:34s} omega = {e.omega:.6f}  RMS = {e.rms:.5f}  mean = {e.mean:.5f}"
+    return [f"  {EVENT_STYLE[e.kind][1]:42s} omega = {e.omega:.6f}  RMS = {e.rms:.5f}  mean = {e.mean:.5f}"
             + ("" if e.located else "  (not located: interpolated)")
             for e in sorted(br.events, key=lambda e: e.omega)]
 

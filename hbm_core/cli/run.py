@@ -89,7 +89,7 @@ def cmd_run(args):
                          f"{args.periods} mesh periods", failed=failed), os.path.join(args.out, "fmu_runs.png"))
     # summary: landmarks by frequency, fixed precision
     rows = ["| landmark | omega | RMS | mean |", "|---|---|---|---|"]
-    rows += [f"| {EVENT_STYLE[e.type][2]} | {e.omega:.6f} | {e.rms:.5f} | {e.mean:.5f} |"
+    rows += [f"| {EVENT_STYLE[e.kind][2]} | {e.omega:.6f} | {e.rms:.5f} | {e.mean:.5f} |"
              for e in sorted(br.events, key=lambda e: e.omega)]
     sol_rows = ["| solution | RMS | mean | stable | max abs(mu) |", "|---|---|---|---|---|"]
     sol_rows += [f"| {i} | {s.rms:.5f} | {s.mean:.5f} | {'yes' if s.stable else 'no'} | "

@@ -255,6 +255,23 @@ def locate_events(ctx, infos, breaks=()) -> list:
                 ev = Event(kind, info.omega, i, float(X[0]), rms, info.min_x, mu, True)
                 ev.info = info  # in memory: the located solution (for branch switching)
                 found.append((tau, ev))
+        for _, e in found:  # which way min x crosses its level as omega rises (the label says it)
+            how = _crossing_direction(e.type, tests[i][e.type], tests[i + 1][e.type], a.omega, b.omega)
+            if how:
+                e.detail = f"{e.detail}; {how}" if e.detail else how
         found.sort(key=lambda te: te[0])  # branch order inside the interval
         out.extend(e for _, e in found)
     return out
+
+
+def _crossing_direction(kind, ga, gb, wa, wb) -> str:
+    """For contact_loss (min x - 1) and double_sided_impact (min x + 1): whether the level is crossed
+    downwards (contact lost / coast flank reached) or upwards (regained / left) as omega rises."""
+    if kind not in ("contact_loss", "double_sided_impact") or wb == wa:
+        return ""
+    falls = (gb - ga) * (wb - wa) < 0
+    if kind == "contact_loss":
+        return ("contact lost as omega rises (min x falls through 1)" if falls
+                else "contact regained as omega rises (min x rises back through 1)")
+    return ("coast flank reached as omega rises (min x falls through -1)" if falls
+            else "coast flank left as omega rises (min x rises back through -1)")

@@ -26,6 +26,10 @@ EVENT_STYLE = {
     "neimark_sacker": ("D", "Neimark-Sacker", "Neimark-Sacker", 8, False, 5.1),
     "contact_loss": ("^", "contact loss (min x = 1)", "contact loss", 6, True, 5.3),
     "double_sided_impact": ("*", "double-sided impact (min x = -1)", "double-sided impact", 8, True, 5.4),
+    # refined kinds (Event.kind): the labels say which
+    "fold_nonsmooth": ("<", "non-smooth turning point (grazing corner)", "non-smooth turning point", 9, False, 5),
+    "contact_regained": (">", "contact regained (min x = 1)", "contact regained", 6, True, 5.3),
+    "coast_contact_left": ("P", "coast flank left (min x = -1)", "coast flank left", 8, True, 5.4),
 }
 
 PERIOD_COLORS = {1: "C0", 2: "C1", 4: "C2", 8: "C4", 16: "C5"}
@@ -141,11 +145,36 @@ def draw_branch(ax_rms, ax_mean, branch, color="C0", label=None, events=True, lw
 
 
 def draw_events(ax_rms, ax_mean, events, color):
-    for e in events:
-        m, _, _, ms, filled, z = EVENT_STYLE[e.type]
-        for ax, y in ((ax_rms, e.rms), (ax_mean, e.mean)):
+    for ax, val in ((ax_rms, "rms"), (ax_mean, "mean")):
+        for e, n in _clustered(events, val, ax):
+            m, _, _, ms, filled, z = EVENT_STYLE[e.kind]
+            y = getattr(e, val)
             ax.plot(e.omega, y, m, ms=ms, mfc=color if filled else "white", mec=color if not filled else "k",
                     mew=1.1 if not filled else 0.5, zorder=z)
+            # markers that would pile up (four folds within 0.009): one, with their count
+            if n > 1 and hasattr(ax, "annotate"):
+                ax.annotate(f"{n}x", (e.omega, y), xytext=(4, 3), textcoords="offset points", fontsize=7)
+
+
+#: events of one kind closer than this in omega (and 2 % of the axis height) are drawn as one marker
+CLUSTER_OMEGA = 0.01
+
+
+def _clustered(events, val, ax):
+    """(event, count) per cluster: events of the same kind within CLUSTER_OMEGA in omega and 2 % of the
+    plotted height of each other; the first of a cluster stands for it."""
+    h = getattr(getattr(ax, "dataLim", None), "height", np.nan)  # (a _Null axis has none)
+    dy = 0.02 * (h if np.isfinite(h) and h > 0 else 1.0)
+    out = []
+    for e in sorted(events, key=lambda e: e.omega):
+        for k, (f, n) in enumerate(out):
+            if (f.kind == e.kind and abs(e.omega - f.omega) < CLUSTER_OMEGA
+                    and abs(getattr(e, val) - getattr(f, val)) < dy):
+                out[k] = (f, n + 1)
+                break
+        else:
+            out.append((e, 1))
+    return out
 
 
 def _period_style(period):
@@ -288,7 +317,7 @@ def frf_figure(branches, labels=None, sweeps=None, omega_n=None, title=None, xli
         if omega_n:
             _hz_axis(ax, omega_n)
     handles, labs = ax1.get_legend_handles_labels()
-    seen = {e.type for b in branches for bb in b.all_branches() for e in bb.events}
+    seen = {e.kind for b in branches for bb in b.all_branches() for e in bb.events}
     extra = _style_handles(seen, "C0" if n == 1 else "0.3")
     _figure_legend(fig, handles + extra, sweeps, title=math_name(legend_title) if legend_title else None)
     if title:
@@ -336,7 +365,7 @@ def sweep_figure(points, branch=None, title=None):
     a2.set_xlabel(OMEGA_LABEL)
     handles, _ = a1.get_legend_handles_labels()
     if branch is not None:
-        handles += _style_handles({e.type for b in branch.all_branches() for e in b.events}, "C0")
+        handles += _style_handles({e.kind for b in branch.all_branches() for e in b.events}, "C0")
     _figure_legend(fig, handles, points)
     if title:
         fig.suptitle(title, fontsize=10)

@@ -89,6 +89,19 @@ class Event:
     located: bool = True        # False if the bisection did not converge (omega is then interpolated)
     detail: str = ""
 
+    @property
+    def kind(self) -> str:
+        """The type, refined by the detail for labels and markers: a fold at the corner of a grazing point
+        is a non-smooth turning point ("fold_nonsmooth", multipliers need not pass +1 there), a contact
+        event that min x crosses back as omega rises is "contact_regained" / "coast_contact_left"."""
+        if self.type == "fold" and self.detail.startswith("non-smooth"):
+            return "fold_nonsmooth"
+        if self.type == "contact_loss" and "contact regained" in self.detail:
+            return "contact_regained"
+        if self.type == "double_sided_impact" and "coast flank left" in self.detail:
+            return "coast_contact_left"
+        return self.type
+
     def to_dict(self) -> dict:
         d = {"type": self.type, "omega": self.omega, "index": self.index, "mean": self.mean,
              "rms": self.rms, "min_x": self.min_x, "located": self.located}
