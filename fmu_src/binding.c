@@ -248,12 +248,15 @@ static PyGILState_STATE gil_enter(void) {
 
 static const char *BOOT =
     "def boot(uri, name):\n"
-    "    import importlib.util, os, sys, urllib.parse, urllib.request\n"
-    "    if uri.startswith('file:'):\n"
-    "        u = urllib.parse.urlparse(uri)\n"
-    "        path = urllib.request.url2pathname(u.path)\n"
+    "    import importlib.util, os, sys, urllib.parse\n"
+    "    if uri.startswith('file:'):\n"  /* the bytes on disk, whatever the filesystem encoding (ASCII here) */
+    "        path = os.fsdecode(urllib.parse.unquote_to_bytes(urllib.parse.urlparse(uri).path))\n"
+    "    elif '://' in uri:\n"
+    "        raise ValueError('fmuResourceLocation %r is not a file: URI (the resources must be a local folder)' % uri)\n"
     "    else:\n"
     "        path = uri\n"
+    "    if not os.path.isfile(os.path.join(path, 'hgp_runtime.py')):\n"
+    "        raise FileNotFoundError('fmuResourceLocation %r: %r is not the resources folder of this FMU' % (uri, path))\n"
     "    m = sys.modules.get(name)\n"
     "    if m is None:\n"
     "        spec = importlib.util.spec_from_file_location(name, os.path.join(path, 'hgp_runtime.py'))\n"
@@ -307,9 +310,15 @@ static fmi2Status py_error(Instance *S, const char *fn) {
         status = (s == fmi2Warning || s == fmi2Discard) ? (fmi2Status)s : fmi2Error;
         if (S) log_raw(S, status, cat ? cat : "logStatusError", msg ? msg : fn);
         PyErr_Clear();
-    } else {
+    } else {  /* no runtime yet (loading it failed): the exception's own words */
         PyErr_Clear();
-        if (S) log_error(S, "%s: internal error (the exception could not be described)", fn);
+        PyObject *txt = value ? PyObject_Str(value) : NULL;
+        PyObject *b = txt ? PyUnicode_AsEncodedString(txt, "utf-8", "surrogateescape") : NULL;
+        if (!b) PyErr_Clear();
+        if (S) log_error(S, "%s: %s: %s", fn, type ? ((PyTypeObject *)type)->tp_name : "error",
+                         b ? PyBytes_AS_STRING(b) : "(the exception could not be described)");
+        Py_XDECREF(b);
+        Py_XDECREF(txt);
     }
     Py_XDECREF(d);
     Py_XDECREF(type);

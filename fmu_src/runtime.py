@@ -44,7 +44,7 @@ class _Msg:
     __slots__ = ("status", "category", "msg")
 
     def __init__(self, status, category, msg):
-        self.status, self.category, self.msg = status, category, msg
+        self.status, self.category, self.msg = status, category, printable(msg)
 
 
 class Failure(Exception):
@@ -53,14 +53,32 @@ class Failure(Exception):
 
 
 def resource_path(uri):
-    from urllib.parse import urlparse
-    from urllib.request import url2pathname
-    return url2pathname(urlparse(uri).path) if uri.startswith("file:") else uri
+    """The folder of a file: URI as the bytes on disk (os.fsdecode: right whatever the filesystem encoding;
+    the binary's isolated interpreter has ASCII, and 't_uni%C3%A9' failed as a UnicodeEncodeError)."""
+    from urllib.parse import unquote_to_bytes, urlparse
+    if uri.startswith("file:"):
+        return os.fsdecode(unquote_to_bytes(urlparse(uri).path))
+    if "://" in uri:
+        raise Failure(f"fmuResourceLocation {uri!r} is not a file: URI (the resources must be a local folder)")
+    return uri
+
+
+def printable(text) -> str:
+    """Text the host's logger can take (UTF-8): a path decoded with surrogateescape (a non-ASCII HOME in
+    the binary's ASCII interpreter) becomes its UTF-8 text again, not "(unprintable log message)"."""
+    text = str(text)
+    try:
+        text.encode("utf-8")
+        return text
+    except UnicodeEncodeError:
+        return text.encode("utf-8", "surrogateescape").decode("utf-8", "replace")
 
 
 # ------------------------------------------------------------------------------------- packages
 _setup_log = []     # messages of the one-time setup, given to the first instance
 _ready = False
+_added = []         # the sys.path entries _setup added (taken out again when the last instance is freed)
+_alive = [0]        # instances not yet freed
 
 
 def cache_root():
@@ -126,13 +144,27 @@ def _setup(resources):
         folder = _install(resources)
         if folder not in sys.path:
             sys.path.insert(0, folder)
+            _added.append(folder)
         _setup_log.append((OK, f"using the FMU's bundled {', '.join(pkgs)} from {folder}"))
         warm = MANIFEST.get("warm_up")
         if warm and folder != resources:
             _warm_up(folder, warm)
     if resources not in sys.path:
         sys.path.append(resources)  # the slave script
+        _added.append(resources)
     _ready = True
+
+
+def _release_paths():
+    """After the last fmi2FreeInstance: take our entries out of the host's sys.path (fmpy deletes the
+    extraction folder, resources/, after a run). Safe once the packages and the slave script are imported:
+    what they import later (hbm_core's PEP 562 lazy names, imports inside functions) are submodules, found
+    through their package's __path__, not sys.path. Instances created later reuse the imported modules."""
+    if all(m in sys.modules for m in (*MANIFEST["packages"], MANIFEST["slave_module"])):
+        for d in _added:
+            while d in sys.path:
+                sys.path.remove(d)
+        _added.clear()
 
 
 def _warm_up(folder, spec):
@@ -176,6 +208,7 @@ def _slave_class():
 def instantiate(name, resources, visible, logging_on):
     _setup(resources)
     inst = Instance(_slave_class(), name, resources, visible)
+    _alive[0] += 1
     for status, msg in _setup_log:
         inst.log_queue.append(_Msg(status, "logInit", msg))
     _setup_log.clear()
@@ -201,9 +234,9 @@ def describe_exception(fn, exc):
                                          f"freed", True)
     status = getattr(exc, "fmi_status", None)
     if status in (WARNING, DISCARD, ERROR):
-        return status, _CATEGORY[status], f"{fn}: {exc}", False
+        return status, _CATEGORY[status], printable(f"{fn}: {exc}"), False
     tb = "".join(traceback.format_exception(type(exc), exc, exc.__traceback__))
-    return ERROR, "logStatusError", f"{fn}: internal error: {exc!r}\n{tb}", False
+    return ERROR, "logStatusError", printable(f"{fn}: internal error: {exc!r}\n{tb}"), False
 
 
 # ------------------------------------------------------------------------------------- instance
@@ -324,6 +357,10 @@ class Instance:
         self._new_slave()
 
     def free(self):
+        if self.slave is not None:
+            _alive[0] -= 1
+            if _alive[0] <= 0:
+                _release_paths()
         self.slave = None
 
     def time(self):

@@ -398,3 +398,153 @@ def test_the_readmes_largest_hbm_vs_time_integration_difference_is_the_reports()
     assert len(rows) == 5
     largest = max(max(float(r[5]), float(r[7])) for r in rows)  # max rel. diff. of the mean and the RMS
     assert math.isclose(claimed, largest, rel_tol=0.05), (claimed, largest)
+
+
+# -- item 7: landmark labels that say which -------------------------------------------------------------
+def test_contact_events_say_which_way_min_x_crosses(baseline_branch):
+    """The label follows the branch's own points: contact lost where min x falls through 1 as omega
+    rises, regained where it rises back (double-sided: coast flank reached / left at min x = -1)."""
+    br = baseline_branch
+    seen = 0
+    for e in br.events:
+        if e.type not in ("contact_loss", "double_sided_impact"):
+            continue
+        a, b = br.points[e.index], br.points[e.index + 1]
+        level = 1.0 if e.type == "contact_loss" else -1.0
+        assert (a.min_x - level) * (b.min_x - level) <= 0  # the crossing is between them
+        falls = (b.min_x - a.min_x) * (b.omega - a.omega) < 0
+        expect = {("contact_loss", True): "contact_loss", ("contact_loss", False): "contact_regained",
+                  ("double_sided_impact", True): "double_sided_impact",
+                  ("double_sided_impact", False): "coast_contact_left"}[(e.type, falls)]
+        assert e.kind == expect, (e.omega, e.detail)
+        seen += 1
+    assert seen >= 2
+
+
+def test_non_smooth_turning_points_and_regained_contact_are_labelled_so():
+    import numpy as np
+    from hbm_core.cli.frf import _landmark_lines
+    from hbm_core.plotting.figures import EVENT_STYLE, _style_handles
+    from hbm_core.results.branch import Event, Branch
+    evs = [Event("fold", 1.0, 0, 0.2, 1.0, 0.5, np.array([0.23 + 0.39j, 0.23 - 0.39j]), True,
+                 "non-smooth: at the corner of a grazing point"),
+           Event("fold", 0.8, 0, 0.2, 2.0, 0.5, np.array([1.0, 0.3]), True),
+           Event("contact_loss", 1.2988, 0, 1.1, 0.1, 1.0, None, True,
+                 "contact regained as omega rises (min x rises back through 1)")]
+    for e in evs:  # the kind survives the JSON round trip
+        assert Event.from_dict(e.to_dict()).kind == e.kind
+
+    class B:
+        events = evs
+    lines = _landmark_lines(B)
+    assert "non-smooth turning point (grazing corner)" in lines[1] and lines[0].strip().startswith("fold ")
+    assert "contact regained (min x = 1)" in lines[2]
+    labels = [h.get_label() for h in _style_handles({e.kind for e in evs})]
+    assert "non-smooth turning point (grazing corner)" in labels and "contact regained (min x = 1)" in labels
+    assert len({EVENT_STYLE[k][0] for k in ("fold", "fold_nonsmooth", "contact_loss", "contact_regained")}) == 4
+
+
+def test_fold_markers_within_0_009_are_drawn_as_one_with_their_count():
+    import matplotlib
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+    import numpy as np
+    from hbm_core.plotting.figures import draw_events
+    from hbm_core.results.branch import Event
+    fig, (a1, a2) = plt.subplots(2)
+    a1.plot([0.5, 1.5], [0.0, 3.0])
+    a2.plot([0.5, 1.5], [0.0, 1.0])
+    evs = [Event("fold", 1.0 + 0.003 * k, k, 0.5, 2.0 + 1e-3 * k, 0.5, None, True) for k in range(4)]
+    evs.append(Event("fold", 0.7, 9, 0.5, 1.0, 0.5, None, True))
+    draw_events(a1, a2, evs, "C0")
+    for ax in (a1, a2):
+        markers = [ln for ln in ax.lines if ln.get_marker() == "v"]
+        assert len(markers) == 2
+        assert [t.get_text() for t in ax.texts] == ["4x"]
+    plt.close(fig)
+
+
+# -- item 18: the host's sys.path after an FMU run in fmpy -------------------------------------------------
+def test_an_fmu_run_in_fmpy_leaves_the_hosts_sys_path_as_it_was(fmu_path, tmp_path):
+    """A fresh interpreter without the repo's hbm_core: the FMU put its cache folder (the bundled
+    packages) and fmpy's extraction folder (deleted after the run) on sys.path; after the last
+    fmi2FreeInstance both are gone, and what the bundled hbm_core imports later (a PEP 562 lazy name, a
+    submodule) and a second run still work."""
+    root = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
+    script = f"""
+import importlib, importlib.util, json, os, sys
+sys.path = [p for p in sys.path if os.path.abspath(p or '.') != {root!r}]
+sys.meta_path = [f for f in sys.meta_path if 'editable' not in type(f).__module__.lower()
+                 and 'editable' not in getattr(f, '__name__', '').lower()]
+for k in list(sys.path_importer_cache):
+    if k.startswith({root!r}):
+        del sys.path_importer_cache[k]
+assert importlib.util.find_spec('hbm_core') is None
+from fmpy import simulate_fmu
+before = list(sys.path)
+r1 = simulate_fmu({fmu_path!r}, start_values={{'omega': 0.7}}, stop_time=2.0, output_interval=0.1, output=['x'])
+after = list(sys.path)
+import hbm_core
+lazy = hbm_core.frequency_response.__name__
+importlib.import_module('hbm_core.timedomain.sweeps')
+r2 = simulate_fmu({fmu_path!r}, start_values={{'omega': 0.7}}, stop_time=2.0, output_interval=0.1, output=['x'])
+print(json.dumps({{'before': before, 'after': after, 'end': list(sys.path), 'file': hbm_core.__file__,
+                  'same': float(r1['x'][-1]) == float(r2['x'][-1]), 'lazy': lazy}}))
+"""
+    env = dict(os.environ, HBM_CORE_NO_JIT="1", PYTHONPATH="", HBM_CORE_FMU_CACHE=str(tmp_path / "cache"))
+    out = subprocess.run([sys.executable, "-c", script], capture_output=True, text=True, cwd=tmp_path, env=env,
+                         timeout=900)
+    assert out.returncode == 0, out.stderr[-3000:]
+    res = json.loads(out.stdout.strip().splitlines()[-1])
+    assert res["file"].startswith(str(tmp_path / "cache"))  # the bundled copy ran
+    assert res["after"] == res["before"] and res["end"] == res["before"], (res["before"], res["after"])
+    assert res["same"] and res["lazy"] == "frequency_response"
+
+
+# -- item 9: resources path, URI and HOME that the runtime could not describe ------------------------------
+@pytest.fixture(scope="module")
+def c_master_exe(tmp_path_factory):
+    from fmu_helpers import c_master
+    return c_master(str(tmp_path_factory.mktemp("master9")))
+
+
+def test_a_non_ascii_resources_path_works_in_a_c_host(unzipdir, c_master_exe, tmp_path):
+    """The binary's isolated interpreter has an ASCII filesystem encoding: 't_unié' failed as an
+    undescribed UnicodeEncodeError. The URI is decoded to the bytes on disk (os.fsdecode)."""
+    import shutil
+    from fmu_helpers import run_c
+    d = tmp_path / "t_unié" / "fmu"
+    shutil.copytree(unzipdir, d)
+    env = {"PATH": os.environ.get("PATH", "/usr/bin:/bin"), "HBM_CORE_FMU_CACHE": str(tmp_path / "cache")}
+    rc, out, logs, err = run_c(c_master_exe, str(d), ["inst", "g", "setup", 0, "enter", "exit", "step", 0.1, "free"],
+                               env=env)
+    assert rc == 0 and "inst 0 ok" in out and "step ok" in out, (out, err[-2000:])
+
+
+def test_a_missing_resources_folder_is_described(unzipdir, c_master_exe, tmp_path):
+    import shutil
+    from fmu_helpers import run_c
+    d = tmp_path / "fmu"
+    shutil.copytree(os.path.join(unzipdir, "binaries"), d / "binaries")
+    shutil.copy(os.path.join(unzipdir, "modelDescription.xml"), d)
+    rc, out, logs, err = run_c(c_master_exe, str(d), ["inst", "g"])
+    assert "inst 0 null" in out, out
+    assert any("is not the resources folder of this FMU" in m for m in logs), logs
+    assert not any("could not be described" in m for m in logs), logs
+
+
+def test_an_http_resource_location_is_described():
+    from fmu_src import runtime
+    with pytest.raises(runtime.Failure, match="is not a file: URI"):
+        runtime.resource_path("http://example.org/fmu/resources")
+    assert runtime.resource_path("file:///tmp/t_uni%C3%A9/fmu/resources") == os.fsdecode(
+        "/tmp/t_unié/fmu/resources".encode("utf-8"))
+
+
+def test_a_non_ascii_home_is_printable_in_the_log():
+    from fmu_src import runtime
+    garbled = os.fsdecode("/home/jos\u00e9".encode("utf-8")) if sys.getfilesystemencoding() == "ascii" else \
+        "/home/jos" + "\udcc3\udca9"  # what an ASCII interpreter makes of the UTF-8 bytes of 'josé'
+    msg = runtime._Msg(1, "logInit", f"cached in {garbled}/.cache")
+    assert msg.msg == "cached in /home/josé/.cache"
+    msg.msg.encode("utf-8")
