@@ -110,13 +110,18 @@ def _runs(stable):
     return runs
 
 
+# unstable dash patterns of a figure's curves, one each (in line widths): short gaps, so that a short
+# unstable stretch still shows a dash and coinciding curves do not break into stripes of alternating
+# colours; long, short, dash-dot, dotted, dash-dot-dot read apart where the curves separate
+DASH_PATTERNS = ((5.0, 1.6), (2.0, 1.6), (7.0, 1.6, 1.6, 1.6), (1.0, 1.3), (8.0, 1.6, 1.6, 1.6, 1.6, 1.6),
+                 (10.0, 2.5), (3.5, 1.2, 1.0, 1.2))
+
+
 def _dashes(i, n):
-    """Dash pattern of curve i of n: the dashes of n coinciding unstable curves interleave (each colour
-    visible in turn) instead of hiding each other."""
+    """Dash pattern of the unstable stretches of curve i of n: its own pattern (DASH_PATTERNS) for n > 1."""
     if n <= 1:
         return "--"
-    on = 3.0
-    return (i * on, (on, (n - 1) * on))
+    return (0.0, DASH_PATTERNS[i % len(DASH_PATTERNS)])
 
 
 def _pieces(branch, stable=None):
@@ -131,12 +136,19 @@ def _pieces(branch, stable=None):
             yield s0 + a, s0 + b, s
 
 
-def draw_branch(ax_rms, ax_mean, branch, color="C0", label=None, events=True, lw=1.4, dashes="--"):
+def draw_branch(ax_rms, ax_mean, branch, color="C0", label=None, events=True, lw=1.4, dashes="--", zorder=2.0,
+                gapcolor=None):
+    """One Line2D per run of equal stability within a segment (an unstable stretch is one path, its dash
+    pattern continuous along it); stable solid, unstable ``dashes``; ``zorder`` and ``gapcolor`` (the
+    colour between its dashes): of the unstable lines (curves that coincide: the one on top shows, in its
+    own colour only)."""
     w = branch.omega
     rms, mean = branch.rms, branch.mean
     first = True
     for a, b, s in _pieces(branch):
-        kw = dict(color=color, lw=lw, ls="-" if s else dashes)
+        kw = dict(color=color, lw=lw, ls="-" if s else dashes, zorder=2.0 if s else zorder)
+        if gapcolor is not None and not s:
+            kw["gapcolor"] = gapcolor
         ax_rms.plot(w[a:b], rms[a:b], label=label if (first and label) else None, **kw)
         ax_mean.plot(w[a:b], mean[a:b], **kw)
         first = False
@@ -227,10 +239,11 @@ def _hz_axis(ax, omega_n):
     return sec
 
 
-def _style_handles(events_seen, color="0.3"):
+def _style_handles(events_seen, color="0.3", own_dashes=False):
     from matplotlib.lines import Line2D
     h = [Line2D([], [], color="k", ls="-", label="stable (HBM)"),
-         Line2D([], [], color="k", ls="--", label="unstable (HBM)")]
+         Line2D([], [], color="k", ls="--", label="unstable (HBM)" + ("; each curve its own dashes, as in its "
+                                                                       "legend entry" if own_dashes else ""))]
     for t, (m, lab, _, ms, filled, _) in EVENT_STYLE.items():
         if t in events_seen:
             h.append(Line2D([], [], marker=m, ls="none", ms=ms * 0.8, mfc=color if filled else "white",
@@ -272,9 +285,16 @@ def frf_figure(branches, labels=None, sweeps=None, omega_n=None, title=None, xli
     for i, b in enumerate(branches):
         c = f"C{i % 10}" if n > 1 else PERIOD_COLORS[1]
         lab = labels[i] if labels else ("period one (HBM)" if has_sub else None)
-        draw_branch(ax1, ax2, b, c, lab, dashes=_dashes(i, n))
+        # several curves: unstable under the stable lines, the first curve's on top of the others', with
+        # white gaps (no stripes of the colours of the coinciding curves below it)
+        zu, gc = (1.9 - 0.01 * i, "white") if n > 1 else (2.0, None)
+        draw_branch(ax1, ax2, b, c, lab, dashes=_dashes(i, n), zorder=zu, gapcolor=gc)
         if axz is not None:
-            draw_branch(axz, _Null(), b, c, None, dashes=_dashes(i, n))
+            draw_branch(axz, _Null(), b, c, None, dashes=_dashes(i, n), zorder=zu, gapcolor=gc)
+        for db in getattr(b, "detached", []):      # detached period-one branches (isolas): the same style
+            draw_branch(ax1, ax2, db, c, None, dashes=_dashes(i, n), zorder=zu, gapcolor=gc)
+            if axz is not None:
+                draw_branch(axz, _Null(), db, c, None, dashes=_dashes(i, n), zorder=zu, gapcolor=gc)
         for sb in getattr(b, "subbranches", []):   # period-n branches from period doubling
             cs = PERIOD_COLORS.get(sb.period, "C7")
             lab = f"period {sb.period} (HBM)" if sb.period not in seen_periods else None
@@ -298,12 +318,17 @@ def frf_figure(branches, labels=None, sweeps=None, omega_n=None, title=None, xli
     ax2.set_title(f"({'b' if axz is None else 'c'}) mean value", loc="left")
     axes = [ax1, ax2]
     if axz is not None:
-        axz.set_xlim(*zoom)
-        ys = np.concatenate([b.rms[(b.omega >= zoom[0]) & (b.omega <= zoom[1])] for b in branches] or [np.ones(1)])
+        lo, hi = _zoom_limits(branches, zoom)
+        axz.set_xlim(lo, hi)
+        folds = [e.rms for b in branches for bb in b.all_branches() for e in bb.events if e.type == "fold"
+                 and lo <= e.omega <= hi]
+        ys = np.concatenate([b.rms[(b.omega >= lo) & (b.omega <= hi)] for b in branches] + [np.asarray(folds)])
+        ys = ys[np.isfinite(ys) & (ys > 0)] if log_rms else ys[np.isfinite(ys)]
         if ys.size:
             axz.set_ylim(0.8 * ys.min(), 1.25 * ys.max())
         axz.set_ylabel(RMS_LABEL)
-        axz.set_title(f"(b) primary resonance, enlarged ({zoom[0]:g}-{zoom[1]:g})", loc="left")
+        axz.set_title(f"(b) primary resonance, enlarged ({lo:.3g}-{hi:.3g}"
+                      f"{', widened to its folds' if (lo, hi) != tuple(zoom) else ''})", loc="left")
         axes.insert(1, axz)
     if log_rms:
         ax1.set_yscale("log")
@@ -317,25 +342,46 @@ def frf_figure(branches, labels=None, sweeps=None, omega_n=None, title=None, xli
         if omega_n:
             _hz_axis(ax, omega_n)
     handles, labs = ax1.get_legend_handles_labels()
+    if n > 1 and labels:   # each curve: its colour solid (stable) and in its own dashes (unstable)
+        from matplotlib.lines import Line2D
+        curve = {f"C{i % 10}": i for i in range(n)}
+        handles = [(Line2D([], [], color=h.get_color(), lw=1.4, label=h.get_label()),
+                    Line2D([], [], color=h.get_color(), lw=1.4, ls=_dashes(curve[h.get_color()], n)))
+                   if h.get_label() in labels and h.get_color() in curve else h for h in handles]
     seen = {e.kind for b in branches for bb in b.all_branches() for e in bb.events}
-    extra = _style_handles(seen, "C0" if n == 1 else "0.3")
-    _figure_legend(fig, handles + extra, sweeps, title=math_name(legend_title) if legend_title else None)
+    extra = _style_handles(seen, "C0" if n == 1 else "0.3", n > 1 and bool(labels))
+    _figure_legend(fig, handles + extra, sweeps, title=math_name(legend_title) if legend_title else None,
+                   handlelength=4.0 if n > 1 and labels else 2.0)   # room for a curve's solid and dashed line
     if title:
         fig.suptitle(title, fontsize=10)
     return fig
 
 
-def _figure_legend(fig, handles, sweeps=None, title=None, ncols=None):
+def _zoom_limits(branches, zoom):
+    """The enlarged panel's omega window: ``zoom``, widened to every fold of the curves (and their period-n
+    branches) that lies in their plotted range, with a margin, so that no fold marker is cut off."""
+    lo, hi = map(float, zoom)
+    w = [e.omega for b in branches for bb in b.all_branches() for e in bb.events if e.type == "fold"]
+    pad = 0.03 * (hi - lo)
+    if w and min(w) < lo + pad:
+        lo = min(w) - pad
+    if w and max(w) > hi - pad:
+        hi = max(w) + pad
+    return lo, hi
+
+
+def _figure_legend(fig, handles, sweeps=None, title=None, ncols=None, handlelength=2.0):
     """One legend for the figure, below the panels (never over the data)."""
     from matplotlib.legend_handler import HandlerTuple
-    labels = [h.get_label() for h in handles]
+    labels = [(h[0] if isinstance(h, tuple) else h).get_label() for h in handles]
     if sweeps:
         for parts, lab in sweep_handles(sweeps):
             handles.append(parts)
             labels.append(lab)
     n = len(handles)
     fig.legend(handles, labels, loc="outside lower center", ncols=ncols or (2 if n < 17 else 3), fontsize=8,
-               title=title, title_fontsize=8, frameon=False, handler_map={tuple: HandlerTuple(ndivide=None)})
+               title=title, title_fontsize=8, frameon=False, handler_map={tuple: HandlerTuple(ndivide=None)},
+               handlelength=handlelength)
 
 
 class _Null:
@@ -372,38 +418,62 @@ def sweep_figure(points, branch=None, title=None):
     return fig
 
 
+# time-integration points of the bifurcation diagram: (marker, colour, size) by detected period, in a
+# colour set of their own (none of PERIOD_COLORS, the HBM lines' colours), the rare classes large
+BIF_TI_STYLE = {1: ("o", "k", 4.0), 2: ("h", "#e7298a", 5.0), 3: ("<", "#6a3d9a", 5.0), 4: ("d", "#17becf", 5.5)}
+BIF_TI_OTHER = ("p", "#808000", 7.5)          # period >= 5
+BIF_CHAOTIC = ("o", "#d62728", 2.0)
+BIF_NONPERIODIC = ("X", "0.3", 6.5)
+
+
+def _bif_style(p):
+    """(key, marker, colour, size) of a diagram point (a dictionary of DiagramPoint.to_dict)."""
+    cls = str(p["classification"])
+    if cls.startswith("period"):
+        q = int(p["period"])
+        return (q,) + BIF_TI_STYLE.get(q, BIF_TI_OTHER)
+    return (cls,) + (BIF_CHAOTIC if cls == "chaotic" else BIF_NONPERIODIC)
+
+
+def _bif_label(key):
+    if key == "chaotic":
+        return "time integration: chaotic\n(largest Lyapunov exponent > 0, panel c)"
+    if key == "non-periodic":
+        return ("time integration: not periodic, not chaotic\n(no period found, Lyapunov exponent <= 0:\n"
+                "quasi-periodic or a long period)")
+    return "time integration: " + ("period one" if key == 1 else f"period {key}")
+
+
 @_figure
 def bifurcation_figure(points, branch=None, title=None):
     """Poincare samples of x (once per mesh period) against omega from time integration, by detected period,
-    over the HBM branches' Poincare points (period one and period n; stable solid, unstable dashed)."""
+    over the HBM branches' Poincare points (period one and period n; stable solid, unstable dashed), and the
+    points' largest Lyapunov exponent against omega (panel c, when the points carry it)."""
     plt = _plt()
     from matplotlib.lines import Line2D
     from ..timedomain.bifurcation import hbm_poincare
-    fig, axs = plt.subplots(2, 1, figsize=(8, 9.5), sharex=True, constrained_layout=True)
+    lyap = [p for p in points if np.isfinite(float(p.get("lyapunov", np.nan)))]
+    if lyap:
+        fig, axs = plt.subplots(3, 1, figsize=(8, 12.5), sharex=True, constrained_layout=True,
+                                gridspec_kw={"height_ratios": [1.0, 1.0, 0.55]})
+    else:
+        fig, axs = plt.subplots(2, 1, figsize=(8, 9.5), sharex=True, constrained_layout=True)
     handles = {}
+    order = lambda k: (0, k) if isinstance(k, int) else (1, k != "chaotic")
     for ax, d in zip(axs, ("up", "down")):
         pts = [p for p in points if p["direction"] == d]
-        periods = sorted({int(p["period"]) for p in pts if str(p["classification"]).startswith("period")})
-        groups = [(f"period {q}" if q > 1 else "period one", lambda p, q=q: (
-                   str(p["classification"]).startswith("period") and int(p["period"]) == q), q) for q in periods]
-        groups += [("chaotic (Lyapunov exponent > 0)", lambda p: p["classification"] == "chaotic", "chaotic"),
-                   ("not periodic, not chaotic", lambda p: p["classification"] == "non-periodic", "non-periodic")]
-        for lab, sel_fn, key in groups:
-            sel = [p for p in pts if sel_fn(p)]
+        groups = {}
+        for p in pts:
+            groups.setdefault(_bif_style(p), []).append(p)
+        for (key, m, c, ms), sel in sorted(groups.items(), key=lambda kv: order(kv[0][0])):
             xs = [p["omega"] for p in sel for _ in p["poincare"]]
             ys = [v for p in sel for v in p["poincare"]]
             if not xs:
                 continue
-            if key == "chaotic":
-                m, c, ms = "o", "C3", 1.0
-            elif key == "non-periodic":
-                m, c, ms = "o", "C7", 1.0
-            else:
-                m, c = _period_style(key)
-                ms = 3.0
-            ax.plot(xs, ys, m, ms=ms, color=c, ls="none", zorder=4)
-            handles.setdefault("time integration: " + lab,
-                               Line2D([], [], marker=m, ms=5, color=c, ls="none", label="time integration: " + lab))
+            ax.plot(xs, ys, m, ms=ms, color=c, mec=c, ls="none", zorder=4)
+            lab = _bif_label(key)
+            handles.setdefault((0,) + order(key), Line2D([], [], marker=m, ms=max(ms, 5.0), color=c, ls="none",
+                                                         label=lab))
         if branch is not None:
             for b in branch.all_branches():
                 pc = hbm_poincare(b)
@@ -417,19 +487,36 @@ def bifurcation_figure(points, branch=None, title=None):
                     for k in range(y.shape[1]):
                         ax.plot(w[a:e], y[a:e, k], color=c, lw=1.0, ls="-" if s_ else "--", zorder=3)
                 lab = "HBM period one" if b.period == 1 else f"HBM period {b.period}"
-                handles.setdefault(lab, Line2D([], [], color=c, lw=1.2, label=lab))
+                handles.setdefault((1, b.period), Line2D([], [], color=c, lw=1.2, label=lab))
         ax.axhline(1.0, color="0.6", lw=0.6, ls=":", zorder=1)
         ax.axhline(-1.0, color="0.6", lw=0.6, ls=":", zorder=1)
         ax.set_ylabel(r"$\tilde x$ at mesh phase 0 (Poincare section)")
         ax.set_title(f"({'a' if d == 'up' else 'b'}) {d} sweep", loc="left")
         ax.grid(True, lw=0.3, alpha=0.6)
+    if lyap:
+        ax = axs[2]
+        for d, ls in (("up", "-"), ("down", "--")):
+            sel = sorted((p for p in lyap if p["direction"] == d), key=lambda p: p["omega"])
+            if not sel:
+                continue
+            ax.plot([p["omega"] for p in sel], [p["lyapunov"] for p in sel], color="0.55", lw=0.8, ls=ls,
+                    zorder=2)
+            for p in sel:
+                _, m, c, ms = _bif_style(p)
+                ax.plot([p["omega"]], [p["lyapunov"]], m, ms=min(max(ms, 4.0), 6.0), mec=c,
+                        mfc=c if d == "up" else "white", ls="none", zorder=4)
+        ax.axhline(0.0, color="k", lw=0.7, zorder=1)
+        ax.set_ylabel("largest Lyapunov exponent\n" + r"(per unit time $\tilde t$)")
+        ax.set_title("(c) largest Lyapunov exponent (filled, solid: up sweep; open, dashed: down sweep)",
+                     loc="left")
+        ax.grid(True, lw=0.3, alpha=0.6)
     axs[-1].set_xlabel(OMEGA_LABEL)
-    hs = list(handles.values())
+    hs = [h for _, h in sorted(handles.items())]   # time integration by period, then the HBM lines
     if branch is not None:
         hs += [Line2D([], [], color="k", ls="-", label="HBM stable"), Line2D([], [], color="k", ls="--",
                                                                            label="HBM unstable")]
     hs.append(Line2D([], [], color="0.6", ls=":", label=r"$\tilde x=\pm 1$: the flanks"))
-    _figure_legend(fig, hs, ncols=3 if len(hs) > 8 else 2)
+    _figure_legend(fig, hs, ncols=2)
     if title:
         fig.suptitle(title, fontsize=10)
     return fig
@@ -447,10 +534,25 @@ def _backlash_lines(ax):
         ax.axhline(y, color="0.45", lw=0.7, ls=":", zorder=1)
 
 
+ENVELOPE_PERIODS = 20   # fmu_runs_figure: longer runs are drawn as their envelope per mesh period
+
+
+def period_envelope(t, x):
+    """(mid-period times, min, max) of x over each whole mesh period [k, k + 1) of ``t`` (in mesh periods,
+    increasing), periods without a sample left out."""
+    t, x = np.asarray(t, float), np.asarray(x, float)
+    edges = np.arange(np.floor(t[0] + 1e-9), np.floor(t[-1] + 1e-9) + 1.0)
+    idx = np.searchsorted(t, edges - 1e-9)
+    keep = idx[:-1] < idx[1:]
+    starts, x = idx[:-1][keep], x[:idx[-1]]      # (samples of a last, partial period left out)
+    return edges[:-1][keep] + 0.5, np.minimum.reduceat(x, starts), np.maximum.reduceat(x, starts)
+
+
 @_figure
 def fmu_runs_figure(runs, omega, title=None, zoom_periods=5, failed=None):
     """The FMU runs ({name: structured array with time, x, contact, impacts}) against mesh periods: the
-    whole run with the impacts per mesh period, and the last ``zoom_periods`` periods with the flanks
+    whole run (over ENVELOPE_PERIODS periods as the band of each period's min and max of x) with the impacts
+    per mesh period, and the last ``zoom_periods`` periods with the flanks
     x = +-1 and the contact state. ``failed``: {name: reason} of runs that failed (their samples, if
     any, are drawn; the reason is written over them)."""
     plt = _plt()
@@ -478,7 +580,16 @@ def fmu_runs_figure(runs, omega, title=None, zoom_periods=5, failed=None):
         ax_zoom = fig.add_subplot(gs[2 * k, 1])
         ax_if = fig.add_subplot(gs[2 * k + 1, 0], sharex=ax_full)
         ax_cz = fig.add_subplot(gs[2 * k + 1, 1], sharex=ax_zoom)
-        ax_full.plot(t, x, lw=0.5, color="C0")
+        envelope = t_end > ENVELOPE_PERIODS
+        if envelope:   # a line through 100 samples per period over many periods would fill a solid block
+            w, lo, hi = period_envelope(t, x)
+            ax_full.fill_between(w, lo, hi, color="C0", alpha=0.3, lw=0)
+            ax_full.plot(w, hi, lw=0.9, color="C0")
+            ax_full.plot(w, lo, lw=0.9, color="C0")
+            ks = np.arange(np.ceil(t[0] - 1e-9), np.floor(t_end + 1e-9) + 1.0)   # x once per period (phase 0)
+            ax_full.plot(ks, np.interp(ks, t, x), ".", ms=2.5, color="k", zorder=3)
+        else:
+            ax_full.plot(t, x, lw=0.5, color="C0")
         ax_full.axvspan(t_end - zoom_periods, t_end, color="C1", alpha=0.18, lw=0)
         ax_zoom.plot(t[z], x[z], lw=1.2, color="C0")
         for ax in (ax_full, ax_zoom):
@@ -498,7 +609,9 @@ def fmu_runs_figure(runs, omega, title=None, zoom_periods=5, failed=None):
         ax_cz.step(t[z], c[z], where="post", lw=1.0, color="k")
         _contact_axis(ax_cz)
         ax_full.set_title(f"({chr(97 + 2 * k)}) FMU {what.get(name, name)}: {int(imp[-1]) if imp.size else 0} "
-                          "impacts in all (shaded: enlarged on the right)", loc="left", fontsize=9)
+                          "impacts in all (shaded: enlarged on the right)"
+                          + (";\nband: max and min of x per mesh period, dots: x at its start" if envelope else ""),
+                          loc="left", fontsize=9)
         ax_zoom.set_title(f"({chr(98 + 2 * k)}) the last {zoom_periods} mesh periods: {n_imp} impacts",
                           loc="left", fontsize=9)
         if name in failed:
@@ -548,8 +661,196 @@ def simulation_figure(res, physical=False, title=None):
     return fig
 
 
+def find_jump(t, y, chunks: int = 100, drop: float = 0.5):
+    """Time of a jump down of a signal's amplitude: ``y`` cut into ``chunks`` equal pieces, the end of the
+    last piece whose range (max - min) is at least ``drop`` times the largest piece's: after it the motion
+    stays small. None without such a jump (the large pieces not at least two, or not followed by two)."""
+    t, y = np.asarray(t, float), np.asarray(y, float)
+    if y.size < 4 * chunks:
+        return None
+    parts = np.array_split(np.arange(y.size), chunks)
+    ptp = np.array([np.ptp(y[p]) for p in parts])
+    big = np.nonzero(ptp >= drop * ptp.max())[0]
+    k = int(big[-1])
+    if k < 2 or k > chunks - 3 or big.size < 2:
+        return None
+    return float(t[parts[k][-1]])
+
+
+@_figure
+def driveline_figure(t, pinion_speed, pinion_torque, gear_torque, x, fold_speed=None, title=None):
+    """A gear pair in a driveline against time, in SI (docs/driveline.md): (a) the pinion speed [rpm] with
+    the speed of the HBM branch's upper fold (``fold_speed``, rad/s), (b) the torque of the mesh on the
+    pinion and (c) on the gear [N m], each on its own axis (the gear's is lambda_gd1 / lambda_pd1 times
+    larger), (d) the displacement x [µm]; the jump down to the small solution (find_jump on the pinion
+    torque) marked in every panel and annotated."""
+    plt = _plt()
+    t = np.asarray(t, float)
+    rpm = np.asarray(pinion_speed, float) * 30 / np.pi
+    fig, axs = plt.subplots(4, 1, figsize=(8, 9.5), sharex=True, constrained_layout=True,
+                            gridspec_kw={"height_ratios": [0.8, 1, 1, 1]})
+    a1, a2, a3, a4 = axs
+    a1.plot(t, rpm, lw=1.2, color="k", label="pinion speed (the motor's ramp)")
+    if fold_speed is not None:
+        a1.axhline(fold_speed * 30 / np.pi, color="C3", ls=":", lw=1.0,
+                   label=f"upper fold of the HBM branch ({fold_speed * 30 / np.pi:.0f} rpm)")
+    a1.set_ylabel("pinion speed [rpm]")
+    a1.legend(loc="lower right", fontsize=8)
+    a1.set_title("(a) pinion speed", loc="left", fontsize=10)
+    a2.plot(t, pinion_torque, lw=0.6, color="C0")
+    a2.set_ylabel("torque [N m]")
+    a2.set_title("(b) torque of the mesh on the pinion", loc="left", fontsize=10)
+    a3.plot(t, gear_torque, lw=0.6, color="C1")
+    a3.set_ylabel("torque [N m]")
+    a3.set_title("(c) torque of the mesh on the gear", loc="left", fontsize=10)
+    a4.plot(t, np.asarray(x, float) * 1e6, lw=0.6, color="C2")
+    a4.set_ylabel("x [µm]")
+    a4.set_title("(d) dynamic displacement x along the line of action", loc="left", fontsize=10)
+    a4.set_xlabel("time [s]")
+    for a in axs:
+        a.grid(True, lw=0.3, alpha=0.6)
+    tj = find_jump(t, pinion_torque)
+    if tj is not None:
+        for a in axs:
+            a.axvline(tj, color="0.35", ls="--", lw=0.9, zorder=1)
+        sj = float(np.interp(tj, t, rpm))
+        a1.annotate(f"jump to the small solution\nat {tj:.2f} s ({sj:.0f} rpm)", xy=(tj, sj),
+                    xytext=(0.45, 0.8), textcoords="axes fraction", ha="right", va="center", fontsize=8,
+                    arrowprops=dict(arrowstyle="->", color="0.2", lw=0.8))
+    if title:
+        fig.suptitle(title, fontsize=10)
+    return fig
+
+
 def save(fig, path, dpi=130):
     buf = io.BytesIO()
     fig.savefig(buf, format="png", dpi=dpi)
     write_bytes(path, buf.getvalue())
     _plt().close(fig)
+
+
+# -- SI figures of a gear pair (issue 20): rpm axis, mesh Hz on top, um and N on the value axes --------------
+#: panel -> (columns drawn, value-axis label, log scale)
+SI_PANELS = {
+    "dte": (("dte_rms_um",), "DTE RMS [um]", True),
+    "dte-pp": (("dte_pp_um",), "DTE peak-to-peak [um]", True),
+    "force": (("force_rms_N", "force_max_N"), "mesh force [N]: RMS (dynamic), max", True),
+    "dynamic-factor": (("dynamic_factor",), "dynamic factor (max / static mesh force)", False),
+    "orders": (("dte_o1_um", "dte_o2_um", "dte_o3_um", "dte_o4_um", "dte_o5_um"),
+               "DTE mesh-order amplitude [um]", True),
+    "force-orders": (("force_o1_N", "force_o2_N", "force_o3_N", "force_o4_N", "force_o5_N"),
+                     "mesh-force order amplitude [N]", True),
+}
+
+
+def _mesh_hz_axis(ax, hz_per_rpm):
+    sec = ax.secondary_xaxis("top", functions=(lambda r: r * hz_per_rpm, lambda f: f / hz_per_rpm))
+    sec.set_xlabel("mesh frequency [Hz]")
+    return sec
+
+
+def _hz_per_rpm(branch):
+    rpm, hz = branch.columns["rpm"], branch.columns["mesh_hz"]
+    return float(hz[0] / rpm[0]) if len(rpm) else 1.0
+
+
+@_figure
+def si_frf_figure(branch, panels=("dte", "force"), title=None, markers=None):
+    """An SI frequency response (``branch.columns`` from hbm_core.frf.nvh.attach) against pinion rpm with the
+    mesh frequency in Hz on top: one panel per entry of ``panels`` (keys of :data:`SI_PANELS`), stable
+    solid, unstable dashed, the branch's folds and impact onsets marked (jumps of a run-up / run-down at
+    the folds). ``markers``: optional [(rpm, value, label)] drawn on the first panel."""
+    plt = _plt()
+    if not getattr(branch, "columns", None) or "rpm" not in branch.columns:
+        raise ParameterError("branch", "without SI columns", "needs a gear pair (hbm_core.frf.nvh.attach)")
+    for p in panels:
+        if p not in SI_PANELS:
+            raise ParameterError("panels", p, f"must be among {', '.join(SI_PANELS)}")
+    fig, axs = plt.subplots(len(panels), 1, figsize=(8, 1.0 + 2.8 * len(panels)), sharex=True,
+                            constrained_layout=True, squeeze=False)
+    rpm = branch.columns["rpm"]
+    om = np.asarray([p.omega for p in branch.points])
+    seen = set()
+    for ax, panel in zip(axs[:, 0], panels):
+        cols, label, log = SI_PANELS[panel]
+        for j, c in enumerate(cols):
+            y = branch.columns[c]
+            color = f"C{j}"
+            name = c.replace("_um", " [um]").replace("_N", " [N]")
+            for a, b, s in _pieces(branch):
+                ax.plot(rpm[a:b], y[a:b], "-" if s else "--", color=color, lw=1.3,
+                        label=name if (a == 0 and len(cols) > 1) else None)
+            for e in branch.events:
+                if e.type not in ("fold", "contact_loss", "double_sided_impact"):
+                    continue
+                k = min(int(e.index), len(om) - 2)
+                t = (e.omega - om[k]) / (om[k + 1] - om[k]) if om[k + 1] != om[k] else 0.0
+                m, _, _, size, filled, z = EVENT_STYLE[e.kind]
+                ax.plot(rpm[k] + t * (rpm[k + 1] - rpm[k]), y[k] + t * (y[k + 1] - y[k]), m, ms=size * 0.8,
+                        color=color, mfc=color if filled else "none", zorder=z)
+                seen.add(e.kind)
+        if log and all(np.all(branch.columns[c] > 0) for c in cols):
+            ax.set_yscale("log")
+        ax.set_ylabel(label)
+        ax.grid(True, lw=0.3, alpha=0.6)
+        if len(cols) > 1:
+            ax.legend(fontsize=7, ncols=min(5, len(cols)), loc="best")
+    if markers:
+        for r, v, lab in markers:
+            axs[0, 0].plot(r, v, "o", color="k", mfc="none", ms=7, label=lab)
+    axs[-1, 0].set_xlabel("pinion speed [rpm]")
+    _mesh_hz_axis(axs[0, 0], _hz_per_rpm(branch))
+    handles = _style_handles(seen)
+    fig.legend(handles=handles, loc="outside lower center", ncols=min(5, len(handles)), fontsize=8)
+    if title:
+        fig.suptitle(title, fontsize=10)
+    return fig
+
+
+@_figure
+def runup_figure(runs, branch=None, title=None, order=1):
+    """Run-up / run-down order tracking against pinion rpm: the order-``order`` DTE amplitude [um] of each run
+    (``runs``: objects with rpm, orders (n, 3) [um], direction) over the HBM's order-``order`` FRF (stable
+    solid, unstable dashed, folds marked: where the runs jump), and a waterfall of the first run (DTE
+    spectrum [um] against rpm and frequency, the mesh orders 1-3 as lines)."""
+    plt = _plt()
+    fig, (a1, a2) = plt.subplots(2, 1, figsize=(8, 8.5), constrained_layout=True,
+                                 gridspec_kw={"height_ratios": [1.2, 1]})
+    if branch is not None and getattr(branch, "columns", None):
+        rpm = branch.columns["rpm"]
+        y = branch.columns[f"dte_o{order}_um"]
+        for a, b, s in _pieces(branch):
+            a1.plot(rpm[a:b], y[a:b], "-" if s else "--", color="0.6" if s else "0.35", lw=3.5 if s else 1.3)
+        om = np.asarray([p.omega for p in branch.points])
+        for e in branch.events_of("fold"):
+            k = min(int(e.index), len(om) - 2)
+            t = (e.omega - om[k]) / (om[k + 1] - om[k]) if om[k + 1] != om[k] else 0.0
+            a1.plot(rpm[k] + t * (rpm[k + 1] - rpm[k]), y[k] + t * (y[k + 1] - y[k]), "v", ms=9, color="0.35",
+                    mfc="none", zorder=5)
+    colors = {"up": "C3", "down": "C0"}
+    for r in runs:
+        a1.plot(r.rpm, r.orders[:, order - 1], "-", lw=0.9, color=colors.get(r.direction, "C2"),
+                label=f"run-{r.direction} {r.rate_rpm_s:g} rpm/s, order {order}")
+    a1.plot([], [], "-", color="0.6", lw=3.5, label=f"HBM order {order}, stable")
+    a1.plot([], [], "--", color="0.35", label=f"HBM order {order}, unstable")
+    a1.plot([], [], "v", color="0.35", mfc="none", label="HBM fold (jump)")
+    a1.set_ylabel(f"DTE order {order} amplitude [um]")
+    a1.set_xlabel("pinion speed [rpm]")
+    a1.grid(True, lw=0.3, alpha=0.6)
+    a1.legend(fontsize=8)
+    if runs and runs[0].hz_per_rpm:
+        _mesh_hz_axis(a1, runs[0].hz_per_rpm)
+    if runs and getattr(runs[0], "spectrum", None) is not None:
+        r = runs[0]
+        S = np.maximum(r.spectrum, 1e-6 * max(np.max(r.spectrum), 1e-300))
+        a2.pcolormesh(r.spectrum_rpm, r.spectrum_hz, 20 * np.log10(S.T), shading="auto", cmap="magma")
+        for m in (1, 2, 3):
+            a2.plot(r.spectrum_rpm, m * r.hz_per_rpm * np.asarray(r.spectrum_rpm), "--", lw=0.7, color="w")
+            a2.text(r.spectrum_rpm[-1], m * r.hz_per_rpm * r.spectrum_rpm[-1], f" {m}", color="k", fontsize=8,
+                    va="center")
+        a2.set_ylim(0, min(r.spectrum_hz[-1], 3.6 * r.hz_per_rpm * r.spectrum_rpm[-1]))
+        a2.set_ylabel("frequency [Hz]")
+        a2.set_xlabel(f"pinion speed [rpm] (run-{r.direction}; colour: DTE amplitude, dB re 1 um)")
+    if title:
+        fig.suptitle(title, fontsize=10)
+    return fig
