@@ -63,9 +63,11 @@ def _real_bounds(name):
     if name == "rtol":
         return cosim.RTOL_MIN, cosim.RTOL_MAX
     if name == "atol":
-        return None, cosim.ATOL_MAX
+        return cosim.ATOL_MIN, cosim.ATOL_MAX
     if name in ("hbm_omega_min", "hbm_omega_max"):
         return checks.OMEGA_MIN, None
+    if name in ("b", "k_d1", "I_p", "lambda_pd1", "lambda_gd1"):
+        return checks.PHYS_MIN, checks.PHYS_MAX
     return None, None
 
 #: FMI 2.0 enumeration types (TypeDefinitions/SimpleType): items in order, values 1, 2, ...
@@ -88,6 +90,16 @@ ENUMERATIONS = {
 
 #: start values of the physical parameters: the quantities the paper's Section 4.1 / Table 2 quotes
 PHYSICAL_DEFAULTS = dict(b=20e-6, k_d1=1.2e8, I_p=0.03, lambda_pd1=0.026, lambda_gd1=0.1119, z_p=10, z_g=43)
+
+
+def _warned(caught) -> str:
+    """Caught warnings in one line: message (file:line), each once."""
+    seen = []
+    for w in caught:
+        t = f"{w.category.__name__}: {w.message} ({os.path.basename(w.filename)}:{w.lineno})"
+        if t not in seen:
+            seen.append(t)
+    return "; ".join(seen[:5]) + (f"; and {len(seen) - 5} more" if len(seen) > 5 else "")
 
 
 class FmiError(Exception):
@@ -234,7 +246,7 @@ class GearPairSlave(Fmi2Slave):
                 ("lambda_gd1", "m", "mean gear drive-side directional rotation radius (Eq. 12): base radius of "
                                     "gear_mesh_torque")):
             setattr(self, name, float(PHYSICAL_DEFAULTS[name]))
-            self._reg_param(name, f"{desc}; > 0", unit)
+            self._reg_param(name, f"{desc}; {checks.PHYS_MIN:g} ... {checks.PHYS_MAX:g}", unit)
         for name, desc in (("z_p", "pinion tooth count: mesh frequency = z_p pinion_speed"),
                            ("z_g", "gear tooth count: gear_ratio = z_g / z_p")):
             setattr(self, name, int(PHYSICAL_DEFAULTS[name]))
@@ -267,7 +279,7 @@ class GearPairSlave(Fmi2Slave):
         self.rtol, self.atol = 1e-8, 1e-10
         self._reg_param("rtol", f"relative tolerance of the integrator; {cosim.RTOL_MIN:g} ... {cosim.RTOL_MAX:g}",
                         "1")
-        self._reg_param("atol", f"absolute tolerance of the integrator (dimensionless x); > 0 and <= "
+        self._reg_param("atol", f"absolute tolerance of the integrator (dimensionless x); {cosim.ATOL_MIN:g} ... "
                         f"{cosim.ATOL_MAX:g}", "1")
         # ---- inputs ------------------------------------------------------------------------------
         starts = physical_starts()
@@ -391,7 +403,7 @@ class GearPairSlave(Fmi2Slave):
             elif name in _INT_RANGES:
                 checks.integer(name, v, *_INT_RANGES[name])
             elif name in ("b", "k_d1", "I_p", "lambda_pd1", "lambda_gd1"):
-                checks.real(name, v, 0.0, lo_open=True)
+                checks.physical(name, v)  # PHYS_MIN ... PHYS_MAX: the scales stay normal floats
             elif isinstance(v, float):
                 checks.real(name, v)
             if isinstance(v, str) and any("\udc80" <= c <= "\udcff" for c in v):
@@ -686,6 +698,21 @@ class GearPairSlave(Fmi2Slave):
         return [n for i, n in enumerate(_INPUTS) if i not in used and float(self._in[i]) != self._input_starts[n]]
 
     def _start(self):
+        """_start_checked, with the numerical warnings (numpy RuntimeWarnings of an overflow) caught: they go
+        through the FMI logger (part of the error message if the start fails), not to the host's stderr."""
+        import warnings
+        with warnings.catch_warnings(record=True) as caught:
+            warnings.simplefilter("always")
+            try:
+                self._start_checked()
+            except FmiError as exc:
+                if caught:
+                    raise FmiError(f"{exc} (numerical warnings on the way: {_warned(caught)})") from None
+                raise
+        if caught:
+            self.log(f"numerical warnings during initialisation: {_warned(caught)}", category="logInit")
+
+    def _start_checked(self):
         """Build the simulation from the parameters and inputs and compute its start (the initial unknowns)."""
         try:
             if not self.hbm_omega_min < self.hbm_omega_max:

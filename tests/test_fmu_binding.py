@@ -288,7 +288,7 @@ def _status_rows(vr, cfg):
     row("set-teeth-0", "fmi2SetInteger", "Instantiated", "z_p 0", ["seti", vr["z_p"], 0], "seti error",
         "z_p = 0 is invalid: must be an integer 1 ... 10000")
     row("set-b-0", "fmi2SetReal", "Instantiated", "b 0", ["setr", vr["b"], 0], "setr error",
-        "b = 0.0 is invalid: must be > 0")
+        "b = 0.0 is invalid: must be >= 1e-30 and <= 1e+30")
     row("set-omega_n", "fmi2SetReal", "Instantiated", "omega_n (calculated)", ["setr", vr["omega_n"], 5000],
         "setr error", "omega_n is a calculated parameter")
     row("set-harmonics-0", "fmi2SetInteger", "Instantiated", "hbm_harmonics 0", ["seti", vr["hbm_harmonics"], 0],
@@ -320,6 +320,14 @@ def _status_rows(vr, cfg):
         "step", 0.1], "step ok")
     row("step-wrong-time", "fmi2DoStep", "StepComplete", "from t = 3", ["stepat", 3, 0.1], "stepat error",
         "must continue from the last communication point")
+    row("step-at-nan", "fmi2DoStep", "StepComplete", "currentCommunicationPoint NaN", ["stepat", nan, 0.1],
+        "stepat error", "must continue from the last communication point")
+    row("step-at-nan-last-time", "fmi2GetRealStatus", "StepComplete", "fmi2LastSuccessfulTime after a step at NaN",
+        ["step", 0.1, "stepat", nan, 0.1, "grstatus", 2], "grstatus ok 0.1")
+    row("step-tiny", "fmi2DoStep", "StepComplete", "h 5e-324 (below the integrator's resolution)", ["step", 5e-324],
+        "step discard", "and at least 1e-12 x max(1, |t|) dimensionless time units")
+    row("set-atol-tiny", "fmi2SetReal", "Instantiated", "atol 1e-200 (cannot be met)", ["setr", vr["atol"], 1e-200],
+        "setr error", "atol = 1e-200 is invalid: must be >= 1e-100 and <= 0.1")
     row("step-huge", "fmi2DoStep", "StepComplete", "h 1e9", ["step", 1e9], "step error",
         "exceeds the limit of 1e+06 dimensionless time units")
     row("step-to-stop", "fmi2DoStep", "StepComplete, stopTime 1", "h 0.5 twice (ends at stopTime)",

@@ -15,7 +15,7 @@ from .progress import Progress, _branch_progress, _compile_note, _compiled
 def _landmark_lines(br, conv=None):
     """Landmarks of a branch by frequency (the JSON keeps the branch order); with a gear pair also in rpm."""
     from ..plotting.figures import EVENT_STYLE
-    return [f"  {EVENT_STYLE[e.type][1]:34s} omega = {e.omega:.6f}  RMS = {e.rms:.5f}  mean = {e.mean:.5f}"
+    return [f"  {EVENT_STYLE[e.kind][1]:42s} omega = {e.omega:.6f}  RMS = {e.rms:.5f}  mean = {e.mean:.5f}"
             + (f"  ({conv.rpm_from_omega(e.omega):.1f} pinion rpm)" if conv is not None else "")
             + ("" if e.located else "  (not located: interpolated)")
             for e in sorted(br.events, key=lambda e: e.omega)]
@@ -33,6 +33,8 @@ def cmd_frf(args):
         if not args.plot:
             raise ParameterError("--omega-n", args.omega_n, "labels the plot's Hz axis only: give --plot too")
     checks.integer("--period-doubling-depth", args.period_doubling_depth, 0, 4)
+    from ..frf.response import check_depth
+    check_depth(args.period_doubling_depth, args.harmonics, "--period-doubling-depth")
     settings = ContinuationSettings(ds_max=args.ds_max, dp_max=args.dp_max)
     _prepare_out(args.out)
     prog = Progress(args.quiet, "frf")

@@ -10,6 +10,7 @@ has zero mean (Eq. 30, read consistently as e~_j = e_j / b for every j).
 from __future__ import annotations
 
 import dataclasses
+import itertools
 import os
 import stat
 from dataclasses import dataclass, field
@@ -52,6 +53,14 @@ SERIES: dict[str, str] = {
 
 KEYS = tuple(SCALARS) + tuple(SERIES)
 
+#: everyday names of the keys, for "did you mean" (lower case, '_' for spaces)
+ALIASES: dict[str, str] = {
+    "damping": "zeta", "damping_ratio": "zeta", "torque": "Tp", "pinion_torque": "Tp", "tp": "Tp",
+    "load": "Tp", "inertia_ratio": "sigma", "mass_ratio": "sigma", "stiffness_ratio": "r_k",
+    "stiffness_asymmetry": "r_k", "damping_asymmetry": "r_da", "coast_damping_ratio": "r_da",
+    "stiffness": "k_d", "mesh_stiffness": "k_d", "transmission_error": "e", "te": "e",
+}
+
 
 #: rule of SCALARS -> (lower bound or None, whether it is open)
 RULE_BOUNDS: dict[str, tuple[float | None, bool]] = {"finite": (None, False), ">= 0": (0.0, False),
@@ -63,11 +72,24 @@ def _check_scalar(name: str, value: Any) -> float:
     return checks.real(name, value, lo, lo_open=lo_open)
 
 
+class _Shown(str):
+    """A value shown in a message as it is (no quotes)."""
+
+    def __repr__(self):
+        return str(self)
+
+
 def _check_series(name: str, value: Any) -> tuple[float, ...]:
     if isinstance(value, (str, bytes, Mapping)) or not hasattr(value, "__iter__"):
         raise ParameterError(name, value, "must be a list of finite real numbers "
                              "(Fourier coefficients after the mean: cos 1, sin 1, cos 2, ...)")
-    return tuple(checks.real(f"{name}[{i}]", c) for i, c in enumerate(value))
+    values = list(itertools.islice(value, checks.MAX_SERIES + 1))  # an endless iterator stops here too
+    if len(values) > checks.MAX_SERIES:
+        n = len(value) if hasattr(value, "__len__") else f"more than {checks.MAX_SERIES}"
+        raise ParameterError(name, _Shown(f"<a list of {n} coefficients>"),
+                             f"must have at most {checks.MAX_SERIES} coefficients ({checks.MAX_HARMONICS} "
+                             f"harmonics, the highest any HBM here resolves)")
+    return tuple(checks.real(f"{name}[{i}]", c) for i, c in enumerate(values))
 
 
 @dataclass(frozen=True)
@@ -173,8 +195,9 @@ class Params:
             raise ParameterError("gear_pair", "{...}", "is the SI description of a gear pair: give the file "
                                  "with --gear-pair FILE (hbm_core.model.physical.load_gear_pair reads it)")
         if unknown:
+            hint = checks.did_you_mean(unknown[0], KEYS, ALIASES)
             raise ParameterError(unknown[0], changes[unknown[0]],
-                                 f"unknown parameter; valid keys: {', '.join(KEYS)}")
+                                 f"unknown parameter{hint}; valid keys: {', '.join(KEYS)}")
         return dataclasses.replace(self, **changes)
 
     def to_dict(self) -> dict:
@@ -311,6 +334,9 @@ def read_toml(path: str | os.PathLike, name: str = "config file") -> dict:
         return _toml.loads(text)
     except _toml.TOMLDecodeError as exc:
         raise ParameterError(name, str(path), f"is not valid TOML: {exc}") from None
+    except RecursionError:  # tomllib parses nested arrays and tables by recursion
+        raise ParameterError(name, str(path), "nests arrays, inline tables or dotted keys too deeply to be "
+                             "read (a parameter file needs at most two levels)") from None
     except ValueError as exc:  # e.g. an integer of more than 4300 digits
         raise ParameterError(name, str(path), f"holds a number that cannot be read ({_why(exc)})") from None
 
