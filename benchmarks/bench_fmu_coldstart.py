@@ -3,10 +3,13 @@ with numba on the host), the time from fmi2Instantiate to the end of the first f
 init = hbm run at omega = 0.6, in the C host (tests/fmi2_master.c, environment: PATH only) and in fmpy.
 Every run extracts the FMU to a new temporary folder, as fmpy's simulate_fmu does.
 
-    python benchmarks/bench_fmu_coldstart.py [--runs 5] [--fresh] [--out results.json]
+    python benchmarks/bench_fmu_coldstart.py [--runs 5] [--fresh] [--fresh-home] [--python PY] [--out results.json]
 
---fresh uses a new cache folder (HBM_CORE_FMU_CACHE), so that the first run compiles the kernels: that
-run's time and its log line are reported separately.
+--fresh uses a new cache folder (HBM_CORE_FMU_CACHE): the first run copies the bundle there and loads the
+kernels shipped in the FMU (or compiles them, on another numba, Python or CPU); that run's time and its
+log lines are reported separately. --fresh-home gives every C run a new, empty HOME (and no cache
+folder): each is a first use on this machine (issue 19: <= 5 s to the first init = hbm step).
+--python runs the C host on that Python (HBM_CORE_PYTHON), e.g. a venv of another CPython.
 """
 
 import argparse
@@ -66,7 +69,7 @@ def c_run(master, fmu, env):
         r = subprocess.run([str(c) for c in cmd], capture_output=True, text=True, env=env, timeout=900)
         assert r.returncode == 0 and "step ok" in r.stdout, r.stderr[-2000:]
         t = {ln.split()[1]: float(ln.split()[2]) for ln in r.stdout.splitlines() if ln.startswith("time ")}
-        log = [ln for ln in r.stderr.splitlines() if "compiled" in ln or "using the" in ln]
+        log = [ln for ln in r.stderr.splitlines() if "compiled" in ln or "using the" in ln or "Python 3" in ln]
         return t["b"] - t["a"], log
     finally:
         shutil.rmtree(d, ignore_errors=True)
@@ -84,6 +87,8 @@ def main(argv=None):
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     ap.add_argument("--runs", type=int, default=5)
     ap.add_argument("--fresh", action="store_true", help="start from an empty kernel cache (the first run compiles)")
+    ap.add_argument("--fresh-home", action="store_true", help="every C run with a new empty HOME (first use)")
+    ap.add_argument("--python", help="the C host's Python (HBM_CORE_PYTHON)")
     ap.add_argument("--out")
     a = ap.parse_args(argv)
     from fmu_src.build import build
@@ -94,6 +99,16 @@ def main(argv=None):
     env = {"PATH": os.environ.get("PATH", "")}
     if a.fresh:
         env["HBM_CORE_FMU_CACHE"] = os.path.join(tmp, "cache")
+    if a.python:
+        env["HBM_CORE_PYTHON"] = a.python
+    if a.fresh_home:
+        homes = [tempfile.mkdtemp(prefix="home_", dir=tmp) for _ in range(a.runs + 1)]
+        runs = [c_run(master, str(fmu), dict(env, HOME=h)) for h in homes]
+        out = {"load_before": os.getloadavg()[0], "fresh_home": True, "python": a.python,
+               "c_host_fresh_home_runs_s": [r[0] for r in runs], "log_first": runs[0][1],
+               "c_host_fresh_home_median_s": statistics.median(r[0] for r in runs),
+               "c_host_fresh_home_max_s": max(r[0] for r in runs), "load_after": os.getloadavg()[0]}
+        return report("fmu_coldstart", out, a.out)
     fenv = dict(os.environ, **{k: v for k, v in env.items() if k != "PATH"})
     fenv.pop("HBM_CORE_NO_JIT", None)
     out = {"load_before": os.getloadavg()[0], "fresh_cache": a.fresh}

@@ -17,23 +17,27 @@
  * interpreter cannot be re-initialised after it anyway. This library pins itself (RTLD_NODELETE) so
  * that the interpreter's memory never refers to unmapped code after the host unloads the FMU.
  *
- * Configuration (the Python that built the FMU, the GUID, ...) comes from binding_config.h, written
- * by fmu_src/build.py. */
-#define PY_SSIZE_T_CLEAN
-#include <Python.h>
-
+ * The binary is the same for every FMU and every Python (built once, at install, without Python.h:
+ * pyapi.h); what is particular to one FMU (its GUID, the Python that built it) is in the small text
+ * file resources/hgp_binding.txt, written by fmu_src/build.py. */
 #include <dlfcn.h>
+#include <errno.h>
+#include <fcntl.h>
 #include <math.h>
+#include <poll.h>
 #include <pthread.h>
 #include <signal.h>
+#include <spawn.h>
 #include <stdarg.h>
 #include <stdint.h>
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
+#include <sys/wait.h>
+#include <unistd.h>
 
 #include "fmi2.h"
-#include "binding_config.h"
+#include "pyapi.h"
 
 /* ------------------------------------------------------------------------------------------ states */
 enum {
@@ -181,56 +185,399 @@ static void merge_logged(Instance *S, fmi2Status *status) {
 }
 
 /* --------------------------------------------------------------------------------------- Python */
+/* Which Python runs the slave (issue 19), in this order; each candidate is checked before it is used:
+ *   1. the host's own interpreter, when the process already runs one (fmpy; or another FMU of ours):
+ *      found with dlsym(RTLD_DEFAULT, "Py_IsInitialized");
+ *   2. HBM_CORE_PYTHON, the path of a python executable;
+ *   3. the Python that built the FMU (resources/hgp_binding.txt), if it still exists;
+ *   4. python3 on PATH.
+ * A candidate executable is run once (-E -c CHECK): its version (>= 3.10), its libpython (a Python
+ * without a shared libpython cannot be embedded), its home, its sys.path and site folders, and whether
+ * numpy and scipy import (numba is optional: see runtime.py). The first that passes is loaded (dlopen of its libpython, RTLD_GLOBAL:
+ * extension modules resolve the interpreter's symbols globally) and started; if none passes,
+ * fmi2Instantiate returns NULL with one message that lists every candidate and why it was rejected. */
 static int py_owned = 0;           /* we initialised the interpreter (C host) */
 static PyObject *runtime = NULL;   /* the Python half (module) */
-static char py_failure[1024] = ""; /* why Python could not be started or joined */
-static pthread_once_t py_once = PTHREAD_ONCE_INIT;
+static char py_failure[6000] = ""; /* why Python could not be started or joined */
+static char py_in_use[2400] = "";  /* the interpreter and libpython in use (logInit, each instance) */
+static pthread_mutex_t py_lock = PTHREAD_MUTEX_INITIALIZER;
+static int py_started = 0;
 static __thread int thread_registered = 0;
+
+/* the sys.path and site folders of the chosen candidate, given to the runtime after initialisation */
+static char *py_paths = NULL;
+static char *py_sites = NULL;
+static char py_exe[4096] = "";
+static char py_prefix[4096] = "";
+/* the PYTHON* variables of the host's environment, hidden while the interpreter starts */
+static char **saved_env = NULL;
+static int n_saved_env = 0;
 
 static void pin_library(void) {
     Dl_info info;
     if (dladdr((void *)&pin_library, &info) && info.dli_fname)
         dlopen(info.dli_fname, RTLD_NOW | RTLD_NOLOAD | RTLD_NODELETE);
-    /* numpy's (and every) extension module resolves the interpreter's symbols globally */
-    if (!dlopen(HGP_LIBPYTHON, RTLD_NOW | RTLD_GLOBAL | RTLD_NOLOAD))
-        dlopen(HGP_LIBPYTHON, RTLD_NOW | RTLD_GLOBAL);
 }
 
-static void start_python(void) {
-    pin_library();
-    if (Py_IsInitialized()) {
-        /* a host interpreter (fmpy): it must be the Python this FMU was built for */
-        if (strncmp(Py_GetVersion(), HGP_PY_VERSION, strlen(HGP_PY_VERSION)) != 0 ||
-            !(Py_GetVersion()[strlen(HGP_PY_VERSION)] == '.' || Py_GetVersion()[strlen(HGP_PY_VERSION)] == ' ')) {
-            snprintf(py_failure, sizeof py_failure,
-                     "the host process runs Python %.40s, but this FMU was built for Python %s (%s); "
-                     "rebuild the FMU with the host's Python",
-                     Py_GetVersion(), HGP_PY_VERSION, HGP_PY_EXECUTABLE);
+/* file:///a%20b/resources -> /a b/resources (RFC 8089; also file:/path and file://localhost/path) */
+static int uri_to_path(const char *uri, char *out, size_t n) {
+    const char *p = uri;
+    if (strncmp(p, "file:", 5) == 0) {
+        p += 5;
+        if (strncmp(p, "///", 3) == 0) p += 2;
+        else if (strncmp(p, "//localhost/", 12) == 0) p += 11;
+        else if (strncmp(p, "//", 2) == 0) return -1; /* another host */
+    }
+    size_t k = 0;
+    for (; *p && k + 1 < n; p++) {
+        if (*p == '%' && p[1] && p[2]) {
+            char hex[3] = {p[1], p[2], 0};
+            char *end;
+            long v = strtol(hex, &end, 16);
+            if (*end == 0) {
+                out[k++] = (char)v;
+                p += 2;
+                continue;
+            }
         }
+        out[k++] = *p;
+    }
+    out[k] = 0;
+    return *p ? -1 : 0;
+}
+
+/* the value of key=... in the small text file resources/hgp_binding.txt written by the build */
+static int binding_value(const char *resources, const char *key, char *out, size_t n) {
+    char path[4200];
+    snprintf(path, sizeof path, "%s/hgp_binding.txt", resources);
+    FILE *f = fopen(path, "r");
+    if (!f) return -1;
+    char line[4200];
+    size_t kl = strlen(key);
+    int found = -1;
+    while (fgets(line, sizeof line, f)) {
+        line[strcspn(line, "\r\n")] = 0;
+        if (strncmp(line, key, kl) == 0 && line[kl] == '=') {
+            snprintf(out, n, "%s", line + kl + 1);
+            found = 0;
+            break;
+        }
+    }
+    fclose(f);
+    return found;
+}
+
+typedef struct {
+    const char *source;    /* "HBM_CORE_PYTHON", "the Python that built the FMU", "python3 on PATH" */
+    char exe[4096];
+    int ok;
+    char why[700];
+    char version[40];
+    char libpython[4096];
+    char home[8200];
+    char prefix[4096];
+    char executable[4096];
+    char *paths; /* '\n'-separated */
+    char *sites;
+} Candidate;
+
+static const char *CHECK =
+    "import sys, os\n"
+    "print('version=%d.%d.%d' % sys.version_info[:3])\n"
+    "if sys.version_info < (3, 10): raise SystemExit(0)\n"
+    "import sysconfig, site\n"
+    "cv = sysconfig.get_config_var\n"
+    "libs = [os.path.join(cv('LIBDIR') or '', n) for n in (cv('INSTSONAME'), cv('LDLIBRARY')) if n]\n"
+    "libs = [p for p in libs if '.so' in os.path.basename(p) and os.path.isfile(p)]\n"
+    "print('libpython=' + (os.path.realpath(libs[0]) if libs else ''))\n"
+    "print('executable=' + sys.executable)\n"
+    "print('prefix=' + sys.prefix)\n"
+    "h = sys.base_prefix\n"
+    "print('home=' + (h if sys.base_exec_prefix == h else h + ':' + sys.base_exec_prefix))\n"
+    "for p in sys.path[1:]: print('path=' + p)\n"
+    "s = site.getsitepackages() + ([site.getusersitepackages()] if site.ENABLE_USER_SITE else [])\n"
+    "for p in s: print('site=' + p)\n"
+    "sys.stdout.flush()\n"
+    "for m in ('numpy', 'scipy'):\n"
+    "    try:\n"
+    "        v = getattr(__import__(m), '__version__', '?')\n"
+    "    except BaseException as e:\n"
+    "        v = '!' + (type(e).__name__ + ': ' + str(e)).replace('\\n', ' ')[:200]\n"
+    "    print(m + '=' + v)\n";
+/* (numba is optional: the runtime imports it, and says so in a Warning when it cannot) */
+
+static void append_line(char **buf, const char *s) {
+    size_t a = *buf ? strlen(*buf) : 0, b = strlen(s);
+    char *n = realloc(*buf, a + b + 2);
+    if (!n) return;
+    memcpy(n + a, s, b);
+    n[a + b] = '\n';
+    n[a + b + 1] = 0;
+    *buf = n;
+}
+
+/* run the candidate once (a subprocess, 60 s at most) and judge it */
+static void check_candidate(Candidate *c) {
+    extern char **environ;
+    int fd[2];
+    if (access(c->exe, X_OK) != 0) {
+        snprintf(c->why, sizeof c->why, "not an executable file (%s)", strerror(errno));
         return;
+    }
+    if (pipe(fd) != 0) {
+        snprintf(c->why, sizeof c->why, "pipe failed (%s)", strerror(errno));
+        return;
+    }
+    posix_spawn_file_actions_t fa;
+    posix_spawn_file_actions_init(&fa);
+    posix_spawn_file_actions_adddup2(&fa, fd[1], 1);
+    posix_spawn_file_actions_addclose(&fa, fd[0]);
+    posix_spawn_file_actions_addopen(&fa, 2, "/dev/null", O_WRONLY, 0);
+    char *argv[] = {c->exe, "-E", "-c", (char *)CHECK, NULL};
+    pid_t pid;
+    int rc = posix_spawn(&pid, c->exe, &fa, NULL, argv, environ);
+    posix_spawn_file_actions_destroy(&fa);
+    close(fd[1]);
+    if (rc != 0) {
+        close(fd[0]);
+        snprintf(c->why, sizeof c->why, "cannot run it (%s)", strerror(rc));
+        return;
+    }
+    char *out = NULL;
+    size_t len = 0;
+    char buf[4096];
+    for (;;) {
+        struct pollfd pfd = {fd[0], POLLIN, 0};
+        int pr = poll(&pfd, 1, 60000);
+        if (pr <= 0) {
+            kill(pid, SIGKILL);
+            break;
+        }
+        ssize_t k = read(fd[0], buf, sizeof buf);
+        if (k < 0 && errno == EINTR) continue;
+        if (k <= 0) break;
+        char *n = realloc(out, len + (size_t)k + 1);
+        if (!n) break;
+        out = n;
+        memcpy(out + len, buf, (size_t)k);
+        len += (size_t)k;
+        out[len] = 0;
+    }
+    close(fd[0]);
+    int wst = 0;
+    while (waitpid(pid, &wst, 0) < 0 && errno == EINTR) {}
+    char numpy[300] = "", scipy[300] = "";
+    for (char *line = out ? strtok(out, "\n") : NULL; line; line = strtok(NULL, "\n")) {
+        char *eq = strchr(line, '=');
+        if (!eq) continue;
+        *eq = 0;
+        const char *k = line, *v = eq + 1;
+        if (!strcmp(k, "version")) snprintf(c->version, sizeof c->version, "%s", v);
+        else if (!strcmp(k, "libpython")) snprintf(c->libpython, sizeof c->libpython, "%s", v);
+        else if (!strcmp(k, "home")) snprintf(c->home, sizeof c->home, "%s", v);
+        else if (!strcmp(k, "prefix")) snprintf(c->prefix, sizeof c->prefix, "%s", v);
+        else if (!strcmp(k, "executable")) snprintf(c->executable, sizeof c->executable, "%s", v);
+        else if (!strcmp(k, "path")) append_line(&c->paths, v);
+        else if (!strcmp(k, "site")) append_line(&c->sites, v);
+        else if (!strcmp(k, "numpy")) snprintf(numpy, sizeof numpy, "%s", v);
+        else if (!strcmp(k, "scipy")) snprintf(scipy, sizeof scipy, "%s", v);
+    }
+    free(out);
+    int major = 0, minor = 0;
+    if (!c->version[0] || sscanf(c->version, "%d.%d", &major, &minor) != 2) {
+        snprintf(c->why, sizeof c->why, "it did not run as a Python (exit status %d)",
+                 WIFEXITED(wst) ? WEXITSTATUS(wst) : -1);
+    } else if (major != 3 || minor < 10) {
+        snprintf(c->why, sizeof c->why, "Python %s is too old (3.10 or newer is needed)", c->version);
+    } else if (!c->libpython[0]) {
+        snprintf(c->why, sizeof c->why, "Python %s has no shared libpython (built without --enable-shared), so it "
+                 "cannot be embedded", c->version);
+    } else if (!numpy[0] || !scipy[0]) {
+        snprintf(c->why, sizeof c->why, "Python %s: the check did not finish", c->version);
+    } else if (numpy[0] == '!' || scipy[0] == '!') {
+        snprintf(c->why, sizeof c->why, "Python %s cannot import %s (%.200s)", c->version,
+                 numpy[0] == '!' ? "numpy" : "scipy", (numpy[0] == '!' ? numpy : scipy) + 1);
+    } else {
+        c->ok = 1;
+    }
+}
+
+/* PYTHON* variables of the host must not steer the interpreter (a PYTHONPATH of another Python's
+ * packages would break numpy): they are hidden while it starts, and given back after */
+static void hide_python_env(void) {
+    extern char **environ;
+    int n = 0;
+    for (char **e = environ; *e; e++)
+        if (strncmp(*e, "PYTHON", 6) == 0) n++;
+    saved_env = calloc((size_t)n + 1, sizeof(char *));
+    if (!saved_env) return;
+    for (char **e = environ; *e; e++)
+        if (strncmp(*e, "PYTHON", 6) == 0) saved_env[n_saved_env++] = strdup(*e);
+    for (int i = 0; i < n_saved_env; i++) {
+        char name[256];
+        size_t k = strcspn(saved_env[i], "=");
+        snprintf(name, sizeof name, "%.*s", (int)k, saved_env[i]);
+        unsetenv(name);
+    }
+}
+
+static void restore_python_env(void) {
+    unsetenv("PYTHONHOME");
+    unsetenv("PYTHONNOUSERSITE");
+    for (int i = 0; i < n_saved_env; i++) {
+        char name[256];
+        size_t k = strcspn(saved_env[i], "=");
+        snprintf(name, sizeof name, "%.*s", (int)k, saved_env[i]);
+        setenv(name, saved_env[i] + k + 1, 1);
+    }
+}
+
+/* Start the candidate's interpreter in this process.
+ *
+ * How the home is chosen, the same on every version 3.10-3.13: PyConfig would say it directly, but its
+ * struct layout differs between versions (it is not in the stable ABI), and Py_SetPythonHome /
+ * Py_SetPath are deprecated since 3.11. What every version reads, unchanged, is the environment at
+ * Py_InitializeEx: PYTHONHOME=<base_prefix>[:<base_exec_prefix>] finds the standard library of exactly
+ * this Python (not the build's, not the system's), and PYTHONNOUSERSITE keeps the user's site folder of
+ * whatever Python out. The host's PYTHON* variables are hidden meanwhile and restored right after.
+ * The venv (or user site) of the candidate is then added by the runtime from the sys.path and site
+ * folders the check printed (site.addsitedir: .pth files, editable installs), so the embedded
+ * interpreter sees what `<candidate> -c ...` sees. Py_InitializeEx(0): no signal handlers. */
+static int start_candidate(Candidate *c) {
+    void *h = dlopen(c->libpython, RTLD_NOW | RTLD_GLOBAL);
+    if (!h) {
+        snprintf(c->why, sizeof c->why, "cannot load its libpython %s (%s)", c->libpython, dlerror());
+        return -1;
+    }
+    const char *missing = hgp_load_api(h);
+    if (missing) {
+        snprintf(c->why, sizeof c->why, "its libpython %s lacks %s", c->libpython, missing);
+        return -1;
+    }
+    const char *v = Py_GetVersion();
+    size_t vl = strlen(c->version);
+    if (strncmp(v, c->version, vl) != 0 || (v[vl] != ' ' && v[vl] != 0 && v[vl] != '+')) {
+        snprintf(c->why, sizeof c->why, "its libpython %s is Python %.20s, not %s", c->libpython, v, c->version);
+        return -1;
     }
     /* Python's signal module, when first imported (numpy, scipy and numba import it), installs its own
      * SIGINT handler where it finds SIG_DFL: a C host would then no longer stop on Ctrl-C. Keep the host's. */
     struct sigaction host_sigint;
     sigaction(SIGINT, NULL, &host_sigint);
-    PyConfig config;
-    PyConfig_InitIsolatedConfig(&config); /* no PYTHON* variables, no signal handlers, no user site */
-    PyStatus st = PyConfig_SetBytesString(&config, &config.executable, HGP_PY_EXECUTABLE);
-    if (!PyStatus_Exception(st)) st = PyConfig_SetBytesString(&config, &config.program_name, HGP_PY_EXECUTABLE);
-    if (!PyStatus_Exception(st)) st = Py_InitializeFromConfig(&config);
-    PyConfig_Clear(&config);
-    if (PyStatus_Exception(st)) {
-        snprintf(py_failure, sizeof py_failure, "cannot start the Python that built this FMU (%s): %s%s%s",
-                 HGP_PY_EXECUTABLE, st.func ? st.func : "", st.func ? ": " : "", st.err_msg ? st.err_msg : "?");
-        return;
+    hide_python_env();
+    setenv("PYTHONHOME", c->home, 1);
+    setenv("PYTHONNOUSERSITE", "1", 1);
+    Py_InitializeEx(0);
+    restore_python_env();
+    if (!Py_IsInitialized()) {
+        snprintf(c->why, sizeof c->why, "its interpreter did not start (home %s)", c->home);
+        return -1;
     }
+    hgp_load_api_pointers(h);
     py_owned = 1;
     PyObject *sig = PyImport_ImportModule("signal");
     Py_XDECREF(sig);
     PyErr_Clear();
     sigaction(SIGINT, &host_sigint, NULL);
-    thread_registered = 1; /* this thread keeps its thread state */
-    PyEval_SaveThread();   /* release the GIL; every call takes it with PyGILState_Ensure */
+    snprintf(py_exe, sizeof py_exe, "%s", c->executable[0] ? c->executable : c->exe);
+    snprintf(py_prefix, sizeof py_prefix, "%s", c->prefix);
+    py_paths = c->paths;
+    py_sites = c->sites;
+    c->paths = c->sites = NULL;
+    return 0;
+}
+
+/* Once per process (under py_lock): join or start a Python; on failure py_failure says why. */
+static void start_python(const char *resources) {
+    pin_library();
+    void *sym = dlsym(RTLD_DEFAULT, "Py_IsInitialized");
+    if (sym) {
+        /* a libpython is in the process already: it is the only one that can be used */
+        const char *missing = hgp_load_api(RTLD_DEFAULT);
+        if (missing) {
+            snprintf(py_failure, sizeof py_failure, "the host process has a libpython without %s", missing);
+            return;
+        }
+        int major = 0, minor = 0;
+        sscanf(Py_GetVersion(), "%d.%d", &major, &minor);
+        if (!Py_IsInitialized()) {
+            snprintf(py_failure, sizeof py_failure, "the host process has loaded Python %.20s but not started it; "
+                     "this FMU can only join a running interpreter or start its own in a process without one",
+                     Py_GetVersion());
+        } else if (major != 3 || minor < 10) {
+            snprintf(py_failure, sizeof py_failure, "the host process runs Python %.20s; this FMU needs Python "
+                     "3.10 or newer (run it in a host with a newer Python, or in a C host)", Py_GetVersion());
+        } else {
+            hgp_load_api_pointers(RTLD_DEFAULT);
+            Dl_info info;
+            snprintf(py_in_use, sizeof py_in_use, "Python %.40s of the host process (libpython %s), joined",
+                     Py_GetVersion(), dladdr(sym, &info) && info.dli_fname ? info.dli_fname : "?");
+            /* numba is checked in the runtime (the import decides) */
+        }
+        return;
+    }
+    Candidate cand[3];
+    memset(cand, 0, sizeof cand);
+    int n = 0;
+    const char *env = getenv("HBM_CORE_PYTHON");
+    if (env && *env) {
+        cand[n].source = "HBM_CORE_PYTHON";
+        snprintf(cand[n++].exe, sizeof cand[0].exe, "%s", env);
+    }
+    char built[4096];
+    if (binding_value(resources, "python", built, sizeof built) == 0 && built[0]) {
+        cand[n].source = "the Python that built the FMU";
+        snprintf(cand[n++].exe, sizeof cand[0].exe, "%s", built);
+    }
+    /* python3 on PATH */
+    const char *path = getenv("PATH");
+    cand[n].source = "python3 on PATH";
+    snprintf(cand[n].exe, sizeof cand[0].exe, "(none on PATH %.300s)", path ? path : "(unset)");
+    for (const char *p = path; p && *p;) {
+        size_t k = strcspn(p, ":");
+        char f[4096];
+        snprintf(f, sizeof f, "%.*s/python3", (int)(k ? k : 1), k ? p : ".");
+        if (access(f, X_OK) == 0) {
+            snprintf(cand[n].exe, sizeof cand[0].exe, "%s", f);
+            break;
+        }
+        p += k + (p[k] == ':');
+    }
+    n++;
+    for (int i = 0; i < n; i++) {
+        Candidate *c = &cand[i];
+        if (c->exe[0] == '(') {
+            snprintf(c->why, sizeof c->why, "not found");
+            continue;
+        }
+        check_candidate(c);
+        if (c->ok && start_candidate(c) == 0) {
+            snprintf(py_in_use, sizeof py_in_use, "Python %s (%s, from %s; libpython %s), started by the FMU",
+                     c->version, c->exe, c->source, c->libpython);
+            break;
+        }
+        c->ok = 0;
+        if (dlsym(RTLD_DEFAULT, "Py_IsInitialized")) {
+            /* a libpython was loaded and failed: the process cannot try another */
+            n = i + 1;
+            break;
+        }
+    }
+    if (!py_in_use[0]) {
+        size_t k = (size_t)snprintf(py_failure, sizeof py_failure, "no Python to run the FMU's slave was found; tried:");
+        for (int i = 0; i < n && k < sizeof py_failure; i++)
+            k += (size_t)snprintf(py_failure + k, sizeof py_failure - k, " (%d) %s: %s: %s;", i + 1, cand[i].source,
+                                  cand[i].exe, cand[i].why);
+        if (k < sizeof py_failure)
+            snprintf(py_failure + k, sizeof py_failure - k,
+                     " fix: set HBM_CORE_PYTHON to the python executable of an environment with Python >= 3.10 and "
+                     "numpy and scipy (e.g. python3 -m venv ~/hbm-venv && ~/hbm-venv/bin/pip install numpy scipy "
+                     "numba; HBM_CORE_PYTHON=~/hbm-venv/bin/python)");
+    }
+    for (int i = 0; i < n; i++) {
+        free(cand[i].paths);
+        free(cand[i].sites);
+    }
 }
 
 /* A thread that calls for the first time gets a thread state it keeps (PyGILState_Ensure without the
@@ -246,14 +593,24 @@ static PyGILState_STATE gil_enter(void) {
 #define GIL_ENTER PyGILState_STATE gil_ = gil_enter()
 #define GIL_LEAVE PyGILState_Release(gil_)
 
+/* Runs once per FMU in the interpreter: the candidate's sys.path and site folders (when this binary
+ * started the interpreter), the host's PYTHON* variables back into os.environ, then the runtime module
+ * of this FMU, under a name unique to this build. */
 static const char *BOOT =
-    "def boot(uri, name):\n"
-    "    import importlib.util, os, sys, urllib.parse, urllib.request\n"
-    "    if uri.startswith('file:'):\n"
-    "        u = urllib.parse.urlparse(uri)\n"
-    "        path = urllib.request.url2pathname(u.path)\n"
-    "    else:\n"
-    "        path = uri\n"
+    "def boot(path, name, exe, prefix, paths, sites, env):\n"
+    "    import importlib.util, os, site, sys\n"
+    "    if exe:\n"
+    "        for p in paths.splitlines():\n"
+    "            if p and p not in sys.path and os.path.isdir(p):\n"
+    "                sys.path.append(p)\n"
+    "        for p in sites.splitlines():\n"
+    "            if os.path.isdir(p):\n"
+    "                site.addsitedir(p)\n"
+    "        sys.executable = exe\n"
+    "        sys.prefix = sys.exec_prefix = prefix or sys.prefix\n"
+    "        for k in ('PYTHONHOME', 'PYTHONNOUSERSITE'):\n"
+    "            os.environ.pop(k, None)\n"
+    "        os.environ.update(env)\n"
     "    m = sys.modules.get(name)\n"
     "    if m is None:\n"
     "        spec = importlib.util.spec_from_file_location(name, os.path.join(path, 'hgp_runtime.py'))\n"
@@ -264,28 +621,39 @@ static const char *BOOT =
     "        except BaseException:\n"
     "            del sys.modules[name]\n"
     "            raise\n"
-    "    return m, path\n";
+    "    return m\n";
 
-/* the runtime module for the resources at uri (imported once per process); new reference to the path */
-static PyObject *load_runtime(const char *uri, PyObject **path) {
+static int booted = 0; /* the interpreter-wide part of BOOT ran (once per process, by whichever FMU) */
+
+/* the runtime module of the FMU whose resources are at path (imported once per process) */
+static PyObject *load_runtime(const char *path, const char *module) {
     PyObject *g = PyDict_New();
     if (!g) return NULL;
     PyDict_SetItemString(g, "__builtins__", PyEval_GetBuiltins());
     PyObject *r = PyRun_String(BOOT, Py_file_input, g, g);
     PyObject *res = NULL;
     if (r) {
+        PyObject *env = PyDict_New();
+        for (int i = 0; env && i < n_saved_env; i++) {
+            size_t k = strcspn(saved_env[i], "=");
+            char name[256];
+            snprintf(name, sizeof name, "%.*s", (int)k, saved_env[i]);
+            PyObject *v = PyUnicode_DecodeFSDefault(saved_env[i] + k + 1);
+            if (v) PyDict_SetItemString(env, name, v);
+            Py_XDECREF(v);
+        }
+        PyErr_Clear();
         PyObject *boot = PyDict_GetItemString(g, "boot");
-        res = boot ? PyObject_CallFunction(boot, "ss", uri, HGP_RUNTIME_MODULE) : NULL;
+        int first = py_owned && !booted;
+        res = boot && env ? PyObject_CallFunction(boot, "ssssssO", path, module, first ? py_exe : "", py_prefix,
+                                                  py_paths ? py_paths : "", py_sites ? py_sites : "", env)
+                          : NULL;
+        if (res) booted = 1;
+        Py_XDECREF(env);
     }
     Py_XDECREF(r);
     Py_DECREF(g);
-    if (!res) return NULL;
-    PyObject *m = PyTuple_GetItem(res, 0);
-    *path = PyTuple_GetItem(res, 1);
-    Py_XINCREF(m);
-    Py_XINCREF(*path);
-    Py_DECREF(res);
-    return m;
+    return res;
 }
 
 /* Map the pending Python exception to a status and log it (the runtime formats it). */
@@ -323,7 +691,13 @@ static fmi2Status py_error(Instance *S, const char *fn) {
 /* call; NULL result -> *status set from the exception (the caller's status otherwise untouched) */
 static PyObject *call(Instance *S, const char *fn, PyObject *callable, PyObject *const *args, size_t nargs,
                       fmi2Status *status) {
-    PyObject *r = PyObject_Vectorcall(callable, args, nargs, NULL);
+    PyObject *t = PyTuple_New((Py_ssize_t)nargs);
+    for (size_t i = 0; t && i < nargs; i++) {
+        Py_INCREF(args[i]);
+        PyTuple_SET_ITEM(t, (Py_ssize_t)i, args[i]);
+    }
+    PyObject *r = t ? PyObject_CallObject(callable, t) : NULL;
+    Py_XDECREF(t);
     if (!r) {
         fmi2Status s = py_error(S, fn);
         if (s > *status) *status = s;
@@ -345,8 +719,9 @@ static PyObject *call_method(Instance *S, const char *fn, fmi2Status *status, co
         PyObject *args = fmt ? Py_VaBuildValue(fmt, ap) : PyTuple_New(0);
         va_end(ap);
         if (args && !PyTuple_Check(args)) {
-            PyObject *t = PyTuple_Pack(1, args);
-            Py_DECREF(args);
+            PyObject *t = PyTuple_New(1);
+            if (t) PyTuple_SET_ITEM(t, 0, args);
+            else Py_DECREF(args);
             args = t;
         }
         if (args) r = PyObject_Call(m, args, NULL);
@@ -441,30 +816,50 @@ fmi2Component fmi2Instantiate(fmi2String instanceName, fmi2Type fmuType, fmi2Str
     S->last_step_status = fmi2OK;
     const char *fail = NULL;
     char why[1400];
+    char resources[4096] = "", guid[200] = "", module[300] = "";
     if (!instanceName || !*instanceName) fail = "fmi2Instantiate: instanceName must be a non-empty string";
     else if (fmuType != fmi2CoSimulation) fail = "fmi2Instantiate: this FMU implements Co-Simulation only (fmuType must be fmi2CoSimulation)";
-    else if (!fmuGUID || strcmp(fmuGUID, HGP_GUID) != 0) {
-        snprintf(why, sizeof why, "fmi2Instantiate: GUID %s does not match this binary's %s (modelDescription.xml "
-                 "and binary come from different builds)", fmuGUID ? fmuGUID : "(null)", HGP_GUID);
-        fail = why;
-    } else if (!fmuResourceLocation || !*fmuResourceLocation)
+    else if (!fmuResourceLocation || !*fmuResourceLocation)
         fail = "fmi2Instantiate: fmuResourceLocation is needed (the Python slave lives in resources/)";
+    else if (uri_to_path(fmuResourceLocation, resources, sizeof resources) != 0) {
+        snprintf(why, sizeof why, "fmi2Instantiate: fmuResourceLocation %.1000s is not a local file: URI",
+                 fmuResourceLocation);
+        fail = why;
+    } else if (binding_value(resources, "guid", guid, sizeof guid) != 0) {
+        snprintf(why, sizeof why, "fmi2Instantiate: %.1000s/hgp_binding.txt is missing or unreadable (is "
+                 "fmuResourceLocation the FMU's resources folder?)", resources);
+        fail = why;
+    } else if (!fmuGUID || strcmp(fmuGUID, guid) != 0) {
+        snprintf(why, sizeof why, "fmi2Instantiate: GUID %s does not match this FMU's %s (modelDescription.xml "
+                 "and resources come from different builds)", fmuGUID ? fmuGUID : "(null)", guid);
+        fail = why;
+    }
     if (fail) {
         log_raw(S, fmi2Error, "logStatusError", fail);
         free(S->name);
         free(S);
         return NULL;
     }
-    pthread_once(&py_once, start_python);
+    /* the runtime module's name: unique to this build (its GUID) */
+    size_t mk = (size_t)snprintf(module, sizeof module, "hgp_runtime_");
+    for (const char *g = guid; *g && mk + 1 < sizeof module; g++)
+        if ((*g >= '0' && *g <= '9') || (*g >= 'a' && *g <= 'z') || (*g >= 'A' && *g <= 'Z')) module[mk++] = *g;
+    module[mk] = 0;
+    pthread_mutex_lock(&py_lock);
+    if (!py_started) {
+        start_python(resources);
+        py_started = 1;
+    }
+    pthread_mutex_unlock(&py_lock);
     if (py_failure[0]) {
         logf_(S, fmi2Error, "logStatusError", "fmi2Instantiate: %s", py_failure);
         free(S->name);
         free(S);
         return NULL;
     }
+    logf_(S, fmi2OK, "logInit", "fmi2Instantiate: %s", py_in_use);
     GIL_ENTER;
-    PyObject *path = NULL;
-    if (!runtime) runtime = load_runtime(fmuResourceLocation, &path);
+    if (!runtime) runtime = load_runtime(resources, module);
     if (!runtime) {
         py_error(S, "fmi2Instantiate (loading resources/hgp_runtime.py)");
         GIL_LEAVE;
@@ -472,13 +867,8 @@ fmi2Component fmi2Instantiate(fmi2String instanceName, fmi2Type fmuType, fmi2Str
         free(S);
         return NULL;
     }
-    if (!path) {
-        PyObject *p = PyObject_CallMethod(runtime, "resource_path", "s", fmuResourceLocation);
-        path = p;
-    }
-    PyObject *py = path ? PyObject_CallMethod(runtime, "instantiate", "sOii", S->name, path, visible ? 1 : 0,
-                                              S->logging_on) : NULL;
-    Py_XDECREF(path);
+    PyObject *py = PyObject_CallMethod(runtime, "instantiate", "ssii", S->name, resources, visible ? 1 : 0,
+                                       S->logging_on);
     if (!py) {
         py_error(S, "fmi2Instantiate");
         GIL_LEAVE;
@@ -661,8 +1051,8 @@ static fmi2Status get_values(Instance *S, const char *fn, PyObject *m, const fmi
     PyObject *r = call(S, fn, m, &t, 1, &status);
     Py_DECREF(t);
     if (!r) return status;
-    PyObject *seq = PySequence_Fast(r, "values");
-    if (!seq || PySequence_Fast_GET_SIZE(seq) != (Py_ssize_t)nvr) {
+    PyObject *seq = PySequence_Tuple(r);
+    if (!seq || PyTuple_GET_SIZE(seq) != (Py_ssize_t)nvr) {
         PyErr_Clear();
         log_error(S, "%s: internal error: the slave returned a wrong number of values", fn);
         Py_XDECREF(seq);
@@ -670,7 +1060,7 @@ static fmi2Status get_values(Instance *S, const char *fn, PyObject *m, const fmi
         return fmi2Error;
     }
     for (size_t i = 0; i < nvr; i++) {
-        if (conv(S, PySequence_Fast_GET_ITEM(seq, (Py_ssize_t)i), value, i) < 0) {
+        if (conv(S, PyTuple_GET_ITEM(seq, (Py_ssize_t)i), value, i) < 0) {
             status = py_error(S, fn);
             break;
         }

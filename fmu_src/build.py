@@ -1,16 +1,15 @@
 """Build dist/HypoidGearPair.fmu: pythonfmu's model description, the project's own binary, fmpy validation.
 
 pythonfmu generates the model description from the slave (hbm_core.fmu_slave.GearPairSlave); its 0.7
-binary is replaced by the project's FMI 2.0 binding (binding.c, compiled here with the system C
-compiler against this Python's headers and libpython, and runtime.py, its Python half): it loads in
-any FMI host on this machine with no environment settings, finds this Python and its site-packages,
-returns real FMI status and exits cleanly. pythonfmu 0.7 writes no units, no enumerations, no
-InitialUnknowns and no dependencies, and a new random GUID every time; the build adds them from the
-slave's ``model_interface()`` (UnitDefinitions and a unit on every Real, TypeDefinitions of the
-Enumerations, Outputs and InitialUnknowns with their dependencies) and sets a GUID computed from the
-model description's content. documentation/index.html is generated from the final model description
-(fmudoc.py). hbm_core is bundled in resources/ (numba optional: without it the integrator runs as plain
-Python, slower).
+binary is replaced by the project's FMI 2.0 binding (binding.c, compiled once at install by setup.py,
+without Python.h or libpython: it finds a CPython >= 3.10 at run time; and runtime.py, its Python half).
+pythonfmu 0.7 writes no units, no enumerations, no InitialUnknowns and no dependencies, and a new random
+GUID every time; the build adds them from the slave's ``model_interface()`` (UnitDefinitions and a unit
+on every Real, TypeDefinitions of the Enumerations, Outputs and InitialUnknowns with their
+dependencies) and sets a GUID computed from the model description's content. documentation/index.html
+is generated from the final model description (fmudoc.py). hbm_core and pythonfmu's slave classes are
+bundled in resources/ with the numba kernels compiled here once (runtime.prebuild, in a fresh process,
+exactly as the FMU imports them), so that the first use on a machine of this kind compiles nothing.
 """
 
 from __future__ import annotations
@@ -26,7 +25,6 @@ import platform
 import shutil
 import subprocess
 import sys
-import sysconfig
 import tempfile
 import uuid
 import zipfile
@@ -164,60 +162,53 @@ def postprocess(xml_bytes: bytes, interface: dict) -> bytes:
 
 
 # ------------------------------------------------------------------------------------------ binary
-def python_config() -> dict:
-    """What the binary needs of this Python: headers, libpython, the executable (its venv and site-packages)."""
-    cv = sysconfig.get_config_var
-    if not cv("Py_ENABLE_SHARED"):
-        raise BuildError(f"this Python ({sys.executable}) has no shared libpython; the FMU's binary embeds Python "
-                         f"and needs one (e.g. a python.org, pyenv with --enable-shared, or distribution Python)")
-    libdir = cv("LIBDIR")
-    soname = cv("INSTSONAME") or cv("LDLIBRARY")
-    lib = os.path.join(libdir, soname)
-    if not os.path.exists(lib):
-        raise BuildError(f"libpython not found at {lib}")
-    ldver = cv("LDVERSION") or f"{sys.version_info[0]}.{sys.version_info[1]}"
-    return {"include": sysconfig.get_paths()["include"], "libdir": libdir, "libpython": lib,
-            "ldlib": f"python{ldver}", "executable": os.path.abspath(sys.executable),
-            "version": f"{sys.version_info[0]}.{sys.version_info[1]}"}
+#: the binding as built at install (setup.py: build_ext), beside this file
+BINARY_GLOB = "_hgp_binding*.so"
+#: the C compiler's flags: optimised, NDEBUG, stripped, no path of this machine in the binary, and no
+#: libpython, no RUNPATH: the binary finds a Python at run time (pyapi.h, binding.c)
+CFLAGS = ["-shared", "-fPIC", "-O2", "-std=c11", "-D_GNU_SOURCE", "-DNDEBUG", "-fvisibility=hidden", "-Wall",
+          "-Wno-unused-parameter", "-s", "-Wl,--build-id=none"]
 
 
-def site_dirs() -> list:
-    """The site-packages folders this Python sees (its venv's, the user's, PYTHONPATH's): the binary's
-    interpreter finds its venv by itself; these are added if it does not (e.g. a --user install)."""
-    import site
-    dirs = list(site.getsitepackages()) + ([site.getusersitepackages()] if site.ENABLE_USER_SITE else [])
-    dirs += [p for p in sys.path if p.rstrip("/").endswith(("site-packages", "dist-packages"))]
-    return [d for i, d in enumerate(dirs) if os.path.isdir(d) and d not in dirs[:i]]
-
-
-def _c_string(s: str) -> str:
-    return json.dumps(s, ensure_ascii=False)
-
-
-def compile_binary(out: Path, guid: str, module: str, cc: str | None = None) -> Path:
-    """Compile binding.c into out (a shared library exporting the FMI 2.0 functions)."""
+def compile_binary(out, cc: str | None = None) -> Path:
+    """Compile binding.c into out (a shared library exporting the FMI 2.0 functions, the same for
+    every FMU and every CPython >= 3.10)."""
     if platform.system() != "Linux" or platform.machine() not in ("x86_64", "AMD64"):
         raise BuildError(f"the FMU's binary is built for linux64 only (this is {platform.system()} "
                          f"{platform.machine()})")
-    pc = python_config()
     cc = cc or os.environ.get("CC") or shutil.which("cc") or shutil.which("gcc")
     if not cc:
-        raise BuildError("no C compiler found (cc or gcc; or set CC)")
-    with tempfile.TemporaryDirectory(prefix="hgp_cc_") as tmp:
-        cfg = Path(tmp) / "binding_config.h"
-        cfg.write_text("/* written by fmu_src/build.py */\n"
-                       f"#define HGP_GUID {_c_string(guid)}\n"
-                       f"#define HGP_PY_EXECUTABLE {_c_string(pc['executable'])}\n"
-                       f"#define HGP_PY_VERSION {_c_string(pc['version'])}\n"
-                       f"#define HGP_LIBPYTHON {_c_string(pc['libpython'])}\n"
-                       f"#define HGP_RUNTIME_MODULE {_c_string(module)}\n", encoding="utf-8")
-        cmd = [cc, "-shared", "-fPIC", "-O2", "-std=c11", "-D_GNU_SOURCE", "-fvisibility=hidden", "-Wall",
-               "-Wno-unused-parameter", f"-I{pc['include']}", f"-I{tmp}", f"-I{HERE}", str(BINDING), "-o", str(out),
-               f"-L{pc['libdir']}", f"-l{pc['ldlib']}", f"-Wl,-rpath,{pc['libdir']}", "-ldl", "-lpthread", "-lm"]
-        r = subprocess.run(cmd, capture_output=True, text=True)
-        if r.returncode != 0:
-            raise BuildError(f"compiling the FMU's binary failed ({' '.join(cmd)}):\n{r.stderr}")
+        raise BuildError("no C compiler found (cc or gcc; or set CC) to build the FMU's binary, and no binary "
+                         "built at install; reinstall the project (pip install -e .) where a compiler exists")
+    out = Path(out)
+    part = out.with_name(out.name + ".part")
+    # compiled in this folder with relative paths: no path of this machine ends up in the binary
+    cmd = [*cc.split(), *CFLAGS, "-I.", "binding.c", "-o", str(part.resolve()), "-ldl", "-lpthread", "-lm"]
+    r = subprocess.run(cmd, capture_output=True, text=True, cwd=HERE)
+    if r.returncode != 0:
+        raise BuildError(f"compiling the FMU's binary failed ({' '.join(cmd)}):\n{r.stderr}")
+    os.replace(part, out)
     return out
+
+
+def installed_binary():
+    """The binary built at install, if it is there and not older than its sources."""
+    found = sorted(HERE.glob(BINARY_GLOB), key=lambda p: p.stat().st_mtime)
+    if not found:
+        return None
+    newest_src = max((HERE / f).stat().st_mtime for f in ("binding.c", "pyapi.h", "fmi2.h"))
+    return found[-1] if found[-1].stat().st_mtime >= newest_src else None
+
+
+def binary(tmp: Path) -> Path:
+    """The FMU's binary: the one built at install (no compiler needed), else compiled now."""
+    b = installed_binary()
+    if b is not None:
+        return b
+    stale = sorted(HERE.glob(BINARY_GLOB))
+    if stale and not (os.environ.get("CC") or shutil.which("cc") or shutil.which("gcc")):
+        return stale[-1]  # older than binding.c, but nothing here can build a newer one
+    return compile_binary(tmp / "hgp_binding.so")
 
 
 def _digest(files: dict) -> str:
@@ -227,12 +218,43 @@ def _digest(files: dict) -> str:
     return h.hexdigest()
 
 
+_PREBUILD = """
+import importlib.util, json, sys
+spec = importlib.util.spec_from_file_location("hgp_prebuild_runtime", sys.argv[1] + "/hgp_runtime.py")
+m = importlib.util.module_from_spec(spec)
+spec.loader.exec_module(m)
+folder, tag = m.prebuild(sys.argv[1], sys.argv[2])
+print("HGP-PREBUILD " + json.dumps({"folder": folder, "tag": tag}))
+"""
+
+
+def _compile_kernels(stage: Path, packages) -> tuple:
+    """Compile the bundle's numba kernels once, in a fresh process, exactly as the FMU will import them
+    (runtime.prebuild); returns ({zip name: bytes} of the compiled cache, the kernel tag)."""
+    cache = stage.parent / "kernel_cache"
+    env = {k: v for k, v in os.environ.items() if not k.startswith(("PYTHON", "NUMBA_"))}
+    r = subprocess.run([sys.executable, "-c", _PREBUILD, str(stage), str(cache)], capture_output=True, text=True,
+                       env=env)
+    line = [ln for ln in r.stdout.splitlines() if ln.startswith("HGP-PREBUILD ")]
+    if r.returncode != 0 or not line:
+        raise BuildError(f"compiling the FMU's numerical kernels failed:\n{r.stderr[-3000:]}")
+    info = json.loads(line[0].split(" ", 1)[1])
+    folder = Path(info["folder"])
+    files = {}
+    for pkg in packages:
+        for f in sorted((folder / pkg).rglob("__pycache__/*")):
+            if f.suffix in (".nbi", ".nbc", ".pyc"):
+                files[f"resources/{f.relative_to(folder).as_posix()}"] = f.read_bytes()
+    return files, info["tag"]
+
+
 # ------------------------------------------------------------------------------------------- build
 def build_fmu(script: Path, dest: str | os.PathLike, packages=(), key: str | None = None, warm_up: str | None = None,
               documentation=None, validate: bool = True, quiet: bool = False):
     """Build the FMU of a pythonfmu slave script with the project's binary: pythonfmu's model description
-    post-processed (see :func:`postprocess`), the binding compiled, ``packages`` (folders beside the
-    repository root) bundled in resources/, ``documentation(xml_bytes, interface)`` -> the HTML of
+    post-processed (see :func:`postprocess`), the binding (built at install) copied, ``packages``
+    (folders beside the repository root) and pythonfmu bundled in resources/, their numba kernels
+    compiled and shipped (with ``warm_up``), ``documentation(xml_bytes, interface)`` -> the HTML of
     documentation/index.html. Returns (path, problems of fmpy's validation)."""
     from pythonfmu.builder import FmuBuilder
     script = Path(script)
@@ -244,10 +266,14 @@ def build_fmu(script: Path, dest: str | os.PathLike, packages=(), key: str | Non
         # a clean copy of the library (no caches) to bundle
         for pkg in packages:
             shutil.copytree(ROOT / pkg, tmp / pkg, ignore=shutil.ignore_patterns("__pycache__", "*.nbi", "*.nbc",
-                                                                                 ".*"))
+                                                                                 ".*", "*.so"))
+        project = [tmp / p for p in packages]
+        # pythonfmu's builder bundles its own *.py files as resources/pythonfmu: imported as this build's
+        # private copy too, so that the FMU needs only numpy and scipy (and numba) where it runs
+        packages = tuple(packages) + ("pythonfmu",)
         saved_path = list(sys.path)
         try:
-            raw = FmuBuilder.build_FMU(script, dest=tmp, project_files=[tmp / p for p in packages],
+            raw = FmuBuilder.build_FMU(script, dest=tmp, project_files=project,
                                        canGetAndSetFMUstate=True, canSerializeFMUstate=True)
         finally:  # pythonfmu 0.7 inserts the script's folder into sys.path on every build (it tests a
             sys.path[:] = saved_path  # Path against the str entries, so it never finds it there)
@@ -257,12 +283,27 @@ def build_fmu(script: Path, dest: str | os.PathLike, packages=(), key: str | Non
         root = ET.fromstring(xml)
         guid = root.get("guid")
         model_id = root.find("CoSimulation").get("modelIdentifier")
+        runtime_src = RUNTIME.read_bytes()
         bundled = {it.filename: d for it, d in items
-                   if any(it.filename.startswith(f"resources/{p}/") for p in packages)}
+                   if any(it.filename.startswith(f"resources/{p}/") for p in packages)
+                   or it.filename == f"resources/{script.name}"}
+        bundled["resources/hgp_runtime.py"] = runtime_src
         manifest = {"key": key or model_id, "digest": _digest(bundled), "packages": list(packages),
-                    "slave_module": script.stem, "slave_class": model_id, "guid": guid,
-                    "warm_up": warm_up, "python": python_config()["executable"], "site_dirs": site_dirs()}
-        so = compile_binary(tmp / f"{model_id}.so", guid, "hgp_runtime_" + "".join(c for c in guid if c.isalnum()))
+                    "slave_module": script.stem, "slave_class": model_id, "guid": guid, "warm_up": warm_up,
+                    "no_numba_cost": "about 3-5x slower per run"}
+        kernels = {}
+        if warm_up:  # the resources as the FMU will have them, to compile the kernels in
+            stage = tmp / "stage" / "resources"
+            for name, data in bundled.items():
+                f = stage / name[len("resources/"):]
+                f.parent.mkdir(parents=True, exist_ok=True)
+                f.write_bytes(data)
+            (stage / "hgp_runtime.json").write_text(json.dumps(manifest), encoding="utf-8")
+            kernels, manifest["kernels"] = _compile_kernels(stage, packages)
+        # what the binary reads before Python runs: the GUID, and the Python that built the FMU (the third
+        # choice of binding.c, used only if it still exists and passes the check there)
+        binding_txt = f"guid={guid}\npython={os.path.abspath(sys.executable)}\n"
+        so = binary(tmp)
         out = dest / f"{model_id}.fmu"
         part = dest / f".{model_id}.fmu.part"
         with zipfile.ZipFile(part, "w", zipfile.ZIP_DEFLATED) as zout:
@@ -273,8 +314,11 @@ def build_fmu(script: Path, dest: str | os.PathLike, packages=(), key: str | Non
                     data = xml
                 zout.writestr(item, data)
             zout.write(so, f"binaries/linux64/{model_id}.so")
-            zout.write(RUNTIME, "resources/hgp_runtime.py")
+            zout.writestr("resources/hgp_runtime.py", runtime_src)
             zout.writestr("resources/hgp_runtime.json", json.dumps(manifest, indent=1) + "\n")
+            zout.writestr("resources/hgp_binding.txt", binding_txt)
+            for name, data in kernels.items():
+                zout.writestr(name, data)
             if documentation is not None:
                 zout.writestr("documentation/index.html", documentation(xml, interface))
         os.replace(part, out)  # atomic

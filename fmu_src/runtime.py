@@ -2,12 +2,16 @@
 
 It hosts a pythonfmu ``Fmi2Slave`` and knows nothing of the model:
 
-* where the slave's packages come from: each bundled package is copied once into a stable,
-  content-addressed folder per user (``~/.cache/hbm-core/fmu/<package>-<digest>``, or
-  ``$HBM_CORE_FMU_CACHE``), so that numba's on-disk cache, which keys on the source path, is reused
-  by every later process instead of compiling again in each fresh extraction folder; the first use
-  compiles the kernels once, logs it and how long it took. A package the host has already imported
-  (fmpy in a process that uses hbm_core) is used as it is.
+* where the slave's packages come from: each bundled package (hbm_core, pythonfmu, ...) is copied
+  once into a stable, content-addressed folder per user (``~/.cache/hbm-core/fmu/<key>-<digest>``, or
+  ``$HBM_CORE_FMU_CACHE``, or a temporary folder when neither is writable), where numba's cache lives
+  beside the sources. The FMU ships the kernels compiled at build (resources/<package>/__pycache__);
+  on another numba, Python or CPU they are compiled once, with a Warning saying so.
+* isolation (issue 19): the packages are imported under names unique to the bundle's content
+  (``hbm_core_<digest>``, by a finder on sys.meta_path), and their absolute imports of each other
+  (``from hbm_core.x import y``) are mapped to those names by their own ``__builtins__.__import__``:
+  two builds in one process, or a host that imported another hbm_core, never share a module, and the
+  sources are bundled as they are.
 * the generic FMI 2.0 rules on variables: unknown value references, wrong types, setting an output or
   calculated parameter, setting a fixed parameter after initialisation: fmi2Error with a message.
 * the FMU state (an opaque Python object; serialized with a header that identifies this FMU, so that
@@ -61,6 +65,12 @@ def resource_path(uri):
 # ------------------------------------------------------------------------------------- packages
 _setup_log = []     # messages of the one-time setup, given to the first instance
 _ready = False
+_slave_mod = None
+
+#: the modification time given to every bundled .py file where it is installed (and at the build's
+#: compilation): numba's cache and .pyc files key on a source's mtime and size, so the kernels compiled
+#: at build stay valid in a copy made at any time
+SOURCE_MTIME = 1577836800
 
 
 def cache_root():
@@ -71,30 +81,71 @@ def cache_root():
     return os.path.join(base, "hbm-core", "fmu")
 
 
-def _install(resources):
-    """The folder holding the bundled packages for sys.path: the stable copy, or resources/ if it fails."""
+def _temp_root():
+    uid = os.getuid() if hasattr(os, "getuid") else os.getpid()
+    return os.path.join(tempfile.gettempdir(), f"hbm-core-{uid}", "fmu")
+
+
+def alias(name):
+    """The name under which this build imports a bundled package: unique to the bundle's content, so
+    that two builds, or a build and a host that imported its own hbm_core, never share a module."""
+    return f"{name}_{MANIFEST['digest'][:16]}"
+
+
+def _names():
+    return {p: alias(p) for p in MANIFEST.get("packages", [])}
+
+
+def _copy_into(resources, root):
+    """Copy the bundled packages into root/<key> (once; atomic); returns the folder."""
     key = f"{MANIFEST['key']}-{MANIFEST['digest'][:20]}"
-    root = cache_root()
     dest = os.path.join(root, key)
-    try:
-        if not all(os.path.isdir(os.path.join(dest, pkg)) for pkg in MANIFEST["packages"]):
-            os.makedirs(root, exist_ok=True)
-            tmp = tempfile.mkdtemp(prefix=".install-", dir=root)
-            try:
-                for pkg in MANIFEST["packages"]:
-                    shutil.copytree(os.path.join(resources, pkg), os.path.join(tmp, pkg))
-                os.chmod(tmp, 0o777 & ~_umask())
-                os.rename(tmp, dest)  # atomic; another process may have won
-            except OSError:
-                shutil.rmtree(tmp, ignore_errors=True)
-                if not os.path.isdir(dest):
-                    raise
+    if all(os.path.isdir(os.path.join(dest, pkg)) for pkg in MANIFEST["packages"]):
         return dest
+    os.makedirs(root, exist_ok=True)
+    tmp = tempfile.mkdtemp(prefix=".install-", dir=root)
+    try:
+        for pkg in MANIFEST["packages"]:
+            shutil.copytree(os.path.join(resources, pkg), os.path.join(tmp, pkg))
+        set_source_mtimes(tmp)
+        os.chmod(tmp, 0o777 & ~_umask())
+        os.rename(tmp, dest)  # atomic; another process may have won
+    except OSError:
+        shutil.rmtree(tmp, ignore_errors=True)
+        if not os.path.isdir(dest):
+            raise
+    return dest
+
+
+def set_source_mtimes(folder):
+    """Every .py and .pyc of the installed copy gets the fixed SOURCE_MTIME (see there)."""
+    for d, _, files in os.walk(folder):
+        for f in files:
+            if f.endswith(".py"):
+                os.utime(os.path.join(d, f), (SOURCE_MTIME, SOURCE_MTIME))
+
+
+def _install(resources):
+    """The folder holding the bundled packages: a stable copy per user (numba's cache lives beside the
+    sources), in the cache folder, else in a temporary folder (said once), else resources/ itself."""
+    root = cache_root()
+    try:
+        return _copy_into(resources, root)
     except OSError as exc:
-        _setup_log.append((WARNING, f"cannot use the cache folder {dest} ({exc.strerror or exc}): the bundled "
-                                    f"packages run from the resources folder, and numba compiles them in every "
-                                    f"process; set HBM_CORE_FMU_CACHE to a writable folder"))
-        return resources
+        why = exc.strerror or str(exc)
+    if "HBM_CORE_FMU_CACHE" not in os.environ:
+        try:
+            folder = _copy_into(resources, _temp_root())
+            _setup_log.append((WARNING, f"the cache folder {root} is not writable ({why}): using the temporary "
+                                        f"folder {os.path.dirname(folder)} instead (set HBM_CORE_FMU_CACHE to a "
+                                        f"writable folder to keep it)"))
+            return folder
+        except OSError:
+            pass
+    _setup_log.append((WARNING, f"cannot use the cache folder {root} ({why}): the bundled packages run from the "
+                                f"resources folder, and numba compiles them in every process; set "
+                                f"HBM_CORE_FMU_CACHE to a writable folder"))
+    return resources
 
 
 def _umask():
@@ -103,77 +154,207 @@ def _umask():
     return m
 
 
+class _AliasImport:
+    """``__import__`` for the bundled modules: an absolute import of a bundled package (``import
+    hbm_core.model``, ``from pythonfmu import Real``) gets this build's copy (``hbm_core_<digest>``);
+    everything else is the ordinary import."""
+
+    def __init__(self, names):
+        self.names = names
+
+    def __call__(self, name, globals=None, locals=None, fromlist=(), level=0):
+        if level == 0:
+            top, dot, rest = name.partition(".")
+            if top in self.names:
+                name = self.names[top] + dot + rest
+        return __import__(name, globals, locals, fromlist, level)
+
+
+def _builtins_for(names):
+    import builtins
+    b = dict(vars(builtins))
+    b["__import__"] = _AliasImport(names)
+    return b
+
+
+class _Finder:
+    """Finds this build's packages under their digest names (sys.meta_path). Each module is an
+    ordinary source module; only its ``__builtins__`` differ (their ``__import__`` is _AliasImport),
+    so the sources are not rewritten and relative imports work as they are."""
+
+    def __init__(self, folder, names):
+        self.folder = folder
+        self.top = {v: k for k, v in names.items()}   # alias -> package folder name
+        self.builtins = _builtins_for(names)
+
+    def find_spec(self, fullname, path=None, target=None):
+        import importlib.util
+        top, _, rest = fullname.partition(".")
+        if top not in self.top:
+            return None
+        base = os.path.join(self.folder, self.top[top], *rest.split(".")) if rest else \
+            os.path.join(self.folder, self.top[top])
+        if os.path.isdir(base):
+            init = os.path.join(base, "__init__.py")
+            return importlib.util.spec_from_file_location(fullname, init, loader=_Loader(fullname, init, self),
+                                                          submodule_search_locations=[base])
+        if os.path.isfile(base + ".py"):
+            return importlib.util.spec_from_file_location(fullname, base + ".py",
+                                                          loader=_Loader(fullname, base + ".py", self))
+        return None
+
+
+def _loader_class():
+    from importlib.machinery import SourceFileLoader
+
+    class Loader(SourceFileLoader):
+        def __init__(self, fullname, path, finder):
+            super().__init__(fullname, path)
+            self.finder = finder
+
+        def exec_module(self, module):
+            module.__dict__["__builtins__"] = self.finder.builtins
+            super().exec_module(module)
+    return Loader
+
+
+def _Loader(fullname, path, finder):
+    global _LoaderClass
+    if _LoaderClass is None:
+        _LoaderClass = _loader_class()
+    return _LoaderClass(fullname, path, finder)
+
+
+_LoaderClass = None
+_finder = None
+
+
+def import_bundled(name):
+    """A module of this build's bundle by its plain name (``hbm_core.fmu_slave``)."""
+    import importlib
+    top, dot, rest = name.partition(".")
+    names = _names()
+    return importlib.import_module(names.get(top, top) + dot + rest)
+
+
 def _setup(resources):
-    """Once per process: put the bundled packages on sys.path (unless the host has them) and compile
-    their kernels once per machine."""
-    global _ready
+    """Once per process: this build's packages importable under their digest names, and its kernels
+    compiled (or loaded from the compiled cache shipped in the FMU)."""
+    global _ready, _finder
     if _ready:
         return
-    if sys.flags.isolated:  # the binary's own interpreter (a C host): the site folders the build saw
-        import site
-        for d in MANIFEST.get("site_dirs", []):
-            if d not in sys.path and os.path.isdir(d):
-                site.addsitedir(d)
     pkgs = MANIFEST["packages"]
-    hosted = [p for p in pkgs if p in sys.modules]
-    if not pkgs:
-        pass  # a slave script without bundled packages
-    elif hosted:
-        mod = sys.modules[hosted[0]]
-        _setup_log.append((OK, f"using the host's {hosted[0]} {getattr(mod, '__version__', '?')} from "
-                               f"{os.path.dirname(getattr(mod, '__file__', '?'))} (not the FMU's bundled copy)"))
-    else:
+    folder = resources
+    if pkgs:
         folder = _install(resources)
-        if folder not in sys.path:
-            sys.path.insert(0, folder)
-        _setup_log.append((OK, f"using the FMU's bundled {', '.join(pkgs)} from {folder}"))
-        warm = MANIFEST.get("warm_up")
-        if warm and folder != resources:
-            _warm_up(folder, warm)
-    if resources not in sys.path:
-        sys.path.append(resources)  # the slave script
+        _finder = _Finder(folder, _names())
+        sys.meta_path.insert(0, _finder)
+        _setup_log.append((OK, f"using the FMU's bundled {pkgs[0]} from {folder}"))
+        _setup_log.append((OK, f"the bundled {', '.join(pkgs)} are imported as {', '.join(_names().values())}: "
+                               f"private to this build (another FMU or the host may have its own)"))
+    global _compiled
+    warm = MANIFEST.get("warm_up")
+    if warm and _numba_note() and folder != resources:
+        _compiled = _warm_up(folder, warm)
     _ready = True
 
 
-def _warm_up(folder, spec):
-    """Compile the kernels on the first use of this folder (marker per numba and Python version)."""
-    from importlib import metadata
+_compiled = False
+
+
+def _numba_note():
+    """True if numba imports; else a Warning that says what it costs and how to install it."""
     try:
-        tag = f"numba{metadata.version('numba')}"
-    except metadata.PackageNotFoundError:
-        return  # pure Python: nothing to compile
-    marker = os.path.join(folder, f".compiled-{tag}-py{sys.version_info[0]}{sys.version_info[1]}")
+        import numba  # noqa: F401
+        return True
+    except Exception as exc:  # ImportError, or numba refusing this numpy
+        _setup_log.append((WARNING, f"numba does not import in this Python ({sys.executable}: "
+                                    f"{type(exc).__name__}: {exc}): the integrator runs as plain Python, "
+                                    f"{MANIFEST.get('no_numba_cost', 'several times slower')}; install it with: "
+                                    f"{sys.executable} -m pip install numba"))
+        return False
+
+
+def kernel_tag():
+    """What numba's compiled cache depends on: numba's version, Python's, and the CPU (numba's
+    magic tuple: target triple, CPU name, features)."""
+    import numba
+    from numba.core.registry import cpu_target
+    magic = cpu_target.target_context.codegen().magic_tuple()
+    return {"numba": numba.__version__, "python": f"{sys.version_info[0]}.{sys.version_info[1]}",
+            "cpu": list(magic)}
+
+
+def _warm_up(folder, spec):
+    """On the first use of this folder: load the kernels compiled at build (shipped in the FMU), or
+    compile them when they do not fit this numba, Python or CPU (marker per tag)."""
+    import hashlib
+    tag = kernel_tag()
+    tag_id = hashlib.sha256(json.dumps(tag, sort_keys=True).encode()).hexdigest()[:16]
+    marker = os.path.join(folder, f".compiled-{tag_id}")
     if os.path.exists(marker):
-        try:
-            os.utime(marker)
-        except OSError:
-            pass
-        return
+        return True
+    shipped = MANIFEST.get("kernels")
     mod, fn = spec.split(":")
     t0 = time.perf_counter()
     try:
-        __import__(mod)
-        if getattr(sys.modules[mod], fn)() is False:
-            return  # nothing to compile (numba disabled)
+        if getattr(import_bundled(mod), fn)() is False:
+            return False  # nothing to compile (numba disabled)
     except Exception as exc:
         _setup_log.append((WARNING, f"compiling the numerical kernels failed ({exc!r}); they compile on first use"))
-        return
+        return False
     dt = time.perf_counter() - t0
-    _setup_log.append((WARNING, f"first use of this FMU on this machine: compiled the numerical kernels once, in "
-                                f"{dt:.1f} s (cached in {folder}; later processes load them from there)"))
+    if shipped == tag:
+        _setup_log.append((OK, f"loaded the numerical kernels compiled at build (numba {tag['numba']}, Python "
+                               f"{tag['python']}, CPU {tag['cpu'][1]}) in {dt:.1f} s"))
+    else:
+        why = "" if not shipped else (f"; the FMU ships kernels for numba {shipped['numba']}, Python "
+                                      f"{shipped['python']}, CPU {shipped['cpu'][1]}, this is numba {tag['numba']}, "
+                                      f"Python {tag['python']}, CPU {tag['cpu'][1]}")
+        _setup_log.append((WARNING, f"first use of this FMU on this machine: compiled the numerical kernels once, "
+                                    f"in {dt:.1f} s (cached in {folder}; later processes load them from there){why}"))
     try:
         with open(marker, "w") as fh:
             fh.write(f"{dt:.3f}\n")
     except OSError:
         pass
+    return True
+
+
+def prebuild(resources, cache):
+    """At build (fmu_src/build.py, in a fresh process): install the bundle into cache and compile its
+    kernels there; returns (the installed folder, the kernel tag)."""
+    os.environ["HBM_CORE_FMU_CACHE"] = cache
+    _setup(resources)
+    folder = _finder.folder if _finder else resources
+    return folder, (kernel_tag() if _compiled else None)
 
 
 def _slave_class():
-    mod = __import__(MANIFEST["slave_module"])
-    return getattr(mod, MANIFEST["slave_class"])
+    global _slave_mod
+    if _slave_mod is None:
+        import importlib.util
+        name = alias(MANIFEST["slave_module"]) if "digest" in MANIFEST else MANIFEST["slave_module"]
+        path = os.path.join(_resources, MANIFEST["slave_module"] + ".py")
+        spec = importlib.util.spec_from_file_location(name, path)
+        m = importlib.util.module_from_spec(spec)
+        m.__dict__["__builtins__"] = _builtins_for(_names())
+        sys.modules[name] = m
+        try:
+            spec.loader.exec_module(m)
+        except BaseException:
+            del sys.modules[name]
+            raise
+        _slave_mod = m
+    return getattr(_slave_mod, MANIFEST["slave_class"])
+
+
+_resources = _HERE
 
 
 def instantiate(name, resources, visible, logging_on):
+    global _resources
+    _resources = resources
     _setup(resources)
     inst = Instance(_slave_class(), name, resources, visible)
     for status, msg in _setup_log:
@@ -221,7 +402,10 @@ class Instance:
     """One FMU instance: a slave and the generic FMI rules around it."""
 
     def __init__(self, cls, name, resources, visible):
-        from pythonfmu.enums import Fmi2Causality, Fmi2Variability
+        enums = import_bundled("pythonfmu.enums") if "pythonfmu" in MANIFEST.get("packages", []) else None
+        if enums is None:
+            from pythonfmu import enums
+        Fmi2Causality, Fmi2Variability = enums.Fmi2Causality, enums.Fmi2Variability
         self._causality, self._variability = Fmi2Causality, Fmi2Variability
         self._cls, self._kw = cls, dict(instance_name=name, resources=resources, visible=bool(visible))
         self.log_queue = []

@@ -5,6 +5,7 @@
  *   fmi2_master UNZIPDIR MODEL_IDENTIFIER GUID COMMAND...
  *
  * Commands (value references are numbers; the instance is the last one created, or @K):
+ *   fmu UNZIPDIR MODEL_IDENTIFIER GUID (load another FMU: the next instances are its; @K switches back)
  *   inst NAME | instquiet NAME (loggingOn = false) | @K | setup T0 | setupstop T0 T1 | setuptol T0 TOL | enter | exit | term | reset | free | unload
  *   setr VR X | seti VR N | setb VR 0/1 | sets VR TEXT | getr VR | geti VR | getb VR | gets VR
  *   step H (from the instance's time) | stepat T H | run N H VR (N steps, printing "x T VALUE")
@@ -78,6 +79,7 @@ static void *sym(const char *name) {
 #define MAXI 1024
 static fmi2Component inst[MAXI];
 static double tnow[MAXI];
+static void *inst_lib[MAXI]; /* the binary of each instance (command fmu loads another FMU) */
 static int ninst = 0, cur = -1;
 
 static void put(const char *cmd, fmi2Status s) { printf("%s %s\n", cmd, s <= fmi2Pending ? STATUS[s] : "?"); }
@@ -96,6 +98,7 @@ int main(int argc, char **argv) {
         return 2;
     }
     char path[4096], uri[4200];
+    const char *guid = argv[3];
     snprintf(path, sizeof path, "%s/binaries/linux64/%s.so", argv[1], argv[2]);
     snprintf(uri, sizeof uri, "file://%s/resources", argv[1]);
     lib = dlopen(path, RTLD_NOW | RTLD_LOCAL);
@@ -103,31 +106,32 @@ int main(int argc, char **argv) {
         printf("dlopen failed: %s\n", dlerror());
         return 3;
     }
-    fmi2Instantiate_t *instantiate = sym("fmi2Instantiate");
-    fmi2FreeInstance_t *freeinst = sym("fmi2FreeInstance");
-    fmi2SetupExperiment_t *setup = sym("fmi2SetupExperiment");
-    fmi2Simple_t *enter = sym("fmi2EnterInitializationMode"), *exitinit = sym("fmi2ExitInitializationMode"),
-                 *term = sym("fmi2Terminate"), *reset = sym("fmi2Reset");
-    fmi2SetReal_t *setr = sym("fmi2SetReal");
-    fmi2SetInteger_t *seti = sym("fmi2SetInteger"), *setb = sym("fmi2SetBoolean");
-    fmi2SetString_t *sets = sym("fmi2SetString");
-    fmi2GetReal_t *getr = sym("fmi2GetReal");
-    fmi2GetInteger_t *geti = sym("fmi2GetInteger"), *getb = sym("fmi2GetBoolean");
-    fmi2GetString_t *gets = sym("fmi2GetString");
-    fmi2DoStep_t *dostep = sym("fmi2DoStep");
-    fmi2GetFMUstate_t *getstate = sym("fmi2GetFMUstate"), *freestate = sym("fmi2FreeFMUstate");
-    fmi2SetFMUstate_t *setstate = sym("fmi2SetFMUstate");
-    fmi2SerializedFMUstateSize_t *sersize = sym("fmi2SerializedFMUstateSize");
-    fmi2SerializeFMUstate_t *ser = sym("fmi2SerializeFMUstate");
-    fmi2DeSerializeFMUstate_t *deser = sym("fmi2DeSerializeFMUstate");
-    fmi2GetStatus_t *gstatus = sym("fmi2GetStatus");
-    fmi2GetRealStatus_t *grstatus = sym("fmi2GetRealStatus");
-    fmi2GetIntegerStatus_t *gistatus = sym("fmi2GetIntegerStatus"), *gbstatus = sym("fmi2GetBooleanStatus");
-    fmi2GetStringStatus_t *gsstatus = sym("fmi2GetStringStatus");
-    fmi2SetDebugLogging_t *debug = sym("fmi2SetDebugLogging");
-    fmi2Simple_t *cancel = sym("fmi2CancelStep");
-    fmi2RealDer_t *setrd = sym("fmi2SetRealInputDerivatives"), *getrd = sym("fmi2GetRealOutputDerivatives");
-    fmi2DirDer_t *dirder = sym("fmi2GetDirectionalDerivative");
+    fmi2Instantiate_t *instantiate;
+    fmi2FreeInstance_t *freeinst;
+    fmi2SetupExperiment_t *setup;
+    fmi2Simple_t *enter, *exitinit, *term, *reset;
+    fmi2SetReal_t *setr;
+    fmi2SetInteger_t *seti, *setb;
+    fmi2SetString_t *sets;
+    fmi2GetReal_t *getr;
+    fmi2GetInteger_t *geti, *getb;
+    fmi2GetString_t *gets;
+    fmi2DoStep_t *dostep;
+    fmi2GetFMUstate_t *getstate, *freestate;
+    fmi2SetFMUstate_t *setstate;
+    fmi2SerializedFMUstateSize_t *sersize;
+    fmi2SerializeFMUstate_t *ser;
+    fmi2DeSerializeFMUstate_t *deser;
+    fmi2GetStatus_t *gstatus;
+    fmi2GetRealStatus_t *grstatus;
+    fmi2GetIntegerStatus_t *gistatus, *gbstatus;
+    fmi2GetStringStatus_t *gsstatus;
+    fmi2SetDebugLogging_t *debug;
+    fmi2Simple_t *cancel;
+    fmi2RealDer_t *setrd, *getrd;
+    fmi2DirDer_t *dirder;
+#define RESOLVE() do { instantiate = sym("fmi2Instantiate"); freeinst = sym("fmi2FreeInstance"); setup = sym("fmi2SetupExperiment"); enter = sym("fmi2EnterInitializationMode"); exitinit = sym("fmi2ExitInitializationMode"); term = sym("fmi2Terminate"); reset = sym("fmi2Reset"); setr = sym("fmi2SetReal"); seti = sym("fmi2SetInteger"); setb = sym("fmi2SetBoolean"); sets = sym("fmi2SetString"); getr = sym("fmi2GetReal"); geti = sym("fmi2GetInteger"); getb = sym("fmi2GetBoolean"); gets = sym("fmi2GetString"); dostep = sym("fmi2DoStep"); getstate = sym("fmi2GetFMUstate"); freestate = sym("fmi2FreeFMUstate"); setstate = sym("fmi2SetFMUstate"); sersize = sym("fmi2SerializedFMUstateSize"); ser = sym("fmi2SerializeFMUstate"); deser = sym("fmi2DeSerializeFMUstate"); gstatus = sym("fmi2GetStatus"); grstatus = sym("fmi2GetRealStatus"); gistatus = sym("fmi2GetIntegerStatus"); gbstatus = sym("fmi2GetBooleanStatus"); gsstatus = sym("fmi2GetStringStatus"); debug = sym("fmi2SetDebugLogging"); cancel = sym("fmi2CancelStep"); setrd = sym("fmi2SetRealInputDerivatives"); getrd = sym("fmi2GetRealOutputDerivatives"); dirder = sym("fmi2GetDirectionalDerivative"); } while (0)
+    RESOLVE();
     fmi2CallbackFunctions cb = {logger, calloc, free, NULL, NULL};
     fmi2FMUstate state = NULL;
     char *blob = NULL;
@@ -138,13 +142,30 @@ int main(int argc, char **argv) {
         fmi2Status s = fmi2OK;
         if (!strcmp(c, "inst") || !strcmp(c, "instquiet")) {
             if (ninst == MAXI) return 4;
-            inst[ninst] = instantiate(argv[++i], fmi2CoSimulation, argv[3], uri, &cb, fmi2False,
+            inst[ninst] = instantiate(argv[++i], fmi2CoSimulation, guid, uri, &cb, fmi2False,
                                       c[4] == 'q' ? fmi2False : fmi2True);
+            inst_lib[ninst] = lib;
             tnow[ninst] = 0.0;
             printf("inst %d %s\n", ninst, inst[ninst] ? "ok" : "null");
             cur = ninst++;
         } else if (c[0] == '@') {
             cur = atoi(c + 1);
+            if (inst_lib[cur] && inst_lib[cur] != lib) {
+                lib = inst_lib[cur];
+                RESOLVE();
+            }
+        } else if (!strcmp(c, "fmu")) { /* a second FMU in this process: later instances are its */
+            snprintf(path, sizeof path, "%s/binaries/linux64/%s.so", argv[i + 1], argv[i + 2]);
+            snprintf(uri, sizeof uri, "file://%s/resources", argv[i + 1]);
+            guid = argv[i + 3];
+            i += 3;
+            lib = dlopen(path, RTLD_NOW | RTLD_LOCAL);
+            if (!lib) {
+                printf("dlopen failed: %s\n", dlerror());
+                return 3;
+            }
+            RESOLVE();
+            printf("fmu ok\n");
         } else if (!strcmp(c, "setup")) {
             tnow[cur] = atof(argv[++i]);
             put(c, setup(C, fmi2False, 0.0, tnow[cur], fmi2False, 0.0));

@@ -432,8 +432,9 @@ def test_bundled_copy_runs_without_the_repo(fmu_path, tmp_path):
         from fmpy import simulate_fmu
         r = simulate_fmu({fmu_path!r}, start_values={{'init': 3, 'omega': 2.2}}, stop_time=20.0,
                          output_interval=0.1, output=['x', 'v'])
-        import hbm_core
-        print(json.dumps({{'file': hbm_core.__file__, 'x': float(r['x'][-1]), 'v': float(r['v'][-1])}}))
+        assert 'hbm_core' not in sys.modules   # the FMU's copy has a name of its own (issue 19)
+        mod = [m for n, m in sys.modules.items() if n.startswith('hbm_core_') and '.' not in n]
+        print(json.dumps({{'file': mod[0].__file__, 'x': float(r['x'][-1]), 'v': float(r['v'][-1])}}))
     """)
     cache = tmp_path / "cache"
     env = dict(os.environ, HBM_CORE_NO_JIT="1", PYTHONPATH="", HBM_CORE_FMU_CACHE=str(cache))

@@ -528,10 +528,11 @@ def test_ctrl_c_in_an_fmpy_host_reaches_the_host_as_keyboard_interrupt(fmu_path,
 
 
 # ----------------------------------------------------------------------------------- cold start
-@pytest.mark.slow
-def test_first_use_compiles_once_and_the_next_process_reuses_it(master, unzipdir, vr, tmp_path):
-    """In a fresh cache folder the first process copies the bundled hbm_core there, compiles the kernels
-    and logs it with the time taken; the next process uses the same folder and compiles nothing."""
+def test_first_use_loads_the_kernels_compiled_at_build_and_the_next_process_reuses_the_copy(master, unzipdir, vr,
+                                                                                             tmp_path):
+    """In a fresh cache folder the first process copies the bundled hbm_core there and loads the numba
+    kernels that build-fmu compiled and shipped in the FMU (this machine is of the build's kind: same
+    numba, Python and CPU), so it compiles nothing; the next process uses the same folder."""
     env = dict(only_path_env(), HBM_CORE_FMU_CACHE=str(tmp_path / "cache"))
     cmds = ["inst", "g", "seti", vr["init"], vr["init=hbm"], "setr", vr["omega"], 0.6, "setup", 0, "enter", "exit",
             "run", 10, 0.05, vr["x"], "free"]
@@ -540,9 +541,10 @@ def test_first_use_compiles_once_and_the_next_process_reuses_it(master, unzipdir
         rc, out, log, err = run_c(master, unzipdir, cmds, env=env)
         assert rc == 0 and "run ok" in out, err[-2000:]
         logs.append(log)
-    first = [m for m in logs[0] if "compiled the numerical kernels once, in" in m]
-    assert len(first) == 1 and " warning " in first[0] and str(tmp_path / "cache") in first[0]
-    assert not any("compiled the numerical kernels" in m for m in logs[1])
+    assert not any("compiled the numerical kernels" in m for lg in logs for m in lg), logs
+    loaded = [m for m in logs[0] if "loaded the numerical kernels compiled at build" in m]
+    assert len(loaded) == 1 and " ok logInit " in loaded[0], logs[0]
+    assert not any("loaded the numerical kernels" in m for m in logs[1])
     used = [[m for m in lg if "using the FMU's bundled hbm_core from" in m] for lg in logs]
     assert used[0] == used[1] and len(used[0]) == 1 and str(tmp_path / "cache") in used[0][0]
     folder = used[0][0].rsplit(" from ", 1)[1]

@@ -1,0 +1,32 @@
+"""The FMU's binary (fmu_src/binding.c) is compiled once here, when the project is installed, so that
+`hbm-core build-fmu` needs no C compiler (issue 19). It is not a Python extension module: it embeds
+whichever CPython >= 3.10 it finds at run time (fmu_src/pyapi.h), so it is built without Python.h and
+without libpython. Where it cannot be built (no compiler, not linux x86_64) the install still succeeds
+and build-fmu compiles it itself, or says why it cannot."""
+
+import os
+import sys
+
+from setuptools import Extension, setup
+from setuptools.command.build_ext import build_ext
+
+HERE = os.path.dirname(os.path.abspath(__file__))
+
+
+class BuildBinding(build_ext):
+    def build_extension(self, ext):
+        out = self.get_ext_fullpath(ext.name)
+        os.makedirs(os.path.dirname(out), exist_ok=True)
+        sys.path.insert(0, HERE)
+        try:
+            from fmu_src.build import BuildError, compile_binary
+            compile_binary(out)
+        except (BuildError, OSError) as exc:
+            print(f"hbm-core: the FMU's binary was not built at install ({exc}); build-fmu will compile it "
+                  f"(needs cc)", file=sys.stderr)
+        finally:
+            sys.path.remove(HERE)
+
+
+setup(ext_modules=[Extension("fmu_src._hgp_binding", sources=["fmu_src/binding.c"], optional=True)],
+      cmdclass={"build_ext": BuildBinding})
