@@ -21,7 +21,16 @@ from .errors import ParameterError
 try:  # Python >= 3.11
     import tomllib as _toml
 except ModuleNotFoundError:  # pragma: no cover - Python 3.10
-    import tomli as _toml
+    try:
+        import tomli as _toml
+    except ModuleNotFoundError:  # Python 3.10 without tomli (the FMU in a venv of numpy and scipy only):
+        _toml = None             # everything but TOML input works
+
+
+def _need_toml(name, value):
+    if _toml is None:
+        raise ParameterError(name, value, "cannot be read: reading TOML needs Python >= 3.11 or the package "
+                             "tomli (pip install tomli)")
 
 #: Scalar keys, with the valid range and a one-line description.
 SCALARS: dict[str, tuple[str, str]] = {
@@ -196,6 +205,7 @@ def read_toml(path: str | os.PathLike, name: str = "config file") -> dict:
         line = raw[: exc.start].count(b"\n") + 1
         raise ParameterError(name, str(path), f"is not UTF-8 (byte 0x{raw[exc.start]:02x} on line {line}); "
                              "TOML files must be UTF-8 (re-save it as UTF-8)") from None
+    _need_toml(name, str(path))
     try:
         return _toml.loads(text)
     except _toml.TOMLDecodeError as exc:
@@ -247,6 +257,7 @@ def parse_assignment(text: str) -> tuple[str, Any]:
     key = key.strip()
     if any(c in text for c in "\n\r\x00"):
         raise ParameterError("--set", text, "must be one KEY=VALUE on one line (use one --set per parameter)")
+    _need_toml(key, val)
     try:
         doc = _toml.loads(f"v = {val.strip()}")
     except _toml.TOMLDecodeError:
