@@ -1,4 +1,4 @@
-"""The FMU's binary (fmu_src/binding.c) is compiled once here, when the project is installed, so that
+"""The FMU's binaries (fmu_src/binding.c: linux64, and win64 with mingw-w64 if installed) are compiled once here, when the project is installed, so that
 `hbm-core build-fmu` needs no C compiler (issue 19). It is not a Python extension module: it embeds
 whichever CPython >= 3.10 it finds at run time (fmu_src/pyapi.h), so it is built without Python.h and
 without libpython. Where it cannot be built (no compiler, not linux x86_64) the install still succeeds
@@ -19,14 +19,22 @@ class BuildBinding(build_ext):
         os.makedirs(os.path.dirname(out), exist_ok=True)
         sys.path.insert(0, HERE)
         try:
-            from fmu_src.build import BuildError, compile_binary
-            compile_binary(out)
+            from fmu_src.build import MINGW, BuildError, compile_binary, compile_win64
+            if ext.name.endswith("_win64"):  # binaries/win64 (a PE DLL under the extension's file name)
+                import shutil
+                if shutil.which(MINGW):
+                    compile_win64(out)
+                else:
+                    print(f"hbm-core: no {MINGW}: FMUs are built without binaries/win64", file=sys.stderr)
+            else:
+                compile_binary(out)
         except (BuildError, OSError) as exc:
-            print(f"hbm-core: the FMU's binary was not built at install ({exc}); build-fmu will compile it "
-                  f"(needs cc)", file=sys.stderr)
+            print(f"hbm-core: the FMU's binary {ext.name} was not built at install ({exc}); build-fmu will "
+                  f"compile it if it can", file=sys.stderr)
         finally:
             sys.path.remove(HERE)
 
 
-setup(ext_modules=[Extension("fmu_src._hgp_binding", sources=["fmu_src/binding.c"], optional=True)],
+setup(ext_modules=[Extension("fmu_src._hgp_binding", sources=["fmu_src/binding.c"], optional=True),
+                   Extension("fmu_src._hgp_binding_win64", sources=["fmu_src/binding.c"], optional=True)],
       cmdclass={"build_ext": BuildBinding})

@@ -20,22 +20,15 @@
  * The binary is the same for every FMU and every Python (built once, at install, without Python.h:
  * pyapi.h); what is particular to one FMU (its GUID, the Python that built it) is in the small text
  * file resources/hgp_binding.txt, written by fmu_src/build.py. */
-#include <dlfcn.h>
 #include <errno.h>
-#include <fcntl.h>
 #include <math.h>
-#include <poll.h>
-#include <pthread.h>
-#include <signal.h>
-#include <spawn.h>
 #include <stdarg.h>
 #include <stdint.h>
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
-#include <sys/wait.h>
-#include <unistd.h>
 
+#include "platform.h"
 #include "fmi2.h"
 #include "pyapi.h"
 
@@ -200,8 +193,9 @@ static int py_owned = 0;           /* we initialised the interpreter (C host) */
 static PyObject *runtime = NULL;   /* the Python half (module) */
 static char py_failure[6000] = ""; /* why Python could not be started or joined */
 static char py_in_use[2400] = "";  /* the interpreter and libpython in use (logInit, each instance) */
-static pthread_mutex_t py_lock = PTHREAD_MUTEX_INITIALIZER;
+static hgp_lock_t py_lock = HGP_LOCK_INIT;
 static int py_started = 0;
+static int loaded_libpython = 0;   /* a candidate's libpython was loaded (the process cannot try another) */
 static __thread int thread_registered = 0;
 
 /* the sys.path and site folders of the chosen candidate, given to the runtime after initialisation */
@@ -213,11 +207,7 @@ static char py_prefix[4096] = "";
 static char **saved_env = NULL;
 static int n_saved_env = 0;
 
-static void pin_library(void) {
-    Dl_info info;
-    if (dladdr((void *)&pin_library, &info) && info.dli_fname)
-        dlopen(info.dli_fname, RTLD_NOW | RTLD_NOLOAD | RTLD_NODELETE);
-}
+static void pin_library(void) { hgp_pin_self((void *)&pin_library); }
 
 /* file:///a%20b/resources -> /a b/resources (RFC 8089; also file:/path and file://localhost/path) */
 static int uri_to_path(const char *uri, char *out, size_t n) {
@@ -243,6 +233,9 @@ static int uri_to_path(const char *uri, char *out, size_t n) {
         out[k++] = *p;
     }
     out[k] = 0;
+#ifdef _WIN32
+    if (out[0] == '/' && out[1] && out[2] == ':') memmove(out, out + 1, strlen(out)); /* /C:/x -> C:/x */
+#endif
     return *p ? -1 : 0;
 }
 
@@ -274,7 +267,7 @@ typedef struct {
     char why[700];
     char version[40];
     char libpython[4096];
-    char home[8200];
+    char home[8200];  /* PYTHONHOME: base_prefix, or base_prefix:base_exec_prefix */
     char prefix[4096];
     char executable[4096];
     char *paths; /* '\n'-separated */
@@ -287,8 +280,11 @@ static const char *CHECK =
     "if sys.version_info < (3, 10): raise SystemExit(0)\n"
     "import sysconfig, site\n"
     "cv = sysconfig.get_config_var\n"
-    "libs = [os.path.join(cv('LIBDIR') or '', n) for n in (cv('INSTSONAME'), cv('LDLIBRARY')) if n]\n"
-    "libs = [p for p in libs if '.so' in os.path.basename(p) and os.path.isfile(p)]\n"
+    "if os.name == 'nt':\n"
+    "    libs = [p for p in [os.path.join(sys.base_prefix, 'python3.dll')] if os.path.isfile(p)]\n"
+    "else:\n"
+    "    libs = [os.path.join(cv('LIBDIR') or '', n) for n in (cv('INSTSONAME'), cv('LDLIBRARY')) if n]\n"
+    "    libs = [p for p in libs if '.so' in os.path.basename(p) and os.path.isfile(p)]\n"
     "print('libpython=' + (os.path.realpath(libs[0]) if libs else ''))\n"
     "print('executable=' + sys.executable)\n"
     "print('prefix=' + sys.prefix)\n"
@@ -318,54 +314,12 @@ static void append_line(char **buf, const char *s) {
 
 /* run the candidate once (a subprocess, 60 s at most) and judge it */
 static void check_candidate(Candidate *c) {
-    extern char **environ;
-    int fd[2];
-    if (access(c->exe, X_OK) != 0) {
-        snprintf(c->why, sizeof c->why, "not an executable file (%s)", strerror(errno));
+    if (!hgp_is_executable(c->exe)) {
+        snprintf(c->why, sizeof c->why, "not an executable file (%s)", HGP_NOT_EXECUTABLE);
         return;
     }
-    if (pipe(fd) != 0) {
-        snprintf(c->why, sizeof c->why, "pipe failed (%s)", strerror(errno));
-        return;
-    }
-    posix_spawn_file_actions_t fa;
-    posix_spawn_file_actions_init(&fa);
-    posix_spawn_file_actions_adddup2(&fa, fd[1], 1);
-    posix_spawn_file_actions_addclose(&fa, fd[0]);
-    posix_spawn_file_actions_addopen(&fa, 2, "/dev/null", O_WRONLY, 0);
-    char *argv[] = {c->exe, "-E", "-c", (char *)CHECK, NULL};
-    pid_t pid;
-    int rc = posix_spawn(&pid, c->exe, &fa, NULL, argv, environ);
-    posix_spawn_file_actions_destroy(&fa);
-    close(fd[1]);
-    if (rc != 0) {
-        close(fd[0]);
-        snprintf(c->why, sizeof c->why, "cannot run it (%s)", strerror(rc));
-        return;
-    }
-    char *out = NULL;
-    size_t len = 0;
-    char buf[4096];
-    for (;;) {
-        struct pollfd pfd = {fd[0], POLLIN, 0};
-        int pr = poll(&pfd, 1, 60000);
-        if (pr <= 0) {
-            kill(pid, SIGKILL);
-            break;
-        }
-        ssize_t k = read(fd[0], buf, sizeof buf);
-        if (k < 0 && errno == EINTR) continue;
-        if (k <= 0) break;
-        char *n = realloc(out, len + (size_t)k + 1);
-        if (!n) break;
-        out = n;
-        memcpy(out + len, buf, (size_t)k);
-        len += (size_t)k;
-        out[len] = 0;
-    }
-    close(fd[0]);
-    int wst = 0;
-    while (waitpid(pid, &wst, 0) < 0 && errno == EINTR) {}
+    char *out = hgp_run_capture(c->exe, CHECK, 60000, c->why, sizeof c->why);
+    if (!out) return;
     char numpy[300] = "", scipy[300] = "";
     for (char *line = out ? strtok(out, "\n") : NULL; line; line = strtok(NULL, "\n")) {
         char *eq = strchr(line, '=');
@@ -385,8 +339,7 @@ static void check_candidate(Candidate *c) {
     free(out);
     int major = 0, minor = 0;
     if (!c->version[0] || sscanf(c->version, "%d.%d", &major, &minor) != 2) {
-        snprintf(c->why, sizeof c->why, "it did not run as a Python (exit status %d)",
-                 WIFEXITED(wst) ? WEXITSTATUS(wst) : -1);
+        snprintf(c->why, sizeof c->why, "it did not run as a Python");
     } else if (major != 3 || minor < 10) {
         snprintf(c->why, sizeof c->why, "Python %s is too old (3.10 or newer is needed)", c->version);
     } else if (!c->libpython[0]) {
@@ -405,30 +358,29 @@ static void check_candidate(Candidate *c) {
 /* PYTHON* variables of the host must not steer the interpreter (a PYTHONPATH of another Python's
  * packages would break numpy): they are hidden while it starts, and given back after */
 static void hide_python_env(void) {
-    extern char **environ;
     int n = 0;
-    for (char **e = environ; *e; e++)
+    for (char **e = hgp_environ; *e; e++)
         if (strncmp(*e, "PYTHON", 6) == 0) n++;
     saved_env = calloc((size_t)n + 1, sizeof(char *));
     if (!saved_env) return;
-    for (char **e = environ; *e; e++)
-        if (strncmp(*e, "PYTHON", 6) == 0) saved_env[n_saved_env++] = strdup(*e);
+    for (char **e = hgp_environ; *e; e++)
+        if (strncmp(*e, "PYTHON", 6) == 0 && n_saved_env < n) saved_env[n_saved_env++] = strdup(*e);
     for (int i = 0; i < n_saved_env; i++) {
         char name[256];
         size_t k = strcspn(saved_env[i], "=");
         snprintf(name, sizeof name, "%.*s", (int)k, saved_env[i]);
-        unsetenv(name);
+        hgp_unsetenv(name);
     }
 }
 
 static void restore_python_env(void) {
-    unsetenv("PYTHONHOME");
-    unsetenv("PYTHONNOUSERSITE");
+    hgp_unsetenv("PYTHONHOME");
+    hgp_unsetenv("PYTHONNOUSERSITE");
     for (int i = 0; i < n_saved_env; i++) {
         char name[256];
         size_t k = strcspn(saved_env[i], "=");
         snprintf(name, sizeof name, "%.*s", (int)k, saved_env[i]);
-        setenv(name, saved_env[i] + k + 1, 1);
+        hgp_setenv(name, saved_env[i] + k + 1);
     }
 }
 
@@ -444,11 +396,13 @@ static void restore_python_env(void) {
  * folders the check printed (site.addsitedir: .pth files, editable installs), so the embedded
  * interpreter sees what `<candidate> -c ...` sees. Py_InitializeEx(0): no signal handlers. */
 static int start_candidate(Candidate *c) {
-    void *h = dlopen(c->libpython, RTLD_NOW | RTLD_GLOBAL);
+    char err[400] = "";
+    void *h = hgp_load_global(c->libpython, err, sizeof err);
     if (!h) {
-        snprintf(c->why, sizeof c->why, "cannot load its libpython %s (%s)", c->libpython, dlerror());
+        snprintf(c->why, sizeof c->why, "cannot load its libpython %s (%s)", c->libpython, err);
         return -1;
     }
+    loaded_libpython = 1;
     const char *missing = hgp_load_api(h);
     if (missing) {
         snprintf(c->why, sizeof c->why, "its libpython %s lacks %s", c->libpython, missing);
@@ -460,13 +414,11 @@ static int start_candidate(Candidate *c) {
         snprintf(c->why, sizeof c->why, "its libpython %s is Python %.20s, not %s", c->libpython, v, c->version);
         return -1;
     }
-    /* Python's signal module, when first imported (numpy, scipy and numba import it), installs its own
-     * SIGINT handler where it finds SIG_DFL: a C host would then no longer stop on Ctrl-C. Keep the host's. */
-    struct sigaction host_sigint;
-    sigaction(SIGINT, NULL, &host_sigint);
+    hgp_sigint_t host_sigint;
+    hgp_sigint_save(&host_sigint);
     hide_python_env();
-    setenv("PYTHONHOME", c->home, 1);
-    setenv("PYTHONNOUSERSITE", "1", 1);
+    hgp_setenv("PYTHONHOME", c->home);
+    hgp_setenv("PYTHONNOUSERSITE", "1");
     Py_InitializeEx(0);
     restore_python_env();
     if (!Py_IsInitialized()) {
@@ -478,7 +430,7 @@ static int start_candidate(Candidate *c) {
     PyObject *sig = PyImport_ImportModule("signal");
     Py_XDECREF(sig);
     PyErr_Clear();
-    sigaction(SIGINT, &host_sigint, NULL);
+    hgp_sigint_restore(&host_sigint);
     snprintf(py_exe, sizeof py_exe, "%s", c->executable[0] ? c->executable : c->exe);
     snprintf(py_prefix, sizeof py_prefix, "%s", c->prefix);
     py_paths = c->paths;
@@ -490,10 +442,11 @@ static int start_candidate(Candidate *c) {
 /* Once per process (under py_lock): join or start a Python; on failure py_failure says why. */
 static void start_python(const char *resources) {
     pin_library();
-    void *sym = dlsym(RTLD_DEFAULT, "Py_IsInitialized");
-    if (sym) {
+    char host_lib[4096];
+    void *host = NULL;
+    if (hgp_python_in_process(&host, host_lib, sizeof host_lib)) {
         /* a libpython is in the process already: it is the only one that can be used */
-        const char *missing = hgp_load_api(RTLD_DEFAULT);
+        const char *missing = hgp_load_api(host);
         if (missing) {
             snprintf(py_failure, sizeof py_failure, "the host process has a libpython without %s", missing);
             return;
@@ -508,11 +461,9 @@ static void start_python(const char *resources) {
             snprintf(py_failure, sizeof py_failure, "the host process runs Python %.20s; this FMU needs Python "
                      "3.10 or newer (run it in a host with a newer Python, or in a C host)", Py_GetVersion());
         } else {
-            hgp_load_api_pointers(RTLD_DEFAULT);
-            Dl_info info;
-            snprintf(py_in_use, sizeof py_in_use, "Python %.40s of the host process (libpython %s), joined",
-                     Py_GetVersion(), dladdr(sym, &info) && info.dli_fname ? info.dli_fname : "?");
-            /* numba is checked in the runtime (the import decides) */
+            hgp_load_api_pointers(host);
+            snprintf(py_in_use, sizeof py_in_use, "Python %.*s of the host process (libpython %s), joined",
+                     (int)strcspn(Py_GetVersion(), " "), Py_GetVersion(), host_lib);
         }
         return;
     }
@@ -531,17 +482,19 @@ static void start_python(const char *resources) {
     }
     /* python3 on PATH */
     const char *path = getenv("PATH");
-    cand[n].source = "python3 on PATH";
+    cand[n].source = HGP_ON_PATH;
     snprintf(cand[n].exe, sizeof cand[0].exe, "(none on PATH %.300s)", path ? path : "(unset)");
-    for (const char *p = path; p && *p;) {
-        size_t k = strcspn(p, ":");
-        char f[4096];
-        snprintf(f, sizeof f, "%.*s/python3", (int)(k ? k : 1), k ? p : ".");
-        if (access(f, X_OK) == 0) {
-            snprintf(cand[n].exe, sizeof cand[0].exe, "%s", f);
-            break;
+    for (const char *p = path; p && *p && cand[n].exe[0] == '(';) {
+        size_t k = strcspn(p, (char[]){HGP_PATH_LIST_SEP, 0});
+        for (int j = 0; HGP_PYTHON_NAMES[j]; j++) {
+            char f[4096];
+            snprintf(f, sizeof f, "%.*s/%s", (int)(k ? k : 1), k ? p : ".", HGP_PYTHON_NAMES[j]);
+            if (hgp_is_executable(f)) {
+                snprintf(cand[n].exe, sizeof cand[0].exe, "%s", f);
+                break;
+            }
         }
-        p += k + (p[k] == ':');
+        p += k + (p[k] == HGP_PATH_LIST_SEP);
     }
     n++;
     for (int i = 0; i < n; i++) {
@@ -557,7 +510,7 @@ static void start_python(const char *resources) {
             break;
         }
         c->ok = 0;
-        if (dlsym(RTLD_DEFAULT, "Py_IsInitialized")) {
+        if (loaded_libpython) {
             /* a libpython was loaded and failed: the process cannot try another */
             n = i + 1;
             break;
@@ -571,8 +524,7 @@ static void start_python(const char *resources) {
         if (k < sizeof py_failure)
             snprintf(py_failure + k, sizeof py_failure - k,
                      " fix: set HBM_CORE_PYTHON to the python executable of an environment with Python >= 3.10 and "
-                     "numpy and scipy (e.g. python3 -m venv ~/hbm-venv && ~/hbm-venv/bin/pip install numpy scipy "
-                     "numba; HBM_CORE_PYTHON=~/hbm-venv/bin/python)");
+                     "numpy and scipy (e.g. %s)", HGP_FIX_EXAMPLE);
     }
     for (int i = 0; i < n; i++) {
         free(cand[i].paths);
@@ -630,7 +582,9 @@ static PyObject *load_runtime(const char *path, const char *module) {
     PyObject *g = PyDict_New();
     if (!g) return NULL;
     PyDict_SetItemString(g, "__builtins__", PyEval_GetBuiltins());
-    PyObject *r = PyRun_String(BOOT, Py_file_input, g, g);
+    PyObject *code = Py_CompileString(BOOT, "<hgp boot>", Py_file_input);
+    PyObject *r = code ? PyEval_EvalCode(code, g, g) : NULL;
+    Py_XDECREF(code);
     PyObject *res = NULL;
     if (r) {
         PyObject *env = PyDict_New();
@@ -845,12 +799,12 @@ fmi2Component fmi2Instantiate(fmi2String instanceName, fmi2Type fmuType, fmi2Str
     for (const char *g = guid; *g && mk + 1 < sizeof module; g++)
         if ((*g >= '0' && *g <= '9') || (*g >= 'a' && *g <= 'z') || (*g >= 'A' && *g <= 'Z')) module[mk++] = *g;
     module[mk] = 0;
-    pthread_mutex_lock(&py_lock);
+    hgp_lock(&py_lock);
     if (!py_started) {
         start_python(resources);
         py_started = 1;
     }
-    pthread_mutex_unlock(&py_lock);
+    hgp_unlock(&py_lock);
     if (py_failure[0]) {
         logf_(S, fmi2Error, "logStatusError", "fmi2Instantiate: %s", py_failure);
         free(S->name);

@@ -163,7 +163,7 @@ def postprocess(xml_bytes: bytes, interface: dict) -> bytes:
 
 # ------------------------------------------------------------------------------------------ binary
 #: the binding as built at install (setup.py: build_ext), beside this file
-BINARY_GLOB = "_hgp_binding*.so"
+BINARY_GLOB = "_hgp_binding.*"
 #: the C compiler's flags: optimised, NDEBUG, stripped, no path of this machine in the binary, and no
 #: libpython, no RUNPATH: the binary finds a Python at run time (pyapi.h, binding.c)
 CFLAGS = ["-shared", "-fPIC", "-O2", "-std=c11", "-D_GNU_SOURCE", "-DNDEBUG", "-fvisibility=hidden", "-Wall",
@@ -191,12 +191,45 @@ def compile_binary(out, cc: str | None = None) -> Path:
     return out
 
 
+#: the Windows binary, cross-compiled from the same source with mingw-w64 (at install when it is there;
+#: a DLL under the file name setuptools gives the extension)
+WIN64_GLOB = "_hgp_binding_win64.*"
+MINGW = "x86_64-w64-mingw32-gcc"
+
+
+def compile_win64(out) -> Path:
+    """Cross-compile binding.c into a win64 DLL (mingw-w64): it needs only KERNEL32 and msvcrt, and finds
+    python3.dll (the stable ABI's) of a CPython >= 3.10 at run time."""
+    cc = shutil.which(MINGW)
+    if not cc:
+        raise BuildError(f"no {MINGW} (Debian: apt-get install mingw-w64) to build binaries/win64")
+    out = Path(out)
+    part = out.with_name(out.name + ".part")
+    cmd = [cc, "-shared", "-O2", "-std=c11", "-DNDEBUG", "-Wall", "-Wno-unused-parameter", "-s", "-static-libgcc",
+           "-I.", "binding.c", "-o", str(part.resolve())]
+    r = subprocess.run(cmd, capture_output=True, text=True, cwd=HERE)
+    if r.returncode != 0:
+        raise BuildError(f"cross-compiling the FMU's win64 binary failed ({' '.join(cmd)}):\n{r.stderr}")
+    os.replace(part, out)
+    return out
+
+
+def win64_binary(tmp: Path):
+    """The win64 binary built at install, else cross-compiled now, else None (no mingw-w64 here)."""
+    found = sorted(HERE.glob(WIN64_GLOB), key=lambda p: p.stat().st_mtime)
+    f = found[-1] if found else HERE / "(none)"
+    newest_src = max((HERE / n).stat().st_mtime for n in ("binding.c", "pyapi.h", "fmi2.h", "platform.h"))
+    if f.exists() and (f.stat().st_mtime >= newest_src or not shutil.which(MINGW)):
+        return f
+    return compile_win64(tmp / "hgp_binding.dll") if shutil.which(MINGW) else None
+
+
 def installed_binary():
     """The binary built at install, if it is there and not older than its sources."""
     found = sorted(HERE.glob(BINARY_GLOB), key=lambda p: p.stat().st_mtime)
     if not found:
         return None
-    newest_src = max((HERE / f).stat().st_mtime for f in ("binding.c", "pyapi.h", "fmi2.h"))
+    newest_src = max((HERE / f).stat().st_mtime for f in ("binding.c", "pyapi.h", "fmi2.h", "platform.h"))
     return found[-1] if found[-1].stat().st_mtime >= newest_src else None
 
 
@@ -304,6 +337,7 @@ def build_fmu(script: Path, dest: str | os.PathLike, packages=(), key: str | Non
         # choice of binding.c, used only if it still exists and passes the check there)
         binding_txt = f"guid={guid}\npython={os.path.abspath(sys.executable)}\n"
         so = binary(tmp)
+        dll = win64_binary(tmp)
         out = dest / f"{model_id}.fmu"
         part = dest / f".{model_id}.fmu.part"
         with zipfile.ZipFile(part, "w", zipfile.ZIP_DEFLATED) as zout:
@@ -314,6 +348,8 @@ def build_fmu(script: Path, dest: str | os.PathLike, packages=(), key: str | Non
                     data = xml
                 zout.writestr(item, data)
             zout.write(so, f"binaries/linux64/{model_id}.so")
+            if dll is not None:
+                zout.write(dll, f"binaries/win64/{model_id}.dll")
             zout.writestr("resources/hgp_runtime.py", runtime_src)
             zout.writestr("resources/hgp_runtime.json", json.dumps(manifest, indent=1) + "\n")
             zout.writestr("resources/hgp_binding.txt", binding_txt)

@@ -5,18 +5,19 @@
  * Only functions that every CPython 3.10-3.13 exports are used, and only through their function form
  * (the Py_INCREF / PyTuple_GET_ITEM / PyUnicode_Check macros of Python.h read object layouts that differ
  * between versions and builds: here they are the functions Py_IncRef, PyTuple_GetItem and
- * PyObject_IsInstance with the exported type objects). Most are in the stable ABI; the exceptions
- * (PyRun_String, Py_InitializeEx, PyErr_SetInterrupt) exist, unchanged, in every version. */
+ * PyObject_IsInstance with the exported type objects). All are in the stable ABI (Py_LIMITED_API
+ * 3.10), so that on Windows they come from python3.dll, the stable ABI's forwarder. */
 #ifndef HGP_PYAPI_H
 #define HGP_PYAPI_H
 
-#include <dlfcn.h>
 #include <stdarg.h>
 #include <stddef.h>
-#include <sys/types.h>
+#include <stdint.h>
+
+#include "platform.h"
 
 typedef struct _object PyObject;
-typedef ssize_t Py_ssize_t;
+typedef intptr_t Py_ssize_t;
 typedef int PyGILState_STATE; /* an enum in CPython: int-sized */
 typedef struct _ts PyThreadState;
 
@@ -31,7 +32,8 @@ typedef struct _ts PyThreadState;
     X(void, PyGILState_Release, (PyGILState_STATE))                                                    \
     X(PyThreadState *, PyEval_SaveThread, (void))                                                      \
     X(PyObject *, PyEval_GetBuiltins, (void))                                                          \
-    X(PyObject *, PyRun_String, (const char *, int, PyObject *, PyObject *))                           \
+    X(PyObject *, Py_CompileString, (const char *, const char *, int))                                 \
+    X(PyObject *, PyEval_EvalCode, (PyObject *, PyObject *, PyObject *))                               \
     X(PyObject *, PyImport_ImportModule, (const char *))                                               \
     X(void, PyErr_Clear, (void))                                                                       \
     X(PyObject *, PyErr_Occurred, (void))                                                              \
@@ -73,7 +75,7 @@ typedef struct _ts PyThreadState;
     X(PyObject *, PyUnicode_FromString, (const char *))                                                \
     X(PyObject *, PyUnicode_DecodeUTF8, (const char *, Py_ssize_t, const char *))                      \
     X(PyObject *, PyUnicode_DecodeFSDefault, (const char *))                                           \
-    X(const char *, PyUnicode_AsUTF8, (PyObject *))                                                    \
+    X(const char *, PyUnicode_AsUTF8AndSize, (PyObject *, Py_ssize_t *))                               \
     X(PyObject *, PyBytes_FromStringAndSize, (const char *, Py_ssize_t))                               \
     X(char *, PyBytes_AsString, (PyObject *))                                                          \
     X(Py_ssize_t, PyBytes_Size, (PyObject *))
@@ -95,14 +97,14 @@ typedef struct {
 static PyApi hgp_py;
 
 #define HGP_LOAD_FN(ret, name, args)                                       \
-    *(void **)(&hgp_py.name) = dlsym(h, #name);                            \
+    *(void **)(&hgp_py.name) = hgp_sym(h, #name);                            \
     if (!hgp_py.name) return #name;
 #define HGP_LOAD_OBJ(name)                                                 \
-    hgp_py.name = (PyObject *)dlsym(h, #name);                             \
+    hgp_py.name = (PyObject *)hgp_sym(h, #name);                             \
     if (!hgp_py.name) return #name;
 #define HGP_LOAD_PTR(name)                                                 \
     {                                                                      \
-        PyObject **p_ = (PyObject **)dlsym(h, #name);                      \
+        PyObject **p_ = (PyObject **)hgp_sym(h, #name);                      \
         if (!p_) return #name;                                             \
         hgp_py.name = *p_;                                                 \
     }
@@ -126,7 +128,8 @@ static const char *hgp_load_api_pointers(void *h) {
 #define PyGILState_Release hgp_py.PyGILState_Release
 #define PyEval_SaveThread hgp_py.PyEval_SaveThread
 #define PyEval_GetBuiltins hgp_py.PyEval_GetBuiltins
-#define PyRun_String hgp_py.PyRun_String
+#define Py_CompileString hgp_py.Py_CompileString
+#define PyEval_EvalCode hgp_py.PyEval_EvalCode
 #define PyImport_ImportModule hgp_py.PyImport_ImportModule
 #define PyErr_Clear hgp_py.PyErr_Clear
 #define PyErr_Occurred hgp_py.PyErr_Occurred
@@ -169,7 +172,7 @@ static const char *hgp_load_api_pointers(void *h) {
 #define PyUnicode_FromString hgp_py.PyUnicode_FromString
 #define PyUnicode_DecodeUTF8 hgp_py.PyUnicode_DecodeUTF8
 #define PyUnicode_DecodeFSDefault hgp_py.PyUnicode_DecodeFSDefault
-#define PyUnicode_AsUTF8 hgp_py.PyUnicode_AsUTF8
+#define PyUnicode_AsUTF8(o) hgp_py.PyUnicode_AsUTF8AndSize((o), NULL)
 #define PyBytes_FromStringAndSize hgp_py.PyBytes_FromStringAndSize
 
 #define Py_file_input 257

@@ -16,7 +16,24 @@
  *   time LABEL (prints "time LABEL SECONDS", a monotonic clock) | bench N H VR (as run, printing only
  *   "bench STATUS SECONDS" for the N steps with one fmi2GetReal each)
  */
+#ifdef _WIN32 /* the same master for binaries/win64 (mingw-w64; run under wine in the tests) */
+#include <stdio.h>
+#include <windows.h>
+#define RTLD_NOW 0
+#define RTLD_LOCAL 0
+static void *dlopen(const char *p, int f) { (void)f; return (void *)LoadLibraryA(p); }
+static void *dlsym(void *h, const char *n) { return (void *)GetProcAddress((HMODULE)h, n); }
+static int dlclose(void *h) { return FreeLibrary((HMODULE)h) ? 0 : 1; }
+static const char *dlerror(void) { static char b[64]; snprintf(b, sizeof b, "error %lu", GetLastError()); return b; }
+#define PLATFORM_DIR "win64"
+#define LIB_EXT "dll"
+#define URI_PREFIX "file:///" /* file:///C:/... */
+#else
 #include <dlfcn.h>
+#define PLATFORM_DIR "linux64"
+#define LIB_EXT "so"
+#define URI_PREFIX "file://"
+#endif
 #include <stdarg.h>
 #include <stdio.h>
 #include <stdlib.h>
@@ -86,7 +103,15 @@ static void put(const char *cmd, fmi2Status s) { printf("%s %s\n", cmd, s <= fmi
 
 static double now(void) {
     struct timespec ts;
+#ifdef _WIN32
+    LARGE_INTEGER f, c;
+    QueryPerformanceFrequency(&f);
+    QueryPerformanceCounter(&c);
+    ts.tv_sec = (time_t)(c.QuadPart / f.QuadPart);
+    ts.tv_nsec = (long)((c.QuadPart % f.QuadPart) * 1000000000LL / f.QuadPart);
+#else
     clock_gettime(CLOCK_MONOTONIC, &ts);
+#endif
     return (double)ts.tv_sec + 1e-9 * (double)ts.tv_nsec;
 }
 
@@ -99,8 +124,8 @@ int main(int argc, char **argv) {
     }
     char path[4096], uri[4200];
     const char *guid = argv[3];
-    snprintf(path, sizeof path, "%s/binaries/linux64/%s.so", argv[1], argv[2]);
-    snprintf(uri, sizeof uri, "file://%s/resources", argv[1]);
+    snprintf(path, sizeof path, "%s/binaries/" PLATFORM_DIR "/%s." LIB_EXT, argv[1], argv[2]);
+    snprintf(uri, sizeof uri, URI_PREFIX "%s/resources", argv[1]);
     lib = dlopen(path, RTLD_NOW | RTLD_LOCAL);
     if (!lib) {
         printf("dlopen failed: %s\n", dlerror());
@@ -155,8 +180,8 @@ int main(int argc, char **argv) {
                 RESOLVE();
             }
         } else if (!strcmp(c, "fmu")) { /* a second FMU in this process: later instances are its */
-            snprintf(path, sizeof path, "%s/binaries/linux64/%s.so", argv[i + 1], argv[i + 2]);
-            snprintf(uri, sizeof uri, "file://%s/resources", argv[i + 1]);
+            snprintf(path, sizeof path, "%s/binaries/" PLATFORM_DIR "/%s." LIB_EXT, argv[i + 1], argv[i + 2]);
+            snprintf(uri, sizeof uri, URI_PREFIX "%s/resources", argv[i + 1]);
             guid = argv[i + 3];
             i += 3;
             lib = dlopen(path, RTLD_NOW | RTLD_LOCAL);

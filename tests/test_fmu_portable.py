@@ -177,6 +177,41 @@ def test_build_needs_no_compiler(tmp_path):
         assert fh.read() == b.read_bytes()
 
 
+WINE = shutil.which("wine64") or ("/usr/lib/wine/wine64" if os.path.exists("/usr/lib/wine/wine64") else None)
+MINGW = shutil.which("x86_64-w64-mingw32-gcc")
+
+
+def test_windows_binary_under_wine_refuses_cleanly_without_a_python(unzipdir, tmp_path):
+    """binaries/win64 (cross-compiled with mingw-w64 from the same source) in a Windows C master (the
+    same tests/fmi2_master.c) under wine64: no Windows CPython there, so fmi2Instantiate returns NULL with
+    the one message that lists what it tried and the fix. (Running the slave on Windows needs a Windows
+    CPython with numpy and scipy, which this machine does not have.)"""
+    dll = os.path.join(unzipdir, "binaries", "win64", "HypoidGearPair.dll")
+    if not os.path.exists(dll):
+        pytest.skip("the FMU has no binaries/win64: mingw-w64 is not installed (apt-get install mingw-w64)")
+    if not (WINE and MINGW):
+        pytest.skip("wine64 or mingw-w64 is not installed (apt-get install mingw-w64 wine64)")
+    deps = subprocess.run(["x86_64-w64-mingw32-objdump", "-p", dll], capture_output=True, text=True).stdout
+    assert {ln.split(":")[1].strip() for ln in deps.splitlines() if "DLL Name" in ln} <= {"KERNEL32.dll", "msvcrt.dll"}
+    text = subprocess.run(["strings", "-a", dll], capture_output=True, text=True, check=True).stdout
+    assert ROOT not in text and sys.prefix not in text
+    exe = str(tmp_path / "fmi2_master.exe")
+    r = subprocess.run([MINGW, "-O2", "-Wall", "-Werror", "-std=c11", f"-I{ROOT}/fmu_src",
+                        os.path.join(HERE, "fmi2_master.c"), "-o", exe, "-static"], capture_output=True, text=True)
+    assert r.returncode == 0, r.stderr
+    md = read_model_description(unzipdir)
+    env = {"PATH": "/usr/bin:/bin", "HOME": str(tmp_path), "WINEPREFIX": str(tmp_path / "wine"), "WINEDEBUG": "-all"}
+    r = subprocess.run([WINE, exe, "Z:" + str(unzipdir), md.coSimulation.modelIdentifier, md.guid, "inst", "g"],
+                       capture_output=True, text=True, env=env, timeout=600)
+    out = r.stdout.splitlines()
+    log = [ln for ln in r.stderr.splitlines() if ln.startswith("LOG ")]
+    assert "inst 0 null" in out, (out, r.stderr[-2000:])
+    errors = [m for m in log if " error " in m]
+    assert len(errors) == 1 and "no Python to run the FMU's slave was found" in errors[0], log
+    assert "python.exe on PATH" in errors[0] and "HBM_CORE_PYTHON=" in errors[0] and "pip install numpy scipy" \
+        in errors[0]
+
+
 # ------------------------------------------------------------------------------------------- matrix
 def test_another_cpython_with_numba(master, unzipdir, vr, ref, py312, py312_cache):
     """CPython 3.12 (the FMU was built with 3.11) through HBM_CORE_PYTHON: the same binary loads its
