@@ -47,8 +47,12 @@ def test_model_description_quality(fmu_path):
         names = z.namelist()
     assert "resources/hbm_core/model.py" in names and "resources/hypoid_gear_pair.py" in names
     assert "resources/hgp_runtime.py" in names and "resources/hgp_runtime.json" in names
-    # the project's binary only (pythonfmu 0.7's would turn every error into Fatal)
-    assert [n for n in names if n.startswith("binaries/")] == ["binaries/linux64/HypoidGearPair.so"]
+    # the project's binaries only (pythonfmu 0.7's would turn every error into Fatal): linux64, and win64
+    # where mingw-w64 built it (issue 19)
+    import shutil
+    expected = ["binaries/linux64/HypoidGearPair.so"] + (["binaries/win64/HypoidGearPair.dll"]
+                                                         if shutil.which("x86_64-w64-mingw32-gcc") else [])
+    assert sorted(n for n in names if n.startswith("binaries/")) == expected
     cs = root.find("CoSimulation")
     assert cs.get("canGetAndSetFMUstate") == "true" and cs.get("canSerializeFMUstate") == "true"
     de = root.find("DefaultExperiment")
