@@ -530,16 +530,16 @@ def test_a_missing_resources_folder_is_described(unzipdir, c_master_exe, tmp_pat
     shutil.copy(os.path.join(unzipdir, "modelDescription.xml"), d)
     rc, out, logs, err = run_c(c_master_exe, str(d), ["inst", "g"])
     assert "inst 0 null" in out, out
-    assert any("is not the resources folder of this FMU" in m for m in logs), logs
+    assert any("is fmuResourceLocation the FMU's resources folder?" in m and str(d) in m for m in logs), logs
     assert not any("could not be described" in m for m in logs), logs
 
 
-def test_an_http_resource_location_is_described():
-    from fmu_src import runtime
-    with pytest.raises(runtime.Failure, match="is not a file: URI"):
-        runtime.resource_path("http://example.org/fmu/resources")
-    assert runtime.resource_path("file:///tmp/t_uni%C3%A9/fmu/resources") == os.fsdecode(
-        "/tmp/t_unié/fmu/resources".encode("utf-8"))
+def test_an_http_resource_location_is_described(unzipdir, c_master_exe):
+    from fmu_helpers import run_c
+    uri = "http://example.org/fmu/resources"
+    rc, out, logs, err = run_c(c_master_exe, str(unzipdir), ["uri", uri, "inst", "g"])
+    assert "inst 0 null" in out, out
+    assert any(f"fmuResourceLocation {uri} is not a local file: URI" in m for m in logs), logs
 
 
 def test_a_non_ascii_home_is_printable_in_the_log():

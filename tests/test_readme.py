@@ -105,7 +105,9 @@ def test_quick_start_is_what_ci_runs():
     ci = (ROOT / ".ci" / "run").read_text()
     ci_cmds = [c for c in _shell_lines(ci) if not c.startswith(("set ", "cd ", "#!"))]
     norm = lambda c: c.replace(" -q ", " ")  # CI may install quietly
-    assert [norm(c) for c in ci_cmds] == [norm(c) for c in quick], (ci_cmds, quick)
+    # .ci/run may first install system packages the tests use (mingw-w64, wine64); then exactly these two
+    assert [norm(c) for c in ci_cmds[-2:]] == [norm(c) for c in quick], (ci_cmds, quick)
+    assert all("apt-get" in c or not c.startswith(("python", ".venv")) for c in ci_cmds[:-2]), ci_cmds
 
 
 def test_adaptations_match_the_readme():
