@@ -632,13 +632,16 @@ static fmi2Status py_error(Instance *S, const char *fn) {
         PyErr_Clear();
     } else {  /* no runtime yet (loading it failed): the exception's own words */
         PyErr_Clear();
+        PyObject *nm = type ? PyObject_GetAttrString(type, "__name__") : NULL;
+        const char *tname = nm ? PyUnicode_AsUTF8(nm) : NULL;
+        if (!tname) PyErr_Clear();
         PyObject *txt = value ? PyObject_Str(value) : NULL;
-        PyObject *b = txt ? PyUnicode_AsEncodedString(txt, "utf-8", "surrogateescape") : NULL;
-        if (!b) PyErr_Clear();
-        if (S) log_error(S, "%s: %s: %s", fn, type ? ((PyTypeObject *)type)->tp_name : "error",
-                         b ? PyBytes_AS_STRING(b) : "(the exception could not be described)");
-        Py_XDECREF(b);
+        const char *text = txt ? PyUnicode_AsUTF8(txt) : NULL;
+        if (!text) PyErr_Clear();   /* e.g. a lone surrogate from an undecodable path */
+        if (S) log_error(S, "%s: %s: %s", fn, tname ? tname : "error",
+                         text ? text : "(the exception's text is not printable as UTF-8)");
         Py_XDECREF(txt);
+        Py_XDECREF(nm);
     }
     Py_XDECREF(d);
     Py_XDECREF(type);
