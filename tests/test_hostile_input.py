@@ -18,6 +18,7 @@ import pytest
 
 import hbm_core as hc
 from hbm_core.cli import app as cli
+from hbm_core.cli.outdir import LOCK_NAME
 from hbm_core.common import atomic
 from hbm_core.studies import runner as studies
 from hbm_core.common.errors import ParameterError
