@@ -51,6 +51,20 @@ def _branch():
     return hc.frequency_response(P, 0.3, 0.35)
 
 
+def _point(**change):
+    """A point of the baseline branch, with fields changed (e.g. its coefficients)."""
+    import dataclasses
+    return dataclasses.replace(hc.frequency_response(P, 0.3, 0.32, stability=False).points[0], **change)
+
+
+GP = dict(z_p=9, z_g=41, I_p=2e-3, I_g=0.25, lambda_pd1=0.03, lambda_gd1=0.12, k_d1=1e8, b=50e-6, T_p=20.0,
+          damping_ratio=0.05)
+
+
+def _conv():
+    return hc.GearPair(**GP).dimensionless()
+
+
 # (function, bad calls): each lambda must raise ParameterError
 CASES = {
     "integrate": [
@@ -137,6 +151,69 @@ CASES = {
                 lambda: hc.Profile((0, NAN), (1, 2)), lambda: hc.Profile.ramp(0, 1, 0, 2),
                 lambda: hc.Profile.from_function(math.sin, 0, 1, n=1),
                 lambda: hc.Profile.from_function("sin", 0, 1)],
+    "GearPair": [
+        lambda: hc.GearPair(**(GP | {"z_p": "9"})),              # wrong type
+        lambda: hc.GearPair(**(GP | {"b": NAN})),
+        lambda: hc.GearPair(**(GP | {"k_d1": -1.0})),            # out of range
+        lambda: hc.GearPair(**(GP | {"z_p": 0})),
+        lambda: hc.GearPair(**(GP | {"te": 5e-6})),              # a number for a series
+        lambda: hc.GearPair(**(GP | {"te": [[1e-6, 0.0]]})),     # wrong shape
+        lambda: hc.GearPair(**(GP | {"k_d": [NAN]})),
+        lambda: hc.GearPair(**(GP | {"c_d1": 100.0})),           # both damping_ratio and c_d1
+    ],
+    "load_gear_pair": [lambda: hc.load_gear_pair(None), lambda: hc.load_gear_pair(5),
+                       lambda: hc.load_gear_pair(["a.toml"]), lambda: hc.load_gear_pair("/nonexistent/g.toml"),
+                       lambda: hc.load_gear_pair(__file__)],     # not TOML
+    "gear_pair_preset": [lambda: hc.gear_pair_preset("nope"), lambda: hc.gear_pair_preset(["light-load"]),
+                         lambda: hc.gear_pair_preset(None)],
+    "time_history": [
+        lambda: hc.time_history(None, P),
+        lambda: hc.time_history(_point(), {"zeta": 0.1}),
+        lambda: hc.time_history(_point(), P, conversion="SI"),
+        lambda: hc.time_history(_point(), P, n_per_mesh=0),
+        lambda: hc.time_history(_point(), P, n_per_mesh=NAN),
+        lambda: hc.time_history(_point(), P, n_per_mesh="64"),
+        lambda: hc.time_history(_point(X=np.full_like(_point().X, NAN)), P),
+        lambda: hc.time_history(_point(X=np.zeros(0)), P),          # written without coefficients
+        lambda: hc.time_history(_point(X=np.zeros((3, 3))), P),     # wrong shape
+    ],
+    "order_amplitudes": [
+        lambda: hc.order_amplitudes("abc", 1),
+        lambda: hc.order_amplitudes(1.0, 1),                     # 0-d
+        lambda: hc.order_amplitudes([[1.0, 2.0], [3.0]], 1),     # ragged
+        lambda: hc.order_amplitudes([1.0, NAN, 0.0], 1),
+        lambda: hc.order_amplitudes(np.zeros(8), 0),
+        lambda: hc.order_amplitudes(np.zeros(8), 1.5),
+        lambda: hc.order_amplitudes(np.zeros(8), "1"),
+        lambda: hc.order_amplitudes(np.zeros(8), 1, orders=0),
+    ],
+    "branch_columns": [
+        lambda: hc.branch_columns(None, _conv()),
+        lambda: hc.branch_columns("branch.json", _conv()),
+        lambda: hc.branch_columns(hc.frequency_response(_conv().params, 0.3, 0.31, stability=False), None),
+        lambda: hc.branch_columns(hc.frequency_response(_conv().params, 0.3, 0.31, stability=False),
+                                  _conv().scales),               # Scales lack the speeds and static force
+        lambda: hc.branch_columns(hc.frequency_response(_conv().params, 0.3, 0.31, stability=False), _conv(),
+                                  n_per_mesh=NAN),
+        lambda: hc.branch_columns(hc.frequency_response(_conv().params, 0.3, 0.31, stability=False), _conv(),
+                                  n_per_mesh=1),
+    ],
+    "run_up": [
+        lambda: hc.run_up(None, 0.5, 0.6, 1e-3),
+        lambda: hc.run_up({"zeta": 0.1}, 0.5, 0.6, 1e-3),
+        lambda: hc.run_up(P, "0.5", 0.6, 1e-3),
+        lambda: hc.run_up(P, [0.5], 0.6, 1e-3),
+        lambda: hc.run_up(P, NAN, 0.6, 1e-3),
+        lambda: hc.run_up(P, 0.0, 0.6, 1e-3),
+        lambda: hc.run_up(P, 0.5, 0.5, 1e-3),                    # neither up nor down
+        lambda: hc.run_up(P, 0.5, 0.6, 0.0),
+        lambda: hc.run_up(P, 0.5, 0.6, 1e-12),                   # 8.8e9 mesh periods
+        lambda: hc.run_up(P, 0.5, 0.6, 1e-3, settle_periods=-1),
+        lambda: hc.run_up(P, 0.5, 0.6, 1e-3, window=0),
+        lambda: hc.run_up(P, 0.5, 0.6, 1e-3, orders=20),         # >= n_per_mesh / 2
+        lambda: hc.run_up(P, 0.5, 0.6, 1e-3, block=0),
+        lambda: hc.run_up(P, 0.5, 0.6, 1e-3, rtol=NAN),
+    ],
     "Branch.array": [lambda: _branch().array("nope")],
     "Branch.events_of": [lambda: _branch().events_of("folds")],
 }

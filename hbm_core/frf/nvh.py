@@ -24,8 +24,13 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from ..common import checks
+from ..common.errors import ParameterError
 from ..hbm import fourier
 from ..model.equation import E, Model, mesh_force
+from ..model.params import Params
+from ..model.physical import Conversion, Scales
+from ..results.branch import Branch, BranchPoint
 
 ORDERS = 5
 N_PER_MESH = 256
@@ -66,6 +71,26 @@ def _scales_of(conversion):
     return None if conversion is None else getattr(conversion, "scales", conversion)
 
 
+# -- input checks of the public entries (ParameterError naming the input and its range) --------------------
+def _check_params(params):
+    if not isinstance(params, (Params, Model)):
+        raise ParameterError("params", params, "must be a hbm_core.Params (the branch's) or a hbm_core.Model")
+    return _model(params)
+
+
+def _check_n_per_mesh(n_per_mesh):
+    return checks.integer("n_per_mesh", n_per_mesh, 4, 65536)
+
+
+def _check_coefficients(name, X):
+    if not isinstance(X, np.ndarray) or X.ndim != 1 or X.size < 1 or X.size % 2 != 1:
+        raise ParameterError(name, getattr(X, "shape", X), "must hold the 2R + 1 HBM coefficients (a branch "
+                             "point computed or read with them)")
+    if not np.all(np.isfinite(X)):
+        raise ParameterError(name, "NaN/inf", "must be finite")
+    return X
+
+
 def _from_samples(model, phi, x, v, omega, period, scales) -> TimeHistory:
     """DTE and mesh force at the samples (Eq. 16, Eq. 31a's mesh force), scaled to SI if ``scales``."""
     s = model.series(phi)                       # once for both (the series dominate the cost)
@@ -80,13 +105,63 @@ def _from_samples(model, phi, x, v, omega, period, scales) -> TimeHistory:
 
 
 def time_history(point, params, conversion=None, n_per_mesh: int = N_PER_MESH) -> TimeHistory:
-    """A BranchPoint's orbit over one solution period (``point.period`` mesh periods), ``n_per_mesh``
-    samples per mesh period, end point excluded. ``params``: the branch's Params (or Model);
-    ``conversion``: a :class:`hbm_core.model.physical.Conversion` or Scales for SI (None: dimensionless)."""
-    model = _model(params)
-    X = np.asarray(point.X, dtype=float)
-    if X.size < 1:
-        raise ValueError("the point has no coefficients (branch.json written without them)")
+    """One solution period of a branch point's orbit: displacement, dynamic transmission error and mesh force.
+
+    The HBM coefficients of the point are sampled uniformly over ``point.period`` mesh periods
+    (``n_per_mesh`` samples per mesh period, the end point excluded); DTE = b (x~ + e~) (Eq. 16) and the
+    mesh force W = k_d1 b W~ with W~ of Eq. (31a) (restoring + damping).
+
+    Parameters
+    ----------
+    point : BranchPoint
+        A point of a branch computed (or read) with its coefficients, e.g. ``branch.points[i]``.
+    params : Params or Model
+        The branch's parameters (``branch.params``).
+    conversion : optional
+        A gear pair's conversion (``GearPair.dimensionless()``) or a :class:`Scales` for SI output;
+        None (default): dimensionless output.
+    n_per_mesh : int, optional
+        Samples per mesh period, 4 ... 65536 (at least 4R + 8 per solution period are taken).
+
+    Returns
+    -------
+    TimeHistory
+        Attributes ``t``, ``phi`` (mesh phase [rad]), ``x``, ``v``, ``dte``, ``force`` (arrays over the
+        samples), ``omega``, ``period`` and ``si``. In SI (``si`` True): t [s], x [m], v [m/s], dte [m],
+        force [N]; dimensionless otherwise: t~, x~, x~', x~ + e~, W~.
+
+    Raises
+    ------
+    ParameterError
+        If ``point`` is not a BranchPoint with finite coefficients, ``params`` not a Params or Model,
+        ``conversion`` not a conversion, Scales or None, or ``n_per_mesh`` not an integer 4 ... 65536.
+
+    See Also
+    --------
+    order_amplitudes : the mesh orders of a sampled period.
+    branch_columns : the SI columns (DTE, force, orders) of every point of a branch.
+
+    Examples
+    --------
+    The baseline's period-one orbit at omega~ = 0.31, sampled 128 times per mesh period:
+
+    >>> import numpy as np, hbm_core as hc
+    >>> p = hc.baseline()
+    >>> br = hc.frequency_response(p, 0.3, 0.32, stability=False)
+    >>> h = hc.time_history(br.points[-1], p, n_per_mesh=128)
+    >>> h.x.shape, h.period, h.si
+    ((128,), 1, False)
+    >>> bool(np.allclose(h.dte - h.x, p.e[0] * np.cos(h.phi) + p.e[1] * np.sin(h.phi)))   # Eq. (16)
+    True
+    """
+    if not isinstance(point, BranchPoint):
+        raise ParameterError("point", point, "must be a hbm_core.BranchPoint (a point of a Branch)")
+    model = _check_params(params)
+    if conversion is not None and not isinstance(conversion, (Conversion, Scales)):
+        raise ParameterError("conversion", conversion, "must be a gear pair's conversion "
+                             "(GearPair.dimensionless()), a hbm_core.Scales or None")
+    n_per_mesh = _check_n_per_mesh(n_per_mesh)
+    X = _check_coefficients("point.X", np.asarray(point.X, dtype=float))
     R = (X.size - 1) // 2
     P = int(point.period)
     n = max(int(n_per_mesh) * P, 4 * R + 8)
@@ -96,10 +171,53 @@ def time_history(point, params, conversion=None, n_per_mesh: int = N_PER_MESH) -
 
 
 def order_amplitudes(signal, period: int, orders: int = ORDERS) -> np.ndarray:
-    """Zero-to-peak amplitudes of mesh orders 1..orders of one solution period of uniform samples (the
-    signal's unit; the last axis is time): |harmonic order x period| of the DFT, 0 at and beyond the
-    samples' Nyquist limit."""
-    y = np.asarray(signal, dtype=float)
+    """Zero-to-peak amplitudes of the mesh orders 1 ... ``orders`` of one sampled solution period.
+
+    Order m is the harmonic m x ``period`` of the DFT over the samples (a period-n orbit spans n mesh
+    periods; its sub-orders k/n are not listed). An order at or beyond the samples' Nyquist limit is 0.
+
+    Parameters
+    ----------
+    signal : array_like of float
+        Uniform samples of one solution period (end point excluded), time on the last axis, at least 2
+        samples; any unit (e.g. DTE in m or um, force in N).
+    period : int
+        Mesh periods the samples span (the solution's period), 1 ... 4096.
+    orders : int, optional
+        Number of orders, 1 ... 64.
+
+    Returns
+    -------
+    ndarray
+        Shape ``signal.shape[:-1] + (orders,)``: the amplitudes, in the unit of ``signal``.
+
+    Raises
+    ------
+    ParameterError
+        If ``signal`` is not numeric, 0-dimensional, shorter than 2 samples or not finite, or ``period`` or
+        ``orders`` is not an integer in its range.
+
+    Examples
+    --------
+    Orders 1 and 2 of 2 um cos + 0.5 um sin 2 over one mesh period, in um:
+
+    >>> import numpy as np, hbm_core as hc
+    >>> phi = 2 * np.pi * np.arange(64) / 64
+    >>> dte = 2.0 * np.cos(phi) + 0.5 * np.sin(2 * phi)
+    >>> hc.order_amplitudes(dte, period=1, orders=3).round(12)
+    array([2. , 0.5, 0. ])
+    """
+    try:
+        y = np.asarray(signal, dtype=float)
+    except (TypeError, ValueError):
+        raise ParameterError("signal", signal, "must be an array of real numbers (samples of one period)") from None
+    if y.ndim < 1 or y.shape[-1] < 2:
+        raise ParameterError("signal", getattr(signal, "shape", signal), "must be an array with at least 2 "
+                             "samples on its last axis (one solution period)")
+    if not np.all(np.isfinite(y)):
+        raise ParameterError("signal", "NaN/inf", "must be finite")
+    period = checks.integer("period", period, 1, 4096)
+    orders = checks.integer("orders", orders, 1, 64)
     n = y.shape[-1]
     c = np.fft.rfft(y, axis=-1) / n
     out = np.zeros(y.shape[:-1] + (orders,))
@@ -142,11 +260,60 @@ def point_columns(point, params, conversion, n_per_mesh: int = N_PER_MESH) -> di
 
 
 def branch_columns(branch, conversion, n_per_mesh: int = N_PER_MESH) -> dict:
-    """The SI columns of every point of ``branch`` as arrays (name with unit -> array): rpm, mesh Hz,
-    DTE RMS/peak-to-peak/mean [um], mesh force RMS/max [N], dynamic factor, order amplitudes [um], [N].
+    """The SI columns of every point of a branch: speed, dynamic transmission error, mesh force, orders.
 
-    All points of a branch share the period and R, so the orbits are one matrix product (points x
-    samples) and the mesh series are evaluated once for the whole branch."""
+    Per point, from one solution period of its orbit (:func:`time_history`): ``rpm`` (pinion speed [rpm]),
+    ``mesh_hz`` [Hz], ``dte_rms_um``, ``dte_pp_um``, ``mean_deflection_um`` (DTE = b (x~ + e~), Eq. 16,
+    in um), ``force_rms_N``, ``force_max_N`` (mesh force W = k_d1 b W~ of Eq. 31a [N]), ``dynamic_factor``
+    (max W / (T_p / lambda_pd1) [1]), and the amplitudes of mesh orders 1 ... 5, ``dte_o1_um`` ... [um] and
+    ``force_o1_N`` ... [N]. All points of a branch share the period and R, so the orbits are one matrix
+    product (points x samples) and the mesh series are evaluated once for the whole branch.
+
+    Parameters
+    ----------
+    branch : Branch
+        A branch computed for the gear pair's dimensionless parameters (``conversion.params``).
+    conversion
+        The gear pair's conversion, ``GearPair.dimensionless()`` (its scales, speeds and static force).
+    n_per_mesh : int, optional
+        Samples per mesh period, 4 ... 65536.
+
+    Returns
+    -------
+    dict of str to ndarray
+        Column name (with its unit) -> array over ``branch.points`` (empty arrays for an empty branch).
+
+    Raises
+    ------
+    ParameterError
+        If ``branch`` is not a Branch, ``conversion`` not a gear pair's conversion, ``n_per_mesh`` not an
+        integer 4 ... 65536, or a point lacks finite coefficients.
+
+    See Also
+    --------
+    time_history : one period of one point's orbit.
+
+    Examples
+    --------
+    The light-load final drive (9/41 teeth) at pinion speeds about 1800-1900 rpm:
+
+    >>> import hbm_core as hc
+    >>> conv = hc.gear_pair_preset("light-load").dimensionless()
+    >>> w0, w1 = conv.omega_from_rpm(1800.0), conv.omega_from_rpm(1900.0)
+    >>> br = hc.frequency_response(conv.params, w0, w1, stability=False)
+    >>> cols = hc.branch_columns(br, conv, n_per_mesh=64)
+    >>> round(float(cols["rpm"][0]), 6), round(float(cols["rpm"][-1]), 6)
+    (1800.0, 1900.0)
+    >>> bool(abs(cols["mesh_hz"][0] - 1800.0 * 9 / 60) < 1e-6)   # mesh Hz = z_p rpm / 60
+    True
+    >>> bool((cols["dte_o1_um"] > 0).all() and (cols["dynamic_factor"] > 1).all())
+    True
+    """
+    if not isinstance(branch, Branch):
+        raise ParameterError("branch", branch, "must be a hbm_core.Branch")
+    if not isinstance(conversion, Conversion):
+        raise ParameterError("conversion", conversion, "must be a gear pair's conversion (GearPair.dimensionless())")
+    n_per_mesh = _check_n_per_mesh(n_per_mesh)
     pts = branch.points
     if not pts:
         return {c: np.zeros(0) for c in COLUMN_NAMES}
@@ -156,6 +323,9 @@ def branch_columns(branch, conversion, n_per_mesh: int = N_PER_MESH) -> dict:
     if Xs.ndim != 2 or Xs.shape[1] < 1 or any(int(p.period) != P for p in pts):
         rows = [point_columns(p, model, conversion, n_per_mesh) for p in pts]
         return {c: np.array([r[c] for r in rows], dtype=float) for c in COLUMN_NAMES}
+    _check_coefficients("branch.points[0].X", Xs[0])
+    if not np.all(np.isfinite(Xs)):
+        raise ParameterError("branch.points[].X", "NaN/inf", "must be finite")
     R = (Xs.shape[1] - 1) // 2
     n = max(int(n_per_mesh) * P, 4 * R + 8)
     psi = 2.0 * np.pi * np.arange(n) / n

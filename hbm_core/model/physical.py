@@ -20,6 +20,7 @@ scales follow from I_p, lambda_pd1, k_d1, b and sigma alone (:func:`pinion_scale
 from __future__ import annotations
 
 import math
+import os
 from dataclasses import MISSING as dataclasses_MISSING, asdict, dataclass, fields
 
 from ..common import checks
@@ -290,12 +291,70 @@ def _amplitude(coeffs) -> float:
 
 @dataclass(frozen=True)
 class GearPair:
-    """A gear pair in SI units (fields and units: :data:`GEAR_PAIR_FIELDS`).
+    """A gear pair in SI units (fields and units: ``GEAR_PAIR_FIELDS`` of ``hbm_core.model.physical``).
 
     Nothing is inherited from the paper's dimensionless Table 1: an excitation term (stiffness harmonics,
     rotation-radius variation, transmission error) not given is zero, and :meth:`dimensionless` reports
-    which were zero. Damping is a mesh damping ratio or c_d1 [N s/m], not both. Bad values raise
-    ParameterError; implausible ones give a :class:`PhysicalWarning` naming the usual range.
+    which were zero. Damping is a mesh damping ratio or c_d1 [N s/m], not both. Implausible values give a
+    ``PhysicalWarning`` (a UserWarning) naming the usual range. Series are Fourier coefficients after the
+    mean, in the order cos 1, sin 1, cos 2, sin 2, ... of the mesh phase (Eqs. 22-30), in the field's unit.
+
+    Parameters
+    ----------
+    z_p, z_g : int
+        Pinion and gear tooth counts, 1 ... 10000 (mesh frequency [Hz] = z_p x pinion speed [rpm] / 60).
+    I_p, I_g : float
+        Pinion and gear inertias [kg m^2], > 0.
+    lambda_pd1, lambda_gd1 : float
+        Mean drive-side rotation radii of pinion and gear [m], > 0 (Eqs. 26, 28).
+    k_d1 : float
+        Mean drive-side mesh stiffness [N/m], > 0 (Eq. 22).
+    b : float
+        Half backlash [m], > 0.
+    T_p : float
+        Pinion torque [N m], finite (the gear torque balances it, Eq. 31e).
+    damping_ratio : float, optional
+        Mesh damping ratio c_d1 / (2 sqrt(k_d1 m_ed1)) [1], >= 0; give it or ``c_d1``, exactly one.
+    c_d1, c_c1 : float, optional
+        Mean drive/coast mesh damping [N s/m], >= 0 (``c_c1`` only with ``c_d1``; default: ``c_d1``).
+    lambda_pc1, lambda_gc1 : float, optional
+        Mean coast-side rotation radii [m], > 0 (default: the drive side's).
+    k_c1 : float, optional
+        Mean coast-side mesh stiffness [N/m], >= 0 (default: ``k_d1``).
+    k_d, k_c : sequence of float, optional
+        Drive/coast mesh stiffness harmonics [N/m] (default: none).
+    lambda_pd, lambda_pc, lambda_gd, lambda_gc : sequence of float, optional
+        Rotation-radius variation by mesh harmonic [m] (default: none).
+    te : sequence of float, optional
+        Kinematic transmission error by mesh harmonic, zero mean [m] (Eq. 30; default: none).
+
+    Raises
+    ------
+    ParameterError
+        For a value of the wrong type, NaN or out of range, a series that is not a list of finite
+        numbers, or both (or neither) of ``damping_ratio`` and ``c_d1``.
+
+    See Also
+    --------
+    gear_pair_preset : the gear pairs defined in the package.
+    load_gear_pair : a gear pair from a TOML file.
+
+    Examples
+    --------
+    >>> import hbm_core as hc
+    >>> gp = hc.GearPair(z_p=9, z_g=41, I_p=2e-3, I_g=0.25, lambda_pd1=0.03, lambda_gd1=0.12, k_d1=1e8,
+    ...                  b=50e-6, T_p=20.0, damping_ratio=0.05, k_d=[8e6, 0.0], te=[0.0, 5e-6])
+    >>> round(gp.m_ed1, 4)                   # 1 / (0.03^2 / 2e-3 + 0.12^2 / 0.25) [kg], Eq. (18c)
+    1.9701
+    >>> round(gp.omega_n)                    # sqrt(k_d1 / m_ed1) [rad/s]
+    7125
+    >>> conv = gp.dimensionless()
+    >>> round(conv.params.Tp, 4)             # lambda_pd1 T_p / (b omega_n^2 I_p), Eq. (31d)
+    0.1182
+    >>> conv.params.e, conv.zero[:2]         # te / b (Eq. 30); terms not given are zero
+    ((0.0, 0.1), ('k_c', 'lambda_pd'))
+    >>> round(conv.rpm_from_omega(1.0))      # omega_n 60 / (2 pi z_p): pinion rpm at omega~ = 1
+    7559
     """
 
     z_p: int
@@ -478,9 +537,43 @@ def gear_pair_from_dict(d, name: str = "gear_pair") -> GearPair:
 
 
 def load_gear_pair(path) -> GearPair:
-    """Read a TOML file with a ``[gear_pair]`` table (through the size-limited reader of params.py)."""
+    """Read a gear pair from a TOML file holding one ``[gear_pair]`` table.
+
+    The keys are the fields of :class:`GearPair`, in SI units (m, N/m, N s/m, kg m^2, N m); the file is
+    read through the size-limited reader of ``hbm_core.load_toml`` (a regular UTF-8 file of at most 1 MiB).
+
+    Parameters
+    ----------
+    path : str or os.PathLike
+        The TOML file.
+
+    Returns
+    -------
+    GearPair
+        The gear pair the table describes.
+
+    Raises
+    ------
+    ParameterError
+        If ``path`` is not a path, the file is unreadable, too large or malformed, has no ``[gear_pair]``
+        table or other tables beside it, or a field is unknown, missing or invalid.
+
+    Examples
+    --------
+    >>> import os, tempfile, hbm_core as hc
+    >>> with tempfile.TemporaryDirectory() as d:
+    ...     path = os.path.join(d, "pair.toml")
+    ...     with open(path, "w") as fh:
+    ...         _ = fh.write("[gear_pair]\\nz_p = 9\\nz_g = 41\\nI_p = 2e-3\\nI_g = 0.25\\nlambda_pd1 = 0.03\\n"
+    ...                      "lambda_gd1 = 0.12\\nk_d1 = 1e8\\nb = 50e-6\\nT_p = 20.0\\ndamping_ratio = 0.05\\n")
+    ...     gp = hc.load_gear_pair(path)
+    >>> gp.z_p, gp.b, gp.te                  # b in m; an excitation term not given is zero
+    (9, 5e-05, ())
+    """
     from ..common.errors import ParameterError
     from .params import read_toml
+    if isinstance(path, bool) or not isinstance(path, (str, os.PathLike)):
+        raise ParameterError("path", path, "must be a file path (str or os.PathLike) of a TOML file")
     data = read_toml(path, name="gear pair file")
     if "gear_pair" not in data:
         raise ParameterError("gear pair file", str(path), "needs a [gear_pair] table (fields: "
@@ -592,8 +685,38 @@ GEAR_PAIR_PRESETS = {"paper-4.1": paper_section_41, "truck-axle": truck_axle, "l
 
 
 def gear_pair_preset(name: str) -> GearPair:
+    """A gear pair defined in the package, in SI units.
+
+    ``"paper-4.1"``: the paper's Section 4.1 / Table 2 pair (10/43 teeth, b = 20 um, T_p = 0.5 N m, mesh
+    damping ratio 0.05, which the paper does not give); ``"truck-axle"``: a truck rear-axle hypoid (11/41,
+    b = 75 um, T_p = 600 N m); ``"light-load"``: a passenger-car final drive at light load (9/41, b = 50 um,
+    T_p = 20 N m), whose response loses contact and folds near resonance.
+
+    Parameters
+    ----------
+    name : {"paper-4.1", "truck-axle", "light-load"}
+        The preset.
+
+    Returns
+    -------
+    GearPair
+        A new gear pair (each call builds one).
+
+    Raises
+    ------
+    ParameterError
+        If ``name`` is not one of the presets.
+
+    Examples
+    --------
+    >>> import hbm_core as hc
+    >>> gp = hc.gear_pair_preset("paper-4.1")
+    >>> gp.z_p, gp.z_g, gp.b, gp.T_p         # b [m], T_p [N m]
+    (10, 43, 2e-05, 0.5)
+    >>> gp.te                                # TE e~3 = -0.5: -0.5 b = -10 um, sin 1 [m]
+    (0.0, -1e-05)
+    """
     from ..common.errors import ParameterError
-    try:
-        return GEAR_PAIR_PRESETS[name]()
-    except KeyError:
-        raise ParameterError("gear pair preset", name, f"must be one of {', '.join(GEAR_PAIR_PRESETS)}") from None
+    if not isinstance(name, str) or name not in GEAR_PAIR_PRESETS:
+        raise ParameterError("gear pair preset", name, f"must be one of {', '.join(GEAR_PAIR_PRESETS)}")
+    return GEAR_PAIR_PRESETS[name]()

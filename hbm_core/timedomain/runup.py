@@ -22,6 +22,7 @@ import numpy as np
 from ..common import checks
 from ..common.errors import ParameterError
 from ..model.equation import Model
+from ..model.params import Params
 from .integrator import Integrator, Profile
 
 
@@ -132,11 +133,69 @@ def waterfall(t, y, block: int = 1024, hop: int | None = None):
 def run_up(params, omega_start: float, omega_end: float, rate: float, *, settle_periods: int = 300,
            n_per_mesh: int = 32, window: int = 8, orders: int = 3, block: int = 1024, rtol: float = 1e-8,
            atol: float = 1e-10) -> RunUp:
-    """Integrate Eq. (31a) through the ramp omega~ = omega_start -> omega_end at |d omega~/d t~| = ``rate``
-    (a run-up if omega_end > omega_start, else a run-down), after ``settle_periods`` mesh periods at
-    omega_start from the static deflection (the rig's steady start). Order tracking of mesh orders 1..orders
-    of the DTE over windows of ``window`` mesh periods; a waterfall of ``block``-sample blocks.
-    ``n_per_mesh``: DTE samples per mesh period at the highest speed."""
+    """A run-up or run-down as on a test rig: Eq. (31a) integrated through a speed ramp, with order tracking.
+
+    The mesh frequency ramps linearly omega~ = omega_start -> omega_end at the rate ``rate`` =
+    abs(d omega~/d t~) (a run-up if omega_end > omega_start, else a run-down), after ``settle_periods`` mesh periods at
+    omega_start from the static deflection (the rig's steady start). Order tracking of the mesh orders
+    1 ... ``orders`` of the DTE (x~ + e~, Eq. 16) over windows of ``window`` mesh periods, in the phase
+    domain; a waterfall (Hann-windowed short-time spectra) of ``block``-sample blocks. A rate in pinion
+    rpm/s converts as d omega~/d t~ = z_p (2 pi / 60) rate / omega_n^2 (``rate_from_rpm_per_s`` of
+    ``hbm_core.timedomain.runup``); the result in rpm and um: ``RunUp.in_si(conversion)``.
+
+    Parameters
+    ----------
+    params : Params or Model
+        The gear pair (dimensionless, Eq. 31); for a :class:`GearPair`, ``gear_pair.dimensionless().params``.
+    omega_start, omega_end : float
+        Dimensionless mesh frequencies at the ramp's start and end (units of omega_n), >= 1e-3, different.
+    rate : float
+        abs(d omega~ / d t~) of the ramp, > 0; the ramp plus the settling is at most 1e6 mesh periods.
+    settle_periods : int, optional
+        Mesh periods at omega_start before the ramp, 0 ... 1e6.
+    n_per_mesh : int, optional
+        DTE samples per mesh period at the highest speed, 8 ... 4096.
+    window : int, optional
+        Mesh periods per order-tracking window, 1 ... 10000.
+    orders : int, optional
+        Number of tracked mesh orders, 1 ... 64, < n_per_mesh / 2.
+    block : int, optional
+        Samples per waterfall block, 8 ... 2^20 (fewer if the ramp has fewer samples).
+    rtol, atol : float, optional
+        Tolerances of the integration, > 0.
+
+    Returns
+    -------
+    RunUp
+        ``omega`` (the speed at each tracking window's centre), ``orders`` ((n_windows, orders) zero-to-peak
+        DTE amplitudes, in units of b), the waterfall (``spectrum_t``, ``spectrum_omega_t``,
+        ``spectrum_freq`` in units of omega_n, ``spectrum``), ``periods`` (mesh periods of the ramp),
+        ``direction``, ``rate``, ``success`` and ``message`` (whether the integration reached the end).
+
+    Raises
+    ------
+    ParameterError
+        For a parameter of the wrong type, NaN or out of range (``params``, the frequencies, ``rate``, the
+        integers, the tolerances), equal start and end, or a ramp longer than 1e6 mesh periods.
+
+    See Also
+    --------
+    integrate : one time integration with a frequency profile.
+
+    Examples
+    --------
+    A short run-up of the baseline through 0.5 -> 0.6 (about 90 mesh periods), orders over windows of 8
+    mesh periods:
+
+    >>> import hbm_core as hc
+    >>> ru = hc.run_up(hc.baseline(), 0.5, 0.6, rate=1e-4, settle_periods=50, block=256)
+    >>> ru.success, ru.direction, ru.orders.shape[1]
+    (True, 'up', 3)
+    >>> bool(0.5 < ru.omega[0] < ru.omega[-1] < 0.6)          # the windows' speeds rise through the ramp
+    True
+    """
+    if not isinstance(params, (Params, Model)):
+        raise ParameterError("params", params, "must be a hbm_core.Params or a hbm_core.Model")
     w0 = checks.frequency("omega_start", omega_start)
     w1 = checks.frequency("omega_end", omega_end)
     rate = checks.real("rate", rate, 0.0, lo_open=True)
@@ -146,6 +205,9 @@ def run_up(params, omega_start: float, omega_end: float, rate: float, *, settle_
     n_per_mesh = checks.integer("n_per_mesh", n_per_mesh, 8, 4096)
     window = checks.integer("window", window, 1, 10_000)
     orders = checks.integer("orders", orders, 1, 64)
+    block = checks.integer("block", block, 8, 1 << 20)
+    rtol = checks.real("rtol", rtol, 0.0, lo_open=True)
+    atol = checks.real("atol", atol, 0.0, lo_open=True)
     if 2 * orders >= n_per_mesh:
         raise ParameterError("orders", orders, f"must be < n_per_mesh / 2 = {n_per_mesh // 2}")
     T = abs(w1 - w0) / rate
