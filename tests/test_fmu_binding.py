@@ -567,4 +567,4 @@ def test_first_use_loads_the_kernels_compiled_at_build_and_the_next_process_reus
     used = [[m for m in lg if "using the FMU's bundled hbm_core from" in m] for lg in logs]
     assert used[0] == used[1] and len(used[0]) == 1 and str(tmp_path / "cache") in used[0][0]
     folder = used[0][0].rsplit(" from ", 1)[1]
-    assert os.path.isfile(os.path.join(folder, "hbm_core", "cosim.py"))
+    assert os.path.isfile(os.path.join(folder, "fmu_src", "cosim.py"))
