@@ -74,7 +74,7 @@ def test_config_and_set(tmp_path):
     (["frf", "--out", "X", "--config", "/nonexistent.toml"], "config"),
     (["frf", "--out", "X", "--omega-min", "2", "--omega-max", "1"], "omega"),
     (["frf", "--out", "X", "--omega-min", "abc"], "omega-min"),
-    (["frf", "--out", "X", "--harmonics", "0"], "R"),
+    (["frf", "--out", "X", "--harmonics", "0"], "harmonics"),   # frequency_response names its keyword
     (["sweep", "--omega-min", "1", "--omega-max", "2", "--points", "0", "--out", "X"], "points"),
     (["frf"], "--out"),
     (["nosuchcommand"], "nosuchcommand"),
