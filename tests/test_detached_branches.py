@@ -289,7 +289,7 @@ def test_cli_frf_search_option(repro, tmp_path, capsys):
     capsys.readouterr()
     assert main(["frf", "--search", "all", "--out", str(tmp_path / "o3")]) == 2
     err = capsys.readouterr().err.strip().splitlines()
-    assert len(err) == 1 and "--search" in err[0] and "'thorough'" in err[0]
+    assert len(err) == 1 and "--search" in err[0] and "thorough" in err[0]
 
 
 def test_frf_figure_draws_the_isola(repro_branch):
