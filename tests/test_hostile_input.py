@@ -74,7 +74,7 @@ def test_damaged_curve_file_is_reported_and_recomputed(fig7_dir, content, tmp_pa
     out = tmp_path / "st"
     import shutil
     shutil.copytree(fig7_dir, out)
-    bad = out / "curves" / "r_k=1.json"
+    bad = out / "curves" / "r_k_1.json"    # the curve r_k=1 (file names without '=' since issue 24)
     if b'"signature": "S"' in content:
         content = content.replace(b'"S"', json.dumps(studies.signature()).encode())
     bad.write_bytes(content)
@@ -82,22 +82,22 @@ def test_damaged_curve_file_is_reported_and_recomputed(fig7_dir, content, tmp_pa
     notes = []
     res = studies.run("fig7", str(out), plot=False, notify=notes.append)
     assert not res.failed
-    assert len(notes) == 1 and "r_k=1.json is damaged" in notes[0] and "computing it again" in notes[0], notes
+    assert len(notes) == 1 and "r_k_1.json is damaged" in notes[0] and "computing it again" in notes[0], notes
     rec = json.loads(bad.read_text())
     assert rec["status"] == "ok" and rec["label"] == "r_k=1"
     after = {p.name: p.stat().st_mtime_ns for p in (out / "curves").iterdir()}
-    assert [n for n in after if after[n] != before.get(n)] == ["r_k=1.json"]  # only it was recomputed
+    assert [n for n in after if after[n] != before.get(n)] == ["r_k_1.json"]  # only it was recomputed
 
 
 def test_damaged_curve_file_through_the_cli_is_one_line(fig7_dir, tmp_path, capsys):
     import shutil
     out = tmp_path / "st"
     shutil.copytree(fig7_dir, out)
-    (out / "curves" / "r_k=2.json").write_text("garbage{")
+    (out / "curves" / "r_k_2.json").write_text("garbage{")
     code, err = main_err(["study", "fig7", "--out", out, "-q"], capsys)
     assert code == 0
     line = one_line(err)
-    assert "r_k=2.json is damaged: not valid JSON" in line
+    assert "r_k_2.json is damaged: not valid JSON" in line
 
 
 # ----------------------------------------------------------------- 3. SIGTERM, killed writers
@@ -237,7 +237,7 @@ def test_config_must_be_a_small_regular_file(tmp_path, path_kind, capsys):
 # ------------------------------------------------------------------------------------- 9. sizes
 @pytest.mark.parametrize("argv,needle", [
     (["frf", "-R", "4", "--samples", "100000000", "--out", "X"], "n_samples = 100000000 is invalid: must be an integer 9 ... 65536"),
-    (["frf", "-R", "1000000", "--out", "X"], "R (harmonics) = 1000000 is invalid: must be an integer 1 ... 256"),
+    (["frf", "-R", "1000000", "--out", "X"], "harmonics = 1000000 is invalid: must be an integer 1 ... 256"),
     (["study", "fig7", "-R", "0", "--out", "X"], "--harmonics = 0"),
     (["study", "fig7", "-R", "100000", "--out", "X"], "--harmonics = 100000"),
     (["bifurcation", "--samples", "0", "--out", "X"], "--samples = 0"),
