@@ -366,7 +366,7 @@ def other_build(tmp_path_factory):
     clone = tmp_path_factory.mktemp("clone")
     shutil.copytree(os.path.join(ROOT, "hbm_core"), clone / "hbm_core", ignore=shutil.ignore_patterns("__pycache__"))
     shutil.copytree(os.path.join(ROOT, "fmu_src"), clone / "fmu_src", ignore=shutil.ignore_patterns("__pycache__"))
-    params = clone / "hbm_core" / "params.py"
+    params = clone / "hbm_core" / "model" / "params.py"
     text = params.read_text()
     assert text.count("zeta: float = 0.03") == 1
     params.write_text(text.replace("zeta: float = 0.03", "zeta: float = 0.05"))
