@@ -217,6 +217,8 @@ static int uri_to_path(const char *uri, char *out, size_t n) {
         if (strncmp(p, "///", 3) == 0) p += 2;
         else if (strncmp(p, "//localhost/", 12) == 0) p += 11;
         else if (strncmp(p, "//", 2) == 0) return -1; /* another host */
+    } else if (strstr(p, "://")) {
+        return -1; /* http://, ftp://, ...: not a local folder (a plain path has no scheme) */
     }
     size_t k = 0;
     for (; *p && k + 1 < n; p++) {

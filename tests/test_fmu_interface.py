@@ -289,7 +289,9 @@ def test_declared_min_max_are_what_the_set_calls_enforce(unzipdir, md):
     bounded = {v.name: v for v in md.modelVariables if v.min is not None or v.max is not None}
     assert set(bounded) == {"zeta", "r_k", "r_da", "z_p", "z_g", "hbm_index", "hbm_harmonics", "hbm_omega_min",
                             "hbm_omega_max", "rtol", "atol", "units_int", "frequency_input_int", "init_int",
-                            "hbm_branch_int"}
+                            "hbm_branch_int",
+                            # the physical quantities, 1e-30 ... 1e30 (issue 24, item 12)
+                            "b", "k_d1", "I_p", "lambda_pd1", "lambda_gd1"}
     for name, v in bounded.items():
         assert v.causality == "parameter" and v.type in ("Real", "Integer"), name
         conv = float if v.type == "Real" else int

@@ -467,9 +467,10 @@ def test_fold_markers_within_0_009_are_drawn_as_one_with_their_count():
 
 # -- item 18: the host's sys.path after an FMU run in fmpy -------------------------------------------------
 def test_an_fmu_run_in_fmpy_leaves_the_hosts_sys_path_as_it_was(fmu_path, tmp_path):
-    """A fresh interpreter without the repo's hbm_core: the FMU put its cache folder (the bundled
-    packages) and fmpy's extraction folder (deleted after the run) on sys.path; after the last
-    fmi2FreeInstance both are gone, and what the bundled hbm_core imports later (a PEP 562 lazy name, a
+    """A fresh interpreter without the repo's hbm_core: the FMU used to put its cache folder (the bundled
+    packages) and fmpy's extraction folder (deleted after the run) on sys.path. Now the bundle is found by
+    a meta-path finder under its digest name (issue 19): sys.path is the same before, after and at the end,
+    the host gets no plain ``hbm_core``, and what the bundled copy imports later (a PEP 562 lazy name, a
     submodule) and a second run still work."""
     root = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
     script = f"""
@@ -485,11 +486,13 @@ from fmpy import simulate_fmu
 before = list(sys.path)
 r1 = simulate_fmu({fmu_path!r}, start_values={{'omega': 0.7}}, stop_time=2.0, output_interval=0.1, output=['x'])
 after = list(sys.path)
-import hbm_core
-lazy = hbm_core.frequency_response.__name__
-importlib.import_module('hbm_core.timedomain.sweeps')
+name = [m for m in sys.modules if m.startswith('hbm_core_') and '.' not in m][0]
+bundled = sys.modules[name]
+lazy = bundled.frequency_response.__name__
+importlib.import_module(name + '.timedomain.sweeps')
 r2 = simulate_fmu({fmu_path!r}, start_values={{'omega': 0.7}}, stop_time=2.0, output_interval=0.1, output=['x'])
-print(json.dumps({{'before': before, 'after': after, 'end': list(sys.path), 'file': hbm_core.__file__,
+print(json.dumps({{'before': before, 'after': after, 'end': list(sys.path), 'file': bundled.__file__,
+                  'plain': 'hbm_core' in sys.modules,
                   'same': float(r1['x'][-1]) == float(r2['x'][-1]), 'lazy': lazy}}))
 """
     env = dict(os.environ, HBM_CORE_NO_JIT="1", PYTHONPATH="", HBM_CORE_FMU_CACHE=str(tmp_path / "cache"))
@@ -499,6 +502,7 @@ print(json.dumps({{'before': before, 'after': after, 'end': list(sys.path), 'fil
     res = json.loads(out.stdout.strip().splitlines()[-1])
     assert res["file"].startswith(str(tmp_path / "cache"))  # the bundled copy ran
     assert res["after"] == res["before"] and res["end"] == res["before"], (res["before"], res["after"])
+    assert not res["plain"]
     assert res["same"] and res["lazy"] == "frequency_response"
 
 

@@ -39,7 +39,7 @@ def test_study_writes_json_csv_png(fig7_serial):
         assert {"params", "solver", "points", "events"} <= set(br)
         assert br["params"]["r_k"] == c["changes"]["r_k"]
         assert {"omega", "mean", "rms", "stable", "multipliers", "contact"} <= set(br["points"][0])
-        assert (out / f"fig7_{c['label']}.csv").exists()
+        assert (out / f"fig7_{studies._slug(c['label'])}.csv").exists()  # r_k_0.25: no '=' in file names
     assert (out / "fig7.png").stat().st_size > 20000
 
 
