@@ -40,13 +40,13 @@ RUNTIME = HERE / "runtime.py"
 PACKAGES = ("hbm_core", "fmu_src")
 #: what the FMU does not bundle: the command line and the plots (hbm_core), the binding's sources and this
 #: build (fmu_src); the FMU's Python needs only the library and the slave's package
-BUNDLE_IGNORE = {"hbm_core": ("cli", "plotting"), "fmu_src": ("*.c", "*.h", "build.py")}
+BUNDLE_IGNORE = {"hbm_core": ("cli", "plotting"), "fmu_src": ("*.c", "*.h", "build.py", "kernelcache.py")}
 
 # unit name -> SI base-unit exponents
 UNIT_DEFS = {
     "1": {}, "rad": {"rad": "1"}, "s": {"s": "1"}, "rad/s": {"rad": "1", "s": "-1"}, "m": {"m": "1"},
     "m/s": {"m": "1", "s": "-1"}, "N": {"kg": "1", "m": "1", "s": "-2"}, "N.m": {"kg": "1", "m": "2", "s": "-2"},
-    "N/m": {"kg": "1", "s": "-2"}, "kg.m2": {"kg": "1", "m": "2"},
+    "N/m": {"kg": "1", "s": "-2"}, "kg.m2": {"kg": "1", "m": "2"}, "N.s/m": {"kg": "1", "s": "-1"},
 }
 #: namespace of the deterministic GUIDs (uuid5 of the model description's content)
 GUID_NAMESPACE = uuid.UUID("5b0f3a52-3c1e-4d8e-9a57-6f1d2a7c9e40")
@@ -264,9 +264,26 @@ print("HGP-PREBUILD " + json.dumps({"folder": folder, "tag": tag}))
 """
 
 
-def _compile_kernels(stage: Path, packages) -> tuple:
+def _kernel_tag():
+    """runtime.kernel_tag() of this Python (None without numba): what the compiled kernels depend on."""
+    spec = importlib.util.spec_from_file_location("hgp_build_runtime", RUNTIME)
+    m = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(m)
+    try:
+        return m.kernel_tag()
+    except ImportError:
+        return None
+
+
+def _compile_kernels(stage: Path, packages, digest: str) -> tuple:
     """Compile the bundle's numba kernels once, in a fresh process, exactly as the FMU will import them
-    (runtime.prebuild); returns ({zip name: bytes} of the compiled cache, the kernel tag)."""
+    (runtime.prebuild); returns ({zip name: bytes} of the compiled cache, the kernel tag). The same bundle
+    built again on this machine takes them from the build's kernel cache (kernelcache.py)."""
+    from . import kernelcache
+    tag = _kernel_tag()
+    hit = kernelcache.load(digest, tag)
+    if hit is not None:
+        return hit
     cache = stage.parent / "kernel_cache"
     env = {k: v for k, v in os.environ.items() if not k.startswith(("PYTHON", "NUMBA_"))}
     r = subprocess.run([sys.executable, "-c", _PREBUILD, str(stage), str(cache)], capture_output=True, text=True,
@@ -281,6 +298,8 @@ def _compile_kernels(stage: Path, packages) -> tuple:
         for f in sorted((folder / pkg).rglob("__pycache__/*")):
             if f.suffix in (".nbi", ".nbc", ".pyc"):
                 files[f"resources/{f.relative_to(folder).as_posix()}"] = f.read_bytes()
+    if info["tag"] == tag:
+        kernelcache.store(digest, tag, files)
     return files, info["tag"]
 
 
@@ -335,7 +354,7 @@ def build_fmu(script: Path, dest: str | os.PathLike, packages=(), key: str | Non
                 f.parent.mkdir(parents=True, exist_ok=True)
                 f.write_bytes(data)
             (stage / "hgp_runtime.json").write_text(json.dumps(manifest), encoding="utf-8")
-            kernels, manifest["kernels"] = _compile_kernels(stage, packages)
+            kernels, manifest["kernels"] = _compile_kernels(stage, packages, manifest["digest"])
         # what the binary reads before Python runs: the GUID, and the Python that built the FMU (the third
         # choice of binding.c, used only if it still exists and passes the check there)
         binding_txt = f"guid={guid}\npython={os.path.abspath(sys.executable)}\n"

@@ -35,6 +35,22 @@ def checkout_left_as_found():
         assert not changed, f"the test suite changed the checkout {ROOT}: {changed}"
 
 
+@pytest.fixture(scope="session", autouse=True)
+def build_cache(tmp_path_factory):
+    """The FMU builds of the session (and of the processes it starts) share one kernel cache in a temporary
+    folder (fmu_src/kernelcache.py): the first build compiles the kernels, the others reuse them; the
+    user's own ~/.cache is not touched."""
+    import os
+    old = os.environ.get("HBM_CORE_BUILD_CACHE")
+    path = tmp_path_factory.mktemp("build_cache")
+    os.environ["HBM_CORE_BUILD_CACHE"] = str(path)
+    yield path
+    if old is None:
+        os.environ.pop("HBM_CORE_BUILD_CACHE", None)
+    else:
+        os.environ["HBM_CORE_BUILD_CACHE"] = old
+
+
 @pytest.fixture(scope="session")
 def baseline_params():
     return hc.baseline()
