@@ -39,15 +39,38 @@ parameter <code>omega_n</code>: 2175 rad/s at the start values, so 0.138 s and 2
 <p>The outputs come in both unit systems whatever <code>units</code> is: <code>x, v, dte, mesh_force</code>
 dimensionless, <code>x_m</code> [m], <code>v_m_s</code> [m/s], <code>dte_m</code> [m], <code>mesh_force_N</code>
 [N], <code>pinion_mesh_torque</code> and <code>gear_mesh_torque</code> [N.m] in SI. The scales are those of
-Eqs. (18)-(31): length b, time 1/omega_n with omega_n = sqrt(k_d1/m_ed1), m_ed1 = I_p / (lambda_pd1^2 (1 + sigma))
-(Eqs. 18c, 31c), force k_d1 b, torque b omega_n^2 I_p / lambda_pd1. They follow from <code>b, k_d1, I_p,
-lambda_pd1, lambda_gd1</code> and <code>sigma</code>, or from a <code>[physical]</code> table in
-<code>config_file</code> (I_p, I_g, lambda_pd1, lambda_pc1, lambda_gd1, lambda_gc1, k_d1, k_c1, c_d1, c_c1, b, T_p),
-which also sets sigma, zeta and the ratios. The start values of the physical parameters are the quantities the
-paper's Table 2 quotes (b = 20 um, k_d1 = 1.2e8 N/m, I_p = 0.03 kg m^2, lambda_pd1 = 0.026 m, lambda_gd1 =
-0.1119 m, 10/43 teeth); the physical inputs start at the dimensionless defaults omega = 0.5, Tp = 0.1, so the FMU
-runs as it stands in either mode. An input that the chosen mode does not read and that was set to a value other
-than its start value is reported with a warning at initialisation.</p>
+Eqs. (18)-(31): length b, time 1/omega_n with omega_n = sqrt(k_d1/m_ed1), force k_d1 b, torque b omega_n^2 I_p /
+lambda_pd1.</p>
+<h3>Parameters in each mode</h3>
+<ul>
+<li><b>physical</b>: the model is the SI description of the gear pair (hbm_core's <code>GearPair</code>):
+<code>z_p, z_g</code>, <code>I_p, I_g</code> [kg m^2], <code>lambda_pd1, lambda_gd1</code> and the coast sides
+<code>lambda_pc1, lambda_gc1</code> [m], <code>b</code> [m], <code>k_d1</code> and <code>k_c1</code> [N/m], damping
+as the mesh damping ratio <code>damping_ratio</code> or as <code>c_d1</code> (and <code>c_c1</code>) [N s/m], not
+both, and the series in SI by mesh harmonic: <code>k_d_cos1, k_d_sin1, ..., k_d_sin3</code> [N/m] (likewise
+<code>k_c_*</code>), <code>lambda_pd_*, lambda_pc_*, lambda_gd_*, lambda_gc_*</code> [m] and the transmission error
+<code>te_cos1 ... te_sin3</code> [m]. A coast side not set follows the drive side. m_ed1 = 1 / (lambda_pd1^2 / I_p +
+lambda_gd1^2 / I_g) (Eq. 18c). A <code>config_file</code> must then hold one <code>[gear_pair]</code> table (the
+same fields, any series length); the SI parameters set by the importer go on top of it. Implausible values (a
+damping ratio outside 0.005 ... 0.2, a TE larger than the backlash, ...) are logged as Warnings.</li>
+<li><b>dimensionless</b>: the model is the parameter set of Eq. (31): <code>zeta, sigma, r_k, r_da, r_p, r_g</code>
+and the series <code>k_d2 ... k_d7</code>, ..., <code>e2 ... e7</code> (paper index 2 ... 7), or a
+<code>config_file</code> of them (optionally with a <code>[physical]</code> table of the scales' quantities, or a
+<code>[gear_pair]</code> table alone); the scales come from <code>b, k_d1, I_p, lambda_pd1, lambda_gd1</code> and
+sigma, m_ed1 = I_p / (lambda_pd1^2 (1 + sigma)) (Eqs. 18c, 31c).</li>
+</ul>
+<p>Every parameter reads back the value in use after initialisation, in both modes: in units = physical
+<code>sigma, zeta</code> and the series of Eq. (31) give the conversion of the gear pair; in units = dimensionless
+<code>I_g, damping_ratio, te_sin1, ...</code> give the SI values the dimensionless set means. A parameter set to a
+value other than its start value (and than the value in use) that the chosen mode does not use is an
+<b>fmi2Error</b> at fmi2ExitInitializationMode, naming it and what to set instead (sigma in units = physical: set
+I_g). <code>x_switch, x_switch_g</code> (model choices in x~), the start settings and the tolerances are the
+same in both modes. The start values of the SI parameters are the dimensionless defaults (Table 1) for the
+quantities the paper's Table 2 quotes (b = 20 um, k_d1 = 1.2e8 N/m, I_p = 0.03 kg m^2, lambda_pd1 = 0.026 m,
+lambda_gd1 = 0.1119 m, 10/43 teeth; so I_g = 0.741 kg m^2, damping ratio 0.0525, TE -10 um sin 1); the physical
+inputs start at the dimensionless defaults omega = 0.5, Tp = 0.1, so the FMU runs as it stands in either mode, the
+same model. An input that the chosen mode does not read and that was set to a value other than its start value
+is a <b>Warning</b> at initialisation (a master may connect every port whatever the mode).</p>
 
 <h2>Driveline ports (units = physical)</h2>
 <p>Connect a shaft speed to <code>pinion_speed</code> [rad/s] (mesh frequency = z_p Omega_p) and a torque to

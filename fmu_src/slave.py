@@ -66,8 +66,12 @@ def _real_bounds(name):
         return cosim.ATOL_MIN, cosim.ATOL_MAX
     if name in ("hbm_omega_min", "hbm_omega_max"):
         return checks.OMEGA_MIN, None
-    if name in ("b", "k_d1", "I_p", "lambda_pd1", "lambda_gd1"):
+    if name in ("b", "k_d1", "I_p", "lambda_pd1", "lambda_gd1", "I_g", "lambda_pc1", "lambda_gc1"):
         return checks.PHYS_MIN, checks.PHYS_MAX
+    if name in ("k_c1", "c_d1", "c_c1"):
+        return 0.0, checks.PHYS_MAX     # 0 or PHYS_MIN ... PHYS_MAX (the gap is checked at the set call)
+    if name == "damping_ratio":
+        return 0.0, None
     return None, None
 
 #: FMI 2.0 enumeration types (TypeDefinitions/SimpleType): items in order, values 1, 2, ...
@@ -90,6 +94,117 @@ ENUMERATIONS = {
 
 #: start values of the physical parameters: the quantities the paper's Section 4.1 / Table 2 quotes
 PHYSICAL_DEFAULTS = dict(b=20e-6, k_d1=1.2e8, I_p=0.03, lambda_pd1=0.026, lambda_gd1=0.1119, z_p=10, z_g=43)
+#: the scale quantities and tooth counts: SI parameters used in both unit modes
+SHARED_SI = ("b", "k_d1", "I_p", "lambda_pd1", "lambda_gd1")
+#: the SI parameters of units = physical only (the rest of hbm_core.model.physical.GearPair's fields), with
+#: unit, description and the dimensionless parameter of Eq. (31) each replaces (issue 20, item 5)
+SI_SCALARS = {
+    "I_g": ("kg.m2", "gear inertia", "sigma = I_p lambda_gd1^2 / (I_g lambda_pd1^2), Eq. 31c"),
+    "damping_ratio": ("1", "mesh damping ratio c_d1 / (2 sqrt(k_d1 m_ed1)); the coast side has the same "
+                           "(give it or c_d1, not both)", "zeta = damping_ratio / (1 + sigma), Eq. 31b"),
+    "c_d1": ("N.s/m", "mean drive-side mesh damping (give it or damping_ratio, not both)",
+             "zeta, Eq. 31b"),
+    "c_c1": ("N.s/m", "mean coast-side mesh damping (with c_d1; not set: c_d1)", "r_da = c_c1 / c_d1, Eq. 31g"),
+    "k_c1": ("N/m", "mean coast-side mesh stiffness (not set: k_d1)", "r_k = k_c1 / k_d1, Eq. 31i"),
+    "lambda_pc1": ("m", "mean pinion coast-side rotation radius (not set: lambda_pd1)",
+                   "r_p = lambda_pc1 / lambda_pd1, Eq. 31n"),
+    "lambda_gc1": ("m", "mean gear coast-side rotation radius (not set: lambda_gd1)",
+                   "r_g = lambda_gc1 / lambda_gd1, Eq. 31o"),
+}
+#: SI series of units = physical: GearPair field -> (unit, description, dimensionless series it replaces)
+SI_SERIES = {
+    "k_d": ("N/m", "drive-side mesh stiffness variation", "k_d"),
+    "k_c": ("N/m", "coast-side mesh stiffness variation", "k_c"),
+    "lambda_pd": ("m", "pinion drive-side rotation-radius variation", "lambda_pd"),
+    "lambda_pc": ("m", "pinion coast-side rotation-radius variation", "lambda_pc"),
+    "lambda_gd": ("m", "gear drive-side rotation-radius variation", "lambda_gd"),
+    "lambda_gc": ("m", "gear coast-side rotation-radius variation", "lambda_gc"),
+    "te": ("m", "kinematic transmission error (zero mean)", "e"),
+}
+
+
+def si_series_names(key):
+    """cos 1, sin 1, cos 2, ... of the mesh phase: the names of SI series ``key``'s coefficients
+    (``key``_cos1, ``key``_sin1, ...), position for position with series_names of its dimensionless series."""
+    return [f"{key}_{'cos' if i % 2 == 0 else 'sin'}{i // 2 + 1}" for i in range(2 * SERIES_HARMONICS)]
+
+
+def _si_names():
+    return list(SI_SCALARS) + [n for key in SI_SERIES for n in si_series_names(key)]
+
+
+def _dimensionless_model_names():
+    """The parameters of Eq. (31) that units = physical replaces by SI ones (not x_switch, x_switch_g:
+    model choices in x~, used in both modes)."""
+    return ([k for k in _params.SCALARS if k not in ("Tp", "x_switch", "x_switch_g")]
+            + [n for key in _params.SERIES for n in series_names(key)])
+
+
+def _si_equivalent(name):
+    """What to set in the other unit mode instead of parameter ``name`` (for the error message)."""
+    for k, (_, _, dimless) in SI_SCALARS.items():
+        if name == k:
+            return dimless
+        if name == dimless.split(" ")[0]:
+            return k if name != "zeta" else "damping_ratio or c_d1"
+    for key, (_, _, dkey) in SI_SERIES.items():
+        if name in si_series_names(key):
+            return series_names(dkey)[si_series_names(key).index(name)] + f" (= {name} / the mean)"
+        if name in series_names(dkey):
+            return si_series_names(key)[series_names(dkey).index(name)]
+    return None
+
+
+def gear_pair_start_values(gp, torque=True):
+    """The FMU's start values for a hbm_core.model.physical.GearPair in units = physical: its SI parameters
+    (the fields it sets; coast sides and damping it leaves out follow the drive side, as in GearPair), every
+    SI series coefficient (those it does not give: 0) and, with ``torque``, the input pinion_torque = T_p.
+    ParameterError for a series longer than the FMU's SERIES_HARMONICS harmonics (use config_file then)."""
+    d = gp.to_dict()
+    out = {"units": "physical"}
+    for k, v in d.items():
+        if k in SI_SERIES:
+            if any(v[2 * SERIES_HARMONICS:]):
+                raise ParameterError(k, v, f"has more than the FMU's {SERIES_HARMONICS} harmonics: give the gear "
+                                     "pair as a config_file [gear_pair] table instead")
+            continue
+        if k != "T_p":
+            out[k] = v
+    for key in SI_SERIES:
+        c = list(getattr(gp, key)) + [0.0] * (2 * SERIES_HARMONICS)
+        out.update(zip(si_series_names(key), (float(x) for x in c)))
+    if torque:
+        out["pinion_torque"] = float(gp.T_p)
+    return out
+
+
+def si_starts():
+    """Start values of the SI parameters: the dimensionless defaults (Table 1) for PHYSICAL_DEFAULTS, so
+    that units = physical at its start values is the same model as units = dimensionless."""
+    from hbm_core.model.physical import GearPair
+    d = PHYSICAL_DEFAULTS
+    gp = GearPair.from_dimensionless(_params.baseline(), **d)
+    return _si_values(gp)
+
+
+def _dimensionless_values(p):
+    """{parameter of Eq. (31): value} of a Params (series padded to the FMU's coefficients)."""
+    out = {k: float(getattr(p, k)) for k in _params.SCALARS if k != "Tp"}
+    for key in _params.SERIES:
+        c = list(getattr(p, key)) + [0.0] * (2 * SERIES_HARMONICS)
+        out.update(zip(series_names(key), (float(v) for v in c)))
+    return out
+
+
+def _si_values(gp):
+    """{SI parameter: value in use} of a GearPair (coast sides and damping resolved, series padded)."""
+    ph = gp.physical_params()
+    out = {"I_g": gp.I_g, "damping_ratio": gp.damping_ratio_value, "c_d1": ph.c_d1, "c_c1": ph.c_c1,
+           "k_c1": ph.k_c1, "lambda_pc1": ph.lambda_pc1, "lambda_gc1": ph.lambda_gc1}
+    for key in SI_SERIES:
+        c = list(getattr(gp, key)) + [0.0] * (2 * SERIES_HARMONICS)
+        out.update(zip(si_series_names(key), (float(v) for v in c)))
+    return {k: float(v) for k, v in out.items()}
 
 
 def _warned(caught) -> str:
@@ -251,6 +366,18 @@ class GearPairSlave(Fmi2Slave):
                            ("z_g", "gear tooth count: gear_ratio = z_g / z_p")):
             setattr(self, name, int(PHYSICAL_DEFAULTS[name]))
             self._reg_int(name, f"{desc}; {_INT_RANGES[name][0]} ... {_INT_RANGES[name][1]}")
+        # the SI description of units = physical (hbm_core.model.physical.GearPair's fields); in units =
+        # dimensionless they read back the values that the dimensionless set implies
+        for name, value in si_starts().items():
+            setattr(self, name, value)
+        for name, (unit, desc, dimless) in SI_SCALARS.items():
+            self._reg_param(name, f"{desc} (units = physical; replaces {dimless}; in units = dimensionless it "
+                            "reads back the value the dimensionless parameters imply)", unit)
+        for key, (unit, desc, dkey) in SI_SERIES.items():
+            for i, name in enumerate(si_series_names(key)):
+                h, kind = i // 2 + 1, ("cos" if i % 2 == 0 else "sin")
+                self._reg_param(name, f"{desc}: coefficient of {kind}({h} phi) (units = physical; replaces "
+                                f"{series_names(dkey)[i]})", unit)
         self.frequency_input = "pinion_speed"
         self._reg_enum("frequency_input", "FrequencyInput", "which input gives the mesh frequency when units = "
                        "'physical': 'pinion_speed' (mesh frequency = z_p pinion_speed) or 'mesh_frequency'")
@@ -326,7 +453,8 @@ class GearPairSlave(Fmi2Slave):
         self.init_solutions = 0
         for name, unit, desc in (
                 ("omega_n", "rad/s", "natural frequency sqrt(k_d1 / m_ed1) (Eqs. 18c, 20-21): from k_d1, I_p, "
-                                     "lambda_pd1 and sigma, or the [physical] table; dimensionless time t~ = omega_n t"),
+                                     "lambda_pd1 and sigma (units = physical: I_g, lambda_gd1), or config_file; "
+                                     "dimensionless time t~ = omega_n t"),
                 ("gear_ratio", "1", "z_g / z_p (pinion speed / gear speed)"),
                 ("init_rms", "1", "RMS of x - mean of the HBM solution started on (init = 'hbm'; else 0)"),
                 ("init_mean", "1", "mean of x of the HBM solution started on (init = 'hbm'; else 0)")):
@@ -357,6 +485,7 @@ class GearPairSlave(Fmi2Slave):
                           + f") (for masters that cannot set Enumerations). Non-zero, it wins over {name} at its "
                           f"start value; with {name} set to another item, fmi2ExitInitializationMode fails",
                           lo=0, hi=len(ENUMERATIONS[type_name]))
+        self._param_starts = {k: getattr(self, k) for k in self._readback_names()}
         # value reference -> kind of the native getters/setters (cosim.output_core), -1 = Python only
         self._vr_kind = np.full(len(self.vars), -1, dtype=np.int64)
         for vr, var in self.vars.items():
@@ -402,8 +531,12 @@ class GearPairSlave(Fmi2Slave):
                 checks.frequency(name, v)
             elif name in _INT_RANGES:
                 checks.integer(name, v, *_INT_RANGES[name])
-            elif name in ("b", "k_d1", "I_p", "lambda_pd1", "lambda_gd1"):
+            elif name in ("b", "k_d1", "I_p", "lambda_pd1", "lambda_gd1", "I_g", "lambda_pc1", "lambda_gc1"):
                 checks.physical(name, v)  # PHYS_MIN ... PHYS_MAX: the scales stay normal floats
+            elif name in ("k_c1", "c_d1", "c_c1"):
+                checks.physical(name, v, zero_ok=True)
+            elif name == "damping_ratio":
+                checks.real(name, v, 0.0)
             elif isinstance(v, float):
                 checks.real(name, v)
             if isinstance(v, str) and any("\udc80" <= c <= "\udcff" for c in v):
@@ -487,14 +620,16 @@ class GearPairSlave(Fmi2Slave):
         # frequency and torque in either unit system (omega_n from k_d1, I_p, lambda_pd1, sigma; torque
         # scale also b), the inputs. Not: rtol, atol (the start is computed to its own tolerance), z_g,
         # lambda_gd1.
+        # lambda_gd1: both through sigma (units = physical: I_g, lambda_gd1) and the gear torque
         start = model + ["config_file", "units", "init", "x0", "v0", "phi0", "hbm_branch", "hbm_index",
                          "hbm_harmonics", "hbm_omega_min", "hbm_omega_max", "frequency_input", "z_p", "b", "k_d1",
-                         "I_p", "lambda_pd1"] + inputs
+                         "I_p", "lambda_pd1", "lambda_gd1"] + _si_names() + inputs
         hbm = [n for n in start if n not in ("x0", "v0", "phi0")]
         deps = {n: start for n in ("x", "v", "dte", "mesh_force", "contact", "x_m", "v_m_s", "dte_m",
                                    "mesh_force_N", "pinion_mesh_torque")}
-        deps.update({"gear_mesh_torque": start + ["lambda_gd1"], "phase": ["phi0"],
-                     "omega_n": ["config_file", "sigma", "k_d1", "I_p", "lambda_pd1"], "gear_ratio": ["z_p", "z_g"],
+        deps.update({"gear_mesh_torque": start, "phase": ["phi0"],
+                     "omega_n": ["config_file", "units", "sigma", "k_d1", "I_p", "lambda_pd1", "lambda_gd1", "I_g"],
+                     "gear_ratio": ["config_file", "units", "z_p", "z_g"],
                      "init_rms": hbm, "init_mean": hbm, "init_stable": hbm, "init_solutions": hbm})
         # what depends on an Enumeration depends on its Integer twin too
         deps = {k: v + [t for t, n in self._twins.items() if n in v] for k, v in deps.items()}
@@ -543,41 +678,84 @@ class GearPairSlave(Fmi2Slave):
     #: parameters that read back the value in use (issue 20): those of Eq. (31), the scales, the tooth counts
     def _readback_names(self):
         names = [k for k in _params.SCALARS if k != "Tp"] + [n for key in _params.SERIES for n in series_names(key)]
-        return names + ["b", "k_d1", "I_p", "lambda_pd1", "lambda_gd1", "z_p", "z_g"]
+        return names + list(SHARED_SI) + ["z_p", "z_g"] + _si_names()
 
-    def _read_back(self, p, from_config, z=None):
-        """Every parameter the importer did not set reads back the value in use, also when it came from
-        config_file (issue 20): the dimensionless set, and, from a [physical] or [gear_pair] table, the scale
-        parameters and (from [gear_pair]) the tooth counts. Without a table the scale parameters are the
-        ones in use already (no round trip through the scales: they read back bit for bit)."""
-        starts = self._param_starts
-        for k in self._readback_names():
-            if k not in self._touched:
-                setattr(self, k, starts[k])        # a previous config_file's values do not stay
-        for k in _params.SCALARS:
-            if k != "Tp" and k not in self._touched:
-                setattr(self, k, getattr(p, k))
-        for key in _params.SERIES:
-            c = list(getattr(p, key)) + [0.0] * (2 * SERIES_HARMONICS)
-            for i, n in enumerate(series_names(key)):
-                if n not in self._touched:
-                    setattr(self, n, float(c[i]))
-        if from_config is not None:
-            sc = from_config
-            vals = {"b": sc.length, "k_d1": sc.force / sc.length, "lambda_pd1": sc.lambda_pd1,
-                    "lambda_gd1": sc.lambda_gd1, "I_p": sc.torque * sc.lambda_pd1 / (sc.length * sc.omega_n**2)}
-            for k, v in vals.items():
-                if k not in self._touched and math.isfinite(v):
-                    setattr(self, k, float(v))
-        for k, v in (z or {}).items():
-            if k not in self._touched:
-                setattr(self, k, int(v))
+    def _read_back(self, p, units, from_table=None, z=None, gp=None):
+        """Every parameter reads back the value in use (issue 20), also when it came from config_file: the
+        dimensionless set (p), the scale parameters (from a [physical] table's scales, or the gear pair
+        ``gp``), the tooth counts (``z``) and the SI description (``gp``, else the one p implies with the
+        scale parameters). Parameters the importer set keep their value where they have an effect; one set
+        without effect is refused first (_refuse_unused), before anything changes. Without a table the scale
+        parameters are the ones in use already (no round trip: they read back bit for bit)."""
+        import warnings
+        from hbm_core.model.physical import GearPair, PhysicalWarning
+        vals = dict(self._param_starts)              # a previous config_file's values do not stay
+        vals.update(_dimensionless_values(p))
+        if gp is not None:
+            vals.update({k: float(getattr(gp, k)) for k in SHARED_SI})
+        elif from_table is not None:
+            sc = from_table
+            table = {"b": sc.length, "k_d1": sc.force / sc.length, "lambda_pd1": sc.lambda_pd1,
+                     "lambda_gd1": sc.lambda_gd1, "I_p": sc.torque * sc.lambda_pd1 / (sc.length * sc.omega_n**2)}
+            vals.update({k: float(v) for k, v in table.items() if math.isfinite(v)})
+        vals.update({k: int(v) for k, v in (z or {}).items()})
+        keep = self._touched - set(self._unused_names(units))
+        if gp is None:   # the SI description p implies (damping variation c_d, c_c has no SI field)
+            eff = {k: getattr(self, k) if k in keep else vals[k] for k in (*SHARED_SI, "z_p", "z_g")}
+            try:
+                with warnings.catch_warnings():
+                    warnings.simplefilter("ignore", (PhysicalWarning, RuntimeWarning))
+                    gp = GearPair.from_dimensionless(p.replace(c_d=[], c_c=[]), z_p=int(eff["z_p"]),
+                                                     z_g=int(eff["z_g"]), **{k: float(eff[k]) for k in SHARED_SI})
+                    vals.update(_si_values(gp))
+            except (ParameterError, ArithmeticError):   # not an SI gear pair (an extreme value): not a number
+                vals.update(dict.fromkeys(_si_names(), math.nan))
+        else:
+            vals.update(_si_values(gp))
+        self._refuse_unused(units, vals)
+        for k, v in vals.items():
+            if k not in keep:
+                setattr(self, k, v)
 
-    def _build_params(self):
-        """Baseline <- config_file <- parameters set by the importer; (Params, Scales from [physical] or None)."""
-        if not hasattr(self, "_param_starts"):   # the start values, before any read-back
-            self._param_starts = {k: getattr(self, k) for k in self._readback_names()}
-        self._z_from_config = None
+    def _unused_names(self, units=None):
+        """The parameters that have no effect in ``units`` (default: the effective choice)."""
+        units = self._choices()["units"] if units is None else units
+        return _dimensionless_model_names() if units == "physical" else _si_names()
+
+    def _refuse_unused(self, units, in_use):
+        """A parameter set to a value other than its start value and than the value in use (``in_use``: name
+        -> the value the mode's parameters give it) that has no effect in this unit mode is an error naming it
+        and what to set instead (a master that writes every start value, or writes back what it read, is not
+        refused)."""
+        same = lambda a, b: b is not None and math.isclose(a, b, rel_tol=1e-12)
+        bad = [n for n in self._unused_names(units) if n in self._touched
+               and getattr(self, n) != self._param_starts[n] and not same(getattr(self, n), in_use.get(n))]
+        if not bad:
+            return
+        hints = "; ".join(f"{n}: {_si_equivalent(n)}" for n in bad[:3] if _si_equivalent(n))
+        if units == "physical":
+            why = ("has no effect in units = physical, where the model comes from the SI parameters (I_g, "
+                   "damping_ratio or c_d1, k_c1, lambda_pc1, lambda_gc1, k_d_cos1 ..., te_cos1 ...) or a config_file "
+                   "[gear_pair] table: set those instead (" + (hints or "damping variation has no SI parameter")
+                   + "), or units = dimensionless")
+        else:
+            why = ("has no effect in units = dimensionless (SI parameters of units = physical): set units = "
+                   "physical, or the dimensionless counterpart (" + hints + ")")
+        values = tuple(getattr(self, n) for n in bad[:6])
+        raise ParameterError(", ".join(bad[:6]) + (f" and {len(bad) - 6} more" if len(bad) > 6 else ""),
+                             values if len(values) > 1 else values[0], why)
+
+    def _build_params(self, units="dimensionless"):
+        """(Params, Scales from a table or the gear pair, or None). units = dimensionless: baseline <-
+        config_file <- the dimensionless parameters set by the importer; units = physical: the SI description
+        (the SI parameters, or a config_file [gear_pair] table) <- the SI parameters set by the importer."""
+        self._z_from_config = self._gp_from_config = None
+        if units == "physical":
+            gp = self._physical_gear_pair()
+            conv = gp.dimensionless()
+            p = conv.params.replace(x_switch=float(self.x_switch), x_switch_g=float(self.x_switch_g))
+            self._read_back(p, units, z={"z_p": gp.z_p, "z_g": gp.z_g}, gp=gp)
+            return p, conv.scales
         p = _params.baseline()
         phys = None
         if self.config_file:
@@ -614,8 +792,82 @@ class GearPairSlave(Fmi2Slave):
                 changes[key] = c
         if changes:
             p = p.replace(**changes)
-        self._read_back(p, phys, self._z_from_config)
+        self._read_back(p, units, phys if self._gp_from_config is None else None, self._z_from_config,
+                        self._gp_from_config)
         return p, phys
+
+    def _physical_gear_pair(self):
+        """The GearPair of units = physical: a config_file [gear_pair] table, else the SI parameters' start
+        values, with the SI parameters the importer set on top (coast sides not set: the drive side's).
+        Its PhysicalWarnings are logged with status Warning, its conversion in logInit."""
+        import warnings
+        from hbm_core.model.physical import GearPair, PhysicalWarning, gear_pair_from_dict
+        touched, starts = self._touched, self._param_starts
+        value = lambda k: getattr(self, k) if k in touched else starts[k]
+        if self.config_file:
+            path, data = self._read_config()
+            tab = data.pop("gear_pair", None)
+            if tab is None or data:
+                raise ParameterError("config_file", path, "with units = physical must hold one [gear_pair] table "
+                                     "(the SI description: z_p, z_g, I_p, I_g, ..., te) and nothing else"
+                                     + (f"; {', '.join(sorted(data))} are for units = dimensionless" if data else ""))
+            with warnings.catch_warnings():
+                warnings.simplefilter("ignore", PhysicalWarning)   # logged once, for the gear pair in use
+                fields = gear_pair_from_dict(tab, "config_file [gear_pair]").to_dict()
+            T_file, T_in = fields.pop("T_p"), float(self._in[3])
+            if T_file != T_in:   # the torque is an input: the master gives it
+                self.log(f"config_file [gear_pair] T_p = {T_file!r} N.m is not used: the pinion torque is the input "
+                         f"pinion_torque, now {T_in!r} N.m (set it to {T_file!r})", status=Fmi2Status.warning,
+                         category="logStatusWarning")
+            self.log(f"units = physical: the gear pair of config_file {path} [gear_pair]"
+                     + (f", with {', '.join(sorted(touched & set(_si_names() + list(SHARED_SI))))} set"
+                        if touched & set(_si_names() + list(SHARED_SI)) else ""), category="logInit")
+        else:
+            fields = {k: value(k) for k in (*SHARED_SI, "I_g", "z_p", "z_g")}
+            fields["damping_ratio"] = starts["damping_ratio"]
+            for key in SI_SERIES:
+                fields[key] = [starts[n] for n in si_series_names(key)]
+        for k in (*SHARED_SI, "I_g", "z_p", "z_g", "k_c1", "lambda_pc1", "lambda_gc1"):
+            if k in touched:
+                fields[k] = getattr(self, k)
+        for key in SI_SERIES:
+            names = si_series_names(key)
+            if any(n in touched for n in names):
+                c = list(fields.get(key, ())) + [0.0] * max(0, len(names) - len(fields.get(key, ())))
+                for i, n in enumerate(names):
+                    if n in touched:
+                        c[i] = getattr(self, n)
+                fields[key] = c
+            if key in fields:
+                c = list(fields[key])
+                while c and c[-1] == 0.0:
+                    c.pop()
+                fields[key] = c
+        set_c = sorted({"c_d1", "c_c1"} & touched)
+        if "damping_ratio" in touched and set_c:
+            raise ParameterError("damping_ratio, " + ", ".join(set_c), (self.damping_ratio, *(getattr(self, n) for n in
+                                 set_c)), "give one: the mesh damping ratio, or c_d1 [N s/m] (and c_c1)")
+        if "damping_ratio" in touched:
+            fields.pop("c_d1", None), fields.pop("c_c1", None)
+            fields["damping_ratio"] = self.damping_ratio
+        elif set_c:
+            c_d1 = getattr(self, "c_d1") if "c_d1" in touched else fields.get("c_d1")
+            if c_d1 is None:   # the damping ratio in use, as c_d1
+                with warnings.catch_warnings():
+                    warnings.simplefilter("ignore", PhysicalWarning)
+                    c_d1 = GearPair(**fields, T_p=0.0).c_d1_value
+            fields.pop("damping_ratio", None)
+            fields["c_d1"] = c_d1
+            if "c_c1" in touched:
+                fields["c_c1"] = self.c_c1
+        T_p = float(self._in[3])
+        with warnings.catch_warnings(record=True) as seen:
+            warnings.simplefilter("always", PhysicalWarning)
+            gp = GearPair(**fields, T_p=T_p if math.isfinite(T_p) else 0.0)
+        for w in seen:
+            self.log(f"gear pair: {w.message}", status=Fmi2Status.warning, category="logStatusWarning")
+        self.log("gear pair (SI): " + "; ".join(gp.dimensionless().summary()), category="logInit")
+        return gp
 
     def _gear_pair_config(self, tab, rest, phys):
         """(Params, Scales) of a config_file's [gear_pair] table (hbm_core.model.physical.GearPair: I_g, the damping
@@ -634,6 +886,7 @@ class GearPairSlave(Fmi2Slave):
             self.log(f"config_file [gear_pair]: {w.message}", status=Fmi2Status.warning, category="logStatusWarning")
         self.log("config_file [gear_pair]: " + "; ".join(conv.summary()), category="logInit")
         self._z_from_config = {"z_p": conv.gear_pair.z_p, "z_g": conv.gear_pair.z_g}
+        self._gp_from_config = conv.gear_pair
         return conv.params, conv.scales
 
     def _scales(self, p, from_config):
@@ -720,7 +973,7 @@ class GearPairSlave(Fmi2Slave):
                                      "must satisfy hbm_omega_min < hbm_omega_max")
             c = self._choices()
             units, init, branch = c["units"], c["init"], c["hbm_branch"]
-            p, phys_scales = self._build_params()
+            p, phys_scales = self._build_params(units)
             scales = self._scales(p, phys_scales)
             sim = self._new_sim(p, scales)
             slot, fname, ratio = self._frequency_input(units, c["frequency_input"])
@@ -729,7 +982,7 @@ class GearPairSlave(Fmi2Slave):
             self.log(f"parameters: {json.dumps(p.to_dict())}", category="logInit")
             self.log(f"units: {units} (frequency input {fname}"
                      + (f", mesh frequency = {ratio:g} {fname}" if ratio != 1 else "")
-                     + f"), scales {scales.to_dict()}" + (" from the [physical] table" if phys_scales else ""),
+                     + f"), scales {scales.to_dict()}" + ((" from the gear pair" if units == "physical" else " from config_file") if phys_scales else ""),
                      category="logInit")
             for n in self._unused_inputs(c):
                 self.log(f"input {n} = {float(getattr(self, n))!r} is set but not used (units = {units}"

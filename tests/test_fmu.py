@@ -296,16 +296,22 @@ def test_two_instances_stay_independent(unzipdir):
 
 # --------------------------------------------------------------------------------------------- physical units
 def test_physical_units_follow_the_converter(unzipdir, tmp_path):
-    """[physical] table: time in s, mesh frequency in rad/s, torque in N.m, DTE in m, force in N."""
-    from hbm_core.model.physical import PhysicalParams, dimensionless
+    """units = physical with a config_file [gear_pair] table (no excitation, damping as c_d1, c_c1): time
+    in s, mesh frequency in rad/s, torque in N.m, DTE in m, force in N, and x the dimensionless integration
+    of the table's conversion. A [physical] table (SI means, dimensionless series) is refused in units =
+    physical, naming [gear_pair]; in units = dimensionless it gives the scales (omega_n)."""
+    from hbm_core.model.physical import GearPair, PhysicalParams, dimensionless, dumps_gear_pair
     phys = dict(I_p=0.03, I_g=0.08, lambda_pd1=0.026, lambda_pc1=0.026, lambda_gd1=0.1119, lambda_gc1=0.1119,
                 k_d1=1.2e8, k_c1=1.2e8, c_d1=400.0, c_c1=400.0, b=20e-6, T_p=0.5)
-    p, sc = dimensionless(PhysicalParams(**phys))
-    cfg = tmp_path / "phys.toml"
-    cfg.write_text("[physical]\n" + "\n".join(f"{k} = {v!r}" for k, v in phys.items()) + "\n")
+    gp = GearPair(z_p=10, z_g=43, **phys)
+    c = gp.dimensionless()
+    p, sc = c.params, c.scales
+    cfg = tmp_path / "pair.toml"
+    cfg.write_text(dumps_gear_pair(gp), encoding="utf-8")
     w = 0.9
     run = Runner(unzipdir, dict(units="physical", config_file=str(cfg), frequency_input="mesh_frequency",
                                 mesh_frequency=w * sc.omega_n, pinion_torque=0.5, init="rest"))
+    assert not run.errors() and run.get("omega_n") == pytest.approx(sc.omega_n, rel=1e-14)
     t_end = 30.0 / sc.omega_n
     for _ in range(100):
         assert run.step(t_end / 100) == "ok"
@@ -317,25 +323,45 @@ def test_physical_units_follow_the_converter(unzipdir, tmp_path):
     # the same in dimensionless units
     r = hc.integrate(p, hc.Model(p).static_deflection(0.0), 0.0, (0, 30.0), omega=w)
     assert x == pytest.approx(r.integrator.x, abs=1e-7)
+    old = tmp_path / "phys.toml"
+    old.write_text("[physical]\n" + "\n".join(f"{k} = {v!r}" for k, v in phys.items()) + "\n")
+    run = Runner(unzipdir, dict(units="physical", config_file=str(old)), init=False)
+    assert run.initialize() == "error" and any("[gear_pair]" in m and "physical" in m for m in run.errors())
+    run.free()
+    run = Runner(unzipdir, dict(config_file=str(old)))
+    assert run.get("omega_n") == pytest.approx(dimensionless(PhysicalParams(**phys))[1].omega_n, rel=1e-14)
+    run.free()
 
 
 def test_physical_units_from_scale_parameters(unzipdir):
-    """units = physical with the parameters b, k_d1, I_p, lambda_pd1 and sigma (no config file): omega_n =
-    sqrt(k_d1 / m_ed1), m_ed1 = I_p / (lambda_pd1^2 (1 + sigma)) (Eqs. 18c, 20, 31c), mesh frequency input."""
-    b, k, Ip, lp, sigma = 30e-6, 2.0e8, 0.05, 0.03, 0.75
-    wn = np.sqrt(k * lp**2 * (1 + sigma) / Ip)
+    """units = physical with the SI parameters b, k_d1, I_p, lambda_pd1 and I_g set (no config file):
+    omega_n = sqrt(k_d1 / m_ed1), m_ed1 = 1 / (lambda_pd1^2 / I_p + lambda_gd1^2 / I_g) (Eqs. 18c, 20), mesh
+    frequency input; the excitation stays what the SI start values say in metres and N/m (the TE does not
+    scale with b), so x is the integration of that gear pair's conversion."""
+    from fmu_src.slave import PHYSICAL_DEFAULTS, si_starts
+    from hbm_core.model.physical import GearPair
+    b, k, Ip, lp, Ig = 30e-6, 2.0e8, 0.05, 0.03, 0.6
+    d, si = PHYSICAL_DEFAULTS, si_starts()
+    gp = GearPair(z_p=d["z_p"], z_g=d["z_g"], I_p=Ip, I_g=Ig, lambda_pd1=lp, lambda_gd1=d["lambda_gd1"], k_d1=k, b=b,
+                  T_p=0.0, damping_ratio=si["damping_ratio"],
+                  **{key: [si[f"{key}_{kind}{h}"] for h in (1, 2, 3) for kind in ("cos", "sin")]
+                     for key in ("k_d", "k_c", "lambda_pd", "lambda_pc", "lambda_gd", "lambda_gc", "te")})
+    c = gp.dimensionless()
+    wn = np.sqrt(k / (1 / (lp**2 / Ip + d["lambda_gd1"]**2 / Ig)))
     torque_scale = b * wn**2 * Ip / lp
-    run = Runner(unzipdir, dict(units="physical", frequency_input="mesh_frequency", b=b, k_d1=k, I_p=Ip,
+    run = Runner(unzipdir, dict(units="physical", frequency_input="mesh_frequency", b=b, k_d1=k, I_p=Ip, I_g=Ig,
                                 lambda_pd1=lp, mesh_frequency=0.9 * wn, pinion_torque=0.1 * torque_scale, init="rest"))
     assert run.get("omega_n") == pytest.approx(wn, rel=1e-14)
+    assert run.get("e3") == pytest.approx(-10e-6 / b, rel=1e-14)      # TE -10 um, in units of this b
     for _ in range(50):
         assert run.step(20.0 / wn / 50) == "ok"
     x, tdl, dte, dte_m, f, f_n = run.get("x", "time_dimless", "dte", "dte_m", "mesh_force", "mesh_force_N")
     run.free()
     assert tdl == pytest.approx(20.0, rel=1e-12)
     assert dte_m == pytest.approx(dte * b, rel=1e-12) and f_n == pytest.approx(f * k * b, rel=1e-12)
-    r = hc.integrate(hc.baseline(), hc.Model(hc.baseline()).static_deflection(0.0), 0.0, (0, 20.0), omega=0.9)
-    assert x == pytest.approx(r.integrator.x, abs=1e-7)  # T~p = 0.1: the baseline
+    p = c.params.replace(Tp=0.1)
+    r = hc.integrate(p, hc.Model(p).static_deflection(0.0), 0.0, (0, 20.0), omega=0.9)
+    assert x == pytest.approx(r.integrator.x, abs=1e-7)
 
 
 # --------------------------------------------------------------------------------------------- failures

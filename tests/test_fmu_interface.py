@@ -20,7 +20,8 @@ import pytest
 from fmpy import read_model_description
 
 import hbm_core as hc
-from fmu_src.slave import ENUMERATIONS, PHYSICAL_DEFAULTS, physical_starts
+from fmu_src.slave import (ENUMERATIONS, PHYSICAL_DEFAULTS, SI_SERIES, _dimensionless_model_names, _si_names,
+                           physical_starts, si_series_names)
 from hbm_core.hbm.problem import HBMProblem, newton
 from hbm_core.frf.initial import start_state
 from hbm_core.model.equation import Model, rotation_radii
@@ -198,14 +199,18 @@ def test_initial_unknowns_depend_on_nothing_they_do_not_declare(unzipdir, md, tm
     changed = set()
     for base, ks in cases:
         ref, runs = _perturbed_runs(unzipdir, md, base, ks, str(cfg))
-        assert len(runs) >= 0.8 * len(ks), (base, sorted(set(ks) - set(runs)))
+        # the parameters of the other unit mode are refused (issue 20: set but without effect)
+        unused = set(_dimensionless_model_names() if base.get("units") == "physical" else _si_names())
+        assert not unused & set(runs), (base, sorted(unused & set(runs)))
+        valid = [k for k in ks if k not in unused]
+        assert len(runs) >= 0.8 * len(valid), (base, sorted(set(valid) - set(runs)))
         for k, vals in runs.items():
             for u, val in vals.items():
                 if not _same(val, ref[u]):
                     assert k in deps[u], f"{u} changed with {k} ({ref[u]!r} -> {val!r}) in {base}"
                     changed.add((u, k))
     assert {("x", "Tp"), ("x", "omega"), ("x", "pinion_speed"), ("init_rms", "hbm_branch"), ("x", "init"),
-            ("omega_n", "I_p"), ("gear_ratio", "z_g"), ("gear_mesh_torque", "lambda_gd1"),
+            ("omega_n", "I_p"), ("omega_n", "I_g"), ("x", "k_d_cos1"), ("gear_ratio", "z_g"), ("gear_mesh_torque", "lambda_gd1"),
             ("phase", "phi0"), ("x", "config_file")} <= changed
 
 
@@ -291,7 +296,9 @@ def test_declared_min_max_are_what_the_set_calls_enforce(unzipdir, md):
                             "hbm_omega_max", "rtol", "atol", "units_int", "frequency_input_int", "init_int",
                             "hbm_branch_int",
                             # the physical quantities, 1e-30 ... 1e30 (issue 24, item 12)
-                            "b", "k_d1", "I_p", "lambda_pd1", "lambda_gd1"}
+                            "b", "k_d1", "I_p", "lambda_pd1", "lambda_gd1",
+                            # and those of the SI description (issue 20): 1e-30 ... 1e30, or 0 ... 1e30
+                            "I_g", "lambda_pc1", "lambda_gc1", "k_c1", "c_d1", "c_c1", "damping_ratio"}
     for name, v in bounded.items():
         assert v.causality == "parameter" and v.type in ("Real", "Integer"), name
         conv = float if v.type == "Real" else int
@@ -575,10 +582,11 @@ def test_static_balance_mesh_torques_are_the_shaft_torques(unzipdir):
     """Without mesh variation or transmission error the gear pair at rest stays in static balance: the
     mesh torque on the pinion equals the pinion torque and the one on the gear T_p lambda_gd1 /
     lambda_pd1 = T_g (Eqs. 1a-b, 31e), for any torque, on the drive and on the coast side (r_p, r_g)."""
-    flat = {f"{k}{i}": 0.0 for k in ("k_d", "k_c", "lambda_pd", "lambda_pc", "lambda_gd", "lambda_gc", "e")
-            for i in range(2, 8)}
+    flat = {n: 0.0 for key in SI_SERIES for n in si_series_names(key)}    # the SI series (units = physical)
     # (on the coast side with r_p = r_g: with r_p != r_g, T_g = sigma T~p is not the gear torque that balances)
-    for Tq, extra in ((10.0, {}), (55.0, dict(lambda_gd1=0.2)), (-8.0, dict(r_p=0.9, r_g=0.9, r_k=0.5))):
+    d = PHYSICAL_DEFAULTS
+    coast = dict(lambda_pc1=0.9 * d["lambda_pd1"], lambda_gc1=0.9 * d["lambda_gd1"], k_c1=0.5 * d["k_d1"])
+    for Tq, extra in ((10.0, {}), (55.0, dict(lambda_gd1=0.2)), (-8.0, coast)):
         r = Runner(unzipdir, dict(units="physical", pinion_torque=Tq, **flat, **extra))
         for _ in range(20):
             assert r.step(1e-4) == "ok"
@@ -659,14 +667,26 @@ def test_mesh_force_and_torques_on_the_hbm_orbit_fmpy_and_c_master(master, unzip
 
 
 # ----------------------------------------------------------------------------- 5. GUID, documentation
-def test_guid_is_the_model_descriptions_and_the_same_on_every_build(fmu_path, tmp_path, md):
+def test_guid_is_the_model_descriptions_and_the_same_on_every_build(fmu_path, tmp_path, md, build_cache):
     """A second build of the same source has the same GUID (before: uuid1, new on every build), which is
-    uuid5 of the model description without guid and date; a changed description changes it."""
+    uuid5 of the model description without guid and date; a changed description changes it. The second
+    build ships the first one's compiled kernels, byte for byte, from the build's kernel cache (one entry,
+    holding exactly those files), and the same resources."""
+    from fmu_src import kernelcache
     from fmu_src.build import build, model_guid
     root = _root(fmu_path)
     assert md.guid == model_guid(root)
     again, problems = build(tmp_path, validate=True, quiet=True)
     assert problems == [] and read_model_description(str(again)).guid == md.guid
+    with zipfile.ZipFile(fmu_path) as a, zipfile.ZipFile(again) as b:
+        assert a.namelist() == b.namelist()
+        kern = [n for n in a.namelist() if n.endswith((".nbi", ".nbc"))]
+        assert kern and all(a.read(n) == b.read(n) for n in a.namelist() if n.startswith("resources/"))
+        (entry,) = list(build_cache.glob("*.zip"))
+        with zipfile.ZipFile(entry) as c:
+            cached = {n: c.read(n) for n in c.namelist() if n != "cache.json"}
+        assert cached == {n: a.read(n) for n in a.namelist() if n in cached} and set(kern) <= set(cached)
+    assert kernelcache.folder() == str(build_cache)
     root.set("generationDateAndTime", "2001-01-01T00:00:00Z")
     assert model_guid(root) == md.guid
     root.find("ModelVariables")[0].set("description", "changed")

@@ -14,6 +14,7 @@ import pytest
 
 from hbm_core import ParameterError
 from hbm_core.model import physical as ph
+from fmu_src.slave import PHYSICAL_DEFAULTS
 from hbm_core.model.equation import Model
 
 PAIRS = {"paper-4.1": ph.paper_section_41, "truck-axle": ph.truck_axle}
@@ -524,13 +525,13 @@ def test_cli_runup(tmp_path):
 # ------------------------------------------------------------------ the FMU in physical mode (its current interface)
 @pytest.mark.parametrize("name, rpms", [("truck-axle", (2500.0, 4000.0)), ("light-load", (3000.0, 8000.0))])
 def test_fmu_physical_mode_dte_rms_equals_the_si_path(unzipdir, name, rpms):
-    """The FMU in units = physical, started on the HBM orbit (init = hbm) at a pinion speed in rad/s and the
-    pinion torque in N.m, with the gear pair's dimensionless set (run's _fmu_params: every series coefficient)
-    and its scales (b, k_d1, I_p, lambda_pd1, lambda_gd1, z_p): the RMS of dte_m over one mesh period equals the
-    SI column of the HBM solution at that speed, to 1e-7 (time integration at rtol 1e-10 on a trapezoidal rule of
-    256 samples of a smooth orbit)."""
+    """The FMU in units = physical with the gear pair's SI parameters (I_g, the damping ratio, k_c1, the
+    stiffness harmonics in N/m, TE in m: fmu_src.slave.gear_pair_start_values), started on the HBM orbit
+    (init = hbm) at a pinion speed in rad/s and the pinion torque in N.m: the RMS of dte_m over one mesh
+    period equals the SI column of the HBM solution at that speed, to 1e-7 (time integration at rtol 1e-10
+    on a trapezoidal rule of 256 samples of a smooth orbit)."""
     from fmu_helpers import Runner
-    from hbm_core.cli.run import _fmu_params
+    from fmu_src.slave import gear_pair_start_values
     from hbm_core.frf.response import frequency_response, solutions_at
     gp = PAIRS.get(name, ph.light_load)()
     c = gp.dimensionless()
@@ -538,11 +539,11 @@ def test_fmu_physical_mode_dte_rms_equals_the_si_path(unzipdir, name, rpms):
         w = c.omega_from_rpm(rpm)
         (s,) = solutions_at(frequency_response(c.params, 0.9 * w, 1.1 * w), w)
         si = nvh.point_columns(s, c.params, c)
-        start = _fmu_params(c.params) | dict(
-            units="physical", frequency_input="pinion_speed", pinion_speed=rpm * 2 * math.pi / 60,
-            pinion_torque=gp.T_p, b=gp.b, k_d1=gp.k_d1, I_p=gp.I_p, lambda_pd1=gp.lambda_pd1,
-            lambda_gd1=gp.lambda_gd1, z_p=gp.z_p, z_g=gp.z_g, init="hbm", rtol=1e-10, atol=1e-12)
+        start = gear_pair_start_values(gp) | dict(frequency_input="pinion_speed", pinion_speed=rpm * 2 * math.pi / 60,
+                                                  init="hbm", rtol=1e-10, atol=1e-12)
+        assert start["I_g"] == gp.I_g and start["damping_ratio"] == gp.damping_ratio and "sigma" not in start
         run = Runner(unzipdir, start)
+        assert not run.errors() and run.get("sigma") == pytest.approx(c.params.sigma, rel=1e-14)
         T = 2 * math.pi / (w * c.scales.omega_n)      # one mesh period [s]
         dte = []
         for _ in range(256):
@@ -603,31 +604,119 @@ def test_fmu_config_file_gear_pair_table(unzipdir, tmp_path):
     bad.write_text("zeta = 0.05\n" + ph.dumps_gear_pair(gp), encoding="utf-8")
     run = Runner(unzipdir, dict(units="physical", config_file=str(bad)), init=False)
     assert run.initialize() == "error"
-    assert any("[gear_pair]" in m and "whole parameter set" in m for m in run.errors())
+    assert any("must hold one [gear_pair] table" in m and "zeta are for units = dimensionless" in m
+               for m in run.errors())
     run.free()
 
 
 def test_fmu_parameters_read_back_the_values_in_use(unzipdir, tmp_path):
-    """After initialisation every parameter reads back the value in use, also from config_file: a [gear_pair]
-    table gives sigma, zeta, the series, b, k_d1, I_p, lambda_pd1, lambda_gd1, z_p, z_g; a parameter the
-    importer set keeps its value; without a file the start values read back unchanged, bit for bit."""
+    """After initialisation every parameter reads back the value in use, also from config_file. units =
+    physical with a [gear_pair] table: the SI parameters give the table's values (I_g, the damping ratio and
+    the c_d1 it means, TE in m), the dimensionless ones those of Eq. (31) in use (sigma, zeta, the series), the
+    tooth counts the table's; an SI parameter the importer set (k_c1) keeps its value and acts (r_k).
+    units = dimensionless: the SI parameters read back what the dimensionless set implies (I_g from sigma,
+    TE = e b). Without a file the start values read back unchanged, bit for bit."""
     from fmu_helpers import Runner
     gp = ph.light_load()
     c = gp.dimensionless()
     cfg = tmp_path / "pair.toml"
     cfg.write_text(ph.dumps_gear_pair(gp), encoding="utf-8")
-    run = Runner(unzipdir, dict(units="physical", config_file=str(cfg), init="rest", r_da=0.9))
+    run = Runner(unzipdir, dict(units="physical", config_file=str(cfg), init="rest", k_c1=0.9 * gp.k_d1,
+                                pinion_torque=gp.T_p))
     names = ("sigma", "zeta", "r_k", "r_da", "k_d2", "k_d3", "e3", "lambda_pd2", "b", "k_d1", "I_p", "lambda_pd1",
-             "lambda_gd1", "z_p", "z_g", "omega_n")
+             "lambda_gd1", "z_p", "z_g", "omega_n", "I_g", "damping_ratio", "c_d1", "c_c1", "k_c1", "te_sin1",
+             "te_cos1", "k_d_cos1", "k_c_cos1")
     got = dict(zip(names, run.get(*names)))
+    assert not run.messages("warning"), run.messages("warning")
     run.free()
-    want = dict(sigma=c.params.sigma, zeta=c.params.zeta, r_k=1.0, r_da=0.9, k_d2=0.08, k_d3=0.0, e3=0.1,
+    c_d1 = 2 * gp.damping_ratio * math.sqrt(gp.k_d1 * gp.m_ed1)
+    want = dict(sigma=c.params.sigma, zeta=c.params.zeta, r_k=0.9, r_da=1.0, k_d2=0.08, k_d3=0.0, e3=0.1,
                 lambda_pd2=0.0, b=gp.b, k_d1=gp.k_d1, I_p=gp.I_p, lambda_pd1=gp.lambda_pd1, lambda_gd1=gp.lambda_gd1,
-                z_p=9, z_g=41, omega_n=c.scales.omega_n)
+                z_p=9, z_g=41, omega_n=c.scales.omega_n, I_g=gp.I_g, damping_ratio=gp.damping_ratio, c_d1=c_d1,
+                c_c1=c_d1, k_c1=0.9 * gp.k_d1, te_sin1=5e-6, te_cos1=0.0, k_d_cos1=8e6, k_c_cos1=8e6)
     for k, v in want.items():
-        assert got[k] == pytest.approx(v, rel=1e-12), k
+        assert got[k] == pytest.approx(v, rel=1e-12, abs=1e-300), k
+    # units = dimensionless, sigma and e3 set: I_g, the damping ratio and the TE in m follow them
+    run = Runner(unzipdir, dict(init="rest", sigma=1.5, e3=0.25))
+    d = PHYSICAL_DEFAULTS
+    assert run.get("I_g") == pytest.approx(d["I_p"] * d["lambda_gd1"]**2 / (1.5 * d["lambda_pd1"]**2), rel=1e-14)
+    assert run.get("te_sin1") == pytest.approx(0.25 * d["b"], rel=1e-14)
+    assert run.get("damping_ratio") == pytest.approx(0.03 * 2.5, rel=1e-14)
+    run.free()
     run = Runner(unzipdir, dict(init="rest"))
     md_start = {v.name: v.start for v in run.md.modelVariables}
-    for k in ("sigma", "zeta", "k_d2", "e3", "b", "k_d1", "I_p", "z_p"):
+    for k in ("sigma", "zeta", "k_d2", "e3", "b", "k_d1", "I_p", "z_p", "I_g", "damping_ratio", "te_sin1", "k_d_cos1"):
         assert run.get(k) == type(run.get(k))(md_start[k]), k
     run.free()
+
+
+def test_fmu_parameters_without_effect_in_the_mode_are_errors(unzipdir, tmp_path):
+    """A parameter set away from its start value that has no effect in the unit mode is fmi2Error at
+    fmi2ExitInitializationMode naming it and what to set instead: a dimensionless one (sigma, a series
+    coefficient) in units = physical, an SI one (I_g) in units = dimensionless. Setting its start value, or
+    writing back the value it read (a master that copies every parameter), is not refused. Both damping
+    forms at once is an error; the config_file's T_p that the torque input overrides is a Warning. (The
+    inputs that the mode does not read are Warnings: test_fmu_interface.)"""
+    from fmu_helpers import Runner
+    from fmu_src.slave import si_starts
+    for start, words in ((dict(units="physical", sigma=0.5, e3=0.2), ("sigma, e3", "sigma: I_g", "e3: te_sin1")),
+                         (dict(units="physical", c_d3=0.1), ("c_d3", "damping variation has no SI parameter")),
+                         (dict(I_g=0.5), ("I_g", "units = dimensionless", "I_g: sigma")),
+                         (dict(te_cos2=1e-6), ("te_cos2", "te_cos2: e4")),
+                         (dict(units="physical", damping_ratio=0.05, c_d1=100.0), ("damping_ratio, c_d1", "give one"))):
+        r = Runner(unzipdir, start, init=False)
+        assert r.initialize() == "error", start
+        assert any(all(w in m for w in words) for m in r.errors()), (start, r.errors())
+        r.free()
+    # start values, and what a start read back, are accepted
+    r = Runner(unzipdir, dict(units="physical", sigma=ph.Params().sigma, e3=ph.Params().e[1],
+                              I_g=si_starts()["I_g"]))
+    assert not r.errors()
+    got = dict(zip(("sigma", "zeta", "k_d2"), r.get("sigma", "zeta", "k_d2")))
+    r.free()
+    r = Runner(unzipdir, dict(units="physical", I_g=0.3), init=False)
+    r.initialize()
+    back = r.get("sigma", "zeta", "k_d2")
+    r.free()
+    r = Runner(unzipdir, dict(units="physical", I_g=0.3, sigma=back[0], zeta=back[1], k_d2=back[2]))
+    assert not r.errors() and back[0] != got["sigma"]
+    r.free()
+    gp = ph.light_load()
+    cfg = tmp_path / "pair.toml"
+    cfg.write_text(ph.dumps_gear_pair(gp), encoding="utf-8")
+    r = Runner(unzipdir, dict(units="physical", config_file=str(cfg), init="rest"))
+    assert any("T_p = 20.0 N.m is not used" in m and "pinion_torque" in m for m in r.messages("warning"))
+    r.free()
+
+
+def test_cli_simulate_a_gear_pair_in_si(fmu_path, tmp_path):
+    """simulate FMU --gear-pair light-load --at-rpm 3000 --start init=hbm: the FMU in units = physical with the
+    gear pair's SI parameters; the DTE RMS over the last 10 of its 50 mesh periods (100 samples each, the
+    defaults) equals the HBM solution's SI column at that speed (1e-6), and the plot is in um, N and s.
+    Refused in one line, exit 2: --at-rpm without --gear-pair, and a dimensionless parameter on top of it."""
+    from hbm_core.frf.response import frequency_response, solutions_at
+    from hbm_core.plotting.figures import simulation_figure
+    gp = ph.light_load()
+    c = gp.dimensionless()
+    w = c.omega_from_rpm(3000.0)
+    (s,) = solutions_at(frequency_response(c.params, 0.9 * w, 1.1 * w), w)
+    want = nvh.point_columns(s, c.params, c)["dte_rms_um"]
+    r = _cli("simulate", fmu_path, "--gear-pair", "light-load", "--at-rpm", "3000", "--start", "init=hbm",
+             "--start", "rtol=1e-10", "--out", str(tmp_path / "o"), "-q")
+    assert r.returncode == 0, r.stderr
+    rows = _rows(tmp_path / "o" / "simulation.csv")
+    assert len(rows) == 5001
+    t = np.array([float(q["time"]) for q in rows])
+    assert t[-1] == pytest.approx(50 * 2 * math.pi / (9 * 3000 * 2 * math.pi / 60), rel=1e-12)   # 50 periods [s]
+    dte = np.array([float(q["dte_m"]) for q in rows])[-1000:]      # the last 10 periods, 100 samples each
+    assert 1e6 * float(np.std(dte)) == pytest.approx(want, rel=1e-6)
+    res = np.array([tuple(float(q[k]) for k in ("time", "x", "x_m", "dte_m", "mesh_force_N", "contact")) for q in rows],
+                   dtype=[(k, float) for k in ("time", "x", "x_m", "dte_m", "mesh_force_N", "contact")])
+    fig = simulation_figure(res, physical=True)
+    labels = [a.get_ylabel() for a in fig.axes]
+    assert labels[0].startswith("x, DTE [µm]") and "±50 µm" in labels[0] and labels[1] == "mesh force [N]"
+    assert fig.axes[-1].get_xlabel() == "time [s]"
+    for args, words in ((["--at-rpm", "3000"], "--at-rpm needs --gear-pair"),
+                        (["--gear-pair", "light-load", "--start", "sigma=0.4"], "sigma: I_g")):
+        r = _cli("simulate", fmu_path, *args, "--out", str(tmp_path / "bad"))
+        assert r.returncode == 2 and words in r.stderr and len(r.stderr.strip().splitlines()) == 1, r.stderr

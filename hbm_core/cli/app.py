@@ -171,10 +171,19 @@ def build_parser():
     m.add_argument("--start", metavar="NAME=VALUE", action="append", default=[],
                    help="start value of an FMU variable, e.g. --start init=hbm --start omega=0.6 (repeatable)")
     m.add_argument("--input", metavar="CSV", help="input signals: a 'time' column and FMU input columns")
-    m.add_argument("--stop-time", type=float, default=100.0, metavar="T",
-                   help="end of the simulation, in the FMU's time unit (dimensionless unless units = physical)")
-    m.add_argument("--step", type=float, default=0.05, metavar="H",
-                   help="communication step (and output interval), same unit")
+    m.add_argument("--stop-time", type=float, default=None, metavar="T",
+                   help="end of the simulation, in the FMU's time unit (dimensionless unless units = physical; "
+                        "default: 100, or 50 mesh periods [s] with --gear-pair)")
+    m.add_argument("--step", type=float, default=None, metavar="H",
+                   help="communication step (and output interval), same unit (default: 0.05, or 1/100 mesh period "
+                        "with --gear-pair)")
+    g = m.add_argument_group("gear pair in SI units (the project's HypoidGearPair.fmu)")
+    g.add_argument("--gear-pair", metavar="PAIR",
+                   help="start the FMU in units = physical with this gear pair's SI parameters (I_g, damping_ratio or "
+                        "c_d1, k_d_cos1 ... [N/m], te_cos1 ... [m]; pinion_torque = its T_p): a preset (paper-4.1, "
+                        "truck-axle, light-load) or a TOML file with a [gear_pair] table; --start values go on top")
+    g.add_argument("--at-rpm", type=_positive_float("--at-rpm"), metavar="RPM",
+                   help="pinion speed [rpm] (needs --gear-pair): the input pinion_speed, constant")
     m.add_argument("--out", required=True, metavar="DIR", help="output folder (created if needed)")
     m.add_argument("--no-plot", action="store_true", help="write the CSV only, not DIR/simulation.png")
     _common(m)

@@ -105,6 +105,21 @@ def _si_options(p, fmu_speed=False, panels=False, mesh_hz=True):
                        help="pinion speed of the FMU runs (needs --gear-pair; replaces --omega)")
 
 
+def load_gear_pair_arg(spec):
+    """The GearPair of --gear-pair PAIR (a preset name, or a TOML file with a [gear_pair] table); each
+    PhysicalWarning as one line on stderr."""
+    from ..model import physical
+    import sys
+    import warnings
+    with warnings.catch_warnings(record=True) as seen:
+        warnings.simplefilter("always", physical.PhysicalWarning)
+        gp = physical.gear_pair_preset(spec) if spec in physical.GEAR_PAIR_PRESETS and not os.path.exists(spec) \
+            else physical.load_gear_pair(spec)
+    for w in seen:
+        print(f"hbm-core: warning: {w.message}", file=sys.stderr)
+    return gp
+
+
 def gear_pair_from_args(args):
     """(Params, Conversion or None) and, with a gear pair, the ranges in rpm / mesh Hz converted into
     args.omega_min/omega_max (and --at-rpm into args.omega). Every refusal before any work (ParameterError or
@@ -124,16 +139,7 @@ def gear_pair_from_args(args):
         if getattr(args, "config", None) or getattr(args, "set", None) or getattr(args, "preset", "baseline") != "baseline":
             raise UserError("hbm-core: error: --gear-pair replaces --preset/--config/--set (the gear pair is the "
                             "whole parameter set; put every value into its [gear_pair] table)")
-        from ..model import physical
-        import sys
-        import warnings
-        with warnings.catch_warnings(record=True) as seen:   # each PhysicalWarning as one line on stderr
-            warnings.simplefilter("always", physical.PhysicalWarning)
-            gp = physical.gear_pair_preset(spec) if spec in physical.GEAR_PAIR_PRESETS and not os.path.exists(spec) \
-                else physical.load_gear_pair(spec)
-        for w in seen:
-            print(f"hbm-core: warning: {w.message}", file=sys.stderr)
-        conv = gp.dimensionless()
+        conv = load_gear_pair_arg(spec).dimensionless()
         params = conv.params
         if args.rpm is not None:
             args.omega_min, args.omega_max = (float(conv.omega_from_rpm(v)) for v in args.rpm)

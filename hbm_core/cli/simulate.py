@@ -18,12 +18,13 @@ def cmd_simulate(args):
     except ImportError:
         raise ParameterError("simulate", "fmpy", "needs the FMU extra: pip install 'hbm-core[fmu]'") from None
     from . import fmurun
-    stop, step = fmurun.check_times(args.stop_time, args.step)
     md = fmurun.model_description(args.fmu)
-    start = fmurun.start_values(md, args.start)
+    items, stop, step = _gear_pair_starts(args, md)
+    stop, step = fmurun.check_times(stop, step)
+    start = fmurun.start_values(md, items)
     inp = fmurun.read_input(args.input, md) if args.input else None
     _prepare_out(args.out)
-    physical = fmurun.item_name(md, "units", start) == "physical"   # the time axis is then in s
+    physical = fmurun.item_name(md, "units", start) == "physical"   # the time axis is then in s, x in um
     outputs = [v.name for v in md.modelVariables if v.causality == "output"]
     integers = {v.name for v in md.modelVariables if v.type in ("Integer", "Boolean", "Enumeration")}
     prog = Progress(args.quiet, "simulate")
@@ -47,9 +48,52 @@ def cmd_simulate(args):
         return 1
     if not args.no_plot:
         from ..plotting.figures import save, simulation_figure
-        starts = ", ".join(f"{k} = {fmurun.item_name(md, k, start) or v}" for k, v in start.items())  # init = hbm
+        own = fmurun.start_values(md, args.start)      # the title names what the user gave, not every SI value
+        starts = ", ".join(([f"gear pair {os.path.basename(args.gear_pair)}"] if args.gear_pair else [])
+                           + ([f"{args.at_rpm:g} rpm"] if args.at_rpm else [])
+                           + [f"{k} = {fmurun.item_name(md, k, own) or v}" for k, v in own.items()])  # init = hbm
         save(simulation_figure(res, physical=physical,
                                title=f"{os.path.basename(args.fmu)}" + (f": {starts}" if starts else "")),
              os.path.join(args.out, "simulation.png"))
     _say(args, f"{len(res)} samples; wrote {args.out}/simulation.csv" + ("" if args.no_plot else ", simulation.png"))
     return 0
+
+
+def _gear_pair_starts(args, md):
+    """(--start items, stop time, step): with --gear-pair, the gear pair's SI start values (units = physical)
+    before the user's --start items, the pinion speed of --at-rpm, and stop / step defaults of 50 mesh
+    periods / 1/100 period at that speed; without, 100 and 0.05 (dimensionless time)."""
+    import math
+    if args.gear_pair is None:
+        if args.at_rpm is not None:
+            raise UserError("hbm-core: error: --at-rpm needs --gear-pair PAIR (the gear pair's start values in SI)")
+        return list(args.start), (100.0 if args.stop_time is None else args.stop_time), \
+            (0.05 if args.step is None else args.step)
+    from fmu_src.slave import gear_pair_start_values
+    from .options import load_gear_pair_arg
+    names = {v.name for v in md.modelVariables}
+    gp = load_gear_pair_arg(args.gear_pair)
+    sv = gear_pair_start_values(gp)
+    if args.at_rpm is not None:
+        sv.update(frequency_input="pinion_speed", pinion_speed=args.at_rpm * 2 * math.pi / 60)
+    missing = sorted(set(sv) - names)
+    if missing:
+        raise ParameterError("--gear-pair", args.fmu, f"needs the project's HypoidGearPair.fmu (this FMU has no "
+                             f"{', '.join(missing[:3])})")
+    items = [f"{k}={v!r}" if isinstance(v, float) else f"{k}={v}" for k, v in sv.items()] + list(args.start)
+    speed = sv.get("pinion_speed")
+    for it in args.start:               # the user's --start pinion_speed, if any, sets the mesh period
+        k, _, text = it.partition("=")
+        if k.strip() == "pinion_speed":
+            try:
+                speed = float(text)
+            except ValueError:
+                pass
+    if speed is None:
+        speed = next(float(v.start) for v in md.modelVariables if v.name == "pinion_speed")
+    period = 2 * math.pi / (gp.z_p * speed) if speed > 0 else None
+    if period is None and (args.stop_time is None or args.step is None):
+        raise UserError("hbm-core: error: with --gear-pair at pinion speed 0 give --stop-time and --step [s]")
+    return items, (50 * period if args.stop_time is None else args.stop_time), \
+        (period / 100 if args.step is None else args.step)
+

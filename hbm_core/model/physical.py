@@ -504,6 +504,40 @@ class GearPair:
         zero = [k for k in _GP_SERIES if not any(getattr(self, k))]
         return Conversion(self, params, scales, tuple(zero))
 
+    @classmethod
+    def from_dimensionless(cls, params: Params, *, b: float, k_d1: float, I_p: float, lambda_pd1: float,
+                           lambda_gd1: float, z_p: int, z_g: int, T_p: float = 0.0) -> "GearPair":
+        """The gear pair whose :meth:`dimensionless` form is ``params``, given the scale quantities: the
+        inverse of Eqs. (18)-(31). I_g = I_p lambda_gd1^2 / (sigma lambda_pd1^2) (31c); mesh damping ratio
+        zeta (1 + sigma) (31b); coast means r_k k_d1, r_p lambda_pd1, r_g lambda_gd1 (31i, n, o); series
+        times their means, TE times b (Eq. 30). Damping is the ratio when r_da = 1, else c_d1 and c_c1 =
+        r_da c_d1. T_p (not part of ``params``' model) is as given.
+
+        Raises
+        ------
+        ParameterError
+            If ``params`` has damping variation (c_d, c_c), which the SI description does not hold, or a
+            value gives an SI quantity out of range.
+        """
+        from ..common.errors import ParameterError
+        p = params
+        if any(p.c_d) or any(p.c_c):
+            raise ParameterError("c_d/c_c", (p.c_d, p.c_c), "damping variation has no field in the SI "
+                                 "description (GearPair): it must be zero")
+        I_g = I_p * lambda_gd1**2 / (p.sigma * lambda_pd1**2)
+        k_c1, l_pc1, l_gc1 = p.r_k * k_d1, p.r_p * lambda_pd1, p.r_g * lambda_gd1
+        ratio = p.zeta * (1.0 + p.sigma)
+        damping = dict(damping_ratio=ratio)
+        if p.r_da != 1.0:
+            c_d1 = 2.0 * ratio * math.sqrt(k_d1 * I_p / (lambda_pd1**2 * (1.0 + p.sigma)))
+            damping = dict(c_d1=c_d1, c_c1=p.r_da * c_d1)
+        scaled = lambda key, mean: tuple(c * mean for c in getattr(p, key))
+        return cls(z_p=z_p, z_g=z_g, I_p=I_p, I_g=I_g, lambda_pd1=lambda_pd1, lambda_gd1=lambda_gd1, k_d1=k_d1,
+                   b=b, T_p=T_p, lambda_pc1=l_pc1, lambda_gc1=l_gc1, k_c1=k_c1, **damping,
+                   k_d=scaled("k_d", k_d1), k_c=scaled("k_c", k_c1), lambda_pd=scaled("lambda_pd", lambda_pd1),
+                   lambda_pc=scaled("lambda_pc", l_pc1), lambda_gd=scaled("lambda_gd", lambda_gd1),
+                   lambda_gc=scaled("lambda_gc", l_gc1), te=scaled("e", b))
+
     # -- I/O ----------------------------------------------------------------------------------------
     def to_dict(self) -> dict:
         """The fields that are set (None left out; series as lists)."""

@@ -627,8 +627,9 @@ def fmu_runs_figure(runs, omega, title=None, zoom_periods=5, failed=None):
 
 @_figure
 def simulation_figure(res, physical=False, title=None):
-    """x and the contact state of a gear-pair FMU simulation (structured array with time, x, contact);
-    for another FMU, each of its outputs against time."""
+    """x and the contact state of a gear-pair FMU simulation (structured array with time, x, contact); with
+    ``physical`` and the SI columns, x and the DTE in um (the flanks at +-b) and the mesh force in N against
+    time in s; for another FMU, each of its outputs against time."""
     plt = _plt()
     if "x" not in res.dtype.names:
         names = [n for n in res.dtype.names if n != "time"][:8]
@@ -643,16 +644,33 @@ def simulation_figure(res, physical=False, title=None):
             fig.suptitle(title, fontsize=10)
         return fig
     has_contact = "contact" in res.dtype.names
-    fig, axs = plt.subplots(2 if has_contact else 1, 1, figsize=(8, 6 if has_contact else 4), sharex=True,
-                            constrained_layout=True, squeeze=False,
-                            gridspec_kw={"height_ratios": [3, 1] if has_contact else [1]})
+    si = physical and {"x_m", "dte_m", "mesh_force_N"} <= set(res.dtype.names)
+    rows = [3] + ([2] if si else []) + ([1] if has_contact else [])
+    fig, axs = plt.subplots(len(rows), 1, figsize=(8, 2.2 + 1.3 * sum(rows)), sharex=True,
+                            constrained_layout=True, squeeze=False, gridspec_kw={"height_ratios": rows})
     a1 = axs[0, 0]
-    a1.plot(res["time"], res["x"], lw=0.8)
-    _backlash_lines(a1)
-    a1.set_ylabel(r"$\tilde x$ (dotted: the flanks $\pm 1$)")
+    if si:   # SI columns in physical units (issue 20): um and N against s; x_m = b x~, so b = x_m / x~
+        x, x_m = np.asarray(res["x"], float), np.asarray(res["x_m"], float)
+        big = np.abs(x) > 1e-6
+        b_um = 1e6 * float(np.median(x_m[big] / x[big])) if big.any() else None
+        a1.plot(res["time"], 1e6 * x_m, lw=0.8, label="x (dynamic deflection)")
+        a1.plot(res["time"], 1e6 * np.asarray(res["dte_m"], float), lw=0.6, color="0.45", label="DTE")
+        if b_um:
+            for y in (b_um, -b_um):
+                a1.axhline(y, color="0.5", lw=0.6, ls=":")
+        a1.set_ylabel("x, DTE [µm]" + (f" (dotted: flanks ±{b_um:.4g} µm)" if b_um else ""))
+        a1.legend(loc="upper right", fontsize=8)
+        af = axs[1, 0]
+        af.plot(res["time"], np.asarray(res["mesh_force_N"], float), lw=0.8, color="C3")
+        af.set_ylabel("mesh force [N]")
+        af.grid(True, lw=0.3, alpha=0.6)
+    else:
+        a1.plot(res["time"], res["x"], lw=0.8)
+        _backlash_lines(a1)
+        a1.set_ylabel(r"$\tilde x$ (dotted: the flanks $\pm 1$)")
     a1.grid(True, lw=0.3, alpha=0.6)
     if has_contact:
-        a2 = axs[1, 0]
+        a2 = axs[-1, 0]
         a2.step(res["time"], res["contact"], where="post", lw=0.8, color="k")
         _contact_axis(a2)
     axs[-1, 0].set_xlabel("time [s]" if physical else r"dimensionless time $\tilde t=\omega_n t$")
