@@ -80,8 +80,15 @@ def _detect_period(ys, tol, max_period):
     those of a real period-n orbit: |y_k - y_{k-m}| the same (to 1 %) at k, k-n, k-2n, k-3n and well above
     tol. A transient spiralling into a shorter period (multipliers rotating by ~2 pi/n per period) matches
     lag n early, but its shorter-lag distances keep changing."""
-    scale = 1.0 + np.max(np.abs(ys[-1]))
-    d = lambda lag, back=0: np.max(np.abs(ys[-1 - back] - ys[-1 - back - lag]))
+    # ys: (x, x') pairs as Python floats; plain float arithmetic (this runs once per mesh period of every
+    # sweep point: numpy's per-call overhead on two-element arrays was 40 % of a bifurcation diagram's time)
+    x1, v1 = ys[-1]
+    scale = 1.0 + max(abs(x1), abs(v1))
+
+    def d(lag, back=0):
+        a, b = ys[-1 - back], ys[-1 - back - lag]
+        return max(abs(a[0] - b[0]), abs(a[1] - b[1]))
+
     for n in range(1, max_period + 1):
         if d(n) < tol * scale and d(n, 1) < tol * scale:
             if n == 1:
@@ -89,8 +96,8 @@ def _detect_period(ys, tol, max_period):
             if len(ys) < 4 * n + n:
                 return 0
             for m in range(1, n):
-                v = np.array([d(m, b * n) for b in range(4)])
-                if v.min() < 100 * tol * scale or v.max() - v.min() > 0.01 * v.max():
+                v = [d(m, b * n) for b in range(4)]
+                if min(v) < 100 * tol * scale or max(v) - min(v) > 0.01 * max(v):
                     return 0
             return n
     return 0
@@ -122,13 +129,13 @@ def steady_state(integ: Integrator, omega: float, direction: str = "", min_perio
         if not r.success:
             raise RuntimeError(f"time integration failed at omega = {omega}: {r.message}")
         integ.y[2] = 0.0  # exactly one period: phase back to 0 (removes round-off drift)
-        ys.append(integ.y[:2].copy())
+        ys.append((float(integ.y[0]), float(integ.y[1])))
         q1.append(r.mean * T)
         q2.append(r.rms_total ** 2 * T)
         ex = r.extrema[:, 1]
-        xe = np.concatenate((ex, [integ.y[0]]))
-        mins.append(xe.min())
-        maxs.append(xe.max())
+        y0 = ys[-1][0]
+        mins.append(min(y0, float(ex.min())) if ex.size else y0)
+        maxs.append(max(y0, float(ex.max())) if ex.size else y0)
         if k + 1 >= max(min_periods, 5 * max_period + 2):
             n = _detect_period(ys, tol, max_period)
             if n:
