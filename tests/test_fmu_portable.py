@@ -39,6 +39,13 @@ def _run(vr, n=20):
             "getr", vr["zeta"], "run", n, 0.05, vr["x"], "free"]
 
 
+def _run_rest(vr, n=20):
+    """As _run, from rest (init = rest): the runs without numba, where an HBM start's detached-branch
+    search would integrate in pure Python for ~20 s."""
+    return ["inst", "g", "seti", vr["init"], vr["init=rest"], "setr", vr["omega"], 0.6, "setup", 0, "enter", "exit",
+            "getr", vr["zeta"], "run", n, 0.05, vr["x"], "free"]
+
+
 def _env(**kw):
     env = {"PATH": "/usr/bin:/bin"}
     env.update({k: str(v) for k, v in kw.items()})
@@ -102,6 +109,15 @@ def ref(master, unzipdir, vr, tmp_path_factory):
                               env=_env(HBM_CORE_FMU_CACHE=tmp_path_factory.mktemp("refcache")))
     assert rc == 0 and "run ok" in out, err[-3000:]
     assert any("from the Python that built the FMU" in m for m in log), log
+    return _xs(out)
+
+
+@pytest.fixture(scope="module")
+def ref_rest(master, unzipdir, vr, tmp_path_factory):
+    """The build venv's run from rest (_run_rest), the reference of the cells without numba."""
+    rc, out, log, err = run_c(master, unzipdir, _run_rest(vr),
+                              env=_env(HBM_CORE_FMU_CACHE=tmp_path_factory.mktemp("refcache_rest")))
+    assert rc == 0 and "run ok" in out, err[-3000:]
     return _xs(out)
 
 
@@ -227,26 +243,28 @@ def test_another_cpython_with_numba(master, unzipdir, vr, ref, py312, py312_cach
     _same(out, ref)
 
 
-def test_a_venv_without_numba_runs_and_says_what_it_costs(master, unzipdir, vr, ref, py310_no_numba, tmp_path):
+def test_a_venv_without_numba_runs_and_says_what_it_costs(master, unzipdir, vr, ref_rest, py310_no_numba, tmp_path):
     """CPython 3.10 with numpy and scipy only: it runs (plain Python), equal to the build venv's run,
-    with a Warning that says how much slower and how to install numba."""
-    rc, out, log, err = run_c(master, unzipdir, _run(vr), env=_env(HBM_CORE_PYTHON=py310_no_numba,
-                                                                   HBM_CORE_FMU_CACHE=tmp_path / "c"))
+    with a Warning that says how much slower and how to install numba (from rest: without numba an HBM
+    start integrates its detached-branch search in Python for ~20 s)."""
+    rc, out, log, err = run_c(master, unzipdir, _run_rest(vr), env=_env(HBM_CORE_PYTHON=py310_no_numba,
+                                                                        HBM_CORE_FMU_CACHE=tmp_path / "c"))
     assert rc == 0 and "run ok" in out, err[-3000:]
     assert any(" logInit fmi2Instantiate: Python 3.10" in m for m in log), log
     warn = [m for m in log if "numba does not import" in m]
     assert len(warn) == 1 and " warning " in warn[0] and "slower" in warn[0]
     assert f"{py310_no_numba} -m pip install numba" in warn[0]
-    _same(out, ref)
+    _same(out, ref_rest)
 
 
-def test_cpython_313(master, unzipdir, vr, ref, py313_no_numba, tmp_path):
-    """The same binary under CPython 3.13 (numpy and scipy): equal to the build venv's run."""
-    rc, out, log, err = run_c(master, unzipdir, _run(vr), env=_env(HBM_CORE_PYTHON=py313_no_numba,
-                                                                   HBM_CORE_FMU_CACHE=tmp_path / "c"))
+def test_cpython_313(master, unzipdir, vr, ref_rest, py313_no_numba, tmp_path):
+    """The same binary under CPython 3.13 (numpy and scipy): equal to the build venv's run (from rest,
+    as the cell without numba above)."""
+    rc, out, log, err = run_c(master, unzipdir, _run_rest(vr), env=_env(HBM_CORE_PYTHON=py313_no_numba,
+                                                                        HBM_CORE_FMU_CACHE=tmp_path / "c"))
     assert rc == 0 and "run ok" in out, err[-3000:]
     assert any(" logInit fmi2Instantiate: Python 3.13" in m and "libpython3.13" in m for m in log), log
-    _same(out, ref)
+    _same(out, ref_rest)
 
 
 def test_the_build_venv_renamed_away_falls_to_python3_on_path(master, unzipdir, vr, ref, py312, py312_cache,
@@ -383,7 +401,7 @@ def alone(master, unzipdir, other_build, vr, tmp_path_factory):
     env = _env(HBM_CORE_NO_JIT=1, HBM_CORE_FMU_CACHE=tmp_path_factory.mktemp("cache-alone"))
     res = {}
     for name, d in (("a", unzipdir), ("b", other_build)):
-        rc, out, log, err = run_c(master, d, _run(vr), env=env)
+        rc, out, log, err = run_c(master, d, _run_rest(vr), env=env)
         assert rc == 0 and "run ok" in out, err[-3000:]
         res[name] = _xs(out)
     assert not np.allclose(res["a"][:, 1], res["b"][:, 1])   # zeta matters in this run
@@ -395,7 +413,7 @@ def test_two_builds_in_one_c_host_each_run_their_own_code(master, unzipdir, othe
     run alone to 1e-12 (before issue 19 the second silently ran the first one's hbm_core)."""
     md_b = read_model_description(other_build)
     assert md_b.guid != read_model_description(unzipdir).guid
-    both = _run(vr)[:-1] + ["fmu", other_build, md_b.coSimulation.modelIdentifier, md_b.guid] + _run(vr)
+    both = _run_rest(vr)[:-1] + ["fmu", other_build, md_b.coSimulation.modelIdentifier, md_b.guid] + _run_rest(vr)
     rc, out, log, err = run_c(master, unzipdir, both, env=_env(HBM_CORE_NO_JIT=1, HBM_CORE_FMU_CACHE=tmp_path))
     assert rc == 0 and out.count("run ok") == 2, err[-3000:]
     k = out.index("fmu ok")
@@ -417,7 +435,7 @@ def test_two_builds_in_fmpy_with_the_hosts_own_hbm_core(unzipdir, other_build, v
         from fmu_helpers import FmpyScript
         res = {{}}
         for name, d in (("b", {str(other_build)!r}), ("a", {str(unzipdir)!r})):
-            res[name] = FmpyScript(d).run({[str(c) for c in _run(vr)]!r})[0]
+            res[name] = FmpyScript(d).run({[str(c) for c in _run_rest(vr)]!r})[0]
         res["host"] = [hbm_core.__file__, hbm_core.baseline().zeta, sys.modules["hbm_core"] is hbm_core]
         print(json.dumps(res))
     """)
