@@ -30,10 +30,12 @@ TEXT = "\n".join([README, *((ROOT / g).read_text(encoding="utf-8") for g in GUID
 BLOCKS = re.findall(r"^```(\w*)\n(.*?)^```", TEXT, re.S | re.M)
 QUICK = re.search(r"## Quick start.*?^```\w*\n(.*?)^```", README, re.S | re.M).group(1)
 
-#: README command -> what the suite runs instead (same command, smaller or redirected)
+#: README command -> what the suite runs instead (same command, smaller or redirected). generate_validation
+#: reads the studies from runs/studies, where the README's `study fig3` and `study fig7` (run before it, in
+#: the same scratch folder) wrote theirs: it reuses them and runs the other three.
 ADAPT = {
     ".venv/bin/python docs/generate_validation.py":
-        ".venv/bin/python docs/generate_validation.py --out studies_v --doc validation/validation.md",
+        ".venv/bin/python docs/generate_validation.py --out runs/studies --doc validation/validation.md",
 }
 EXECUTABLES = ("hbm-core ", ".venv/bin/", "python ", "python3 ")
 
