@@ -720,3 +720,79 @@ def test_cli_simulate_a_gear_pair_in_si(fmu_path, tmp_path):
                         (["--gear-pair", "light-load", "--start", "sigma=0.4"], "sigma: I_g")):
         r = _cli("simulate", fmu_path, *args, "--out", str(tmp_path / "bad"))
         assert r.returncode == 2 and words in r.stderr and len(r.stderr.strip().splitlines()) == 1, r.stderr
+
+
+def test_cli_bifurcation_around_a_gear_pair(tmp_path):
+    """bifurcation --gear-pair light-load --rpm: the diagram of the pair's conversion over the converted
+    range (the same Poincare samples as diagram() of the API), with rpm, mesh_hz and the samples in um
+    (1e6 b x~) as columns, the SI branch columns in the JSON, and x in um against an rpm axis in the plot."""
+    from hbm_core.timedomain.bifurcation import diagram
+    gp = ph.light_load()
+    c = gp.dimensionless()
+    r = _cli("bifurcation", "--gear-pair", "light-load", "--rpm", "4500", "6500", "--points", "4", "--depth", "0",
+             "--out", str(tmp_path / "o"), "-q")
+    assert r.returncode == 0, r.stderr
+    rows = _rows(tmp_path / "o" / "bifurcation.csv")
+    doc = json.loads((tmp_path / "o" / "bifurcation.json").read_text())
+    om = sorted({float(q["omega"]) for q in rows})
+    assert om[0] == pytest.approx(c.omega_from_rpm(4500.0), rel=1e-9) and len(om) == 4
+    api = {(p.omega, p.direction): p.poincare for p in diagram(c.params, om)}
+    for q in rows:
+        w = float(q["omega"])
+        assert float(q["rpm"]) == pytest.approx(c.rpm_from_omega(w), rel=1e-14)
+        assert float(q["poincare_x_um"]) == pytest.approx(1e6 * gp.b * float(q["poincare_x"]), rel=1e-14)
+        assert any(float(q["poincare_x"]) == pytest.approx(v, rel=1e-12) for v in api[(w, q["direction"])])
+    assert doc["physical"]["gear_pair"]["z_p"] == 9 and "dte_rms_um" in doc["branches"]["branch"]["points"][0]
+    d0 = _cli("bifurcation", "--omega-min", "0.8", "--omega-max", "0.9", "--points", "2", "--depth", "0",
+              "--out", str(tmp_path / "d"), "-q")
+    assert d0.returncode == 0 and "rpm" not in (tmp_path / "d" / "bifurcation.csv").read_text().splitlines()[0]
+
+
+def test_cli_study_around_a_gear_pair(tmp_path):
+    """study fig7 --gear-pair light-load: each curve is the pair's conversion with the curve's r_k (the same
+    branch as the API's), its CSV has the SI columns, the document names the gear pair; the same folder
+    without --gear-pair does not reuse those curves (the base is part of the cache's signature)."""
+    from hbm_core.frf.response import frequency_response
+    gp = ph.light_load()
+    c = gp.dimensionless()
+    r = _cli("study", "fig7", "--gear-pair", "light-load", "--out", str(tmp_path / "s"), "-q")
+    assert r.returncode == 0, r.stderr
+    doc = json.loads((tmp_path / "s" / "fig7.json").read_text())
+    assert doc["gear_pair"]["z_p"] == 9 and doc["gear_pair"]["b"] == gp.b
+    rows = _rows(tmp_path / "s" / "fig7_r_k_0.25.csv")
+    br = nvh.attach(frequency_response(c.params.replace(r_k=0.25), 0.2, 2.5), c)
+    assert len(rows) == len(br.points)
+    np.testing.assert_allclose([float(q["rms"]) for q in rows], br.rms, rtol=1e-12)
+    np.testing.assert_allclose([float(q["dte_rms_um"]) for q in rows], br.columns["dte_rms_um"], rtol=1e-12)
+    r = _cli("study", "fig7", "--out", str(tmp_path / "s"))
+    assert r.returncode == 0 and "reused" not in r.stdout + r.stderr
+    assert "gear_pair" not in json.loads((tmp_path / "s" / "fig7.json").read_text())
+    assert "dte_rms_um" not in (tmp_path / "s" / "fig7_r_k_0.25.csv").read_text().splitlines()[0]
+
+
+@pytest.mark.parametrize("name, rpms", [("paper-4.1", (1500.0, 6000.0)), ("truck-axle", (2500.0, 4000.0))])
+def test_fmu_physical_mode_equals_its_dimensionless_mode_after_conversion(unzipdir, name, rpms):
+    """The same gear pair through the FMU twice, started on the HBM orbit at each speed: in units = physical
+    with its SI parameters (time in s, pinion speed in rad/s, torque in N m) and in units = dimensionless
+    with its conversion (run's _fmu_params, omega~, T~p, steps of omega_n h): dte_m equals b dte, and the
+    DTE RMS over one mesh period agrees, to 1e-12 (relative, the same integration in two unit systems)."""
+    from fmu_helpers import Runner
+    from fmu_src.slave import gear_pair_start_values
+    from hbm_core.cli.run import _fmu_params
+    gp = PAIRS[name]()
+    c = gp.dimensionless()
+    for rpm in rpms:
+        w = c.omega_from_rpm(rpm)
+        T = 2 * math.pi / (w * c.scales.omega_n)      # one mesh period [s]
+        si = Runner(unzipdir, gear_pair_start_values(gp) | dict(pinion_speed=rpm * 2 * math.pi / 60, init="hbm"))
+        dl = Runner(unzipdir, _fmu_params(c.params) | dict(omega=w, Tp=c.params.Tp, init="hbm"))
+        assert not si.errors() and not dl.errors()
+        a, b = [], []
+        for _ in range(128):
+            assert si.step(T / 128) == "ok" and dl.step(T / 128 * c.scales.omega_n) == "ok"
+            a.append(si.get("dte_m"))
+            b.append(gp.b * dl.get("dte"))
+        si.free()
+        dl.free()
+        np.testing.assert_allclose(a, b, rtol=1e-12, atol=1e-12 * gp.b)
+        assert float(np.std(a)) == pytest.approx(float(np.std(b)), rel=1e-12)

@@ -196,6 +196,7 @@ def build_parser():
                        "the HBM branches with period doubling switched to the given depth.")
     _param_options(d)
     _range_options(d)
+    _si_options(d)
     d.add_argument("--points", type=int, default=116, metavar="N", help="frequencies per sweep, evenly spaced")
     d.add_argument("--depth", type=int, default=2, metavar="K",
                    help="period-doubling depth of the HBM branches (2: up to period 4)")
@@ -220,6 +221,11 @@ def build_parser():
     y.add_argument("--harmonics", "-R", type=int, default=None, metavar="R",
                    help=f"harmonics R of the HBM solutions (default: {DEFAULT_R})")
     y.add_argument("--no-resume", action="store_true", help="recompute curves already in DIR/curves")
+    y.add_argument("--gear-pair", metavar="PAIR",
+                   help="run the study around this SI gear pair instead of Table 1's baseline (a preset: paper-4.1, "
+                        "truck-axle, light-load, or a TOML file with a [gear_pair] table): each curve is the pair's "
+                        "conversion with the study's dimensionless change on top; the CSVs gain the SI columns "
+                        "(default: none, the paper's baseline)")
     _common(y)
     y.set_defaults(func=cmd_study, compiles=True)
     return p

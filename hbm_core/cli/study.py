@@ -21,6 +21,10 @@ def cmd_study(args):
     if args.dask_scheduler and args.workers > 1:
         raise ParameterError("--workers", args.workers, "is for local processes: with --dask-scheduler the "
                                                         "cluster's workers compute (leave --workers out)")
+    conv = None
+    if args.gear_pair is not None:   # the study around an SI gear pair instead of Table 1's baseline
+        from .options import load_gear_pair_arg
+        conv = load_gear_pair_arg(args.gear_pair).dimensionless()
     _prepare_out(args.out)
     ex, close = studies.make_executor(args.workers, args.dask_scheduler)
     prog = Progress(args.quiet, f"study {args.name}")
@@ -32,7 +36,7 @@ def cmd_study(args):
         prog.say(args, f"  {k}/{n} {label} ({time.perf_counter() - t0:.1f} s)")
     try:
         results = studies.run_many(names, args.out, ex, harmonics=args.harmonics, resume=not args.no_resume,
-                                   progress=progress, subdirs=args.name == "all")
+                                   progress=progress, subdirs=args.name == "all", gear_pair=conv)
     except BaseException:
         close(abort=True)  # Ctrl-C or an error: the workers are stopped, not waited for
         raise

@@ -445,10 +445,11 @@ def _bif_label(key):
 
 
 @_figure
-def bifurcation_figure(points, branch=None, title=None):
+def bifurcation_figure(points, branch=None, title=None, conversion=None):
     """Poincare samples of x (once per mesh period) against omega from time integration, by detected period,
     over the HBM branches' Poincare points (period one and period n; stable solid, unstable dashed), and the
-    points' largest Lyapunov exponent against omega (panel c, when the points carry it)."""
+    points' largest Lyapunov exponent against omega (panel c, when the points carry it). With a gear pair's
+    ``conversion`` (hbm_core.model.physical.Conversion): x in um (b x~) and the pinion speed in rpm on top."""
     plt = _plt()
     from matplotlib.lines import Line2D
     from ..timedomain.bifurcation import hbm_poincare
@@ -459,6 +460,7 @@ def bifurcation_figure(points, branch=None, title=None):
     else:
         fig, axs = plt.subplots(2, 1, figsize=(8, 9.5), sharex=True, constrained_layout=True)
     handles = {}
+    k_y = 1e6 * conversion.gear_pair.b if conversion is not None else 1.0   # x~ -> um
     order = lambda k: (0, k) if isinstance(k, int) else (1, k != "chaotic")
     for ax, d in zip(axs, ("up", "down")):
         pts = [p for p in points if p["direction"] == d]
@@ -467,7 +469,7 @@ def bifurcation_figure(points, branch=None, title=None):
             groups.setdefault(_bif_style(p), []).append(p)
         for (key, m, c, ms), sel in sorted(groups.items(), key=lambda kv: order(kv[0][0])):
             xs = [p["omega"] for p in sel for _ in p["poincare"]]
-            ys = [v for p in sel for v in p["poincare"]]
+            ys = [k_y * v for p in sel for v in p["poincare"]]
             if not xs:
                 continue
             ax.plot(xs, ys, m, ms=ms, color=c, mec=c, ls="none", zorder=4)
@@ -481,16 +483,17 @@ def bifurcation_figure(points, branch=None, title=None):
                     continue
                 c = PERIOD_COLORS.get(b.period, "C7")
                 w = np.array([q[0] for q in pc])
-                y = np.array([q[1] for q in pc])
+                y = k_y * np.array([q[1] for q in pc])
                 st = np.array([q[2] for q in pc])
                 for a, e, s_ in _pieces(b, st):
                     for k in range(y.shape[1]):
                         ax.plot(w[a:e], y[a:e, k], color=c, lw=1.0, ls="-" if s_ else "--", zorder=3)
                 lab = "HBM period one" if b.period == 1 else f"HBM period {b.period}"
                 handles.setdefault((1, b.period), Line2D([], [], color=c, lw=1.2, label=lab))
-        ax.axhline(1.0, color="0.6", lw=0.6, ls=":", zorder=1)
-        ax.axhline(-1.0, color="0.6", lw=0.6, ls=":", zorder=1)
-        ax.set_ylabel(r"$\tilde x$ at mesh phase 0 (Poincare section)")
+        ax.axhline(k_y, color="0.6", lw=0.6, ls=":", zorder=1)
+        ax.axhline(-k_y, color="0.6", lw=0.6, ls=":", zorder=1)
+        ax.set_ylabel(r"$\tilde x$ at mesh phase 0 (Poincare section)" if conversion is None else
+                      "x [µm] at mesh phase 0 (Poincare section)")
         ax.set_title(f"({'a' if d == 'up' else 'b'}) {d} sweep", loc="left")
         ax.grid(True, lw=0.3, alpha=0.6)
     if lyap:
@@ -511,11 +514,16 @@ def bifurcation_figure(points, branch=None, title=None):
                      loc="left")
         ax.grid(True, lw=0.3, alpha=0.6)
     axs[-1].set_xlabel(OMEGA_LABEL)
+    if conversion is not None:   # the pinion speed on top (linear in omega~)
+        rpm1 = float(conversion.rpm_from_omega(1.0))
+        sec = axs[0].secondary_xaxis("top", functions=(lambda w: w * rpm1, lambda r: r / rpm1))
+        sec.set_xlabel("pinion speed [rpm]")
     hs = [h for _, h in sorted(handles.items())]   # time integration by period, then the HBM lines
     if branch is not None:
         hs += [Line2D([], [], color="k", ls="-", label="HBM stable"), Line2D([], [], color="k", ls="--",
                                                                            label="HBM unstable")]
-    hs.append(Line2D([], [], color="0.6", ls=":", label=r"$\tilde x=\pm 1$: the flanks"))
+    hs.append(Line2D([], [], color="0.6", ls=":", label=r"$\tilde x=\pm 1$: the flanks" if conversion is None else
+                     f"x = ±b = ±{k_y:.4g} µm: the flanks"))
     _figure_legend(fig, hs, ncols=2)
     if title:
         fig.suptitle(title, fontsize=10)

@@ -81,18 +81,23 @@ def get(name: str) -> Study:
 
 
 # -- the work units (top level: picklable) ---------------------------------------------------------
-def signature(harmonics=None) -> str:
-    """What a cached curve depends on besides its parameters: solver settings and version."""
+def signature(harmonics=None, base=None) -> str:
+    """What a cached curve depends on besides its changes: solver settings, version and, for a study around
+    a gear pair (``base``: its parameter set of Eq. 31), that parameter set."""
     from ..analysis.continuation import ContinuationSettings
     from ..hbm.problem import DEFAULT_R
     import dataclasses
-    return json.dumps({"version": __version__, "harmonics": harmonics or DEFAULT_R,
-                       "continuation": dataclasses.asdict(ContinuationSettings()),
-                       "detached_search": "default"}, sort_keys=True)   # curves cached before it lack it
+    d = {"version": __version__, "harmonics": harmonics or DEFAULT_R,
+         "continuation": dataclasses.asdict(ContinuationSettings()),
+         "detached_search": "default"}   # curves cached before it lack it
+    if base:
+        d["base"] = base
+    return json.dumps(d, sort_keys=True)
 
 
 def compute_curve(changes: dict, omega_min: float, omega_max: float, harmonics: int | None = None) -> dict:
-    """One branch with stability and landmarks, as the branch.json dictionary."""
+    """One branch with stability and landmarks, as the branch.json dictionary (``changes`` against Table 1;
+    a study around a gear pair passes its whole parameter set with the curve's changes on top)."""
     from ..frf.response import frequency_response
     from ..hbm.problem import DEFAULT_R
     p = baseline().replace(**changes)
@@ -233,9 +238,10 @@ def _adopt_old_name(folder, label, ext, prefix=""):
 
 
 def run(name: str, out: str, executor: Executor | None = None, harmonics: int | None = None,
-        resume: bool = True, progress=None, plot: bool = True, notify=None) -> StudyResult:
+        resume: bool = True, progress=None, plot: bool = True, notify=None, gear_pair=None) -> StudyResult:
     """Compute a study into ``out`` (see the module docstring). Returns the StudyResult."""
-    return run_many([name], out, executor, harmonics, resume, progress, plot, subdirs=False, notify=notify)[0]
+    return run_many([name], out, executor, harmonics, resume, progress, plot, subdirs=False, notify=notify,
+                    gear_pair=gear_pair)[0]
 
 
 def _warn(message: str):
@@ -288,10 +294,16 @@ def _check_sweep(sig):
 
 
 def run_many(names, out: str, executor: Executor | None = None, harmonics: int | None = None,
-             resume: bool = True, progress=None, plot: bool = True, subdirs: bool = True, notify=None) -> list:
+             resume: bool = True, progress=None, plot: bool = True, subdirs: bool = True, notify=None,
+             gear_pair=None) -> list:
     """Several studies at once: every curve is submitted before any is collected, so an executor with
     several workers stays busy across studies. With ``subdirs`` each study goes to ``out/<name>``.
-    ``notify(message)`` hears of cached files that are damaged and recomputed (default: stderr)."""
+    ``notify(message)`` hears of cached files that are damaged and recomputed (default: stderr).
+
+    ``gear_pair`` (a hbm_core.model.physical.Conversion, ``GearPair.dimensionless()``): the study around
+    that gear pair instead of Table 1's baseline. Each curve is the pair's parameter set of Eq. (31) with
+    the curve's (dimensionless) changes on top, e.g. fig7's r_k; the CSVs gain the SI columns (rpm, DTE in
+    um, force in N, ...) and the study's document records the gear pair."""
     if harmonics is not None:
         harmonics = checks.integer("harmonics", harmonics, 1, checks.MAX_HARMONICS)
     notify = notify or _warn
@@ -304,18 +316,20 @@ def run_many(names, out: str, executor: Executor | None = None, harmonics: int |
         count[0] += 1
         if progress:
             progress(count[0], total, label)
-    pend = [_submit(st, os.path.join(out, st.name) if subdirs else out, ex, harmonics, resume, notify, tick)
-            for st in studies_]
+    pend = [_submit(st, os.path.join(out, st.name) if subdirs else out, ex, harmonics, resume, notify, tick,
+                    gear_pair) for st in studies_]
     return [_collect(p, plot) for p in pend]
 
 
-def _submit(st: Study, out: str, ex: Executor, harmonics, resume, notify, tick=lambda label: None) -> dict:
+def _submit(st: Study, out: str, ex: Executor, harmonics, resume, notify, tick=lambda label: None,
+            gear_pair=None) -> dict:
     cdir = os.path.join(out, "curves")
     os.makedirs(cdir, exist_ok=True)
     for folder in (out, cdir):
         remove_stale(folder)  # temporary files of a run that was killed
     futures, records, errors = {}, {}, []
-    sig = signature(harmonics)
+    base = _jsonable(gear_pair.params.to_dict()) if gear_pair is not None else {}
+    sig = signature(harmonics, base)
     for c in st.curves:
         _adopt_old_name(cdir, c.label, ".json")
         path = os.path.join(cdir, _slug(c.label) + ".json")
@@ -324,7 +338,7 @@ def _submit(st: Study, out: str, ex: Executor, harmonics, resume, notify, tick=l
             records[c.label] = rec
             tick(c.label + " (reused)")
             continue
-        f = ex.submit(compute_curve, dict(c.changes), st.omega_min, st.omega_max, harmonics)
+        f = ex.submit(compute_curve, {**base, **c.changes}, st.omega_min, st.omega_max, harmonics)
         # saved the moment it finishes (an interrupted study keeps every finished curve)
         f.add_done_callback(_saver(c, cdir, sig, tick, errors))
         futures[c.label] = f
@@ -337,10 +351,10 @@ def _submit(st: Study, out: str, ex: Executor, harmonics, resume, notify, tick=l
             if cached is not None:
                 sweep_futs.append((d, None, cached))
             else:
-                sweep_futs.append((d, ex.submit(compute_sweep, {}, st.sweep_omegas, d), None))
+                sweep_futs.append((d, ex.submit(compute_sweep, dict(base), st.sweep_omegas, d), None))
     return {"study": st, "out": out, "cdir": cdir, "futures": futures, "records": records, "sig": sig,
             "sweeps": sweep_futs, "t0": time.perf_counter(), "started": _now(),
-            "errors": errors}
+            "errors": errors, "gear_pair": gear_pair}
 
 
 def _saver(c: Curve, cdir: str, sig: str, tick, errors: list):
@@ -396,7 +410,7 @@ def _collect(pend: dict, plot: bool) -> StudyResult:
         sweeps.extend(data)
     res = StudyResult(st, [records[c.label] for c in st.curves], sweeps, time.perf_counter() - pend["t0"],
                       pend["started"], sig)
-    _write(res, pend["out"], plot)
+    _write(res, pend["out"], plot, pend["gear_pair"])
     return res
 
 
@@ -404,7 +418,7 @@ def _jsonable(d):
     return {k: (list(v) if isinstance(v, tuple) else v) for k, v in d.items()}
 
 
-def _write(res: StudyResult, out: str, plot: bool):
+def _write(res: StudyResult, out: str, plot: bool, gear_pair=None):
     st = res.study
     doc = {"study": st.name, "title": st.title, "section": st.section, "parameter": st.parameter,
            "omega_range": [st.omega_min, st.omega_max], "version": __version__,
@@ -412,6 +426,9 @@ def _write(res: StudyResult, out: str, plot: bool):
                                             for c in res.failed]}
     if st.sweeps:
         doc["sweeps"] = res.sweeps
+    if gear_pair is not None:
+        doc["gear_pair"] = gear_pair.gear_pair.to_dict()
+        doc["zero"] = list(gear_pair.zero)
     from ..results import provenance
     doc["provenance"] = provenance.collect(
         {"call": f"hbm_core.studies.runner.run({st.name!r}, ...)", "started": res.started},
@@ -421,6 +438,9 @@ def _write(res: StudyResult, out: str, plot: bool):
     write_text(os.path.join(out, f"{st.name}.json"), json.dumps(doc, indent=1))
     for label, br in res.branches():
         _adopt_old_name(out, label, ".csv", f"{st.name}_")  # replaced below: no second copy of the old name
+        if gear_pair is not None:   # the SI columns of this curve's parameters with the gear pair's scales
+            from ..frf.nvh import attach
+            attach(br, gear_pair)
         br.to_csv(os.path.join(out, f"{st.name}_{_slug(label)}.csv"))
         provenance.write_sidecar(os.path.join(out, f"{st.name}_{_slug(label)}.csv"), doc["provenance"])
     if plot:
@@ -428,9 +448,12 @@ def _write(res: StudyResult, out: str, plot: bool):
         from ..timedomain.sweeps import SweepPoint
         brs = res.branches()
         sw = [SweepPoint(**p) for p in res.sweeps] if res.sweeps else None
+        wn = gear_pair.scales.omega_n if gear_pair is not None else None   # a mesh-Hz axis on top
+        title = st.title + (f" (around the gear pair, z_p = {gear_pair.z_p})" if gear_pair is not None else "")
         if st.sweeps:
-            fig = frf_figure([b for _, b in brs], sweeps=sw, title=st.title, xlim=(st.omega_min, st.omega_max))
+            fig = frf_figure([b for _, b in brs], sweeps=sw, title=title, xlim=(st.omega_min, st.omega_max),
+                             omega_n=wn)
         else:
-            fig = frf_figure([b for _, b in brs], labels=[l.split("=")[-1] for l, _ in brs], title=st.title,
-                             xlim=(st.omega_min, st.omega_max), zoom=st.zoom, legend_title=st.parameter)
+            fig = frf_figure([b for _, b in brs], labels=[l.split("=")[-1] for l, _ in brs], title=title,
+                             xlim=(st.omega_min, st.omega_max), zoom=st.zoom, legend_title=st.parameter, omega_n=wn)
         save(fig, os.path.join(out, f"{st.name}.png"))
