@@ -1,7 +1,7 @@
 """Build dist/HypoidGearPair.fmu: pythonfmu's model description, the project's own binary, fmpy validation.
 
 pythonfmu generates the model description from the slave (fmu_src.slave.GearPairSlave); its 0.7
-binary is replaced by the project's FMI 2.0 binding (binding.c, compiled once at install by setup.py,
+binary is replaced by the project's FMI 2.0 binding (binding.c, compiled once at install by fmu_src/install_binding.py,
 without Python.h or libpython: it finds a CPython >= 3.10 at run time; and runtime.py, its Python half).
 pythonfmu 0.7 writes no units, no enumerations, no InitialUnknowns and no dependencies, and a new random
 GUID every time; the build adds them from the slave's ``model_interface()`` (UnitDefinitions and a unit
@@ -40,7 +40,7 @@ RUNTIME = HERE / "runtime.py"
 PACKAGES = ("hbm_core", "fmu_src")
 #: what the FMU does not bundle: the command line and the plots (hbm_core), the binding's sources and this
 #: build (fmu_src); the FMU's Python needs only the library and the slave's package
-BUNDLE_IGNORE = {"hbm_core": ("cli", "plotting"), "fmu_src": ("*.c", "*.h", "build.py", "kernelcache.py")}
+BUNDLE_IGNORE = {"hbm_core": ("cli", "plotting"), "fmu_src": ("*.c", "*.h", "build.py", "kernelcache.py", "install_binding.py")}
 
 # unit name -> SI base-unit exponents
 UNIT_DEFS = {
@@ -165,7 +165,7 @@ def postprocess(xml_bytes: bytes, interface: dict) -> bytes:
 
 
 # ------------------------------------------------------------------------------------------ binary
-#: the binding as built at install (setup.py: build_ext), beside this file
+#: the binding as built at install (fmu_src/install_binding.py: build_ext), beside this file
 BINARY_GLOB = "_hgp_binding.*"
 #: the C compiler's flags: optimised, NDEBUG, stripped, no path of this machine in the binary, and no
 #: libpython, no RUNPATH: the binary finds a Python at run time (pyapi.h, binding.c)

@@ -1,4 +1,4 @@
-"""The FMU's binaries (fmu_src/binding.c: linux64, and win64 with mingw-w64 if installed) are compiled once here, when the project is installed, so that
+"""The FMU's binaries (fmu_src/binding.c: linux64, and win64 with mingw-w64 if installed) are compiled once when the project is installed (pyproject.toml's [tool.setuptools] ext-modules and cmdclass name this command), so that
 `hbm-core build-fmu` needs no C compiler (issue 19). It is not a Python extension module: it embeds
 whichever CPython >= 3.10 it finds at run time (fmu_src/pyapi.h), so it is built without Python.h and
 without libpython. Where it cannot be built (no compiler, not linux x86_64) the install still succeeds
@@ -7,10 +7,9 @@ and build-fmu compiles it itself, or says why it cannot."""
 import os
 import sys
 
-from setuptools import Extension, setup
 from setuptools.command.build_ext import build_ext
 
-HERE = os.path.dirname(os.path.abspath(__file__))
+HERE = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))   # the project root
 
 
 class BuildBinding(build_ext):
@@ -33,8 +32,3 @@ class BuildBinding(build_ext):
                   f"compile it if it can", file=sys.stderr)
         finally:
             sys.path.remove(HERE)
-
-
-setup(ext_modules=[Extension("fmu_src._hgp_binding", sources=["fmu_src/binding.c"], optional=True),
-                   Extension("fmu_src._hgp_binding_win64", sources=["fmu_src/binding.c"], optional=True)],
-      cmdclass={"build_ext": BuildBinding})
