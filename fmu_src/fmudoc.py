@@ -49,7 +49,10 @@ lambda_pd1.</p>
 as the mesh damping ratio <code>damping_ratio</code> or as <code>c_d1</code> (and <code>c_c1</code>) [N s/m], not
 both, and the series in SI by mesh harmonic: <code>k_d_cos1, k_d_sin1, ..., k_d_sin3</code> [N/m] (likewise
 <code>k_c_*</code>), <code>lambda_pd_*, lambda_pc_*, lambda_gd_*, lambda_gc_*</code> [m] and the transmission error
-<code>te_cos1 ... te_sin3</code> [m]. A coast side not set follows the drive side. m_ed1 = 1 / (lambda_pd1^2 / I_p +
+<code>te_cos1 ... te_sin3</code> [m]. A coast-side mean not set (k_c1, lambda_pc1, lambda_gc1, c_c1) follows the
+drive side; the coast-side series keep their own values. The SI start values hold Table 1's excitation for the
+Table 2 pair: excitation terms left at their start values beside SI parameters of your own are listed in a
+Warning at initialisation. m_ed1 = 1 / (lambda_pd1^2 / I_p +
 lambda_gd1^2 / I_g) (Eq. 18c). A <code>config_file</code> must then hold one <code>[gear_pair]</code> table (the
 same fields, any series length); the SI parameters set by the importer go on top of it. Implausible values (a
 damping ratio outside 0.005 ... 0.2, a TE larger than the backlash, ...) are logged as Warnings.</li>

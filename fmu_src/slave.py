@@ -149,7 +149,8 @@ def _si_equivalent(name):
             return k if name != "zeta" else "damping_ratio or c_d1"
     for key, (_, _, dkey) in SI_SERIES.items():
         if name in si_series_names(key):
-            return series_names(dkey)[si_series_names(key).index(name)] + f" (= {name} / the mean)"
+            mean = "b" if key == "te" else f"{key}1"   # TE in units of b (Eq. 30), the others of their mean
+            return series_names(dkey)[si_series_names(key).index(name)] + f" (= {name} / {mean})"
         if name in series_names(dkey):
             return si_series_names(key)[series_names(dkey).index(name)]
     return None
@@ -336,9 +337,11 @@ class GearPairSlave(Fmi2Slave):
                        "pinion torque in N.m). The outputs come in both: dimensionless x, v, dte, mesh_force and SI "
                        "x_m, v_m_s, dte_m, mesh_force_N, pinion_mesh_torque, gear_mesh_torque")
         self.config_file = ""
-        self._reg_string("config_file", "optional TOML file of dimensionless parameters (any series length); an "
-                         "optional [physical] table (I_p, I_g, lambda_pd1, ..., b, T_p) gives the physical scales "
-                         "instead of b, k_d1, I_p, lambda_pd1, lambda_gd1. Empty: the parameters below")
+        self._reg_string("config_file", "optional TOML file. units = physical: one [gear_pair] table (the SI "
+                         "description: z_p, z_g, I_p, I_g, ..., te; a term not given is zero), the SI parameters set "
+                         "go on top. units = dimensionless: parameters of Eq. (31) (any series length), optionally "
+                         "with a [physical] table (I_p, I_g, lambda_pd1, ..., b, T_p) for the scales, or a "
+                         "[gear_pair] table alone. Empty: the parameters below")
         for k, (rule, desc) in _params.SCALARS.items():
             if k == "Tp":
                 continue  # the torque is an input
@@ -741,9 +744,12 @@ class GearPairSlave(Fmi2Slave):
         else:
             why = ("has no effect in units = dimensionless (SI parameters of units = physical): set units = "
                    "physical, or the dimensionless counterpart (" + hints + ")")
-        values = tuple(getattr(self, n) for n in bad[:6])
-        raise ParameterError(", ".join(bad[:6]) + (f" and {len(bad) - 6} more" if len(bad) > 6 else ""),
-                             values if len(values) > 1 else values[0], why)
+        if len(bad) == 1:
+            raise ParameterError(bad[0], getattr(self, bad[0]), why)
+        shown = ", ".join(f"{n} = {show_value(getattr(self, n))}" for n in bad[:4])
+        more = f" and {len(bad) - 4} more" if len(bad) > 4 else ""
+        raise ParameterError(f"{len(bad)} parameters", f"set ({shown}{more})", why.replace("has no effect",
+                                                                                       "have no effect"))
 
     def _build_params(self, units="dimensionless"):
         """(Params, Scales from a table or the gear pair, or None). units = dimensionless: baseline <-
@@ -827,6 +833,14 @@ class GearPairSlave(Fmi2Slave):
             fields["damping_ratio"] = starts["damping_ratio"]
             for key in SI_SERIES:
                 fields[key] = [starts[n] for n in si_series_names(key)]
+            # the importer described a gear pair of its own but left excitation terms at their start values
+            # (Table 1's excitation for the Table 2 pair): said, not silently inherited (issue 20)
+            kept = [n for key in SI_SERIES for n in si_series_names(key) if n not in touched and starts[n] != 0.0]
+            if kept and touched & set(_si_names() + list(SHARED_SI) + ["z_p", "z_g"]):
+                self.log(f"units = physical: {len(kept)} excitation terms keep their start values, Table 1's "
+                         f"excitation for the Table 2 gear pair ({', '.join(f'{n} = {starts[n]:.4g}' for n in kept)}): "
+                         "set each (0 for none), or give a config_file [gear_pair] table, where a term not given "
+                         "is zero", status=Fmi2Status.warning, category="logStatusWarning")
         for k in (*SHARED_SI, "I_g", "z_p", "z_g", "k_c1", "lambda_pc1", "lambda_gc1"):
             if k in touched:
                 fields[k] = getattr(self, k)

@@ -659,10 +659,11 @@ def test_fmu_parameters_without_effect_in_the_mode_are_errors(unzipdir, tmp_path
     inputs that the mode does not read are Warnings: test_fmu_interface.)"""
     from fmu_helpers import Runner
     from fmu_src.slave import si_starts
-    for start, words in ((dict(units="physical", sigma=0.5, e3=0.2), ("sigma, e3", "sigma: I_g", "e3: te_sin1")),
+    for start, words in ((dict(units="physical", sigma=0.5, e3=0.2), ("2 parameters", "sigma = 0.5, e3 = 0.2", "sigma: I_g",
+                                                                     "e3: te_sin1")),
                          (dict(units="physical", c_d3=0.1), ("c_d3", "damping variation has no SI parameter")),
                          (dict(I_g=0.5), ("I_g", "units = dimensionless", "I_g: sigma")),
-                         (dict(te_cos2=1e-6), ("te_cos2", "te_cos2: e4")),
+                         (dict(te_cos2=1e-6), ("te_cos2", "te_cos2: e4 (= te_cos2 / b)")),
                          (dict(units="physical", damping_ratio=0.05, c_d1=100.0), ("damping_ratio, c_d1", "give one"))):
         r = Runner(unzipdir, start, init=False)
         assert r.initialize() == "error", start
@@ -687,13 +688,26 @@ def test_fmu_parameters_without_effect_in_the_mode_are_errors(unzipdir, tmp_path
     r = Runner(unzipdir, dict(units="physical", config_file=str(cfg), init="rest"))
     assert any("T_p = 20.0 N.m is not used" in m and "pinion_torque" in m for m in r.messages("warning"))
     r.free()
+    # SI parameters of one's own beside excitation terms left at their start values: listed in a Warning
+    # (not inherited silently); with every term set, or nothing set at all, no such Warning
+    from fmu_src.slave import SI_SERIES, gear_pair_start_values, si_series_names
+    r = Runner(unzipdir, dict(units="physical", I_g=0.3, k_d_cos1=1e7))
+    kept = [m for m in r.messages("warning") if "excitation terms keep their start values" in m]
+    r.free()
+    assert len(kept) == 1 and "k_d_sin1 = 3.528e+06" in kept[0] and "te_sin1 = -1e-05" in kept[0]
+    assert "k_d_cos1" not in kept[0] and "a term not given is zero" in kept[0]
+    for start in (gear_pair_start_values(gp), dict(units="physical")):
+        r = Runner(unzipdir, start)
+        assert not [m for m in r.messages("warning") if "excitation terms" in m], start
+        r.free()
 
 
 def test_cli_simulate_a_gear_pair_in_si(fmu_path, tmp_path):
     """simulate FMU --gear-pair light-load --at-rpm 3000 --start init=hbm: the FMU in units = physical with the
     gear pair's SI parameters; the DTE RMS over the last 10 of its 50 mesh periods (100 samples each, the
     defaults) equals the HBM solution's SI column at that speed (1e-6), and the plot is in um, N and s.
-    Refused in one line, exit 2: --at-rpm without --gear-pair, and a dimensionless parameter on top of it."""
+    Refused in one line, exit 2: --at-rpm without --gear-pair, --gear-pair without a speed or with units
+    given, and a dimensionless parameter on top of it."""
     from hbm_core.frf.response import frequency_response, solutions_at
     from hbm_core.plotting.figures import simulation_figure
     gp = ph.light_load()
@@ -717,7 +731,10 @@ def test_cli_simulate_a_gear_pair_in_si(fmu_path, tmp_path):
     assert labels[0].startswith("x, DTE [µm]") and "±50 µm" in labels[0] and labels[1] == "mesh force [N]"
     assert fig.axes[-1].get_xlabel() == "time [s]"
     for args, words in ((["--at-rpm", "3000"], "--at-rpm needs --gear-pair"),
-                        (["--gear-pair", "light-load", "--start", "sigma=0.4"], "sigma: I_g")):
+                        (["--gear-pair", "light-load"], "--gear-pair needs the speed: --at-rpm RPM"),
+                        (["--gear-pair", "light-load", "--at-rpm", "3000", "--start", "units=dimensionless"],
+                         "leave --start units out"),
+                        (["--gear-pair", "light-load", "--at-rpm", "3000", "--start", "sigma=0.4"], "sigma: I_g")):
         r = _cli("simulate", fmu_path, *args, "--out", str(tmp_path / "bad"))
         assert r.returncode == 2 and words in r.stderr and len(r.stderr.strip().splitlines()) == 1, r.stderr
 
@@ -755,8 +772,10 @@ def test_cli_study_around_a_gear_pair(tmp_path):
     from hbm_core.frf.response import frequency_response
     gp = ph.light_load()
     c = gp.dimensionless()
-    r = _cli("study", "fig7", "--gear-pair", "light-load", "--out", str(tmp_path / "s"), "-q")
+    r = _cli("study", "fig7", "--gear-pair", "light-load", "--out", str(tmp_path / "s"))
     assert r.returncode == 0, r.stderr
+    # light-load never reaches the coast flank: r_k changes nothing, and the run says so
+    assert "the 5 curves coincide: r_k has no effect" in r.stdout and "coast flank is never reached" in r.stdout
     doc = json.loads((tmp_path / "s" / "fig7.json").read_text())
     assert doc["gear_pair"]["z_p"] == 9 and doc["gear_pair"]["b"] == gp.b
     rows = _rows(tmp_path / "s" / "fig7_r_k_0.25.csv")

@@ -172,8 +172,8 @@ def build_parser():
                    help="start value of an FMU variable, e.g. --start init=hbm --start omega=0.6 (repeatable)")
     m.add_argument("--input", metavar="CSV", help="input signals: a 'time' column and FMU input columns")
     m.add_argument("--stop-time", type=float, default=None, metavar="T",
-                   help="end of the simulation, in the FMU's time unit (dimensionless unless units = physical; "
-                        "default: 100, or 50 mesh periods [s] with --gear-pair)")
+                   help="end of the simulation, in the FMU's time unit, dimensionless unless units = physical "
+                        "(default: 100, or 50 mesh periods [s] with --gear-pair)")
     m.add_argument("--step", type=float, default=None, metavar="H",
                    help="communication step (and output interval), same unit (default: 0.05, or 1/100 mesh period "
                         "with --gear-pair)")
@@ -183,7 +183,8 @@ def build_parser():
                         "c_d1, k_d_cos1 ... [N/m], te_cos1 ... [m]; pinion_torque = its T_p): a preset (paper-4.1, "
                         "truck-axle, light-load) or a TOML file with a [gear_pair] table; --start values go on top")
     g.add_argument("--at-rpm", type=_positive_float("--at-rpm"), metavar="RPM",
-                   help="pinion speed [rpm] (needs --gear-pair): the input pinion_speed, constant")
+                   help="pinion speed [rpm] (with --gear-pair, which needs it or --start pinion_speed=RAD_PER_S): the "
+                        "input pinion_speed, constant")
     m.add_argument("--out", required=True, metavar="DIR", help="output folder (created if needed)")
     m.add_argument("--no-plot", action="store_true", help="write the CSV only, not DIR/simulation.png")
     _common(m)
@@ -196,7 +197,8 @@ def build_parser():
                        "the HBM branches with period doubling switched to the given depth.")
     _param_options(d)
     _range_options(d)
-    _si_options(d)
+    _si_options(d, adds="the columns rpm, mesh_hz and poincare_x_um (x at phase 0 in um) to bifurcation.csv, the "
+                        "gear pair and the branch's SI columns to bifurcation.json")
     d.add_argument("--points", type=int, default=116, metavar="N", help="frequencies per sweep, evenly spaced")
     d.add_argument("--depth", type=int, default=2, metavar="K",
                    help="period-doubling depth of the HBM branches (2: up to period 4)")

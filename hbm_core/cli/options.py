@@ -83,13 +83,14 @@ def _panels(s):
     return tuple(items)
 
 
-def _si_options(p, fmu_speed=False, panels=False, mesh_hz=True):
+def _si_options(p, fmu_speed=False, panels=False, mesh_hz=True,
+                adds="the SI columns (rpm, mesh_hz, dte_rms_um, ..., force_o5_N) to the output files"):
     g = p.add_argument_group("gear pair in SI units (instead of --preset/--config/--set)")
     g.add_argument("--gear-pair", metavar="PAIR",
                    help="the gear pair in SI: PAIR is a TOML file with a [gear_pair] table (z_p, z_g, I_p, I_g, lambda_pd1, "
                         "lambda_gd1, k_d1, b, T_p, damping_ratio or c_d1, optional k_d, k_c, te, ... [SI]; every "
-                        "excitation term not given is zero), or a preset: paper-4.1, truck-axle, light-load. Adds the SI "
-                        "columns (rpm, mesh_hz, dte_rms_um, ..., force_o5_N) to the output files")
+                        "excitation term not given is zero), or a preset: paper-4.1, truck-axle, light-load. Adds "
+                        + adds)
     r = g.add_mutually_exclusive_group()
     r.add_argument("--rpm", nargs=2, type=_positive_float("--rpm"), metavar=("MIN", "MAX"),
                    help="speed range as pinion rpm (needs --gear-pair; replaces --omega-min/--omega-max)")

@@ -49,8 +49,26 @@ def cmd_study(args):
         n = res.study.name
         where = os.path.join(args.out, n) if args.name == "all" else args.out
         _say(args, f"{n}: {len(res.curves)} curves; wrote {where}/{n}.json, {n}.png and a CSV per curve")
+        note = _coincide_note(res)
+        if note:
+            _say(args, f"{n}: note: {note}")
         for c in res.failed:
             failed += 1
             print(f"hbm-core: curve {c['label']} ({c['changes']}) {c['status']}: {c['error']}", file=sys.stderr)
     _say(args, f"{sum(len(r.curves) for r in results)} curves in {time.perf_counter() - t0:.1f} s")
     return 0 if not failed else 1
+
+
+def _coincide_note(res):
+    """A line when every curve of a study is the same branch (its parameter has no effect here, e.g. r_k on
+    a gear pair that never reaches the coast flank), else ''."""
+    import numpy as np
+    brs = [b for _, b in res.branches()]
+    if len(brs) < 2 or not all(len(b.points) == len(brs[0].points) and np.array_equal(b.rms, brs[0].rms)
+                               for b in brs[1:]):
+        return ""
+    why = ""
+    if all(float(np.min([p.min_x for p in b.points])) > -1.0 for b in brs):
+        why = " (min x~ > -1 on every point: the coast flank is never reached)"
+    return (f"the {len(brs)} curves coincide: {res.study.parameter} has no effect on these parameters over "
+            f"the range{why}")

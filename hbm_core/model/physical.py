@@ -451,7 +451,8 @@ class GearPair:
                     lambda_gd1=self.lambda_gd1)
         for k, (lo, hi) in USUAL.items():
             if not lo <= vals[k] <= hi:
-                w(f"{k} = {vals[k]:.4g} {GEAR_PAIR_FIELDS[k][0]} is outside the usual range {lo:g} ... {hi:g}"
+                unit = GEAR_PAIR_FIELDS[k][0]
+                w(f"{k} = {vals[k]:.4g}{'' if unit == '1' else ' ' + unit} is outside the usual range {lo:g} ... {hi:g}"
                   + (" (the mesh damping ratio; c_d1 = 2 ratio sqrt(k_d1 m_ed1))" if k == "damping_ratio" else ""))
         te = _amplitude(self.te)
         if te > self.b:

@@ -663,11 +663,17 @@ def simulation_figure(res, physical=False, title=None):
         b_um = 1e6 * float(np.median(x_m[big] / x[big])) if big.any() else None
         a1.plot(res["time"], 1e6 * x_m, lw=0.8, label="x (dynamic deflection)")
         a1.plot(res["time"], 1e6 * np.asarray(res["dte_m"], float), lw=0.6, color="0.45", label="DTE")
-        if b_um:
+        both = np.concatenate((1e6 * x_m, 1e6 * np.asarray(res["dte_m"], float)))
+        lo, hi = float(np.min(both)), float(np.max(both))
+        pad = 0.08 * (hi - lo) if hi > lo else max(1.0, abs(hi))
+        if b_um:   # a flank line where it is near the motion; the axis follows the motion, not both flanks
             for y in (b_um, -b_um):
-                a1.axhline(y, color="0.5", lw=0.6, ls=":")
+                if lo - 0.5 * (hi - lo + pad) <= y <= hi + 0.5 * (hi - lo + pad):
+                    a1.axhline(y, color="0.5", lw=0.6, ls=":")
+                    lo, hi = min(lo, y), max(hi, y)
+        a1.set_ylim(lo - pad, hi + pad)
         a1.set_ylabel("x, DTE [µm]" + (f" (dotted: flanks ±{b_um:.4g} µm)" if b_um else ""))
-        a1.legend(loc="upper right", fontsize=8)
+        a1.legend(loc="best", fontsize=8)
         af = axs[1, 0]
         af.plot(res["time"], np.asarray(res["mesh_force_N"], float), lw=0.8, color="C3")
         af.set_ylabel("mesh force [N]")
