@@ -116,7 +116,7 @@ def test_refusals(changes, name):
 
 
 @pytest.mark.parametrize("changes, words", [
-    ({"damping_ratio": 0.3}, "damping_ratio = 0.3 1 is outside the usual range 0.005 ... 0.2"),
+    ({"damping_ratio": 0.3}, "damping_ratio = 0.3 is outside the usual range 0.005 ... 0.2"),
     ({"damping_ratio": 0.001}, "outside the usual range 0.005 ... 0.2"),
     ({"te": (80e-6, 0.0)}, "exceeds the half backlash"),
     ({"k_d1": 1e5}, "k_d1 = 1e+05 N/m is outside the usual range"),
@@ -403,7 +403,7 @@ def test_cli_warns_in_one_line(tmp_path):
         f.write_text(ph.dumps_gear_pair(ph.GearPair(**gp)), encoding="utf-8")
     r = _cli("frf", "--gear-pair", str(f), "--rpm", "1000", "1500", "--out", str(tmp_path / "o"), "-q")
     assert r.returncode == 0, r.stderr
-    assert r.stderr.strip() == ("hbm-core: warning: damping_ratio = 0.5 1 is outside the usual range 0.005 ... 0.2 "
+    assert r.stderr.strip() == ("hbm-core: warning: damping_ratio = 0.5 is outside the usual range 0.005 ... 0.2 "
                                 "(the mesh damping ratio; c_d1 = 2 ratio sqrt(k_d1 m_ed1))")
 
 

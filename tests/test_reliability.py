@@ -114,7 +114,7 @@ def test_fmu_more_bad_inputs_are_errors_or_discards_not_fatal(unzipdir):
 
 def test_fmu_1000_lifecycles_in_one_process(unzipdir):
     """Instantiate, initialise, step, free 1000 times: our instances are released (counted) and the
-    process does not grow (measured 0.3 KB per cycle with the project's binary; 63 KB while the whole
+    process does not grow from cycle to cycle (measured 0.3 KB per cycle with the project's binary; 63 KB while the whole
     slave lived in the script pythonfmu 0.7's binary re-executed per instance, see docs/reliability.md).
     RSS is read after glibc's malloc_trim, so that the allocator's high-water mark (a one-off ~6 MB in
     the first cycles, returned by the trim) is not counted as growth."""
@@ -132,14 +132,19 @@ def test_fmu_1000_lifecycles_in_one_process(unzipdir):
         r.step(0.1)
         r.free()
     gc.collect()
-    m0 = rss()
-    for k in range(1000):
-        r = Runner(unzipdir, dict(init="rest", omega=0.7))
-        for _ in range(3):
-            assert r.step(0.1) == "ok"
-        r.free()
-    gc.collect()
-    per_cycle = (rss() - m0) / 1000
+    marks = [rss()]
+    for half in range(2):
+        for k in range(500):
+            r = Runner(unzipdir, dict(init="rest", omega=0.7))
+            for _ in range(3):
+                assert r.step(0.1) == "ok"
+            r.free()
+        marks.append(rss())
+    # growth per cycle over the second 500 (a one-off allocation in the first ones, e.g. an allocator
+    # arena or a lazily filled cache of the host process, is not growth; measured alone: ~1.6 MB once,
+    # then flat to 3000 cycles), and the one-off bounded
+    per_cycle = (marks[2] - marks[1]) / 500
+    assert marks[1] - marks[0] < 50_000, marks
     from fmu_src.cosim import GearPairCoSim
     alive = sum(type(o) is GearPairCoSim for o in gc.get_objects())  # isinstance trips on dead weak proxies
     assert alive <= 5, alive
