@@ -18,7 +18,6 @@ traceback in the log, never fmi2Fatal.
 import json
 import math
 import os
-import re
 import traceback
 
 import numpy as np
@@ -31,7 +30,7 @@ from . import cosim
 from hbm_core.model import params as _params
 from .cosim import GearPairCoSim, validate_tolerances
 from hbm_core.common.errors import ParameterError, show_value, is_interrupt
-from hbm_core.frf.initial import RULES, NoSolution
+from hbm_core.frf.initial import NoSolution
 from hbm_core.model.physical import PhysicalParams, Scales, dimensionless, pinion_scales
 
 #: harmonics exposed as scalar FMU parameters per series (paper index 2 .. 2H+1)

@@ -16,7 +16,6 @@ from .sweep import _grid
 
 
 def cmd_bifurcation(args):
-    import numpy as np
     from ..common.atomic import write_text
     from ..timedomain.bifurcation import diagram, largest_lyapunov
     from ..frf.response import frequency_response

@@ -14,7 +14,6 @@ import json
 import os
 import sys
 import time
-import traceback
 from concurrent.futures import Executor, Future
 from dataclasses import dataclass, field
 
