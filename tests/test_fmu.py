@@ -449,7 +449,8 @@ def test_reset_then_rerun_reproduces_the_first_run(unzipdir):
 def test_bundled_copy_runs_without_the_repo(fmu_path, tmp_path):
     """A fresh interpreter in which the repo's hbm_core cannot be imported (and numba is not used):
     the FMU's bundled hbm_core runs, from its content-addressed copy in the cache folder, and gives the
-    same trajectory as the library here."""
+    same trajectory as the library here (from rest: without numba an init = hbm start's detached-branch
+    search runs ~20 s in plain Python)."""
     script = textwrap.dedent(f"""
         import importlib.util, json, os, sys
         sys.path = [p for p in sys.path if os.path.abspath(p or '.') != {ROOT!r}]
@@ -460,7 +461,7 @@ def test_bundled_copy_runs_without_the_repo(fmu_path, tmp_path):
                 del sys.path_importer_cache[k]
         assert importlib.util.find_spec('hbm_core') is None, 'repo hbm_core is importable'
         from fmpy import simulate_fmu
-        r = simulate_fmu({fmu_path!r}, start_values={{'init': 3, 'omega': 2.2}}, stop_time=20.0,
+        r = simulate_fmu({fmu_path!r}, start_values={{'init': 1, 'omega': 2.2}}, stop_time=20.0,
                          output_interval=0.1, output=['x', 'v'])
         assert 'hbm_core' not in sys.modules   # the FMU's copy has a name of its own (issue 19)
         mod = [m for n, m in sys.modules.items() if n.startswith('hbm_core_') and '.' not in n]
@@ -473,7 +474,7 @@ def test_bundled_copy_runs_without_the_repo(fmu_path, tmp_path):
     res = json.loads(out.stdout.strip().splitlines()[-1])
     assert not res["file"].startswith(ROOT) and res["file"].startswith(str(cache))
     from fmpy import simulate_fmu
-    r = simulate_fmu(fmu_path, start_values={"init": 3, "omega": 2.2}, stop_time=20.0, output_interval=0.1,
+    r = simulate_fmu(fmu_path, start_values={"init": 1, "omega": 2.2}, stop_time=20.0, output_interval=0.1,
                      output=["x", "v"])
     assert res["x"] == pytest.approx(float(r["x"][-1]), abs=1e-8)
     assert res["v"] == pytest.approx(float(r["v"][-1]), abs=1e-8)
