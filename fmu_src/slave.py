@@ -171,8 +171,7 @@ def gear_pair_start_values(gp, torque=True):
         if k != "T_p":
             out[k] = v
     for key in SI_SERIES:
-        c = list(getattr(gp, key)) + [0.0] * (2 * SERIES_HARMONICS)
-        out.update(zip(si_series_names(key), (float(x) for x in c)))
+        out.update(_padded(si_series_names(key), getattr(gp, key)))
     if torque:
         out["pinion_torque"] = float(gp.T_p)
     return out
@@ -191,9 +190,26 @@ def _dimensionless_values(p):
     """{parameter of Eq. (31): value} of a Params (series padded to the FMU's coefficients)."""
     out = {k: float(getattr(p, k)) for k in _params.SCALARS if k != "Tp"}
     for key in _params.SERIES:
-        c = list(getattr(p, key)) + [0.0] * (2 * SERIES_HARMONICS)
-        out.update(zip(series_names(key), (float(v) for v in c)))
+        out.update(_padded(series_names(key), getattr(p, key)))
     return out
+
+
+def _padded(names, coeffs):
+    """{name: coefficient} of a series over the FMU's coefficient names (those it does not give: 0)."""
+    c = list(coeffs) + [0.0] * len(names)
+    return {n: float(v) for n, v in zip(names, c)}
+
+
+def _overlay(coeffs, names, touched, value):
+    """A series' coefficients with those the importer set (``names`` in ``touched``, ``value(name)``) on
+    top, trailing zeros dropped."""
+    c = list(coeffs) + [0.0] * max(0, len(names) - len(coeffs))
+    for i, n in enumerate(names):
+        if n in touched:
+            c[i] = value(n)
+    while c and c[-1] == 0.0:
+        c.pop()
+    return c
 
 
 def _si_values(gp):
@@ -202,8 +218,7 @@ def _si_values(gp):
     out = {"I_g": gp.I_g, "damping_ratio": gp.damping_ratio_value, "c_d1": ph.c_d1, "c_c1": ph.c_c1,
            "k_c1": ph.k_c1, "lambda_pc1": ph.lambda_pc1, "lambda_gc1": ph.lambda_gc1}
     for key in SI_SERIES:
-        c = list(getattr(gp, key)) + [0.0] * (2 * SERIES_HARMONICS)
-        out.update(zip(si_series_names(key), (float(v) for v in c)))
+        out.update(_padded(si_series_names(key), getattr(gp, key)))
     return {k: float(v) for k, v in out.items()}
 
 
@@ -788,13 +803,7 @@ class GearPairSlave(Fmi2Slave):
         for key in _params.SERIES:
             names = series_names(key)
             if any(n in self._touched for n in names):
-                c = list(getattr(p, key)) + [0.0] * max(0, len(names) - len(getattr(p, key)))
-                for i, n in enumerate(names):
-                    if n in self._touched:
-                        c[i] = getattr(self, n)
-                while c and c[-1] == 0.0:
-                    c.pop()
-                changes[key] = c
+                changes[key] = _overlay(getattr(p, key), names, self._touched, lambda n: getattr(self, n))
         if changes:
             p = p.replace(**changes)
         self._read_back(p, units, phys if self._gp_from_config is None else None, self._z_from_config,
@@ -844,18 +853,8 @@ class GearPairSlave(Fmi2Slave):
             if k in touched:
                 fields[k] = getattr(self, k)
         for key in SI_SERIES:
-            names = si_series_names(key)
-            if any(n in touched for n in names):
-                c = list(fields.get(key, ())) + [0.0] * max(0, len(names) - len(fields.get(key, ())))
-                for i, n in enumerate(names):
-                    if n in touched:
-                        c[i] = getattr(self, n)
-                fields[key] = c
-            if key in fields:
-                c = list(fields[key])
-                while c and c[-1] == 0.0:
-                    c.pop()
-                fields[key] = c
+            if key in fields or any(n in touched for n in si_series_names(key)):
+                fields[key] = _overlay(fields.get(key, ()), si_series_names(key), touched, lambda n: getattr(self, n))
         set_c = sorted({"c_d1", "c_c1"} & touched)
         if "damping_ratio" in touched and set_c:
             raise ParameterError("damping_ratio, " + ", ".join(set_c), (self.damping_ratio, *(getattr(self, n) for n in

@@ -70,14 +70,15 @@ def _gear_pair_starts(args, md):
         return list(args.start), (100.0 if args.stop_time is None else args.stop_time), \
             (0.05 if args.step is None else args.step)
     from fmu_src.slave import gear_pair_start_values
+    from . import fmurun
     from .options import load_gear_pair_arg
     names = {v.name for v in md.modelVariables}
-    given = {it.partition("=")[0].strip() for it in args.start}
+    given = fmurun.start_values(md, args.start)   # the user's --start values, typed (a bad one named here)
     for k in ("units", "units_int"):
         if k in given:
             raise UserError(f"hbm-core: error: --gear-pair runs the FMU in units = physical (its SI parameters): "
                             f"leave --start {k} out")
-    if args.at_rpm is None and not given & {"pinion_speed", "mesh_frequency"}:
+    if args.at_rpm is None and not given.keys() & {"pinion_speed", "mesh_frequency"}:
         raise UserError("hbm-core: error: --gear-pair needs the speed: --at-rpm RPM (or --start "
                         "pinion_speed=RAD_PER_S)")
     gp = load_gear_pair_arg(args.gear_pair)
@@ -89,17 +90,9 @@ def _gear_pair_starts(args, md):
         raise ParameterError("--gear-pair", args.fmu, f"needs the project's HypoidGearPair.fmu (this FMU has no "
                              f"{', '.join(missing[:3])})")
     items = [f"{k}={v!r}" if isinstance(v, float) else f"{k}={v}" for k, v in sv.items()] + list(args.start)
-    mesh = gp.z_p * sv["pinion_speed"] if "pinion_speed" in sv else None   # mesh frequency [rad/s]
-    for it in args.start:               # the user's --start pinion_speed / mesh_frequency sets the mesh period
-        k, _, text = it.partition("=")
-        try:
-            if k.strip() == "pinion_speed":
-                mesh = gp.z_p * float(text)
-            elif k.strip() == "mesh_frequency":
-                mesh = float(text)
-        except ValueError:
-            pass                        # named by start_values below
-    period = 2 * math.pi / mesh if mesh is not None and mesh > 0 else None
+    # the mesh frequency [rad/s] that sets the default stop and step: the user's --start, else --at-rpm's
+    mesh = given.get("mesh_frequency", gp.z_p * given.get("pinion_speed", sv.get("pinion_speed", 0.0)))
+    period = 2 * math.pi / mesh if mesh > 0 else None
     if period is None and (args.stop_time is None or args.step is None):
         raise UserError("hbm-core: error: with --gear-pair at pinion speed 0 give --stop-time and --step [s]")
     return items, (50 * period if args.stop_time is None else args.stop_time), \
