@@ -193,6 +193,7 @@ static int py_owned = 0;           /* we initialised the interpreter (C host) */
 static PyObject *runtime = NULL;   /* the Python half (module) */
 static char py_failure[6000] = ""; /* why Python could not be started or joined */
 static char py_in_use[2400] = "";  /* the interpreter and libpython in use (logInit, each instance) */
+static char py_passed_over[1600] = ""; /* HBM_CORE_PYTHON, when set and not used: why (a Warning, each instance) */
 static hgp_lock_t py_lock = HGP_LOCK_INIT;
 static int py_started = 0;
 static int loaded_libpython = 0;   /* a candidate's libpython was loaded (the process cannot try another) */
@@ -274,6 +275,7 @@ typedef struct {
     char executable[4096];
     char *paths; /* '\n'-separated */
     char *sites;
+    char platlibdir[64];
 } Candidate;
 
 static const char *CHECK =
@@ -289,6 +291,7 @@ static const char *CHECK =
     "    libs = [p for p in libs if '.so' in os.path.basename(p) and os.path.isfile(p)]\n"
     "print('libpython=' + (os.path.realpath(libs[0]) if libs else ''))\n"
     "print('executable=' + sys.executable)\n"
+    "print('platlibdir=' + getattr(sys, 'platlibdir', 'lib'))\n"
     "print('prefix=' + sys.prefix)\n"
     "h = sys.base_prefix\n"
     "print('home=' + (h if sys.base_exec_prefix == h else h + ':' + sys.base_exec_prefix))\n"
@@ -314,16 +317,59 @@ static void append_line(char **buf, const char *s) {
     *buf = n;
 }
 
-/* run the candidate once (a subprocess, 60 s at most) and judge it */
+/* How long the check of one candidate may take in all [ms]: HBM_CORE_PYTHON_TIMEOUT seconds (1 ... 3600),
+ * else 60 s (a cold start of numpy and scipy on a slow file system takes a few seconds) */
+static int check_timeout_ms(void) {
+    const char *e = getenv("HBM_CORE_PYTHON_TIMEOUT");
+    char *end = NULL;
+    double s = e && *e ? strtod(e, &end) : 0.0;
+    if (!(e && *e && end && *end == 0 && s >= 1.0 && s <= 3600.0)) s = 60.0;
+    return (int)(s * 1000.0);
+}
+
+/* the check's output is about 40 short lines; more than this is not a Python */
+#define CHECK_MAX_BYTES ((size_t)1 << 20)
+
+/* The standard library the interpreter will look for under PYTHONHOME (CPython's getpath landmarks): a
+ * home without it makes Py_InitializeEx end the process ("Fatal Python error: init_fs_encoding"), so it
+ * is looked for first. 1 if found; else 0 with the place looked at in where. */
+static int stdlib_in_home(const Candidate *c, int major, int minor, char *where, size_t n) {
+    char home[4096];
+    snprintf(home, sizeof home, "%s", c->home);
+#ifndef _WIN32
+    home[strcspn(home, ":")] = 0;   /* base_prefix[:base_exec_prefix]: the library is under the first */
+#endif
+    const char *lib = c->platlibdir[0] ? c->platlibdir : "lib";
+    char f[4400];
+#ifdef _WIN32
+    snprintf(f, sizeof f, "%s\\python%d%d.zip", home, major, minor);   /* the embeddable distribution */
+    if (hgp_is_file(f)) return 1;
+    snprintf(f, sizeof f, "%s\\Lib\\os.py", home);
+    if (hgp_is_file(f)) return 1;
+#else
+    const char *libs[] = {lib, "lib"};
+    for (int i = 0; i < 2; i++) {
+        snprintf(f, sizeof f, "%s/%s/python%d%d.zip", home, libs[i], major, minor);
+        if (hgp_is_file(f)) return 1;
+        snprintf(f, sizeof f, "%s/%s/python%d.%d/os.py", home, libs[i], major, minor);
+        if (hgp_is_file(f)) return 1;
+    }
+#endif
+    snprintf(where, n, "%s", f);
+    return 0;
+}
+
+/* run the candidate once (a subprocess, HBM_CORE_PYTHON_TIMEOUT or 60 s at most) and judge it */
 static void check_candidate(Candidate *c) {
     if (!hgp_is_executable(c->exe)) {
         snprintf(c->why, sizeof c->why, "not an executable file (%s)", HGP_NOT_EXECUTABLE);
         return;
     }
-    char *out = hgp_run_capture(c->exe, CHECK, 60000, c->why, sizeof c->why);
+    char *out = hgp_run_capture(c->exe, CHECK, check_timeout_ms(), CHECK_MAX_BYTES, c->why, sizeof c->why);
     if (!out) return;
     char numpy[300] = "", scipy[300] = "";
-    for (char *line = out ? strtok(out, "\n") : NULL; line; line = strtok(NULL, "\n")) {
+    /* "\r\n" too: a Windows python.exe ends its lines so, and a '\r' left in a path breaks LoadLibrary */
+    for (char *line = strtok(out, "\r\n"); line; line = strtok(NULL, "\r\n")) {
         char *eq = strchr(line, '=');
         if (!eq) continue;
         *eq = 0;
@@ -333,6 +379,7 @@ static void check_candidate(Candidate *c) {
         else if (!strcmp(k, "home")) snprintf(c->home, sizeof c->home, "%s", v);
         else if (!strcmp(k, "prefix")) snprintf(c->prefix, sizeof c->prefix, "%s", v);
         else if (!strcmp(k, "executable")) snprintf(c->executable, sizeof c->executable, "%s", v);
+        else if (!strcmp(k, "platlibdir")) snprintf(c->platlibdir, sizeof c->platlibdir, "%s", v);
         else if (!strcmp(k, "path")) append_line(&c->paths, v);
         else if (!strcmp(k, "site")) append_line(&c->sites, v);
         else if (!strcmp(k, "numpy")) snprintf(numpy, sizeof numpy, "%s", v);
@@ -340,6 +387,7 @@ static void check_candidate(Candidate *c) {
     }
     free(out);
     int major = 0, minor = 0;
+    char where[4400] = "";
     if (!c->version[0] || sscanf(c->version, "%d.%d", &major, &minor) != 2) {
         snprintf(c->why, sizeof c->why, "it did not run as a Python");
     } else if (major != 3 || minor < 10) {
@@ -352,6 +400,9 @@ static void check_candidate(Candidate *c) {
     } else if (numpy[0] == '!' || scipy[0] == '!') {
         snprintf(c->why, sizeof c->why, "Python %s cannot import %s (%.200s)", c->version,
                  numpy[0] == '!' ? "numpy" : "scipy", (numpy[0] == '!' ? numpy : scipy) + 1);
+    } else if (!stdlib_in_home(c, major, minor, where, sizeof where)) {
+        snprintf(c->why, sizeof c->why, "Python %s: its home %.300s holds no standard library (no %.300s), so its "
+                 "interpreter cannot start", c->version, c->home, where);
     } else {
         c->ok = 1;
     }
@@ -421,6 +472,12 @@ static int start_candidate(Candidate *c) {
     hide_python_env();
     hgp_setenv("PYTHONHOME", c->home);
     hgp_setenv("PYTHONNOUSERSITE", "1");
+    /* UTF-8 mode: in a C host the locale is often C (ASCII), and a Python in a folder with non-ASCII
+     * characters would fail on its own paths (the check printed them in UTF-8: -X utf8). Py_InitializeEx
+     * reads the legacy flag Py_UTF8Mode, not PYTHONUTF8; Windows has UTF-8 file names anyway (and
+     * python3.dll does not export the flag). */
+    int *utf8_mode = (int *)hgp_sym(h, "Py_UTF8Mode");
+    if (utf8_mode) *utf8_mode = 1;
     Py_InitializeEx(0);
     restore_python_env();
     if (!Py_IsInitialized()) {
@@ -509,6 +566,10 @@ static void start_python(const char *resources) {
         if (c->ok && start_candidate(c) == 0) {
             snprintf(py_in_use, sizeof py_in_use, "Python %s (%s, from %s; libpython %s), started by the FMU",
                      c->version, c->exe, c->source, c->libpython);
+            /* the user asked for HBM_CORE_PYTHON: running on another Python is said, with the reason */
+            if (i > 0 && !strcmp(cand[0].source, "HBM_CORE_PYTHON"))
+                snprintf(py_passed_over, sizeof py_passed_over, "HBM_CORE_PYTHON = %.600s is not used: %.700s; the "
+                         "FMU runs on %.200s instead", cand[0].exe, cand[0].why, c->exe);
             break;
         }
         c->ok = 0;
@@ -824,6 +885,7 @@ fmi2Component fmi2Instantiate(fmi2String instanceName, fmi2Type fmuType, fmi2Str
         return NULL;
     }
     logf_(S, fmi2OK, "logInit", "fmi2Instantiate: %s", py_in_use);
+    if (py_passed_over[0]) logf_(S, fmi2Warning, "logStatusWarning", "fmi2Instantiate: %s", py_passed_over);
     GIL_ENTER;
     if (!runtime) runtime = load_runtime(resources, module);
     if (!runtime) {

@@ -8,6 +8,18 @@
 #include <stdlib.h>
 #include <string.h>
 
+/* why hgp_run_capture stopped a program: err, in one line */
+static void hgp_capture_stopped(const char *why, int timeout_ms, size_t max_bytes, char *err, size_t n) {
+    if (why[0] == 't')
+        snprintf(err, n, "its check did not finish within %d s, so it was stopped (a slow machine or file system: "
+                 "set HBM_CORE_PYTHON_TIMEOUT to more seconds)", timeout_ms / 1000);
+    else if (why[0] == 's')
+        snprintf(err, n, "its check wrote more than %zu KiB (a Python writes a few KiB), so it was stopped: it is "
+                 "not a Python", max_bytes / 1024);
+    else
+        snprintf(err, n, "out of memory reading its check");
+}
+
 #ifdef _WIN32
 #include <windows.h>
 #include <io.h>
@@ -53,13 +65,21 @@ static int hgp_python_in_process(void **handle, char *path, size_t n) {
     return 0;
 }
 
+static int hgp_is_file(const char *path) {
+    DWORD a = GetFileAttributesA(path);
+    return a != INVALID_FILE_ATTRIBUTES && !(a & FILE_ATTRIBUTE_DIRECTORY);
+}
+
 static int hgp_is_executable(const char *path) {
     DWORD a = GetFileAttributesA(path);
     return a != INVALID_FILE_ATTRIBUTES && !(a & FILE_ATTRIBUTE_DIRECTORY);
 }
 
-/* run `exe -E -` with script on its stdin (at most timeout_ms); returns its stdout (malloc'd) or NULL */
-static char *hgp_run_capture(const char *exe, const char *script, int timeout_ms, char *err, size_t n) {
+/* run `exe -E -X utf8 -` with script on its stdin; returns its stdout (malloc'd), or NULL with err saying why:
+ * it could not be started, it ran longer than timeout_ms in all, or it wrote more than max_bytes (it is
+ * stopped then: a hanging or flooding program is never waited for, nor buffered without bound) */
+static char *hgp_run_capture(const char *exe, const char *script, int timeout_ms, size_t max_bytes, char *err,
+                             size_t n) {
     SECURITY_ATTRIBUTES sa = {sizeof sa, NULL, TRUE};
     HANDLE out_r, out_w, in_r, in_w;
     if (!CreatePipe(&out_r, &out_w, &sa, 0) || !CreatePipe(&in_r, &in_w, &sa, 0)) {
@@ -77,7 +97,7 @@ static char *hgp_run_capture(const char *exe, const char *script, int timeout_ms
     si.hStdError = INVALID_HANDLE_VALUE;
     PROCESS_INFORMATION pi;
     char cmd[4400];
-    snprintf(cmd, sizeof cmd, "\"%s\" -E -", exe);
+    snprintf(cmd, sizeof cmd, "\"%s\" -E -X utf8 -", exe);
     BOOL ok = CreateProcessA(exe, cmd, NULL, NULL, TRUE, CREATE_NO_WINDOW, NULL, NULL, &si, &pi);
     CloseHandle(out_w);
     CloseHandle(in_r);
@@ -90,23 +110,39 @@ static char *hgp_run_capture(const char *exe, const char *script, int timeout_ms
     DWORD w;
     WriteFile(in_w, script, (DWORD)strlen(script), &w, NULL);
     CloseHandle(in_w);
-    char *buf = NULL;
+    char *buf = calloc(1, 1);
     size_t len = 0;
     char chunk[4096];
-    DWORD k;
-    while (ReadFile(out_r, chunk, sizeof chunk, &k, NULL) && k > 0) {
-        char *nb = realloc(buf, len + k + 1);
-        if (!nb) break;
+    ULONGLONG deadline = GetTickCount64() + (ULONGLONG)timeout_ms;
+    const char *stopped = NULL;
+    for (;;) {
+        /* ReadFile would block: wait for bytes (or the end) without passing the deadline */
+        DWORD avail = 0;
+        if (!PeekNamedPipe(out_r, NULL, 0, NULL, &avail, NULL)) break;   /* closed: the program ended */
+        if (avail == 0) {
+            if (GetTickCount64() >= deadline) { stopped = "time"; break; }
+            Sleep(5);
+            continue;
+        }
+        DWORD k;
+        if (!ReadFile(out_r, chunk, avail < sizeof chunk ? avail : sizeof chunk, &k, NULL) || k == 0) break;
+        if (len + k > max_bytes) { stopped = "size"; break; }
+        char *nb = buf ? realloc(buf, len + k + 1) : NULL;
+        if (!nb) { stopped = "memory"; break; }
         buf = nb;
         memcpy(buf + len, chunk, k);
         len += k;
         buf[len] = 0;
     }
     CloseHandle(out_r);
-    if (!buf) buf = calloc(1, 1);
-    if (WaitForSingleObject(pi.hProcess, (DWORD)timeout_ms) != WAIT_OBJECT_0) TerminateProcess(pi.hProcess, 1);
+    if (stopped || WaitForSingleObject(pi.hProcess, 2000) != WAIT_OBJECT_0) TerminateProcess(pi.hProcess, 1);
     CloseHandle(pi.hProcess);
     CloseHandle(pi.hThread);
+    if (stopped) {
+        free(buf);
+        hgp_capture_stopped(stopped, timeout_ms, max_bytes, err, n);
+        return NULL;
+    }
     return buf;
 }
 
@@ -135,7 +171,9 @@ static void hgp_sigint_restore(const hgp_sigint_t *s) { (void)s; }
 #include <pthread.h>
 #include <signal.h>
 #include <spawn.h>
+#include <sys/stat.h>
 #include <sys/wait.h>
+#include <time.h>
 #include <unistd.h>
 
 #define HGP_PATH_LIST_SEP ':'
@@ -175,8 +213,17 @@ static int hgp_python_in_process(void **handle, char *path, size_t n) {
 
 static int hgp_is_executable(const char *path) { return access(path, X_OK) == 0; }
 
-/* run `exe -E -c script` (at most timeout_ms); returns its stdout (malloc'd) or NULL */
-static char *hgp_run_capture(const char *exe, const char *script, int timeout_ms, char *err, size_t n) {
+static long long hgp_now_ms(void) {
+    struct timespec t;
+    clock_gettime(CLOCK_MONOTONIC, &t);
+    return (long long)t.tv_sec * 1000 + t.tv_nsec / 1000000;
+}
+
+/* run `exe -E -X utf8 -c script`; returns its stdout (malloc'd), or NULL with err saying why: it could not
+ * be started, it ran longer than timeout_ms in all (not per read: a program that writes a byte now and
+ * then is stopped too), or it wrote more than max_bytes (a flood is never buffered without bound) */
+static char *hgp_run_capture(const char *exe, const char *script, int timeout_ms, size_t max_bytes, char *err,
+                             size_t n) {
     extern char **environ;
     int fd[2];
     if (pipe(fd) != 0) {
@@ -188,7 +235,7 @@ static char *hgp_run_capture(const char *exe, const char *script, int timeout_ms
     posix_spawn_file_actions_adddup2(&fa, fd[1], 1);
     posix_spawn_file_actions_addclose(&fa, fd[0]);
     posix_spawn_file_actions_addopen(&fa, 2, "/dev/null", O_WRONLY, 0);
-    char *argv[] = {(char *)exe, "-E", "-c", (char *)script, NULL};
+    char *argv[] = {(char *)exe, "-E", "-X", "utf8", "-c", (char *)script, NULL};
     pid_t pid;
     int rc = posix_spawn(&pid, exe, &fa, NULL, argv, environ);
     posix_spawn_file_actions_destroy(&fa);
@@ -198,31 +245,46 @@ static char *hgp_run_capture(const char *exe, const char *script, int timeout_ms
         snprintf(err, n, "cannot run it (%s)", strerror(rc));
         return NULL;
     }
-    char *out = NULL;
+    char *out = calloc(1, 1);
     size_t len = 0;
     char buf[4096];
+    long long deadline = hgp_now_ms() + timeout_ms;
+    const char *stopped = NULL;
     for (;;) {
+        long long left = deadline - hgp_now_ms();
+        if (left <= 0) { stopped = "time"; break; }
         struct pollfd pfd = {fd[0], POLLIN, 0};
-        if (poll(&pfd, 1, timeout_ms) <= 0) {
-            kill(pid, SIGKILL);
-            break;
-        }
+        int r = poll(&pfd, 1, (int)left);
+        if (r < 0 && errno == EINTR) continue;
+        if (r == 0) { stopped = "time"; break; }
+        if (r < 0) break;
         ssize_t k = read(fd[0], buf, sizeof buf);
         if (k < 0 && errno == EINTR) continue;
         if (k <= 0) break;
-        char *nb = realloc(out, len + (size_t)k + 1);
-        if (!nb) break;
+        if (len + (size_t)k > max_bytes) { stopped = "size"; break; }
+        char *nb = out ? realloc(out, len + (size_t)k + 1) : NULL;
+        if (!nb) { stopped = "memory"; break; }
         out = nb;
         memcpy(out + len, buf, (size_t)k);
         len += (size_t)k;
         out[len] = 0;
     }
     close(fd[0]);
+    if (stopped) kill(pid, SIGKILL);
     int wst = 0;
     while (waitpid(pid, &wst, 0) < 0 && errno == EINTR) {
     }
-    if (!out) out = calloc(1, 1);
+    if (stopped) {
+        free(out);
+        hgp_capture_stopped(stopped, timeout_ms, max_bytes, err, n);
+        return NULL;
+    }
     return out;
+}
+
+static int hgp_is_file(const char *path) {
+    struct stat st;
+    return stat(path, &st) == 0 && S_ISREG(st.st_mode);
 }
 
 static void hgp_setenv(const char *name, const char *value) { setenv(name, value, 1); }
