@@ -527,11 +527,16 @@ class Instance:
 
     # ---- FMU state -----------------------------------------------------------------------------
     def get_state(self):
-        return {"mode": self.mode, "slave": self.slave._get_fmu_state()}
+        # the GUID: two FMUs of this binary in one process share the state's Python type, and a slave
+        # (pythonfmu's default) may restore any dict it is given
+        return {"guid": MANIFEST.get("guid"), "mode": self.mode, "slave": self.slave._get_fmu_state()}
 
     def set_state(self, obj):
-        if not isinstance(obj, dict) or set(obj) != {"mode", "slave"}:
+        if not isinstance(obj, dict) or set(obj) != {"guid", "mode", "slave"}:
             raise Failure("the FMU state is not one of this FMU's")
+        if obj["guid"] != MANIFEST.get("guid"):
+            raise Failure(f"the FMU state comes from another FMU (GUID {str(obj['guid'])[:40]}; this one is "
+                          f"{MANIFEST.get('guid')}): nothing was changed")
         self.slave._set_fmu_state(obj["slave"])
         self.mode = obj["mode"]
         return self.mode
@@ -559,7 +564,7 @@ class Instance:
             state = self.slave._fmu_state_from_bytes(body)
         except (ValueError, TypeError) as exc:
             raise bad(f"malformed body ({exc})") from None
-        return {"mode": mode, "slave": state}
+        return {"guid": guid, "mode": mode, "slave": state}
 
 
 class _Discard(Exception):
