@@ -339,7 +339,6 @@ static int stdlib_in_home(const Candidate *c, int major, int minor, char *where,
 #ifndef _WIN32
     home[strcspn(home, ":")] = 0;   /* base_prefix[:base_exec_prefix]: the library is under the first */
 #endif
-    const char *lib = c->platlibdir[0] ? c->platlibdir : "lib";
     char f[4400];
 #ifdef _WIN32
     snprintf(f, sizeof f, "%s\\python%d%d.zip", home, major, minor);   /* the embeddable distribution */
@@ -347,7 +346,7 @@ static int stdlib_in_home(const Candidate *c, int major, int minor, char *where,
     snprintf(f, sizeof f, "%s\\Lib\\os.py", home);
     if (hgp_is_file(f)) return 1;
 #else
-    const char *libs[] = {lib, "lib"};
+    const char *libs[] = {c->platlibdir[0] ? c->platlibdir : "lib", "lib"};
     for (int i = 0; i < 2; i++) {
         snprintf(f, sizeof f, "%s/%s/python%d%d.zip", home, libs[i], major, minor);
         if (hgp_is_file(f)) return 1;
