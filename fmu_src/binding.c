@@ -631,11 +631,15 @@ static const char *BOOT =
     "        spec = importlib.util.spec_from_file_location(name, os.path.join(path, 'hgp_runtime.py'))\n"
     "        m = importlib.util.module_from_spec(spec)\n"
     "        sys.modules[name] = m\n"
+    "        keep = sys.dont_write_bytecode\n"   /* no __pycache__ written into the FMU's resources/ */
+    "        sys.dont_write_bytecode = True\n"
     "        try:\n"
     "            spec.loader.exec_module(m)\n"
     "        except BaseException:\n"
     "            del sys.modules[name]\n"
     "            raise\n"
+    "        finally:\n"
+    "            sys.dont_write_bytecode = keep\n"
     "    return m\n";
 
 static int booted = 0; /* the interpreter-wide part of BOOT ran (once per process, by whichever FMU) */

@@ -26,6 +26,7 @@ import shutil
 import subprocess
 import sys
 import tempfile
+import time
 import uuid
 import zipfile
 from pathlib import Path
@@ -247,6 +248,19 @@ def binary(tmp: Path) -> Path:
     return compile_binary(tmp / "hgp_binding.so")
 
 
+def _sources_digest(bundled: dict, packages) -> str:
+    """The digest the runtime checks its per-user copy of the packages against (runtime.sources_digest
+    over the same files: the packages' sources and data, no __pycache__, no dot files)."""
+    from .runtime import sources_digest
+    items = []
+    for name, data in bundled.items():
+        rel = name[len("resources/"):]
+        parts = rel.split("/")
+        if parts[0] in packages and not any(x == "__pycache__" or x.startswith(".") for x in parts[1:]):
+            items.append((rel, data))
+    return sources_digest(items)
+
+
 def _digest(files: dict) -> str:
     h = hashlib.sha256()
     for name in sorted(files):
@@ -345,7 +359,7 @@ def build_fmu(script: Path, dest: str | os.PathLike, packages=(), key: str | Non
         bundled["resources/hgp_runtime.py"] = runtime_src
         manifest = {"key": key or model_id, "digest": _digest(bundled), "packages": list(packages),
                     "slave_module": script.stem, "slave_class": model_id, "guid": guid, "warm_up": warm_up,
-                    "no_numba_cost": "about 3-5x slower per run"}
+                    "no_numba_cost": "about 3-5x slower per run", "sources": _sources_digest(bundled, packages)}
         kernels = {}
         if warm_up:  # the resources as the FMU will have them, to compile the kernels in
             stage = tmp / "stage" / "resources"
@@ -383,26 +397,40 @@ def build_fmu(script: Path, dest: str | os.PathLike, packages=(), key: str | Non
     return out, problems
 
 
+#: the modes of the FMU's zip entries: regular files 0644, folders 0755 (zipfile's default for written data is
+#: 0600 with no file type: unzipped into a shared model folder, nobody else could read modelDescription.xml)
+FILE_MODE, DIR_MODE = 0o100644, 0o040755
+
+
+def zip_entry(name: str) -> zipfile.ZipInfo:
+    info = zipfile.ZipInfo(name, date_time=time.localtime()[:6])
+    info.compress_type = zipfile.ZIP_DEFLATED
+    info.external_attr = ((DIR_MODE if name.endswith("/") else FILE_MODE) << 16) | (0x10 if name.endswith("/") else 0)
+    return info
+
+
 def _write_fmu(part, out, items, xml, so, dll, model_id, runtime_src, manifest, binding_txt, kernels,
                documentation, interface):
-    """The FMU's zip into ``part``, then renamed to ``out`` (atomic)."""
+    """The FMU's zip into ``part``, then renamed to ``out`` (atomic); every entry with FILE_MODE or DIR_MODE."""
     with zipfile.ZipFile(part, "w", zipfile.ZIP_DEFLATED) as zout:
+        def put(name, data):
+            zout.writestr(zip_entry(name), data)
         for item, data in items:
             if item.filename.startswith("binaries/") or item.filename.startswith("documentation/"):
                 continue  # pythonfmu's binaries: replaced by ours
             if item.filename == "modelDescription.xml":
                 data = xml
-            zout.writestr(item, data)
-        zout.write(so, f"binaries/linux64/{model_id}.so")
+            put(item.filename, data)
+        put(f"binaries/linux64/{model_id}.so", Path(so).read_bytes())
         if dll is not None:
-            zout.write(dll, f"binaries/win64/{model_id}.dll")
-        zout.writestr("resources/hgp_runtime.py", runtime_src)
-        zout.writestr("resources/hgp_runtime.json", json.dumps(manifest, indent=1) + "\n")
-        zout.writestr("resources/hgp_binding.txt", binding_txt)
+            put(f"binaries/win64/{model_id}.dll", Path(dll).read_bytes())
+        put("resources/hgp_runtime.py", runtime_src)
+        put("resources/hgp_runtime.json", json.dumps(manifest, indent=1) + "\n")
+        put("resources/hgp_binding.txt", binding_txt)
         for name, data in kernels.items():
-            zout.writestr(name, data)
+            put(name, data)
         if documentation is not None:
-            zout.writestr("documentation/index.html", documentation(xml, interface))
+            put("documentation/index.html", documentation(xml, interface))
     os.replace(part, out)  # atomic
 
 

@@ -101,11 +101,57 @@ def _names():
     return {p: alias(p) for p in MANIFEST.get("packages", [])}
 
 
+def _tree_items(folder, packages):
+    """(relative path, file) of the packages' files under folder, sources and data only: not the
+    __pycache__ folders (the kernels compiled at build, and what numba and Python add at run time) and
+    not dot files (this module's markers)."""
+    for pkg in packages:
+        for d, dirs, files in os.walk(os.path.join(folder, pkg)):
+            dirs[:] = sorted(x for x in dirs if x != "__pycache__" and not x.startswith("."))
+            for f in sorted(files):
+                if not f.startswith("."):
+                    full = os.path.join(d, f)
+                    yield os.path.relpath(full, folder).replace(os.sep, "/"), full
+
+
+def sources_digest(items) -> str:
+    """SHA-256 over (relative path, content) pairs, in path order: the build records it for the bundle
+    (MANIFEST["sources"]), and a copy whose files give another digest is damaged."""
+    import hashlib
+    h = hashlib.sha256()
+    for rel, data in sorted(items):
+        h.update(rel.encode() + b"\0" + hashlib.sha256(data).digest())
+    return h.hexdigest()
+
+
+def _copy_digest(folder):
+    def read(path):
+        with open(path, "rb") as fh:
+            return fh.read()
+    return sources_digest((rel, read(full)) for rel, full in _tree_items(folder, MANIFEST["packages"]))
+
+
+def _intact(dest):
+    """Whether the copy in dest is the bundle's: every package folder there and, where the build recorded
+    the sources' digest, the same files byte for byte (a truncated or deleted source is found)."""
+    if not all(os.path.isdir(os.path.join(dest, pkg)) for pkg in MANIFEST["packages"]):
+        return False
+    want = MANIFEST.get("sources")
+    if not want:
+        return True
+    try:
+        return _copy_digest(dest) == want
+    except OSError:
+        return False
+
+
 def _copy_into(resources, root):
-    """Copy the bundled packages into root/<key> (once; atomic); returns the folder."""
+    """Copy the bundled packages into root/<key> (once; atomic); returns the folder. A copy there that
+    is not the bundle's (damaged: a file cut short, deleted or changed) is replaced, and said."""
     key = f"{MANIFEST['key']}-{MANIFEST['digest'][:20]}"
     dest = os.path.join(root, key)
-    if all(os.path.isdir(os.path.join(dest, pkg)) for pkg in MANIFEST["packages"]):
+    exists = os.path.isdir(dest)
+    if exists and _intact(dest):
         return dest
     os.makedirs(root, exist_ok=True)
     tmp = tempfile.mkdtemp(prefix=".install-", dir=root)
@@ -114,12 +160,38 @@ def _copy_into(resources, root):
             shutil.copytree(os.path.join(resources, pkg), os.path.join(tmp, pkg))
         set_source_mtimes(tmp)
         os.chmod(tmp, 0o777 & ~_umask())
+        if exists:   # moved aside first: a rename onto a folder that holds files fails
+            aside = tempfile.mkdtemp(prefix=".damaged-", dir=root)
+            try:
+                os.rename(dest, os.path.join(aside, "copy"))
+            except OSError:
+                pass   # another process replaced it first
         os.rename(tmp, dest)  # atomic; another process may have won
+        if exists:
+            shutil.rmtree(aside, ignore_errors=True)
+            _setup_log.append((WARNING, f"the FMU's cached copy of its packages in {dest} was damaged (its files "
+                                        f"differ from the FMU's): it was made again from the FMU"))
     except OSError:
         shutil.rmtree(tmp, ignore_errors=True)
-        if not os.path.isdir(dest):
+        if not (os.path.isdir(dest) and _intact(dest)):
             raise
     return dest
+
+
+def os_reason(exc) -> str:
+    """Why a folder could not take the copy, in a few words: 'full (No space left on device)' or 'not
+    writable (<the system's text>)'; a shutil.Error (one entry per file) by its first file's error."""
+    import errno
+    if isinstance(exc, shutil.Error) and exc.args and isinstance(exc.args[0], list) and exc.args[0]:
+        first = exc.args[0][0]
+        text = str(first[-1]) if isinstance(first, tuple) else str(first)
+        if "No space left" in text:
+            return "full (No space left on device)"
+        more = len(exc.args[0]) - 1
+        return f"not writable ({text[:300]}" + (f", and {more} more files)" if more else ")")
+    if getattr(exc, "errno", None) == errno.ENOSPC:
+        return "full (No space left on device)"
+    return f"not writable ({(exc.strerror or str(exc))[:300]})"
 
 
 def set_source_mtimes(folder):
@@ -137,17 +209,17 @@ def _install(resources):
     try:
         return _copy_into(resources, root)
     except OSError as exc:
-        why = exc.strerror or str(exc)
+        why = os_reason(exc)
     if "HBM_CORE_FMU_CACHE" not in os.environ:
         try:
             folder = _copy_into(resources, _temp_root())
-            _setup_log.append((WARNING, f"the cache folder {root} is not writable ({why}): using the temporary "
-                                        f"folder {os.path.dirname(folder)} instead (set HBM_CORE_FMU_CACHE to a "
-                                        f"writable folder to keep it)"))
+            _setup_log.append((WARNING, f"the cache folder {root} is {why}: using the temporary folder "
+                                        f"{os.path.dirname(folder)} instead (set HBM_CORE_FMU_CACHE to a writable "
+                                        f"folder to keep it)"))
             return folder
         except OSError:
             pass
-    _setup_log.append((WARNING, f"cannot use the cache folder {root} ({why}): the bundled packages run from the "
+    _setup_log.append((WARNING, f"cannot use the cache folder {root}, {why}: the bundled packages run from the "
                                 f"resources folder, and numba compiles them in every process; set "
                                 f"HBM_CORE_FMU_CACHE to a writable folder"))
     return resources
@@ -260,7 +332,7 @@ def _setup(resources):
     global _compiled
     warm = MANIFEST.get("warm_up")
     if warm and _numba_note() and folder != resources:
-        _compiled = _warm_up(folder, warm)
+        _compiled = _warm_up(folder, warm, resources)
     _ready = True
 
 
@@ -290,15 +362,41 @@ def kernel_tag():
             "cpu": list(magic)}
 
 
-def _warm_up(folder, spec):
-    """On the first use of this folder: load the kernels compiled at build (shipped in the FMU), or
-    compile them when they do not fit this numba, Python or CPU (marker per tag)."""
+def _kernel_files(folder):
+    """numba's cache files under folder (index .nbi, data .nbc), in path order."""
+    out = []
+    for d, dirs, files in os.walk(folder):
+        dirs.sort()
+        out += [os.path.join(d, f) for f in sorted(files) if f.endswith((".nbi", ".nbc"))]
+    return out
+
+
+def _kernels_digest(folder):
+    import hashlib
+    h = hashlib.sha256()
+    for f in _kernel_files(folder):
+        with open(f, "rb") as fh:
+            h.update(os.path.relpath(f, folder).encode() + b"\0" + hashlib.sha256(fh.read()).digest())
+    return h.hexdigest()
+
+
+def _warm_up(folder, spec, resources=None):
+    """Load the kernels compiled at build (shipped in the FMU), or compile them when they do not fit this
+    numba, Python or CPU. A marker per tag records the digest of numba's cache files after a warm-up
+    that worked: while they are unchanged nothing is loaded here (the run loads what it uses). Cache
+    files that cannot be loaded (cut short, overwritten) are deleted, the FMU's own copies put back where
+    they fit this numba, Python and CPU (else the kernels are compiled again), once; if that fails too,
+    the Warning names the folder to delete."""
     import hashlib
     tag = kernel_tag()
     tag_id = hashlib.sha256(json.dumps(tag, sort_keys=True).encode()).hexdigest()[:16]
     marker = os.path.join(folder, f".compiled-{tag_id}")
-    if os.path.exists(marker):
-        return True
+    try:
+        with open(marker, encoding="utf-8") as fh:
+            if json.load(fh).get("kernels") == _kernels_digest(folder):
+                return True
+    except (OSError, ValueError, AttributeError):
+        pass   # no marker, an older one, or the cache files changed since: load (or compile) them
     shipped = MANIFEST.get("kernels")
     mod, fn = spec.split(":")
     t0 = time.perf_counter()
@@ -306,8 +404,28 @@ def _warm_up(folder, spec):
         if getattr(import_bundled(mod), fn)() is False:
             return False  # nothing to compile (numba disabled)
     except Exception as exc:
-        _setup_log.append((WARNING, f"compiling the numerical kernels failed ({exc!r}); they compile on first use"))
-        return False
+        damaged = _kernel_files(folder)
+        for f in damaged:
+            try:
+                os.remove(f)
+            except OSError:
+                pass
+        restored = _restore_shipped_kernels(resources, folder) if shipped == tag else 0
+        try:
+            _reload_bundled()
+            getattr(import_bundled(mod), fn)()
+        except Exception as exc2:
+            _setup_log.append((WARNING, f"the numerical kernels cached in {folder} cannot be loaded or compiled "
+                                        f"({type(exc2).__name__}: {str(exc2)[:200]}): delete that folder and run "
+                                        f"again"))
+            return False
+        dt = time.perf_counter() - t0
+        _setup_log.append((WARNING, f"the numerical kernels cached in {folder} could not be loaded "
+                                    f"({type(exc).__name__}: {str(exc)[:200]}): their {len(damaged)} cache files "
+                                    f"were deleted and " + (f"the FMU's own {restored} put back" if restored else
+                                                            "the kernels compiled again") + f", in {dt:.1f} s"))
+        _write_marker(marker, folder, dt)
+        return True
     dt = time.perf_counter() - t0
     if shipped == tag:
         _setup_log.append((OK, f"loaded the numerical kernels compiled at build (numba {tag['numba']}, Python "
@@ -318,12 +436,46 @@ def _warm_up(folder, spec):
                                       f"Python {tag['python']}, CPU {tag['cpu'][1]}")
         _setup_log.append((WARNING, f"first use of this FMU on this machine: compiled the numerical kernels once, "
                                     f"in {dt:.1f} s (cached in {folder}; later processes load them from there){why}"))
+    _write_marker(marker, folder, dt)
+    return True
+
+
+def _restore_shipped_kernels(resources, folder):
+    """Copy the kernels compiled at build (resources/<package>/**/*.nbi, *.nbc) into the copy in folder;
+    returns how many files."""
+    n = 0
+    if not resources or os.path.abspath(resources) == os.path.abspath(folder):
+        return 0
+    for pkg in MANIFEST["packages"]:
+        base = os.path.join(resources, pkg)
+        for f in _kernel_files(base):
+            dst = os.path.join(folder, pkg, os.path.relpath(f, base))
+            try:
+                os.makedirs(os.path.dirname(dst), exist_ok=True)
+                shutil.copyfile(f, dst + ".part")
+                os.replace(dst + ".part", dst)
+                n += 1
+            except OSError:
+                pass
+    return n
+
+
+def _write_marker(marker, folder, dt):
     try:
-        with open(marker, "w") as fh:
-            fh.write(f"{dt:.3f}\n")
+        tmp = f"{marker}.{os.getpid()}.part"
+        with open(tmp, "w", encoding="utf-8") as fh:
+            json.dump({"kernels": _kernels_digest(folder), "seconds": round(dt, 3)}, fh)
+        os.replace(tmp, marker)
     except OSError:
         pass
-    return True
+
+
+def _reload_bundled():
+    """Forget this build's imported modules (after their kernels' cache files were deleted, numba's
+    dispatchers must be made again to compile instead of loading)."""
+    names = tuple(_names().values())
+    for m in [m for m in sys.modules if m.split(".")[0] in names]:
+        del sys.modules[m]
 
 
 def prebuild(resources, cache):
@@ -345,11 +497,15 @@ def _slave_class():
         m = importlib.util.module_from_spec(spec)
         m.__dict__["__builtins__"] = _builtins_for(_names())
         sys.modules[name] = m
+        keep = sys.dont_write_bytecode   # no __pycache__ written into the FMU's resources/ (it may be shared
+        sys.dont_write_bytecode = True   # and read-only; the packages' bytecode lives in their per-user copy)
         try:
             spec.loader.exec_module(m)
         except BaseException:
             del sys.modules[name]
             raise
+        finally:
+            sys.dont_write_bytecode = keep
         _slave_mod = m
     return getattr(_slave_mod, MANIFEST["slave_class"])
 

@@ -138,10 +138,11 @@ def write_ssp(fmu_path, out, values: dict, ssv_name: str, connectors, start: flo
     ssd = system_structure(fmu_path, component, ssv_name, connectors, start, stop, step, name)
     ssv = parameter_set(fmu_path, values, Path(ssv_name).stem, description)
     part = out.with_name(f".{out.name}.part")
+    from .build import zip_entry   # regular-file modes (0644), as in the FMU
     with zipfile.ZipFile(part, "w", zipfile.ZIP_DEFLATED) as z:
-        z.writestr("SystemStructure.ssd", ssd)
-        z.write(fmu_path, f"resources/{fmu_path.name}")
-        z.writestr(f"resources/{ssv_name}", ssv)
+        z.writestr(zip_entry("SystemStructure.ssd"), ssd)
+        z.writestr(zip_entry(f"resources/{fmu_path.name}"), fmu_path.read_bytes())
+        z.writestr(zip_entry(f"resources/{ssv_name}"), ssv)
     os.replace(part, out)
     return out
 
