@@ -375,16 +375,10 @@ def build_fmu(script: Path, dest: str | os.PathLike, packages=(), key: str | Non
         so = binary(tmp)
         dll = win64_binary(tmp)
         out = dest / f"{model_id}.fmu"
-        part = dest / f".{model_id}.fmu.part"
-        try:
-            _write_fmu(part, out, items, xml, so, dll, model_id, runtime_src, manifest, binding_txt, kernels,
-                       documentation, interface)
-        except OSError as exc:  # a full disk: no half-written .part left, and the error names the FMU
-            try:
-                os.unlink(part)
-            except OSError:
-                pass
-            raise OSError(exc.errno, exc.strerror or str(exc), str(out)) from exc
+        # atomic (hbm_core.common.atomic): a temporary file of this process, removed on any failure (a full
+        # disk, Ctrl-C, SIGTERM), errors naming the FMU; two builds into one folder never share it
+        _write_fmu(out, items, xml, so, dll, model_id, runtime_src, manifest, binding_txt, kernels, documentation,
+                   interface)
     problems = []
     if validate:
         from fmpy.validation import validate_fmu
@@ -409,10 +403,11 @@ def zip_entry(name: str) -> zipfile.ZipInfo:
     return info
 
 
-def _write_fmu(part, out, items, xml, so, dll, model_id, runtime_src, manifest, binding_txt, kernels,
-               documentation, interface):
-    """The FMU's zip into ``part``, then renamed to ``out`` (atomic); every entry with FILE_MODE or DIR_MODE."""
-    with zipfile.ZipFile(part, "w", zipfile.ZIP_DEFLATED) as zout:
+def _write_fmu(out, items, xml, so, dll, model_id, runtime_src, manifest, binding_txt, kernels, documentation,
+               interface):
+    """The FMU's zip, written atomically to ``out``; every entry with FILE_MODE or DIR_MODE."""
+    from hbm_core.common.atomic import atomic_open
+    with atomic_open(out, "wb") as fh, zipfile.ZipFile(fh, "w", zipfile.ZIP_DEFLATED) as zout:
         def put(name, data):
             zout.writestr(zip_entry(name), data)
         for item, data in items:
@@ -431,7 +426,6 @@ def _write_fmu(part, out, items, xml, so, dll, model_id, runtime_src, manifest, 
             put(name, data)
         if documentation is not None:
             put("documentation/index.html", documentation(xml, interface))
-    os.replace(part, out)  # atomic
 
 
 def build(dest: str | os.PathLike = "dist", validate: bool = True, quiet: bool = False, ssp: bool = False):

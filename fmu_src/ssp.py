@@ -137,13 +137,12 @@ def write_ssp(fmu_path, out, values: dict, ssv_name: str, connectors, start: flo
     name = name or out.stem
     ssd = system_structure(fmu_path, component, ssv_name, connectors, start, stop, step, name)
     ssv = parameter_set(fmu_path, values, Path(ssv_name).stem, description)
-    part = out.with_name(f".{out.name}.part")
+    from hbm_core.common.atomic import atomic_open
     from .build import zip_entry   # regular-file modes (0644), as in the FMU
-    with zipfile.ZipFile(part, "w", zipfile.ZIP_DEFLATED) as z:
+    with atomic_open(out, "wb") as fh, zipfile.ZipFile(fh, "w", zipfile.ZIP_DEFLATED) as z:
         z.writestr(zip_entry("SystemStructure.ssd"), ssd)
         z.writestr(zip_entry(f"resources/{fmu_path.name}"), fmu_path.read_bytes())
         z.writestr(zip_entry(f"resources/{ssv_name}"), ssv)
-    os.replace(part, out)
     return out
 
 

@@ -352,12 +352,13 @@ def test_building_the_fmu_on_a_full_disk_names_it_and_leaves_no_part_file(tmp_pa
     real = zipfile.ZipFile.writestr
 
     def writestr(self, *a, **k):  # the destination folder is full (the build's temporary folder is not)
-        if str(self.filename).endswith(".part"):
+        f = self.filename   # the FMU is written through an open file (hbm_core.common.atomic): its descriptor
+        if (os.readlink(f"/proc/self/fd/{f}") if isinstance(f, int) else str(f)).startswith(str(out)):
             real(self, *a, **k)  # something is written, then the disk is full
             _enospc()
         return real(self, *a, **k)
-    monkeypatch.setattr(zipfile.ZipFile, "writestr", writestr)
     out = tmp_path / "dist"
+    monkeypatch.setattr(zipfile.ZipFile, "writestr", writestr)
     if how == "cli":
         from hbm_core.cli import main
         assert main(["build-fmu", "--out", str(out), "-q"]) == 2

@@ -4,4 +4,20 @@ shared parts (parameter options, the output folder and its lock, progress, signa
 Imports: anything in hbm_core, and ``fmu_src`` (build-fmu, run); nothing imports it.
 """
 
-from .app import main  # noqa: F401  (the console script hbm_core.cli:main)
+
+def main(argv=None):
+    """The console script (``hbm_core.cli:main``). The command's modules (numpy, the parser) are imported
+    here, after the signal handlers: Ctrl-C or SIGTERM during those start-up imports ends the command as
+    one during its work does (one line, exit 130 or 143), not with a traceback or silently."""
+    from .signals import _install_signals, _interrupted, _signalled
+    import signal
+    _signalled.clear()
+    old = _install_signals()
+    try:
+        from .app import main as run
+    except KeyboardInterrupt as exc:
+        return _interrupted(exc)
+    finally:
+        for sig, handler in old.items():
+            signal.signal(sig, handler)
+    return run(argv)

@@ -20,7 +20,7 @@ from .build_fmu import cmd_build_fmu
 from .console import UserError
 from .frf import cmd_frf
 from .options import DEFAULT_R, _common, _omega_n_option, _param_options, _positive_float, _range_options, _si_options
-from .outdir import _discard_out, _made, _unlock_out
+from .outdir import _discard_if_unused, _discard_out, _made, _unlock_out
 from .progress import _run_command
 from .run import cmd_run
 from .runup import cmd_runup
@@ -256,7 +256,10 @@ def main(argv=None):
         code = _run_command(args)
         # a signal whose exception was swallowed (raised in a ctypes callback of numba's compiler: "Exception
         # ignored on calling ctypes callback function") still ends the command as an interruption
-        return _interrupted(None) if _signalled else code
+        if _signalled:
+            _discard_if_unused()
+            return _interrupted(None)
+        return code
     except UserError as e:
         print(str(e), file=sys.stderr)
         _discard_out()
@@ -264,19 +267,22 @@ def main(argv=None):
     except ParameterError as e:
         code = _interrupted(e)
         if code:
+            _discard_if_unused()
             return code
         _discard_out()
         return _error_line(e)
     except OSError as e:
         code = _interrupted(e)
-        if code:
+        _discard_if_unused()   # the folder stays if anything was written: a failed write (a full disk) is not
+        if code:               # a refusal of the arguments; one that holds only our lock file goes
             return code
         where = f"{e.filename}: " if e.filename else ""
         print(f"hbm-core: error: {where}{e.strerror or e}", file=sys.stderr)
-        return 2   # the folder stays: a failed write (a full disk) is not a refusal of the arguments
+        return 2
     except BaseException as e:
         code = _interrupted(e)
         if code:
+            _discard_if_unused()
             return code
         raise
     finally:

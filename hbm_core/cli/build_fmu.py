@@ -56,5 +56,7 @@ class _BackgroundBuild:
 
 
 def cmd_build_fmu(args):
+    from .outdir import _prepare_out
+    _prepare_out(args.out)   # the folder's lock: a second build-fmu into it is refused, naming the first
     path, problems = _fmu_build()(args.out, validate=True, quiet=args.quiet, ssp=args.ssp)
     return 1 if problems else 0

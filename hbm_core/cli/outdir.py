@@ -91,3 +91,20 @@ def _discard_out():
         except OSError:
             break                      # not empty (or gone): keep it and everything around it
     _made.clear()
+
+
+def _discard_if_unused():
+    """After a failed write or an interruption: what _prepare_out created goes again when nothing else was
+    written there (the folder holds only the lock file); a folder with any output is kept as it is."""
+    lock = next((p for p in _made if os.path.basename(p) == LOCK_NAME), None)
+    if lock is None:
+        _made.clear()
+        return
+    try:
+        if os.listdir(os.path.dirname(lock)) != [LOCK_NAME]:
+            _made.clear()
+            return
+    except OSError:
+        return
+    _unlock_out()
+    _discard_out()
