@@ -45,12 +45,16 @@ def load(digest: str, tag):
     try:
         with zipfile.ZipFile(path) as z:
             meta = json.loads(z.read("cache.json"))
-            if meta.get("digest") != digest or meta.get("tag") != tag:
+            names = meta.get("files") if isinstance(meta, dict) else None
+            if (meta.get("digest") if isinstance(meta, dict) else None) != digest or meta.get("tag") != tag \
+                    or not isinstance(names, list) or not all(isinstance(n, str) for n in names):
                 return None
-            files = {n: z.read(n) for n in meta["files"]}
+            files = {n: z.read(n) for n in names}   # each entry's CRC is checked as it is read
         os.utime(path)   # recently used: kept by the pruning below
         return files, tag
-    except (OSError, KeyError, ValueError, zipfile.BadZipFile):
+    except Exception:   # noqa: BLE001
+        # whatever a damaged zip raises (zlib.error, BadZipFile on a CRC mismatch, NotImplementedError for
+        # a "version" or "compression" byte flipped, KeyError, ...): a cache that cannot be read is skipped
         return None
 
 
