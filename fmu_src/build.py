@@ -359,7 +359,8 @@ def build_fmu(script: Path, dest: str | os.PathLike, packages=(), key: str | Non
         bundled["resources/hgp_runtime.py"] = runtime_src
         manifest = {"key": key or model_id, "digest": _digest(bundled), "packages": list(packages),
                     "slave_module": script.stem, "slave_class": model_id, "guid": guid, "warm_up": warm_up,
-                    "no_numba_cost": "about 3-5x slower per run", "sources": _sources_digest(bundled, packages)}
+                    "no_numba_cost": ("40-70x slower (measured by benchmarks/bench_no_numba.py: time steps ~65x, an HBM "
+                                      "start, init = hbm, ~40x: about a minute instead of 1.5 s)"), "sources": _sources_digest(bundled, packages)}
         kernels = {}
         if warm_up:  # the resources as the FMU will have them, to compile the kernels in
             stage = tmp / "stage" / "resources"

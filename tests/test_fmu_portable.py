@@ -252,7 +252,9 @@ def test_a_venv_without_numba_runs_and_says_what_it_costs(master, unzipdir, vr, 
     assert rc == 0 and "run ok" in out, err[-3000:]
     assert any(" logInit fmi2Instantiate: Python 3.10" in m for m in log), log
     warn = [m for m in log if "numba does not import" in m]
-    assert len(warn) == 1 and " warning " in warn[0] and "slower" in warn[0]
+    # the cost as measured by the benchmark it names (time steps ~65x, an HBM start ~40x), not "3-5x"
+    assert len(warn) == 1 and " warning " in warn[0] and "40-70x slower" in warn[0], warn
+    assert "benchmarks/bench_no_numba.py" in warn[0] and "init = hbm" in warn[0]
     assert f"{py310_no_numba} -m pip install numba" in warn[0]
     _same(out, ref_rest)
 
