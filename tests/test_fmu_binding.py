@@ -385,6 +385,15 @@ def _status_rows(vr, cfg):
         ["getstate", "stepat", 3, 0.1, "setstate", "step", 0.1], "step ok")
     row("state-serialized", "fmi2DeSerializeFMUstate", "StepComplete", "serialize, deserialize, restore, step",
         ["step", 0.1, "getstate", "ser", "deser", "setstate", "stepat", 0.1, 0.1], "stepat ok")
+    # FMI 2.0 allows fmi2SetFMUstate after fmi2Terminate and fmi2Reset: the instance is then as it was when
+    # the state was saved, its mode included (a state saved while stepping steps again at once)
+    row("state-after-terminate", "fmi2SetFMUstate", "StepComplete", "a state saved before fmi2Terminate, then step",
+        ["getstate", "term", "setstate", "step", 0.1], "step ok")
+    row("state-after-reset", "fmi2SetFMUstate", "StepComplete", "a state saved before fmi2Reset, then step",
+        ["getstate", "reset", "setstate", "step", 0.1], "step ok")
+    row("step-after-terminate", "fmi2DoStep", "Terminated", "", ["step", 0.1], "step error", ill)
+    row("step-after-reset", "fmi2DoStep", "StepComplete", "after fmi2Reset, no initialisation",
+        ["reset", "step", 0.1], "step error", ill)
     return R
 
 
