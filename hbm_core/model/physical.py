@@ -21,10 +21,11 @@ from __future__ import annotations
 
 import math
 import os
-from dataclasses import MISSING as dataclasses_MISSING, asdict, dataclass, fields
+from dataclasses import asdict, dataclass, fields
 
 from ..common import checks
 from ..common.errors import ParameterError
+from .gear_fields import GEAR_PAIR_FIELDS, REQUIRED, SERIES, check_fields, series_amplitude, usual_range_warnings
 from .params import Params
 
 
@@ -75,12 +76,8 @@ class PhysicalParams:
     T_p: float
 
     def __post_init__(self):
-        for f in fields(self):
-            v = getattr(self, f.name)
-            if f.name == "T_p":
-                checks.real(f.name, v, -checks.PHYS_MAX, checks.PHYS_MAX)
-            else:  # within PHYS_MIN ... PHYS_MAX: every scale stays a normal float
-                checks.physical(f.name, v, zero_ok=f.name in ("c_c1", "c_d1", "k_c1"))
+        for f in fields(self):   # the gear pair's rules (GEAR_PAIR_FIELDS): every scale a normal float
+            GEAR_PAIR_FIELDS[f.name].check(getattr(self, f.name))
 
 
 @dataclass(frozen=True)
@@ -185,17 +182,23 @@ def dimensionless(phys: PhysicalParams, **series) -> tuple[Params, Scales]:
     3833
     """
     if not isinstance(phys, PhysicalParams):
-        from ..common.errors import ParameterError
         raise ParameterError("phys", type(phys).__name__, "must be a hbm_core.PhysicalParams")
     p = phys
+    return _convert(p, lambda sigma, omega_n: p.lambda_pd1**2 * p.c_d1 / (2.0 * p.I_p * omega_n),   # (31b)
+                    p.lambda_pc1, p.lambda_gc1, p.k_c1, p.c_d1, p.c_c1, series)
+
+
+def _convert(p, zeta_of, lambda_pc1, lambda_gc1, k_c1, c_d1, c_c1, series):
+    """Eqs. (18)-(31) for the means of ``p`` (I_p, I_g, lambda_pd1, lambda_gd1, k_d1, b, T_p) and the
+    coast sides given; ``zeta_of(sigma, omega_n)`` gives zeta (Eq. 31b) from the damping as it was given."""
     m_ed1 = 1.0 / (p.lambda_pd1**2 / p.I_p + p.lambda_gd1**2 / p.I_g)            # (18c)
     omega_n = math.sqrt(p.k_d1 / m_ed1)
-    zeta = p.lambda_pd1**2 * p.c_d1 / (2.0 * p.I_p * omega_n)                     # (31b)
     sigma = p.lambda_gd1**2 * p.I_p / (p.lambda_pd1**2 * p.I_g)                   # (31c)
+    zeta = zeta_of(sigma, omega_n)
     Tp = p.lambda_pd1 * p.T_p / (p.b * omega_n**2 * p.I_p)                        # (31d), consistent form
-    kw = dict(Tp=Tp, zeta=zeta, sigma=sigma, r_k=p.k_c1 / p.k_d1,
-              r_da=(p.c_c1 / p.c_d1) if p.c_d1 > 0 else 1.0,
-              r_p=p.lambda_pc1 / p.lambda_pd1, r_g=p.lambda_gc1 / p.lambda_gd1)
+    kw = dict(Tp=Tp, zeta=zeta, sigma=sigma, r_k=k_c1 / p.k_d1,
+              r_da=(c_c1 / c_d1) if c_d1 > 0 else 1.0,
+              r_p=lambda_pc1 / p.lambda_pd1, r_g=lambda_gc1 / p.lambda_gd1)
     e_m = series.pop("e_m", None)
     if e_m is not None:
         kw["e"] = [c / p.b for c in e_m]
@@ -242,68 +245,22 @@ PAPER_SECTION_41 = dict(I_p=0.03, I_g=0.08, lambda_pd1=0.026, lambda_gd1=0.1119,
 
 
 # ------------------------------------------------------------------------------------------------
-# One SI description of a gear pair (issue 20): every excitation term explicit, nothing inherited.
+# One SI description of a gear pair: every excitation term explicit, nothing inherited.
 # ------------------------------------------------------------------------------------------------
 
 class PhysicalWarning(UserWarning):
     """A physical value outside the range usual for automotive / industrial gear pairs."""
 
 
-#: field -> (unit, description). Series are Fourier coefficients after the mean, in the paper's order
-#: cos 1, sin 1, cos 2, sin 2, ... of the mesh phase (Eqs. 22-30), in the unit of the field.
-GEAR_PAIR_FIELDS: dict[str, tuple[str, str]] = {
-    "z_p": ("1", "pinion tooth count (mesh frequency = z_p x pinion speed)"),
-    "z_g": ("1", "gear tooth count"),
-    "I_p": ("kg m^2", "pinion inertia"),
-    "I_g": ("kg m^2", "gear inertia"),
-    "lambda_pd1": ("m", "mean pinion drive-side rotation radius (Eq. 26)"),
-    "lambda_gd1": ("m", "mean gear drive-side rotation radius (Eq. 28)"),
-    "lambda_pc1": ("m", "mean pinion coast-side rotation radius (Eq. 27; default: lambda_pd1)"),
-    "lambda_gc1": ("m", "mean gear coast-side rotation radius (Eq. 29; default: lambda_gd1)"),
-    "lambda_pd": ("m", "variation of lambda_pd by mesh harmonic (default: none)"),
-    "lambda_pc": ("m", "variation of lambda_pc by mesh harmonic (default: none)"),
-    "lambda_gd": ("m", "variation of lambda_gd by mesh harmonic (default: none)"),
-    "lambda_gc": ("m", "variation of lambda_gc by mesh harmonic (default: none)"),
-    "k_d1": ("N/m", "mean drive-side mesh stiffness (Eq. 22)"),
-    "k_c1": ("N/m", "mean coast-side mesh stiffness (Eq. 23; default: k_d1)"),
-    "k_d": ("N/m", "drive-side mesh stiffness harmonics (default: none)"),
-    "k_c": ("N/m", "coast-side mesh stiffness harmonics (default: none)"),
-    "damping_ratio": ("1", "mesh damping ratio c_d1 / (2 sqrt(k_d1 m_ed1)) (give it or c_d1, not both)"),
-    "c_d1": ("N s/m", "mean drive-side mesh damping (give it or damping_ratio, not both)"),
-    "c_c1": ("N s/m", "mean coast-side mesh damping (with c_d1 only; default: c_d1)"),
-    "b": ("m", "half backlash"),
-    "te": ("m", "kinematic transmission error by mesh harmonic, zero mean (Eq. 30; default: none)"),
-    "T_p": ("N m", "pinion torque (the gear torque balances it: T_g = T_p lambda_gd1 / lambda_pd1, Eq. 31e)"),
-}
-_GP_SERIES = ("k_d", "k_c", "lambda_pd", "lambda_pc", "lambda_gd", "lambda_gc", "te")
-_GP_OPTIONAL = ("lambda_pc1", "lambda_gc1", "k_c1", "damping_ratio", "c_d1", "c_c1")
-#: usual ranges (a value outside gives a PhysicalWarning naming the range)
-USUAL = {"damping_ratio": (0.005, 0.2), "k_d1": (1e7, 1e10), "b": (1e-6, 1e-3), "z_p": (3, 200),
-         "z_g": (3, 400), "I_p": (1e-6, 1e2), "I_g": (1e-6, 1e3), "lambda_pd1": (1e-3, 1.0),
-         "lambda_gd1": (1e-3, 2.0)}
-
-
-def _series_si(name, value):
-    if isinstance(value, (str, bytes, dict)) or not hasattr(value, "__iter__"):
-        from ..common.errors import ParameterError
-        raise ParameterError(name, value, "must be a list of finite numbers (coefficients after the mean: "
-                             "cos 1, sin 1, cos 2, ... of the mesh phase)")
-    return tuple(checks.real(f"{name}[{i}]", c) for i, c in enumerate(value))
-
-
-def _amplitude(coeffs) -> float:
-    """Largest possible |sum of the harmonics| (the sum of the harmonic amplitudes), a bound on the peak."""
-    c = list(coeffs) + [0.0] * (len(coeffs) % 2)
-    return sum(math.hypot(c[i], c[i + 1]) for i in range(0, len(c), 2))
-
-
 @dataclass(frozen=True)
 class GearPair:
-    """A gear pair in SI units (fields and units: ``GEAR_PAIR_FIELDS`` of ``hbm_core.model.physical``).
+    """A gear pair in SI units (fields, units and rules: ``GEAR_PAIR_FIELDS`` of ``hbm_core.model.gear_fields``).
 
     Nothing is inherited from the paper's dimensionless Table 1: an excitation term (stiffness harmonics,
     rotation-radius variation, transmission error) not given is zero, and :meth:`dimensionless` reports
-    which were zero. Damping is a mesh damping ratio or c_d1 [N s/m], not both. Implausible values give a
+    which were zero. Damping is a mesh damping ratio or c_d1 [N s/m], not both. Each value is checked
+    at construction against its whole range (a quantity that sets a scale: 1e-30 ... 1e30, so that every
+    scale stays a normal float). Implausible values give a
     ``PhysicalWarning`` (a UserWarning) naming the usual range. Series are Fourier coefficients after the
     mean, in the order cos 1, sin 1, cos 2, sin 2, ... of the mesh phase (Eqs. 22-30), in the field's unit.
 
@@ -312,23 +269,25 @@ class GearPair:
     z_p, z_g : int
         Pinion and gear tooth counts, 1 ... 10000 (mesh frequency [Hz] = z_p x pinion speed [rpm] / 60).
     I_p, I_g : float
-        Pinion and gear inertias [kg m^2], > 0.
+        Pinion and gear inertias [kg m^2], 1e-30 ... 1e30.
     lambda_pd1, lambda_gd1 : float
-        Mean drive-side rotation radii of pinion and gear [m], > 0 (Eqs. 26, 28).
+        Mean drive-side rotation radii of pinion and gear [m], 1e-30 ... 1e30 (Eqs. 26, 28).
     k_d1 : float
-        Mean drive-side mesh stiffness [N/m], > 0 (Eq. 22).
+        Mean drive-side mesh stiffness [N/m], 1e-30 ... 1e30 (Eq. 22).
     b : float
-        Half backlash [m], > 0.
+        Half backlash [m], 1e-30 ... 1e30.
     T_p : float
         Pinion torque [N m], finite (the gear torque balances it, Eq. 31e).
     damping_ratio : float, optional
-        Mesh damping ratio c_d1 / (2 sqrt(k_d1 m_ed1)) [1], >= 0; give it or ``c_d1``, exactly one.
+        Mesh damping ratio c_d1 / (2 sqrt(k_d1 m_ed1)) = zeta (1 + sigma) [1], >= 0; give it or ``c_d1``,
+        exactly one.
     c_d1, c_c1 : float, optional
-        Mean drive/coast mesh damping [N s/m], >= 0 (``c_c1`` only with ``c_d1``; default: ``c_d1``).
+        Mean drive/coast mesh damping [N s/m], 0 or 1e-30 ... 1e30 (``c_c1`` only with ``c_d1``; default:
+        ``c_d1``).
     lambda_pc1, lambda_gc1 : float, optional
-        Mean coast-side rotation radii [m], > 0 (default: the drive side's).
+        Mean coast-side rotation radii [m], 1e-30 ... 1e30 (default: the drive side's).
     k_c1 : float, optional
-        Mean coast-side mesh stiffness [N/m], >= 0 (default: ``k_d1``).
+        Mean coast-side mesh stiffness [N/m], 0 or 1e-30 ... 1e30 (default: ``k_d1``).
     k_d, k_c : sequence of float, optional
         Drive/coast mesh stiffness harmonics [N/m] (default: none).
     lambda_pd, lambda_pc, lambda_gd, lambda_gc : sequence of float, optional
@@ -389,32 +348,9 @@ class GearPair:
     te: tuple = ()
 
     def __post_init__(self):
-        from ..common.errors import ParameterError
-        set_ = lambda k, v: object.__setattr__(self, k, v)
-        for k in ("z_p", "z_g"):
-            set_(k, checks.integer(k, getattr(self, k), 1, 10000))
-        for k in ("I_p", "I_g", "lambda_pd1", "lambda_gd1", "k_d1", "b"):
-            set_(k, checks.real(k, getattr(self, k), 0.0, lo_open=True))
-        set_("T_p", checks.real("T_p", self.T_p))
-        for k in ("lambda_pc1", "lambda_gc1"):
-            if getattr(self, k) is not None:
-                set_(k, checks.real(k, getattr(self, k), 0.0, lo_open=True))
-        if self.k_c1 is not None:
-            set_("k_c1", checks.real("k_c1", self.k_c1, 0.0))
-        if (self.damping_ratio is None) == (self.c_d1 is None):
-            raise ParameterError("damping_ratio/c_d1", (self.damping_ratio, self.c_d1),
-                                 "give exactly one: the mesh damping ratio (e.g. 0.05) or c_d1 [N s/m]")
-        if self.damping_ratio is not None:
-            set_("damping_ratio", checks.real("damping_ratio", self.damping_ratio, 0.0))
-            if self.c_c1 is not None:
-                raise ParameterError("c_c1", self.c_c1, "goes with c_d1 [N s/m]; with damping_ratio the coast "
-                                     "side has the drive side's damping (give c_d1 and c_c1 instead)")
-        else:
-            set_("c_d1", checks.real("c_d1", self.c_d1, 0.0))
-            if self.c_c1 is not None:
-                set_("c_c1", checks.real("c_c1", self.c_c1, 0.0))
-        for k in _GP_SERIES:
-            set_(k, _series_si(k, getattr(self, k)))
+        checked = check_fields({k: getattr(self, k) for k in GEAR_PAIR_FIELDS})   # the table's rules
+        for k, v in checked.items():
+            object.__setattr__(self, k, v)
         self._warn()
 
     # -- derived quantities ------------------------------------------------------------------
@@ -446,27 +382,21 @@ class GearPair:
         import warnings
         def w(text):
             warnings.warn(text, PhysicalWarning, stacklevel=4)
-        vals = dict(damping_ratio=self.damping_ratio_value, k_d1=self.k_d1, b=self.b, z_p=self.z_p,
-                    z_g=self.z_g, I_p=self.I_p, I_g=self.I_g, lambda_pd1=self.lambda_pd1,
-                    lambda_gd1=self.lambda_gd1)
-        for k, (lo, hi) in USUAL.items():
-            if not lo <= vals[k] <= hi:
-                unit = GEAR_PAIR_FIELDS[k][0]
-                w(f"{k} = {vals[k]:.4g}{'' if unit == '1' else ' ' + unit} is outside the usual range {lo:g} ... {hi:g}"
-                  + (" (the mesh damping ratio; c_d1 = 2 ratio sqrt(k_d1 m_ed1))" if k == "damping_ratio" else ""))
-        te = _amplitude(self.te)
+        for text in usual_range_warnings(dict(vars(self), damping_ratio=self.damping_ratio_value)):
+            w(text)
+        te = series_amplitude(self.te)
         if te > self.b:
             w(f"te: transmission error amplitude up to {te:.4g} m exceeds the half backlash b = {self.b:.4g} m "
               "(TE is usually a few um, a fraction of the backlash)")
         for k, mean in (("k_d", self.k_d1), ("k_c", self.k_c1 if self.k_c1 is not None else self.k_d1)):
-            a = _amplitude(getattr(self, k))
+            a = series_amplitude(getattr(self, k))
             if mean > 0 and a > 0.5 * mean:
                 w(f"{k}: stiffness variation up to {a:.4g} N/m exceeds 50 % of the mean {mean:.4g} N/m "
                   "(usually 5 ... 30 %; above 100 % the stiffness turns negative)")
         for k, mean in (("lambda_pd", self.lambda_pd1), ("lambda_gd", self.lambda_gd1),
                         ("lambda_pc", self.lambda_pc1 or self.lambda_pd1),
                         ("lambda_gc", self.lambda_gc1 or self.lambda_gd1)):
-            a = _amplitude(getattr(self, k))
+            a = series_amplitude(getattr(self, k))
             if a > 0.25 * mean:
                 w(f"{k}: rotation-radius variation up to {a:.4g} m exceeds 25 % of the mean {mean:.4g} m "
                   "(usually below 5 %)")
@@ -479,30 +409,38 @@ class GearPair:
     def physical_params(self) -> PhysicalParams:
         """The mean quantities as :class:`PhysicalParams` (coast sides defaulting to the drive side)."""
         c_d1 = self.c_d1_value
-        return PhysicalParams(I_p=self.I_p, I_g=self.I_g, lambda_pd1=self.lambda_pd1,
-                              lambda_pc1=self.lambda_pc1 if self.lambda_pc1 is not None else self.lambda_pd1,
-                              lambda_gd1=self.lambda_gd1,
-                              lambda_gc1=self.lambda_gc1 if self.lambda_gc1 is not None else self.lambda_gd1,
-                              k_d1=self.k_d1, k_c1=self.k_c1 if self.k_c1 is not None else self.k_d1,
+        l_pc1, l_gc1, k_c1 = self.coast_sides()
+        return PhysicalParams(I_p=self.I_p, I_g=self.I_g, lambda_pd1=self.lambda_pd1, lambda_pc1=l_pc1,
+                              lambda_gd1=self.lambda_gd1, lambda_gc1=l_gc1, k_d1=self.k_d1, k_c1=k_c1,
                               c_d1=c_d1, c_c1=self.c_c1 if self.c_c1 is not None else c_d1,
                               b=self.b, T_p=self.T_p)
 
+    def coast_sides(self) -> tuple:
+        """(lambda_pc1, lambda_gc1, k_c1) in use: each given, else the field it defaults from."""
+        return tuple(getattr(self, k) if getattr(self, k) is not None else getattr(self, GEAR_PAIR_FIELDS[k].default_from)
+                     for k in ("lambda_pc1", "lambda_gc1", "k_c1"))
+
     def dimensionless(self) -> "Conversion":
-        """(Params, Scales) of Eqs. (18)-(31) through :func:`dimensionless`, with every series given
-        (so nothing comes from Table 1) and the list of excitation terms that are zero."""
-        ph = self.physical_params()
-        series = {"k_d": [c / ph.k_d1 for c in self.k_d],
-                  "k_c": [c / ph.k_c1 for c in self.k_c] if ph.k_c1 > 0 else [],
+        """(Params, Scales) of Eqs. (18)-(31), with every series given (so nothing comes from Table 1) and
+        the list of excitation terms that are zero. Damping converts once: zeta = damping_ratio / (1 +
+        sigma), or zeta = lambda_pd1^2 c_d1 / (2 I_p omega_n) (Eq. 31b), as it was given."""
+        l_pc1, l_gc1, k_c1 = self.coast_sides()
+        series = {"k_d": [c / self.k_d1 for c in self.k_d],
+                  "k_c": [c / k_c1 for c in self.k_c] if k_c1 > 0 else [],
                   "c_d": [], "c_c": [],
-                  "lambda_pd": [c / ph.lambda_pd1 for c in self.lambda_pd],
-                  "lambda_pc": [c / ph.lambda_pc1 for c in self.lambda_pc],
-                  "lambda_gd": [c / ph.lambda_gd1 for c in self.lambda_gd],
-                  "lambda_gc": [c / ph.lambda_gc1 for c in self.lambda_gc],
+                  "lambda_pd": [c / self.lambda_pd1 for c in self.lambda_pd],
+                  "lambda_pc": [c / l_pc1 for c in self.lambda_pc],
+                  "lambda_gd": [c / self.lambda_gd1 for c in self.lambda_gd],
+                  "lambda_gc": [c / l_gc1 for c in self.lambda_gc],
                   "e_m": list(self.te)}
-        params, scales = dimensionless(ph, **series)
-        if self.damping_ratio is not None:   # exact, not through c_d1 and back
-            params = params.replace(zeta=self.damping_ratio / (1.0 + params.sigma))
-        zero = [k for k in _GP_SERIES if not any(getattr(self, k))]
+        if self.damping_ratio is not None:
+            zeta_of, c_d1 = (lambda sigma, omega_n: self.damping_ratio / (1.0 + sigma)), 0.0   # r_da = 1
+        else:
+            zeta_of = lambda sigma, omega_n: self.lambda_pd1**2 * self.c_d1 / (2.0 * self.I_p * omega_n)
+            c_d1 = self.c_d1
+        c_c1 = self.c_c1 if self.c_c1 is not None else c_d1
+        params, scales = _convert(self, zeta_of, l_pc1, l_gc1, k_c1, c_d1, c_c1, series)
+        zero = [f.name for f in fields(self) if f.name in SERIES and not any(getattr(self, f.name))]   # k_d first
         return Conversion(self, params, scales, tuple(zero))
 
     @classmethod
@@ -553,12 +491,12 @@ class GearPair:
     def describe(self) -> list:
         """One line per field: name = value unit (description); absent excitation terms as 0."""
         out = []
-        for k, (unit, text) in GEAR_PAIR_FIELDS.items():
+        for k, f in GEAR_PAIR_FIELDS.items():
             v = getattr(self, k)
             if v is None:
                 continue
             shown = (", ".join(f"{c:.6g}" for c in v) or "0") if isinstance(v, tuple) else f"{v:.6g}"
-            out.append(f"{k} = {shown} {unit}  ({text})")
+            out.append(f"{k} = {shown} {f.unit}  ({f.description})")
         return out
 
 
@@ -571,11 +509,11 @@ def gear_pair_from_dict(d, name: str = "gear_pair") -> GearPair:
     if unknown:
         raise ParameterError(f"{name}.{unknown[0]}", d[unknown[0]],
                              f"unknown field; valid: {', '.join(GEAR_PAIR_FIELDS)}")
-    required = [f.name for f in fields(GearPair) if f.default is dataclasses_MISSING]
-    missing = [k for k in required if k not in d]
+    missing = [k for k in REQUIRED if k not in d]
     if missing:
-        raise ParameterError(f"{name}.{missing[0]}", None, f"is required ({GEAR_PAIR_FIELDS[missing[0]][0]}: "
-                             f"{GEAR_PAIR_FIELDS[missing[0]][1]}); required: {', '.join(required)}")
+        f = GEAR_PAIR_FIELDS[missing[0]]
+        raise ParameterError(f"{name}.{f.name}", None, f"is required ({f.unit}: {f.description}); required: "
+                             f"{', '.join(REQUIRED)}")
     return GearPair(**d)
 
 
@@ -634,7 +572,7 @@ def dumps_gear_pair(gp: GearPair) -> str:
     for k, v in gp.to_dict().items():
         val = "[" + ", ".join(repr(float(c)) for c in v) + "]" if isinstance(v, list) else \
             (str(v) if isinstance(v, int) else repr(float(v)))
-        lines.append(f"{k} = {val}   # {GEAR_PAIR_FIELDS[k][0]}")
+        lines.append(f"{k} = {val}   # {GEAR_PAIR_FIELDS[k].unit}")
     return "\n".join(lines) + "\n"
 
 
