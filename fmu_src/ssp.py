@@ -153,7 +153,7 @@ HBM_OMEGA, HBM_RULE, HBM_PERIODS, HBM_STEPS = 0.6, "stable-max", 100, 50
 def hbm_start_values():
     """The parameter set of :func:`write_hbm_ssp`: physical units, pinion speed for omega~ = 0.6 at the
     FMU's start values of the physical parameters, init = hbm, hbm_branch = stable-max."""
-    from .slave import PHYSICAL_DEFAULTS, physical_starts
+    from .si import PHYSICAL_DEFAULTS, physical_starts
     st = physical_starts()
     return {"units_int": "physical", "frequency_input_int": "pinion_speed", "z_p": PHYSICAL_DEFAULTS["z_p"],
             "pinion_speed": st["pinion_speed"] * HBM_OMEGA / 0.5, "pinion_torque": st["pinion_torque"],
@@ -163,7 +163,7 @@ def hbm_start_values():
 def write_hbm_ssp(fmu_path, out) -> Path:
     """HypoidGearPair.ssp: the FMU started on its HBM orbit at omega~ = 0.6 (physical units, pinion speed
     input), 100 mesh periods at T/50 (times in s)."""
-    from .slave import physical_starts
+    from .si import physical_starts
     values = hbm_start_values()
     omega_n = physical_starts()["mesh_frequency"] / 0.5
     T = 2 * math.pi / (HBM_OMEGA * omega_n)

@@ -338,7 +338,7 @@ def test_physical_units_from_scale_parameters(unzipdir):
     omega_n = sqrt(k_d1 / m_ed1), m_ed1 = 1 / (lambda_pd1^2 / I_p + lambda_gd1^2 / I_g) (Eqs. 18c, 20), mesh
     frequency input; the excitation stays what the SI start values say in metres and N/m (the TE does not
     scale with b), so x is the integration of that gear pair's conversion."""
-    from fmu_src.slave import PHYSICAL_DEFAULTS, si_starts
+    from fmu_src.si import PHYSICAL_DEFAULTS, si_starts
     from hbm_core.model.physical import GearPair
     b, k, Ip, lp, Ig = 30e-6, 2.0e8, 0.05, 0.03, 0.6
     d, si = PHYSICAL_DEFAULTS, si_starts()

@@ -20,8 +20,9 @@ import pytest
 from fmpy import read_model_description
 
 import hbm_core as hc
-from fmu_src.slave import (ENUMERATIONS, PHYSICAL_DEFAULTS, SI_SERIES, _dimensionless_model_names, _si_names,
-                           physical_starts, si_series_names)
+from fmu_src.si import PHYSICAL_DEFAULTS, physical_starts
+from fmu_src.variables import (ENUMERATIONS, SI_SERIES, dimensionless_model_names as _dimensionless_model_names,
+                               si_names as _si_names, si_series_names)
 from hbm_core.hbm.problem import HBMProblem, newton
 from hbm_core.frf.initial import start_state
 from hbm_core.model.equation import Model, rotation_radii

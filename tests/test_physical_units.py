@@ -526,12 +526,12 @@ def test_cli_runup(tmp_path):
 @pytest.mark.parametrize("name, rpms", [("truck-axle", (2500.0, 4000.0)), ("light-load", (3000.0, 8000.0))])
 def test_fmu_physical_mode_dte_rms_equals_the_si_path(unzipdir, name, rpms):
     """The FMU in units = physical with the gear pair's SI parameters (I_g, the damping ratio, k_c1, the
-    stiffness harmonics in N/m, TE in m: fmu_src.slave.gear_pair_start_values), started on the HBM orbit
+    stiffness harmonics in N/m, TE in m: fmu_src.si.gear_pair_start_values), started on the HBM orbit
     (init = hbm) at a pinion speed in rad/s and the pinion torque in N.m: the RMS of dte_m over one mesh
     period equals the SI column of the HBM solution at that speed, to 1e-7 (time integration at rtol 1e-10
     on a trapezoidal rule of 256 samples of a smooth orbit)."""
     from fmu_helpers import Runner
-    from fmu_src.slave import gear_pair_start_values
+    from fmu_src.si import gear_pair_start_values
     from hbm_core.frf.response import frequency_response, solutions_at
     gp = PAIRS.get(name, ph.light_load)()
     c = gp.dimensionless()
@@ -658,7 +658,7 @@ def test_fmu_parameters_without_effect_in_the_mode_are_errors(unzipdir, tmp_path
     forms at once is an error; the config_file's T_p that the torque input overrides is a Warning. (The
     inputs that the mode does not read are Warnings: test_fmu_interface.)"""
     from fmu_helpers import Runner
-    from fmu_src.slave import si_starts
+    from fmu_src.si import si_starts
     for start, words in ((dict(units="physical", sigma=0.5, e3=0.2), ("2 parameters", "sigma = 0.5, e3 = 0.2", "sigma: I_g",
                                                                      "e3: te_sin1")),
                          (dict(units="physical", c_d3=0.1), ("c_d3", "damping variation has no SI parameter")),
@@ -690,7 +690,8 @@ def test_fmu_parameters_without_effect_in_the_mode_are_errors(unzipdir, tmp_path
     r.free()
     # SI parameters of one's own beside excitation terms left at their start values: listed in a Warning
     # (not inherited silently); with every term set, or nothing set at all, no such Warning
-    from fmu_src.slave import SI_SERIES, gear_pair_start_values, si_series_names
+    from fmu_src.si import gear_pair_start_values
+    from fmu_src.variables import SI_SERIES, si_series_names
     r = Runner(unzipdir, dict(units="physical", I_g=0.3, k_d_cos1=1e7))
     kept = [m for m in r.messages("warning") if "excitation terms keep their start values" in m]
     r.free()
@@ -796,7 +797,7 @@ def test_fmu_physical_mode_equals_its_dimensionless_mode_after_conversion(unzipd
     with its conversion (run's _fmu_params, omega~, T~p, steps of omega_n h): dte_m equals b dte, and the
     DTE RMS over one mesh period agrees, to 1e-12 (relative, the same integration in two unit systems)."""
     from fmu_helpers import Runner
-    from fmu_src.slave import gear_pair_start_values
+    from fmu_src.si import gear_pair_start_values
     from hbm_core.cli.run import _fmu_params
     gp = PAIRS[name]()
     c = gp.dimensionless()

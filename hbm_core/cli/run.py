@@ -143,7 +143,7 @@ def _fmu_params(params):
     """The FMU's start values of a parameter set: the scalars but Tp (an input) and every series coefficient
     the FMU has (k_d2 ... k_d7, ...; the ones a series does not give are 0, not the FMU's Table 1 start values)."""
     from ..model.params import SERIES
-    from fmu_src.slave import SERIES_HARMONICS, series_names
+    from fmu_src.variables import SERIES_HARMONICS, series_names
     pset = {k: v for k, v in params.to_dict().items() if not isinstance(v, list) and k != "Tp"}
     for key in SERIES:
         names = series_names(key)

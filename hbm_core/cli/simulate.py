@@ -69,7 +69,7 @@ def _gear_pair_starts(args, md):
             raise UserError("hbm-core: error: --at-rpm needs --gear-pair PAIR (the gear pair's start values in SI)")
         return list(args.start), (100.0 if args.stop_time is None else args.stop_time), \
             (0.05 if args.step is None else args.step)
-    from fmu_src.slave import gear_pair_start_values
+    from fmu_src.si import gear_pair_start_values
     from . import fmurun
     from .options import load_gear_pair_arg
     names = {v.name for v in md.modelVariables}

@@ -517,6 +517,33 @@ def gear_pair_from_dict(d, name: str = "gear_pair") -> GearPair:
     return GearPair(**d)
 
 
+def gear_pair_with(base: dict, changes: dict) -> GearPair:
+    """The :class:`GearPair` of the fields ``base`` with ``changes`` on top (each a dict field -> value).
+
+    A damping given in ``changes`` (``damping_ratio`` or ``c_d1``, the fields of a ``one_of`` pair in
+    GEAR_PAIR_FIELDS) replaces the base's damping with the fields that go with it (``c_c1``); any other
+    field replaces the base's value. The pair then obeys the same rules as any GearPair: ``c_c1`` set
+    beside a damping ratio is refused as ``GearPair(..., damping_ratio=..., c_c1=...)`` is.
+
+    Examples
+    --------
+    >>> import hbm_core as hc
+    >>> from hbm_core.model.physical import gear_pair_with
+    >>> base = hc.gear_pair_preset("truck-axle").to_dict()
+    >>> gear_pair_with(base, {"c_d1": 300.0}).damping_ratio is None     # c_d1 replaces the ratio
+    True
+    """
+    d = dict(base)
+    for k, f in GEAR_PAIR_FIELDS.items():
+        if f.one_of is not None and (k in changes or f.one_of in changes):
+            group = {k, f.one_of}
+            group |= {g for g, gf in GEAR_PAIR_FIELDS.items() if gf.requires in group}
+            for g in group:
+                d.pop(g, None)
+    d.update(changes)
+    return GearPair(**d)
+
+
 def load_gear_pair(path) -> GearPair:
     """Read a gear pair from a TOML file holding one ``[gear_pair]`` table.
 

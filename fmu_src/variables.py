@@ -1,0 +1,338 @@
+"""The FMU's variables as data (name, type, causality, variability, unit, min, max, start, description),
+in value-reference order, and the pythonfmu variable each becomes.
+
+The slave (fmu_src/slave.py) registers them in a loop; the parameters of Eq. (31) come from
+``hbm_core.model.params``, the SI parameters from ``hbm_core.model.gear_fields.GEAR_PAIR_FIELDS``
+(unit, range, description), so nothing here restates a unit or a range of either.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from typing import Callable
+
+from pythonfmu import Boolean, Fmi2Causality, Fmi2Initial, Fmi2Variability, Integer, Real, String
+
+from hbm_core.common import checks
+from hbm_core.model import params as _params
+from hbm_core.model.gear_fields import GEAR_PAIR_FIELDS
+from . import cosim
+
+#: harmonics exposed as scalar FMU parameters per series (paper index 2 .. 2H+1)
+SERIES_HARMONICS = 3
+
+#: FMI 2.0 enumeration types (TypeDefinitions/SimpleType): items in order, values 1, 2, ...
+ENUMERATIONS = {
+    "Units": (("dimensionless", "time, frequency and torque inputs dimensionless as in Eq. (31): inputs omega, Tp"),
+              ("physical", "time in s, frequency inputs in rad/s (pinion_speed or mesh_frequency, see "
+                           "frequency_input), torque input pinion_torque in N.m")),
+    "InitMode": (("rest", "static balance under the starting torque at the start phase phi0, v = 0"),
+                 ("state", "the state x0, v0 (dimensionless)"),
+                 ("hbm", "an HBM period-one steady state at the starting frequency (see hbm_branch): no transient")),
+    "HbmBranch": (("stable-max", "the stable solution with the largest RMS"),
+                  ("stable-min", "the stable solution with the smallest RMS"),
+                  ("max", "the solution with the largest RMS, stable or not"),
+                  ("min", "the solution with the smallest RMS, stable or not"),
+                  ("index", "solution number hbm_index in branch order (0 = the first met coming from low "
+                            "frequency)")),
+    "FrequencyInput": (("pinion_speed", "the input pinion_speed [rad/s]; mesh frequency = z_p pinion_speed"),
+                       ("mesh_frequency", "the input mesh_frequency [rad/s] (tooth-pass frequency)")),
+}
+
+#: the SI parameters used in both unit modes (the scale quantities and the tooth counts), then those of
+#: units = physical only, in value-reference order (their units and ranges: GEAR_PAIR_FIELDS)
+SHARED_SI = ("b", "k_d1", "I_p", "lambda_pd1", "lambda_gd1", "z_p", "z_g")
+PHYSICAL_SI = ("I_g", "damping_ratio", "c_d1", "c_c1", "k_c1", "lambda_pc1", "lambda_gc1")
+SI_SERIES = ("k_d", "k_c", "lambda_pd", "lambda_pc", "lambda_gd", "lambda_gc", "te")
+#: the inputs, in the order of the slave's input slots (cosim.INPUT_BASE + i)
+INPUTS = ("omega", "Tp", "mesh_frequency", "pinion_torque", "pinion_speed")
+
+
+def series_names(key):
+    """The FMU's names of a dimensionless series' coefficients: key2, key3, ... (the paper's indices)."""
+    return [f"{key}{i}" for i in range(2, 2 * SERIES_HARMONICS + 2)]
+
+
+def si_series_names(key):
+    """cos 1, sin 1, cos 2, ... of the mesh phase: the names of SI series ``key``'s coefficients
+    (``key``_cos1, ``key``_sin1, ...), position for position with series_names of its dimensionless series."""
+    return GEAR_PAIR_FIELDS[key].harmonic_names(SERIES_HARMONICS)
+
+
+def si_names():
+    """The SI parameters of units = physical only."""
+    return list(PHYSICAL_SI) + [n for key in SI_SERIES for n in si_series_names(key)]
+
+
+def dimensionless_model_names():
+    """The parameters of Eq. (31) that units = physical replaces by SI ones (not x_switch, x_switch_g:
+    model choices in x~, used in both modes)."""
+    return ([k for k in _params.SCALARS if k not in ("Tp", "x_switch", "x_switch_g")]
+            + [n for key in _params.SERIES for n in series_names(key)])
+
+
+@dataclass(frozen=True)
+class Variable:
+    """One FMU variable. ``type``: Real, Integer, Boolean, String or Enumeration (``declared_type``: its
+    SimpleType); ``min`` / ``max``: the closed range the set call enforces (None: none); ``check``: the
+    value's own check at the set call (a ParameterError names it and its range), None: the type's."""
+
+    name: str
+    type: str
+    causality: str
+    variability: str
+    description: str
+    unit: str | None = None
+    start: object = None
+    min: float | None = None
+    max: float | None = None
+    initial: str | None = None
+    declared_type: str | None = None
+    check: Callable | None = field(default=None, compare=False)
+
+
+def _param(name, description, start, unit="1", type="Real", lo=None, hi=None, check=None, **kw):
+    return Variable(name, type, "parameter", "fixed", description, unit, start, lo, hi, check=check, **kw)
+
+
+def _enum(name, type_name, description, start):
+    return Variable(name, "Enumeration", "parameter", "fixed", description, None, start, declared_type=type_name)
+
+
+def _scalar_check(name, v):
+    _params.baseline().replace(**{name: v})   # the rule of Params (SCALARS)
+    return v
+
+
+def _tolerance_check(name, v):
+    cosim.validate_tolerances(v if name == "rtol" else 1e-8, v if name == "atol" else 1e-10)
+    return v
+
+
+def _field_check(name, v):
+    return GEAR_PAIR_FIELDS[name].check(v)
+
+
+def _scalar_rule_bounds(k):
+    lo, lo_open = _params.RULE_BOUNDS[_params.SCALARS[k][0]]
+    return None if lo_open else lo
+
+
+def _dimensionless(base):
+    """The parameters of Eq. (31) (the torque is an input), checked as Params checks them."""
+    out = []
+    for k, (rule, desc) in _params.SCALARS.items():
+        if k != "Tp":
+            out.append(_param(k, f"{desc}; {rule}", float(getattr(base, k)), lo=_scalar_rule_bounds(k),
+                              check=_scalar_check))
+    for key, desc in _params.SERIES.items():
+        coeffs = list(getattr(base, key)) + [0.0] * (2 * SERIES_HARMONICS)
+        for i, name in enumerate(series_names(key)):
+            kind = "cos" if i % 2 == 0 else "sin"
+            out.append(_param(name, f"{desc}: coefficient of {kind}({i // 2 + 1} phi) (paper index {i + 2})",
+                              float(coeffs[i])))
+    return out
+
+
+def _si(starts):
+    """The SI parameters: unit, range and description from GEAR_PAIR_FIELDS; start values ``starts``."""
+    out = []
+    for k in SHARED_SI:
+        f = GEAR_PAIR_FIELDS[k]
+        lo, hi = f.bounds()
+        role = f": {f.dimensionless}" if f.dimensionless else ""
+        out.append(_param(k, f"{f.description}{role}; {f.range_text()}", starts[k], f.fmi_unit,
+                          "Integer" if f.kind == "int" else "Real", lo, hi, check=_field_check))
+    for k in PHYSICAL_SI:
+        f = GEAR_PAIR_FIELDS[k]
+        lo, hi = f.bounds()
+        out.append(_param(k, f"{f.description} (units = physical; replaces {f.dimensionless}; in units = "
+                          "dimensionless it reads back the value the dimensionless parameters imply)", starts[k],
+                          f.fmi_unit, lo=lo, hi=hi, check=_field_check))
+    for key in SI_SERIES:
+        f = GEAR_PAIR_FIELDS[key]
+        for i, name in enumerate(si_series_names(key)):
+            kind = "cos" if i % 2 == 0 else "sin"
+            out.append(_param(name, f"{f.description.split(' (')[0]}: coefficient of {kind}({i // 2 + 1} phi) "
+                              f"(units = physical; replaces {series_names(f.dimensionless)[i]})", starts[name],
+                              f.fmi_unit))
+    return out
+
+
+def _settings():
+    """Choices of the start and of the integrator."""
+    int_range = lambda lo, hi: dict(type="Integer", lo=lo, hi=hi)
+    return [
+        _enum("frequency_input", "FrequencyInput", "which input gives the mesh frequency when units = 'physical': "
+              "'pinion_speed' (mesh frequency = z_p pinion_speed) or 'mesh_frequency'", "pinion_speed"),
+        _enum("init", "InitMode", "start: 'rest' (static deflection), 'state' (x0, v0) or 'hbm' (on an HBM "
+              "period-one steady state at the starting frequency, picked by hbm_branch)", "rest"),
+        _enum("hbm_branch", "HbmBranch", "which HBM solution init = 'hbm' starts on: 'stable-max' (stable, largest "
+              "RMS), 'stable-min', 'max', 'min', or 'index' (solution hbm_index)", "stable-max"),
+        _param("hbm_index", "solution number for hbm_branch = 'index', in branch order (init_solutions tells how "
+               "many there are); 0 ... 999999", 0, None, **int_range(0, 999_999)),
+        _param("x0", "initial dynamic displacement x~ for init = 'state' (dimensionless: x / b)", 1.175),
+        _param("v0", "initial velocity dx~/dt~ for init = 'state' (dimensionless)", 0.0),
+        _param("phi0", "initial mesh phase", 0.0, "rad"),
+        _param("hbm_harmonics", f"harmonics R of the HBM initialiser; 1 ... {checks.MAX_HARMONICS}", 24, None,
+               **int_range(1, checks.MAX_HARMONICS)),
+        _param("hbm_omega_min", f"dimensionless start of the branch the initialiser follows; >= "
+               f"{checks.OMEGA_MIN:g}, < hbm_omega_max", 0.2, lo=checks.OMEGA_MIN, check=checks.frequency),
+        _param("hbm_omega_max", f"dimensionless end of the branch the initialiser follows; >= {checks.OMEGA_MIN:g}",
+               2.5, lo=checks.OMEGA_MIN, check=checks.frequency),
+        _param("rtol", f"relative tolerance of the integrator; {cosim.RTOL_MIN:g} ... {cosim.RTOL_MAX:g}", 1e-8,
+               lo=cosim.RTOL_MIN, hi=cosim.RTOL_MAX,
+               check=_tolerance_check),
+        _param("atol", f"absolute tolerance of the integrator (dimensionless x); {cosim.ATOL_MIN:g} ... "
+               f"{cosim.ATOL_MAX:g}", 1e-10, lo=cosim.ATOL_MIN, hi=cosim.ATOL_MAX,
+               check=_tolerance_check),
+    ]
+
+
+def _io(input_starts):
+    def inp(name, desc, unit):
+        return Variable(name, "Real", "input", "continuous", desc, unit, input_starts[name])
+
+    def out(name, desc, unit, exact=False, type="Real"):
+        return Variable(name, type, "output", "discrete" if type == "Integer" else "continuous", desc,
+                        unit if type == "Real" else None, initial="exact" if exact else "calculated")
+
+    def calc(name, desc, unit="1", type="Real"):
+        return Variable(name, type, "calculatedParameter", "fixed", desc, unit if type == "Real" else None,
+                        initial="calculated")
+    return [
+        inp("omega", "mesh frequency omega~ = omega / omega_n (dimensionless; used when units = 'dimensionless')", "1"),
+        inp("Tp", "pinion torque T~p (dimensionless, Eq. 31d; used when units = 'dimensionless')", "1"),
+        inp("mesh_frequency", "mesh (tooth-pass) frequency (used when units = 'physical' and frequency_input = "
+            "'mesh_frequency')", "rad/s"),
+        inp("pinion_torque", "pinion torque T_p (used when units = 'physical'); the gear's is T_g = T_p lambda_gd1 / "
+            "lambda_pd1 (static balance, Eq. 31e)", "N.m"),
+        inp("pinion_speed", "pinion shaft speed Omega_p (used when units = 'physical' and frequency_input = "
+            "'pinion_speed'): mesh frequency = z_p Omega_p", "rad/s"),
+        out("x", "dynamic displacement x~ = (delta - e)/b (Eq. 19)", "1"),
+        out("v", "velocity dx~/dt~", "1"),
+        out("dte", "dynamic transmission error delta~ = x~ + e~", "1"),
+        out("mesh_force", "dynamic mesh force W / (k_d1 b) = k(x) f(x) + 2 zeta (1 + sigma) c(x) x~' (restoring + "
+            "damping)", "1"),
+        out("phase", "mesh phase, mod 2 pi", "rad"),
+        out("time_dimless", "dimensionless time t~ = omega_n t since the start", "1", exact=True),
+        out("contact", "contact state: 1 drive side (x >= 1), 0 separated, -1 coast side (x <= -1)", None,
+            type="Integer"),
+        out("impacts", "number of impacts (entries into contact on either flank) since the start", None,
+            exact=True, type="Integer"),
+        out("x_m", "dynamic displacement x = b x~ (SI, both unit modes)", "m"),
+        out("v_m_s", "velocity dx/dt = b omega_n x~' (SI, both unit modes)", "m/s"),
+        out("dte_m", "dynamic transmission error delta = b (x~ + e~) (SI, both unit modes)", "m"),
+        out("mesh_force_N", "dynamic mesh force W = k_d1 b mesh_force (SI, both unit modes)", "N"),
+        out("pinion_mesh_torque", "dynamic mesh torque on the pinion, lambda_p(x) W = lambda_pd1 lambda~_p(x~) W "
+            "(Eqs. 1a, 31l): I_p theta_p'' = T_p - pinion_mesh_torque (it resists the drive)", "N.m"),
+        out("gear_mesh_torque", "dynamic mesh torque on the gear, lambda_g(x) W = lambda_gd1 lambda~_g(x~) W "
+            "(Eqs. 1b, 31m): I_g theta_g'' = gear_mesh_torque - T_g (it drives the gear)", "N.m"),
+        calc("omega_n", "natural frequency sqrt(k_d1 / m_ed1) (Eqs. 18c, 20-21): from k_d1, I_p, lambda_pd1 and "
+             "sigma (units = physical: I_g, lambda_gd1), or config_file; dimensionless time t~ = omega_n t", "rad/s"),
+        calc("gear_ratio", "z_g / z_p (pinion speed / gear speed)"),
+        calc("init_rms", "RMS of x - mean of the HBM solution started on (init = 'hbm'; else 0)"),
+        calc("init_mean", "mean of x of the HBM solution started on (init = 'hbm'; else 0)"),
+        calc("init_stable", "whether the HBM solution started on is stable (init = 'hbm')", type="Boolean"),
+        calc("init_solutions", "number of period-one HBM solutions at the starting frequency (init = 'hbm'; else 0)",
+             type="Integer"),
+    ]
+
+
+def _twins(enums):
+    """The Integer twins of the Enumerations, for masters that cannot set Enumerations (libcosim drops them):
+    variables of their own (own value reference, start 0 = follow the Enumeration), so no two variables are
+    aliases and a master that writes every start value cannot undo a choice."""
+    out = []
+    for v in enums:
+        items = ENUMERATIONS[v.declared_type]
+        out.append(_param(f"{v.name}_int", f"0: as the Enumeration {v.name}; 1 ... {len(items)}: the item ("
+                          + ", ".join(f"{i} {it}" for i, (it, _) in enumerate(items, start=1))
+                          + f") (for masters that cannot set Enumerations). Non-zero, it wins over {v.name} at its "
+                          f"start value; with {v.name} set to another item, fmi2ExitInitializationMode fails",
+                          0, None, type="Integer", lo=0, hi=len(items)))
+    return out
+
+
+def variables(si_starts, input_starts):
+    """Every variable of the FMU in value-reference order (``si_starts``, ``input_starts``: start values)."""
+    head = [
+        _enum("units", "Units", "units of time and of the inputs: 'dimensionless' (Eq. 31; the DefaultExperiment's "
+              "times) or 'physical' (time in s, pinion speed or mesh frequency in rad/s, pinion torque in N.m). The "
+              "outputs come in both: dimensionless x, v, dte, mesh_force and SI x_m, v_m_s, dte_m, mesh_force_N, "
+              "pinion_mesh_torque, gear_mesh_torque", "dimensionless"),
+        _param("config_file", "optional TOML file. units = physical: one [gear_pair] table (the SI description: z_p, "
+               "z_g, I_p, I_g, ..., te; a term not given is zero), the SI parameters set go on top. units = "
+               "dimensionless: parameters of Eq. (31) (any series length), or a [gear_pair] table alone. A "
+               "[physical] table is refused: the SI description is the [gear_pair] table. Empty: the parameters "
+               "below", "", None, type="String"),
+    ]
+    body = head + _dimensionless(_params.baseline()) + _si(si_starts) + _settings() + _io(input_starts)
+    enums = [v for v in body if v.type == "Enumeration"]
+    return body + _twins(enums)
+
+
+# ---- pythonfmu variables of the declarations -------------------------------------------------------
+class _Bounded:
+    """A variable with the closed ``min`` / ``max`` its setter enforces declared in the model description
+    (pythonfmu 0.7 writes neither)."""
+
+    def __init__(self, name, min=None, max=None, **kwargs):
+        super().__init__(name, **kwargs)
+        self.min, self.max = min, max
+
+    def to_xml(self):
+        el = super().to_xml()
+        var = el[0]
+        for key in ("min", "max"):
+            value = getattr(self, key)
+            if value is not None:
+                var.set(key, repr(float(value)) if var.tag == "Real" else str(int(value)))
+        return el
+
+
+class BoundedInteger(_Bounded, Integer):
+    pass
+
+
+class BoundedReal(_Bounded, Real):
+    pass
+
+
+class Enumeration(Integer):
+    """An FMI 2.0 Enumeration variable of the SimpleType ``declared_type`` (read and set as an Integer,
+    fmi2GetInteger / fmi2SetInteger). pythonfmu 0.7 has no Enumeration; the build adds the type definitions."""
+
+    def __init__(self, name, declared_type, **kwargs):
+        super().__init__(name, **kwargs)
+        self.declared_type = declared_type
+
+    def to_xml(self):
+        el = super().to_xml()
+        var = el.find("Integer")
+        var.tag = "Enumeration"
+        var.set("declaredType", self.declared_type)
+        return el
+
+
+_CAUSALITY = {"parameter": Fmi2Causality.parameter, "input": Fmi2Causality.input, "output": Fmi2Causality.output,
+              "calculatedParameter": Fmi2Causality.calculatedParameter}
+_VARIABILITY = {"fixed": Fmi2Variability.fixed, "continuous": Fmi2Variability.continuous,
+                "discrete": Fmi2Variability.discrete}
+_INITIAL = {None: None, "exact": Fmi2Initial.exact, "calculated": Fmi2Initial.calculated}
+
+
+def fmi_variable(v: Variable, getter=None, setter=None):
+    """The pythonfmu variable of declaration ``v``, reading through ``getter`` and writing through ``setter``."""
+    kw = dict(causality=_CAUSALITY[v.causality], variability=_VARIABILITY[v.variability], description=v.description)
+    if v.initial is not None:
+        kw["initial"] = _INITIAL[v.initial]
+    if getter is not None:
+        kw["getter"] = getter
+    if setter is not None:
+        kw["setter"] = setter
+    if v.type == "Enumeration":
+        return Enumeration(v.name, v.declared_type, **kw)
+    if v.causality == "parameter" and v.type in ("Real", "Integer"):
+        return (BoundedReal if v.type == "Real" else BoundedInteger)(v.name, min=v.min, max=v.max, **kw)
+    return {"Real": Real, "Integer": Integer, "Boolean": Boolean, "String": String}[v.type](v.name, **kw)
