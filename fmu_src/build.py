@@ -412,7 +412,7 @@ def build(dest: str | os.PathLike = "dist", validate: bool = True, quiet: bool =
     from hbm_core import __version__
     from .fmudoc import render
     out, problems = build_fmu(SCRIPT, dest, PACKAGES, key=f"{PACKAGES[0]}-{__version__}",
-                              warm_up="fmu_src.slave:warm_up", documentation=render, validate=validate,
+                              warm_up="fmu_src.cosim:warm_up", documentation=render, validate=validate,
                               quiet=quiet)
     if ssp:
         from .ssp import write_hbm_ssp

@@ -38,7 +38,7 @@ if HAVE_NUMBA:
     from numba import carray
 
 #: the longest communication step, in dimensionless time (a few seconds of integration: ~1.6e5 mesh
-#: periods at omega = 1); a longer one is refused instead of blocking the host for hours (issue 13, item 7)
+#: periods at omega = 1); a longer one is refused instead of blocking the host for hours
 MAX_STEP_SPAN = 1.0e6
 #: integrator steps per communication step (all of its event-buffer refills together)
 MAX_STEPS_PER_STEP = 2_000_000
@@ -586,3 +586,23 @@ def native_functions():
         _NATIVE = tuple(numba.cfunc(sig, cache=True)(fn) for fn, sig in sigs)
     return None if _NATIVE is None else tuple(f.address for f in _NATIVE)
 
+
+def warm_up():
+    """Compile (or load from numba's cache) every kernel the FMU uses: a start from rest, steps with
+    impacts, the outputs, the native entry points and an HBM start. Returns False when there is nothing
+    to compile (no numba)."""
+    if not HAVE_NUMBA:
+        return False
+    from hbm_core.model.params import baseline
+    p = baseline()
+    sim = GearPairCoSim(p)
+    sim.start(0.0, 0.6, p.Tp, "rest")
+    t = 0.0
+    for _ in range(20):
+        sim.step(t, 1.0, 0.6, p.Tp)
+        t += 1.0
+    for k in range(12):
+        sim.output(k)
+    native_functions()
+    start_state(p, 0.6)
+    return True

@@ -34,8 +34,8 @@ from hbm_core.model.physical import PhysicalWarning, Scales, gear_pair_from_dict
 from . import cosim, si
 from .cosim import GearPairCoSim
 from .si import PHYSICAL_DEFAULTS, gear_pair_start_values, physical_starts, si_starts  # noqa: F401
-from .variables import (ENUMERATIONS, INPUTS, SERIES_HARMONICS, SHARED_SI, fmi_variable, series_names,  # noqa: F401
-                        si_names, si_series_names, variables)
+from .variables import (ENUMERATIONS, INPUTS, SERIES_HARMONICS, SHARED_SI, fmi_variable, model_interface,  # noqa: F401
+                        series_names, si_names, si_series_names, variables)
 
 _OUTPUT_KIND = {"x": cosim.X, "v": cosim.V, "phase": cosim.PHASE, "time_dimless": cosim.TIME, "dte": cosim.DTE,
                 "mesh_force": cosim.FORCE_OUT, "dte_m": cosim.DTE_M, "mesh_force_N": cosim.FORCE_N,
@@ -103,8 +103,8 @@ def read_config(path, resources):
     if not isinstance(data, dict):
         raise ParameterError("config_file", path, "must hold a TOML table")
     if "physical" in data:
-        raise ParameterError("config_file [physical]", path, "is not read: give the gear pair in SI as a "
-                             "[gear_pair] table (fields: docs/units.md)")
+        raise ParameterError("config_file [physical]", data["physical"], "no such table is read: a gear pair "
+                             "in SI is a [gear_pair] table (its fields: the FMU's documentation, docs/units.md)")
     return path, data
 
 
@@ -258,35 +258,7 @@ class GearPairSlave(Fmi2Slave):
     # ---- what the build writes into the model description -------------------------------------
     def model_interface(self):
         """Units, enumeration types and the dependencies of ModelStructure (names), for the build."""
-        by_cause = {}
-        for v in self.vars.values():
-            by_cause.setdefault(v.causality, []).append(v.name)
-        params, inputs = by_cause[Fmi2Causality.parameter], by_cause[Fmi2Causality.input]
-        model = [n for n in params if n in _params.SCALARS or any(n in series_names(k) for k in _params.SERIES)]
-        # the start state: the model, where its parameters come from, the start mode and its settings, the
-        # frequency and torque in either unit system (omega_n from k_d1, I_p, lambda_pd1, sigma; torque
-        # scale also b), the inputs. Not: rtol, atol (the start is computed to its own tolerance), z_g,
-        # lambda_gd1.
-        # lambda_gd1: both through sigma (units = physical: I_g, lambda_gd1) and the gear torque
-        start = model + ["config_file", "units", "init", "x0", "v0", "phi0", "hbm_branch", "hbm_index",
-                         "hbm_harmonics", "hbm_omega_min", "hbm_omega_max", "frequency_input", "z_p", "b", "k_d1",
-                         "I_p", "lambda_pd1", "lambda_gd1"] + si_names() + inputs
-        hbm = [n for n in start if n not in ("x0", "v0", "phi0")]
-        deps = {n: start for n in ("x", "v", "dte", "mesh_force", "contact", "x_m", "v_m_s", "dte_m",
-                                   "mesh_force_N", "pinion_mesh_torque")}
-        deps.update({"gear_mesh_torque": start, "phase": ["phi0"],
-                     "omega_n": ["config_file", "units", "sigma", "k_d1", "I_p", "lambda_pd1", "lambda_gd1", "I_g"],
-                     "gear_ratio": ["config_file", "units", "z_p", "z_g"],
-                     "init_rms": hbm, "init_mean": hbm, "init_stable": hbm, "init_solutions": hbm})
-        # what depends on an Enumeration depends on its Integer twin too
-        deps = {k: v + [t for t, n in _TWINS.items() if n in v] for k, v in deps.items()}
-        order = {v.name: i for i, v in enumerate(self.vars.values())}
-        deps = {k: sorted(set(v), key=order.__getitem__) for k, v in deps.items()}
-        return {"units": dict(UNITS), "enumerations": ENUMERATIONS, "initial_dependencies": deps,
-                "integer_twins": {n: t for t, n in _TWINS.items()},
-                # within a step no output depends on an input: every output is a function of the state
-                # (x, x', phase) and the parameters; the inputs act through the integration only
-                "output_dependencies": {n: [] for n in by_cause[Fmi2Causality.output]}}
+        return model_interface([(v.name, v.causality) for v in self.vars.values()], UNITS, _TWINS)
 
     # ---- lifecycle ----------------------------------------------------------------------------
     def setup_experiment(self, start_time, stop_time=None, tolerance=None):
@@ -593,25 +565,3 @@ class GearPairSlave(Fmi2Slave):
         self._sim, self._p, self._scales_used = sim, p, scales
         self._mode, self._touched, self._start_time = mode, touched, start_time
         self._dirty = sim is None
-
-
-def warm_up():
-    """Compile (or load from numba's cache) every kernel the FMU uses: a start from rest, steps with
-    impacts, the outputs, the native entry points and an HBM start. Returns False when there is nothing
-    to compile (no numba)."""
-    from hbm_core.common.jit import HAVE_NUMBA
-    from hbm_core.frf.initial import start_state
-    if not HAVE_NUMBA:
-        return False
-    p = _params.baseline()
-    sim = GearPairCoSim(p)
-    sim.start(0.0, 0.6, p.Tp, "rest")
-    t = 0.0
-    for _ in range(20):
-        sim.step(t, 1.0, 0.6, p.Tp)
-        t += 1.0
-    for k in range(12):
-        sim.output(k)
-    cosim.native_functions()
-    start_state(p, 0.6)
-    return True

@@ -272,6 +272,40 @@ def variables(si_starts, input_starts):
     return body + _twins(enums)
 
 
+def model_interface(variables, units, twins):
+    """Units, enumeration types and the dependencies of ModelStructure (names) of the FMU whose variables are
+    ``variables`` ((name, causality) in value-reference order), for the build; ``twins``: Integer twin ->
+    Enumeration."""
+    by_cause = {}
+    for name, causality in variables:
+        by_cause.setdefault(causality, []).append(name)
+    params, inputs = by_cause[Fmi2Causality.parameter], by_cause[Fmi2Causality.input]
+    model = [n for n in params if n in _params.SCALARS or any(n in series_names(k) for k in _params.SERIES)]
+    # the start state: the model, where its parameters come from, the start mode and its settings, the
+    # frequency and torque in either unit system (omega_n from k_d1, I_p, lambda_pd1, sigma; torque
+    # scale also b), the inputs. Not: rtol, atol (the start is computed to its own tolerance), z_g.
+    # lambda_gd1: both through sigma (units = physical: I_g, lambda_gd1) and the gear torque
+    start = model + ["config_file", "units", "init", "x0", "v0", "phi0", "hbm_branch", "hbm_index",
+                     "hbm_harmonics", "hbm_omega_min", "hbm_omega_max", "frequency_input", "z_p", "b", "k_d1",
+                     "I_p", "lambda_pd1", "lambda_gd1"] + si_names() + inputs
+    hbm = [n for n in start if n not in ("x0", "v0", "phi0")]
+    deps = {n: start for n in ("x", "v", "dte", "mesh_force", "contact", "x_m", "v_m_s", "dte_m",
+                               "mesh_force_N", "pinion_mesh_torque")}
+    deps.update({"gear_mesh_torque": start, "phase": ["phi0"],
+                 "omega_n": ["config_file", "units", "sigma", "k_d1", "I_p", "lambda_pd1", "lambda_gd1", "I_g"],
+                 "gear_ratio": ["config_file", "units", "z_p", "z_g"],
+                 "init_rms": hbm, "init_mean": hbm, "init_stable": hbm, "init_solutions": hbm})
+    # what depends on an Enumeration depends on its Integer twin too
+    deps = {k: v + [t for t, n in twins.items() if n in v] for k, v in deps.items()}
+    order = {name: i for i, (name, _) in enumerate(variables)}
+    deps = {k: sorted(set(v), key=order.__getitem__) for k, v in deps.items()}
+    return {"units": dict(units), "enumerations": ENUMERATIONS, "initial_dependencies": deps,
+            "integer_twins": {n: t for t, n in twins.items()},
+            # within a step no output depends on an input: every output is a function of the state
+            # (x, x', phase) and the parameters; the inputs act through the integration only
+            "output_dependencies": {n: [] for n in by_cause[Fmi2Causality.output]}}
+
+
 # ---- pythonfmu variables of the declarations -------------------------------------------------------
 class _Bounded:
     """A variable with the closed ``min`` / ``max`` its setter enforces declared in the model description

@@ -48,7 +48,7 @@ def test_model_description_quality(fmu_path):
     assert "resources/hbm_core/model/equation.py" in names and "resources/hypoid_gear_pair.py" in names
     assert "resources/hgp_runtime.py" in names and "resources/hgp_runtime.json" in names
     # the project's binaries only (pythonfmu 0.7's would turn every error into Fatal): linux64, and win64
-    # where mingw-w64 built it (issue 19)
+    # where mingw-w64 built it
     import shutil
     expected = ["binaries/linux64/HypoidGearPair.so"] + (["binaries/win64/HypoidGearPair.dll"]
                                                          if shutil.which("x86_64-w64-mingw32-gcc") else [])
@@ -298,9 +298,9 @@ def test_two_instances_stay_independent(unzipdir):
 def test_physical_units_follow_the_converter(unzipdir, tmp_path):
     """units = physical with a config_file [gear_pair] table (no excitation, damping as c_d1, c_c1): time
     in s, mesh frequency in rad/s, torque in N.m, DTE in m, force in N, and x the dimensionless integration
-    of the table's conversion. A [physical] table (SI means, dimensionless series) is refused in units =
-    physical, naming [gear_pair]; in units = dimensionless it gives the scales (omega_n)."""
-    from hbm_core.model.physical import GearPair, PhysicalParams, dimensionless, dumps_gear_pair
+    of the table's conversion. A [physical] table (SI means, dimensionless series) is refused in either
+    unit mode, naming [gear_pair]: the one SI input format."""
+    from hbm_core.model.physical import GearPair, dumps_gear_pair
     phys = dict(I_p=0.03, I_g=0.08, lambda_pd1=0.026, lambda_pc1=0.026, lambda_gd1=0.1119, lambda_gc1=0.1119,
                 k_d1=1.2e8, k_c1=1.2e8, c_d1=400.0, c_c1=400.0, b=20e-6, T_p=0.5)
     gp = GearPair(z_p=10, z_g=43, **phys)
@@ -328,8 +328,8 @@ def test_physical_units_follow_the_converter(unzipdir, tmp_path):
     run = Runner(unzipdir, dict(units="physical", config_file=str(old)), init=False)
     assert run.initialize() == "error" and any("[gear_pair]" in m and "physical" in m for m in run.errors())
     run.free()
-    run = Runner(unzipdir, dict(config_file=str(old)))
-    assert run.get("omega_n") == pytest.approx(dimensionless(PhysicalParams(**phys))[1].omega_n, rel=1e-14)
+    run = Runner(unzipdir, dict(config_file=str(old)), init=False)     # nor in units = dimensionless
+    assert run.initialize() == "error" and any("[physical]" in m and "[gear_pair]" in m for m in run.errors())
     run.free()
 
 
@@ -463,7 +463,7 @@ def test_bundled_copy_runs_without_the_repo(fmu_path, tmp_path):
         from fmpy import simulate_fmu
         r = simulate_fmu({fmu_path!r}, start_values={{'init': 1, 'omega': 2.2}}, stop_time=20.0,
                          output_interval=0.1, output=['x', 'v'])
-        assert 'hbm_core' not in sys.modules   # the FMU's copy has a name of its own (issue 19)
+        assert 'hbm_core' not in sys.modules   # the FMU's copy has a name of its own
         mod = [m for n, m in sys.modules.items() if n.startswith('hbm_core_') and '.' not in n]
         print(json.dumps({{'file': mod[0].__file__, 'x': float(r['x'][-1]), 'v': float(r['v'][-1])}}))
     """)

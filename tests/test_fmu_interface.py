@@ -1,4 +1,4 @@
-"""The FMU's interface for drivelines (issue 12), in fmpy and in the C master tests/fmi2_master.c:
+"""The FMU's interface for drivelines, in fmpy and in the C master tests/fmi2_master.c:
 
 1. start values and InitialUnknowns: what initialisation computes is initial="calculated" (read in
    Initialization Mode it is what the start gives), its declared dependencies are true, and no output
@@ -200,7 +200,7 @@ def test_initial_unknowns_depend_on_nothing_they_do_not_declare(unzipdir, md, tm
     changed = set()
     for base, ks in cases:
         ref, runs = _perturbed_runs(unzipdir, md, base, ks, str(cfg))
-        # the parameters of the other unit mode are refused (issue 20: set but without effect)
+        # the parameters of the other unit mode are refused (set but without effect)
         unused = set(_dimensionless_model_names() if base.get("units") == "physical" else _si_names())
         assert not unused & set(runs), (base, sorted(unused & set(runs)))
         valid = [k for k in ks if k not in unused]
@@ -296,9 +296,9 @@ def test_declared_min_max_are_what_the_set_calls_enforce(unzipdir, md):
     assert set(bounded) == {"zeta", "r_k", "r_da", "z_p", "z_g", "hbm_index", "hbm_harmonics", "hbm_omega_min",
                             "hbm_omega_max", "rtol", "atol", "units_int", "frequency_input_int", "init_int",
                             "hbm_branch_int",
-                            # the physical quantities, 1e-30 ... 1e30 (issue 24, item 12)
+                            # the physical quantities, 1e-30 ... 1e30 (every scale a normal float)
                             "b", "k_d1", "I_p", "lambda_pd1", "lambda_gd1",
-                            # and those of the SI description (issue 20): 1e-30 ... 1e30, or 0 ... 1e30
+                            # and those of the SI description: 1e-30 ... 1e30, or 0 ... 1e30
                             "I_g", "lambda_pc1", "lambda_gc1", "k_c1", "c_d1", "c_c1", "damping_ratio"}
     for name, v in bounded.items():
         assert v.causality == "parameter" and v.type in ("Real", "Integer"), name
@@ -716,3 +716,24 @@ def test_documentation_lists_every_variable_with_unit_start_and_meaning(fmu_path
     for section in ("Start modes", "How the HBM start picks a solution", "Driveline ports", "Units",
                     "Enumeration types", "stable-max", "stable-min", "hbm_index", "Eq. 31l", "Eqs. 1a-b"):
         assert section in doc, section
+
+
+@pytest.mark.parametrize("given", [dict(c_c1=100.0), dict(damping_ratio=0.05, c_d1=100.0)])
+def test_the_fmu_refuses_a_pair_the_library_refuses_with_its_message(unzipdir, given):
+    """units = physical composes start values + set values -> GearPair, so a damping the library refuses
+    (c_c1 beside a damping ratio; the ratio and c_d1 both) is fmi2Error at initialisation with the
+    library's own message (before, c_c1 alone beside the ratio was accepted and changed the trajectory)."""
+    from fmu_src.si import si_starts, start_fields
+    starts = {**PHYSICAL_DEFAULTS, **si_starts()}
+    base = start_fields(starts)
+    from hbm_core.model.physical import gear_pair_with
+    with pytest.raises(hc.ParameterError) as lib:
+        gear_pair_with(dict(base, T_p=physical_starts()["pinion_torque"]), given)
+    if "c_c1" in given and len(given) == 1:   # the pair GearPair(..., damping_ratio=..., c_c1=...) says the same
+        with pytest.raises(hc.ParameterError) as direct:
+            hc.GearPair(**base, T_p=0.0, c_c1=given["c_c1"])
+        assert str(direct.value) == str(lib.value)
+    run = Runner(unzipdir, dict(units="physical", **given), init=False)
+    assert run.initialize() == "error"
+    assert any(str(lib.value) in m for m in run.errors()), (str(lib.value), run.errors())
+    run.free()

@@ -550,9 +550,10 @@ def test_two_commands_never_write_into_one_folder_at_once(tmp_path):
     assert r.returncode == 0, r.stderr
 
 
-def test_a_physical_table_in_a_cli_config_says_it_is_the_fmus(tmp_path, capsys):
-    """A [physical] table is right in the FMU's config_file; in --config it was 'unknown parameter'."""
+def test_a_physical_table_in_a_cli_config_points_to_gear_pair(tmp_path, capsys):
+    """A [physical] table (SI means, dimensionless series) is read nowhere: the one SI format is the
+    [gear_pair] table, which the refusal names (before, 'unknown parameter')."""
     f = tmp_path / "p.toml"
     f.write_text("[physical]\nI_p = 0.03\n")
     code, err = main_err(["frf", "--config", f, "--out", tmp_path / "o"], capsys)
-    assert code == 2 and "is the FMU's table (its config_file reads [physical]" in one_line(err)
+    assert code == 2 and "no such table is read" in one_line(err) and "[gear_pair]" in one_line(err)

@@ -66,7 +66,7 @@ def _omega_n_option(p, needs=""):
                         f"to the plot{needs} (default: none, dimensionless axis only)")
 
 
-# -- the SI gear pair and speed ranges in rpm / mesh Hz (issue 20) ---------------------------------------------
+# -- the SI gear pair and speed ranges in rpm / mesh Hz ----------------------------------------------------
 #: a dimensionless range above this is refused as "looks like rpm or Hz" (50 x the natural frequency; the
 #: paper's figures end at 2.5)
 OMEGA_LOOKS_PHYSICAL = 50.0
@@ -83,14 +83,22 @@ def _panels(s):
     return tuple(items)
 
 
+def _gear_pair_fields():
+    """The fields of a [gear_pair] table with their units, from GEAR_PAIR_FIELDS (required first)."""
+    from hbm_core.model.gear_fields import GEAR_PAIR_FIELDS
+    show = lambda f: f"{f.name} [{f.unit}]" if f.unit != "1" else f.name
+    required = [show(f) for f in GEAR_PAIR_FIELDS.values() if not f.optional]
+    optional = [show(f) for f in GEAR_PAIR_FIELDS.values() if f.optional]
+    return f"{', '.join(required)}; optional {', '.join(optional)}"
+
+
 def _si_options(p, fmu_speed=False, panels=False, mesh_hz=True,
                 adds="the SI columns (rpm, mesh_hz, dte_rms_um, ..., force_o5_N) to the output files"):
     g = p.add_argument_group("gear pair in SI units (instead of --preset/--config/--set)")
     g.add_argument("--gear-pair", metavar="PAIR",
-                   help="the gear pair in SI: PAIR is a TOML file with a [gear_pair] table (z_p, z_g, I_p, I_g, lambda_pd1, "
-                        "lambda_gd1, k_d1, b, T_p, damping_ratio or c_d1, optional k_d, k_c, te, ... [SI]; every "
-                        "excitation term not given is zero), or a preset: paper-4.1, truck-axle, light-load. Adds "
-                        + adds)
+                   help=f"the gear pair in SI: PAIR is a TOML file with a [gear_pair] table ({_gear_pair_fields()}; "
+                        "every excitation term not given is zero; docs/units.md), or a preset: "
+                        "paper-4.1, truck-axle, light-load. Adds " + adds)
     r = g.add_mutually_exclusive_group()
     r.add_argument("--rpm", nargs=2, type=_positive_float("--rpm"), metavar=("MIN", "MAX"),
                    help="speed range as pinion rpm (needs --gear-pair; replaces --omega-min/--omega-max)")

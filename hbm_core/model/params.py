@@ -18,6 +18,7 @@ from typing import Any, Mapping
 
 from ..common import checks
 from ..common.errors import ParameterError
+from .gear_fields import GEAR_PAIR_FIELDS
 
 try:  # Python >= 3.11
     import tomllib as _toml
@@ -36,7 +37,7 @@ def _need_toml(name, value):
 #: Scalar keys, with the valid range and a one-line description.
 SCALARS: dict[str, tuple[str, str]] = {
     "Tp": ("finite", "dimensionless pinion torque T~p (Eq. 31d); T~g = sigma T~p (31e)"),
-    "zeta": (">= 0", "damping ratio zeta (Eq. 31b)"),
+    "zeta": (">= 0", "zeta (Eq. 31b), the pinion-referred damping; the mesh damping ratio is zeta (1 + sigma)"),
     "sigma": ("> 0", "inertia/radius ratio sigma (Eq. 31c)"),
     "r_k": (">= 0", "coast/drive mean mesh stiffness ratio r_k (Eq. 31i)"),
     "r_da": (">= 0", "coast/drive mean mesh damping ratio r_da (Eq. 31g)"),
@@ -62,9 +63,27 @@ SERIES: dict[str, str] = {
 
 KEYS = tuple(SCALARS) + tuple(SERIES)
 
+def si_field_in_dimensionless_set(name, value, sigma) -> str:
+    """Why SI field ``name`` is not a key of the dimensionless set, with its counterpart of Eq. (31) (for
+    damping_ratio the number: zeta = damping_ratio / (1 + sigma) for this set's sigma)."""
+    f = GEAR_PAIR_FIELDS[name]
+    unit = f"{f.unit}; " if f.unit != "1" else ""
+    text = (f"is a field of the SI description of a gear pair ({unit}a [gear_pair] table, --gear-pair); the "
+            f"parameters of Eq. (31) are dimensionless")
+    if name == "damping_ratio":
+        try:
+            zeta = float(value) / (1.0 + float(sigma))
+        except (TypeError, ValueError):
+            return text + ": zeta = damping_ratio / (1 + sigma) (Eq. 31b)"
+        return (text + f": zeta = damping_ratio / (1 + sigma) = {float(value):g} / (1 + {float(sigma):g}) = "
+                f"{zeta:.6g} for this set (Eq. 31b)")
+    counterpart = f.dimensionless if f.kind != "series" else f"{f.dimensionless} = {name} / {f.scale}"
+    return text + (f": here it is {counterpart}" if counterpart else "")
+
+
 #: everyday names of the keys, for "did you mean" (lower case, '_' for spaces)
 ALIASES: dict[str, str] = {
-    "damping": "zeta", "damping_ratio": "zeta", "torque": "Tp", "pinion_torque": "Tp", "tp": "Tp",
+    "damping": "zeta", "torque": "Tp", "pinion_torque": "Tp", "tp": "Tp",
     "load": "Tp", "inertia_ratio": "sigma", "mass_ratio": "sigma", "stiffness_ratio": "r_k",
     "stiffness_asymmetry": "r_k", "damping_asymmetry": "r_da", "coast_damping_ratio": "r_da",
     "stiffness": "k_d", "mesh_stiffness": "k_d", "transmission_error": "e", "te": "e",
@@ -197,12 +216,16 @@ class Params:
         unknown = [k for k in changes if k not in KEYS]
         if unknown and unknown[0] == "physical":
             raise ParameterError("physical", changes["physical"],
-                                 "is the FMU's table (its config_file reads [physical] with I_p, b, ...); the "
-                                 "library and the CLI take the dimensionless parameters of Eq. (31) "
-                                 "(hbm_core.model.physical.dimensionless converts)")
+                                 "no such table is read (nor by the FMU's config_file): a gear pair in SI is a "
+                                 "[gear_pair] table, given with --gear-pair FILE; the --config keys are the "
+                                 "dimensionless parameters of Eq. (31)")
         if unknown and unknown[0] == "gear_pair":
             raise ParameterError("gear_pair", "{...}", "is the SI description of a gear pair: give the file "
                                  "with --gear-pair FILE (hbm_core.model.physical.load_gear_pair reads it)")
+        if unknown and unknown[0] in GEAR_PAIR_FIELDS:   # a word of the SI description: its number differs here
+            k = unknown[0]
+            raise ParameterError(k, changes[k], si_field_in_dimensionless_set(k, changes[k],
+                                                                             changes.get("sigma", self.sigma)))
         if unknown:
             hint = checks.did_you_mean(unknown[0], KEYS, ALIASES)
             raise ParameterError(unknown[0], changes[unknown[0]],

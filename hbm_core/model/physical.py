@@ -500,12 +500,29 @@ class GearPair:
         return out
 
 
+def _dimensionless_word_in_gear_pair(key, d) -> str:
+    """Why a parameter of Eq. (31) is not a field of the SI description, with the SI field to give instead
+    (for zeta the number, when the table gives sigma's quantities: damping_ratio = zeta (1 + sigma))."""
+    text = "is a parameter of the dimensionless set of Eq. (31), not a field of the SI description: give "
+    if key == "zeta":
+        try:
+            sigma = d["lambda_gd1"] ** 2 * d["I_p"] / (d["lambda_pd1"] ** 2 * d["I_g"])   # (31c)
+            number = f" = {float(d['zeta']):g} x (1 + {sigma:.6g}) = {float(d['zeta']) * (1 + sigma):.6g} for this pair"
+        except (KeyError, TypeError, ValueError, ArithmeticError):
+            number = ""
+        return text + f"damping_ratio = zeta (1 + sigma){number} (Eq. 31b), or c_d1 [N s/m]"
+    return text + {"Tp": "T_p [N m] = Tp b omega_n^2 I_p / lambda_pd1 (Eq. 31d)", "e": "te [m] = e b (Eq. 30)",
+                   "sigma": "I_g [kg m^2] = I_p lambda_gd1^2 / (sigma lambda_pd1^2) (Eq. 31c)"}[key]
+
+
 def gear_pair_from_dict(d, name: str = "gear_pair") -> GearPair:
     """A :class:`GearPair` from a table (TOML names = field names); unknown or missing keys are errors."""
     from ..common.errors import ParameterError
     if not isinstance(d, dict):
         raise ParameterError(name, d, "must be a table of key = value")
     unknown = [k for k in d if k not in GEAR_PAIR_FIELDS]
+    if unknown and unknown[0] in ("zeta", "Tp", "e", "sigma"):   # a dimensionless word: its number differs here
+        raise ParameterError(f"{name}.{unknown[0]}", d[unknown[0]], _dimensionless_word_in_gear_pair(unknown[0], d))
     if unknown:
         raise ParameterError(f"{name}.{unknown[0]}", d[unknown[0]],
                              f"unknown field; valid: {', '.join(GEAR_PAIR_FIELDS)}")
