@@ -9,6 +9,7 @@ value in use (:func:`read_back`); one set without effect in the unit mode is ref
 from __future__ import annotations
 
 import math
+import os
 import warnings
 
 from hbm_core.common.errors import ParameterError, show_value
@@ -21,6 +22,21 @@ from .variables import (PHYSICAL_SI, SERIES_HARMONICS, SHARED_SI, SI_SERIES, dim
 #: start values of the SI parameters used in both modes: the quantities the paper's Section 4.1 / Table 2
 #: quotes (the preset "paper-4.1")
 PHYSICAL_DEFAULTS = {k: getattr(gear_pair_preset("paper-4.1"), k) for k in SHARED_SI}
+
+
+def read_config(path, resources):
+    """(path, table) of a config_file (relative paths also in the FMU's resources). A [physical] table is
+    refused: the SI description of a gear pair is the [gear_pair] table."""
+    if not os.path.isabs(path) and not os.path.exists(path) and resources:
+        cand = os.path.join(resources, path)
+        path = cand if os.path.exists(cand) else path
+    data = _params.read_toml(path, "config_file")  # regular, small, UTF-8 files only (names why not)
+    if not isinstance(data, dict):
+        raise ParameterError("config_file", path, "must hold a TOML table")
+    if "physical" in data:
+        raise ParameterError("config_file [physical]", data["physical"], "no such table is read: a gear pair "
+                             "in SI is a [gear_pair] table (its fields: the FMU's documentation, docs/units.md)")
+    return path, data
 
 
 def padded(names, coeffs):

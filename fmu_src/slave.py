@@ -34,8 +34,8 @@ from hbm_core.model.physical import PhysicalWarning, Scales, gear_pair_from_dict
 from . import cosim, si
 from .cosim import GearPairCoSim
 from .si import PHYSICAL_DEFAULTS, gear_pair_start_values, physical_starts, si_starts  # noqa: F401
-from .variables import (ENUMERATIONS, INPUTS, SERIES_HARMONICS, SHARED_SI, fmi_variable, model_interface,  # noqa: F401
-                        series_names, si_names, si_series_names, variables)
+from .variables import (ENUMERATIONS, INPUTS, SERIES_HARMONICS, SHARED_SI, choices, enum_items,  # noqa: F401
+                        fmi_variable, model_interface, series_names, si_names, si_series_names, twins, variables)
 
 _OUTPUT_KIND = {"x": cosim.X, "v": cosim.V, "phase": cosim.PHASE, "time_dimless": cosim.TIME, "dte": cosim.DTE,
                 "mesh_force": cosim.FORCE_OUT, "dte_m": cosim.DTE_M, "mesh_force_N": cosim.FORCE_N,
@@ -51,37 +51,11 @@ _STATE_FORMAT = 3
 VARIABLES = variables({**PHYSICAL_DEFAULTS, **si_starts()}, dict(omega=0.5, Tp=0.1, **physical_starts()))
 #: unit of every Real variable (post-processed into modelDescription.xml by the build)
 UNITS = {v.name: v.unit for v in VARIABLES if v.type == "Real"}
-_ENUM_TYPES = {v.name: v.declared_type for v in VARIABLES if v.type == "Enumeration"}
-_ENUM_STARTS = {v.name: v.start for v in VARIABLES if v.type == "Enumeration"}
-_TWINS = {f"{n}_int": n for n in _ENUM_TYPES}            # Integer twin -> its Enumeration
+_TWINS = twins(VARIABLES)                                # Integer twin -> its Enumeration
 _CALCULATED_START = {"Real": 0.0, "Boolean": False, "Integer": 0}
 #: parameters that read back the value in use: those of Eq. (31), the SI ones, the tooth counts
 _READBACK = ([k for k in _params.SCALARS if k != "Tp"] + [n for key in _params.SERIES for n in series_names(key)]
              + list(SHARED_SI) + si_names())
-
-
-def _items(enum_name):
-    return [it for it, _ in ENUMERATIONS[_ENUM_TYPES[enum_name]]]
-
-
-def choices(get):
-    """{Enumeration name: the item in effect}, reading values through ``get(name)``: its Integer twin's item
-    if the twin is non-zero, else the Enumeration's own value. A twin that contradicts an Enumeration set
-    away from its start value is a ParameterError naming both (a master that writes every start value
-    writes the other one at its start: 0 for the twin, the start item for the Enumeration, and that never
-    conflicts)."""
-    out = {}
-    for twin, name in _TWINS.items():
-        items = _items(name)
-        k, own = int(get(twin)), get(name)
-        if k == 0:
-            out[name] = own
-            continue
-        if own != _ENUM_STARTS[name] and items[k - 1] != own:
-            raise ParameterError(f"{name}, {twin}", (f"{own} ({items.index(own) + 1})", f"{k} ({items[k - 1]})"),
-                                 f"contradict each other: set one of them; {twin} = 0 follows {name}")
-        out[name] = items[k - 1]
-    return out
 
 
 def frequency_input(c, z_p):
@@ -91,21 +65,6 @@ def frequency_input(c, z_p):
     if c["frequency_input"] == "pinion_speed":
         return 4, "pinion_speed", float(z_p)
     return 2, "mesh_frequency", 1.0
-
-
-def read_config(path, resources):
-    """(path, table) of a config_file (relative paths also in the FMU's resources). A [physical] table is
-    refused: the SI description of a gear pair is the [gear_pair] table."""
-    if not os.path.isabs(path) and not os.path.exists(path) and resources:
-        cand = os.path.join(resources, path)
-        path = cand if os.path.exists(cand) else path
-    data = _params.read_toml(path, "config_file")  # regular, small, UTF-8 files only (names why not)
-    if not isinstance(data, dict):
-        raise ParameterError("config_file", path, "must hold a TOML table")
-    if "physical" in data:
-        raise ParameterError("config_file [physical]", data["physical"], "no such table is read: a gear pair "
-                             "in SI is a [gear_pair] table (its fields: the FMU's documentation, docs/units.md)")
-    return path, data
 
 
 def _warned(caught) -> str:
@@ -190,7 +149,10 @@ class GearPairSlave(Fmi2Slave):
         if v.causality == "input":
             self.register_variable(fmi_variable(v))
             return
-        getter = (lambda: _items(n).index(getattr(self, n)) + 1) if v.type == "Enumeration" else None
+        getter = None
+        if v.type == "Enumeration":
+            items = enum_items(VARIABLES, n)
+            getter = lambda: items.index(getattr(self, n)) + 1   # noqa: E731
         self.register_variable(fmi_variable(v, getter=getter, setter=self._setter(v)))
 
     def _setter(self, decl):
@@ -214,13 +176,13 @@ class GearPairSlave(Fmi2Slave):
         name = decl.name
         try:
             if decl.type == "Enumeration":
-                items = _items(name)
+                items = enum_items(VARIABLES, name)
                 if not 1 <= v <= len(items):
                     raise ParameterError(name, v, "must be " + ", ".join(f"{i + 1} ({n})" for i, n in
                                                                          enumerate(items)))
                 return items[v - 1]
             if name in _TWINS:
-                items = _items(_TWINS[name])
+                items = enum_items(VARIABLES, _TWINS[name])
                 if not 0 <= v <= len(items):
                     raise ParameterError(name, v, f"must be 0 (as {_TWINS[name]}), " + ", ".join(
                         f"{i + 1} ({n})" for i, n in enumerate(items)))
@@ -290,7 +252,7 @@ class GearPairSlave(Fmi2Slave):
         parameters' start values) with the SI parameters set on top, converted once. units = dimensionless:
         baseline <- config_file (parameters of Eq. 31, or a [gear_pair] table alone) <- the dimensionless
         parameters set."""
-        path, data = read_config(self.config_file, self.resources) if self.config_file else (None, {})
+        path, data = si.read_config(self.config_file, self.resources) if self.config_file else (None, {})
         if units == "physical":
             conv = self._physical_gear_pair(path, data).dimensionless()
             self.log("gear pair (SI): " + "; ".join(conv.summary()), category="logInit")
@@ -377,7 +339,7 @@ class GearPairSlave(Fmi2Slave):
     def _new_sim(self, p, scales, inputs=None, values=None):
         """The simulation for the parameters (``values``: those of a saved state instead of the instance's)."""
         g = (lambda n: values[n]) if values is not None else (lambda n: getattr(self, n))
-        c = choices(g)
+        c = choices(VARIABLES, g)
         slot, name, ratio = frequency_input(c, g("z_p"))
         physical = c["units"] == "physical"
         return GearPairCoSim(p, scales, rtol=float(g("rtol")), atol=float(g("atol")),
@@ -405,7 +367,7 @@ class GearPairSlave(Fmi2Slave):
             if not self.hbm_omega_min < self.hbm_omega_max:
                 raise ParameterError("hbm_omega_min, hbm_omega_max", (self.hbm_omega_min, self.hbm_omega_max),
                                      "must satisfy hbm_omega_min < hbm_omega_max")
-            c = choices(lambda n: getattr(self, n))
+            c = choices(VARIABLES, lambda n: getattr(self, n))
             units, init, branch = c["units"], c["init"], c["hbm_branch"]
             p, scales = self._build_params(units)
             sim = self._new_sim(p, scales)
@@ -419,7 +381,8 @@ class GearPairSlave(Fmi2Slave):
                      + (f", mesh frequency = {ratio:g} {fname}" if ratio != 1 else "")
                      + f"), scales {scales.to_dict()}", category="logInit")
             used = {slot, 3 if units == "physical" else 1}
-            for n in [n for i, n in enumerate(INPUTS) if i not in used and float(self._in[i]) != self._input_starts[n]]:
+            unused = [n for i, n in enumerate(INPUTS) if i not in used and float(self._in[i]) != self._input_starts[n]]
+            for n in unused:
                 self.log(f"input {n} = {float(getattr(self, n))!r} is set but not used (units = {units}"
                          + (f", frequency_input = {c['frequency_input']}" if units == "physical" else "")
                          + f"): the mesh frequency comes from {fname}", status=Fmi2Status.warning,

@@ -14,6 +14,7 @@ from typing import Callable
 from pythonfmu import Boolean, Fmi2Causality, Fmi2Initial, Fmi2Variability, Integer, Real, String
 
 from hbm_core.common import checks
+from hbm_core.common.errors import ParameterError
 from hbm_core.model import params as _params
 from hbm_core.model.gear_fields import GEAR_PAIR_FIELDS
 from . import cosim
@@ -190,7 +191,7 @@ def _settings():
 
 
 def _io(input_starts):
-    def inp(name, desc, unit):
+    def inp(name, desc, *, unit):
         return Variable(name, "Real", "input", "continuous", desc, unit, input_starts[name])
 
     def out(name, desc, unit, exact=False, type="Real"):
@@ -201,14 +202,15 @@ def _io(input_starts):
         return Variable(name, type, "calculatedParameter", "fixed", desc, unit if type == "Real" else None,
                         initial="calculated")
     return [
-        inp("omega", "mesh frequency omega~ = omega / omega_n (dimensionless; used when units = 'dimensionless')", "1"),
-        inp("Tp", "pinion torque T~p (dimensionless, Eq. 31d; used when units = 'dimensionless')", "1"),
+        inp("omega", "mesh frequency omega~ = omega / omega_n (dimensionless; used when units = "
+            "'dimensionless')", unit="1"),
+        inp("Tp", "pinion torque T~p (dimensionless, Eq. 31d; used when units = 'dimensionless')", unit="1"),
         inp("mesh_frequency", "mesh (tooth-pass) frequency (used when units = 'physical' and frequency_input = "
-            "'mesh_frequency')", "rad/s"),
+            "'mesh_frequency')", unit="rad/s"),
         inp("pinion_torque", "pinion torque T_p (used when units = 'physical'); the gear's is T_g = T_p lambda_gd1 / "
-            "lambda_pd1 (static balance, Eq. 31e)", "N.m"),
+            "lambda_pd1 (static balance, Eq. 31e)", unit="N.m"),
         inp("pinion_speed", "pinion shaft speed Omega_p (used when units = 'physical' and frequency_input = "
-            "'pinion_speed'): mesh frequency = z_p Omega_p", "rad/s"),
+            "'pinion_speed'): mesh frequency = z_p Omega_p", unit="rad/s"),
         out("x", "dynamic displacement x~ = (delta - e)/b (Eq. 19)", "1"),
         out("v", "velocity dx~/dt~", "1"),
         out("dte", "dynamic transmission error delta~ = x~ + e~", "1"),
@@ -270,6 +272,37 @@ def variables(si_starts, input_starts):
     body = head + _dimensionless(_params.baseline()) + _si(si_starts) + _settings() + _io(input_starts)
     enums = [v for v in body if v.type == "Enumeration"]
     return body + _twins(enums)
+
+
+def enum_items(variables, name):
+    """The items of Enumeration ``name``, in order (value 1, 2, ...)."""
+    return [it for it, _ in ENUMERATIONS[next(v.declared_type for v in variables if v.name == name)]]
+
+
+def twins(variables):
+    """{Integer twin: its Enumeration} of the declarations."""
+    return {f"{v.name}_int": v.name for v in variables if v.type == "Enumeration"}
+
+
+def choices(variables, get):
+    """{Enumeration name: the item in effect}, reading values through ``get(name)``: its Integer twin's item
+    if the twin is non-zero, else the Enumeration's own value. A twin that contradicts an Enumeration set
+    away from its start value is a ParameterError naming both (a master that writes every start value
+    writes the other one at its start: 0 for the twin, the start item for the Enumeration, and that never
+    conflicts)."""
+    starts = {v.name: v.start for v in variables if v.type == "Enumeration"}
+    out = {}
+    for twin, name in twins(variables).items():
+        items = enum_items(variables, name)
+        k, own = int(get(twin)), get(name)
+        if k == 0:
+            out[name] = own
+            continue
+        if own != starts[name] and items[k - 1] != own:
+            raise ParameterError(f"{name}, {twin}", (f"{own} ({items.index(own) + 1})", f"{k} ({items[k - 1]})"),
+                                 f"contradict each other: set one of them; {twin} = 0 follows {name}")
+        out[name] = items[k - 1]
+    return out
 
 
 def model_interface(variables, units, twins):

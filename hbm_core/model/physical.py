@@ -417,7 +417,8 @@ class GearPair:
 
     def coast_sides(self) -> tuple:
         """(lambda_pc1, lambda_gc1, k_c1) in use: each given, else the field it defaults from."""
-        return tuple(getattr(self, k) if getattr(self, k) is not None else getattr(self, GEAR_PAIR_FIELDS[k].default_from)
+        given = lambda k: getattr(self, k) if getattr(self, k) is not None else None   # noqa: E731
+        return tuple(getattr(self, GEAR_PAIR_FIELDS[k].default_from) if given(k) is None else given(k)
                      for k in ("lambda_pc1", "lambda_gc1", "k_c1"))
 
     def dimensionless(self) -> "Conversion":
