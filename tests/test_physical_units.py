@@ -658,7 +658,7 @@ def test_fmu_parameters_without_effect_in_the_mode_are_errors(unzipdir, tmp_path
     fmi2ExitInitializationMode naming it and what to set instead: a dimensionless one (sigma, a series
     coefficient) in units = physical, an SI one (I_g) in units = dimensionless. Setting its start value, or
     writing back the value it read (a master that copies every parameter), is not refused. Both damping
-    forms at once is an error; the config_file's T_p that the torque input overrides is a Warning. (The
+    forms at once is an error, with the library's message; the config_file's T_p that the torque input overrides is a Warning. (The
     inputs that the mode does not read are Warnings: test_fmu_interface.)"""
     from fmu_helpers import Runner
     from fmu_src.si import si_starts
@@ -667,7 +667,8 @@ def test_fmu_parameters_without_effect_in_the_mode_are_errors(unzipdir, tmp_path
                          (dict(units="physical", c_d3=0.1), ("c_d3", "damping variation has no SI parameter")),
                          (dict(I_g=0.5), ("I_g", "units = dimensionless", "I_g: sigma")),
                          (dict(te_cos2=1e-6), ("te_cos2", "te_cos2: e4 (= te_cos2 / b)")),
-                         (dict(units="physical", damping_ratio=0.05, c_d1=100.0), ("damping_ratio, c_d1", "give one"))):
+                         (dict(units="physical", damping_ratio=0.05, c_d1=100.0),     # GearPair's own message
+                          ("damping_ratio/c_d1 = (0.05, 100.0)", "give exactly one"))):
         r = Runner(unzipdir, start, init=False)
         assert r.initialize() == "error", start
         assert any(all(w in m for w in words) for m in r.errors()), (start, r.errors())
@@ -691,18 +692,19 @@ def test_fmu_parameters_without_effect_in_the_mode_are_errors(unzipdir, tmp_path
     r = Runner(unzipdir, dict(units="physical", config_file=str(cfg), init="rest"))
     assert any("T_p = 20.0 N.m is not used" in m and "pinion_torque" in m for m in r.messages("warning"))
     r.free()
-    # SI parameters of one's own beside excitation terms left at their start values: listed in a Warning
-    # (not inherited silently); with every term set, or nothing set at all, no such Warning
+    # SI parameters of one's own beside excitation terms left at their start values: listed at initialisation
+    # (not inherited silently), as a notice (status OK, logInit: a Warning would stop a strict master);
+    # with every term set, or nothing set at all, not listed
     from fmu_src.si import gear_pair_start_values
-    from fmu_src.variables import SI_SERIES, si_series_names
     r = Runner(unzipdir, dict(units="physical", I_g=0.3, k_d_cos1=1e7))
-    kept = [m for m in r.messages("warning") if "excitation terms keep their start values" in m]
+    kept = [m for m in r.messages("ok") if "excitation terms keep their start values" in m]
+    assert not [m for m in r.messages("warning") if "excitation terms" in m]
     r.free()
     assert len(kept) == 1 and "k_d_sin1 = 3.528e+06" in kept[0] and "te_sin1 = -1e-05" in kept[0]
     assert "k_d_cos1" not in kept[0] and "a term not given is zero" in kept[0]
     for start in (gear_pair_start_values(gp), dict(units="physical")):
         r = Runner(unzipdir, start)
-        assert not [m for m in r.messages("warning") if "excitation terms" in m], start
+        assert not [m for m in r.messages("ok", "warning") if "excitation terms" in m], start
         r.free()
 
 
