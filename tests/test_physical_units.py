@@ -951,6 +951,7 @@ def test_zeta_comes_from_the_damping_ratio_directly():
     ("damping_ratio", 0.05, "zeta = damping_ratio / (1 + sigma) = 0.05 / (1 + 0.75) = 0.0285714 for this set"),
     ("te", 1e-6, "here it is e = te / b"),
     ("T_p", 50.0, "T~p = lambda_pd1 T_p / (b omega_n^2 I_p)"),
+    ("pinion_torque", 50.0, "T~p = lambda_pd1 T_p / (b omega_n^2 I_p)"),    # the FMU's SI input, not Tp
     ("I_g", 0.1, "sigma = I_p lambda_gd1^2 / (I_g lambda_pd1^2)"),
 ])
 def test_an_si_word_in_the_dimensionless_set_gives_the_conversion(key, value, words):

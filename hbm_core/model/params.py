@@ -63,6 +63,10 @@ SERIES: dict[str, str] = {
 
 KEYS = tuple(SCALARS) + tuple(SERIES)
 
+#: SI words that are not GearPair fields -> the field they are (the FMU's input pinion_torque is T_p, N m)
+SI_WORDS = {"pinion_torque": "T_p"}
+
+
 def si_field_in_dimensionless_set(name, value, sigma) -> str:
     """Why SI field ``name`` is not a key of the dimensionless set, with its counterpart of Eq. (31) (for
     damping_ratio the number: zeta = damping_ratio / (1 + sigma) for this set's sigma)."""
@@ -83,7 +87,7 @@ def si_field_in_dimensionless_set(name, value, sigma) -> str:
 
 #: everyday names of the keys, for "did you mean" (lower case, '_' for spaces)
 ALIASES: dict[str, str] = {
-    "damping": "zeta", "torque": "Tp", "pinion_torque": "Tp", "tp": "Tp",
+    "damping": "zeta", "torque": "Tp", "tp": "Tp",
     "load": "Tp", "inertia_ratio": "sigma", "mass_ratio": "sigma", "stiffness_ratio": "r_k",
     "stiffness_asymmetry": "r_k", "damping_asymmetry": "r_da", "coast_damping_ratio": "r_da",
     "stiffness": "k_d", "mesh_stiffness": "k_d", "transmission_error": "e", "te": "e",
@@ -222,9 +226,9 @@ class Params:
         if unknown and unknown[0] == "gear_pair":
             raise ParameterError("gear_pair", "{...}", "is the SI description of a gear pair: give the file "
                                  "with --gear-pair FILE (hbm_core.model.physical.load_gear_pair reads it)")
-        if unknown and unknown[0] in GEAR_PAIR_FIELDS:   # a word of the SI description: its number differs here
+        if unknown and (unknown[0] in GEAR_PAIR_FIELDS or unknown[0] in SI_WORDS):   # an SI word: its number differs
             k = unknown[0]
-            raise ParameterError(k, changes[k], si_field_in_dimensionless_set(k, changes[k],
+            raise ParameterError(k, changes[k], si_field_in_dimensionless_set(SI_WORDS.get(k, k), changes[k],
                                                                              changes.get("sigma", self.sigma)))
         if unknown:
             hint = checks.did_you_mean(unknown[0], KEYS, ALIASES)
