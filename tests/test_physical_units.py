@@ -1,4 +1,4 @@
-"""Physical units first (issue 20): the SI gear pair, its conversion to Eq. (31), the SI outputs (DTE, mesh
+"""Physical units first: the SI gear pair, its conversion to Eq. (31), the SI outputs (DTE, mesh
 force, orders), the CLI's physical path and the run-up.
 
 The two gear pairs: the paper's Section 4.1 / Table 2 numbers (``paper-4.1``: light load, impacts near
@@ -14,7 +14,7 @@ import pytest
 
 from hbm_core import ParameterError
 from hbm_core.model import physical as ph
-from fmu_src.slave import PHYSICAL_DEFAULTS
+from fmu_src.si import PHYSICAL_DEFAULTS
 from hbm_core.model.equation import Model
 
 PAIRS = {"paper-4.1": ph.paper_section_41, "truck-axle": ph.truck_axle}
@@ -140,6 +140,9 @@ def test_toml_table_same_fields_same_checks(tmp_path):
     with pytest.raises(ParameterError, match="is required"):
         ph.load_gear_pair(f)
     f.write_text(ph.dumps_gear_pair(gp).replace("[gear_pair]", "[gear_pair]\nzeta = 0.1"), encoding="utf-8")
+    with pytest.raises(ParameterError, match=r"give damping_ratio = zeta \(1 \+ sigma\) = 0.1 x"):
+        ph.load_gear_pair(f)          # zeta is Eq. (31b)'s, not the mesh damping ratio: the number is given
+    f.write_text(ph.dumps_gear_pair(gp).replace("[gear_pair]", "[gear_pair]\nzetta = 0.1"), encoding="utf-8")
     with pytest.raises(ParameterError, match="unknown field"):
         ph.load_gear_pair(f)
     f.write_text(ph.dumps_gear_pair(gp) + "c_d1 = 100.0\n", encoding="utf-8")
@@ -526,12 +529,12 @@ def test_cli_runup(tmp_path):
 @pytest.mark.parametrize("name, rpms", [("truck-axle", (2500.0, 4000.0)), ("light-load", (3000.0, 8000.0))])
 def test_fmu_physical_mode_dte_rms_equals_the_si_path(unzipdir, name, rpms):
     """The FMU in units = physical with the gear pair's SI parameters (I_g, the damping ratio, k_c1, the
-    stiffness harmonics in N/m, TE in m: fmu_src.slave.gear_pair_start_values), started on the HBM orbit
+    stiffness harmonics in N/m, TE in m: fmu_src.si.gear_pair_start_values), started on the HBM orbit
     (init = hbm) at a pinion speed in rad/s and the pinion torque in N.m: the RMS of dte_m over one mesh
     period equals the SI column of the HBM solution at that speed, to 1e-7 (time integration at rtol 1e-10
     on a trapezoidal rule of 256 samples of a smooth orbit)."""
     from fmu_helpers import Runner
-    from fmu_src.slave import gear_pair_start_values
+    from fmu_src.si import gear_pair_start_values
     from hbm_core.frf.response import frequency_response, solutions_at
     gp = PAIRS.get(name, ph.light_load)()
     c = gp.dimensionless()
@@ -655,16 +658,17 @@ def test_fmu_parameters_without_effect_in_the_mode_are_errors(unzipdir, tmp_path
     fmi2ExitInitializationMode naming it and what to set instead: a dimensionless one (sigma, a series
     coefficient) in units = physical, an SI one (I_g) in units = dimensionless. Setting its start value, or
     writing back the value it read (a master that copies every parameter), is not refused. Both damping
-    forms at once is an error; the config_file's T_p that the torque input overrides is a Warning. (The
+    forms at once is an error, with the library's message; the config_file's T_p that the torque input overrides is a Warning. (The
     inputs that the mode does not read are Warnings: test_fmu_interface.)"""
     from fmu_helpers import Runner
-    from fmu_src.slave import si_starts
+    from fmu_src.si import si_starts
     for start, words in ((dict(units="physical", sigma=0.5, e3=0.2), ("2 parameters", "sigma = 0.5, e3 = 0.2", "sigma: I_g",
                                                                      "e3: te_sin1")),
                          (dict(units="physical", c_d3=0.1), ("c_d3", "damping variation has no SI parameter")),
                          (dict(I_g=0.5), ("I_g", "units = dimensionless", "I_g: sigma")),
                          (dict(te_cos2=1e-6), ("te_cos2", "te_cos2: e4 (= te_cos2 / b)")),
-                         (dict(units="physical", damping_ratio=0.05, c_d1=100.0), ("damping_ratio, c_d1", "give one"))):
+                         (dict(units="physical", damping_ratio=0.05, c_d1=100.0),     # GearPair's own message
+                          ("damping_ratio/c_d1 = (0.05, 100.0)", "give exactly one"))):
         r = Runner(unzipdir, start, init=False)
         assert r.initialize() == "error", start
         assert any(all(w in m for w in words) for m in r.errors()), (start, r.errors())
@@ -688,17 +692,19 @@ def test_fmu_parameters_without_effect_in_the_mode_are_errors(unzipdir, tmp_path
     r = Runner(unzipdir, dict(units="physical", config_file=str(cfg), init="rest"))
     assert any("T_p = 20.0 N.m is not used" in m and "pinion_torque" in m for m in r.messages("warning"))
     r.free()
-    # SI parameters of one's own beside excitation terms left at their start values: listed in a Warning
-    # (not inherited silently); with every term set, or nothing set at all, no such Warning
-    from fmu_src.slave import SI_SERIES, gear_pair_start_values, si_series_names
+    # SI parameters of one's own beside excitation terms left at their start values: listed at initialisation
+    # (not inherited silently), as a notice (status OK, logInit: a Warning would stop a strict master);
+    # with every term set, or nothing set at all, not listed
+    from fmu_src.si import gear_pair_start_values
     r = Runner(unzipdir, dict(units="physical", I_g=0.3, k_d_cos1=1e7))
-    kept = [m for m in r.messages("warning") if "excitation terms keep their start values" in m]
+    kept = [m for m in r.messages("ok") if "excitation terms keep their start values" in m]
+    assert not [m for m in r.messages("warning") if "excitation terms" in m]
     r.free()
     assert len(kept) == 1 and "k_d_sin1 = 3.528e+06" in kept[0] and "te_sin1 = -1e-05" in kept[0]
     assert "k_d_cos1" not in kept[0] and "a term not given is zero" in kept[0]
     for start in (gear_pair_start_values(gp), dict(units="physical")):
         r = Runner(unzipdir, start)
-        assert not [m for m in r.messages("warning") if "excitation terms" in m], start
+        assert not [m for m in r.messages("ok", "warning") if "excitation terms" in m], start
         r.free()
 
 
@@ -796,7 +802,7 @@ def test_fmu_physical_mode_equals_its_dimensionless_mode_after_conversion(unzipd
     with its conversion (run's _fmu_params, omega~, T~p, steps of omega_n h): dte_m equals b dte, and the
     DTE RMS over one mesh period agrees, to 1e-12 (relative, the same integration in two unit systems)."""
     from fmu_helpers import Runner
-    from fmu_src.slave import gear_pair_start_values
+    from fmu_src.si import gear_pair_start_values
     from hbm_core.cli.run import _fmu_params
     gp = PAIRS[name]()
     c = gp.dimensionless()
@@ -815,3 +821,143 @@ def test_fmu_physical_mode_equals_its_dimensionless_mode_after_conversion(unzipd
         dl.free()
         np.testing.assert_allclose(a, b, rtol=1e-12, atol=1e-12 * gp.b)
         assert float(np.std(a)) == pytest.approx(float(np.std(b)), rel=1e-12)
+
+
+# ------------------------------------------------------------------ the SI fields, declared once (gear_fields)
+def test_the_whole_physical_range_is_checked_at_construction():
+    """A quantity that sets a scale must lie in PHYS_MIN ... PHYS_MAX, where every scale (m_ed1, omega_n,
+    its square, force, torque) is a normal float: refused by GearPair itself, naming the field and range."""
+    d = ph.truck_axle().to_dict()
+    for k, v in (("I_g", 1e300), ("k_d1", 1e-300), ("b", 5e-324), ("c_d1", 1e31)):
+        dd = {kk: vv for kk, vv in d.items() if kk != "damping_ratio"} | {"c_d1": 10.0} if k == "c_d1" else dict(d)
+        with pytest.raises(ParameterError) as e:
+            ph.GearPair(**(dd | {k: v}))
+        assert e.value.name == k and "1e-30" in str(e.value) and "1e+30" in str(e.value)
+
+
+def test_the_field_table_is_the_gear_pairs_fields():
+    """GEAR_PAIR_FIELDS lists every GearPair field once; its required fields are those without a default,
+    and each field's FMI unit is declared."""
+    import dataclasses
+    from hbm_core.model.gear_fields import GEAR_PAIR_FIELDS, REQUIRED
+    names = [f.name for f in dataclasses.fields(ph.GearPair)]
+    assert sorted(names) == sorted(GEAR_PAIR_FIELDS)
+    assert set(REQUIRED) == {f.name for f in dataclasses.fields(ph.GearPair) if f.default is dataclasses.MISSING}
+    assert {f.fmi_unit for f in GEAR_PAIR_FIELDS.values()} <= {"1", "m", "kg.m2", "N/m", "N.s/m", "N.m"}
+
+
+def test_units_md_holds_the_generated_field_table():
+    """docs/units.md's field table is the one generated from GEAR_PAIR_FIELDS (regenerate it with
+    hbm_core.model.gear_fields.markdown_table() when a field changes)."""
+    import pathlib
+    from hbm_core.model.gear_fields import markdown_table
+    text = (pathlib.Path(__file__).resolve().parents[1] / "docs" / "units.md").read_text(encoding="utf-8")
+    start = "<!-- gear-pair-fields: generated by hbm_core.model.gear_fields.markdown_table() -->\n"
+    assert start in text
+    block = text.split(start, 1)[1].split("<!-- /gear-pair-fields -->", 1)[0]
+    assert block == markdown_table()
+
+
+def _declarations_elsewhere(root=None):
+    """(file, line, field) of literals pairing an SI field name with a unit or a bound constant, outside
+    hbm_core/model/gear_fields.py: dict entries {"I_g": ("kg.m2", ...)} or {"b": (1e-6, 1e-3)}, and tuples
+    ("I_g", "kg m^2", ...) in hbm_core/ and fmu_src/; markdown table rows '| I_g | kg m^2 |' in docs/."""
+    import ast
+    import pathlib
+    import re
+    from hbm_core.model.gear_fields import FMI_UNITS, GEAR_PAIR_FIELDS
+    root = root or pathlib.Path(__file__).resolve().parents[1]
+    units = (set(FMI_UNITS) | set(FMI_UNITS.values())) - {"1"}
+    names = set(GEAR_PAIR_FIELDS)
+
+    def unit_or_bound(node):
+        if isinstance(node, ast.Constant) and isinstance(node.value, str):
+            return node.value in units
+        if isinstance(node, ast.Tuple) and node.elts:
+            first = node.elts[0]
+            if isinstance(first, ast.Constant) and isinstance(first.value, str) and first.value in units:
+                return True
+            return len(node.elts) == 2 and all(isinstance(e, ast.Constant) and isinstance(e.value, (int, float))
+                                                and not isinstance(e.value, bool) for e in node.elts)
+        return False
+    hits = []
+    for base in ("hbm_core", "fmu_src"):
+        for path in sorted((root / base).rglob("*.py")):
+            if path.name == "gear_fields.py" and path.parent.name == "model":
+                continue
+            for node in ast.walk(ast.parse(path.read_text(encoding="utf-8"))):
+                pairs = []
+                if isinstance(node, ast.Dict):
+                    pairs = [(k, v) for k, v in zip(node.keys, node.values) if k is not None]
+                elif isinstance(node, ast.Tuple) and len(node.elts) >= 2:
+                    pairs = [(node.elts[0], node.elts[1])]
+                for k, v in pairs:
+                    if isinstance(k, ast.Constant) and k.value in names and unit_or_bound(v):
+                        hits.append((str(path.relative_to(root)), node.lineno, k.value))
+    row = re.compile(r"^\|\s*`?(\w+)`?\s*\|\s*([^|]+?)\s*\|")
+    for path in sorted((root / "docs").glob("*.md")):
+        text = path.read_text(encoding="utf-8")
+        generated = text.split("<!-- gear-pair-fields:", 1)
+        outside = generated[0] + (generated[1].split("<!-- /gear-pair-fields -->", 1)[1] if len(generated) > 1 else "")
+        for i, line in enumerate(outside.splitlines(), 1):
+            m = row.match(line)
+            if m and m.group(1) in names and m.group(2) in units:
+                hits.append((str(path.relative_to(root)), i, m.group(1)))
+    return hits
+
+
+def test_no_si_field_is_declared_outside_the_table():
+    """Each SI field's unit and range is written once (hbm_core/model/gear_fields.py); a second literal
+    pairing a field with a unit or a range is a copy that can drift."""
+    assert _declarations_elsewhere() == []
+
+
+def test_the_declaration_scan_finds_a_copy(tmp_path):
+    """The scan above can fail: a module pairing I_g with its unit, as slave.py's SI_SCALARS did, is found."""
+    fake = tmp_path / "repo"
+    for sub in ("hbm_core", "fmu_src", "docs", "tests"):
+        (fake / sub).mkdir(parents=True)
+    (fake / "fmu_src" / "copy.py").write_text('SI = {"I_g": ("kg.m2", "gear inertia")}\nU = {"b": (1e-6, 1e-3)}\n')
+    (fake / "docs" / "x.md").write_text("| `c_d1` | N s/m | mean damping |\n")
+    assert sorted(h[2] for h in _declarations_elsewhere(fake)) == ["I_g", "b", "c_d1"]
+
+
+def test_gear_pair_with_applies_the_gear_pairs_rules():
+    """Set values on top of a base pair: a damping given replaces the base's (the ratio replaces c_d1 and
+    c_c1 and vice versa); c_c1 beside a damping ratio is refused with GearPair's own message."""
+    base = ph.truck_axle().to_dict()
+    gp = ph.gear_pair_with(base, {"c_d1": 300.0, "c_c1": 200.0})
+    assert gp.damping_ratio is None and (gp.c_d1, gp.c_c1) == (300.0, 200.0)
+    assert ph.gear_pair_with(gp.to_dict(), {"damping_ratio": 0.07}).c_c1 is None
+    with pytest.raises(ParameterError) as lib:
+        ph.GearPair(**base, c_c1=100.0)
+    with pytest.raises(ParameterError) as composed:
+        ph.gear_pair_with(base, {"c_c1": 100.0})
+    assert str(composed.value) == str(lib.value) and "goes with c_d1" in str(lib.value)
+
+
+def test_zeta_comes_from_the_damping_ratio_directly():
+    """Eq. (31b): zeta = damping_ratio / (1 + sigma) exactly (no round trip through c_d1); the same pair
+    given by the equivalent c_d1 = 2 ratio sqrt(k_d1 m_ed1) has the same zeta to rounding."""
+    gp = ph.truck_axle()
+    p = gp.dimensionless().params
+    assert p.zeta == gp.damping_ratio / (1.0 + p.sigma)
+    d = {k: v for k, v in gp.to_dict().items() if k != "damping_ratio"}
+    q = ph.GearPair(**d, c_d1=gp.c_d1_value).dimensionless().params
+    assert q.zeta == pytest.approx(p.zeta, rel=1e-14) and q.r_da == p.r_da == 1.0
+
+
+@pytest.mark.parametrize("key, value, words", [
+    ("damping_ratio", 0.05, "zeta = damping_ratio / (1 + sigma) = 0.05 / (1 + 0.75) = 0.0285714 for this set"),
+    ("te", 1e-6, "here it is e = te / b"),
+    ("T_p", 50.0, "T~p = lambda_pd1 T_p / (b omega_n^2 I_p)"),
+    ("pinion_torque", 50.0, "T~p = lambda_pd1 T_p / (b omega_n^2 I_p)"),    # the FMU's SI input, not Tp
+    ("I_g", 0.1, "sigma = I_p lambda_gd1^2 / (I_g lambda_pd1^2)"),
+])
+def test_an_si_word_in_the_dimensionless_set_gives_the_conversion(key, value, words):
+    """The SI damping_ratio is zeta (1 + sigma), not zeta: 'did you mean zeta' would steer the user to a
+    number 1 + sigma times off; the refusal names the conversion (with sigma of the set)."""
+    import hbm_core as hc
+    with pytest.raises(ParameterError) as e:
+        hc.baseline().replace(**{key: value})
+    assert e.value.name == key and words in str(e.value)
