@@ -19,7 +19,7 @@ from .bifurcation import cmd_bifurcation
 from .build_fmu import cmd_build_fmu
 from .console import UserError
 from .frf import cmd_frf
-from .options import DEFAULT_R, _common, _omega_n_option, _param_options, _positive_float, _range_options, _si_options
+from .options import DEFAULT_R, explicit_options, _common, _omega_n_option, _param_options, _positive_float, _range_options, _si_options
 from .outdir import _discard_if_unused, _discard_out, _made, _unlock_out
 from .progress import _run_command
 from .run import cmd_run
@@ -246,6 +246,7 @@ def main(argv=None):
     sys.unraisablehook = quiet_interrupts
     try:
         args = parser.parse_args(argv)
+        args.explicit = sorted(explicit_options(parser, sys.argv[1:] if argv is None else list(argv)))
         from ..results import provenance   # stdlib only: the command line goes into every result file
         provenance.set_command(sys.argv[1:] if argv is None else argv)
         if not getattr(args, "func", None):

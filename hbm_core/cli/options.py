@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import argparse
+import math
 import os
 
 
@@ -114,12 +115,73 @@ def _si_options(p, fmu_speed=False, panels=False, mesh_hz=True,
                        help="pinion speed of the FMU runs (needs --gear-pair; replaces --omega)")
 
 
+def explicit_options(parser, argv) -> set:
+    """The dests of the options given on the command line ``argv`` (not those at their defaults), for the
+    command's own subparser; abbreviations as argparse takes them."""
+    sub = parser
+    for a in parser._actions:
+        if isinstance(a, argparse._SubParsersAction):
+            cmd = next((t for t in argv if t in a.choices), None)
+            sub = a.choices.get(cmd, parser)
+    out = set()
+    for tok in argv:
+        if tok == "--":
+            break
+        if not tok.startswith("--"):
+            continue
+        name = tok.split("=", 1)[0]
+        act = sub._option_string_actions.get(name)
+        if act is None:
+            found = {id(a): a for s, a in sub._option_string_actions.items() if s.startswith(name)}
+            act = next(iter(found.values())) if len(found) == 1 else None
+        if act is not None:
+            out.add(act.dest)
+    return out
+
+
+def speed_to_omega(conv, opt, value, unit):
+    """omega~ of a speed the user gave in ``unit`` ('rpm': pinion rpm, 'Hz': mesh frequency) for option
+    ``opt``; refused in that unit, before any work, outside the range that is computed (omega~ from
+    checks.OMEGA_MIN to OMEGA_LOOKS_PHYSICAL, the same bounds as --omega-min/--omega-max)."""
+    from ..common.checks import OMEGA_MIN
+    from .console import UserError
+    to, back = ((conv.omega_from_rpm, conv.rpm_from_omega) if unit == "rpm" else
+                (conv.omega_from_mesh_hz, conv.mesh_hz_from_omega))
+    if not (isinstance(value, (int, float)) and math.isfinite(value) and value > 0):
+        raise UserError(f"hbm-core: error: {opt} {value:g} is invalid: a speed in {unit} must be a finite number > 0")
+    w = float(to(value))
+    if w < OMEGA_MIN:
+        raise UserError(f"hbm-core: error: {opt} {value:g} is below the lowest speed computed for this gear pair, "
+                        f"{back(OMEGA_MIN):.4g} {unit} (omega~ = {OMEGA_MIN:g})")
+    if w > OMEGA_LOOKS_PHYSICAL:
+        raise UserError(f"hbm-core: error: {opt} {value:g} is above the highest speed computed for this gear pair, "
+                        f"{back(OMEGA_LOOKS_PHYSICAL):.6g} {unit} (omega~ = {OMEGA_LOOKS_PHYSICAL:g}: "
+                        f"{OMEGA_LOOKS_PHYSICAL:g} x its natural frequency)")
+    return w
+
+
+def speed_range(conv, opt, values, unit, either_order=False):
+    """(omega~ of MIN, of MAX) of --rpm or --mesh-hz MIN MAX, each refusal in the user's unit."""
+    from .console import UserError
+    a, b = values
+    w = tuple(speed_to_omega(conv, opt, v, unit) for v in values)
+    if a == b:
+        raise UserError(f"hbm-core: error: {opt} {a:g} {b:g} is invalid: MIN and MAX must differ")
+    if a > b and not either_order:
+        raise UserError(f"hbm-core: error: {opt} {a:g} {b:g} is invalid: MIN must be below MAX")
+    return w
+
+
 def load_gear_pair_arg(spec):
     """The GearPair of --gear-pair PAIR (a preset name, or a TOML file with a [gear_pair] table); each
     PhysicalWarning as one line on stderr."""
     from ..model import physical
+    from .console import UserError
     import sys
     import warnings
+    if spec not in physical.GEAR_PAIR_PRESETS and not os.path.exists(spec):
+        raise UserError(f"hbm-core: error: --gear-pair {spec} is neither a file nor a preset (the presets: "
+                        f"{', '.join(physical.GEAR_PAIR_PRESETS)})")
     with warnings.catch_warnings(record=True) as seen:
         warnings.simplefilter("always", physical.PhysicalWarning)
         gp = physical.gear_pair_preset(spec) if spec in physical.GEAR_PAIR_PRESETS and not os.path.exists(spec) \
@@ -145,17 +207,25 @@ def gear_pair_from_args(args):
     else:
         args.omega_min = getattr(args, "omega_min", None)
         args.omega_max = getattr(args, "omega_max", None)
-        if getattr(args, "config", None) or getattr(args, "set", None) or getattr(args, "preset", "baseline") != "baseline":
+        given = getattr(args, "explicit", ())   # the options given on the command line (app.main)
+        if getattr(args, "config", None) or getattr(args, "set", None) or "preset" in given \
+                or getattr(args, "preset", "baseline") != "baseline":
             raise UserError("hbm-core: error: --gear-pair replaces --preset/--config/--set (the gear pair is the "
                             "whole parameter set; put every value into its [gear_pair] table)")
+        ranged = args.rpm is not None or getattr(args, "mesh_hz", None) is not None
+        for dest, by in (("omega_min", "--rpm or --mesh-hz"), ("omega_max", "--rpm or --mesh-hz"), ("omega", "--at-rpm")):
+            if dest in given and (ranged if dest != "omega" else getattr(args, "at_rpm", None) is not None):
+                raise UserError(f"hbm-core: error: --{dest.replace('_', '-')} is a dimensionless speed, and {by} "
+                                f"replaces it: give one of them")
         conv = load_gear_pair_arg(spec).dimensionless()
         params = conv.params
+        either = getattr(args, "command", None) == "runup"   # a run-up goes MIN -> MAX and back: either order
         if args.rpm is not None:
-            args.omega_min, args.omega_max = (float(conv.omega_from_rpm(v)) for v in args.rpm)
+            args.omega_min, args.omega_max = speed_range(conv, "--rpm", args.rpm, "rpm", either)
         elif getattr(args, "mesh_hz", None) is not None:
-            args.omega_min, args.omega_max = (float(conv.omega_from_mesh_hz(v)) for v in args.mesh_hz)
+            args.omega_min, args.omega_max = speed_range(conv, "--mesh-hz", args.mesh_hz, "Hz", either)
         if getattr(args, "at_rpm", None) is not None:
-            args.omega = float(conv.omega_from_rpm(args.at_rpm))
+            args.omega = speed_to_omega(conv, "--at-rpm", args.at_rpm, "rpm")
     for name in ("omega_min", "omega_max", "omega"):
         v = getattr(args, name, None)
         if v is not None and v > OMEGA_LOOKS_PHYSICAL and (conv is None or (args.rpm is None and getattr(args, "mesh_hz", None) is None)):

@@ -29,6 +29,12 @@ def cmd_run(args):
     lo, hi = checks.frequency("--omega-min", args.omega_min), checks.frequency("--omega-max", args.omega_max)
     if not lo < hi:
         raise ParameterError("--omega-min/--omega-max", (lo, hi), "needs omega-min < omega-max")
+    if conv is not None and not lo <= args.omega <= hi:   # the FMU runs are compared with the curve there
+        from .console import UserError
+        at = f"--at-rpm {args.at_rpm:g}" if getattr(args, "at_rpm", None) is not None else f"--omega {args.omega:g}"
+        raise UserError(f"hbm-core: error: {at} is outside the frequency response's range, "
+                        f"{conv.rpm_from_omega(lo):.6g} ... {conv.rpm_from_omega(hi):.6g} rpm (give --rpm MIN MAX "
+                        "around it)")
     checks.real("--omega", args.omega, lo, hi)  # the FMU runs are compared with the curve there
     checks.integer("--periods", args.periods, 1, checks.MAX_OUTPUT_SAMPLES // 100)
     if args.omega_n is not None:

@@ -29,10 +29,7 @@ def cmd_runup(args):
     rate = checks.real("--rate", args.rate, 0.0, lo_open=True)
     checks.integer("--orders", args.orders, 1, 8)
     checks.integer("--window", args.window, 1, 10_000)
-    lo, hi = sorted((args.omega_min, args.omega_max))
-    checks.frequency("--rpm", lo)
-    if lo == hi:
-        raise ParameterError("--rpm", args.rpm, "needs two different speeds")
+    lo, hi = sorted((args.omega_min, args.omega_max))   # each checked in rpm by gear_pair_from_args
     w = rate_from_rpm_per_s(rate, conv)
     periods = 0.5 * (lo + hi) * (hi - lo) / w / (2 * np.pi)
     if periods > checks.MAX_PERIODS:

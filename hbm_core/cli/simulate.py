@@ -82,6 +82,9 @@ def _gear_pair_starts(args, md):
         raise UserError("hbm-core: error: --gear-pair needs the speed: --at-rpm RPM (or --start "
                         "pinion_speed=RAD_PER_S)")
     gp = load_gear_pair_arg(args.gear_pair)
+    if args.at_rpm is not None:   # refused in rpm, as --at-rpm of the other commands
+        from .options import speed_to_omega
+        speed_to_omega(gp.dimensionless(), "--at-rpm", args.at_rpm, "rpm")
     sv = gear_pair_start_values(gp)
     if args.at_rpm is not None:
         sv.update(frequency_input="pinion_speed", pinion_speed=args.at_rpm * 2 * math.pi / 60)
