@@ -156,7 +156,7 @@ def test_study_figure_colours_landmarks_as_their_curve_and_gives_each_curve_its_
     for i, br in enumerate(brs):
         colour = to_rgba(f"C{i}")
         for e in br.events:
-            m = plotting.EVENT_STYLE[e.kind][0]
+            m = plotting.EVENT_STYLE[e.kind].marker
             lines = [ln for ln in _markers(ax, {m}) if ln.get_xdata()[0] == e.omega and ln.get_ydata()[0] == e.rms]
             assert any(colour in (to_rgba(ln.get_markeredgecolor()), to_rgba(ln.get_markerfacecolor()))
                        for ln in lines), e      # (curves that share a landmark have a marker each)

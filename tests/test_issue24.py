@@ -442,7 +442,7 @@ def test_non_smooth_turning_points_and_regained_contact_are_labelled_so():
     assert "contact regained (min x = 1)" in lines[2]
     labels = [h.get_label() for h in _style_handles({e.kind for e in evs})]
     assert "non-smooth turning point (grazing corner)" in labels and "contact regained (min x = 1)" in labels
-    assert len({EVENT_STYLE[k][0] for k in ("fold", "fold_nonsmooth", "contact_loss", "contact_regained")}) == 4
+    assert len({EVENT_STYLE[k].marker for k in ("fold", "fold_nonsmooth", "contact_loss", "contact_regained")}) == 4
 
 
 def test_fold_markers_within_0_009_are_drawn_as_one_with_their_count():

@@ -2,7 +2,7 @@
 
 It knows nothing of gears or harmonics. The problem is any function
 ``fun(u) -> (F, J)`` with F of shape (n,) and J = dF/du of shape (n, n+1)
-(the NLvib convention); the continuation parameter is the last component of u.
+(the NLvib convention, :class:`ResidualFunction`); the continuation parameter is the last component of u.
 Settings are a separate object (as in BifurcationKit.jl), and the result
 reports ``success``, ``message`` and its work counters (as scipy's solvers do).
 
@@ -14,11 +14,29 @@ Step size adapts to the Newton iteration count and to the turning angle.
 from __future__ import annotations
 
 from dataclasses import dataclass, field
+from typing import Protocol, runtime_checkable
 
 import numpy as np
 from scipy.linalg import lapack
 
 from ..common.errors import ParameterError
+
+
+@runtime_checkable
+class ResidualFunction(Protocol):
+    """The whole contract of a problem for :func:`continuation`, :func:`correct` and :func:`solve_fixed`.
+
+    ``fun(u, jac=True) -> (F, J)``: u of shape (n + 1,), the unknowns y followed by the continuation
+    parameter p; F = F(u) of shape (n,); J = dF/du of shape (n, n + 1) (the last column dF/dp). With
+    ``jac=False`` F only (no caller here asks for it; the contract keeps it for callers that need only the
+    residual). A non-finite F marks a point where the problem is not defined: the corrector rejects the
+    step. The cost is the problem's; the continuation adds one dense (n + 1)-square LAPACK solve per
+    evaluation (the corrector makes 2-7 evaluations per accepted step, the step size adapts to that count).
+    ``HBMProblem.residual_u`` is one (hbm_core.hbm.contract.PeriodicProblem).
+    """
+
+    def __call__(self, u: np.ndarray, jac: bool = True):
+        ...
 
 
 @dataclass(frozen=True)
@@ -81,8 +99,13 @@ class ContinuationSettings:
                 raise ParameterError(name, v, "must be an integer >= 1")
 
 
-@dataclass
+@dataclass(slots=True)
 class ContinuationResult:
+    """Outcome of :func:`continuation` (``success`` and ``message`` as in scipy's solvers): the accepted
+    points ``u`` and their unit ``tangents`` in branch order, the work counters (accepted and rejected
+    steps, evaluations of ``fun``) and ``exit``: +1 the curve left by p_max, -1 by p_min, 0 it did not
+    leave."""
+
     u: list = field(default_factory=list)          # accepted points
     tangents: list = field(default_factory=list)   # unit tangents (weighted norm), oriented along the branch
     success: bool = False
@@ -182,7 +205,7 @@ def continuation(fun, u0, p_min, p_max, direction=+1, settings: ContinuationSett
 
     Parameters
     ----------
-    fun : callable
+    fun : ResidualFunction
         ``fun(u, jac=True) -> (F, J)`` with F of shape (n,) and J of shape (n, n + 1) (``jac=False``: F).
     u0 : array_like, shape (n + 1,)
         A point near the curve (corrected by Newton at fixed p first).

@@ -22,7 +22,7 @@ import numpy as np
 from ..hbm import fourier
 
 
-@dataclass
+@dataclass(slots=True)
 class FloquetResult:
     monodromy: np.ndarray
     multipliers: np.ndarray  # complex (2,)

@@ -27,7 +27,7 @@ from .floquet import multipliers
 from ..timedomain.integrator import Integrator
 
 
-@dataclass
+@dataclass(slots=True)
 class Stability:
     multipliers: np.ndarray     # complex (2,), by decreasing modulus
     monodromy: np.ndarray       # (2, 2)

@@ -14,8 +14,8 @@ from .progress import Progress, _branch_progress, _compile_note, _compiled
 
 def _landmark_lines(br, conv=None):
     """Landmarks of a branch by frequency (the JSON keeps the branch order); with a gear pair also in rpm."""
-    from ..plotting.figures import EVENT_STYLE
-    return [f"  {EVENT_STYLE[e.kind][1]:42s} omega = {e.omega:.6f}  RMS = {e.rms:.5f}  mean = {e.mean:.5f}"
+    from ..results.branch import LANDMARK_KINDS
+    return [f"  {LANDMARK_KINDS[e.kind].label:42s} omega = {e.omega:.6f}  RMS = {e.rms:.5f}  mean = {e.mean:.5f}"
             + (f"  ({conv.rpm_from_omega(e.omega):.1f} pinion rpm)" if conv is not None else "")
             + ("" if e.located else "  (not located: interpolated)")
             for e in sorted(br.events, key=lambda e: e.omega)]
@@ -69,7 +69,7 @@ def cmd_frf(args):
     for sb in br.subbranches:
         _say(args, f"period-{sb.period} branch from the period doubling at omega = {sb.origin['omega']:.6f}: "
                    f"{len(sb.points)} points, omega {sb.omega.min():.4f}-{sb.omega.max():.4f} ({_plain(sb.message)})")
-    for db in br.detached:   # issue 23
+    for db in br.detached:
         _say(args, f"detached period-one branch: {len(db.points)} points ({_plain(db.message)})")
     if br.subbranches:
         _say(args, f"{_n(len(br.subbranches), 'period-doubling sub-branch', 'period-doubling sub-branches')} in {wall - t1:.2f} s; total {wall:.2f} s")

@@ -20,7 +20,8 @@ def cmd_run(args):
     import numpy as np
     from ..common.atomic import write_text
     from ..frf.response import frequency_response, solutions_at
-    from ..plotting.figures import EVENT_STYLE, fmu_runs_figure, frf_figure, save
+    from ..plotting.figures import fmu_runs_figure, frf_figure, save
+    from ..results.branch import LANDMARK_KINDS
     from ..common import checks
     from . import fmurun
     params, conv = gear_pair_from_args(args)
@@ -100,7 +101,7 @@ def cmd_run(args):
                          f"{args.periods} mesh periods", failed=failed), os.path.join(args.out, "fmu_runs.png"))
     # summary: landmarks by frequency, fixed precision
     rows = ["| landmark | omega | RMS | mean |", "|---|---|---|---|"]
-    rows += [f"| {EVENT_STYLE[e.kind][2]} | {e.omega:.6f} | {e.rms:.5f} | {e.mean:.5f} |"
+    rows += [f"| {LANDMARK_KINDS[e.kind].table} | {e.omega:.6f} | {e.rms:.5f} | {e.mean:.5f} |"
              for e in sorted(br.events, key=lambda e: e.omega)]
     sol_rows = ["| solution | RMS | mean | stable | max abs(mu) |", "|---|---|---|---|---|"]
     sol_rows += [f"| {i} | {s.rms:.5f} | {s.mean:.5f} | {'yes' if s.stable else 'no'} | "

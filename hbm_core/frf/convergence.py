@@ -7,7 +7,7 @@ from dataclasses import dataclass, field
 from .response import frequency_response
 
 
-@dataclass
+@dataclass(slots=True)
 class ConvergenceReport:
     rows: list = field(default_factory=list)   # (type, omega_R, omega_2R, |difference|)
     matched: int = 0

@@ -19,12 +19,20 @@ from ..results.branch import Branch, BranchPoint, Event, contact_state
 
 
 class PointInfo:
-    """A solution u = (X, omega) with its tangent, extrema and (lazily) its stability."""
+    """A solution u = (X, omega) with its tangent, extrema and (lazily) its stability.
 
-    def __init__(self, ctx, u, J, tangent):
+    ``corner``: the point is the corner of a grazing point that the trace passed (grazing.passage);
+    ``tau``: for a point located between two traced points a and b, its chord parameter (0 at a, 1 at b),
+    else None.
+    """
+
+    __slots__ = ("ctx", "u", "J", "tangent", "X", "omega", "min_x", "max_x", "corner", "tau", "_stab")
+
+    def __init__(self, ctx, u, J, tangent, tau: float | None = None):
         self.ctx, self.u, self.J, self.tangent = ctx, u, J, tangent
         self.X, self.omega = u[:-1], float(u[-1])
         self.min_x, self.max_x = ctx.problem.extrema(self.X)
+        self.corner, self.tau = False, tau
         self._stab = None
 
     @property
@@ -55,6 +63,11 @@ class PointInfo:
 
 
 class Context:
+    """What the tracing needs: the problem (a :class:`~hbm_core.hbm.contract.PeriodicProblem`), the
+    stability analyser of its model and the continuation settings."""
+
+    __slots__ = ("problem", "analyzer", "settings")
+
     def __init__(self, problem, analyzer, settings):
         self.problem, self.analyzer, self.settings = problem, analyzer, settings
 
@@ -131,9 +144,7 @@ def make_branch(ctx, infos, res, npass, params, events, stability, t_start, extr
              **(stats_extra or {}),
              "time_continuation_s": t_cont - t_start, "time_stability_s": t_stab - t_cont,
              "time_events_s": t_ev - t_stab, "time_total_s": t_ev - t_start}
-    br = Branch(params, solver, points, evs, res.success, res.message, stats)
-    br.infos = infos  # kept in memory for branch switching (not serialised)
-    return br
+    return Branch(params, solver, points, evs, res.success, res.message, stats)
 
 
 def crossing(ctx, a, b, c):
@@ -219,9 +230,7 @@ def locate_events(ctx, infos, breaks=()) -> list:
             u, J, _, ok, _, t = correct(prob.residual_u, up, d, w, st.tol, 2 * st.max_newton)
             if not ok:
                 return None
-            info = PointInfo(ctx, u, J, t)  # tangent oriented from a to b
-            info.tau = tau
-            return info
+            return PointInfo(ctx, u, J, t, tau=tau)  # tangent oriented from a to b
 
         found = []
         for kind in kinds:
@@ -229,8 +238,8 @@ def locate_events(ctx, infos, breaks=()) -> list:
             X = info.X
             rms = float(np.sqrt(0.5 * np.sum(X[1:] ** 2)))
             mu = info.stability.multipliers if kind in ("period_doubling", "neimark_sacker", "fold") else None
-            tau = getattr(info, "tau", 0.0 if info is a else 1.0)
-            corner = a if getattr(a, "corner", False) else (b if getattr(b, "corner", False) else None)
+            tau = info.tau if info.tau is not None else (0.0 if info is a else 1.0)
+            corner = a if a.corner else (b if b.corner else None)
             if not ok and corner is None and prob.has_jumps:
                 uc = grazing.corner_between(prob, a.u, b.u, jump_levels(prob.model), st.tol)
                 if uc is not None:
@@ -252,9 +261,8 @@ def locate_events(ctx, infos, breaks=()) -> list:
                 found.append((tau, Event(kind, float(wint), i, float(X[0]), rms, info.min_x, mu, False,
                                          "not converged: omega interpolated between points")))
             else:
-                ev = Event(kind, info.omega, i, float(X[0]), rms, info.min_x, mu, True)
-                ev.info = info  # in memory: the located solution (for branch switching)
-                found.append((tau, ev))
+                # the located solution is kept in memory for branch switching (perioddoubling.switch)
+                found.append((tau, Event(kind, info.omega, i, float(X[0]), rms, info.min_x, mu, True, info=info)))
         for _, e in found:  # which way min x crosses its level as omega rises (the label says it)
             how = _crossing_direction(e.type, tests[i][e.type], tests[i + 1][e.type], a.omega, b.omega)
             if how:

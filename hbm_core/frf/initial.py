@@ -29,7 +29,7 @@ class NoSolution(Exception):
     """No HBM solution satisfies the selection rule (the message says why)."""
 
 
-@dataclass
+@dataclass(slots=True)
 class StartState:
     x: float
     v: float

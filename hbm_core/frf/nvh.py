@@ -1,4 +1,4 @@
-"""What an NVH engineer reads off a periodic solution, in SI where the scales are known (issue 20).
+"""What an NVH engineer reads off a periodic solution, in SI where the scales are known.
 
 From one period of the orbit (an HBM branch point's coefficients, or a time-integrated steady state):
 
@@ -47,7 +47,7 @@ SI_COLUMNS = (("rpm", "pinion speed [rpm]"), ("mesh_hz", "mesh frequency [Hz]"),
 COLUMN_NAMES = tuple(c for c, _ in SI_COLUMNS)
 
 
-@dataclass
+@dataclass(slots=True)
 class TimeHistory:
     """One period of an orbit. SI (``si`` True): t [s], x [m], v = dx/dt [m/s], dte [m], force [N];
     dimensionless otherwise: t~, x~, x~', DTE~ = x~ + e~, W~ = W / (k_d1 b). ``phi``: mesh phase [rad]."""

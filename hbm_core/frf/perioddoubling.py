@@ -68,7 +68,7 @@ def period_doubling_branches(ctx, branch, depth, omega_min, omega_max, progress=
     it leaves and comes back; one that never enters it is left out), its stability and landmarks computed
     there only."""
     out = []
-    pds = [e for e in branch.events if e.type == "period_doubling" and e.located and hasattr(e, "info")]
+    pds = [e for e in branch.events if e.type == "period_doubling" and e.located and e.info is not None]
     done = set()  # doublings a branch already ended at (rejoined there): not started again
     for i, e in enumerate(pds):
         if i in done:

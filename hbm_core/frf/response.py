@@ -42,12 +42,15 @@ REFERENCE_RANGE = (0.2, 2.5)
 UPPER_MARGIN = 0.1
 
 
-@dataclass
+@dataclass(slots=True)
 class WindowTrace:
     """The branch through a window: the points inside it (``infos``, branch order from the low-frequency
-    end), the ``breaks`` between its segments, what was covered (``success``, ``message``) and the work."""
+    end), the ``breaks`` between its segments, what was covered (``success``, ``message``) and the work.
+    ``traced``: every point of the trace, inside the window or not (the detached-branch search deflates
+    their solutions)."""
 
     infos: list = field(default_factory=list)
+    traced: list = field(default_factory=list)
     breaks: list = field(default_factory=list)
     success: bool = False
     message: str = ""
@@ -164,7 +167,7 @@ def trace_window(ctx, omega_min, omega_max, progress=None) -> WindowTrace:
         back = (f"the continuation turned back near omega = {traced[k].omega:.6g} and retraced the branch to its "
                 f"start" if same else f"the branch came back to omega = {lo:.4g} on a second solution there")
         traced = traced[:k + 1] if same else traced
-    out.traced = traced   # the whole trace: the detached-branch search deflates its solutions (issue 23)
+    out.traced = traced
     n_seg, missed = driver.clip(ctx, traced, omega_min, omega_max, out.infos, out.breaks)
     out.end = traced[-1].omega if traced else out.start
     win = f"omega {omega_min:g}-{omega_max:g}"
@@ -290,7 +293,7 @@ def frequency_response(params: Params, omega_min: float = 0.2, omega_max: float 
     (True, 3)
     """
     _call = provenance.call_of("frequency_response", locals())
-    from .detached import attach, check_mode   # issue 23
+    from .detached import attach, check_mode
     check_mode(search)
     if not isinstance(params, Params):
         from ..model.params import as_params
@@ -329,7 +332,7 @@ def frequency_response(params: Params, omega_min: float = 0.2, omega_max: float 
                        "traced_range": [float(tr.traced_range[0]), float(tr.traced_range[1])],
                        "start_omega": tr.start},
                       breaks=breaks, stats_extra={"points_traced": tr.points_traced, "segments": segments})
-    attach(ctx, br, tr, search, omega_min, omega_max, events, stability)   # issue 23: detached branches
+    attach(ctx, br, tr, search, omega_min, omega_max, events, stability)   # the detached branches
     if period_doubling_depth and stability and events:
         # The period-2n branches inside a window can be born at doublings outside it (the baseline's period-2
         # branch over 0.657-1.805 crosses [0.8, 1.0]): they are switched onto from the period-one branch over
@@ -438,7 +441,7 @@ def solutions_at(branch: Branch, omega: float, problem: HBMProblem | None = None
     analyzer = analyzer or StabilityAnalyzer(problem.model)
     ctx = Context(problem, analyzer, None)
     out = []
-    pairs = [(p, q) for b in getattr(branch, "period_one_branches", lambda: [branch])()   # detached too
+    pairs = [(p, q) for b in branch.period_one_branches()   # detached too
              for p, q in zip(b.points[:-1], b.points[1:])]
     for a, b in pairs:
         if not ((a.omega - omega) * (b.omega - omega) <= 0.0 and a.omega != b.omega):

@@ -136,7 +136,7 @@ def product_assembler(R: int) -> ProductAssembler:
     return a
 
 
-@dataclass
+@dataclass(slots=True)
 class Samples:
     """Sampling points of one period for one coefficient vector.
 

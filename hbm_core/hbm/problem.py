@@ -29,6 +29,7 @@ import numpy as np
 from . import aft
 from ..common import checks
 from . import fourier
+from .contract import PeriodicProblem
 from ..common.errors import ParameterError
 from ..model.equation import E_PHIPHI, Model, forces
 from ..model.params import Params
@@ -45,7 +46,7 @@ def default_samples(R: int, aft: str = "exact", q: int = 8) -> int:
     return q * int(max(16, 2 * R))
 
 
-@dataclass
+@dataclass(slots=True)
 class NewtonResult:
     """Outcome of :func:`newton` (``success`` and ``message`` as in scipy's OptimizeResult).
 
@@ -82,8 +83,12 @@ class NewtonResult:
     residual: float
 
 
-class HBMProblem:
+class HBMProblem(PeriodicProblem):
     """Harmonic balance of Eq. (31a) for R harmonics: residual S(X, omega) and its Jacobian (Eq. 47).
+
+    It implements :class:`hbm_core.hbm.contract.PeriodicProblem`, the contract of the frequency-response
+    driver (each member's returns, shapes and cost are written there); its ``residual_u`` is the
+    :class:`~hbm_core.analysis.continuation.ResidualFunction` that the continuation traces.
 
     x(phi) = X[0] + sum_r X[2r-1] cos(r phi / period) + X[2r] sin(r phi / period), phi = omega t the mesh
     phase; the nonlinear forces are evaluated in time and transformed back (alternating frequency-time).
@@ -204,7 +209,8 @@ class HBMProblem:
         return val
 
     def residual_u(self, u, jac: bool = True):
-        """Continuation form: u = [X, omega] -> (S, [dS/dX | dS/domega]) (NLvib-style (R, dR))."""
+        """Continuation form: u = [X, omega] -> (S, [dS/dX | dS/domega]) (NLvib-style (R, dR));
+        ``jac=False``: S. One compiled AFT evaluation (PeriodicProblem.residual_u)."""
         self.nfev += 1
         self.njev += bool(jac)
         S, J = aft.evaluate(self, u[:-1], u[-1], jac)

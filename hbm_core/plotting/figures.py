@@ -17,20 +17,11 @@ import numpy as np
 
 from ..common.atomic import write_bytes
 from ..common.errors import ParameterError
+from ..results.branch import LANDMARK_KINDS
 
-# type: (marker, legend label, name in tables, marker size, filled, z-order). Large open markers lie
-# under small filled ones, so that a fold and an impact onset at the same frequency show both.
-EVENT_STYLE = {
-    "fold": ("v", "fold", "fold", 10, False, 5),
-    "period_doubling": ("s", "period doubling", "period doubling", 8, False, 5.1),
-    "neimark_sacker": ("D", "Neimark-Sacker", "Neimark-Sacker", 8, False, 5.1),
-    "contact_loss": ("^", "contact loss (min x = 1)", "contact loss", 6, True, 5.3),
-    "double_sided_impact": ("*", "double-sided impact (min x = -1)", "double-sided impact", 8, True, 5.4),
-    # refined kinds (Event.kind): the labels say which
-    "fold_nonsmooth": ("<", "non-smooth turning point (grazing corner)", "non-smooth turning point", 9, False, 5),
-    "contact_regained": (">", "contact regained (min x = 1)", "contact regained", 6, True, 5.3),
-    "coast_contact_left": ("P", "coast flank left (min x = -1)", "coast flank left", 8, True, 5.4),
-}
+#: how each landmark kind is drawn and named (marker, size, filled, z-order, label): declared once, beside
+#: the event types, in hbm_core.results.branch
+EVENT_STYLE = LANDMARK_KINDS
 
 PERIOD_COLORS = {1: "C0", 2: "C1", 4: "C2", 8: "C4", 16: "C5"}
 
@@ -159,10 +150,10 @@ def draw_branch(ax_rms, ax_mean, branch, color="C0", label=None, events=True, lw
 def draw_events(ax_rms, ax_mean, events, color):
     for ax, val in ((ax_rms, "rms"), (ax_mean, "mean")):
         for e, n in _clustered(events, val, ax):
-            m, _, _, ms, filled, z = EVENT_STYLE[e.kind]
+            k = EVENT_STYLE[e.kind]
             y = getattr(e, val)
-            ax.plot(e.omega, y, m, ms=ms, mfc=color if filled else "white", mec=color if not filled else "k",
-                    mew=1.1 if not filled else 0.5, zorder=z)
+            ax.plot(e.omega, y, k.marker, ms=k.size, mfc=color if k.filled else "white",
+                    mec=color if not k.filled else "k", mew=1.1 if not k.filled else 0.5, zorder=k.zorder)
             # markers that would pile up (four folds within 0.009): one, with their count
             if n > 1 and hasattr(ax, "annotate"):
                 ax.annotate(f"{n}x", (e.omega, y), xytext=(4, 3), textcoords="offset points", fontsize=7)
@@ -244,10 +235,10 @@ def _style_handles(events_seen, color="0.3", own_dashes=False):
     h = [Line2D([], [], color="k", ls="-", label="stable (HBM)"),
          Line2D([], [], color="k", ls="--", label="unstable (HBM)" + ("; each curve its own dashes, as in its "
                                                                        "legend entry" if own_dashes else ""))]
-    for t, (m, lab, _, ms, filled, _) in EVENT_STYLE.items():
+    for t, k in EVENT_STYLE.items():
         if t in events_seen:
-            h.append(Line2D([], [], marker=m, ls="none", ms=ms * 0.8, mfc=color if filled else "white",
-                            mec=color if not filled else "k", mew=1.0, label=lab))
+            h.append(Line2D([], [], marker=k.marker, ls="none", ms=k.size * 0.8, mfc=color if k.filled else "white",
+                            mec=color if not k.filled else "k", mew=1.0, label=k.label))
     return h
 
 
@@ -657,7 +648,7 @@ def simulation_figure(res, physical=False, title=None):
     fig, axs = plt.subplots(len(rows), 1, figsize=(8, 2.2 + 1.3 * sum(rows)), sharex=True,
                             constrained_layout=True, squeeze=False, gridspec_kw={"height_ratios": rows})
     a1 = axs[0, 0]
-    if si:   # SI columns in physical units (issue 20): um and N against s; x_m = b x~, so b = x_m / x~
+    if si:   # SI columns in physical units: um and N against s; x_m = b x~, so b = x_m / x~
         x, x_m = np.asarray(res["x"], float), np.asarray(res["x_m"], float)
         big = np.abs(x) > 1e-6
         b_um = 1e6 * float(np.median(x_m[big] / x[big])) if big.any() else None
@@ -761,7 +752,7 @@ def save(fig, path, dpi=130):
     _plt().close(fig)
 
 
-# -- SI figures of a gear pair (issue 20): rpm axis, mesh Hz on top, um and N on the value axes --------------
+# -- SI figures of a gear pair: rpm axis, mesh Hz on top, um and N on the value axes --------------
 #: panel -> (columns drawn, value-axis label, log scale)
 SI_PANELS = {
     "dte": (("dte_rms_um",), "DTE RMS [um]", True),
@@ -817,9 +808,9 @@ def si_frf_figure(branch, panels=("dte", "force"), title=None, markers=None):
                     continue
                 k = min(int(e.index), len(om) - 2)
                 t = (e.omega - om[k]) / (om[k + 1] - om[k]) if om[k + 1] != om[k] else 0.0
-                m, _, _, size, filled, z = EVENT_STYLE[e.kind]
-                ax.plot(rpm[k] + t * (rpm[k + 1] - rpm[k]), y[k] + t * (y[k + 1] - y[k]), m, ms=size * 0.8,
-                        color=color, mfc=color if filled else "none", zorder=z)
+                st = EVENT_STYLE[e.kind]
+                ax.plot(rpm[k] + t * (rpm[k + 1] - rpm[k]), y[k] + t * (y[k + 1] - y[k]), st.marker,
+                        ms=st.size * 0.8, color=color, mfc=color if st.filled else "none", zorder=st.zorder)
                 seen.add(e.kind)
         if log and all(np.all(branch.columns[c] > 0) for c in cols):
             ax.set_yscale("log")

@@ -36,7 +36,61 @@ import numpy as np
 from ..common.atomic import write_text
 from ..model.params import Params, from_dict
 
-EVENT_TYPES = ("fold", "period_doubling", "neimark_sacker", "contact_loss", "double_sided_impact")
+
+
+@dataclass(frozen=True, slots=True)
+class LandmarkKind:
+    """How one kind of landmark (:attr:`Event.kind`) is named and drawn.
+
+    Attributes
+    ----------
+    name : str
+        The kind, as :attr:`Event.kind` returns it.
+    type : str
+        The :attr:`Event.type` it belongs to (the kind itself, or the type it refines).
+    label : str
+        Legend label (says the level crossed, where there is one).
+    table : str
+        Name in tables and in the CLI's landmark lines.
+    marker : str
+        Matplotlib marker.
+    size : float
+        Marker size in points.
+    filled : bool
+        Filled in the curve's colour (else open, white face).
+    zorder : float
+        Drawing order: large open markers lie under small filled ones, so that a fold and an impact onset
+        at the same frequency show both.
+    """
+
+    name: str
+    type: str
+    label: str
+    table: str
+    marker: str
+    size: float
+    filled: bool
+    zorder: float
+
+
+#: every landmark kind by name: the five event types first (in the order of EVENT_TYPES), then the kinds
+#: that refine a type by its detail (Event.kind)
+LANDMARK_KINDS = {k.name: k for k in (
+    LandmarkKind("fold", "fold", "fold", "fold", "v", 10, False, 5),
+    LandmarkKind("period_doubling", "period_doubling", "period doubling", "period doubling", "s", 8, False, 5.1),
+    LandmarkKind("neimark_sacker", "neimark_sacker", "Neimark-Sacker", "Neimark-Sacker", "D", 8, False, 5.1),
+    LandmarkKind("contact_loss", "contact_loss", "contact loss (min x = 1)", "contact loss", "^", 6, True, 5.3),
+    LandmarkKind("double_sided_impact", "double_sided_impact", "double-sided impact (min x = -1)",
+                 "double-sided impact", "*", 8, True, 5.4),
+    LandmarkKind("fold_nonsmooth", "fold", "non-smooth turning point (grazing corner)", "non-smooth turning point",
+                 "<", 9, False, 5),
+    LandmarkKind("contact_regained", "contact_loss", "contact regained (min x = 1)", "contact regained", ">", 6,
+                 True, 5.3),
+    LandmarkKind("coast_contact_left", "double_sided_impact", "coast flank left (min x = -1)", "coast flank left",
+                 "P", 8, True, 5.4),
+)}
+#: the event types (Event.type): the kinds that refine none
+EVENT_TYPES = tuple(k.name for k in LANDMARK_KINDS.values() if k.type == k.name)
 CSV_COLUMNS = ("index", "omega", "mean", "rms", "rms_total", "min_x", "max_x", "stable",
                "mu1_re", "mu1_im", "mu2_re", "mu2_im", "contact", "period", "floquet_converged", "graze_distance",
                "branch")
@@ -52,7 +106,7 @@ def contact_state(min_x: float, max_x: float) -> str:
     return "single"
 
 
-@dataclass
+@dataclass(slots=True)
 class BranchPoint:
     """One periodic solution on a :class:`Branch` (all quantities dimensionless).
 
@@ -125,7 +179,7 @@ class BranchPoint:
                    d.get("floquet_converged", True), d.get("graze_distance", float("nan")))
 
 
-@dataclass
+@dataclass(slots=True)
 class Event:
     """A landmark located on a branch.
 
@@ -146,6 +200,9 @@ class Event:
         False if the bisection did not converge (``omega`` is then interpolated).
     detail : str
         Extra information in words.
+    info : object or None
+        In memory only (not serialised): the located solution (``frf.driver.PointInfo``), from which a
+        period doubling is switched onto its period-2 branch; None when the event was not located.
 
     Examples
     --------
@@ -164,6 +221,7 @@ class Event:
     multipliers: Any = None
     located: bool = True        # False if the bisection did not converge (omega is then interpolated)
     detail: str = ""
+    info: Any = field(default=None, repr=False, compare=False)   # in memory: the located solution
 
     @property
     def kind(self) -> str:
@@ -195,7 +253,7 @@ class Event:
                    d.get("min_x", np.nan), mu, d.get("located", True), d.get("detail", ""))
 
 
-@dataclass
+@dataclass(slots=True)
 class Branch:
     """A branch of periodic solutions over a frequency window, with its landmarks and what it covered.
 
@@ -255,7 +313,7 @@ class Branch:
     subbranches: list = field(default_factory=list)   # period-2, -4, ... branches (period doubling)
     origin: dict = None                               # for a sub-branch: where it was born
     provenance: dict = None                           # how it was made (results.provenance)
-    detached: list = field(default_factory=list)      # detached period-one branches (isolas), issue 23
+    detached: list = field(default_factory=list)      # detached period-one branches (isolas)
     search: dict = None                               # what the detached-branch search did
     #: extra per-point columns (name with its unit -> one value per point), e.g. the SI columns of
     #: hbm_core.frf.nvh; written into each point of branch.json and as extra columns of branch.csv

@@ -187,7 +187,7 @@ def _close_pool(ex, abort: bool):
         pr.join(10)
 
 
-@dataclass
+@dataclass(slots=True)
 class StudyResult:
     study: Study
     curves: list = field(default_factory=list)     # dicts: label, changes, status, error, branch

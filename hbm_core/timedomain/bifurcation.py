@@ -23,7 +23,7 @@ from .sweeps import frequencies, steady_state
 from .integrator import Integrator
 
 
-@dataclass
+@dataclass(slots=True)
 class DiagramPoint:
     omega: float
     direction: str

@@ -169,7 +169,7 @@ def _profile_arrays(value, name, lo=None):
     return pt, pv
 
 
-@dataclass
+@dataclass(slots=True)
 class AdvanceResult:
     """The result of :func:`integrate` or of one :meth:`hbm_core.Integrator.advance` call.
 
@@ -209,6 +209,9 @@ class AdvanceResult:
         RMS of x - mean (the dynamic part).
     nfev, naccept, nreject : int
         Right-hand-side evaluations, accepted and rejected steps.
+    integrator : Integrator or None
+        From :func:`integrate`: the integrator, at the end state (its ``x``, ``v``, ``y``); None from
+        :meth:`Integrator.advance` (the caller holds it).
 
     Examples
     --------
@@ -235,6 +238,7 @@ class AdvanceResult:
     nfev: int = 0
     naccept: int = 0
     nreject: int = 0
+    integrator: "Integrator | None" = field(default=None, repr=False, compare=False)
 
     @property
     def t(self) -> np.ndarray:

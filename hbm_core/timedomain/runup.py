@@ -26,7 +26,7 @@ from ..model.params import Params
 from .integrator import Integrator, Profile
 
 
-@dataclass
+@dataclass(slots=True)
 class RunUp:
     """A run-up (``direction`` "up") or run-down ("down").
 
@@ -64,7 +64,7 @@ class RunUp:
                        self.success, self.message)
 
 
-@dataclass
+@dataclass(slots=True)
 class RunUpSI:
     """A run in SI: rpm [rpm], orders [um] (n_windows, n_orders), the waterfall (spectrum_rpm: block speeds,
     spectrum_hz [Hz], spectrum [um]), hz_per_rpm = z_p / 60 (mesh Hz per pinion rpm)."""

@@ -23,7 +23,7 @@ from ..model.equation import Model
 from .integrator import Integrator
 
 
-@dataclass
+@dataclass(slots=True)
 class SweepPoint:
     """The steady state at one frequency of a time-integration :func:`sweep` (dimensionless).
 
