@@ -34,8 +34,9 @@ def cmd_bifurcation(args):
     from ..results import provenance
     call = provenance.call_of("diagram", {"params": params, "omegas": om, "samples": args.samples,
                                           "max_periods": args.max_periods})
+    from ..frf.nvh import SIColumns
     br = frequency_response(params, args.omega_min, args.omega_max, period_doubling_depth=args.depth,
-                            progress=_branch_progress(prog))
+                            progress=_branch_progress(prog), record=SIColumns(conv) if conv is not None else None)
     prog("time integration", 0, 2 * len(om))   # the count (and its time estimate) starts here
     pts = diagram(params, om, samples=args.samples, max_periods=args.max_periods,
                   progress=lambda k, n, p: prog(f"time integration {k}/{n}: omega = {p.omega:.4f} ({p.direction} "
@@ -43,8 +44,6 @@ def cmd_bifurcation(args):
     prog.done()
     points = [p.to_dict() for p in pts]
     if conv is not None:   # the speed as pinion rpm and mesh Hz, the Poincare samples of x in um (x = b x~)
-        from ..frf.nvh import attach
-        attach(br, conv)
         b_um = 1e6 * conv.gear_pair.b
         for q in points:
             q.update(rpm=float(conv.rpm_from_omega(q["omega"])), mesh_hz=float(conv.mesh_hz_from_omega(q["omega"])),
@@ -66,7 +65,7 @@ def cmd_bifurcation(args):
                       + ([_csv_value(q["rpm"]), _csv_value(q["mesh_hz"]), _csv_value(v_um)] if si else []))
              for q in points for v, v_um in zip(q["poincare"], q.get("poincare_um", q["poincare"]))]
     write_text(os.path.join(args.out, "bifurcation.csv"), "\n".join(rows) + "\n")
-    provenance.write_sidecar(os.path.join(args.out, "bifurcation.csv"), doc["provenance"])
+    provenance.write_sidecar(os.path.join(args.out, "bifurcation.csv"), doc["provenance"], br.inputs())
     from ..plotting.figures import bifurcation_figure, save
     periods = [str(q) for q in sorted({b.period for b in br.all_branches()})]   # each period once
     periods = " and ".join([", ".join(periods[:-1]), periods[-1]] if len(periods) > 1 else periods)

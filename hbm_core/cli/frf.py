@@ -39,15 +39,16 @@ def cmd_frf(args):
     _prepare_out(args.out)
     prog = Progress(args.quiet, "frf")
     t0, c0 = time.perf_counter(), _compiled()
+    record = None
+    if conv is not None:   # the SI columns, part of the run: one vectorised pass over each branch (frf.nvh)
+        from ..frf.nvh import SIColumns
+        record = SIColumns(conv)
     br = frequency_response(params, args.omega_min, args.omega_max, harmonics=args.harmonics,
                             n_samples=args.samples, aft=args.aft, direction=args.direction,
                             settings=settings, period_doubling_depth=args.period_doubling_depth,
-                            progress=_branch_progress(prog), search=args.search)
+                            progress=_branch_progress(prog), search=args.search, record=record)
     wall = time.perf_counter() - t0
     prog.done()
-    if conv is not None:   # the SI columns (issue 20): one vectorised pass over the branch (hbm_core.frf.nvh)
-        from ..frf.nvh import attach
-        attach(br, conv)
     br.to_json(os.path.join(args.out, "branch.json"))
     br.to_csv(os.path.join(args.out, "branch.csv"))
     if args.plot:

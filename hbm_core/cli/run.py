@@ -45,12 +45,11 @@ def cmd_run(args):
         _say(args, f"2/4 frequency response {args.omega_min}-{args.omega_max} with stability")
         prog = Progress(args.quiet, "frf")
         c0 = _compiled()
-        br = frequency_response(params, args.omega_min, args.omega_max, progress=_branch_progress(prog))
+        from ..frf.nvh import SIColumns
+        br = frequency_response(params, args.omega_min, args.omega_max, progress=_branch_progress(prog),
+                                record=SIColumns(conv) if conv is not None else None)
         prog.done()
         compiled = _compile_note(c0)
-        if conv is not None:
-            from ..frf.nvh import attach
-            attach(br, conv)
         br.to_json(os.path.join(args.out, "branch.json"))
         br.to_csv(os.path.join(args.out, "branch.csv"))
         _say(args, f"    {len(br.points)} points, {_n(len(br.events), 'landmark')} in {br.stats['time_total_s']:.2f} s"
@@ -89,7 +88,7 @@ def cmd_run(args):
         write_text(os.path.join(args.out, f"fmu_{name}.csv"), _records_csv(r, ("contact", "impacts")))
         from ..results import provenance
         provenance.write_sidecar(os.path.join(args.out, f"fmu_{name}.csv"), provenance.collect(
-            None, provenance.cli_settings(args, fmu_start=name)))
+            None, provenance.cli_settings(args, fmu_start=name)), br.inputs())
     sols = solutions_at(br, args.omega)
     _say(args, "4/4 plot and summary")
     last = slice(-101, -1)   # the last mesh period (100 samples)

@@ -52,10 +52,10 @@ def cmd_runup(args):
         runs.append(r.in_si(conv, rate))
     br = None
     if not args.no_hbm:
-        from ..frf.nvh import attach
+        from ..frf.nvh import SIColumns
         from ..frf.response import frequency_response
         prog = Progress(args.quiet, "frf")
-        br = attach(frequency_response(params, lo, hi, progress=_branch_progress(prog)), conv)
+        br = frequency_response(params, lo, hi, progress=_branch_progress(prog), record=SIColumns(conv))
         prog.done()
     cols = ["direction", "rpm", "mesh_hz"] + [f"dte_o{m}_um" for m in range(1, args.orders + 1)]
     lines = [",".join(cols)]

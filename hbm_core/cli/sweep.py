@@ -71,7 +71,8 @@ def cmd_sweep(args):
     lines = [",".join(keys + tuple(extra))] + [",".join([_csv_value(getattr(p, k)) for k in keys]
                                                         + [_csv_value(c[k]) for k in extra]) for p, c in zip(pts, si)]
     write_text(os.path.join(args.out, "sweep.csv"), "\n".join(lines) + "\n")
-    provenance.write_sidecar(os.path.join(args.out, "sweep.csv"), doc["provenance"])
+    provenance.write_sidecar(os.path.join(args.out, "sweep.csv"), doc["provenance"],
+                             provenance.inputs_of(params, doc.get("physical")))
     if args.plot:
         from ..plotting.figures import save, sweep_figure
         br = None

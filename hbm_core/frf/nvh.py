@@ -338,14 +338,61 @@ def branch_columns(branch, conversion, n_per_mesh: int = N_PER_MESH) -> dict:
     return {c: np.asarray(out[c], dtype=float) for c in COLUMN_NAMES}
 
 
+@dataclass(frozen=True, slots=True)
+class SIColumns:
+    """The SI columns of a gear pair as a branch's record hook (a ``results.branch.PointRecord``):
+    ``frequency_response(conv.params, ..., record=SIColumns(conv))`` computes them as part of the run, and
+    the run's provenance holds what rebuilds them (the gear pair's fields, ``n_per_mesh``).
+
+    ``conversion``: the gear pair's :class:`~hbm_core.model.physical.Conversion`; ``n_per_mesh``: samples
+    per mesh period of the orbit (:func:`branch_columns`)."""
+
+    conversion: Conversion
+    n_per_mesh: int = N_PER_MESH
+
+    KIND = "si_columns"
+
+    def __post_init__(self):
+        if not isinstance(self.conversion, Conversion):
+            raise ParameterError("conversion", self.conversion,
+                                 "must be a gear pair's conversion (GearPair.dimensionless())")
+        _check_n_per_mesh(self.n_per_mesh)
+
+    def __repr__(self):   # the provenance's call shows this: the gear pair itself is in the inputs
+        return f"SIColumns(n_per_mesh={self.n_per_mesh})"
+
+    def columns(self, branch) -> dict:
+        return branch_columns(branch, self.conversion, self.n_per_mesh)
+
+    def settings(self) -> dict:
+        return {"kind": self.KIND, "n_per_mesh": int(self.n_per_mesh), "columns": list(COLUMN_NAMES)}
+
+    def physical(self) -> dict:
+        c = self.conversion
+        return {"gear_pair": c.gear_pair.to_dict(), "scales": c.scales.to_dict(), "zero": list(c.zero),
+                "static_force_N": c.static_force}
+
+    @classmethod
+    def from_settings(cls, settings: dict, physical: dict) -> "SIColumns":
+        """The record of ``settings()`` for the gear pair of ``physical`` (a branch's), its scales checked
+        against the recorded ones (a conversion that changed would give other columns)."""
+        from ..model.physical import gear_pair_from_dict
+        if settings.get("kind") != cls.KIND:
+            raise ParameterError("record.kind", settings.get("kind"), f'must be "{cls.KIND}"')
+        rec = cls(gear_pair_from_dict(physical["gear_pair"]).dimensionless(), settings["n_per_mesh"])
+        if rec.physical() != physical:
+            raise ParameterError("physical", "the recorded gear pair", "converts to other scales with this "
+                                 "version of hbm_core than the recorded ones: the columns would differ")
+        return rec
+
+
 def attach(branch, conversion, n_per_mesh: int = N_PER_MESH):
     """Fill ``branch.columns`` (and its sub-branches') with the SI columns and ``branch.physical`` with the
-    gear pair, its scales and the excitation terms that were zero; returns the branch."""
-    for b in branch.all_branches():
-        b.columns = branch_columns(b, conversion, n_per_mesh)
-    branch.physical = {"gear_pair": conversion.gear_pair.to_dict(), "scales": conversion.scales.to_dict(),
-                       "zero": list(conversion.zero), "static_force_N": conversion.static_force}
-    return branch
+    gear pair, its scales and the excitation terms that were zero, after the run; returns the branch.
+    The same as ``frequency_response(..., record=SIColumns(conversion, n_per_mesh))`` (which records them
+    as part of the run)."""
+    from ..results.branch import record_points
+    return record_points(branch, SIColumns(conversion, n_per_mesh))
 
 
 def sweep_time_history(point, params, conversion=None, n_per_mesh: int = N_PER_MESH, rtol: float = 1e-10,

@@ -19,7 +19,7 @@ from ..common.errors import ParameterError
 from ..hbm.problem import DEFAULT_R, HBMProblem
 from ..model.params import Params
 from ..results import provenance
-from ..results.branch import Branch
+from ..results.branch import Branch, PointRecord, record_points
 from . import driver
 from .perioddoubling import period_doubling_branches
 from .driver import Context, PointInfo
@@ -211,7 +211,7 @@ def frequency_response(params: Params, omega_min: float = 0.2, omega_max: float 
                        harmonics: int = DEFAULT_R, n_samples: int | None = None, aft: str = "exact",
                        direction: str = "up", settings: ContinuationSettings | None = None,
                        events: bool = True, stability: bool = True, period_doubling_depth: int = 0,
-                       progress=None, search: str = "default") -> Branch:
+                       progress=None, search: str = "default", record=None) -> Branch:
     """Period-one branch inside [omega_min, omega_max] with Floquet stability and located landmarks.
 
     Multi-term harmonic balance (``harmonics`` harmonics, alternating frequency-time scheme with the
@@ -257,6 +257,10 @@ def frequency_response(params: Params, omega_min: float = 0.2, omega_max: float 
         The budget of the search for detached branches (isolas, high-amplitude branches not connected to
         the low-frequency end; ``hbm_core.frf.detached``): kept in ``Branch.detached``, the search recorded
         in ``Branch.search`` and summarised in ``message``.
+    record : PointRecord, optional
+        Extra columns of every point, computed as part of the run (``hbm_core.results.branch.PointRecord``,
+        e.g. the SI columns of a gear pair, ``hbm_core.frf.nvh.SIColumns(conv)``): into ``Branch.columns``
+        of the branch and of its sub- and detached branches, its settings into the provenance.
 
     Returns
     -------
@@ -268,7 +272,7 @@ def frequency_response(params: Params, omega_min: float = 0.2, omega_max: float 
     ------
     ParameterError
         For a parameter of the wrong type, NaN or out of range (the window, ``harmonics``,
-        ``n_samples``, ``aft``, ``direction``, ``period_doubling_depth``, ``settings``).
+        ``n_samples``, ``aft``, ``direction``, ``period_doubling_depth``, ``settings``, ``record``).
 
     See Also
     --------
@@ -303,6 +307,9 @@ def frequency_response(params: Params, omega_min: float = 0.2, omega_max: float 
         raise ParameterError("aft", aft, 'must be "exact" or "uniform"')
     if settings is not None and not isinstance(settings, ContinuationSettings):
         raise ParameterError("settings", type(settings).__name__, "must be a hbm_core.ContinuationSettings")
+    if record is not None and not isinstance(record, PointRecord):
+        raise ParameterError("record", type(record).__name__, "must be a hbm_core.results.branch.PointRecord "
+                                                              "(columns(branch), settings(), physical())")
     if progress is not None and not callable(progress):
         raise ParameterError("progress", type(progress).__name__, "must be a function progress(omega, n_points)")
     if not isinstance(direction, str) or direction not in ("up", "down"):
@@ -348,6 +355,8 @@ def frequency_response(params: Params, omega_min: float = 0.2, omega_max: float 
                                               "stability": stability,
                                               "period_doubling_depth": period_doubling_depth,
                                               "search": search})
+    if record is not None:
+        record_points(br, record)
     return br
 
 

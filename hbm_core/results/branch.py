@@ -17,10 +17,16 @@
 columns of :data:`CSV_COLUMNS` (``branch`` 0: this branch; k: the k-th of its period-n sub-branches,
 then of its detached branches, :meth:`Branch.all_branches`).
 
-A branch of an SI gear pair (``hbm_core.frf.nvh.attach``) has extra ``columns`` (names with units:
-``rpm, mesh_hz, dte_rms_um, ..., force_o5_N``): each JSON point carries them as keys, the CSV as
-columns after ``branch``, and ``physical`` holds the gear pair, its scales and its zero terms. A
-dimensionless branch has none of them (absent, not NaN).
+A branch can record extra columns at its points, as part of the run: a :class:`PointRecord` (the record
+hook, as BifurcationKit's ``record_from_solution``) passed to ``frequency_response(..., record=...)``. The
+SI columns of a gear pair are one (``hbm_core.frf.nvh.SIColumns``; names with units: ``rpm, mesh_hz,
+dte_rms_um, ..., force_o5_N``): each JSON point carries them as keys, the CSV as columns after ``branch``,
+``physical`` holds the gear pair, its scales and its zero terms, and the record's settings are in the
+provenance. A dimensionless branch has none of them (absent, not NaN).
+
+``branch.csv.provenance.json``, the CSV's sidecar, holds what rebuilds the CSV: the ``inputs`` (the
+parameter set and, for a gear pair, ``physical``) and the ``provenance`` (the call's settings, the record's
+settings, the versions); ``hbm_core.frf.rerun.rerun`` recomputes the branch from it alone.
 """
 
 from __future__ import annotations
@@ -29,7 +35,7 @@ import csv
 import io
 import json
 from dataclasses import dataclass, field
-from typing import Any
+from typing import Any, Protocol, runtime_checkable
 
 import numpy as np
 
@@ -586,8 +592,56 @@ class Branch:
             write_text(path, text)
             if self.provenance is not None:
                 from .provenance import write_sidecar
-                write_sidecar(path, self.provenance)
+                write_sidecar(path, self.provenance, self.inputs())
         return text
+
+    def inputs(self) -> dict:
+        """What the run started from, for the CSV's sidecar: the parameter set (TOML names) and, for a gear
+        pair, ``physical`` (the SI gear pair's fields, its scales, the zero terms)."""
+        from .provenance import inputs_of
+        return inputs_of(self.params, self.physical)
+
+
+@runtime_checkable
+class PointRecord(Protocol):
+    """Extra columns recorded for every point of a branch, as part of its run (the record hook; in
+    BifurcationKit ``record_from_solution``). ``frequency_response(..., record=rec)`` calls it on the
+    finished branch and on each of its sub-branches and detached branches (:func:`record_points`).
+
+    Methods
+    -------
+    columns(branch) -> dict of str to ndarray
+        Column name (with its unit, e.g. ``dte_rms_um``) -> one value per point of ``branch.points``,
+        float arrays of that length; the same names for every branch. Computed over the whole branch at
+        once (vectorised: the SI columns of a 300-point branch take ~0.1 s).
+    settings() -> dict
+        JSON: everything that, with the branch's ``physical``, rebuilds the record (``kind`` names it);
+        written into the provenance's settings as ``record``.
+    physical() -> dict or None
+        What the branch keeps beside the columns as :attr:`Branch.physical` (the SI gear pair, its
+        scales and zero terms), or None.
+    """
+
+    def columns(self, branch: "Branch") -> dict:
+        ...
+
+    def settings(self) -> dict:
+        ...
+
+    def physical(self) -> dict | None:
+        ...
+
+
+def record_points(branch: Branch, record: PointRecord) -> Branch:
+    """Fill ``columns`` of ``branch`` and of its sub- and detached branches from ``record``, ``physical`` from
+    ``record.physical()``, and put ``record.settings()`` into the provenance's settings (if the branch has a
+    provenance); returns the branch."""
+    for b in branch.all_branches():
+        b.columns = record.columns(b)
+    branch.physical = record.physical()
+    if branch.provenance is not None:
+        branch.provenance["settings"]["record"] = record.settings()
+    return branch
 
 
 def _without_times(o):

@@ -9,6 +9,8 @@ A provenance record (a dict, written as the ``provenance`` key of every JSON res
   metadata; nothing is imported; a missing one is omitted);
 * ``command``: the command line (``hbm-core ...``) when run from the CLI, and ``call``: the API call with
   its arguments;
+* in a CSV's sidecar, beside the record, ``inputs``: the parameter set and the gear pair's content (not
+  only the command line's path to a file);
 * ``settings``: every setting of the run (solver, tolerances, sweep and bifurcation settings);
 * ``started``: the start time (UTC, ISO 8601) and ``durations_s``: wall times, the only entries that
   differ between two runs with the same inputs (tests/test_provenance.py).
@@ -141,9 +143,23 @@ def sidecar_path(path) -> str:
     return os.fspath(path) + ".provenance.json"
 
 
-def write_sidecar(path, record: dict) -> None:
-    """Write ``<path>.provenance.json`` (atomically) for the file ``path``."""
-    doc = {"file": os.path.basename(os.fspath(path)), "provenance": record}
+def inputs_of(params, physical: dict | None = None) -> dict:
+    """What a run started from, for a CSV's sidecar: the parameter set (TOML names) and, for a gear pair,
+    ``physical`` (its SI fields, scales and zero terms)."""
+    d = {"params": params.to_dict()}
+    if physical is not None:
+        d["physical"] = physical
+    return d
+
+
+def write_sidecar(path, record: dict, inputs: dict | None = None) -> None:
+    """Write ``<path>.provenance.json`` (atomically) for the file ``path``: ``file`` (its name), ``inputs``
+    (what the run started from: the parameter set, the gear pair's content; given by the writer) and the
+    ``provenance`` record."""
+    doc = {"file": os.path.basename(os.fspath(path))}
+    if inputs is not None:
+        doc["inputs"] = inputs
+    doc["provenance"] = record
     write_text(sidecar_path(path), json.dumps(_plain(doc), indent=1) + "\n")
 
 

@@ -441,7 +441,8 @@ def _write(res: StudyResult, out: str, plot: bool, gear_pair=None):
             from ..frf.nvh import attach
             attach(br, gear_pair)
         br.to_csv(os.path.join(out, f"{st.name}_{_slug(label)}.csv"))
-        provenance.write_sidecar(os.path.join(out, f"{st.name}_{_slug(label)}.csv"), doc["provenance"])
+        provenance.write_sidecar(os.path.join(out, f"{st.name}_{_slug(label)}.csv"), doc["provenance"],
+                                 br.inputs())
     if plot:
         from ..plotting.figures import frf_figure, save
         from ..timedomain.sweeps import SweepPoint
