@@ -125,3 +125,40 @@ def test_a_study_document_and_its_csvs_hold_provenance(tmp_path, monkeypatch):
     assert all("provenance" not in c["branch"] for c in doc["curves"])   # one record for the document
     side = json.loads((tmp_path / "small_a.csv.provenance.json").read_text())
     assert side["file"] == "small_a.csv" and side["provenance"] == rec
+
+
+def test_an_si_csv_is_rebuilt_byte_for_byte_from_its_sidecar_alone(tmp_path, monkeypatch):
+    """The sidecar of ``frf --gear-pair truck-axle`` holds the gear pair's fields (not a name or a path), the
+    parameter set and the SI columns' settings: from it alone, in another folder, the same CSV."""
+    from hbm_core.frf.rerun import rerun
+    from hbm_core.model.physical import gear_pair_preset
+    out = tmp_path / "o"
+    assert main(["frf", "--gear-pair", "truck-axle", "--rpm", "1000", "8000", "--out", str(out), "-q"]) == 0
+    csv_bytes = (out / "branch.csv").read_bytes()
+    doc = json.loads((out / "branch.json").read_text())
+    side = json.loads((out / "branch.csv.provenance.json").read_text())
+    assert side["inputs"]["params"] == doc["params"]
+    assert side["inputs"]["physical"]["gear_pair"] == gear_pair_preset("truck-axle").to_dict() == \
+        doc["physical"]["gear_pair"]
+    assert side["provenance"]["settings"]["record"]["kind"] == "si_columns"
+    assert side["provenance"]["settings"]["record"]["n_per_mesh"] == 256
+    alone = tmp_path / "elsewhere"
+    alone.mkdir()
+    (alone / "side.json").write_bytes((out / "branch.csv.provenance.json").read_bytes())
+    for f in out.iterdir():
+        f.unlink()
+    monkeypatch.chdir(alone)
+    br = rerun(alone / "side.json", alone / "again")
+    assert (alone / "again" / "branch.csv").read_bytes() == csv_bytes
+    assert br.columns["rpm"][0] == pytest.approx(1000.0) and br.columns["rpm"][-1] == pytest.approx(8000.0)
+    again = json.loads((alone / "again" / "branch.csv.provenance.json").read_text())
+    assert again["inputs"] == side["inputs"]
+    assert again["provenance"]["settings"] == side["provenance"]["settings"]
+
+
+def test_rerun_refuses_a_sidecar_that_does_not_record_a_frequency_response(tmp_path):
+    from hbm_core.frf.rerun import rerun
+    path = tmp_path / "s.json"
+    path.write_text(json.dumps({"file": "sweep.csv", "provenance": {"call": "sweep(...)", "settings": {}}}))
+    with pytest.raises(hc.ParameterError, match="not the sidecar of a frequency response"):
+        rerun(path)

@@ -1,4 +1,4 @@
-"""Results files hold every branch and plain numbers (issue 14)."""
+"""Results files hold every branch and plain numbers, and a CSV's sidecar rebuilds it."""
 
 import csv
 import json
@@ -24,3 +24,9 @@ def test_branch_csv_has_the_subbranch_rows_with_their_period_and_plain_numbers(t
         for c in numeric:
             float(r[c])                     # numpy 2 wrote np.float64(...) in the multiplier columns
     assert {r["period"] for r in rows} >= {"1", "2"}
+    # the sidecar holds the parameter set and every setting: from it alone, the same CSV (sub-branch rows too)
+    from hbm_core.frf.rerun import rerun
+    side = json.loads((out / "branch.csv.provenance.json").read_text())
+    assert side["inputs"] == {"params": doc["params"]} and "record" not in side["provenance"]["settings"]
+    rerun(out / "branch.csv.provenance.json", tmp_path / "again")
+    assert (tmp_path / "again" / "branch.csv").read_bytes() == (out / "branch.csv").read_bytes()

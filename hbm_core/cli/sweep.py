@@ -63,9 +63,14 @@ def cmd_sweep(args):
     if conv is not None:
         doc["physical"] = {"gear_pair": conv.gear_pair.to_dict(), "scales": conv.scales.to_dict(),
                            "zero": list(conv.zero)}
+    si_settings = {}
+    if conv is not None:   # the SI columns' settings: samples per mesh period, the integrator's tolerances
+        from ..frf.nvh import sweep_time_history
+        si_settings = {"si_columns": {**provenance.defaults_of(sweep_columns),
+                                      **provenance.defaults_of(sweep_time_history)}}
     doc["provenance"] = provenance.collect(call, provenance.cli_settings(
         args, omegas=om, **{**provenance.defaults_of(sweep), **provenance.defaults_of(steady_state),
-                            "max_periods": args.max_periods}))
+                            "max_periods": args.max_periods, **si_settings}))
     write_text(os.path.join(args.out, "sweep.json"), json.dumps(doc, indent=1))
     extra = list(si[0]) if si and si[0] else []
     lines = [",".join(keys + tuple(extra))] + [",".join([_csv_value(getattr(p, k)) for k in keys]
