@@ -86,9 +86,9 @@ class NewtonResult:
 class HBMProblem(PeriodicProblem):
     """Harmonic balance of Eq. (31a) for R harmonics: residual S(X, omega) and its Jacobian (Eq. 47).
 
-    It implements :class:`hbm_core.hbm.contract.PeriodicProblem`, the contract of the frequency-response
-    driver (each member's returns, shapes and cost are written there); its ``residual_u`` is the
-    :class:`~hbm_core.analysis.continuation.ResidualFunction` that the continuation traces.
+    It implements ``hbm_core.hbm.contract.PeriodicProblem``, the contract of the frequency-response driver
+    (each member's returns, shapes and cost are written there); its ``residual_u`` is the
+    ``hbm_core.analysis.continuation.ResidualFunction`` that the continuation traces.
 
     x(phi) = X[0] + sum_r X[2r-1] cos(r phi / period) + X[2r] sin(r phi / period), phi = omega t the mesh
     phase; the nonlinear forces are evaluated in time and transformed back (alternating frequency-time).

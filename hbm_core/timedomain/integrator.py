@@ -211,7 +211,7 @@ class AdvanceResult:
         Right-hand-side evaluations, accepted and rejected steps.
     integrator : Integrator or None
         From :func:`integrate`: the integrator, at the end state (its ``x``, ``v``, ``y``); None from
-        :meth:`Integrator.advance` (the caller holds it).
+        :meth:`hbm_core.Integrator.advance` (the caller holds it).
 
     Examples
     --------
