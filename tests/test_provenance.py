@@ -162,3 +162,24 @@ def test_rerun_refuses_a_sidecar_that_does_not_record_a_frequency_response(tmp_p
     path.write_text(json.dumps({"file": "sweep.csv", "provenance": {"call": "sweep(...)", "settings": {}}}))
     with pytest.raises(hc.ParameterError, match="not the sidecar of a frequency response"):
         rerun(path)
+
+
+@pytest.mark.parametrize("extra", [["--omega-min", "0.3", "--omega-max", "0.35", "--direction", "down"],
+                                   ["--gear-pair", "truck-axle", "--rpm", "2000", "3000"]],
+                         ids=["dimensionless", "si"])
+def test_a_sweep_csv_is_rebuilt_byte_for_byte_from_its_sidecar_alone(tmp_path, extra):
+    """The sweep's sidecar holds its parameter set (and the gear pair's fields), the frequencies, the
+    direction and the SI columns' settings: from it alone, the same sweep.csv."""
+    from hbm_core.cli.sweep import rerun_sweep
+    out = tmp_path / "o"
+    assert main(["sweep", *extra, "--points", "3", "--max-periods", "300", "--out", str(out), "-q"]) == 0
+    text = (out / "sweep.csv").read_text()
+    side = json.loads((out / "sweep.csv.provenance.json").read_text())
+    s = side["provenance"]["settings"]
+    assert s["direction"] == ("down" if "--direction" in extra else "both")   # the run's, not a default
+    assert ("physical" in side["inputs"]) == ("--gear-pair" in extra) and ("si_columns" in s) == ("--gear-pair" in extra)
+    alone = tmp_path / "side.json"
+    alone.write_bytes((out / "sweep.csv.provenance.json").read_bytes())
+    for f in out.iterdir():
+        f.unlink()
+    assert rerun_sweep(alone) == text

@@ -21,6 +21,52 @@ def _grid(lo, hi, n):
     return np.round(np.linspace(lo, hi, n), 12)
 
 
+#: the columns of sweep.csv (SweepPoint attributes), before the SI columns of a gear pair
+KEYS = ("omega", "direction", "mean", "rms", "rms_total", "min_x", "max_x", "period", "periods")
+
+
+def sweep_rows(params, conv, om, direction, max_periods, progress=None):
+    """(SweepPoints, SI columns of each) of the sweep over ``om``; the SI columns (one period integrated
+    again from its end state; NaN if not periodic) with a gear pair's conversion ``conv``, else empty."""
+    from ..timedomain.sweeps import sweep
+    pts = sweep(params, om, direction, max_periods=max_periods, progress=progress)
+    si = [{} for _ in pts]
+    if conv is not None:
+        from ..frf.nvh import sweep_columns
+        si = sweep_columns(pts, params, conv)
+    return pts, si
+
+
+def sweep_csv(pts, si) -> str:
+    """sweep.csv: the columns :data:`KEYS`, then the SI columns if any; plain numbers."""
+    extra = list(si[0]) if si and si[0] else []
+    lines = [",".join(KEYS + tuple(extra))] + [",".join([_csv_value(getattr(p, k)) for k in KEYS]
+                                                        + [_csv_value(c[k]) for k in extra]) for p, c in zip(pts, si)]
+    return "\n".join(lines) + "\n"
+
+
+def rerun_sweep(sidecar) -> str:
+    """sweep.csv computed again from its sidecar alone (``sweep.csv.provenance.json``: the parameter set,
+    the gear pair's fields, the frequencies and settings); returns the CSV text."""
+    import json
+    from ..model.params import from_dict
+    with open(sidecar, encoding="utf-8") as fh:
+        doc = json.load(fh)
+    rec = doc.get("provenance") or {}
+    if not str(rec.get("call", "")).startswith("sweep(") or "inputs" not in doc:
+        raise ParameterError("sidecar", os.fspath(sidecar), "is not the sidecar of a sweep with its inputs")
+    s, inputs = rec["settings"], doc["inputs"]
+    conv = None
+    if "physical" in inputs:
+        from ..model.physical import gear_pair_from_dict
+        conv = gear_pair_from_dict(inputs["physical"]["gear_pair"]).dimensionless()
+        if conv.scales.to_dict() != inputs["physical"]["scales"]:
+            raise ParameterError("physical", "the recorded gear pair", "converts to other scales than the "
+                                 "recorded ones: the SI columns would differ")
+    pts, si = sweep_rows(from_dict(inputs["params"]), conv, s["omegas"], s["direction"], s["max_periods"])
+    return sweep_csv(pts, si)
+
+
 def cmd_sweep(args):
     import numpy as np
     from ..common.atomic import write_text
@@ -49,15 +95,10 @@ def cmd_sweep(args):
     from ..timedomain.sweeps import steady_state
     call = provenance.call_of("sweep", {"params": params, "omegas": om, "direction": args.direction,
                                         "max_periods": args.max_periods})
-    pts = sweep(params, om, args.direction, max_periods=args.max_periods,
-                progress=lambda k, n, p: prog(f"{k}/{n} omega = {p.omega:.4f} ({p.direction})", k, n))
+    pts, si = sweep_rows(params, conv, om, args.direction, args.max_periods,
+                         progress=lambda k, n, p: prog(f"{k}/{n} omega = {p.omega:.4f} ({p.direction})", k, n))
     prog.done()
-    keys = ("omega", "direction", "mean", "rms", "rms_total", "min_x", "max_x", "period", "periods")
-    # SI columns of each periodic point (one period integrated again from its end state; NaN if not periodic)
-    si = [{} for _ in pts]
-    if conv is not None:
-        from ..frf.nvh import sweep_columns
-        si = sweep_columns(pts, params, conv)
+    keys = KEYS
     doc = {"params": params.to_dict(), "points": [{k: getattr(p, k) for k in keys} | {"poincare": p.poincare} | c
                                                   for p, c in zip(pts, si)], "version": __version__}
     if conv is not None:
@@ -65,17 +106,14 @@ def cmd_sweep(args):
                            "zero": list(conv.zero)}
     si_settings = {}
     if conv is not None:   # the SI columns' settings: samples per mesh period, the integrator's tolerances
-        from ..frf.nvh import sweep_time_history
+        from ..frf.nvh import sweep_columns, sweep_time_history
         si_settings = {"si_columns": {**provenance.defaults_of(sweep_columns),
                                       **provenance.defaults_of(sweep_time_history)}}
     doc["provenance"] = provenance.collect(call, provenance.cli_settings(
         args, omegas=om, **{**provenance.defaults_of(sweep), **provenance.defaults_of(steady_state),
-                            "max_periods": args.max_periods, **si_settings}))
+                            "max_periods": args.max_periods, "direction": args.direction, **si_settings}))
     write_text(os.path.join(args.out, "sweep.json"), json.dumps(doc, indent=1))
-    extra = list(si[0]) if si and si[0] else []
-    lines = [",".join(keys + tuple(extra))] + [",".join([_csv_value(getattr(p, k)) for k in keys]
-                                                        + [_csv_value(c[k]) for k in extra]) for p, c in zip(pts, si)]
-    write_text(os.path.join(args.out, "sweep.csv"), "\n".join(lines) + "\n")
+    write_text(os.path.join(args.out, "sweep.csv"), sweep_csv(pts, si))
     provenance.write_sidecar(os.path.join(args.out, "sweep.csv"), doc["provenance"],
                              provenance.inputs_of(params, doc.get("physical")))
     if args.plot:
