@@ -6,6 +6,7 @@ resonance) and a loaded truck-axle hypoid defined in hbm_core.model.physical (``
 
 from __future__ import annotations
 
+import dataclasses
 import math
 import warnings
 
@@ -295,7 +296,7 @@ def test_orders_on_an_impacting_orbit_within_the_truncation(branches):
     X2[: len(p.X)] = p.X
     r2 = newton(HBMProblem(br.params, R=2 * R), X2, p.omega, tol=1e-12)
     assert r2.success
-    p2 = type(p)(**{**p.__dict__, "X": r2.X})
+    p2 = dataclasses.replace(p, X=r2.X)   # (BranchPoint has slots: no __dict__)
     ti = _integrated_period(br.params, p, n=512, settle=200)
     for which in ("dte", "force"):
         # the same 512 samples per period on both sides: the force is kinked at contact loss, and its DFT
