@@ -14,8 +14,8 @@ from .progress import Progress, _branch_progress, _compile_note, _compiled
 
 def _landmark_lines(br, conv=None):
     """Landmarks of a branch by frequency (the JSON keeps the branch order); with a gear pair also in rpm."""
-    from ..plotting.figures import EVENT_STYLE
-    return [f"  {EVENT_STYLE[e.kind][1]:42s} omega = {e.omega:.6f}  RMS = {e.rms:.5f}  mean = {e.mean:.5f}"
+    from ..results.branch import LANDMARK_KINDS
+    return [f"  {LANDMARK_KINDS[e.kind].label:42s} omega = {e.omega:.6f}  RMS = {e.rms:.5f}  mean = {e.mean:.5f}"
             + (f"  ({conv.rpm_from_omega(e.omega):.1f} pinion rpm)" if conv is not None else "")
             + ("" if e.located else "  (not located: interpolated)")
             for e in sorted(br.events, key=lambda e: e.omega)]
@@ -39,15 +39,16 @@ def cmd_frf(args):
     _prepare_out(args.out)
     prog = Progress(args.quiet, "frf")
     t0, c0 = time.perf_counter(), _compiled()
+    record = None
+    if conv is not None:   # the SI columns, part of the run: one vectorised pass over each branch (frf.nvh)
+        from ..frf.nvh import SIColumns
+        record = SIColumns(conv)
     br = frequency_response(params, args.omega_min, args.omega_max, harmonics=args.harmonics,
                             n_samples=args.samples, aft=args.aft, direction=args.direction,
                             settings=settings, period_doubling_depth=args.period_doubling_depth,
-                            progress=_branch_progress(prog), search=args.search)
+                            progress=_branch_progress(prog), search=args.search, record=record)
     wall = time.perf_counter() - t0
     prog.done()
-    if conv is not None:   # the SI columns (issue 20): one vectorised pass over the branch (hbm_core.frf.nvh)
-        from ..frf.nvh import attach
-        attach(br, conv)
     br.to_json(os.path.join(args.out, "branch.json"))
     br.to_csv(os.path.join(args.out, "branch.csv"))
     if args.plot:
@@ -69,7 +70,7 @@ def cmd_frf(args):
     for sb in br.subbranches:
         _say(args, f"period-{sb.period} branch from the period doubling at omega = {sb.origin['omega']:.6f}: "
                    f"{len(sb.points)} points, omega {sb.omega.min():.4f}-{sb.omega.max():.4f} ({_plain(sb.message)})")
-    for db in br.detached:   # issue 23
+    for db in br.detached:
         _say(args, f"detached period-one branch: {len(db.points)} points ({_plain(db.message)})")
     if br.subbranches:
         _say(args, f"{_n(len(br.subbranches), 'period-doubling sub-branch', 'period-doubling sub-branches')} in {wall - t1:.2f} s; total {wall:.2f} s")

@@ -20,7 +20,8 @@ def cmd_run(args):
     import numpy as np
     from ..common.atomic import write_text
     from ..frf.response import frequency_response, solutions_at
-    from ..plotting.figures import EVENT_STYLE, fmu_runs_figure, frf_figure, save
+    from ..plotting.figures import fmu_runs_figure, frf_figure, save
+    from ..results.branch import LANDMARK_KINDS
     from ..common import checks
     from . import fmurun
     params, conv = gear_pair_from_args(args)
@@ -50,12 +51,11 @@ def cmd_run(args):
         _say(args, f"2/4 frequency response {args.omega_min}-{args.omega_max} with stability")
         prog = Progress(args.quiet, "frf")
         c0 = _compiled()
-        br = frequency_response(params, args.omega_min, args.omega_max, progress=_branch_progress(prog))
+        from ..frf.nvh import SIColumns
+        br = frequency_response(params, args.omega_min, args.omega_max, progress=_branch_progress(prog),
+                                record=SIColumns(conv) if conv is not None else None)
         prog.done()
         compiled = _compile_note(c0)
-        if conv is not None:
-            from ..frf.nvh import attach
-            attach(br, conv)
         br.to_json(os.path.join(args.out, "branch.json"))
         br.to_csv(os.path.join(args.out, "branch.csv"))
         _say(args, f"    {len(br.points)} points, {_n(len(br.events), 'landmark')} in {br.stats['time_total_s']:.2f} s"
@@ -94,7 +94,7 @@ def cmd_run(args):
         write_text(os.path.join(args.out, f"fmu_{name}.csv"), _records_csv(r, ("contact", "impacts")))
         from ..results import provenance
         provenance.write_sidecar(os.path.join(args.out, f"fmu_{name}.csv"), provenance.collect(
-            None, provenance.cli_settings(args, fmu_start=name)))
+            None, provenance.cli_settings(args, fmu_start=name)), br.inputs())
     sols = solutions_at(br, args.omega)
     _say(args, "4/4 plot and summary")
     last = slice(-101, -1)   # the last mesh period (100 samples)
@@ -106,7 +106,7 @@ def cmd_run(args):
                          f"{args.periods} mesh periods", failed=failed), os.path.join(args.out, "fmu_runs.png"))
     # summary: landmarks by frequency, fixed precision
     rows = ["| landmark | omega | RMS | mean |", "|---|---|---|---|"]
-    rows += [f"| {EVENT_STYLE[e.kind][2]} | {e.omega:.6f} | {e.rms:.5f} | {e.mean:.5f} |"
+    rows += [f"| {LANDMARK_KINDS[e.kind].table} | {e.omega:.6f} | {e.rms:.5f} | {e.mean:.5f} |"
              for e in sorted(br.events, key=lambda e: e.omega)]
     sol_rows = ["| solution | RMS | mean | stable | max abs(mu) |", "|---|---|---|---|---|"]
     sol_rows += [f"| {i} | {s.rms:.5f} | {s.mean:.5f} | {'yes' if s.stable else 'no'} | "

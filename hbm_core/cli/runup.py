@@ -1,5 +1,5 @@
 """``hbm-core runup``: run-up / run-down of an SI gear pair at a rate in rpm/s, with order tracking of the mesh
-orders and a waterfall, over the HBM's order-1 frequency response (issue 20)."""
+orders and a waterfall, over the HBM's order-1 frequency response."""
 
 from __future__ import annotations
 
@@ -49,10 +49,10 @@ def cmd_runup(args):
         runs.append(r.in_si(conv, rate))
     br = None
     if not args.no_hbm:
-        from ..frf.nvh import attach
+        from ..frf.nvh import SIColumns
         from ..frf.response import frequency_response
         prog = Progress(args.quiet, "frf")
-        br = attach(frequency_response(params, lo, hi, progress=_branch_progress(prog)), conv)
+        br = frequency_response(params, lo, hi, progress=_branch_progress(prog), record=SIColumns(conv))
         prog.done()
     cols = ["direction", "rpm", "mesh_hz"] + [f"dte_o{m}_um" for m in range(1, args.orders + 1)]
     lines = [",".join(cols)]

@@ -19,7 +19,7 @@ from ..common.errors import ParameterError
 from ..hbm.problem import DEFAULT_R, HBMProblem
 from ..model.params import Params
 from ..results import provenance
-from ..results.branch import Branch
+from ..results.branch import Branch, PointRecord, record_points
 from . import driver
 from .perioddoubling import period_doubling_branches
 from .driver import Context, PointInfo
@@ -42,12 +42,15 @@ REFERENCE_RANGE = (0.2, 2.5)
 UPPER_MARGIN = 0.1
 
 
-@dataclass
+@dataclass(slots=True)
 class WindowTrace:
     """The branch through a window: the points inside it (``infos``, branch order from the low-frequency
-    end), the ``breaks`` between its segments, what was covered (``success``, ``message``) and the work."""
+    end), the ``breaks`` between its segments, what was covered (``success``, ``message``) and the work.
+    ``traced``: every point of the trace, inside the window or not (the detached-branch search deflates
+    their solutions)."""
 
     infos: list = field(default_factory=list)
+    traced: list = field(default_factory=list)
     breaks: list = field(default_factory=list)
     success: bool = False
     message: str = ""
@@ -164,7 +167,7 @@ def trace_window(ctx, omega_min, omega_max, progress=None) -> WindowTrace:
         back = (f"the continuation turned back near omega = {traced[k].omega:.6g} and retraced the branch to its "
                 f"start" if same else f"the branch came back to omega = {lo:.4g} on a second solution there")
         traced = traced[:k + 1] if same else traced
-    out.traced = traced   # the whole trace: the detached-branch search deflates its solutions (issue 23)
+    out.traced = traced
     n_seg, missed = driver.clip(ctx, traced, omega_min, omega_max, out.infos, out.breaks)
     out.end = traced[-1].omega if traced else out.start
     win = f"omega {omega_min:g}-{omega_max:g}"
@@ -208,7 +211,7 @@ def frequency_response(params: Params, omega_min: float = 0.2, omega_max: float 
                        harmonics: int = DEFAULT_R, n_samples: int | None = None, aft: str = "exact",
                        direction: str = "up", settings: ContinuationSettings | None = None,
                        events: bool = True, stability: bool = True, period_doubling_depth: int = 0,
-                       progress=None, search: str = "default") -> Branch:
+                       progress=None, search: str = "default", record=None) -> Branch:
     """Period-one branch inside [omega_min, omega_max] with Floquet stability and located landmarks.
 
     Multi-term harmonic balance (``harmonics`` harmonics, alternating frequency-time scheme with the
@@ -254,6 +257,10 @@ def frequency_response(params: Params, omega_min: float = 0.2, omega_max: float 
         The budget of the search for detached branches (isolas, high-amplitude branches not connected to
         the low-frequency end; ``hbm_core.frf.detached``): kept in ``Branch.detached``, the search recorded
         in ``Branch.search`` and summarised in ``message``.
+    record : PointRecord, optional
+        Extra columns of every point, computed as part of the run (``hbm_core.results.branch.PointRecord``,
+        e.g. the SI columns of a gear pair, ``hbm_core.frf.nvh.SIColumns(conv)``): into ``Branch.columns``
+        of the branch and of its sub- and detached branches, its settings into the provenance.
 
     Returns
     -------
@@ -265,7 +272,7 @@ def frequency_response(params: Params, omega_min: float = 0.2, omega_max: float 
     ------
     ParameterError
         For a parameter of the wrong type, NaN or out of range (the window, ``harmonics``,
-        ``n_samples``, ``aft``, ``direction``, ``period_doubling_depth``, ``settings``).
+        ``n_samples``, ``aft``, ``direction``, ``period_doubling_depth``, ``settings``, ``record``).
 
     See Also
     --------
@@ -290,7 +297,7 @@ def frequency_response(params: Params, omega_min: float = 0.2, omega_max: float 
     (True, 3)
     """
     _call = provenance.call_of("frequency_response", locals())
-    from .detached import attach, check_mode   # issue 23
+    from .detached import attach, check_mode
     check_mode(search)
     if not isinstance(params, Params):
         from ..model.params import as_params
@@ -300,6 +307,9 @@ def frequency_response(params: Params, omega_min: float = 0.2, omega_max: float 
         raise ParameterError("aft", aft, 'must be "exact" or "uniform"')
     if settings is not None and not isinstance(settings, ContinuationSettings):
         raise ParameterError("settings", type(settings).__name__, "must be a hbm_core.ContinuationSettings")
+    if record is not None and not isinstance(record, PointRecord):
+        raise ParameterError("record", type(record).__name__, "must be a hbm_core.results.branch.PointRecord "
+                                                              "(columns(branch), settings(), physical())")
     if progress is not None and not callable(progress):
         raise ParameterError("progress", type(progress).__name__, "must be a function progress(omega, n_points)")
     if not isinstance(direction, str) or direction not in ("up", "down"):
@@ -329,7 +339,7 @@ def frequency_response(params: Params, omega_min: float = 0.2, omega_max: float 
                        "traced_range": [float(tr.traced_range[0]), float(tr.traced_range[1])],
                        "start_omega": tr.start},
                       breaks=breaks, stats_extra={"points_traced": tr.points_traced, "segments": segments})
-    attach(ctx, br, tr, search, omega_min, omega_max, events, stability)   # issue 23: detached branches
+    attach(ctx, br, tr, search, omega_min, omega_max, events, stability)   # the detached branches
     if period_doubling_depth and stability and events:
         # The period-2n branches inside a window can be born at doublings outside it (the baseline's period-2
         # branch over 0.657-1.805 crosses [0.8, 1.0]): they are switched onto from the period-one branch over
@@ -345,6 +355,8 @@ def frequency_response(params: Params, omega_min: float = 0.2, omega_max: float 
                                               "stability": stability,
                                               "period_doubling_depth": period_doubling_depth,
                                               "search": search})
+    if record is not None:
+        record_points(br, record)
     return br
 
 
@@ -438,7 +450,7 @@ def solutions_at(branch: Branch, omega: float, problem: HBMProblem | None = None
     analyzer = analyzer or StabilityAnalyzer(problem.model)
     ctx = Context(problem, analyzer, None)
     out = []
-    pairs = [(p, q) for b in getattr(branch, "period_one_branches", lambda: [branch])()   # detached too
+    pairs = [(p, q) for b in branch.period_one_branches()   # detached too
              for p, q in zip(b.points[:-1], b.points[1:])]
     for a, b in pairs:
         if not ((a.omega - omega) * (b.omega - omega) <= 0.0 and a.omega != b.omega):

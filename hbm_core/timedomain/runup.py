@@ -1,5 +1,5 @@
 """Run-up and run-down as on a test rig: time integration of Eq. (31a) through a speed ramp, with order
-tracking of the mesh orders and a waterfall (issue 20).
+tracking of the mesh orders and a waterfall.
 
 The mesh frequency follows a :class:`~hbm_core.timedomain.integrator.Profile` ramp (the integrator integrates
 the mesh phase, phi' = omega~, so the orders stay exact in phase through the ramp). Order tracking is
@@ -26,7 +26,7 @@ from ..model.params import Params
 from .integrator import Integrator, Profile
 
 
-@dataclass
+@dataclass(slots=True)
 class RunUp:
     """A run-up (``direction`` "up") or run-down ("down").
 
@@ -64,7 +64,7 @@ class RunUp:
                        self.success, self.message)
 
 
-@dataclass
+@dataclass(slots=True)
 class RunUpSI:
     """A run in SI: rpm [rpm], orders [um] (n_windows, n_orders), the waterfall (spectrum_rpm: block speeds,
     spectrum_hz [Hz], spectrum [um]), hz_per_rpm = z_p / 60 (mesh Hz per pinion rpm)."""
