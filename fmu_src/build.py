@@ -26,7 +26,6 @@ import shutil
 import subprocess
 import sys
 import tempfile
-import time
 import uuid
 import zipfile
 from pathlib import Path
@@ -41,7 +40,8 @@ RUNTIME = HERE / "runtime.py"
 PACKAGES = ("hbm_core", "fmu_src")
 #: what the FMU does not bundle: the command line and the plots (hbm_core), the binding's sources and this
 #: build (fmu_src); the FMU's Python needs only the library and the slave's package
-BUNDLE_IGNORE = {"hbm_core": ("cli", "plotting"), "fmu_src": ("*.c", "*.h", "build.py", "kernelcache.py", "install_binding.py")}
+BUNDLE_IGNORE = {"hbm_core": ("cli", "plotting"),
+                 "fmu_src": ("*.c", "*.h", "build.py", "kernelcache.py", "install_binding.py", "archive.py")}
 
 # unit name -> SI base-unit exponents
 UNIT_DEFS = {
@@ -392,22 +392,11 @@ def build_fmu(script: Path, dest: str | os.PathLike, packages=(), key: str | Non
     return out, problems
 
 
-#: the modes of the FMU's zip entries: regular files 0644, folders 0755 (zipfile's default for written data is
-#: 0600 with no file type: unzipped into a shared model folder, nobody else could read modelDescription.xml)
-FILE_MODE, DIR_MODE = 0o100644, 0o040755
-
-
-def zip_entry(name: str) -> zipfile.ZipInfo:
-    info = zipfile.ZipInfo(name, date_time=time.localtime()[:6])
-    info.compress_type = zipfile.ZIP_DEFLATED
-    info.external_attr = ((DIR_MODE if name.endswith("/") else FILE_MODE) << 16) | (0x10 if name.endswith("/") else 0)
-    return info
-
-
 def _write_fmu(out, items, xml, so, dll, model_id, runtime_src, manifest, binding_txt, kernels, documentation,
                interface):
     """The FMU's zip, written atomically to ``out``; every entry with FILE_MODE or DIR_MODE."""
     from hbm_core.common.atomic import atomic_open
+    from .archive import zip_entry
     with atomic_open(out, "wb") as fh, zipfile.ZipFile(fh, "w", zipfile.ZIP_DEFLATED) as zout:
         def put(name, data):
             zout.writestr(zip_entry(name), data)

@@ -138,7 +138,7 @@ def write_ssp(fmu_path, out, values: dict, ssv_name: str, connectors, start: flo
     ssd = system_structure(fmu_path, component, ssv_name, connectors, start, stop, step, name)
     ssv = parameter_set(fmu_path, values, Path(ssv_name).stem, description)
     from hbm_core.common.atomic import atomic_open
-    from .build import zip_entry   # regular-file modes (0644), as in the FMU
+    from .archive import zip_entry   # regular-file modes (0644), as in the FMU
     with atomic_open(out, "wb") as fh, zipfile.ZipFile(fh, "w", zipfile.ZIP_DEFLATED) as z:
         z.writestr(zip_entry("SystemStructure.ssd"), ssd)
         z.writestr(zip_entry(f"resources/{fmu_path.name}"), fmu_path.read_bytes())
