@@ -67,7 +67,13 @@ class Field:
             if isinstance(value, (str, bytes, dict)) or not hasattr(value, "__iter__"):
                 raise ParameterError(self.name, value, "must be a list of finite numbers (coefficients after the "
                                      "mean: cos 1, sin 1, cos 2, ... of the mesh phase)")
-            return tuple(checks.real(f"{self.name}[{i}]", c) for i, c in enumerate(value))
+            import itertools   # the length first: 100 000 coefficients are refused at once, not after reading
+            values = list(itertools.islice(value, checks.MAX_SERIES + 1))
+            if len(values) > checks.MAX_SERIES:
+                n = len(value) if hasattr(value, "__len__") else f"more than {checks.MAX_SERIES}"
+                raise ParameterError(self.name, f"{n} coefficients", f"must have at most {checks.MAX_SERIES} "
+                                     f"coefficients ({checks.MAX_HARMONICS} mesh harmonics, cos and sin)")
+            return tuple(checks.real(f"{self.name}[{i}]", c) for i, c in enumerate(values))
         if (self.lo, self.hi) == (checks.PHYS_MIN, checks.PHYS_MAX):
             return checks.physical(self.name, value, zero_ok=self.zero_ok)   # every scale a normal float
         return checks.real(self.name, value, self.lo, self.hi)
@@ -168,6 +174,11 @@ def check_fields(values: dict) -> dict:
         if f.requires is not None and out[k] is not None and out[f.requires] is None:
             raise ParameterError(k, out[k], f"goes with {f.requires} [{GEAR_PAIR_FIELDS[f.requires].unit}]; "
                                  + f.why)
+    if out.get("c_d1") == 0.0 and out.get("c_c1"):
+        # Eq. (31a) damps the coast flank with r_da c_d1 (r_da = c_c1 / c_d1, Eq. 31g): no coast damping
+        # without drive-side damping (it was dropped silently: zeta = 0)
+        raise ParameterError("c_c1", out["c_c1"], "needs c_d1 > 0: the coast damping is r_da c_d1 (Eq. 31g, r_da = "
+                             "c_c1 / c_d1), so with c_d1 = 0 it would be zero")
     return out
 
 

@@ -446,12 +446,14 @@ class GearPair:
 
     @classmethod
     def from_dimensionless(cls, params: Params, *, b: float, k_d1: float, I_p: float, lambda_pd1: float,
-                           lambda_gd1: float, z_p: int, z_g: int, T_p: float = 0.0) -> "GearPair":
+                           lambda_gd1: float, z_p: int, z_g: int, T_p: float | None = None) -> "GearPair":
         """The gear pair whose :meth:`dimensionless` form is ``params``, given the scale quantities: the
         inverse of Eqs. (18)-(31). I_g = I_p lambda_gd1^2 / (sigma lambda_pd1^2) (31c); mesh damping ratio
         zeta (1 + sigma) (31b); coast means r_k k_d1, r_p lambda_pd1, r_g lambda_gd1 (31i, n, o); series
         times their means, TE times b (Eq. 30). Damping is the ratio when r_da = 1, else c_d1 and c_c1 =
-        r_da c_d1. T_p (not part of ``params``' model) is as given.
+        r_da c_d1. T_p: as given, else from T~p (Eq. 31d, consistent form): T_p = T~p b omega_n^2 I_p /
+        lambda_pd1 = T~p b k_d1 lambda_pd1 (1 + sigma), so that the pair's :meth:`dimensionless` gives
+        ``params.Tp`` back.
 
         Raises
         ------
@@ -472,6 +474,8 @@ class GearPair:
             c_d1 = 2.0 * ratio * math.sqrt(k_d1 * I_p / (lambda_pd1**2 * (1.0 + p.sigma)))
             damping = dict(c_d1=c_d1, c_c1=p.r_da * c_d1)
         scaled = lambda key, mean: tuple(c * mean for c in getattr(p, key))
+        if T_p is None:
+            T_p = p.Tp * b * k_d1 * lambda_pd1 * (1.0 + p.sigma)
         return cls(z_p=z_p, z_g=z_g, I_p=I_p, I_g=I_g, lambda_pd1=lambda_pd1, lambda_gd1=lambda_gd1, k_d1=k_d1,
                    b=b, T_p=T_p, lambda_pc1=l_pc1, lambda_gc1=l_gc1, k_c1=k_c1, **damping,
                    k_d=scaled("k_d", k_d1), k_c=scaled("k_c", k_c1), lambda_pd=scaled("lambda_pd", lambda_pd1),
