@@ -89,7 +89,7 @@ def main(argv=None):
     span = a.periods * T
     h = T / a.steps_per_period
     n = int(round(span / h))
-    x0 = hc.Model(p).static_deflection(0.0)   # the FMU's init = rest: the balance at phase phi0 = 0 (issue 24)
+    x0 = hc.Model(p).static_deflection(0.0)   # the FMU's init = rest: the balance at phase phi0 = 0
     tt = np.arange(1, n + 1) * h
     # the baseline: one continuous integration with output at the communication points
     integrate(p, x0, 0.0, (0, 10.0), omega=w)

@@ -8,7 +8,7 @@ Every run extracts the FMU to a new temporary folder, as fmpy's simulate_fmu doe
 --fresh uses a new cache folder (HBM_CORE_FMU_CACHE): the first run copies the bundle there and loads the
 kernels shipped in the FMU (or compiles them, on another numba, Python or CPU); that run's time and its
 log lines are reported separately. --fresh-home gives every C run a new, empty HOME (and no cache
-folder): each is a first use on this machine (issue 19: <= 5 s to the first init = hbm step).
+folder): each is a first use on this machine (the target: <= 5 s to the first init = hbm step).
 --python runs the C host on that Python (HBM_CORE_PYTHON), e.g. a venv of another CPython.
 """
 

@@ -1,11 +1,11 @@
 """Full baseline frequency response 0.2-2.5 with stability (hbm-core) vs a plain scipy solve_ivp sweep
 over 40 frequencies (DOP853, rtol 1e-8, events at the switching surfaces), measured in one run.
-``--si``: the SI columns of issue 20 (hbm_core.frf.nvh.attach: DTE, mesh force, orders) for the paper's Section
+``--si``: the SI columns (hbm_core.frf.nvh.attach: DTE, mesh force, orders) for the paper's Section
 4.1 and the truck-axle gear pairs: frf alone and frf + SI columns, best-of and median of ``--repeat``.
 ``--windows``: frequency-response windows (every solution inside, traced from the linear end) next to the
 full curve, best-of and median of ``--repeat``, with the load average before and after.
-``--search``: the full curve with the detached-branch search none / default / thorough (issue 23), on the
-baseline and on issue 23's reproducer (which has an isola), wall and CPU time, best-of ``--repeat``.
+``--search``: the full curve with the detached-branch search none / default / thorough on the
+baseline and on a random set with an isola, wall and CPU time, best-of ``--repeat``.
 
     python benchmarks/bench_frf.py [--out results.json] [--quick] [--windows] [--search] [--si]
 """
@@ -76,7 +76,7 @@ def windows(p, a):
                   a.out)
 
 
-#: issue 23's reproducer: a random set around Table 1 with an isola over omega 0.412-0.855
+#: a random set around Table 1 with an isola over omega 0.412-0.855
 REPRO = dict(Tp=0.07390453452806227, zeta=0.031304237136294884, sigma=0.4043548507129156, r_k=1.452152830620001,
              k_d=(-0.025900236191580574, 0.018801652939073304), k_c=(-0.04656265825076843, 0.03380104080426152),
              lambda_pd=(0.010692061189417823, 0.0), lambda_pc=(0.010692061189417823, 0.0),
@@ -87,7 +87,7 @@ def searches(p, a):
     import time
     load0 = os.getloadavg()
     rows = {}
-    for name, q in (("baseline", p), ("issue23_reproducer", hc.Params(**REPRO))):
+    for name, q in (("baseline", p), ("isola_set", hc.Params(**REPRO))):
         for mode in ("none", "default", "thorough"):
             cpu = []
 

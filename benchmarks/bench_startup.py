@@ -1,4 +1,4 @@
-"""Start-up and first-run times of whole processes, as a user meets them (issue 14).
+"""Start-up and first-run times of whole processes, as a user meets them.
 
 Each row runs a command in a fresh process and times it from the outside (wall clock), next to
 `python -c pass` and to the floor that any numerical command pays (numpy + numba + one cached kernel).

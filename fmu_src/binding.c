@@ -178,7 +178,7 @@ static void merge_logged(Instance *S, fmi2Status *status) {
 }
 
 /* --------------------------------------------------------------------------------------- Python */
-/* Which Python runs the slave (issue 19), in this order; each candidate is checked before it is used:
+/* Which Python runs the slave, in this order; each candidate is checked before it is used:
  *   1. the host's own interpreter, when the process already runs one (fmpy; or another FMU of ours):
  *      found with dlsym(RTLD_DEFAULT, "Py_IsInitialized");
  *   2. HBM_CORE_PYTHON, the path of a python executable;

@@ -38,7 +38,7 @@ if HAVE_NUMBA:
     from numba import carray
 
 #: the longest communication step, in dimensionless time (a few seconds of integration: ~1.6e5 mesh
-#: periods at omega = 1); a longer one is refused instead of blocking the host for hours (issue 13, item 7)
+#: periods at omega = 1); a longer one is refused instead of blocking the host for hours
 MAX_STEP_SPAN = 1.0e6
 #: integrator steps per communication step (all of its event-buffer refills together)
 MAX_STEPS_PER_STEP = 2_000_000

@@ -1,5 +1,5 @@
 """The FMU's binaries (fmu_src/binding.c: linux64, and win64 with mingw-w64 if installed) are compiled once when the project is installed (pyproject.toml's [tool.setuptools] ext-modules and cmdclass name this command), so that
-`hbm-core build-fmu` needs no C compiler (issue 19). It is not a Python extension module: it embeds
+`hbm-core build-fmu` needs no C compiler. It is not a Python extension module: it embeds
 whichever CPython >= 3.10 it finds at run time (fmu_src/pyapi.h), so it is built without Python.h and
 without libpython. Where it cannot be built (no compiler, not linux x86_64) the install still succeeds
 and build-fmu compiles it itself, or says why it cannot."""

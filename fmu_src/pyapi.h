@@ -1,6 +1,6 @@
 /* The part of the CPython C API that binding.c uses, reached at run time through dlsym, so that one
  * binary runs under every CPython from 3.10 on without Python.h, without DT_NEEDED on libpython and
- * without a RUNPATH (issue 19).
+ * without a RUNPATH.
  *
  * Only functions that every CPython 3.10-3.13 exports are used, and only through their function form
  * (the Py_INCREF / PyTuple_GET_ITEM / PyUnicode_Check macros of Python.h read object layouts that differ

@@ -7,7 +7,7 @@ It hosts a pythonfmu ``Fmi2Slave`` and knows nothing of the model:
   ``$HBM_CORE_FMU_CACHE``, or a temporary folder when neither is writable), where numba's cache lives
   beside the sources. The FMU ships the kernels compiled at build (resources/<package>/__pycache__);
   on another numba, Python or CPU they are compiled once, with a Warning saying so.
-* isolation (issue 19): the packages are imported under names unique to the bundle's content
+* isolation (two builds never share code): the packages are imported under names unique to the bundle's content
   (``hbm_core_<digest>``, by a finder on sys.meta_path), and their absolute imports of each other
   (``from hbm_core.x import y``) are mapped to those names by their own ``__builtins__.__import__``:
   two builds in one process, or a host that imported another hbm_core, never share a module, and the

@@ -45,7 +45,7 @@ def cmd_frf(args):
                             progress=_branch_progress(prog), search=args.search)
     wall = time.perf_counter() - t0
     prog.done()
-    if conv is not None:   # the SI columns (issue 20): one vectorised pass over the branch (hbm_core.frf.nvh)
+    if conv is not None:   # the SI columns: one vectorised pass over the branch (hbm_core.frf.nvh)
         from ..frf.nvh import attach
         attach(br, conv)
     br.to_json(os.path.join(args.out, "branch.json"))
@@ -69,7 +69,7 @@ def cmd_frf(args):
     for sb in br.subbranches:
         _say(args, f"period-{sb.period} branch from the period doubling at omega = {sb.origin['omega']:.6f}: "
                    f"{len(sb.points)} points, omega {sb.omega.min():.4f}-{sb.omega.max():.4f} ({_plain(sb.message)})")
-    for db in br.detached:   # issue 23
+    for db in br.detached:   # the isolas the search found
         _say(args, f"detached period-one branch: {len(db.points)} points ({_plain(db.message)})")
     if br.subbranches:
         _say(args, f"{_n(len(br.subbranches), 'period-doubling sub-branch', 'period-doubling sub-branches')} in {wall - t1:.2f} s; total {wall:.2f} s")

@@ -1,5 +1,5 @@
 """``hbm-core runup``: run-up / run-down of an SI gear pair at a rate in rpm/s, with order tracking of the mesh
-orders and a waterfall, over the HBM's order-1 frequency response (issue 20)."""
+orders and a waterfall, over the HBM's order-1 frequency response."""
 
 from __future__ import annotations
 

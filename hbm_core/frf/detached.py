@@ -3,7 +3,7 @@ low-frequency end that response.trace_window starts from.
 
 Continuation from the linear end finds every solution on that one curve of S(X, omega) = 0 (Eq. 46),
 nothing else. A gear pair with backlash can have other curves: double-sided-impact ("rattle") orbits
-of large amplitude that never join the primary branch (issue 23). They are searched for at a few
+of large amplitude that never join the primary branch. They are searched for at a few
 frequencies, by two kinds of seeds:
 
 * time integration (Eq. 31a, the event-located DOP853 of timedomain.py) from high-energy states, a
@@ -33,8 +33,8 @@ SEARCH_MODES = ("none", "default", "thorough")
 
 #: Budgets of the modes: search frequencies (spread over the traced range), time-integration starts
 #: per frequency, their length in mesh periods and tolerance, Newton seeds of impact shape per frequency
-#: (deflated or not), iterations per Newton solve. Chosen from measurements (issue 23's reproducer and
-#: two random sets with isolas, seeds 26 and 72 of the issue's distribution; at six frequencies inside
+#: (deflated or not), iterations per Newton solve. Chosen from measurements (a random set with an isola over
+#: omega 0.412-0.855, and two more with isolas, seeds 26 and 72 of the same distribution; at six frequencies inside
 #: each isola): from one frequency inside, 2 integration starts reach the isola at 15 of 18 frequencies,
 #: 2 impact shapes at 16, both together at 17 (none at 0.005 above a lower fold); 8 x 4 starts, 12 x (2 +
 #: 2) and 10 x (2 + 2) all find the three isolas. The default takes 12 frequencies (an isola narrower

@@ -3,7 +3,7 @@
 All period-one solutions at the starting frequency come from the frequency
 response over a window that contains it: every solution of the branch traced
 from the low-frequency end, and of the detached branches its search found
-(issue 23), each corrected onto the frequency with its Floquet stability; one is
+(frf/detached.py), each corrected onto the frequency with its Floquet stability; one is
 picked by a rule; its orbit is polished by shooting (so the start is on the
 exact periodic orbit, not on the truncated series) and the state is read at the
 requested mesh phase.

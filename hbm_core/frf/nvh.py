@@ -1,4 +1,4 @@
-"""What an NVH engineer reads off a periodic solution, in SI where the scales are known (issue 20).
+"""What an NVH engineer reads off a periodic solution, in SI where the scales are known.
 
 From one period of the orbit (an HBM branch point's coefficients, or a time-integrated steady state):
 

@@ -164,7 +164,7 @@ def trace_window(ctx, omega_min, omega_max, progress=None) -> WindowTrace:
         back = (f"the continuation turned back near omega = {traced[k].omega:.6g} and retraced the branch to its "
                 f"start" if same else f"the branch came back to omega = {lo:.4g} on a second solution there")
         traced = traced[:k + 1] if same else traced
-    out.traced = traced   # the whole trace: the detached-branch search deflates its solutions (issue 23)
+    out.traced = traced   # the whole trace: the detached-branch search deflates its solutions
     n_seg, missed = driver.clip(ctx, traced, omega_min, omega_max, out.infos, out.breaks)
     out.end = traced[-1].omega if traced else out.start
     win = f"omega {omega_min:g}-{omega_max:g}"
@@ -290,7 +290,7 @@ def frequency_response(params: Params, omega_min: float = 0.2, omega_max: float 
     (True, 3)
     """
     _call = provenance.call_of("frequency_response", locals())
-    from .detached import attach, check_mode   # issue 23
+    from .detached import attach, check_mode   # the detached-branch search
     check_mode(search)
     if not isinstance(params, Params):
         from ..model.params import as_params
@@ -329,7 +329,7 @@ def frequency_response(params: Params, omega_min: float = 0.2, omega_max: float 
                        "traced_range": [float(tr.traced_range[0]), float(tr.traced_range[1])],
                        "start_omega": tr.start},
                       breaks=breaks, stats_extra={"points_traced": tr.points_traced, "segments": segments})
-    attach(ctx, br, tr, search, omega_min, omega_max, events, stability)   # issue 23: detached branches
+    attach(ctx, br, tr, search, omega_min, omega_max, events, stability)   # detached branches
     if period_doubling_depth and stability and events:
         # The period-2n branches inside a window can be born at doublings outside it (the baseline's period-2
         # branch over 0.657-1.805 crosses [0.8, 1.0]): they are switched onto from the period-one branch over

@@ -657,7 +657,7 @@ def simulation_figure(res, physical=False, title=None):
     fig, axs = plt.subplots(len(rows), 1, figsize=(8, 2.2 + 1.3 * sum(rows)), sharex=True,
                             constrained_layout=True, squeeze=False, gridspec_kw={"height_ratios": rows})
     a1 = axs[0, 0]
-    if si:   # SI columns in physical units (issue 20): um and N against s; x_m = b x~, so b = x_m / x~
+    if si:   # SI columns in physical units: um and N against s; x_m = b x~, so b = x_m / x~
         x, x_m = np.asarray(res["x"], float), np.asarray(res["x_m"], float)
         big = np.abs(x) > 1e-6
         b_um = 1e6 * float(np.median(x_m[big] / x[big])) if big.any() else None
@@ -761,7 +761,7 @@ def save(fig, path, dpi=130):
     _plt().close(fig)
 
 
-# -- SI figures of a gear pair (issue 20): rpm axis, mesh Hz on top, um and N on the value axes --------------
+# -- SI figures of a gear pair: rpm axis, mesh Hz on top, um and N on the value axes --------------
 #: panel -> (columns drawn, value-axis label, log scale)
 SI_PANELS = {
     "dte": (("dte_rms_um",), "DTE RMS [um]", True),

@@ -255,7 +255,7 @@ class Branch:
     subbranches: list = field(default_factory=list)   # period-2, -4, ... branches (period doubling)
     origin: dict = None                               # for a sub-branch: where it was born
     provenance: dict = None                           # how it was made (results.provenance)
-    detached: list = field(default_factory=list)      # detached period-one branches (isolas), issue 23
+    detached: list = field(default_factory=list)      # detached period-one branches (isolas)
     search: dict = None                               # what the detached-branch search did
     #: extra per-point columns (name with its unit -> one value per point), e.g. the SI columns of
     #: hbm_core.frf.nvh; written into each point of branch.json and as extra columns of branch.csv

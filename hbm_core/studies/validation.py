@@ -32,7 +32,7 @@ def hbm_vs_time_integration(branch_dict: dict, mu_max: float = 0.98, max_periods
     it = Integrator(prob.model, rtol=1e-10, atol=1e-12)
     rows = []
     excluded = {"floquet_not_converged": 0, "grazing": 0}
-    # the primary branch's points, then those of its detached branches (issue 23; an isola's repeated
+    # the primary branch's points, then those of its detached branches (an isola's repeated
     # first point once)
     pts = list(br.points) + [p for d in br.detached
                              for p in (d.points[:-1] if (d.origin or {}).get("closed") else d.points)]

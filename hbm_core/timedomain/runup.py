@@ -1,5 +1,5 @@
 """Run-up and run-down as on a test rig: time integration of Eq. (31a) through a speed ramp, with order
-tracking of the mesh orders and a waterfall (issue 20).
+tracking of the mesh orders and a waterfall.
 
 The mesh frequency follows a :class:`~hbm_core.timedomain.integrator.Profile` ramp (the integrator integrates
 the mesh phase, phi' = omega~, so the orders stay exact in phase through the ramp). Order tracking is
