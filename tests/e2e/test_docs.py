@@ -24,7 +24,7 @@ import pytest
 
 import hbm_core as hc
 
-ROOT = Path(__file__).resolve().parents[1]
+ROOT = Path(__file__).resolve().parents[2]
 PUBLIC = [n for n in hc.__all__ if not n.startswith("_")]
 
 

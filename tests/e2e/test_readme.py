@@ -22,7 +22,7 @@ import pytest
 
 import procs
 
-ROOT = Path(__file__).resolve().parents[1]
+ROOT = Path(__file__).resolve().parents[2]
 README = (ROOT / "README.md").read_text(encoding="utf-8")
 #: the user guide's pages that hold the README's former sections: their commands and snippets run here too
 GUIDE = ("docs/guide.md", "docs/units.md", "docs/fmu.md")

@@ -23,7 +23,7 @@ from hbm_core.hbm.problem import HBMProblem, newton
 import procs
 from fmu_helpers import Runner
 
-ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
+ROOT = os.path.dirname(os.path.dirname(os.path.dirname(os.path.abspath(__file__))))
 
 
 def hbm_orbit(branch, omega, rule, R=128):

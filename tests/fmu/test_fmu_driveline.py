@@ -21,7 +21,7 @@ from hbm_core.frf.initial import start_state
 import procs
 from test_fmu_interface import SCALES, Z_P, expected_port_outputs
 
-ROOT = Path(__file__).resolve().parents[1]
+ROOT = Path(__file__).resolve().parents[2]
 
 
 @pytest.fixture(scope="module")

@@ -4,6 +4,7 @@ import argparse
 import os
 import re
 import sys
+from pathlib import Path
 
 import pytest
 
@@ -11,7 +12,7 @@ from hbm_core.cli import app as cli
 
 import procs
 
-ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
+ROOT = str(Path(__file__).resolve().parents[3])
 README = open(os.path.join(ROOT, "README.md"), encoding="utf-8").read()
 OPTION = re.compile(r"(?<![\w-])(--[a-z][a-z0-9-]*|-[A-Za-z])\b")
 

@@ -18,7 +18,7 @@ import hbm_core as hc
 from hbm_core.cli import main
 from hbm_core.results import provenance
 
-ROOT = Path(__file__).resolve().parents[1]
+ROOT = Path(__file__).resolve().parents[3]
 
 
 def _without_volatile(doc: dict) -> dict:
