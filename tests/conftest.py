@@ -1,5 +1,11 @@
-"""Shared fixtures: the baseline branch is computed once per test session; the suite leaves the checkout as it
-found it (checked at the end of the session)."""
+"""Shared fixtures, each made once per session: the baseline branch, the FMU (built, unzipped), its value
+references, the C master (tests/fmi2_master.c compiled) and the CLI runner; the suite leaves the checkout as
+it found it (checked at the end of the session).
+
+The quick loop is ``pytest -m "not slow"``. A test is slow when it is in tests/e2e/ (whole commands, the
+README, the docs build, the studies, a bare machine) or tests/fmu/ (FMU builds, hosts, portability), when it
+needs the built FMU (the fixtures in FMU_FIXTURES), or when it carries ``@pytest.mark.slow`` itself (a long
+physics check); ``pytest_collection_modifyitems`` below applies the rule."""
 
 import subprocess
 from pathlib import Path
@@ -77,6 +83,50 @@ def unzipdir(fmu_path):
     return extract(fmu_path)
 
 
+@pytest.fixture(scope="session")
+def model_description(unzipdir):
+    from fmpy import read_model_description
+    return read_model_description(unzipdir)
+
+
+@pytest.fixture(scope="session")
+def vr(model_description):
+    """Value reference of every FMU variable by name (and "init=hbm" style keys for Enumeration items)."""
+    from fmu_helpers import vr_of
+    return vr_of(model_description)
+
+
+@pytest.fixture(scope="session")
+def master(tmp_path_factory):
+    """The C master (tests/fmi2_master.c), compiled once for the session."""
+    from fmu_helpers import c_master
+    return c_master(str(tmp_path_factory.mktemp("master")))
+
+
+@pytest.fixture(scope="session")
+def cli():
+    """``cli(*args, timeout=900, **kw)``: hbm-core in a child process (procs.run_cli)."""
+    import procs
+    return procs.run_cli
+
+
+#: the fixtures that build the FMU: a test using any of them is slow
+FMU_FIXTURES = {"fmu_path", "unzipdir", "model_description", "vr", "master"}
+#: the folders whose tests are all slow (relative to tests/)
+SLOW_FOLDERS = ("e2e", "fmu")
+
+
+def pytest_collection_modifyitems(config, items):
+    here = Path(__file__).resolve().parent
+    for item in items:
+        try:
+            top = Path(str(item.fspath)).resolve().relative_to(here).parts[0]
+        except ValueError:
+            continue
+        if top in SLOW_FOLDERS or FMU_FIXTURES.intersection(getattr(item, "fixturenames", ())):
+            item.add_marker(pytest.mark.slow)
+
+
 def pytest_configure(config):
     # a terminated pytest (CI's time limit, a closed terminal) takes the children's groups with it
     import signal
@@ -88,7 +138,7 @@ def pytest_configure(config):
 
 @pytest.fixture(scope="session", autouse=True)
 def no_process_left_behind():
-    """Issue 24, item 1: at the end of the session no child of pytest and no process that a test started
+    """At the end of the session no child of pytest and no process that a test started
     (tests/procs.py) is still alive; any that is, is named and killed, and the session fails."""
     yield
     import os

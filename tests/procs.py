@@ -21,6 +21,7 @@ import functools
 import os
 import signal
 import subprocess
+import sys
 import threading
 import time
 
@@ -231,6 +232,16 @@ def run(cmd, timeout=600.0, text=True, **kw) -> subprocess.CompletedProcess:
         err = err.decode("utf-8", errors="replace").replace("\r\n", "\n").replace("\r", "\n")
     return subprocess.CompletedProcess(c.cmd, rc, out, err)
 
+
+
+#: the command line of ``hbm-core`` in this venv (the entry point's module, so no PATH is needed)
+HBM_CORE = [sys.executable, "-m", "hbm_core.cli"]
+
+
+def run_cli(*args, timeout=900.0, **kw) -> subprocess.CompletedProcess:
+    """``hbm-core ARGS...`` in a child process (arguments str()-ed), through :func:`run`: the one wrapper of
+    the suite for the command as a user runs it (exit code, stdout, stderr)."""
+    return run(HBM_CORE + [str(a) for a in args], timeout=timeout, **kw)
 
 # ------------------------------------------------------------------------------- session-end check
 def _stat(pid):

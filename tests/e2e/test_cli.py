@@ -3,19 +3,12 @@
 import csv
 import json
 import os
-import sys
 
 import pytest
 
 from hbm_core.cli import main
 
-import procs
-
-EXE = [sys.executable, "-m", "hbm_core.cli"]
-
-
-def run(*args, **kw):
-    return procs.run(EXE + list(args), timeout=900, **kw)
+from procs import run_cli as run
 
 
 def test_frf_outputs_match_the_schema(tmp_path):

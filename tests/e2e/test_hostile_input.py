@@ -25,13 +25,7 @@ from hbm_core.common.errors import ParameterError
 from hbm_core.model.params import load_toml, parse_assignment
 
 import procs
-from procs import Child
-
-EXE = [sys.executable, "-m", "hbm_core.cli"]
-
-
-def run(*args, timeout=600, **kw):
-    return procs.run(EXE + [str(a) for a in args], timeout=timeout, **kw)
+from procs import HBM_CORE as EXE, Child, run_cli as run
 
 
 def main_err(argv, capsys):

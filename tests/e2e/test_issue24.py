@@ -389,7 +389,7 @@ def test_a_period_doubling_depth_beyond_the_harmonics_limit_is_refused_at_once(t
 # -- item 8: the README's validation figure is the report's -----------------------------------------------
 def test_the_readmes_largest_hbm_vs_time_integration_difference_is_the_reports():
     import re
-    root = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
+    root = os.path.dirname(os.path.dirname(os.path.dirname(os.path.abspath(__file__))))
     # the README's validation section is the user guide's now (docs/guide.md, linked from the README)
     readme = open(os.path.join(root, "docs", "guide.md"), encoding="utf-8").read()
     report = open(os.path.join(root, "docs", "validation.md"), encoding="utf-8").read()
@@ -472,7 +472,7 @@ def test_an_fmu_run_in_fmpy_leaves_the_hosts_sys_path_as_it_was(fmu_path, tmp_pa
     a meta-path finder under its digest name (issue 19): sys.path is the same before, after and at the end,
     the host gets no plain ``hbm_core``, and what the bundled copy imports later (a PEP 562 lazy name, a
     submodule) and a second run still work."""
-    root = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
+    root = os.path.dirname(os.path.dirname(os.path.dirname(os.path.abspath(__file__))))
     script = f"""
 import importlib, importlib.util, json, os, sys
 sys.path = [p for p in sys.path if os.path.abspath(p or '.') != {root!r}]
@@ -507,13 +507,7 @@ print(json.dumps({{'before': before, 'after': after, 'end': list(sys.path), 'fil
 
 
 # -- item 9: resources path, URI and HOME that the runtime could not describe ------------------------------
-@pytest.fixture(scope="module")
-def c_master_exe(tmp_path_factory):
-    from fmu_helpers import c_master
-    return c_master(str(tmp_path_factory.mktemp("master9")))
-
-
-def test_a_non_ascii_resources_path_works_in_a_c_host(unzipdir, c_master_exe, tmp_path):
+def test_a_non_ascii_resources_path_works_in_a_c_host(unzipdir, master, tmp_path):
     """The binary's isolated interpreter has an ASCII filesystem encoding: 't_unié' failed as an
     undescribed UnicodeEncodeError. The URI is decoded to the bytes on disk (os.fsdecode)."""
     import shutil
@@ -521,27 +515,27 @@ def test_a_non_ascii_resources_path_works_in_a_c_host(unzipdir, c_master_exe, tm
     d = tmp_path / "t_unié" / "fmu"
     shutil.copytree(unzipdir, d)
     env = {"PATH": os.environ.get("PATH", "/usr/bin:/bin"), "HBM_CORE_FMU_CACHE": str(tmp_path / "cache")}
-    rc, out, logs, err = run_c(c_master_exe, str(d), ["inst", "g", "setup", 0, "enter", "exit", "step", 0.1, "free"],
+    rc, out, logs, err = run_c(master, str(d), ["inst", "g", "setup", 0, "enter", "exit", "step", 0.1, "free"],
                                env=env)
     assert rc == 0 and "inst 0 ok" in out and "step ok" in out, (out, err[-2000:])
 
 
-def test_a_missing_resources_folder_is_described(unzipdir, c_master_exe, tmp_path):
+def test_a_missing_resources_folder_is_described(unzipdir, master, tmp_path):
     import shutil
     from fmu_helpers import run_c
     d = tmp_path / "fmu"
     shutil.copytree(os.path.join(unzipdir, "binaries"), d / "binaries")
     shutil.copy(os.path.join(unzipdir, "modelDescription.xml"), d)
-    rc, out, logs, err = run_c(c_master_exe, str(d), ["inst", "g"])
+    rc, out, logs, err = run_c(master, str(d), ["inst", "g"])
     assert "inst 0 null" in out, out
     assert any("is fmuResourceLocation the FMU's resources folder?" in m and str(d) in m for m in logs), logs
     assert not any("could not be described" in m for m in logs), logs
 
 
-def test_an_http_resource_location_is_described(unzipdir, c_master_exe):
+def test_an_http_resource_location_is_described(unzipdir, master):
     from fmu_helpers import run_c
     uri = "http://example.org/fmu/resources"
-    rc, out, logs, err = run_c(c_master_exe, str(unzipdir), ["uri", uri, "inst", "g"])
+    rc, out, logs, err = run_c(master, str(unzipdir), ["uri", uri, "inst", "g"])
     assert "inst 0 null" in out, out
     assert any(f"fmuResourceLocation {uri} is not a local file: URI" in m for m in logs), logs
 

@@ -18,21 +18,9 @@ from fmpy import read_model_description
 
 import hbm_core as hc
 
-from fmu_helpers import FmpyScript, Runner, c_master, only_path_env, run_c, vr_of
+from fmu_helpers import FmpyScript, Runner, only_path_env, run_c
 import procs
 from procs import Child
-
-HERE = os.path.dirname(os.path.abspath(__file__))
-
-
-@pytest.fixture(scope="module")
-def master(tmp_path_factory):
-    return c_master(str(tmp_path_factory.mktemp("master")))
-
-
-@pytest.fixture(scope="module")
-def vr(unzipdir):
-    return vr_of(read_model_description(unzipdir))   # also "init=hbm": the value of an Enumeration item
 
 
 def _xs(lines):

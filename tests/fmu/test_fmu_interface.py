@@ -27,7 +27,7 @@ from hbm_core.frf.initial import start_state
 from hbm_core.model.equation import Model, rotation_radii
 from hbm_core.model.physical import pinion_scales
 
-from fmu_helpers import FmpyScript, Runner, c_master, enum_items, run_c, vr_of
+from fmu_helpers import FmpyScript, Runner, enum_items, run_c
 
 SCALES = pinion_scales(hc.baseline().sigma, PHYSICAL_DEFAULTS["b"], PHYSICAL_DEFAULTS["k_d1"],
                        PHYSICAL_DEFAULTS["I_p"], PHYSICAL_DEFAULTS["lambda_pd1"], PHYSICAL_DEFAULTS["lambda_gd1"])
@@ -35,18 +35,8 @@ Z_P = PHYSICAL_DEFAULTS["z_p"]
 
 
 @pytest.fixture(scope="module")
-def md(unzipdir):
-    return read_model_description(unzipdir)
-
-
-@pytest.fixture(scope="module")
-def vr(md):
-    return vr_of(md)
-
-
-@pytest.fixture(scope="module")
-def master(tmp_path_factory):
-    return c_master(str(tmp_path_factory.mktemp("master")))
+def md(model_description):
+    return model_description
 
 
 def _root(fmu_path):

@@ -21,9 +21,9 @@ import numpy as np
 import pytest
 from fmpy import extract, read_model_description
 
-from fmu_helpers import c_master, run_c, vr_of
+from fmu_helpers import run_c
 
-HERE = os.path.dirname(os.path.abspath(__file__))
+HERE = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))   # tests/
 ROOT = os.path.dirname(HERE)
 PYENV = os.path.expanduser("~/.pyenv/versions")
 
@@ -92,16 +92,6 @@ def _same(out, ref, zeta=0.03):
 
 
 # ----------------------------------------------------------------------------------------- fixtures
-@pytest.fixture(scope="module")
-def master(tmp_path_factory):
-    return c_master(str(tmp_path_factory.mktemp("master")))
-
-
-@pytest.fixture(scope="module")
-def vr(unzipdir):
-    return vr_of(read_model_description(unzipdir))
-
-
 @pytest.fixture(scope="module")
 def ref(master, unzipdir, vr, tmp_path_factory):
     """The build venv's run (the Python recorded at build), in a fresh cache folder."""

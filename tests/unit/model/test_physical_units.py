@@ -310,12 +310,8 @@ def test_orders_on_an_impacting_orbit_within_the_truncation(branches):
 # ------------------------------------------------------------------ 2. the command line's physical path
 import csv  # noqa: E402
 import json  # noqa: E402
-import subprocess  # noqa: E402
-import sys  # noqa: E402
 
-
-def _cli(*args):
-    return subprocess.run([sys.executable, "-m", "hbm_core.cli", *args], capture_output=True, text=True, timeout=900)
+from procs import run_cli as _cli  # noqa: E402
 
 
 def _rows(path):
