@@ -304,6 +304,13 @@ def _compile_kernels(stage: Path, packages, digest: str) -> tuple:
 
 
 # ------------------------------------------------------------------------------------------- build
+def copy_package(pkg: str, dest: Path) -> Path:
+    """A clean copy of the package ``pkg`` (a folder beside the repository root) into ``dest``, as the FMU
+    bundles it in resources/: no caches, compiled files or dot files, nothing BUNDLE_IGNORE leaves out."""
+    return Path(shutil.copytree(ROOT / pkg, Path(dest) / pkg, ignore=shutil.ignore_patterns(
+        "__pycache__", "*.nbi", "*.nbc", ".*", "*.so", *BUNDLE_IGNORE.get(pkg, ()))))
+
+
 def build_fmu(script: Path, dest: str | os.PathLike, packages=(), key: str | None = None, warm_up: str | None = None,
               documentation=None, validate: bool = True, quiet: bool = False):
     """Build the FMU of a pythonfmu slave script with the project's binary: pythonfmu's model description
@@ -318,11 +325,7 @@ def build_fmu(script: Path, dest: str | os.PathLike, packages=(), key: str | Non
     interface = _interface_of_script(script)
     with tempfile.TemporaryDirectory(prefix="hgp_build_") as tmp:
         tmp = Path(tmp)
-        # a clean copy of the library (no caches) to bundle
-        for pkg in packages:
-            shutil.copytree(ROOT / pkg, tmp / pkg, ignore=shutil.ignore_patterns(
-                "__pycache__", "*.nbi", "*.nbc", ".*", "*.so", *BUNDLE_IGNORE.get(pkg, ())))
-        project = [tmp / p for p in packages]
+        project = [copy_package(pkg, tmp) for pkg in packages]   # what pythonfmu bundles in resources/
         # pythonfmu's builder bundles its own *.py files as resources/pythonfmu: imported as this build's
         # private copy too, so that the FMU needs only numpy and scipy (and numba) where it runs
         packages = tuple(packages) + ("pythonfmu",)

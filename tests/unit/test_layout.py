@@ -7,12 +7,11 @@ from __future__ import annotations
 
 import ast
 import re
-import zipfile
 from pathlib import Path
 
 import pytest
 
-ROOT = Path(__file__).resolve().parents[1]
+ROOT = Path(__file__).resolve().parents[2]
 
 #: the layers, bottom up: a module may import its own subpackage and the layers below it
 LAYERS = ["common", "model", "results", "hbm", "timedomain", "analysis", "frf", "plotting", "studies", "cli"]
@@ -135,8 +134,13 @@ def test_each_subpackage_says_what_it_holds_and_may_import(unit):
     assert doc and "Imports:" in doc, f"hbm_core/{unit}/__init__.py"
 
 
-def test_the_fmu_bundles_the_library_and_its_package_without_cli_and_plots(fmu_path):
-    names = zipfile.ZipFile(fmu_path).namelist()
+def test_the_fmu_bundles_the_library_and_its_package_without_cli_and_plots(tmp_path):
+    # the copy build_fmu hands to pythonfmu, which puts each folder as it is under resources/ (the FMU tests
+    # run that bundled copy; building a whole FMU here only to read its file list took minutes)
+    from fmu_src.build import PACKAGES, copy_package
+    names = [f"resources/{p.relative_to(tmp_path).as_posix()}"
+             for pkg in PACKAGES for p in copy_package(pkg, tmp_path).rglob("*") if p.is_file()]
+    assert "resources/hbm_core/model/equation.py" in names and "resources/hbm_core/__init__.py" in names
     assert "resources/hbm_core/frf/response.py" in names
     assert "resources/fmu_src/slave.py" in names and "resources/fmu_src/cosim.py" in names
     assert not [n for n in names if n.startswith(("resources/hbm_core/cli/", "resources/hbm_core/plotting/"))]
