@@ -6,6 +6,7 @@ raise :class:`hbm_core.ParameterError` (never a raw TypeError, numpy's "truth va
 
 from __future__ import annotations
 
+import functools
 import math
 import subprocess
 import sys
@@ -47,22 +48,34 @@ def test_time_domain_results_have_scipy_oriented_accessors():
 P = hc.baseline()
 
 
+#: the session's baseline branch (conftest.baseline_branch), set by the test below: the cases that only need
+#: a branch or a point of one share it instead of tracing a new one each
+_SHARED = {}
+
+
 def _branch():
-    return hc.frequency_response(P, 0.3, 0.35)
+    return _SHARED["branch"]
 
 
 def _point(**change):
     """A point of the baseline branch, with fields changed (e.g. its coefficients)."""
     import dataclasses
-    return dataclasses.replace(hc.frequency_response(P, 0.3, 0.32, stability=False).points[0], **change)
+    return dataclasses.replace(_branch().points[0], **change)
 
 
 GP = dict(z_p=9, z_g=41, I_p=2e-3, I_g=0.25, lambda_pd1=0.03, lambda_gd1=0.12, k_d1=1e8, b=50e-6, T_p=20.0,
           damping_ratio=0.05)
 
 
+@functools.lru_cache(maxsize=None)
 def _conv():
     return hc.GearPair(**GP).dimensionless()
+
+
+@functools.lru_cache(maxsize=None)
+def _si_branch():
+    """A short branch of the gear pair GP (branch_columns' cases need the branch of that conversion)."""
+    return hc.frequency_response(_conv().params, 0.3, 0.31, stability=False)
 
 
 # (function, bad calls): each lambda must raise ParameterError
@@ -93,7 +106,7 @@ CASES = {
         lambda: hc.solutions_at(None, 0.6),
         lambda: hc.solutions_at(_branch(), [0.31, 0.32]),
         lambda: hc.solutions_at(_branch(), NAN),
-        lambda: hc.solutions_at(_branch(), 0.9),                  # outside the window
+        lambda: hc.solutions_at(_branch(), 2.7),                  # outside the window 0.2-2.5
     ],
     "problem_for": [lambda: hc.problem_for("branch.json"), lambda: hc.problem_for(None)],
     "sweep": [
@@ -190,12 +203,12 @@ CASES = {
     "branch_columns": [
         lambda: hc.branch_columns(None, _conv()),
         lambda: hc.branch_columns("branch.json", _conv()),
-        lambda: hc.branch_columns(hc.frequency_response(_conv().params, 0.3, 0.31, stability=False), None),
-        lambda: hc.branch_columns(hc.frequency_response(_conv().params, 0.3, 0.31, stability=False),
+        lambda: hc.branch_columns(_si_branch(), None),
+        lambda: hc.branch_columns(_si_branch(),
                                   _conv().scales),               # Scales lack the speeds and static force
-        lambda: hc.branch_columns(hc.frequency_response(_conv().params, 0.3, 0.31, stability=False), _conv(),
+        lambda: hc.branch_columns(_si_branch(), _conv(),
                                   n_per_mesh=NAN),
-        lambda: hc.branch_columns(hc.frequency_response(_conv().params, 0.3, 0.31, stability=False), _conv(),
+        lambda: hc.branch_columns(_si_branch(), _conv(),
                                   n_per_mesh=1),
     ],
     "run_up": [
@@ -221,7 +234,8 @@ CASES = {
 
 @pytest.mark.parametrize("name,k", [(n, k) for n, calls in CASES.items() for k in range(len(calls))],
                          ids=[f"{n}-{k}" for n, calls in CASES.items() for k in range(len(calls))])
-def test_bad_input_is_a_parameter_error(name, k):
+def test_bad_input_is_a_parameter_error(name, k, baseline_branch):
+    _SHARED["branch"] = baseline_branch
     with pytest.raises(hc.ParameterError) as exc:
         CASES[name][k]()
     assert "\n" not in str(exc.value) and exc.value.name
