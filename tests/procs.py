@@ -233,7 +233,6 @@ def run(cmd, timeout=600.0, text=True, **kw) -> subprocess.CompletedProcess:
     return subprocess.CompletedProcess(c.cmd, rc, out, err)
 
 
-
 #: the command line of ``hbm-core`` in this venv (the entry point's module, so no PATH is needed)
 HBM_CORE = [sys.executable, "-m", "hbm_core.cli"]
 
