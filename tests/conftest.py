@@ -10,7 +10,6 @@ physics check); ``pytest_collection_modifyitems`` below applies the rule."""
 import subprocess
 from pathlib import Path
 
-import numpy as np
 import pytest
 
 import hbm_core as hc

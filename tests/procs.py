@@ -242,6 +242,20 @@ def run_cli(*args, timeout=900.0, **kw) -> subprocess.CompletedProcess:
     the suite for the command as a user runs it (exit code, stdout, stderr)."""
     return run(HBM_CORE + [str(a) for a in args], timeout=timeout, **kw)
 
+
+def main_err(argv, capsys):
+    """hbm-core in this process (``capsys``: pytest's fixture): (exit code, stderr)."""
+    from hbm_core.cli import app
+    code = app.main([str(a) for a in argv])
+    return code, capsys.readouterr().err
+
+
+def one_line(err):
+    """The one non-empty line of ``err`` (a refusal is one line: the test fails otherwise)."""
+    lines = [ln for ln in err.splitlines() if ln.strip()]
+    assert len(lines) == 1, err
+    return lines[0]
+
 # ------------------------------------------------------------------------------- session-end check
 def _stat(pid):
     """(ppid, pgrp, state, command line) of a live process, or None."""

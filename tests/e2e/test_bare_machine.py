@@ -22,7 +22,7 @@ ROOT = os.path.dirname(os.path.dirname(os.path.dirname(os.path.abspath(__file__)
 
 #: the Ctrl-C tests that waited for a fixed first line or a fixed delay; [1] is the first use of the FMU
 COLD = ["tests/fmu/test_fmu_binding.py::test_ctrl_c_in_an_fmpy_host_reaches_the_host_as_keyboard_interrupt[1]",
-        "tests/e2e/test_hostile_input.py::test_ctrl_c_during_the_fmu_runs_is_an_interruption"]
+        "tests/e2e/test_interruption.py::test_ctrl_c_during_the_fmu_runs_is_an_interruption"]
 
 
 @pytest.mark.slow

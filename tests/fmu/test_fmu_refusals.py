@@ -6,6 +6,8 @@ from __future__ import annotations
 
 import pytest
 
+from fmu_helpers import Runner
+
 
 def test_a_deeply_nested_config_file_of_the_fmu_is_an_error_naming_it(tmp_path, unzipdir):
     from fmu_helpers import Runner
@@ -84,3 +86,28 @@ def test_a_mistyped_fmu_start_value_suggests_the_variable(unzipdir):
     md = read_model_description(unzipdir)
     with pytest.raises(hc.ParameterError, match=r"omgea' is invalid: is not a variable of the FMU \(did you mean omega\?\)"):
         start_values(md, ["omgea=0.6"])
+
+
+def test_fmu_more_bad_inputs_are_errors_or_discards_not_fatal(unzipdir):
+    run = Runner(unzipdir, dict(init="rest", omega=0.5))
+    run.set(omega=float("inf"))
+    assert run.step(0.1) == "discard"
+    run.set(omega=0.5, Tp=float("nan"))
+    assert run.step(0.1) == "discard"
+    run.set(Tp=0.1)
+    assert run.step(0.1) == "ok"
+    assert run.status(run.fmu.setReal, [987654], [1.0]) == "error"   # unknown value reference on set
+    assert run.step(0.1) == "error"                                  # error state until reset
+    run.free()
+    for start in (dict(init="hbm", omega=0.0), dict(hbm_branch="index", hbm_index=7, init="hbm", omega=0.3),
+                  dict(units="physical", init="hbm", pinion_speed=0.0)):
+        run = Runner(unzipdir, start, init=False)
+        assert run.initialize() == "error", start                    # at the call that failed
+        assert run.errors(), start
+        assert run.step(0.1) == "error"                              # stays failed until reset
+        run.free()
+    for start in (dict(init=7), dict(units=3), dict(hbm_branch=0), dict(z_p=0)):
+        run = Runner(unzipdir, init=False)
+        assert run.set(**start) == "error", start                    # refused when set
+        assert run.errors(), start
+        run.free()

@@ -4,6 +4,8 @@ from __future__ import annotations
 
 import pytest
 
+import hbm_core as hc
+
 
 @pytest.mark.parametrize("omega", [0.001, 0.0015])
 def test_hbm_start_at_the_lowest_valid_frequencies_is_the_quasi_static_orbit(omega):
@@ -16,3 +18,17 @@ def test_hbm_start_at_the_lowest_valid_frequencies_is_the_quasi_static_orbit(ome
     s = initial.start_state(p, omega)
     assert s.point.stable
     assert abs(s.x - hc.Model(p).static_deflection(0.0)) < 1e-4
+
+
+def test_hbm_start_refuses_to_pick_from_an_incomplete_branch(monkeypatch):
+    """stable-max over a list that may lack the largest stable orbit would start on the wrong one."""
+    from hbm_core.frf import initial
+    real = initial.frequency_response
+
+    def cut(*a, **kw):
+        br = real(*a, **kw)
+        br.success, br.message = False, "not covered: the branch beyond omega = 0.7 (a test)"
+        return br
+    monkeypatch.setattr(initial, "frequency_response", cut)
+    with pytest.raises(initial.NoSolution, match="may be incomplete .not covered: the branch beyond omega = 0.7"):
+        initial.start_state(hc.baseline(), 0.6)

@@ -1,10 +1,14 @@
-"""Building the FMU on a full disk names the FMU and leaves no part file (the command and build_fmu.py)."""
+"""Building the FMU: on a full disk it names the FMU and leaves no part file (the command and build_fmu.py); where
+it cannot be built the command says so in one line; a build leaves the caller's sys.path as it was."""
 
 from __future__ import annotations
 
 import errno
+import sys
 
 import pytest
+
+from procs import main_err, one_line
 
 
 def _enospc(*_a, **_k):
@@ -33,3 +37,22 @@ def test_building_the_fmu_on_a_full_disk_names_it_and_leaves_no_part_file(tmp_pa
     assert len(err.strip().splitlines()) == 1 and "Traceback" not in err, err
     assert "HypoidGearPair.fmu: No space left on device" in err, err
     assert not [p.name for p in out.iterdir()] if out.exists() else True
+
+
+def test_fmu_that_cannot_be_built_here_is_one_line(monkeypatch, capsys, tmp_path):
+    import fmu_src.build as fb
+
+    def no_cc(*a, **kw):
+        raise fb.BuildError("no C compiler found (cc or gcc; or set CC)\nmore detail")
+    monkeypatch.setattr(fb, "build", no_cc)
+    code, err = main_err(["build-fmu", "--out", tmp_path], capsys)
+    assert code == 2
+    assert one_line(err) == "hbm-core: error: the FMU cannot be built here: no C compiler found (cc or gcc; or set CC)"
+
+
+def test_building_the_fmu_leaves_sys_path_as_it_was(tmp_path):
+    """pythonfmu 0.7 put fmu_src/ on sys.path once per build (hbm-core run in a long process, the tests)."""
+    from fmu_src.build import build
+    before = list(sys.path)
+    build(tmp_path, validate=False, quiet=True)
+    assert sys.path == before
