@@ -1,6 +1,6 @@
 """Child processes of the suite: every read has a deadline, and every child is killed with its own children.
 
-Issue 24, item 1: a test read the first line of a child and, when it was not the expected one (a
+Why: a test read the first line of a child and, when it was not the expected one (a
 first-use compile warning on a cold cache), called ``pr.stderr.read()`` on a child that stepped for
 ever; pytest blocked for good and the child leaked. Here:
 

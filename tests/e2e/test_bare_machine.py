@@ -1,4 +1,4 @@
-"""The tests that a bare machine broke, run as on a bare machine (issue 24, item 1).
+"""The tests that a bare machine broke, run as on a bare machine.
 
 Under ``env -i`` with a fresh HOME (the README's quick start on a new machine) two tests failed, and
 one blocked pytest for good: a child process's stdout is block-buffered there (no PYTHONUNBUFFERED),

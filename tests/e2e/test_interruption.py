@@ -113,7 +113,7 @@ def test_sigterm_is_handled_like_sigint(tmp_path):
 
 
 def test_ctrl_c_during_the_fmu_runs_is_an_interruption(tmp_path):
-    """Issue 24 item 1: the Ctrl-C is sent once the FMU steps (its progress line on the terminal counts
+    """The Ctrl-C is sent once the FMU steps (its progress line on the terminal counts
     mesh periods), not at a fixed delay after the '3/4' line: that line sits in the pipe's buffer until
     the end when stdout is not a terminal and PYTHONUNBUFFERED is unset (env -i), and a cold numba
     cache moves the FMU runs by tens of seconds."""

@@ -48,7 +48,7 @@ def test_model_description_quality(fmu_path):
     assert "resources/hbm_core/model/equation.py" in names and "resources/hypoid_gear_pair.py" in names
     assert "resources/hgp_runtime.py" in names and "resources/hgp_runtime.json" in names
     # the project's binaries only (pythonfmu 0.7's would turn every error into Fatal): linux64, and win64
-    # where mingw-w64 built it (issue 19)
+    # where mingw-w64 built it
     import shutil
     expected = ["binaries/linux64/HypoidGearPair.so"] + (["binaries/win64/HypoidGearPair.dll"]
                                                          if shutil.which("x86_64-w64-mingw32-gcc") else [])
@@ -463,7 +463,7 @@ def test_bundled_copy_runs_without_the_repo(fmu_path, tmp_path):
         from fmpy import simulate_fmu
         r = simulate_fmu({fmu_path!r}, start_values={{'init': 1, 'omega': 2.2}}, stop_time=20.0,
                          output_interval=0.1, output=['x', 'v'])
-        assert 'hbm_core' not in sys.modules   # the FMU's copy has a name of its own (issue 19)
+        assert 'hbm_core' not in sys.modules   # the FMU's copy has a name of its own (two builds never share code)
         mod = [m for n, m in sys.modules.items() if n.startswith('hbm_core_') and '.' not in n]
         print(json.dumps({{'file': mod[0].__file__, 'x': float(r['x'][-1]), 'v': float(r['v'][-1])}}))
     """)

@@ -2,8 +2,8 @@
 
 The C master (tests/fmi2_master.c, compiled here with cc) dlopen()s the binary of the unzipped FMU in a
 fresh process whose environment holds only PATH, as any FMI tool on this machine would; the same scripts
-of FMI calls run through fmpy in this process. Issue 11 (binary, status, cold start) and the FMU items of
-issue 13 (5, 7, 11, 14, 15, 19, 23).
+of FMI calls run through fmpy in this process: the binary, the status of every call, the cold start, states
+of other parameters, Ctrl-C inside a step.
 """
 
 import os
@@ -463,7 +463,7 @@ def test_the_masters_tolerance_drives_the_integrator_unless_rtol_was_set(master,
 
 
 def test_restoring_a_state_of_an_instance_with_other_parameters_restores_them(unzipdir):
-    """Issue 13 item 11: the state carries the parameters it was computed with; restoring it into an
+    """The state carries the parameters it was computed with; restoring it into an
     instance with r_k = 1 makes that instance report and integrate with r_k = 4."""
     a = Runner(unzipdir, dict(init="rest", omega=0.7, r_k=4.0))
     b = Runner(unzipdir, dict(init="rest", omega=0.7, r_k=1.0))
@@ -484,10 +484,10 @@ def test_restoring_a_state_of_an_instance_with_other_parameters_restores_them(un
 # ------------------------------------------------------------------------------- interrupt (fmpy)
 @pytest.mark.parametrize("native", ["1", "0"])
 def test_ctrl_c_in_an_fmpy_host_reaches_the_host_as_keyboard_interrupt(fmu_path, tmp_path, native):
-    """Issue 13 item 23: Ctrl-C while fmpy is inside the FMU gives the host a KeyboardInterrupt (not an
+    """Ctrl-C while fmpy is inside the FMU gives the host a KeyboardInterrupt (not an
     FMI error or a fatal status); the instance can still be freed.
 
-    Issue 24 item 1: the test waits for the state it needs, whatever comes before it (on a cold cache the
+    The test waits for the state it needs, whatever comes before it (on a cold cache the
     first-use compile logs a warning first, and takes tens of seconds): a thread of the host says
     'stepping' once the main thread is inside fmi2DoStep (a step takes seconds), and the host says where
     the KeyboardInterrupt came from."""

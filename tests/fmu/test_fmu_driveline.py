@@ -1,4 +1,4 @@
-"""The gear pair in a driveline: two FMUs in libcosim (issue 12, item 4).
+"""The gear pair in a driveline: two FMUs in libcosim.
 
 SpeedSource.fmu (fmu_src/speed_source.py, built with the project's binary) drives the gear pair's
 pinion_speed; the gear pair, in SI units, starts on the HBM orbit at that speed, and its mesh force and

@@ -1,4 +1,4 @@
-"""The FMU's interface for drivelines (issue 12), in fmpy and in the C master tests/fmi2_master.c:
+"""The FMU's interface for drivelines, in fmpy and in the C master tests/fmi2_master.c:
 
 1. start values and InitialUnknowns: what initialisation computes is initial="calculated" (read in
    Initialization Mode it is what the start gives), its declared dependencies are true, and no output
@@ -189,7 +189,7 @@ def test_initial_unknowns_depend_on_nothing_they_do_not_declare(unzipdir, md, tm
     changed = set()
     for base, ks in cases:
         ref, runs = _perturbed_runs(unzipdir, md, base, ks, str(cfg))
-        # the parameters of the other unit mode are refused (issue 20: set but without effect)
+        # the parameters of the other unit mode are refused (set, they would have no effect)
         unused = set(_dimensionless_model_names() if base.get("units") == "physical" else _si_names())
         assert not unused & set(runs), (base, sorted(unused & set(runs)))
         valid = [k for k in ks if k not in unused]
@@ -285,9 +285,9 @@ def test_declared_min_max_are_what_the_set_calls_enforce(unzipdir, md):
     assert set(bounded) == {"zeta", "r_k", "r_da", "z_p", "z_g", "hbm_index", "hbm_harmonics", "hbm_omega_min",
                             "hbm_omega_max", "rtol", "atol", "units_int", "frequency_input_int", "init_int",
                             "hbm_branch_int",
-                            # the physical quantities, 1e-30 ... 1e30 (issue 24, item 12)
+                            # the physical quantities, 1e-30 ... 1e30 (beyond them a scale of Eqs. 18-31 breaks)
                             "b", "k_d1", "I_p", "lambda_pd1", "lambda_gd1",
-                            # and those of the SI description (issue 20): 1e-30 ... 1e30, or 0 ... 1e30
+                            # and those of the SI description: 1e-30 ... 1e30, or 0 ... 1e30
                             "I_g", "lambda_pc1", "lambda_gc1", "k_c1", "c_d1", "c_c1", "damping_ratio"}
     for name, v in bounded.items():
         assert v.causality == "parameter" and v.type in ("Real", "Integer"), name

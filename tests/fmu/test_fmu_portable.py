@@ -1,4 +1,4 @@
-"""The FMU as an artefact that travels (issue 19): one binary for every CPython >= 3.10 found at run
+"""The FMU as an artefact that travels: one binary for every CPython >= 3.10 found at run
 time, no path of the build machine in it, two builds that never share code, the kernels compiled at
 build, no compiler needed to build, and a portability matrix (another CPython, no numba, the build
 venv gone, another HOME, no writable HOME, another OS user, a Python without numpy).
@@ -400,7 +400,7 @@ def alone(master, unzipdir, other_build, vr, tmp_path_factory):
 
 def test_two_builds_in_one_c_host_each_run_their_own_code(master, unzipdir, other_build, vr, alone, tmp_path):
     """Two FMUs of different builds in one C process: each reads back its own zeta and equals its own
-    run alone to 1e-12 (before issue 19 the second silently ran the first one's hbm_core)."""
+    run alone to 1e-12 (the second once silently ran the first one's hbm_core)."""
     md_b = read_model_description(other_build)
     assert md_b.guid != read_model_description(unzipdir).guid
     both = _run_rest(vr)[:-1] + ["fmu", other_build, md_b.coSimulation.modelIdentifier, md_b.guid] + _run_rest(vr)

@@ -1,4 +1,4 @@
-"""The layout shows the architecture (issue 22): the import graph of hbm_core's subpackages runs one way,
+"""The layout shows the architecture: the import graph of hbm_core's subpackages runs one way,
 from the command line down to the model, with no circle; private names stay inside their subpackage; the
 FMU's Python half (fmu_src) uses the library and the library never imports it; the FMU bundles the library
 and fmu_src without the command line and the plots; CONTRIBUTING.md's recipes name files that exist."""

@@ -14,8 +14,8 @@ from procs import main_err, one_line
 
 
 def test_a_ctrl_c_swallowed_in_a_ctypes_callback_still_ends_the_command(monkeypatch, capsys, tmp_path):
-    """Seen with SIGTERM during numba's compilation (issue 24, found by the SIGTERM test above once it no
-    longer slept): the handler's exception, raised inside one of llvmlite's ctypes callbacks, was printed
+    """Seen with SIGTERM during numba's compilation (found by the SIGTERM test, tests/e2e/test_interruption.py,
+    once it no longer slept): the handler's exception, raised inside one of llvmlite's ctypes callbacks, was printed
     as "Exception ignored on calling ctypes callback function" with a traceback and dropped, and the
     command exited 0. Now it exits 130 with its one line."""
     import ctypes

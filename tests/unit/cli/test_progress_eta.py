@@ -1,4 +1,4 @@
-"""The progress line's time estimate (issue 24, item 24): where a command knows its total, the line says
+"""The progress line's time estimate: where a command knows its total, the line says
 how long is left, from the rate so far; checked with a fake clock (no timing of this machine)."""
 
 import io

@@ -1,5 +1,5 @@
-"""Detached period-one branches (issue 23): the search of frequency_response finds the isola of the
-issue's reproducer, checked against time integration, keeps what a window cuts out of it, records what
+"""Detached period-one branches: the search of frequency_response finds the isola of a random
+set that had one, checked against time integration, keeps what a window cuts out of it, records what
 it searched, and changes nothing of the primary branch."""
 
 import json
@@ -14,7 +14,7 @@ from hbm_core.hbm.fourier import basis
 from hbm_core.hbm.problem import HBMProblem, newton
 from hbm_core.timedomain.integrator import Integrator
 
-# issue 23's reproducer: a set of the random check (x[0.5, 2] around Table 1) whose frequency response
+# a set of the random check (x[0.5, 2] around Table 1) whose frequency response
 # missed a whole stable double-sided-impact branch
 REPRO = dict(Tp=0.07390453452806227, zeta=0.031304237136294884, sigma=0.4043548507129156, r_k=1.452152830620001,
              k_d=(-0.025900236191580574, 0.018801652939073304), k_c=(-0.04656265825076843, 0.03380104080426152),
@@ -196,7 +196,7 @@ B = hc.baseline()
 
 
 def random_params(rng):
-    """The distribution of issue 23's check: every parameter x[0.5, 2] (log-uniform) around Table 1, r_k
+    """The distribution of the random check: every parameter x[0.5, 2] (log-uniform) around Table 1, r_k
     0.25-4, the coast-side rotation radii of 30 % of the sets independent of the drive side's."""
     f = lambda: float(np.exp(rng.uniform(np.log(0.5), np.log(2.0))))  # noqa: E731
     lp, lg = B.lambda_pd[0] * f(), B.lambda_gd[0] * f()

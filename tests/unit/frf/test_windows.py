@@ -1,4 +1,4 @@
-"""Frequency-response windows (issue 15, issue 13 item 10): any window [omega_min, omega_max] gives every
+"""Frequency-response windows: any window [omega_min, omega_max] gives every
 period-one solution the full curve 0.2-2.5 has inside it, whatever the start, and ``success`` is True only
 when the whole window was covered."""
 
@@ -13,7 +13,7 @@ from hbm_core.frf.initial import periodic_solutions
 from hbm_core.timedomain.sweeps import steady_state
 from hbm_core.timedomain.integrator import Integrator
 
-# issue 15's reproducers (random parameter sets within x[0.5, 2] of Table 1)
+# sets whose windows once missed solutions (random parameter sets within x[0.5, 2] of Table 1)
 P_START = hc.baseline().replace(   # every window started inside the impact range: Newton failed at the start
     Tp=0.0510419, zeta=0.0319291, sigma=0.779491, r_k=0.467369, r_da=1, r_p=1, r_g=1, k_d=(-0.0372538, 0.0270435),
     k_c=(-0.0306207, 0.0222283), lambda_pd=(0.00517099, 0), lambda_pc=(0.00517099, 0), lambda_gd=(0.00593867, 0),
@@ -53,7 +53,7 @@ def interior(a, b, n=20):
     return np.linspace(a, b, n + 2)[1:-1]
 
 
-# ------------------------------------------------------------------------------- issue 13 item 10 (baseline)
+# --------------------------------------------------------------------- a window that starts past a fold (baseline)
 @pytest.mark.parametrize("a,b", [(0.55, 1.0), (0.45, 0.7), (0.5, 0.7)])
 def test_baseline_windows_agree_with_the_full_curve(baseline_branch, a, b):
     br = hc.frequency_response(hc.baseline(), a, b)
@@ -75,7 +75,7 @@ def test_window_that_folds_back_out_of_its_start_has_the_three_solutions(baselin
 
 
 def test_cli_window_writes_every_solution(tmp_path, baseline_branch):
-    """frf --omega-min 0.55 --omega-max 1.0 exited 0 with 8 points over 0.55-0.567 (issue 13 item 10)."""
+    """frf --omega-min 0.55 --omega-max 1.0 exited 0 with 8 points over 0.55-0.567."""
     from hbm_core.results.branch import Branch
     from hbm_core.cli import main
     assert main(["frf", "--omega-min", "0.55", "--omega-max", "1.0", "--out", str(tmp_path), "-q"]) == 0
@@ -86,7 +86,7 @@ def test_cli_window_writes_every_solution(tmp_path, baseline_branch):
     assert_same_solutions(br, baseline_branch, [0.6, 0.8, 0.95])
 
 
-# ------------------------------------------------------------------------------------ issue 15's reproducers
+# --------------------------------------------------------------- sets whose windows once missed solutions
 @pytest.fixture(scope="module")
 def full_curves():
     cache = {}

@@ -1,4 +1,4 @@
-"""Physical units first (issue 20): the SI gear pair, its conversion to Eq. (31), the SI outputs (DTE, mesh
+"""Physical units first: the SI gear pair, its conversion to Eq. (31), the SI outputs (DTE, mesh
 force, orders), the CLI's physical path and the run-up.
 
 The two gear pairs: the paper's Section 4.1 / Table 2 numbers (``paper-4.1``: light load, impacts near

@@ -1,5 +1,5 @@
 """Every figure a command writes is rendered on the baseline (small ranges) and is a real picture; the
-figures carry what an NVH engineer needs to read them (issue 14)."""
+figures carry what an NVH engineer needs to read them."""
 
 import csv
 import json
@@ -128,7 +128,7 @@ def test_frf_figure_labels_landmarks_and_legend(baseline_branch):
     for ax in (ax1, ax2):
         assert not lb.overlaps(ax.get_window_extent())
     # the fold at 0.441882 and the double-sided impact at 0.441892 (min x rises back through -1 as omega
-    # rises there: "coast flank left", issue 24): two markers, different shape and size, the smaller on top
+    # rises there: "coast flank left"): two markers, different shape and size, the smaller on top
     near = [ln for ln in _markers(ax1, {"v", "P"}) if abs(ln.get_xdata()[0] - 0.44189) < 1e-4]
     assert {ln.get_marker() for ln in near} == {"v", "P"}
     fold = next(ln for ln in near if ln.get_marker() == "v")
@@ -363,7 +363,7 @@ def test_tick_labels_are_plain_decimals_in_sweep_bifurcation_and_fmu_figures():
     _assert_plain_decimals(plotting.fmu_runs_figure({"hbm": run}, 0.6, zoom_periods=5))
 
 
-# -- issue 24, items 19-22: what the figures draw ---------------------------------------------------
+# -- what the figures draw: unstable stretches, panel limits, long runs, markers -----------------------------
 
 
 @pytest.fixture(scope="module")
@@ -391,7 +391,7 @@ def _unstable_runs(br):
 
 
 def test_study_figure_draws_each_unstable_stretch_as_one_line_in_distinct_styles(rk_branches):
-    """Item 20: one Line2D per contiguous unstable stretch (its dash pattern runs on along the stretch, not
+    """One Line2D per contiguous unstable stretch (its dash pattern runs on along the stretch, not
     restarted per piece), in the curve's colour; the curves in distinct colours and dash patterns, dashes
     with white gaps (coinciding curves: the top one shows, not stripes of every colour)."""
     fig = plotting.frf_figure(rk_branches, labels=["0.25", "4"], zoom=(0.4, 1.0), legend_title="r_k")
@@ -415,7 +415,7 @@ def test_study_figure_draws_each_unstable_stretch_as_one_line_in_distinct_styles
 
 
 def test_enlarged_panel_contains_every_fold_of_the_curves(rk_branches):
-    """Item 21: the (b) panel's limits come from the data: every fold marker of the curves drawn in it lies
+    """The (b) panel's limits come from the data: every fold marker of the curves drawn in it lies
     inside its x and y limits (r_k = 4's fold at 1.17 was cut off by the fixed 0.4-1.0)."""
     fig = plotting.frf_figure(rk_branches, labels=["0.25", "4"], zoom=(0.4, 1.0), legend_title="r_k")
     axz = fig.axes[1]
@@ -441,7 +441,7 @@ def _run(periods, omega=0.6, per_period=100):
 
 
 def test_fmu_runs_figure_draws_a_long_run_as_its_envelope_per_period():
-    """Item 19: 150 periods at 100 samples each are no solid 'barcode': the whole-run panel draws each mesh
+    """150 periods at 100 samples each are no solid 'barcode': the whole-run panel draws each mesh
     period's max and min of x (lines and the band between), not the 15001 samples; the enlarged panel keeps
     the last periods at full resolution."""
     run = _run(150)
@@ -478,7 +478,7 @@ def _diagram_points():
 
 
 def test_bifurcation_figure_separates_time_integration_and_hbm_colours_and_shows_lyapunov():
-    """Item 22: time-integration markers in colours none of the HBM lines has; period 6 and 'not periodic,
+    """Time-integration markers in colours none of the HBM lines has; period 6 and 'not periodic,
     not chaotic' markers large enough to see, each class explained in the legend; a panel of the largest
     Lyapunov exponent against omega, every point's exponent drawn."""
     pts = _diagram_points()
@@ -514,7 +514,7 @@ def test_bifurcation_figure_separates_time_integration_and_hbm_colours_and_shows
 
 
 def test_driveline_figure_panels_units_torques_apart_and_the_jump_annotated():
-    """Item 23 (docs/driveline.md's figure): a title and panel letters, x in µm, the pinion's and the gear's
+    """docs/driveline.md's figure: a title and panel letters, x in µm, the pinion's and the gear's
     torque each on its own axis in its own colour and not hairline-thin, legend texts that read, and the
     jump (the amplitude falling for good at 0.44 s) found and annotated."""
     from matplotlib.text import Annotation

@@ -1,4 +1,4 @@
-"""Results files hold every branch and plain numbers (issue 14)."""
+"""Results files hold every branch and plain numbers."""
 
 import csv
 import json

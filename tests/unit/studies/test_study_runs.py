@@ -38,7 +38,7 @@ def test_damaged_curve_file_is_reported_and_recomputed(fig7_dir, content, tmp_pa
     out = tmp_path / "st"
     import shutil
     shutil.copytree(fig7_dir, out)
-    bad = out / "curves" / "r_k_1.json"    # the curve r_k=1 (file names without '=' since issue 24)
+    bad = out / "curves" / "r_k_1.json"    # the curve r_k=1 (file names without '=', which some file systems refuse)
     if b'"signature": "S"' in content:
         content = content.replace(b'"S"', json.dumps(studies.signature()).encode())
     bad.write_bytes(content)
