@@ -4,7 +4,7 @@ Build (warnings are errors, every cross-reference must resolve, nothing is fetch
 
     .venv/bin/python -m sphinx -W -n -b html docs docs/_build/html
 
-tests/test_docs.py builds a copy of docs/ into a temporary folder the same way (sphinx-gallery writes
+tests/e2e/test_docs.py builds a copy of docs/ into a temporary folder the same way (sphinx-gallery writes
 the executed tutorial into the source folder, so the checkout is never built in place by the suite).
 """
 

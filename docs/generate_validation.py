@@ -252,7 +252,7 @@ def main(argv=None):
     for t, a1, a2, d in conv.rows:
         w(f"| {t.replace('_', ' ')} | {a1:.9f} | {a2:.9f} | {d:.1e} |")
     w("")
-    w(f"Largest change {conv.max_domega:.1e} (requirement < 1e-5; `tests/test_harmonic_convergence.py`). "
+    w(f"Largest change {conv.max_domega:.1e} (requirement < 1e-5; `tests/unit/frf/test_harmonic_convergence.py`). "
       "Contact loss and the period doublings are R-independent to round-off: contact loss happens on a smooth "
       "orbit (no impact yet), and the multipliers come from the shooting-polished orbit, not the series.")
     w("")
@@ -394,7 +394,7 @@ def main(argv=None):
           f"{', '.join(f'{x:.4f}' for x in folds_dbl) or 'none'} with {len(unst)} unstable points between them (max "
           f"|mu| {max([np.max(np.abs(p.multipliers)) for p in dbl if not p.stable and p.omega > ds + 1e-3] or [0]):.3f}; the "
           f"multipliers are checked against an independent variational integration in "
-          f"`tests/test_floquet_vs_variational.py`){jtxt}. The jump sits at the lower of the two folds, as "
+          f"`tests/unit/analysis/test_floquet_vs_variational.py`){jtxt}. The jump sits at the lower of the two folds, as "
           f"the HBM predicts{'; the loop is narrow' if folds_dbl and max(folds_dbl) - min(folds_dbl) < 0.01 else ''}.")
     w("")
     w("### Section 5")
@@ -436,7 +436,7 @@ def main(argv=None):
     w("Time integration: " + ", ".join(f"{v} x {k}" for k, v in sorted(cls.items())) + " (both sweeps). "
       "Every stable period-2 HBM point checked matches time integration in mean, RMS and its two Poincare "
       "points within 1e-4, and wherever the HBM has no stable period-1 or period-2 solution both sweeps show "
-      "period >= 3 or non-periodic motion (`tests/test_period_doubling.py`). The diagram also shows what the "
+      "period >= 3 or non-periodic motion (`tests/unit/frf/test_period_doubling.py`). The diagram also shows what the "
       "HBM branches here do not: a period-3 motion of large amplitude between about 1.4 and 2.2 (not born from "
       "period doubling, so not reached by branch switching), which coexists with the stable period-one branch "
       "above 1.8, and chaotic bands inside the period-doubling range 0.66 - 1.8.")

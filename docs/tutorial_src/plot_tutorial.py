@@ -2,7 +2,7 @@
 From a gear pair to its FMU: a frequency response, its solutions, time integration, the FMU in fmpy, Dask
 =========================================================================================================
 
-This tutorial runs at every build of the documentation and in the test suite (``tests/test_docs.py``):
+This tutorial runs at every build of the documentation and in the test suite (``tests/e2e/test_docs.py``):
 a cell that fails fails the build. All quantities are dimensionless (Eq. 31 of Yang & Lim 2011):
 displacement in half backlashes b, time in 1/omega_n, frequency in units of the drive-side natural
 frequency omega_n.

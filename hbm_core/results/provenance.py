@@ -11,7 +11,7 @@ A provenance record (a dict, written as the ``provenance`` key of every JSON res
   its arguments;
 * ``settings``: every setting of the run (solver, tolerances, sweep and bifurcation settings);
 * ``started``: the start time (UTC, ISO 8601) and ``durations_s``: wall times, the only entries that
-  differ between two runs with the same inputs (tests/test_provenance.py).
+  differ between two runs with the same inputs (tests/unit/results/test_provenance.py).
 """
 
 from __future__ import annotations
