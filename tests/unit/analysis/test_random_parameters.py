@@ -8,6 +8,7 @@ from __future__ import annotations
 import math
 
 import numpy as np
+import pytest
 from hypothesis import HealthCheck, given, settings, strategies as st
 
 import hbm_core as hc
@@ -35,6 +36,7 @@ SLOW = settings(max_examples=6, deadline=None, suppress_health_check=[HealthChec
 
 @SLOW
 @given(PARAMS)
+@pytest.mark.slow
 def test_continuation_terminates_and_every_point_solves_the_hbm(d):
     p = make(d)
     cs = ContinuationSettings(max_steps=300, dp_max=0.05)

@@ -6,6 +6,8 @@ import os
 import subprocess
 import sys
 
+import pytest
+
 from procs import main_err
 
 
@@ -28,6 +30,7 @@ def test_temporary_files_of_killed_writers_are_removed_by_the_next_run(tmp_path,
     assert not stale.exists() and live.exists() and other.exists()
 
 
+@pytest.mark.slow
 def test_killed_study_leaves_nothing_the_next_run_keeps(tmp_path, capsys):
     out = tmp_path / "st"
     (out / "curves").mkdir(parents=True)

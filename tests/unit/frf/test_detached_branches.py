@@ -57,6 +57,7 @@ def attractors(params, omega, starts=STARTS, periods=1500, rtol=1e-10):
     return out
 
 
+@pytest.mark.slow
 def test_reproducer_isola_found_at_every_frequency_of_the_table(repro, repro_branch):
     """At each frequency of the issue's table, every period-one attractor that time integration reaches
     from high-energy starts is a solution of the frequency response (RMS to 1e-4, stable); one of them is a

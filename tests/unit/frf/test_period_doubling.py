@@ -21,6 +21,7 @@ def deep_branch():
     return br
 
 
+@pytest.mark.slow
 def test_period_two_branches_start_at_the_period_doublings(deep_branch):
     br = deep_branch
     pd1 = [e for e in br.events if e.type == "period_doubling"]
@@ -49,6 +50,7 @@ def test_period_two_branches_start_at_the_period_doublings(deep_branch):
             assert np.max(np.abs(p2prob.residual(q.X, q.omega, jac=False))) < 1e-9
 
 
+@pytest.mark.slow
 def test_stable_period_two_points_match_time_integration(deep_branch):
     """Mean, RMS and the two Poincare points within 1e-4."""
     b = next(b for b in deep_branch.subbranches if b.period == 2 and b.omega.max() > 1.7)
@@ -68,6 +70,7 @@ def test_stable_period_two_points_match_time_integration(deep_branch):
         np.testing.assert_allclose(sorted(sp.poincare), hbm_pc, atol=1e-4)
 
 
+@pytest.mark.slow
 def test_no_stable_period_one_or_two_is_where_time_integration_is_higher_period(deep_branch):
     """Where the HBM has no stable period-one or period-2 solution, both sweeps show period >= 3 or
     non-periodic motion; where the sweeps show period 1 or 2, a stable HBM solution of that period exists
@@ -102,6 +105,7 @@ def test_no_stable_period_one_or_two_is_where_time_integration_is_higher_period(
             assert p.period == 0 or p.period >= 3, (p.omega, p.direction, p.period)
 
 
+@pytest.mark.slow
 def test_lyapunov_sign(deep_branch):
     """Negative on a stable period-one orbit (= ln|mu|/T), positive in the chaotic band."""
     from hbm_core.timedomain.bifurcation import largest_lyapunov
@@ -116,6 +120,7 @@ def test_lyapunov_sign(deep_branch):
     assert p.period == 0 and p.classification == "chaotic" and p.lyapunov > 1e-2
 
 
+@pytest.mark.slow
 def test_cli_frf_with_period_doubling_and_bifurcation(tmp_path):
     from hbm_core.cli import main
     assert main(["frf", "--omega-min", "1.6", "--omega-max", "2.0", "--period-doubling-depth", "1",

@@ -176,6 +176,7 @@ def test_a_trace_that_turns_back_is_never_success():
     assert d.min() > 1e-8
 
 
+@pytest.mark.slow
 def test_down_gives_the_same_solutions_from_the_other_end(baseline_branch):
     up = hc.frequency_response(hc.baseline(), 0.45, 0.7)
     dn = hc.frequency_response(hc.baseline(), 0.45, 0.7, direction="down")
@@ -234,6 +235,7 @@ def scaled(f, asym):
 
 @settings(max_examples=12, deadline=None, derandomize=True, suppress_health_check=[HealthCheck.too_slow])
 @given(st.lists(FACTOR, min_size=9, max_size=9), ASYM, st.floats(0.2, 2.4), st.floats(0.05, 1.0))
+@pytest.mark.slow
 def test_any_window_on_any_parameter_set_has_the_full_curves_solutions(f, asym, a, width):
     p = scaled(f, asym)
     b = min(2.5, a + width)
@@ -255,6 +257,7 @@ def test_solutions_outside_the_window_are_refused_not_an_empty_list():
     assert len(solutions_at(br, 0.6)) >= 1     # the window's ends belong to it
 
 
+@pytest.mark.slow
 def test_a_window_has_the_period_two_branches_born_outside_it():
     """frf over [0.8, 1.0] with period_doubling_depth = 1 had no sub-branch: the baseline's period-2 branch
     is born at the doubling at 0.657, outside the window, and crosses it. The window's sub-branches must

@@ -319,6 +319,7 @@ def _rows(path):
         return list(csv.DictReader(fh))
 
 
+@pytest.mark.slow
 def test_cli_frf_in_rpm_equals_the_api(tmp_path):
     """frf --gear-pair FILE --rpm: the branch of the converted parameters over the converted range, with the
     SI columns of the API (the same numbers), and the summary lists what was zero."""
@@ -502,6 +503,7 @@ def test_runup_refusals(kw, name):
     assert e.value.name == name
 
 
+@pytest.mark.slow
 def test_cli_runup(tmp_path):
     r = _cli("runup", "--gear-pair", "light-load", "--rpm", "4000", "7000", "--rate", "4000", "--out",
              str(tmp_path / "o"), "--plot")
@@ -735,6 +737,7 @@ def test_cli_simulate_a_gear_pair_in_si(fmu_path, tmp_path):
         assert r.returncode == 2 and words in r.stderr and len(r.stderr.strip().splitlines()) == 1, r.stderr
 
 
+@pytest.mark.slow
 def test_cli_bifurcation_around_a_gear_pair(tmp_path):
     """bifurcation --gear-pair light-load --rpm: the diagram of the pair's conversion over the converted
     range (the same Poincare samples as diagram() of the API), with rpm, mesh_hz and the samples in um
@@ -761,6 +764,7 @@ def test_cli_bifurcation_around_a_gear_pair(tmp_path):
     assert d0.returncode == 0 and "rpm" not in (tmp_path / "d" / "bifurcation.csv").read_text().splitlines()[0]
 
 
+@pytest.mark.slow
 def test_cli_study_around_a_gear_pair(tmp_path):
     """study fig7 --gear-pair light-load: each curve is the pair's conversion with the curve's r_k (the same
     branch as the API's), its CSV has the SI columns, the document names the gear pair; the same folder

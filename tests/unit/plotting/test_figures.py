@@ -42,6 +42,7 @@ def out(tmp_path_factory):
     return tmp_path_factory.mktemp("figures")
 
 
+@pytest.mark.slow
 def test_frf_plot_with_subbranches_and_hz_axis(out):
     d = out / "frf"
     assert main(["frf", "--omega-min", "0.4", "--omega-max", "0.9", "--period-doubling-depth", "1",
@@ -49,6 +50,7 @@ def test_frf_plot_with_subbranches_and_hz_axis(out):
     assert_real_picture(d / "frf.png")
 
 
+@pytest.mark.slow
 def test_sweep_plot(out):
     d = out / "sweep"
     assert main(["sweep", "--omega-min", "0.4", "--omega-max", "0.9", "--points", "6", "--out", str(d),
@@ -56,6 +58,7 @@ def test_sweep_plot(out):
     assert_real_picture(d / "sweep.png")
 
 
+@pytest.mark.slow
 def test_run_figures(out):
     d = out / "run"
     assert main(["run", "--omega-min", "0.3", "--omega-max", "1.2", "--periods", "20", "--omega-n", "4635",
@@ -90,6 +93,7 @@ def test_simulate_plot(out, fmu_path):
     assert int(rows[-1]["impacts"]) > 0
 
 
+@pytest.mark.slow
 def test_bifurcation_plot(out):
     d = out / "bif"
     assert main(["bifurcation", "--omega-min", "0.5", "--omega-max", "0.9", "--points", "5", "--samples", "16",
@@ -98,6 +102,7 @@ def test_bifurcation_plot(out):
 
 
 @pytest.mark.parametrize("study", ["fig3", "fig4", "fig5", "fig6", "fig7"])
+@pytest.mark.slow
 def test_study_plots(out, study):
     d = out / study
     assert main(["study", study, "--out", str(d), "-q"]) == 0
@@ -141,6 +146,7 @@ def test_frf_figure_labels_landmarks_and_legend(baseline_branch):
     assert to_rgba(hbm.get_markerfacecolor())[3] == 0        # open: the dot inside stays visible
 
 
+@pytest.mark.slow
 def test_frf_figure_names_the_period_one_curve_with_subbranches():
     br = hc.frequency_response(hc.baseline(), 0.45, 0.7, period_doubling_depth=1)
     assert br.subbranches
@@ -148,6 +154,7 @@ def test_frf_figure_names_the_period_one_curve_with_subbranches():
     assert "period one (HBM)" in texts and "period 2 (HBM)" in texts
 
 
+@pytest.mark.slow
 def test_study_figure_colours_landmarks_as_their_curve_and_gives_each_curve_its_dashes():
     brs = [hc.frequency_response(hc.baseline().replace(r_k=v), 0.4, 1.0) for v in (0.5, 1.0)]
     fig = plotting.frf_figure(brs, labels=["0.5", "1"], zoom=(0.4, 1.0), legend_title="r_k")
@@ -212,6 +219,7 @@ def test_simulation_figure_units_and_integer_contact_ticks():
     assert fig._suptitle.get_text() == "HypoidGearPair.fmu"
 
 
+@pytest.mark.slow
 def test_bifurcation_figure_legend_outside_and_points_by_period(tmp_path):
     d = tmp_path / "b"
     assert main(["bifurcation", "--omega-min", "0.5", "--omega-max", "0.7", "--points", "3", "--samples", "8",
@@ -284,6 +292,7 @@ def test_bifurcation_figure_does_not_join_a_windows_segments():
             assert not any(ends <= pts for pts in lines), (e, s)   # ... apart
 
 
+@pytest.mark.slow
 def test_bifurcation_title_names_each_period_once(tmp_path, monkeypatch):
     """Depth 2 over [0.55, 0.7]: two period-doubling cascades (period 2 and 4 at each end); the title lists
     periods 1, 2 and 4 once each, not 'period 1, 2, 4, 2, 4'."""
@@ -333,6 +342,7 @@ def _assert_plain_decimals(fig):
 
 
 @pytest.mark.parametrize("window", [(1.0, 1.05), (0.01, 0.1), (0.3, 1.2)])
+@pytest.mark.slow
 def test_tick_labels_are_plain_decimals(window):
     """Narrow windows: no '5.575x10^-1' on the RMS (log) axis, no offset '1e-5+1.175' on the mean axis, the
     Hz axis plain too; a wide window's log axis labels its decades 0.1, 1 (not 10^-1, 10^0)."""
@@ -344,6 +354,7 @@ def test_tick_labels_are_plain_decimals(window):
         assert {"0.1", "1"} <= labels
 
 
+@pytest.mark.slow
 def test_tick_labels_are_plain_decimals_in_sweep_bifurcation_and_fmu_figures():
     from hbm_core.timedomain.sweeps import SweepPoint
     pts = [SweepPoint(w, d, 1.0, r, 1.0, 0.5, 1.5, 1, 10, []) for w, r in ((0.6, 0.6), (0.62, 2.0))
@@ -477,6 +488,7 @@ def _diagram_points():
     return pts
 
 
+@pytest.mark.slow
 def test_bifurcation_figure_separates_time_integration_and_hbm_colours_and_shows_lyapunov():
     """Time-integration markers in colours none of the HBM lines has; period 6 and 'not periodic,
     not chaotic' markers large enough to see, each class explained in the legend; a panel of the largest

@@ -3,9 +3,12 @@
 import csv
 import json
 
+import pytest
+
 from hbm_core.cli import main
 
 
+@pytest.mark.slow
 def test_branch_csv_has_the_subbranch_rows_with_their_period_and_plain_numbers(tmp_path):
     out = tmp_path / "o"
     assert main(["frf", "--omega-min", "0.45", "--omega-max", "0.7", "--period-doubling-depth", "1",

@@ -34,6 +34,7 @@ def fig7_dir(tmp_path_factory):
                                      b"\xff\xfe\x00\x01", b'{"label": "r_k=1", "status": "ok", "signature": "S", '
                                      b'"branch": {"points": [{"omega": 1}]}}'],
                          ids=["garbage", "empty", "truncated", "list", "non-utf8", "wrong-shape"])
+@pytest.mark.slow
 def test_damaged_curve_file_is_reported_and_recomputed(fig7_dir, content, tmp_path):
     out = tmp_path / "st"
     import shutil
@@ -53,6 +54,7 @@ def test_damaged_curve_file_is_reported_and_recomputed(fig7_dir, content, tmp_pa
     assert [n for n in after if after[n] != before.get(n)] == ["r_k_1.json"]  # only it was recomputed
 
 
+@pytest.mark.slow
 def test_damaged_curve_file_through_the_cli_is_one_line(fig7_dir, tmp_path, capsys):
     import shutil
     out = tmp_path / "st"
