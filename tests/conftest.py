@@ -83,16 +83,11 @@ def unzipdir(fmu_path):
 
 
 @pytest.fixture(scope="session")
-def model_description(unzipdir):
-    from fmpy import read_model_description
-    return read_model_description(unzipdir)
-
-
-@pytest.fixture(scope="session")
-def vr(model_description):
+def vr(unzipdir):
     """Value reference of every FMU variable by name (and "init=hbm" style keys for Enumeration items)."""
+    from fmpy import read_model_description
     from fmu_helpers import vr_of
-    return vr_of(model_description)
+    return vr_of(read_model_description(unzipdir))
 
 
 @pytest.fixture(scope="session")
@@ -110,7 +105,7 @@ def cli():
 
 
 #: the fixtures that build the FMU: a test using any of them is slow
-FMU_FIXTURES = {"fmu_path", "unzipdir", "model_description", "vr", "master"}
+FMU_FIXTURES = {"fmu_path", "unzipdir", "vr", "master"}
 #: the folders whose tests are all slow (relative to tests/)
 SLOW_FOLDERS = ("e2e", "fmu")
 

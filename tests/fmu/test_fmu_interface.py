@@ -35,8 +35,8 @@ Z_P = PHYSICAL_DEFAULTS["z_p"]
 
 
 @pytest.fixture(scope="module")
-def md(model_description):
-    return model_description
+def md(unzipdir):
+    return read_model_description(unzipdir)
 
 
 def _root(fmu_path):
