@@ -104,6 +104,7 @@ def test_quiet_still_says_why_a_run_failed(monkeypatch, capsys, tmp_path):
     assert "did not complete: step size below ds_min" in one_line(err)
 
 
+@pytest.mark.slow
 def test_zero_damping_prints_no_numpy_warnings(tmp_path):
     r = run("frf", "--set", "zeta=0", "--omega-min", "0.2", "--omega-max", "0.25", "--out", tmp_path, "-q")
     assert "Warning" not in r.stderr, r.stderr

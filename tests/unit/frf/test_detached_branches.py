@@ -148,6 +148,7 @@ def test_branch_json_and_csv_keep_the_detached_branch(repro_branch, tmp_path):
     assert sum(1 for r in rows if r.endswith(",1")) == len(d0.points)
 
 
+@pytest.mark.slow
 def test_window_keeps_the_part_of_the_isola_inside(repro, repro_branch):
     """[0.6, 0.75] cuts the isola twice at each end: two segments with their ends on the window's ends, and
     the same solutions there as the whole curve."""
@@ -210,6 +211,7 @@ def random_params(rng):
 
 
 @pytest.mark.parametrize("seed", [23, 230, 2300, 26, 72])
+@pytest.mark.slow
 def test_random_sets_time_integration_finds_no_period_one_attractor_the_response_lacks(seed):
     """Random sets (26 and 72 have an isola each: also checked at its middle frequency)."""
     rng = np.random.default_rng(seed)

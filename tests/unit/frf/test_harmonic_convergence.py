@@ -1,12 +1,14 @@
 """Harmonic convergence: every landmark moves by < 1e-5 in omega from R to 2R at the default R."""
 
 import numpy as np
+import pytest
 
 import hbm_core as hc
 from hbm_core.frf.convergence import compare_landmarks
 from hbm_core.hbm.problem import DEFAULT_R
 
 
+@pytest.mark.slow
 def test_landmarks_R_vs_2R(baseline_branch):
     fine = hc.frequency_response(hc.baseline(), 0.2, 2.5, harmonics=2 * DEFAULT_R)
     rep = compare_landmarks(baseline_branch, fine)

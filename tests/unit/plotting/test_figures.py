@@ -250,6 +250,7 @@ def test_a_windows_segments_are_not_joined_by_a_line():
         assert not ends <= pts, "a line joins the end of one segment to the start of the next"
 
 
+@pytest.mark.slow
 def test_simulate_plots_another_fmus_outputs(tmp_path):
     """simulate is a generic FMU runner: an FMU without the gear pair's x and contact is plotted too."""
     from fmu_src.build import build_speed_source

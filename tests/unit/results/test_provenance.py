@@ -74,6 +74,7 @@ CLI = {
 
 
 @pytest.mark.parametrize("command", list(CLI))
+@pytest.mark.slow
 def test_cli_result_files_hold_provenance_and_repeat_byte_for_byte(tmp_path, command):
     argv, js, csvs = CLI[command]
     out = tmp_path / "o"
