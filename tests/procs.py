@@ -1,6 +1,6 @@
 """Child processes of the suite: every read has a deadline, and every child is killed with its own children.
 
-Issue 24, item 1: a test read the first line of a child and, when it was not the expected one (a
+Why: a test read the first line of a child and, when it was not the expected one (a
 first-use compile warning on a cold cache), called ``pr.stderr.read()`` on a child that stepped for
 ever; pytest blocked for good and the child leaked. Here:
 
@@ -21,6 +21,7 @@ import functools
 import os
 import signal
 import subprocess
+import sys
 import threading
 import time
 
@@ -231,6 +232,29 @@ def run(cmd, timeout=600.0, text=True, **kw) -> subprocess.CompletedProcess:
         err = err.decode("utf-8", errors="replace").replace("\r\n", "\n").replace("\r", "\n")
     return subprocess.CompletedProcess(c.cmd, rc, out, err)
 
+
+#: the command line of ``hbm-core`` in this venv (the entry point's module, so no PATH is needed)
+HBM_CORE = [sys.executable, "-m", "hbm_core.cli"]
+
+
+def run_cli(*args, timeout=900.0, **kw) -> subprocess.CompletedProcess:
+    """``hbm-core ARGS...`` in a child process (arguments str()-ed), through :func:`run`: the one wrapper of
+    the suite for the command as a user runs it (exit code, stdout, stderr)."""
+    return run(HBM_CORE + [str(a) for a in args], timeout=timeout, **kw)
+
+
+def main_err(argv, capsys):
+    """hbm-core in this process (``capsys``: pytest's fixture): (exit code, stderr)."""
+    from hbm_core.cli import app
+    code = app.main([str(a) for a in argv])
+    return code, capsys.readouterr().err
+
+
+def one_line(err):
+    """The one non-empty line of ``err`` (a refusal is one line: the test fails otherwise)."""
+    lines = [ln for ln in err.splitlines() if ln.strip()]
+    assert len(lines) == 1, err
+    return lines[0]
 
 # ------------------------------------------------------------------------------- session-end check
 def _stat(pid):
