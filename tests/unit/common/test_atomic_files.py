@@ -36,7 +36,8 @@ def test_disk_full_names_the_file_not_the_temporary(tmp_path, monkeypatch, capsy
     code, err = main_err(["frf", "--omega-min", "0.3", "--omega-max", "0.35", "--out", out, "-q"], capsys)
     assert code == 2
     assert one_line(err) == f"hbm-core: error: {out / 'branch.json'}: No space left on device"
-    assert [f for f in os.listdir(out) if f.endswith(".tmp")] == []
+    # no temporary file left; the folder the command made goes too when nothing else was written there
+    assert not out.exists() or [f for f in os.listdir(out) if f.endswith(".tmp")] == []
 
 
 def test_failed_rename_names_the_destination(tmp_path, monkeypatch):
