@@ -32,6 +32,10 @@ def cmd_runup(args):
     lo, hi = sorted((args.omega_min, args.omega_max))   # each checked in rpm by gear_pair_from_args
     w = rate_from_rpm_per_s(rate, conv)
     periods = 0.5 * (lo + hi) * (hi - lo) / w / (2 * np.pi)
+    if periods < args.window:   # not one tracking window: in the user's rpm/s, before any work
+        raise UserError(f"hbm-core: error: --rate {rate:g} rpm/s gives a ramp of {periods:.3g} mesh periods over "
+                        f"--rpm {args.rpm[0]:g} {args.rpm[1]:g}, shorter than one --window of {args.window} mesh "
+                        "periods: a slower --rate, a wider --rpm range or a shorter --window")
     if periods > checks.MAX_PERIODS:
         raise ParameterError("--rate", rate, f"gives {periods:.3g} mesh periods per run; at most "
                              f"{checks.MAX_PERIODS} (a faster rate or a shorter range)")

@@ -207,6 +207,8 @@ def order_amplitudes(signal, period: int, orders: int = ORDERS) -> np.ndarray:
     >>> hc.order_amplitudes(dte, period=1, orders=3).round(12)
     array([2. , 0.5, 0. ])
     """
+    if np.iscomplexobj(signal):   # float() of it would drop the imaginary part (numpy's ComplexWarning)
+        raise ParameterError("signal", "complex", "must be real (samples of one period); give .real or abs() of it")
     try:
         y = np.asarray(signal, dtype=float)
     except (TypeError, ValueError):
@@ -219,12 +221,20 @@ def order_amplitudes(signal, period: int, orders: int = ORDERS) -> np.ndarray:
     period = checks.integer("period", period, 1, 4096)
     orders = checks.integer("orders", orders, 1, 64)
     n = y.shape[-1]
+    scale = np.ones(y.shape[:-1])
+    if np.max(np.abs(y)) > 1e300:   # samples near the float limit: the DFT of y over its largest magnitude
+        scale = np.max(np.abs(y), axis=-1)
+        scale = np.where(scale > 0, scale, 1.0)
+        y = y / scale[..., None]
     c = np.fft.rfft(y, axis=-1) / n
     out = np.zeros(y.shape[:-1] + (orders,))
-    for m in range(1, orders + 1):
-        k = m * int(period)
-        if 2 * k < n:
-            out[..., m - 1] = 2.0 * np.abs(c[..., k])
+    with np.errstate(over="ignore"):
+        for m in range(1, orders + 1):
+            k = m * int(period)
+            if 2 * k < n:
+                out[..., m - 1] = 2.0 * np.abs(c[..., k]) * scale
+    if not np.all(np.isfinite(out)):
+        raise ParameterError("signal", "near the float limit", "has order amplitudes beyond the float range")
     return out
 
 

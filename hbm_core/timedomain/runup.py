@@ -156,7 +156,7 @@ def run_up(params, omega_start: float, omega_end: float, rate: float, *, settle_
     n_per_mesh : int, optional
         DTE samples per mesh period at the highest speed, 8 ... 4096.
     window : int, optional
-        Mesh periods per order-tracking window, 1 ... 10000.
+        Mesh periods per order-tracking window, 1 ... 10000, at most the ramp's mesh periods.
     orders : int, optional
         Number of tracked mesh orders, 1 ... 64, < n_per_mesh / 2.
     block : int, optional
@@ -176,7 +176,8 @@ def run_up(params, omega_start: float, omega_end: float, rate: float, *, settle_
     ------
     ParameterError
         For a parameter of the wrong type, NaN or out of range (``params``, the frequencies, ``rate``, the
-        integers, the tolerances), equal start and end, or a ramp longer than 1e6 mesh periods.
+        integers, the tolerances), equal start and end, a ramp longer than 1e6 mesh periods or shorter than
+        one tracking window.
 
     See Also
     --------
@@ -215,6 +216,9 @@ def run_up(params, omega_start: float, omega_end: float, rate: float, *, settle_
     if periods + settle_periods > checks.MAX_PERIODS:
         raise ParameterError("rate", rate, f"gives {periods:.3g} mesh periods; at most {checks.MAX_PERIODS} "
                              "(a faster rate or a shorter range)")
+    if periods < window:   # no whole tracking window: the result would hold no order at all
+        raise ParameterError("rate", rate, f"gives a ramp of {periods:.3g} mesh periods, shorter than one "
+                             f"tracking window of {window}: a slower rate, a wider range or a shorter window")
     model = params if isinstance(params, Model) else Model(params)
     integ = Integrator(model, rtol=rtol, atol=atol)
     integ.reset(0.0, model.static_deflection(), 0.0, 0.0, w0)
