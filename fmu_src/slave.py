@@ -34,7 +34,7 @@ from hbm_core.model.physical import PhysicalWarning, Scales, gear_pair_from_dict
 from . import cosim, si
 from .cosim import GearPairCoSim
 from .si import PHYSICAL_DEFAULTS, gear_pair_start_values, physical_starts, si_starts  # noqa: F401
-from .variables import (ENUMERATIONS, INPUTS, SERIES_HARMONICS, SHARED_SI, choices, enum_items,  # noqa: F401
+from .variables import (ENUMERATIONS, INPUTS, SERIES_HARMONICS, SHARED_SI, check_value, choices, enum_items,  # noqa: F401
                         fmi_variable, model_interface, series_names, si_names, si_series_names, twins, variables)
 
 _OUTPUT_KIND = {"x": cosim.X, "v": cosim.V, "phase": cosim.PHASE, "time_dimless": cosim.TIME, "dte": cosim.DTE,
@@ -163,41 +163,14 @@ class GearPairSlave(Fmi2Slave):
                 v = conv(value)
             except (TypeError, ValueError, OverflowError) as exc:
                 raise FmiError(f"parameter {decl.name}: bad value {show_value(value)} ({exc})") from None
-            v = self._check(decl, v)
+            try:
+                v = check_value(decl, v, VARIABLES)   # its own range; combinations at fmi2ExitInitializationMode
+            except ParameterError as exc:
+                raise FmiError(f"parameter {exc}") from None
             setattr(self, decl.name, v)
             self._touched.add(decl.name)
             self._dirty = True
         return set_
-
-    @staticmethod
-    def _check(decl, v):
-        """The value's own range (checked when it is set; combinations at fmi2ExitInitializationMode).
-        Returns the value to store (an Enumeration's item name for its integer value)."""
-        name = decl.name
-        try:
-            if decl.type == "Enumeration":
-                items = enum_items(VARIABLES, name)
-                if not 1 <= v <= len(items):
-                    raise ParameterError(name, v, "must be " + ", ".join(f"{i + 1} ({n})" for i, n in
-                                                                         enumerate(items)))
-                return items[v - 1]
-            if name in _TWINS:
-                items = enum_items(VARIABLES, _TWINS[name])
-                if not 0 <= v <= len(items):
-                    raise ParameterError(name, v, f"must be 0 (as {_TWINS[name]}), " + ", ".join(
-                        f"{i + 1} ({n})" for i, n in enumerate(items)))
-                return v
-            if decl.check is not None:
-                decl.check(name, v)
-            elif decl.type == "Integer":
-                checks.integer(name, v, decl.min, decl.max)
-            elif decl.type == "Real":
-                checks.real(name, v)
-            if isinstance(v, str) and any("\udc80" <= c <= "\udcff" for c in v):
-                raise ParameterError(name, v, "must be UTF-8 text")
-        except ParameterError as exc:
-            raise FmiError(f"parameter {exc}") from None
-        return v
 
     def _read(self, name):
         """An output or calculated parameter. In Initialization Mode the initial unknowns are computed from the

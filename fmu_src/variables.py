@@ -403,3 +403,32 @@ def fmi_variable(v: Variable, getter=None, setter=None):
     if v.causality == "parameter" and v.type in ("Real", "Integer"):
         return (BoundedReal if v.type == "Real" else BoundedInteger)(v.name, min=v.min, max=v.max, **kw)
     return {"Real": Real, "Integer": Integer, "Boolean": Boolean, "String": String}[v.type](v.name, **kw)
+
+
+def check_value(decl, v, variables):
+    """The value of variable ``decl`` (one of ``variables``) set by the importer, checked against its own range
+    when it is set
+    (combinations are checked at fmi2ExitInitializationMode); ParameterError naming it and the range.
+    Returns the value to store: an Enumeration's item name for its integer value."""
+    name = decl.name
+    if decl.type == "Enumeration":
+        items = enum_items(variables, name)
+        if not 1 <= v <= len(items):
+            raise ParameterError(name, v, "must be " + ", ".join(f"{i + 1} ({n})" for i, n in enumerate(items)))
+        return items[v - 1]
+    twin_of = twins(variables).get(name)
+    if twin_of is not None:
+        items = enum_items(variables, twin_of)
+        if not 0 <= v <= len(items):
+            raise ParameterError(name, v, f"must be 0 (as {twin_of}), " + ", ".join(
+                f"{i + 1} ({n})" for i, n in enumerate(items)))
+        return v
+    if decl.check is not None:
+        decl.check(name, v)
+    elif decl.type == "Integer":
+        checks.integer(name, v, decl.min, decl.max)
+    elif decl.type == "Real":
+        checks.real(name, v)
+    if isinstance(v, str) and any("\udc80" <= c <= "\udcff" for c in v):
+        raise ParameterError(name, v, "must be UTF-8 text")
+    return v
