@@ -49,7 +49,9 @@ MAX_STEPS_PER_STEP = 2_000_000
 N_ST = 27
 
 # ---- step codes: 0 done; > 0 done with events (bits, each reported once); < 0 not done, state unchanged
-EV_FIRST_IMPACT, EV_COAST_CONTACT = 1, 2
+#: EV_LONG_STEP: a step longer than one mesh period 2 pi / omega~ (the outputs are sampled below the mesh
+#: frequency); reported with physical I/O only
+EV_FIRST_IMPACT, EV_COAST_CONTACT, EV_LONG_STEP = 1, 2, 4
 NOT_STARTED, BAD_STEP, BAD_TIME, TOO_LONG, BAD_INPUT, NEG_FREQ, FAILED = -1, -2, -3, -4, -5, -6, -7
 #: shortest communication step, relative to max(1, |t|) in dimensionless time: the integrator cannot resolve
 #: less (its own step must stay above the floating-point resolution of t: h = 1e-15 at t = 1 and
@@ -145,6 +147,8 @@ def step_core(st, inp, y, cross, counters, work, knots, pw, pT, no_eval, no_out,
         new |= EV_FIRST_IMPACT
     if y[0] <= -1.0 and not (ev & EV_COAST_CONTACT):
         new |= EV_COAST_CONTACT
+    if w * h * st[TSCALE] > _TWO_PI and not (ev & EV_LONG_STEP):   # (set at start in dimensionless I/O)
+        new |= EV_LONG_STEP
     st[EVENTS] = ev | new
     return new
 
@@ -330,7 +334,8 @@ class GearPairCoSim:
             raise ParameterError("init", init, 'must be "rest", "state" or "hbm"')
         st[T], st[H], st[REGION] = integ.t, integ.h, integ.region
         st[TDIV] = self.scales.torque if self.physical_io else 1.0
-        st[IMPACTS] = st[EVENTS] = 0.0
+        st[IMPACTS] = 0.0
+        st[EVENTS] = 0.0 if self.physical_io else EV_LONG_STEP   # the long-step notice is for time in s
         st[STARTED] = 1.0
         return msg
 
@@ -387,6 +392,11 @@ class GearPairCoSim:
     def fmu_time(self, t_dimless=None):
         t = self.st[T] if t_dimless is None else t_dimless
         return float(self.st[T0] + t / self.st[TSCALE])
+
+    def mesh_period(self):
+        """One mesh period 2 pi / omega~ at the frequency input now, in FMU time (s in units = physical)."""
+        w = float(self.inputs[int(self.st[IW])] / self.st[WDIV])
+        return _TWO_PI / (w * float(self.st[TSCALE])) if w > 0.0 else math.inf
 
     # -- outputs ------------------------------------------------------------------------------
     def output(self, kind):
@@ -452,7 +462,7 @@ class GearPairCoSim:
             raise ParameterError("FMU state", "...", f"is not a state of this simulation ({exc!r})") from None
         ok = (y.shape == self._integ.y.shape and np.all(np.isfinite(y)) and counters.shape == (3,)
               and all(math.isfinite(v) for v in (t, h, t0)) and h >= 0 and 0 <= region <= len(self.model.levels)
-              and impacts >= 0 and 0 <= events <= 3)
+              and impacts >= 0 and 0 <= events <= EV_FIRST_IMPACT | EV_COAST_CONTACT | EV_LONG_STEP)
         if not ok:
             raise ParameterError("FMU state", "...", "is not a state of this simulation (sizes or values out of range)")
         it, st = self._integ, self.st

@@ -34,7 +34,10 @@ units: about 24 mesh periods at omega = 0.5.</li>
 count <code>z_p</code> (<code>frequency_input = pinion_speed</code>, the default) or from
 <code>mesh_frequency</code> [rad/s]; the torque input is <code>pinion_torque</code> [N.m]. For the
 DefaultExperiment's span use stopTime = 300 / omega_n s and stepSize = 0.05 / omega_n s (omega_n is the calculated
-parameter <code>omega_n</code>: 2175 rad/s at the start values, so 0.138 s and 23 us).</li>
+parameter <code>omega_n</code>: 2175 rad/s at the start values, so 0.138 s and 23 us). A communication step
+longer than one mesh period (2 pi / mesh frequency) samples the outputs below the mesh frequency (aliased): the
+first one logs a notice (status OK, category <code>logEvents</code>) naming the mesh period and the step. fmpy's
+<code>simulate_fmu</code> takes the DefaultExperiment's 0.05 as 0.05 s: give it <code>output_interval</code>.</li>
 </ul>
 <p>The outputs come in both unit systems whatever <code>units</code> is: <code>x, v, dte, mesh_force</code>
 dimensionless, <code>x_m</code> [m], <code>v_m_s</code> [m/s], <code>dte_m</code> [m], <code>mesh_force_N</code>
@@ -74,10 +77,20 @@ lambda_gd1 = 0.1119 m, 10/43 teeth; so I_g = 0.741 kg m^2, damping ratio 0.0525,
 inputs start at the dimensionless defaults omega = 0.5, Tp = 0.1, so the FMU runs as it stands in either mode, the
 same model. An input that the chosen mode does not read and that was set to a value other than its start value
 is a <b>Warning</b> at initialisation (a master may connect every port whatever the mode).</p>
+<p>Status: a notice (a start value in use, a term that is zero because it was not given, the torque of a
+config_file, a long step) is logged with status OK in a category (<code>logInit</code>, <code>logEvents</code>,
+<code>logHBM</code>), so a strict master runs on. fmi2Warning is only for what went wrong: an input or
+<code>hbm_index</code> set that the choices do not read, a gear pair outside the usual ranges (the table below),
+and, at fmi2Instantiate, a rejected <code>HBM_CORE_PYTHON</code>, an unusable cache folder, a damaged cached copy,
+numba missing, or kernels compiled on this machine.</p>
 
 <h2>Driveline ports (units = physical)</h2>
 <p>Connect a shaft speed to <code>pinion_speed</code> [rad/s] (mesh frequency = z_p Omega_p) and a torque to
-<code>pinion_torque</code> [N.m]. The mesh acts on the shafts with the dynamic mesh force W
+<code>pinion_torque</code> [N.m]. With a <code>config_file</code>, its <code>[gear_pair]</code> <code>T_p</code> is
+the start value of <code>pinion_torque</code> when the importer did not set that input: the run is that of
+<code>pinion_torque = T_p</code>, and <code>pinion_torque</code> reads back T_p after the start (a notice, category
+<code>logInit</code>). A <code>pinion_torque</code> the importer set wins: the master gives the torque (the unused
+T_p is a notice, not a Warning). The mesh acts on the shafts with the dynamic mesh force W
 (<code>mesh_force_N</code>, restoring + damping) along the directional rotation radii (Eqs. 1a-b):</p>
 <pre>
 I_p theta_p'' = T_p - pinion_mesh_torque,   pinion_mesh_torque = lambda_p(x) W = lambda_pd1 lambda~_p(x~) W

@@ -90,6 +90,7 @@ class FmiDiscard(Exception):
 def _input_property(i):
     def set_(self, v):
         self._in[i] = v
+        self._touched.add(INPUTS[i])   # set by the importer (pinion_torque: the config_file's T_p then yields)
         self._dirty = True   # in Initialization Mode the start is computed again when it is read
     return property(lambda self: float(self._in[i]), set_)
 
@@ -145,10 +146,11 @@ class GearPairSlave(Fmi2Slave):
                 setattr(self, n, _CALCULATED_START[v.type])
             self.register_variable(fmi_variable(v, getter=lambda: self._read(n)))
             return
-        setattr(self, n, v.start)
         if v.causality == "input":
+            self._in[INPUTS.index(n)] = v.start   # its start value, not a value the importer set
             self.register_variable(fmi_variable(v))
             return
+        setattr(self, n, v.start)
         getter = None
         if v.type == "Enumeration":
             items = enum_items(VARIABLES, n)
@@ -275,11 +277,14 @@ class GearPairSlave(Fmi2Slave):
             with warnings.catch_warnings():
                 warnings.simplefilter("ignore", PhysicalWarning)   # logged once, for the gear pair in use
                 base = gear_pair_from_dict(tab, "config_file [gear_pair]").to_dict()
-            T_file, T_in = base.pop("T_p"), float(self._in[3])
-            if T_file != T_in:   # the torque is an input: the master gives it
+            T_file = base.pop("T_p")
+            if "pinion_torque" not in touched:   # the table's torque is the input's start value (it reads back)
+                self._in[3] = T_file
+                self.log(f"pinion_torque starts at config_file [gear_pair] T_p = {T_file!r} N.m (the input was "
+                         "not set)", category="logInit")
+            elif T_file != float(self._in[3]):   # a notice: the torque is an input, the master gives it
                 self.log(f"config_file [gear_pair] T_p = {T_file!r} N.m is not used: the pinion torque is the input "
-                         f"pinion_torque, now {T_in!r} N.m (set it to {T_file!r})", status=Fmi2Status.warning,
-                         category="logStatusWarning")
+                         f"pinion_torque, set to {float(self._in[3])!r} N.m", category="logInit")
             set_si = sorted(touched & set(si_names() + list(SHARED_SI)))
             self.log(f"units = physical: the gear pair of config_file {path} [gear_pair]"
                      + (f", with {', '.join(set_si)} set" if set_si else ""), category="logInit")
@@ -342,6 +347,8 @@ class GearPairSlave(Fmi2Slave):
                                      "must satisfy hbm_omega_min < hbm_omega_max")
             c = choices(VARIABLES, lambda n: getattr(self, n))
             units, init, branch = c["units"], c["init"], c["hbm_branch"]
+            if "pinion_torque" not in self._touched:   # a previous start's config_file T_p does not stay
+                self._in[3] = self._input_starts["pinion_torque"]
             p, scales = self._build_params(units)
             sim = self._new_sim(p, scales)
             slot, fname, ratio = frequency_input(c, self.z_p)
@@ -425,6 +432,12 @@ class GearPairSlave(Fmi2Slave):
         if code & cosim.EV_COAST_CONTACT:
             self.log(f"coast-side contact (double-sided impact) at t = {current_time + step_size:.10g}",
                      category="logEvents")
+        if code & cosim.EV_LONG_STEP:   # a notice, said once: the master chose the step
+            T = self._sim.mesh_period()
+            self.log(f"the communication step {step_size:.6g} s (from t = {current_time:.10g} s) is longer than one "
+                     f"mesh period {T:.6g} s ({step_size / T:.3g} mesh periods per step): the outputs are sampled "
+                     "below the mesh frequency (aliased); for the mesh dynamics use steps of a fraction of "
+                     "2 pi / mesh frequency (fmpy: output_interval)", category="logEvents")
 
     def terminate(self):
         self._mode = "terminated"

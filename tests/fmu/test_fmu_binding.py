@@ -17,6 +17,9 @@ import pytest
 from fmpy import read_model_description
 
 import hbm_core as hc
+from hbm_core.model import physical as ph
+from fmu_src.si import PHYSICAL_DEFAULTS
+from fmu_src.variables import SHARED_SI, si_names
 
 from fmu_helpers import FmpyScript, Runner, only_path_env, run_c
 import procs
@@ -160,11 +163,19 @@ def test_wrong_guid_or_model_exchange_is_refused_with_a_message(master, unzipdir
 
 
 # ------------------------------------------------------------------------------------- status table
+def _gear_pair_toml(**changes):
+    """A config_file [gear_pair] table: the light-load pair with ``changes``."""
+    return ph.dumps_gear_pair(ph.GearPair(**(ph.light_load().to_dict() | changes))).encode()
+
+
 CONFIGS = {
     "utf16": "zeta = 0.05\n".encode("utf-16"),
     "latin1": "# Zahnradpaar Übersetzung\nzeta = 0.05\n".encode("latin-1"),
     "physical5": b"physical = 5\n",
     "good": b"zeta = 0.05\n",
+    "torque250": _gear_pair_toml(T_p=250.0),
+    "torque100": _gear_pair_toml(T_p=100.0),
+    "damping05": _gear_pair_toml(damping_ratio=0.5),   # outside the usual 0.005 ... 0.2
 }
 
 
@@ -212,6 +223,33 @@ def _status_rows(vr, cfg):
         "none of the 1 period-one solutions at this frequency is stable")
     row("exit-physical", "fmi2ExitInitializationMode", "InitializationMode", "units physical (start values)",
         ["seti", vr["units"], vr["units=physical"], "exit"], "exit ok")
+    phys = ["seti", vr["units"], vr["units=physical"]]
+    # notices are status OK (a strict master stops on a Warning); the Warnings that remain follow each
+    row("exit-physical-one-si", "fmi2ExitInitializationMode", "InitializationMode",
+        "units physical, damping_ratio 0.08 (the excitation keeps its start values)",
+        phys + ["setr", vr["damping_ratio"], 0.08, "exit"], "exit ok", "excitation terms keep their start values")
+    row("exit-physical-config-torque", "fmi2ExitInitializationMode", "InitializationMode",
+        "units physical, config_file T_p 250, pinion_torque not set: it reads 250",
+        phys + ["sets", vr["config_file"], cfg["torque250"], "exit", "getr", vr["pinion_torque"]], "getr ok 250",
+        "pinion_torque starts at config_file [gear_pair] T_p = 250.0 N.m")
+    row("exit-physical-config-torque-set", "fmi2ExitInitializationMode", "InitializationMode",
+        "units physical, config_file T_p 250, pinion_torque 100 set (the input wins)",
+        phys + ["sets", vr["config_file"], cfg["torque250"], "setr", vr["pinion_torque"], 100, "exit"], "exit ok",
+        "T_p = 250.0 N.m is not used: the pinion torque is the input pinion_torque, set to 100.0 N.m")
+    row("exit-warning-unusual-si", "fmi2ExitInitializationMode", "InitializationMode",
+        "units physical, damping_ratio 0.5 (outside the usual range)",
+        phys + ["setr", vr["damping_ratio"], 0.5, "exit"], "exit warning",
+        "damping_ratio = 0.5 is outside the usual range 0.005 ... 0.2")
+    row("exit-warning-unusual-config", "fmi2ExitInitializationMode", "InitializationMode",
+        "units physical, config_file damping_ratio 0.5", phys + ["sets", vr["config_file"], cfg["damping05"], "exit"],
+        "exit warning", "damping_ratio = 0.5 is outside the usual range")
+    row("exit-warning-unusual-config-dimensionless", "fmi2ExitInitializationMode", "InitializationMode",
+        "units dimensionless, config_file [gear_pair] damping_ratio 0.5", ["sets", vr["config_file"], cfg["damping05"],
+        "exit"], "exit warning", "config_file [gear_pair]: damping_ratio = 0.5 is outside the usual range")
+    row("exit-warning-index-unused", "fmi2ExitInitializationMode", "InitializationMode",
+        "init hbm, omega 0.6, hbm_index 1 without hbm_branch index", ["seti", vr["init"], vr["init=hbm"], "setr",
+        vr["omega"], 0.6, "seti", vr["hbm_index"], 1, "exit"], "exit warning",
+        "hbm_index = 1 is not used: hbm_branch = stable-max")
     row("exit-physical-hbm-standstill", "fmi2ExitInitializationMode", "InitializationMode",
         "units physical, init hbm, pinion_speed 0", ["seti", vr["units"], vr["units=physical"], "seti", vr["init"],
         vr["init=hbm"], "setr", vr["pinion_speed"], 0, "exit"], "exit error",
@@ -300,6 +338,9 @@ def _status_rows(vr, cfg):
         "geti ok 1")
     row("step", "fmi2DoStep", "StepComplete", "h 0.1", ["step", 0.1], "step ok")
     row("step-zero", "fmi2DoStep", "StepComplete", "h 0", ["step", 0], "step discard", "must be a finite number > 0")
+    row("step-physical-longer-than-a-mesh-period", "fmi2DoStep", "InitializationMode",
+        "units physical, h 0.01 s (1.7 mesh periods at the start values): a notice", phys + ["exit", "step", 0.01],
+        "step ok", "is longer than one mesh period 0.0057768 s")
     row("step-negative", "fmi2DoStep", "StepComplete", "h -0.1", ["step", -0.1], "step discard",
         "must be a finite number > 0")
     row("step-nan-input", "fmi2DoStep", "StepComplete", "omega nan", ["setr", vr["omega"], nan, "step", 0.1],
@@ -449,6 +490,140 @@ def test_status_table_in_the_c_master(master, unzipdir, status_rows):
 def test_status_table_in_fmpy(unzipdir, status_rows):
     lines, logs = FmpyScript(unzipdir).run(_script(status_rows))
     _check_table(status_rows, lines, logs)
+
+
+# ---------------------------------------------------------------- strict masters: notices are status OK
+#: every SI parameter of units = physical (the variable table), set alone
+SI_PARAMETERS = [*SHARED_SI, *si_names()]
+
+
+def _si_value(name, start):
+    """A valid value other than the start value: 1.1 x the start, one tooth more, or for a series coefficient
+    that starts at 0 one per cent of its mean (TE: of the backlash)."""
+    if isinstance(start, int):
+        return start + 1
+    if start != 0.0:
+        return 1.1 * start
+    mean = next(m for prefix, m in (("te_", "b"), ("k_", "k_d1"), ("lambda_p", "lambda_pd1"), ("lambda_g", "lambda_gd1"))
+                if name.startswith(prefix))
+    return 0.01 * PHYSICAL_DEFAULTS[mean]
+
+
+def _si_alone_script(vr, starts):
+    """One instance per SI parameter: units physical, that parameter set, initialise, one step of 1e-5 s.
+    c_c1 goes with c_d1 (GearPair's rule: a damping ratio gives the coast side the drive side's damping),
+    so c_d1 is set beside it at its own start value."""
+    cmds = []
+    for n in SI_PARAMETERS:
+        cmds += ["inst", n, "seti", vr["units"], vr["units=physical"]]
+        if n == "c_c1":
+            cmds += ["setr", vr["c_d1"], starts["c_d1"]]
+        cmds += ["seti" if n in ("z_p", "z_g") else "setr", vr[n], _si_value(n, starts[n]), "setup", 0, "enter",
+                 "exit", "step", 1e-5, "free"]
+    return cmds
+
+
+def _per_instance(lines, logs):
+    """{instance name: (its output lines, its log lines)} of a script of _si_alone_script."""
+    out, cur = {}, None
+    for ln in lines:
+        if ln.startswith("inst "):
+            cur = SI_PARAMETERS[int(ln.split()[1])]
+            out[cur] = []
+        elif cur is not None:
+            out[cur].append(ln)
+    return {n: (out[n], [m for m in logs if m.startswith(f"LOG {n} ")]) for n in SI_PARAMETERS}
+
+
+@pytest.fixture(scope="module")
+def si_alone_runs(master, unzipdir, vr):
+    """The script of _si_alone_script in the C master and in fmpy."""
+    md = read_model_description(unzipdir)
+    starts = {v.name: (int(v.start) if v.type == "Integer" else float(v.start)) for v in md.modelVariables
+              if v.name in SI_PARAMETERS}
+    script = _si_alone_script(vr, starts)
+    rc, lines, logs, err = run_c(master, unzipdir, script)
+    assert rc == 0, err[-3000:]
+    return {"c": _per_instance(lines, logs), "fmpy": _per_instance(*FmpyScript(unzipdir).run(script))}
+
+
+@pytest.mark.parametrize("host", ["c", "fmpy"])
+@pytest.mark.parametrize("name", SI_PARAMETERS)
+def test_any_single_si_parameter_set_initialises_with_status_ok(si_alone_runs, name, host):
+    """units = physical with one SI parameter set to a valid value of its own: fmi2ExitInitializationMode and
+    the first step return fmi2OK, and nothing is logged with status Warning (the excitation terms left at
+    their start values are a notice: a strict master, fmusim, stops on any status above OK)."""
+    out, logs = si_alone_runs[host][name]
+    assert out[-4:-1] == ["enter ok", "exit ok", "step ok"], (out, [m[:200] for m in logs if " ok " not in m])
+    assert not [m for m in logs if " warning " in m], logs
+
+
+# ---------------------------------------------------------------- the config_file's torque
+def _torque_script(vr, cfg, torque=None):
+    cmds = ["inst", "g", "seti", vr["units"], vr["units=physical"], "sets", vr["config_file"], cfg]
+    if torque is not None:
+        cmds += ["setr", vr["pinion_torque"], torque]
+    return cmds + ["setup", 0, "enter", "exit", "getr", vr["pinion_torque"], "getr", vr["pinion_mesh_torque"],
+                   "run", 200, 1e-4, vr["x_m"], "free"]
+
+
+@pytest.mark.parametrize("host", ["c", "fmpy"])
+def test_the_config_files_torque_is_the_start_of_pinion_torque_unless_it_is_set(master, unzipdir, vr, tmp_path,
+                                                                                host):
+    """units = physical, a config_file [gear_pair] with T_p = 250 N m and pinion_torque not set: the run is the
+    same pair with pinion_torque = 250 set (x_m to 1e-12 m over 200 steps), pinion_torque reads 250, and the
+    mesh torque at rest balances it (static balance, Eq. 31e). pinion_torque set to 100 beside T_p = 250: the
+    input wins (the run of a file with T_p = 100), and it is a notice, not a Warning."""
+    cfg = {}
+    for k in ("torque250", "torque100"):
+        (tmp_path / f"{k}.toml").write_bytes(CONFIGS[k])
+        cfg[k] = str(tmp_path / f"{k}.toml")
+
+    def run(c, torque=None):
+        script = _torque_script(vr, c, torque)
+        if host == "c":
+            rc, lines, logs, err = run_c(master, unzipdir, script)
+            assert rc == 0, err[-3000:]
+        else:
+            lines, logs = FmpyScript(unzipdir).run(script)
+        assert "run ok" in lines and "exit ok" in lines, lines[-5:]
+        assert not [m for m in logs if " warning " in m or " error " in m], logs
+        got = [float(ln.split()[2]) for ln in lines if ln.startswith("getr ok")]
+        return got, _xs(lines)[:, 1], logs
+
+    (T_in, T_mesh), x_file, logs = run(cfg["torque250"])
+    assert T_in == 250.0 and T_mesh == pytest.approx(250.0, rel=1e-9)
+    assert any("pinion_torque starts at config_file [gear_pair] T_p = 250.0 N.m" in m for m in logs)
+    (T_set, _), x_set, _ = run(cfg["torque250"], 250.0)
+    assert T_set == 250.0 and np.max(np.abs(x_file - x_set)) <= 1e-12
+    (T_in, _), x_wins, logs = run(cfg["torque250"], 100.0)
+    assert T_in == 100.0 and any("T_p = 250.0 N.m is not used" in m and " ok " in m for m in logs)
+    (_, _), x_100, _ = run(cfg["torque100"])
+    assert np.max(np.abs(x_wins - x_100)) <= 1e-12 and np.max(np.abs(x_wins - x_file)) > 1e-7
+
+
+# ---------------------------------------------------------------- the communication step and the mesh period
+@pytest.mark.parametrize("host", ["c", "fmpy"])
+def test_a_physical_step_longer_than_a_mesh_period_is_said_once(master, unzipdir, vr, host):
+    """units = physical at the start values (mesh frequency 0.5 omega_n, period 2 pi / (0.5 omega_n) s):
+    steps shorter than a mesh period say nothing; the first step longer than one gives one notice (status OK,
+    logEvents) naming the mesh period and the step, later ones none; units = dimensionless says nothing."""
+    def run(script):
+        if host == "c":
+            rc, lines, logs, err = run_c(master, unzipdir, script)
+            assert rc == 0, err[-3000:]
+            return lines, logs
+        return FmpyScript(unzipdir).run(script)
+    lines, logs = run(["inst", "g", "seti", vr["units"], vr["units=physical"], "setup", 0, "enter", "exit",
+                       "getr", vr["omega_n"], "run", 5, 1e-3, vr["x"], "run", 3, 0.02, vr["x"], "free"])
+    assert lines.count("run ok") == 2
+    omega_n = float(next(ln for ln in lines if ln.startswith("getr ok")).split()[2])
+    period = 2 * np.pi / (0.5 * omega_n)
+    said = [m for m in logs if "longer than one mesh period" in m]
+    assert len(said) == 1 and " ok logEvents " in said[0], said
+    assert f"mesh period {period:.6g} s" in said[0] and "step 0.02 s (from t = 0.005 s)" in said[0], said
+    lines, logs = run(["inst", "g", "setup", 0, "enter", "exit", "run", 3, 20.0, vr["x"], "free"])
+    assert "run ok" in lines and not [m for m in logs if "mesh period" in m]
 
 
 # -------------------------------------------------------------------------------------- FMU state

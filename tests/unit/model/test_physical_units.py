@@ -657,7 +657,8 @@ def test_fmu_parameters_without_effect_in_the_mode_are_errors(unzipdir, tmp_path
     fmi2ExitInitializationMode naming it and what to set instead: a dimensionless one (sigma, a series
     coefficient) in units = physical, an SI one (I_g) in units = dimensionless. Setting its start value, or
     writing back the value it read (a master that copies every parameter), is not refused. Both damping
-    forms at once is an error, with the library's message; the config_file's T_p that the torque input overrides is a Warning. (The
+    forms at once is an error, with the library's message; the config_file's T_p that a set torque input
+    overrides is a notice (status OK: the master gives the torque). (The
     inputs that the mode does not read are Warnings: test_fmu_interface.)"""
     from fmu_helpers import Runner
     from fmu_src.si import si_starts
@@ -688,8 +689,9 @@ def test_fmu_parameters_without_effect_in_the_mode_are_errors(unzipdir, tmp_path
     gp = ph.light_load()
     cfg = tmp_path / "pair.toml"
     cfg.write_text(ph.dumps_gear_pair(gp), encoding="utf-8")
-    r = Runner(unzipdir, dict(units="physical", config_file=str(cfg), init="rest"))
-    assert any("T_p = 20.0 N.m is not used" in m and "pinion_torque" in m for m in r.messages("warning"))
+    r = Runner(unzipdir, dict(units="physical", config_file=str(cfg), init="rest", pinion_torque=30.0))
+    assert any("T_p = 20.0 N.m is not used" in m and "pinion_torque, set to 30.0" in m for m in r.messages("ok"))
+    assert not r.messages("warning") and r.get("pinion_torque") == 30.0
     r.free()
     # SI parameters of one's own beside excitation terms left at their start values: listed at initialisation
     # (not inherited silently), as a notice (status OK, logInit: a Warning would stop a strict master);
