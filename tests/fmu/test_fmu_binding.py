@@ -504,8 +504,8 @@ def _si_value(name, start):
         return start + 1
     if start != 0.0:
         return 1.1 * start
-    mean = next(m for prefix, m in (("te_", "b"), ("k_", "k_d1"), ("lambda_p", "lambda_pd1"), ("lambda_g", "lambda_gd1"))
-                if name.startswith(prefix))
+    means = (("te_", "b"), ("k_", "k_d1"), ("lambda_p", "lambda_pd1"), ("lambda_g", "lambda_gd1"))
+    mean = next(m for prefix, m in means if name.startswith(prefix))
     return 0.01 * PHYSICAL_DEFAULTS[mean]
 
 
