@@ -109,7 +109,8 @@ def test_sigterm_is_handled_like_sigint(tmp_path):
         rc, _, err = p.finish(timeout=120)
     assert rc == 143, err
     assert one_line(err) == "hbm-core: terminated (SIGTERM)"
-    assert [f for f in os.listdir(out) if f.endswith(".tmp")] == []
+    # nothing written yet: the folder the command made, holding only its lock, goes with it
+    assert not out.exists() or [f for f in os.listdir(out) if f.endswith(".tmp")] == []
 
 
 def test_ctrl_c_during_the_fmu_runs_is_an_interruption(tmp_path):
