@@ -207,7 +207,11 @@ def order_amplitudes(signal, period: int, orders: int = ORDERS) -> np.ndarray:
     >>> hc.order_amplitudes(dte, period=1, orders=3).round(12)
     array([2. , 0.5, 0. ])
     """
-    if np.iscomplexobj(signal):   # float() of it would drop the imaginary part (numpy's ComplexWarning)
+    try:
+        complex_ = np.iscomplexobj(signal)   # float() of it would drop the imaginary part (a ComplexWarning)
+    except (TypeError, ValueError):          # not one array (ragged): refused below
+        complex_ = False
+    if complex_:
         raise ParameterError("signal", "complex", "must be real (samples of one period); give .real or abs() of it")
     try:
         y = np.asarray(signal, dtype=float)
