@@ -482,6 +482,60 @@ class GearPair:
                    lambda_pc=scaled("lambda_pc", l_pc1), lambda_gd=scaled("lambda_gd", lambda_gd1),
                    lambda_gc=scaled("lambda_gc", l_gc1), te=scaled("e", b))
 
+    @classmethod
+    def from_mesh_data(cls, drive, coast=None, *, copy_drive_to_coast: bool = False, harmonics=None,
+                       tol: float = 1e-3, **fields) -> "GearPair":
+        """The gear pair whose mesh comes from mesh tables (LTCA, a rig): te, k_d1, k_d, k_c1, k_c fitted by
+        least squares (``hbm_core.model.meshdata``, conventions and format: docs/units.md "Mesh data").
+
+        A loaded TE is converted to the unloaded TE of Eq. (30) by subtracting the static deflection W / k
+        (Eq. 31a at rest). The fit's warnings (content that is not mesh-periodic, a coast flank left without
+        data) are PhysicalWarnings; :func:`hbm_core.fit_mesh_data` gives the fit itself (harmonics kept, fit
+        residuals).
+
+        Parameters
+        ----------
+        drive : MeshTable or str or os.PathLike
+            The drive flank's table or CSV file.
+        coast : MeshTable or str or os.PathLike, optional
+            The coast flank's table or CSV file.
+        copy_drive_to_coast : bool
+            Copy the drive flank's k_d1, k_d to k_c1, k_c (not with ``coast``).
+        harmonics : int, optional
+            Mesh harmonics kept in each series; default: by significance.
+        tol : float
+            Smallest harmonic kept, as a fraction of the largest (with ``harmonics`` None).
+        **fields
+            The other fields of the gear pair (z_p, z_g, I_p, I_g, lambda_pd1, lambda_gd1, b, damping, ...);
+            ``T_p`` defaults to the drive table's torque.
+
+        Returns
+        -------
+        GearPair
+
+        Raises
+        ------
+        ParameterError
+            For a bad table (naming the file and the row or column), a field the tables also give, or any
+            field the gear pair refuses.
+
+        Examples
+        --------
+        >>> import hbm_core as hc
+        >>> ex = hc.mesh_data_example()
+        >>> gp = hc.GearPair.from_mesh_data(ex["drive"], ex["coast"], z_p=9, z_g=41, I_p=2e-3, I_g=0.25,
+        ...                                 lambda_pd1=0.03, lambda_gd1=0.12, b=50e-6, damping_ratio=0.05)
+        >>> [round(c * 1e6, 3) + 0.0 for c in gp.te], [round(c / gp.k_d1, 4) + 0.0 for c in gp.k_d], gp.T_p
+        ([0.0, 5.0], [0.08, 0.0], 20.0)
+        """
+        import warnings
+        from .meshdata import fit_mesh_data
+        fit = fit_mesh_data(drive, coast, copy_drive_to_coast=copy_drive_to_coast, harmonics=harmonics,
+                            tol=tol, **fields)
+        for text in fit.warnings:
+            warnings.warn(text, PhysicalWarning, stacklevel=2)
+        return cls(**(fields | fit.fields))
+
     # -- I/O ----------------------------------------------------------------------------------------
     def to_dict(self) -> dict:
         """The fields that are set (None left out; series as lists)."""
@@ -567,10 +621,13 @@ def gear_pair_with(base: dict, changes: dict) -> GearPair:
 
 
 def load_gear_pair(path) -> GearPair:
-    """Read a gear pair from a TOML file holding one ``[gear_pair]`` table.
+    """Read a gear pair from a TOML file holding one ``[gear_pair]`` table (and optionally a ``[mesh_data]`` table).
 
     The keys are the fields of :class:`GearPair`, in SI units (m, N/m, N s/m, kg m^2, N m); the file is
     read through the size-limited reader of ``hbm_core.load_toml`` (a regular UTF-8 file of at most 1 MiB).
+    A ``[mesh_data]`` table names mesh tables (CSV, paths relative to the TOML file): ``drive``, ``coast``,
+    ``copy_drive_to_coast``, ``harmonics``; they are fitted as :meth:`GearPair.from_mesh_data` does and fill
+    te, k_d1, k_d, k_c1, k_c (and T_p, from the drive table's torque, if the table has none).
 
     Parameters
     ----------
@@ -586,7 +643,8 @@ def load_gear_pair(path) -> GearPair:
     ------
     ParameterError
         If ``path`` is not a path, the file is unreadable, too large or malformed, has no ``[gear_pair]``
-        table or other tables beside it, or a field is unknown, missing or invalid.
+        table or other tables beside it (but ``[mesh_data]``), a field is unknown, missing or invalid, or a
+        mesh table is bad (naming its file and row or column).
 
     Examples
     --------
@@ -600,6 +658,20 @@ def load_gear_pair(path) -> GearPair:
     >>> gp.z_p, gp.b, gp.te                  # b in m; an excitation term not given is zero
     (9, 5e-05, ())
     """
+    return read_gear_pair_file(path)[0]
+
+
+#: the keys of a gear-pair file's [mesh_data] table -> what they are (fit_mesh_data's arguments)
+MESH_DATA_KEYS = {"drive": "the drive flank's mesh table (CSV; a path relative to the TOML file)",
+                  "coast": "the coast flank's mesh table (CSV)",
+                  "copy_drive_to_coast": "true: the coast flank gets the drive flank's stiffness",
+                  "harmonics": "mesh harmonics kept in each series (default: by significance)"}
+
+
+def read_gear_pair_file(path) -> tuple:
+    """(GearPair, MeshFit or None) of a TOML file: its [gear_pair] table and, if it has one, its [mesh_data]
+    table (mesh tables fitted into te, k_d1, k_d, k_c1, k_c, T_p; :meth:`GearPair.from_mesh_data`)."""
+    import warnings
     from ..common.errors import ParameterError
     from .params import read_toml
     if isinstance(path, bool) or not isinstance(path, (str, os.PathLike)):
@@ -608,11 +680,41 @@ def load_gear_pair(path) -> GearPair:
     if "gear_pair" not in data:
         raise ParameterError("gear pair file", str(path), "needs a [gear_pair] table (fields: "
                              f"{', '.join(GEAR_PAIR_FIELDS)})")
-    extra = [k for k in data if k != "gear_pair"]
+    extra = [k for k in data if k not in ("gear_pair", "mesh_data")]
     if extra:
-        raise ParameterError(f"gear pair file {path}", extra[0], "holds only the [gear_pair] table; the "
-                             "dimensionless keys belong in a --config file")
-    return gear_pair_from_dict(data["gear_pair"])
+        raise ParameterError(f"gear pair file {path}", extra[0], "holds only the [gear_pair] table (and a "
+                             "[mesh_data] table); the dimensionless keys belong in a --config file")
+    mesh = data.get("mesh_data")
+    if mesh is None:
+        return gear_pair_from_dict(data["gear_pair"]), None
+    from .meshdata import fit_mesh_data
+    if not isinstance(mesh, dict):
+        raise ParameterError("mesh_data", mesh, "must be a table: [mesh_data]")
+    unknown = [k for k in mesh if k not in MESH_DATA_KEYS]
+    if unknown:
+        raise ParameterError(f"mesh_data.{unknown[0]}", mesh[unknown[0]], "unknown key; valid: "
+                             + "; ".join(f"{k} ({v})" for k, v in MESH_DATA_KEYS.items()))
+    if "drive" not in mesh:
+        raise ParameterError("mesh_data.drive", None, "is required: " + MESH_DATA_KEYS["drive"])
+    here = os.path.dirname(os.path.abspath(os.fspath(path)))
+    tables = {}
+    for k in ("drive", "coast"):
+        if k in mesh:
+            if not isinstance(mesh[k], str):
+                raise ParameterError(f"mesh_data.{k}", mesh[k], "must be the path of a CSV file (a string)")
+            tables[k] = os.path.join(here, os.path.expanduser(mesh[k]))
+    gp_table = data["gear_pair"]
+    if not isinstance(gp_table, dict):
+        raise ParameterError("gear_pair", gp_table, "must be a table of key = value")
+    unknown = [k for k in gp_table if k not in GEAR_PAIR_FIELDS]
+    if unknown:   # the same refusal as without mesh data
+        gear_pair_from_dict(gp_table)
+    fit = fit_mesh_data(tables["drive"], tables.get("coast"),
+                        copy_drive_to_coast=mesh.get("copy_drive_to_coast", False),
+                        harmonics=mesh.get("harmonics"), **gp_table)
+    for text in fit.warnings:
+        warnings.warn(text, PhysicalWarning, stacklevel=3)
+    return gear_pair_from_dict(gp_table | fit.fields), fit
 
 
 def dumps_gear_pair(gp: GearPair) -> str:

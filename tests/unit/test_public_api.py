@@ -179,6 +179,23 @@ CASES = {
                        lambda: hc.load_gear_pair(__file__)],     # not TOML
     "gear_pair_preset": [lambda: hc.gear_pair_preset("nope"), lambda: hc.gear_pair_preset(["light-load"]),
                          lambda: hc.gear_pair_preset(None)],
+    "GearPair.from_mesh_data": [
+        lambda: hc.GearPair.from_mesh_data(None, **GP),                               # not a table
+        lambda: hc.GearPair.from_mesh_data(hc.mesh_data_example()["coast"], **GP),    # a coast table as drive
+        lambda: hc.GearPair.from_mesh_data(hc.mesh_data_example()["drive"], harmonics=-1, **GP),
+        lambda: hc.GearPair.from_mesh_data(hc.mesh_data_example()["drive"], copy_drive_to_coast="yes", **GP),
+    ],
+    "MeshTable": [lambda: hc.MeshTable([0.0, 1.0, 0.5], k=[1e8] * 3),               # not increasing
+                  lambda: hc.MeshTable([0.0, 0.1, 0.2], te=[0.0, NAN, 0.0], te_kind="unloaded"),
+                  lambda: hc.MeshTable([0.0, 0.1, 0.2], te=[0.0, 1e-6, 0.0]),          # loaded or unloaded?
+                  lambda: hc.MeshTable([0.0, 0.1, 0.2], k=[[1e8] * 3]),               # wrong shape
+                  lambda: hc.MeshTable([0.0, 0.1, 0.2], k=[1e8] * 3, flank="left")],
+    "read_mesh_table": [lambda: hc.read_mesh_table(None), lambda: hc.read_mesh_table("/nonexistent/t.csv"),
+                        lambda: hc.read_mesh_table(__file__)],                       # not a mesh table
+    "fit_mesh_data": [lambda: hc.fit_mesh_data(hc.mesh_data_example()["drive"]),     # no z_p
+                      lambda: hc.fit_mesh_data(hc.mesh_data_example()["drive"], z_p=0),
+                      lambda: hc.fit_mesh_data(hc.mesh_data_example()["drive"], z_p=9, tol=NAN),
+                      lambda: hc.fit_mesh_data(5, z_p=9)],
     "time_history": [
         lambda: hc.time_history(None, P),
         lambda: hc.time_history(_point(), {"zeta": 0.1}),
@@ -243,7 +260,7 @@ def test_bad_input_is_a_parameter_error(name, k, baseline_branch):
 
 def test_every_public_function_has_bad_input_cases():
     funcs = [n for n in hc.__all__ if callable(getattr(hc, n)) and not n[0].isupper()]
-    covered = {n.split(".")[0] for n in CASES} | {"baseline"}   # baseline takes no argument
+    covered = {n.split(".")[0] for n in CASES} | {"baseline", "mesh_data_example"}   # they take no argument
     assert set(funcs) <= covered, sorted(set(funcs) - covered)
 
 
