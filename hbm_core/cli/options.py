@@ -184,8 +184,10 @@ def load_gear_pair_arg(spec):
                         f"{', '.join(physical.GEAR_PAIR_PRESETS)})")
     with warnings.catch_warnings(record=True) as seen:
         warnings.simplefilter("always", physical.PhysicalWarning)
-        gp = physical.gear_pair_preset(spec) if spec in physical.GEAR_PAIR_PRESETS and not os.path.exists(spec) \
-            else physical.load_gear_pair(spec)
+        gp, fit = (physical.gear_pair_preset(spec), None) if spec in physical.GEAR_PAIR_PRESETS \
+            and not os.path.exists(spec) else physical.read_gear_pair_file(spec)
+    for line in (fit.summary() if fit is not None else ()):   # [mesh_data]: harmonics kept, fit residuals
+        print(f"hbm-core: mesh data: {line}", file=sys.stderr)
     for w in seen:
         print(f"hbm-core: warning: {w.message}", file=sys.stderr)
     return gp

@@ -497,9 +497,34 @@ def _non_mesh(phi, y, H, cycles):
 
 @dataclass(frozen=True)
 class MeshFit:
-    """What :func:`fit_mesh_data` made of mesh tables: the gear-pair ``fields`` it fills (SI: te, k_d1,
-    k_d, k_c1, k_c, T_p), the ``fits`` per series, ``notes`` (what was done) and ``warnings`` (texts of
-    PhysicalWarnings: content that is not mesh-periodic, a coast flank left constant, ...)."""
+    """What :func:`fit_mesh_data` made of mesh tables.
+
+    Attributes
+    ----------
+    fields : dict
+        The gear-pair fields it fills, SI: ``te`` [m] (unloaded, Eq. 30), ``k_d1``, ``k_c1`` [N/m], ``k_d``,
+        ``k_c`` [N/m] (cos 1, sin 1, ... of the mesh phase) and ``T_p`` [N m] (the drive table's torque),
+        as far as the tables give them.
+    fits : dict
+        Series name -> its least-squares fit (mean, coefficients, harmonics kept of fitted, fit residual
+        RMS, the largest content that is not mesh-periodic), SI.
+    notes : tuple of str
+        What was done (a loaded TE converted, a flank copied).
+    warnings : tuple of str
+        The texts :meth:`GearPair.from_mesh_data` gives as PhysicalWarnings (content that is not
+        mesh-periodic, a coast flank left without data, a torque other than the tables').
+
+    Examples
+    --------
+    >>> import hbm_core as hc
+    >>> ex = hc.mesh_data_example()
+    >>> fit = hc.fit_mesh_data(ex["drive"], ex["coast"], z_p=9, I_p=2e-3, I_g=0.25, lambda_pd1=0.03,
+    ...                        lambda_gd1=0.12)
+    >>> fit.fits["te"].harmonics, round(fit.fits["te"].residual_rms * 1e6, 4), fit.warnings
+    (1, 0.0, ())
+    >>> print(fit.summary()[2][:63])
+    te: 1 mesh harmonics kept of 39 fitted over 2 mesh cycles, mean
+    """
 
     fields: dict
     fits: dict

@@ -266,6 +266,19 @@ def test_a_gear_pair_file_references_its_mesh_tables(tmp_path):
         load_gear_pair(_pair_toml(tmp_path, 'drve = "d.csv"'))
 
 
+def test_the_cli_reports_the_fit_of_a_gear_pair_files_mesh_tables(tmp_path, capsys):
+    """--gear-pair FILE with [mesh_data]: the harmonics kept and the fit residuals, then the warnings (here:
+    no coast data), one line each on stderr."""
+    from hbm_core.cli.options import load_gear_pair_arg
+    (tmp_path / "d.csv").write_bytes(open(hc.mesh_data_example()["drive"], "rb").read())
+    gp = load_gear_pair_arg(str(_pair_toml(tmp_path, 'drive = "d.csv"')))
+    err = capsys.readouterr().err.splitlines()
+    assert err[0].startswith("hbm-core: mesh data: k_d: 1 mesh harmonics kept of 39 fitted over 2 mesh cycles")
+    assert any(line.startswith("hbm-core: mesh data: te: 1 mesh harmonics kept") and "µm RMS" in line for line in err)
+    assert err[-1].startswith("hbm-core: warning: d.csv: the coast flank has no mesh data")
+    assert gp.T_p == 20.0 and gp.k_c == ()
+
+
 def test_the_cli_refuses_a_bad_mesh_table_with_one_line(tmp_path, capsys):
     (tmp_path / "d.csv").write_text(GOOD + _rows(bad=(3, "3.0,x,100000")), encoding="utf-8")
     code, err = main_err(["frf", "--gear-pair", str(_pair_toml(tmp_path, 'drive = "d.csv"')), "--rpm", "1000",
