@@ -623,6 +623,12 @@ def fit_mesh_data(drive, coast=None, *, copy_drive_to_coast=False, harmonics=Non
     >>> round(fit.fields["k_d1"]), fit.fields["T_p"]
     (100000000, 20.0)
     """
+    for k, v in pair.items():   # the pair's fields by the table's rules, before they are used here
+        if k not in GEAR_PAIR_FIELDS:
+            raise ParameterError(k, v, f"is not a field of a gear pair; valid: {', '.join(GEAR_PAIR_FIELDS)}"
+                                 + checks.did_you_mean(k, GEAR_PAIR_FIELDS))
+        if v is not None:
+            pair[k] = GEAR_PAIR_FIELDS[k].check(v)
     z_p = pair.get("z_p")
     if z_p is None:
         raise ParameterError("z_p", None, "is required: the mesh phase of a table is z_p x the pinion roll angle")

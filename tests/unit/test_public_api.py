@@ -195,7 +195,9 @@ CASES = {
     "fit_mesh_data": [lambda: hc.fit_mesh_data(hc.mesh_data_example()["drive"]),     # no z_p
                       lambda: hc.fit_mesh_data(hc.mesh_data_example()["drive"], z_p=0),
                       lambda: hc.fit_mesh_data(hc.mesh_data_example()["drive"], z_p=9, tol=NAN),
-                      lambda: hc.fit_mesh_data(5, z_p=9)],
+                      lambda: hc.fit_mesh_data(5, z_p=9),
+                      lambda: hc.fit_mesh_data(hc.mesh_data_example()["drive"], z_p=9, lambda_pd=0.03),  # a field
+                      lambda: hc.fit_mesh_data(hc.mesh_data_example()["drive"], z_p=9, zeta=0.05)],     # not one
     "time_history": [
         lambda: hc.time_history(None, P),
         lambda: hc.time_history(_point(), {"zeta": 0.1}),

@@ -6,6 +6,7 @@ or the column."""
 from __future__ import annotations
 
 import math
+import re
 import warnings
 
 import numpy as np
@@ -181,8 +182,8 @@ def test_drive_and_coast_are_separate_unless_copied():
     for kw, needle in ((dict(coast=ex["coast"], copy_drive_to_coast=True), "not both"),
                        (dict(coast=ex["drive"]), "coast-flank table"),
                        (dict(copy_drive_to_coast=True, k_d1=1e8), "k_d1 = 100000000.0 is invalid: is given twice"),
-                       (dict(copy_drive_to_coast=True, te=[1e-6]), "te = [1e-06] is invalid: is given twice")):
-        with pytest.raises(hc.ParameterError, match=needle.replace("[", r"\[").replace("]", r"\]")):
+                       (dict(copy_drive_to_coast=True, te=[1e-6]), "te = (1e-06) is invalid: is given twice")):
+        with pytest.raises(hc.ParameterError, match=re.escape(needle)):
             hc.GearPair.from_mesh_data(ex["drive"], **(LIGHT | kw))
     with pytest.raises(hc.ParameterError, match="drive-flank table"):
         hc.fit_mesh_data(ex["coast"], **LIGHT)
