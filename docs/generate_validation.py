@@ -450,7 +450,7 @@ def main(argv=None):
                           c_d1=0.0, c_c1=0.0, b=q["b"], T_p=q["T_p"])
     pp, sc = dimensionless(phys)
     w("Inputs quoted by the paper: I_p = 0.03 kg m^2, I_g = 0.08 kg m^2, lambda_pd1 = 0.026 m, "
-      "lambda_gd1 = 0.1119 m, k_d1 = 1.2e8 N/m, b = 20 um, input torque 0.5 N m. Converted by Eqs. (18)-(31) "
+      "lambda_gd1 = 0.1119 m, k_d1 = 1.2e8 N/m, b = 20 µm, input torque 0.5 N m. Converted by Eqs. (18)-(31) "
       "(`hbm_core.model.physical`):")
     w("")
     w("| quantity | ours | paper |")
@@ -460,7 +460,7 @@ def main(argv=None):
     w(f"| sigma (Eq. 31c) | {pp.sigma:.3f} | 0.75 in Table 1 |")
     w(f"| T~p (Eq. 31d, consistent form) | {pp.Tp:.2e} | 0.1 in Table 1 |")
     w(f"| omega~ = 0.2 ... 2.5 in Hz | {sc.hz(0.2):.0f} ... {sc.hz(2.5):.0f} Hz | ~154 ... 1947 Hz |")
-    w(f"| RMS range 0.01 ... 10 x~ in m | {0.01 * sc.length * 1e6:.1f} ... {10 * sc.length * 1e6:.0f} um | 0.2 ... 200 um |")
+    w(f"| RMS range 0.01 ... 10 x~ in m | {0.01 * sc.length * 1e6:.1f} ... {10 * sc.length * 1e6:.0f} µm | 0.2 ... 200 µm |")
     w("")
     w("The paper's frequency range corresponds to omega_n = 4893 rad/s (0.2 x 4893 / 2 pi = 156 Hz, "
       "2.5 x 4893 / 2 pi = 1947 Hz), which Eq. (18c) does not give for the quoted inertias and radii (4635 rad/s). "

@@ -72,8 +72,8 @@ value other than its start value (and than the value in use) that the chosen mod
 <b>fmi2Error</b> at fmi2ExitInitializationMode, naming it and what to set instead (sigma in units = physical: set
 I_g). <code>x_switch, x_switch_g</code> (model choices in x~), the start settings and the tolerances are the
 same in both modes. The start values of the SI parameters are the dimensionless defaults (Table 1) for the
-quantities the paper's Table 2 quotes (b = 20 um, k_d1 = 1.2e8 N/m, I_p = 0.03 kg m^2, lambda_pd1 = 0.026 m,
-lambda_gd1 = 0.1119 m, 10/43 teeth; so I_g = 0.741 kg m^2, damping ratio 0.0525, TE -10 um sin 1); the physical
+quantities the paper's Table 2 quotes (b = 20 µm, k_d1 = 1.2e8 N/m, I_p = 0.03 kg m^2, lambda_pd1 = 0.026 m,
+lambda_gd1 = 0.1119 m, 10/43 teeth; so I_g = 0.741 kg m^2, damping ratio 0.0525, TE -10 µm sin 1); the physical
 inputs start at the dimensionless defaults omega = 0.5, Tp = 0.1, so the FMU runs as it stands in either mode, the
 same model. An input that the chosen mode does not read and that was set to a value other than its start value
 is a <b>Warning</b> at initialisation (a master may connect every port whatever the mode).</p>

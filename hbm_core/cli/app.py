@@ -141,7 +141,7 @@ def build_parser():
     u = sub.add_parser("runup", help="run-up / run-down of an SI gear pair at a rate in rpm/s: order tracking of the "
                        "mesh orders over the HBM's order-1 response, and a waterfall",
                        description="Time integration through a speed ramp (pinion rpm at --rate rpm/s) after a "
-                       "steady start, order tracking of the mesh orders of the DTE [um], the HBM frequency "
+                       "steady start, order tracking of the mesh orders of the DTE [µm], the HBM frequency "
                        "response of the same range (its folds are where the runs jump), and a waterfall.")
     _si_options(u, mesh_hz=False)
     u.add_argument("--rate", type=_positive_float("--rate"), default=1000.0, metavar="RPM_PER_S",
@@ -197,7 +197,7 @@ def build_parser():
                        "the HBM branches with period doubling switched to the given depth.")
     _param_options(d)
     _range_options(d)
-    _si_options(d, adds="the columns rpm, mesh_hz and poincare_x_um (x at phase 0 in um) to bifurcation.csv, the "
+    _si_options(d, adds="the columns rpm, mesh_hz and poincare_x_um (x at phase 0 in µm) to bifurcation.csv, the "
                         "gear pair and the branch's SI columns to bifurcation.json")
     d.add_argument("--points", type=int, default=116, metavar="N", help="frequencies per sweep, evenly spaced")
     d.add_argument("--depth", type=int, default=2, metavar="K",

@@ -43,7 +43,7 @@ def cmd_bifurcation(args):
                                                 f"sweep), {p.classification}", k, n))
     prog.done()
     points = [p.to_dict() for p in pts]
-    if conv is not None:   # the speed as pinion rpm and mesh Hz, the Poincare samples of x in um (x = b x~)
+    if conv is not None:   # the speed as pinion rpm and mesh Hz, the Poincare samples of x in µm (x = b x~)
         b_um = 1e6 * conv.gear_pair.b
         for q in points:
             q.update(rpm=float(conv.rpm_from_omega(q["omega"])), mesh_hz=float(conv.mesh_hz_from_omega(q["omega"])),

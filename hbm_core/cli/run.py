@@ -168,8 +168,8 @@ def _gear_pair_section(conv, sols, params):
     if conv is None:
         return []
     from ..frf.nvh import point_columns
-    rows = ["| solution | rpm | DTE RMS [um] | DTE p-p [um] | mesh force max [N] | dynamic factor | "
-            "order 1 [um] |", "|---|---|---|---|---|---|---|"]
+    rows = ["| solution | rpm | DTE RMS [µm] | DTE p-p [µm] | mesh force max [N] | dynamic factor | "
+            "order 1 [µm] |", "|---|---|---|---|---|---|---|"]
     for i, s in enumerate(sols):
         c = point_columns(s, params, conv)
         rows.append(f"| {i} | {c['rpm']:.1f} | {c['dte_rms_um']:.4g} | {c['dte_pp_um']:.4g} | {c['force_max_N']:.5g} | "

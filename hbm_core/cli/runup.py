@@ -40,6 +40,10 @@ def cmd_runup(args):
         raise ParameterError("--rate", rate, f"gives {periods:.3g} mesh periods per run; at most "
                              f"{checks.MAX_PERIODS} (a faster rate or a shorter range)")
     _prepare_out(args.out)
+    from ..results import provenance
+    call = provenance.call_of("run_up", {"params": params, "omega_start": lo, "omega_end": hi, "rate": w,
+                                         "orders": args.orders, "window": args.window,
+                                         "direction": args.direction})
     dirs = {"up": [(lo, hi)], "down": [(hi, lo)], "both": [(lo, hi), (hi, lo)]}[args.direction]
     runs = []
     for a, b in dirs:
@@ -64,13 +68,21 @@ def cmd_runup(args):
         for i, rpm in enumerate(r.rpm):
             lines.append(",".join([r.direction, _csv_value(rpm), _csv_value(rpm * r.hz_per_rpm)]
                                   + [_csv_value(v) for v in r.orders[i]]))
-    write_text(os.path.join(args.out, "runup.csv"), "\n".join(lines) + "\n")
-    doc = {"gear_pair": conv.gear_pair.to_dict(), "scales": conv.scales.to_dict(), "zero": list(conv.zero),
-           "rate_rpm_s": rate, "window_mesh_periods": args.window, "version": __version__,
+    physical = {"gear_pair": conv.gear_pair.to_dict(), "scales": conv.scales.to_dict(), "zero": list(conv.zero)}
+    doc = {**physical, "rate_rpm_s": rate, "window_mesh_periods": args.window, "version": __version__,
            "runs": [{"direction": r.direction, "rpm": r.rpm.tolist(),
                      "orders_um": r.orders.tolist()} for r in runs]}
+    # how the runs were made, as every result file records it (CONTRIBUTING.md): the settings of run_up (its
+    # defaults: settling, sampling, waterfall block, tolerances), the rate both in rpm/s and as d omega~/d t~
+    doc["provenance"] = provenance.collect(call, provenance.cli_settings(
+        args, **{**{k: v for k, v in provenance.defaults_of(run_up).items() if k not in ("orders", "window")},
+                 "rate_dimensionless": w, "omega_start": lo, "omega_end": hi,
+                 **({"hbm": br.provenance["settings"]} if br is not None else {})}))
+    write_text(os.path.join(args.out, "runup.csv"), "\n".join(lines) + "\n")
+    provenance.write_sidecar(os.path.join(args.out, "runup.csv"), doc["provenance"],
+                             provenance.inputs_of(params, physical))
     write_text(os.path.join(args.out, "runup.json"), json.dumps(doc, indent=1))
-    files = ["runup.csv", "runup.json"]
+    files = ["runup.csv", "runup.csv.provenance.json", "runup.json"]
     if br is not None:
         br.to_json(os.path.join(args.out, "branch.json"))
         br.to_csv(os.path.join(args.out, "branch.csv"))
@@ -91,6 +103,6 @@ def cmd_runup(args):
         if d.size:
             i = int(np.argmax(d))
             _say(args, f"run-{r.direction}: largest step of order 1 between {r.rpm[i]:.1f} and {r.rpm[i + 1]:.1f} "
-                       f"rpm ({r.orders[i, 0]:.4g} -> {r.orders[i + 1, 0]:.4g} um)")
+                       f"rpm ({r.orders[i, 0]:.4g} -> {r.orders[i + 1, 0]:.4g} µm)")
     _say(args, f"wrote {args.out}/" + ", ".join(files))
     return 0

@@ -24,7 +24,7 @@ def cmd_simulate(args):
     start = fmurun.start_values(md, items)
     inp = fmurun.read_input(args.input, md) if args.input else None
     _prepare_out(args.out)
-    physical = fmurun.item_name(md, "units", start) == "physical"   # the time axis is then in s, x in um
+    physical = fmurun.item_name(md, "units", start) == "physical"   # the time axis is then in s, x in µm
     outputs = [v.name for v in md.modelVariables if v.causality == "output"]
     integers = {v.name for v in md.modelVariables if v.type in ("Integer", "Boolean", "Enumeration")}
     prog = Progress(args.quiet, "simulate")

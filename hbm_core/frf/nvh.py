@@ -2,7 +2,7 @@
 
 From one period of the orbit (an HBM branch point's coefficients, or a time-integrated steady state):
 
-* the dynamic transmission error DTE = b (x~ + e~) (Eq. 16: x = delta - e) [m, columns in um];
+* the dynamic transmission error DTE = b (x~ + e~) (Eq. 16: x = delta - e) [m, columns in µm];
 * the dynamic mesh force W = k_d1 b W~, W~ of Eq. (31a) as :func:`hbm_core.model.equation.mesh_force`
   computes it (restoring + damping; the one equation of motion, not a second copy) [N];
 * the dynamic factor max W / W_static, W_static = T_p / lambda_pd1 (= k_d1 b T~p (1 + sigma));
@@ -37,12 +37,12 @@ N_PER_MESH = 256
 
 #: SI columns of a branch point or sweep point, in this order
 SI_COLUMNS = (("rpm", "pinion speed [rpm]"), ("mesh_hz", "mesh frequency [Hz]"),
-              ("dte_rms_um", "RMS of DTE - its mean [um]"), ("dte_pp_um", "peak-to-peak DTE [um]"),
-              ("mean_deflection_um", "mean of DTE, from the centre of the backlash (+b: drive-flank contact) [um]"),
+              ("dte_rms_um", "RMS of DTE - its mean [µm]"), ("dte_pp_um", "peak-to-peak DTE [µm]"),
+              ("mean_deflection_um", "mean of DTE, from the centre of the backlash (+b: drive-flank contact) [µm]"),
               ("force_rms_N", "RMS of the dynamic mesh force W - its mean [N]"),
               ("force_max_N", "maximum mesh force [N]"),
               ("dynamic_factor", "max mesh force / static mesh force T_p / lambda_pd1 [1]")) \
-    + tuple((f"dte_o{m}_um", f"amplitude of mesh order {m} of DTE [um]") for m in range(1, ORDERS + 1)) \
+    + tuple((f"dte_o{m}_um", f"amplitude of mesh order {m} of DTE [µm]") for m in range(1, ORDERS + 1)) \
     + tuple((f"force_o{m}_N", f"amplitude of mesh order {m} of the mesh force [N]") for m in range(1, ORDERS + 1))
 COLUMN_NAMES = tuple(c for c, _ in SI_COLUMNS)
 
@@ -180,7 +180,7 @@ def order_amplitudes(signal, period: int, orders: int = ORDERS) -> np.ndarray:
     ----------
     signal : array_like of float
         Uniform samples of one solution period (end point excluded), time on the last axis, at least 2
-        samples; any unit (e.g. DTE in m or um, force in N).
+        samples; any unit (e.g. DTE in m or µm, force in N).
     period : int
         Mesh periods the samples span (the solution's period), 1 ... 4096.
     orders : int, optional
@@ -199,7 +199,7 @@ def order_amplitudes(signal, period: int, orders: int = ORDERS) -> np.ndarray:
 
     Examples
     --------
-    Orders 1 and 2 of 2 um cos + 0.5 um sin 2 over one mesh period, in um:
+    Orders 1 and 2 of 2 µm cos + 0.5 µm sin 2 over one mesh period, in µm:
 
     >>> import numpy as np, hbm_core as hc
     >>> phi = 2 * np.pi * np.arange(64) / 64
@@ -278,8 +278,8 @@ def branch_columns(branch, conversion, n_per_mesh: int = N_PER_MESH) -> dict:
 
     Per point, from one solution period of its orbit (:func:`time_history`): ``rpm`` (pinion speed [rpm]),
     ``mesh_hz`` [Hz], ``dte_rms_um``, ``dte_pp_um``, ``mean_deflection_um`` (DTE = b (x~ + e~), Eq. 16,
-    in um), ``force_rms_N``, ``force_max_N`` (mesh force W = k_d1 b W~ of Eq. 31a [N]), ``dynamic_factor``
-    (max W / (T_p / lambda_pd1) [1]), and the amplitudes of mesh orders 1 ... 5, ``dte_o1_um`` ... [um] and
+    in µm), ``force_rms_N``, ``force_max_N`` (mesh force W = k_d1 b W~ of Eq. 31a [N]), ``dynamic_factor``
+    (max W / (T_p / lambda_pd1) [1]), and the amplitudes of mesh orders 1 ... 5, ``dte_o1_um`` ... [µm] and
     ``force_o1_N`` ... [N]. All points of a branch share the period and R, so the orbits are one matrix
     product (points x samples) and the mesh series are evaluated once for the whole branch.
 

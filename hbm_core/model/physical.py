@@ -387,7 +387,7 @@ class GearPair:
         te = series_amplitude(self.te)
         if te > self.b:
             w(f"te: transmission error amplitude up to {te:.4g} m exceeds the half backlash b = {self.b:.4g} m "
-              "(TE is usually a few um, a fraction of the backlash)")
+              "(TE is usually a few µm, a fraction of the backlash)")
         for k, mean in (("k_d", self.k_d1), ("k_c", self.k_c1 if self.k_c1 is not None else self.k_d1)):
             a = series_amplitude(getattr(self, k))
             if mean > 0 and a > 0.5 * mean:
@@ -779,9 +779,9 @@ def paper_section_41() -> GearPair:
     """The paper's Section 4.1 / Table 2 gear pair in SI, each value stated.
 
     From the paper: tooth counts 10/43 (Table 2), I_p = 0.03 kg m^2, I_g = 0.08 kg m^2, lambda_pd1 =
-    0.026 m, lambda_gd1 = 0.1119 m, k_d1 = 1.2e8 N/m, b = 20 um, T_p = 0.5 N m (Section 4.1). The
+    0.026 m, lambda_gd1 = 0.1119 m, k_d1 = 1.2e8 N/m, b = 20 µm, T_p = 0.5 N m (Section 4.1). The
     excitation of Table 1 in SI: stiffness harmonics (-0.0405, 0.0294) x k_d1, rotation-radius variation
-    0.01 x the mean radius (cos 1), TE e~3 = -0.5 -> -0.5 b = -10 um (sin 1); coast side = drive side
+    0.01 x the mean radius (cos 1), TE e~3 = -0.5 -> -0.5 b = -10 µm (sin 1); coast side = drive side
     (r_k = r_p = r_g = r_da = 1). Not given by the paper: the damping, taken as a mesh damping ratio
     of 0.05 (Table 1's zeta = 0.03 with this pair's sigma = 6.95 would be a ratio of 0.24).
     """
@@ -795,8 +795,8 @@ def paper_section_41() -> GearPair:
 def truck_axle() -> GearPair:
     """A second, realistic gear pair (defined here, not from the paper): a truck rear-axle hypoid,
     11/41 teeth, pinion 0.012 kg m^2, gear 0.9 kg m^2, radii 0.035 / 0.13 m, mesh stiffness 3e8 N/m with
-    8 % / 3 % first and second mesh harmonics, coast side 0.85 x, half backlash 75 um, TE 2 um (order 1)
-    and 0.6 um (order 2), mesh damping ratio 0.06, pinion torque 600 N m."""
+    8 % / 3 % first and second mesh harmonics, coast side 0.85 x, half backlash 75 µm, TE 2 µm (order 1)
+    and 0.6 µm (order 2), mesh damping ratio 0.06, pinion torque 600 N m."""
     k = 3e8
     return GearPair(z_p=11, z_g=41, I_p=0.012, I_g=0.9, lambda_pd1=0.035, lambda_gd1=0.13, k_d1=k, b=75e-6,
                     T_p=600.0, damping_ratio=0.06, k_c1=0.85 * k, k_d=(-0.08 * k, 0.0, 0.03 * k, 0.0),
@@ -806,7 +806,7 @@ def truck_axle() -> GearPair:
 def light_load() -> GearPair:
     """A passenger-car final drive at light load (defined here, the README's worked example): 9/41 teeth,
     pinion 2e-3 kg m^2, gear 0.25 kg m^2, radii 0.03 / 0.12 m, mesh stiffness 1e8 N/m with an 8 % first
-    harmonic (both flanks), half backlash 50 um, TE 5 um (sine, order 1), mesh damping ratio 0.05, pinion
+    harmonic (both flanks), half backlash 50 µm, TE 5 µm (sine, order 1), mesh damping ratio 0.05, pinion
     torque 20 N m. Its response loses contact near resonance and folds: run-ups jump at about 5840 rpm,
     run-downs at about 4780 rpm."""
     return GearPair(z_p=9, z_g=41, I_p=2.0e-3, I_g=0.25, lambda_pd1=0.030, lambda_gd1=0.120, k_d1=1.0e8,
@@ -819,9 +819,9 @@ GEAR_PAIR_PRESETS = {"paper-4.1": paper_section_41, "truck-axle": truck_axle, "l
 def gear_pair_preset(name: str) -> GearPair:
     """A gear pair defined in the package, in SI units.
 
-    ``"paper-4.1"``: the paper's Section 4.1 / Table 2 pair (10/43 teeth, b = 20 um, T_p = 0.5 N m, mesh
+    ``"paper-4.1"``: the paper's Section 4.1 / Table 2 pair (10/43 teeth, b = 20 µm, T_p = 0.5 N m, mesh
     damping ratio 0.05, which the paper does not give); ``"truck-axle"``: a truck rear-axle hypoid (11/41,
-    b = 75 um, T_p = 600 N m); ``"light-load"``: a passenger-car final drive at light load (9/41, b = 50 um,
+    b = 75 µm, T_p = 600 N m); ``"light-load"``: a passenger-car final drive at light load (9/41, b = 50 µm,
     T_p = 20 N m), whose response loses contact and folds near resonance.
 
     Parameters
@@ -845,7 +845,7 @@ def gear_pair_preset(name: str) -> GearPair:
     >>> gp = hc.gear_pair_preset("paper-4.1")
     >>> gp.z_p, gp.z_g, gp.b, gp.T_p         # b [m], T_p [N m]
     (10, 43, 2e-05, 0.5)
-    >>> gp.te                                # TE e~3 = -0.5: -0.5 b = -10 um, sin 1 [m]
+    >>> gp.te                                # TE e~3 = -0.5: -0.5 b = -10 µm, sin 1 [m]
     (0.0, -1e-05)
     """
     from ..common.errors import ParameterError

@@ -440,7 +440,7 @@ def bifurcation_figure(points, branch=None, title=None, conversion=None):
     """Poincare samples of x (once per mesh period) against omega from time integration, by detected period,
     over the HBM branches' Poincare points (period one and period n; stable solid, unstable dashed), and the
     points' largest Lyapunov exponent against omega (panel c, when the points carry it). With a gear pair's
-    ``conversion`` (hbm_core.model.physical.Conversion): x in um (b x~) and the pinion speed in rpm on top."""
+    ``conversion`` (hbm_core.model.physical.Conversion): x in µm (b x~) and the pinion speed in rpm on top."""
     plt = _plt()
     from matplotlib.lines import Line2D
     from ..timedomain.bifurcation import hbm_poincare
@@ -451,7 +451,7 @@ def bifurcation_figure(points, branch=None, title=None, conversion=None):
     else:
         fig, axs = plt.subplots(2, 1, figsize=(8, 9.5), sharex=True, constrained_layout=True)
     handles = {}
-    k_y = 1e6 * conversion.gear_pair.b if conversion is not None else 1.0   # x~ -> um
+    k_y = 1e6 * conversion.gear_pair.b if conversion is not None else 1.0   # x~ -> µm
     order = lambda k: (0, k) if isinstance(k, int) else (1, k != "chaotic")
     for ax, d in zip(axs, ("up", "down")):
         pts = [p for p in points if p["direction"] == d]
@@ -627,7 +627,7 @@ def fmu_runs_figure(runs, omega, title=None, zoom_periods=5, failed=None):
 @_figure
 def simulation_figure(res, physical=False, title=None):
     """x and the contact state of a gear-pair FMU simulation (structured array with time, x, contact); with
-    ``physical`` and the SI columns, x and the DTE in um (the flanks at +-b) and the mesh force in N against
+    ``physical`` and the SI columns, x and the DTE in µm (the flanks at +-b) and the mesh force in N against
     time in s; for another FMU, each of its outputs against time."""
     plt = _plt()
     if "x" not in res.dtype.names:
@@ -648,7 +648,7 @@ def simulation_figure(res, physical=False, title=None):
     fig, axs = plt.subplots(len(rows), 1, figsize=(8, 2.2 + 1.3 * sum(rows)), sharex=True,
                             constrained_layout=True, squeeze=False, gridspec_kw={"height_ratios": rows})
     a1 = axs[0, 0]
-    if si:   # SI columns in physical units: um and N against s; x_m = b x~, so b = x_m / x~
+    if si:   # SI columns in physical units: µm and N against s; x_m = b x~, so b = x_m / x~
         x, x_m = np.asarray(res["x"], float), np.asarray(res["x_m"], float)
         big = np.abs(x) > 1e-6
         b_um = 1e6 * float(np.median(x_m[big] / x[big])) if big.any() else None
@@ -752,15 +752,15 @@ def save(fig, path, dpi=130):
     _plt().close(fig)
 
 
-# -- SI figures of a gear pair: rpm axis, mesh Hz on top, um and N on the value axes --------------
+# -- SI figures of a gear pair: rpm axis, mesh Hz on top, µm and N on the value axes --------------
 #: panel -> (columns drawn, value-axis label, log scale)
 SI_PANELS = {
-    "dte": (("dte_rms_um",), "DTE RMS [um]", True),
-    "dte-pp": (("dte_pp_um",), "DTE peak-to-peak [um]", True),
+    "dte": (("dte_rms_um",), "DTE RMS [µm]", True),
+    "dte-pp": (("dte_pp_um",), "DTE peak-to-peak [µm]", True),
     "force": (("force_rms_N", "force_max_N"), "mesh force [N]: RMS (dynamic), max", True),
     "dynamic-factor": (("dynamic_factor",), "dynamic factor (max / static mesh force)", False),
     "orders": (("dte_o1_um", "dte_o2_um", "dte_o3_um", "dte_o4_um", "dte_o5_um"),
-               "DTE mesh-order amplitude [um]", True),
+               "DTE mesh-order amplitude [µm]", True),
     "force-orders": (("force_o1_N", "force_o2_N", "force_o3_N", "force_o4_N", "force_o5_N"),
                      "mesh-force order amplitude [N]", True),
 }
@@ -799,7 +799,7 @@ def si_frf_figure(branch, panels=("dte", "force"), title=None, markers=None):
         for j, c in enumerate(cols):
             y = branch.columns[c]
             color = f"C{j}"
-            name = c.replace("_um", " [um]").replace("_N", " [N]")
+            name = c.replace("_um", " [µm]").replace("_N", " [N]")
             for a, b, s in _pieces(branch):
                 ax.plot(rpm[a:b], y[a:b], "-" if s else "--", color=color, lw=1.3,
                         label=name if (a == 0 and len(cols) > 1) else None)
@@ -830,12 +830,17 @@ def si_frf_figure(branch, panels=("dte", "force"), title=None, markers=None):
     return fig
 
 
+#: the waterfall's colour range below its largest level [dB]
+WATERFALL_RANGE_DB = 80.0
+
+
 @_figure
 def runup_figure(runs, branch=None, title=None, order=1):
-    """Run-up / run-down order tracking against pinion rpm: the order-``order`` DTE amplitude [um] of each run
-    (``runs``: objects with rpm, orders (n, 3) [um], direction) over the HBM's order-``order`` FRF (stable
+    """Run-up / run-down order tracking against pinion rpm: the order-``order`` DTE amplitude [µm] of each run
+    (``runs``: objects with rpm, orders (n, 3) [µm], direction) over the HBM's order-``order`` FRF (stable
     solid, unstable dashed, folds marked: where the runs jump), and a waterfall of the first run (DTE
-    spectrum [um] against rpm and frequency, the mesh orders 1-3 as lines)."""
+    spectrum against rpm and frequency, DC removed, in dB re 1 µm with a colour bar over WATERFALL_RANGE_DB,
+    the mesh orders 1-3 as lines)."""
     plt = _plt()
     fig, (a1, a2) = plt.subplots(2, 1, figsize=(8, 8.5), constrained_layout=True,
                                  gridspec_kw={"height_ratios": [1.2, 1]})
@@ -854,26 +859,33 @@ def runup_figure(runs, branch=None, title=None, order=1):
     for r in runs:
         a1.plot(r.rpm, r.orders[:, order - 1], "-", lw=0.9, color=colors.get(r.direction, "C2"),
                 label=f"run-{r.direction} {r.rate_rpm_s:g} rpm/s, order {order}")
-    a1.plot([], [], "-", color="0.6", lw=3.5, label=f"HBM order {order}, stable")
-    a1.plot([], [], "--", color="0.35", label=f"HBM order {order}, unstable")
-    a1.plot([], [], "v", color="0.35", mfc="none", label="HBM fold (jump)")
-    a1.set_ylabel(f"DTE order {order} amplitude [um]")
+    if branch is not None:   # the HBM's legend entries only where it is drawn (not with --no-hbm)
+        a1.plot([], [], "-", color="0.6", lw=3.5, label=f"HBM order {order}, stable")
+        a1.plot([], [], "--", color="0.35", label=f"HBM order {order}, unstable")
+        a1.plot([], [], "v", color="0.35", mfc="none", label="HBM fold (jump)")
+    a1.set_ylabel(f"DTE order {order} amplitude [µm]")
     a1.set_xlabel("pinion speed [rpm]")
     a1.grid(True, lw=0.3, alpha=0.6)
     a1.legend(fontsize=8)
     if runs and runs[0].hz_per_rpm:
         _mesh_hz_axis(a1, runs[0].hz_per_rpm)
-    if runs and getattr(runs[0], "spectrum", None) is not None:
+    if runs and getattr(runs[0], "spectrum", None) is not None and np.size(runs[0].spectrum):
         r = runs[0]
-        S = np.maximum(r.spectrum, 1e-6 * max(np.max(r.spectrum), 1e-300))
-        a2.pcolormesh(r.spectrum_rpm, r.spectrum_hz, 20 * np.log10(S.T), shading="auto", cmap="magma")
+        # the 0 Hz row is not drawn (the waterfall removes each block's DC: it is 0); levels in dB re 1 µm
+        # (the spectrum is in µm) over WATERFALL_RANGE_DB below the largest
+        S = np.asarray(r.spectrum)[:, 1:]
+        db = 20 * np.log10(np.maximum(S, 1e-300))
+        top = float(np.max(db))
+        mesh = a2.pcolormesh(r.spectrum_rpm, r.spectrum_hz[1:], db.T, shading="auto", cmap="magma",
+                             vmin=top - WATERFALL_RANGE_DB, vmax=top)
+        fig.colorbar(mesh, ax=a2, label="DTE amplitude [dB re 1 µm]", location="bottom", shrink=0.6, aspect=40)
         for m in (1, 2, 3):
             a2.plot(r.spectrum_rpm, m * r.hz_per_rpm * np.asarray(r.spectrum_rpm), "--", lw=0.7, color="w")
             a2.text(r.spectrum_rpm[-1], m * r.hz_per_rpm * r.spectrum_rpm[-1], f" {m}", color="k", fontsize=8,
                     va="center")
         a2.set_ylim(0, min(r.spectrum_hz[-1], 3.6 * r.hz_per_rpm * r.spectrum_rpm[-1]))
         a2.set_ylabel("frequency [Hz]")
-        a2.set_xlabel(f"pinion speed [rpm] (run-{r.direction}; colour: DTE amplitude, dB re 1 um)")
+        a2.set_xlabel(f"pinion speed [rpm] (run-{r.direction})")
     if title:
         fig.suptitle(title, fontsize=10)
     return fig

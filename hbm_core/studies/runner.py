@@ -302,7 +302,7 @@ def run_many(names, out: str, executor: Executor | None = None, harmonics: int |
     ``gear_pair`` (a hbm_core.model.physical.Conversion, ``GearPair.dimensionless()``): the study around
     that gear pair instead of Table 1's baseline. Each curve is the pair's parameter set of Eq. (31) with
     the curve's (dimensionless) changes on top, e.g. fig7's r_k; the CSVs gain the SI columns (rpm, DTE in
-    um, force in N, ...) and the study's document records the gear pair."""
+    µm, force in N, ...) and the study's document records the gear pair."""
     if harmonics is not None:
         harmonics = checks.integer("harmonics", harmonics, 1, checks.MAX_HARMONICS)
     notify = notify or _warn

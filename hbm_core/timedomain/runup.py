@@ -6,7 +6,7 @@ the mesh phase, phi' = omega~, so the orders stay exact in phase through the ram
 computed in the phase domain: the DTE (b (x~ + e~), Eq. 16) is resampled at equal phase steps, and each
 window of ``window`` mesh periods gives the Fourier coefficients of orders 1..n over that window (zero
 to peak amplitudes), placed at the speed of the window's centre. The waterfall is a short-time Fourier
-transform (Hann window) of the DTE in time.
+transform (Blackman-Harris window, each block's DC and drift removed: :func:`waterfall`) of the DTE in time.
 
 Rates are dimensionless here (d omega~ / d t~); :func:`rate_from_rpm_per_s` converts a rate in pinion rpm/s
 with a gear pair's scales: d omega~/d t~ = z_p (2 pi / 60) rate / omega_n^2.
@@ -37,7 +37,7 @@ class RunUp:
     spectrum : (n_blocks, n_freq) DTE amplitude spectrum (x~ units) of each block
     periods : mesh periods of the ramp
     success, message : whether the integration reached the end
-    Speed in rpm and amplitudes in um: :meth:`in_si`.
+    Speed in rpm and amplitudes in µm: :meth:`in_si`.
     """
 
     direction: str
@@ -53,7 +53,7 @@ class RunUp:
     periods: float
 
     def in_si(self, conversion, rate_rpm_s: float | None = None) -> "RunUpSI":
-        """The run in an engineer's units: pinion rpm, DTE order amplitudes [um], waterfall against rpm
+        """The run in an engineer's units: pinion rpm, DTE order amplitudes [µm], waterfall against rpm
         and frequency [Hz] (``conversion``: a hbm_core.model.physical.Conversion)."""
         b = conversion.gear_pair.b
         hz = conversion.scales.omega_n / (2 * math.pi)
@@ -66,8 +66,8 @@ class RunUp:
 
 @dataclass(slots=True)
 class RunUpSI:
-    """A run in SI: rpm [rpm], orders [um] (n_windows, n_orders), the waterfall (spectrum_rpm: block speeds,
-    spectrum_hz [Hz], spectrum [um]), hz_per_rpm = z_p / 60 (mesh Hz per pinion rpm)."""
+    """A run in SI: rpm [rpm], orders [µm] (n_windows, n_orders), the waterfall (spectrum_rpm: block speeds,
+    spectrum_hz [Hz], spectrum [µm]), hz_per_rpm = z_p / 60 (mesh Hz per pinion rpm)."""
 
     direction: str
     rate_rpm_s: float
@@ -111,21 +111,40 @@ def track_orders(phi, y, window: int = 8, orders: int = 3):
     return np.array(centres), np.array(amps).reshape(-1, orders)
 
 
+def blackman_harris(n: int) -> np.ndarray:
+    """The 4-term Blackman-Harris window of n samples (symmetric): side lobes 92 dB below the main lobe."""
+    x = 2 * np.pi * np.arange(n) / max(n - 1, 1)
+    return 0.35875 - 0.48829 * np.cos(x) + 0.14128 * np.cos(2 * x) - 0.01168 * np.cos(3 * x)
+
+
 def waterfall(t, y, block: int = 1024, hop: int | None = None):
-    """Short-time amplitude spectra of y sampled at the uniform times t: Hann-windowed blocks of ``block``
-    samples (hop default block / 2); amplitude-corrected (a sine of amplitude A shows as A). Returns (block
-    centre times, frequencies [1 / time unit, cycles], (n_blocks, n_freq) amplitudes)."""
+    """Short-time amplitude spectra of y sampled at the uniform times t: blocks of ``block`` samples (hop
+    default block / 2) under a Blackman-Harris window, amplitude-corrected (a sine of amplitude A shows as A,
+    within its scalloping loss of at most 0.8 dB). Returns (block centre times, frequencies [1 / time unit,
+    cycles], (n_blocks, n_freq) amplitudes).
+
+    Each block loses its DC and its drift before the window: the window-weighted least-squares line through
+    it, so the windowed block sums to zero and the 0 Hz bin is exactly 0. (The plain mean left the weighted
+    mean's difference from it, up to A / (2 pi n) for a sine of n periods in the block: a band at 0 Hz.) The
+    window's side lobes are 92 dB down: with a Hann window (31 dB, falling 18 dB per octave) the leakage of
+    the mesh orders filled the spectrum between them at a level that changes by ~20 dB as an order moves
+    from a bin's centre to its edge, which a run-up does regularly: the vertical stripes of the waterfall."""
     t = np.asarray(t, dtype=float)
     y = np.asarray(y, dtype=float)
     hop = hop or block // 2
     if y.size < block:
         block = max(8, y.size)
         hop = block
-    w = np.hanning(block)
+    w = blackman_harris(block)
+    u = np.linspace(-1.0, 1.0, block)      # symmetric, as w: the weighted fit of a + b u decouples
+    sw, swu2 = w.sum(), (w * u * u).sum()
     dt = t[1] - t[0]
     starts = range(0, y.size - block + 1, hop)
-    spec = np.array([2.0 * np.abs(np.fft.rfft((y[i:i + block] - y[i:i + block].mean()) * w)) / w.sum()
-                     for i in starts])
+
+    def detrended(seg):
+        return seg - (w @ seg) / sw - u * ((w * u) @ seg) / swu2
+
+    spec = np.array([2.0 * np.abs(np.fft.rfft(detrended(y[i:i + block]) * w)) / sw for i in starts])
     centres = np.array([t[i + block // 2] for i in starts])
     return centres, np.fft.rfftfreq(block, dt), spec
 
@@ -139,9 +158,9 @@ def run_up(params, omega_start: float, omega_end: float, rate: float, *, settle_
     abs(d omega~/d t~) (a run-up if omega_end > omega_start, else a run-down), after ``settle_periods`` mesh periods at
     omega_start from the static deflection (the rig's steady start). Order tracking of the mesh orders
     1 ... ``orders`` of the DTE (x~ + e~, Eq. 16) over windows of ``window`` mesh periods, in the phase
-    domain; a waterfall (Hann-windowed short-time spectra) of ``block``-sample blocks. A rate in pinion
+    domain; a waterfall (short-time spectra, Blackman-Harris window, DC removed) of ``block``-sample blocks. A rate in pinion
     rpm/s converts as d omega~/d t~ = z_p (2 pi / 60) rate / omega_n^2 (``rate_from_rpm_per_s`` of
-    ``hbm_core.timedomain.runup``); the result in rpm and um: ``RunUp.in_si(conversion)``.
+    ``hbm_core.timedomain.runup``); the result in rpm and µm: ``RunUp.in_si(conversion)``.
 
     Parameters
     ----------
