@@ -116,6 +116,18 @@ def test_a_loaded_te_converts_as_the_hand_computation_gives():
         assert _series(0.0, e) - _series(math.pi, e) == pytest.approx(-1000.0 / 800.0 * hand, rel=1e-9)
 
 
+def test_a_loaded_te_without_a_k_column_uses_the_pairs_stiffness():
+    """The same loaded TE converted with the k column or, without it, with the pair's k_d1 and k_d: the same
+    unloaded TE (the deflection uses whichever stiffness the pair will have); without either, refused."""
+    ex = hc.read_mesh_table(hc.mesh_data_example()["drive"])
+    no_k = hc.MeshTable(ex.roll_angle, te=ex.te, te_kind="loaded", torque=ex.torque)
+    a = hc.fit_mesh_data(ex, copy_drive_to_coast=True, **LIGHT)
+    b = hc.fit_mesh_data(no_k, copy_drive_to_coast=True, k_d1=a.fields["k_d1"], k_d=a.fields["k_d"], **LIGHT)
+    np.testing.assert_allclose(b.fields["te"], a.fields["te"], rtol=0, atol=1e-15)
+    with pytest.raises(hc.ParameterError, match="a loaded TE needs the mesh stiffness"):
+        hc.fit_mesh_data(no_k, copy_drive_to_coast=True, **LIGHT)
+
+
 @pytest.mark.parametrize("flank", ["drive", "coast"])
 def test_a_loaded_te_converts_as_eq_31a_at_rest_gives(flank):
     """The loaded TE of a pair with rotation-radius variation made by Eq. (31a) itself: a time integration at
