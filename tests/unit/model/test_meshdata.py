@@ -40,13 +40,15 @@ def test_a_noisy_known_series_is_fitted_back_within_the_noise():
     z_p, sigma = 11, 0.05e-6
     theta = np.linspace(0.0, 3 * 2 * math.pi / z_p, 3 * 120, endpoint=False)
     true = (0.8e-6, -1.5e-6, 0.0, 0.4e-6, -0.25e-6, 0.1e-6)
-    y = 3e-6 + _series(z_p * theta, true) + rng.normal(0.0, sigma, theta.size)
+    noise = rng.normal(0.0, sigma, theta.size)
+    y = 3e-6 + _series(z_p * theta, true) + noise
     f = md.fit_mesh_series(theta, y, z_p, name="te", unit="m")
     se = sigma * math.sqrt(2.0 / theta.size)
     assert f.harmonics == 3 and f.fitted == md.AUTO_HARMONICS and f.cycles == pytest.approx(3.0)
     np.testing.assert_allclose(f.coeffs, true, rtol=0, atol=4 * se)
     assert f.mean == pytest.approx(3e-6, abs=4 * se)
-    assert f.residual_rms == pytest.approx(sigma, rel=0.1)
+    # the residual is the noise less its part in the 7 fitted functions: rms(noise) sqrt(1 - 7/N) on average
+    assert f.residual_rms == pytest.approx(np.sqrt(np.mean(noise**2)), rel=0.03)
     assert f.warning is None                                    # noise is not content at another order
     g = md.fit_mesh_series(theta, y, z_p, harmonics=2)         # asked: exactly 2 kept
     assert g.harmonics == 2 and len(g.coeffs) == 4 and g.residual_rms > 3 * sigma
