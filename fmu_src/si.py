@@ -36,6 +36,10 @@ def read_config(path, resources):
     if "physical" in data:
         raise ParameterError("config_file [physical]", data["physical"], "no such table is read: a gear pair "
                              "in SI is a [gear_pair] table (its fields: the FMU's documentation, docs/units.md)")
+    if "mesh_data" in data:   # the CSV tables are fitted by the library, not at the FMU's initialisation
+        raise ParameterError("config_file [mesh_data]", data["mesh_data"], "the FMU reads no mesh tables: put the "
+                             "fitted fields in the [gear_pair] table (GearPair.from_mesh_data(...).to_dict(): te, "
+                             "k_d1, k_d, k_c1, k_c, T_p; docs/units.md, Mesh data)")
     return path, data
 
 
