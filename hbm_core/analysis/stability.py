@@ -13,12 +13,20 @@ that integration gives the multipliers, accurate to ~1e-9 whatever R is. Near a
 fold (M - I singular) or if the polish does not converge, the monodromy of
 one period from the HBM state itself is used and ``polished`` is False.
 
+The same period maps give an a-posteriori estimate of the HBM's own error, ``state_error``: the distance
+(max norm over (x, x'), dimensionless) of the HBM state at phase 0 to the fixed point of the period map,
+estimated as the polished state plus one more Newton step from it, y + (M - I)^-1 (y - phi_T(y)), minus
+the HBM state. It costs a 2x2 solve: the period maps are those of the polish. Where the polish converged
+it is the shooting's own answer (to the period map's accuracy, ~1e-9); where it did not (near a fold,
+M - I nearly singular) it is the first-order estimate from the HBM state, and ``polished`` says so.
+
 ``floquet.monodromy`` (collocation along the HBM series) is the
 paper-faithful alternative and an independent check.
 """
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 
 import numpy as np
@@ -36,6 +44,8 @@ class Stability:
     polished: bool              # shooting converged
     shooting_residual: float    # |phi_T(y0) - y0| before the last correction
     nfev: int
+    #: distance (max norm, dimensionless) of the HBM state y0_hbm to the periodic orbit's state at phase 0
+    state_error: float = float("nan")
 
 
 class StabilityAnalyzer:
@@ -73,7 +83,7 @@ class StabilityAnalyzer:
         nfev += nf
         if yT is None:
             nan = np.full(2, np.nan + 0j)
-            return Stability(nan, np.full((2, 2), np.nan), False, y, False, np.inf, nfev)
+            return Stability(nan, np.full((2, 2), np.nan), False, y, False, np.inf, nfev, float("nan"))
         r = yT - y
         res = float(np.max(np.abs(r)))
         M_use, y_use = M, y.copy()
@@ -100,4 +110,20 @@ class StabilityAnalyzer:
         polished = res < self.polish_tol * (1.0 + float(np.max(np.abs(y))))
         res_use = res
         mu = multipliers(M_use)
-        return Stability(mu, M_use, bool(np.max(np.abs(mu)) < 1.0), y_use, polished, res_use, nfev)
+        err = newton_distance(M, r, y, y_hbm)
+        return Stability(mu, M_use, bool(np.max(np.abs(mu)) < 1.0), y_use, polished, res_use, nfev, err)
+
+
+def newton_distance(M, r, y, y_ref) -> float:
+    """max |y + dy - y_ref| with the Newton step dy = -(M - I)^-1 r of the period map at y (r = phi_T(y) - y,
+    M its monodromy): the distance of y_ref to the fixed point, to first order in |r| (inf if M - I is
+    singular). The 2x2 solve in closed form on Python floats (np.linalg.solve costs ~10 us a call)."""
+    (a, b), (c, d) = M.tolist()   # Python floats: numpy scalar arithmetic costs ~1 us an operation
+    a, d = a - 1.0, d - 1.0
+    r0, r1 = r.tolist()
+    (y0, y1), (z0, z1) = np.asarray(y).tolist(), np.asarray(y_ref).tolist()
+    det = a * d - b * c
+    if det == 0.0 or not math.isfinite(det):
+        return float("inf")
+    e = max(abs(y0 - (d * r0 - b * r1) / det - z0), abs(y1 - (a * r1 - c * r0) / det - z1))
+    return float(e) if math.isfinite(e) else float("inf")

@@ -108,11 +108,11 @@ def cmd_run(args):
     rows = ["| landmark | omega | RMS | mean |", "|---|---|---|---|"]
     rows += [f"| {LANDMARK_KINDS[e.kind].table} | {e.omega:.6f} | {e.rms:.5f} | {e.mean:.5f} |"
              for e in sorted(br.events, key=lambda e: e.omega)]
-    sol_rows = ["| solution | RMS | mean | stable | max abs(mu) |", "|---|---|---|---|---|"]
+    sol_rows = ["| solution | RMS | mean | stable | max abs(mu) | state error |", "|---|---|---|---|---|---|"]
     sol_rows += [f"| {i} | {s.rms:.5f} | {s.mean:.5f} | {'yes' if s.stable else 'no'} | "
-                 f"{np.max(np.abs(s.multipliers)):.4f} |" for i, s in enumerate(sols)]
+                 f"{np.max(np.abs(s.multipliers)):.4f} | {s.state_error:.2g} |" for i, s in enumerate(sols)]
     if not sols:
-        sol_rows.append("| none found | | | | |")
+        sol_rows.append("| none found | | | | | |")
     fmu_rows = ["| FMU start | RMS, last period | mean, last period | closest stable HBM RMS |", "|---|---|---|---|"]
     for name in ("hbm", "rest"):
         if name in failed:
@@ -131,7 +131,9 @@ def cmd_run(args):
                        "Landmarks, by frequency (RMS of x - mean, and mean, of the solution there):", "",
                        *rows, "",
                        f"## Period-one solutions at omega = {args.omega}{unit}", "", *sol_rows, "",
-                       "Stable: every Floquet multiplier mu inside the unit circle.", "",
+                       "Stable: every Floquet multiplier mu inside the unit circle. State error: the distance of "
+                       "the HBM state at phase 0 to the periodic orbit (max over x and x', a posteriori, from the "
+                       "shooting polish); the FMU's HBM start is on the polished orbit.", "",
                        f"## FMU ({args.periods} mesh periods, step T/100; RMS from 100 samples)", "", *fmu_rows, "",
                        *_gear_pair_section(conv, sols, br.params),
                        f"Total {time.perf_counter() - t0:.1f} s. Files: {', '.join(files)}"

@@ -49,12 +49,13 @@ class PointInfo:
         X = self.X
         rms = float(np.sqrt(0.5 * np.sum(X[1:] ** 2)))  # Parseval
         if stability:
-            mu, stable, conv = self.stability.multipliers, self.stability.stable, self.stability.polished
+            st = self.stability
+            mu, stable, conv, err = st.multipliers, st.stable, st.polished, st.state_error
         else:
-            mu, stable, conv = np.full(2, np.nan + 0j), False, False
+            mu, stable, conv, err = np.full(2, np.nan + 0j), False, False, float("nan")
         return BranchPoint(self.omega, X.copy(), float(X[0]), rms, float(math.hypot(X[0], rms)),
                            self.min_x, self.max_x, mu, stable, contact_state(self.min_x, self.max_x),
-                           self.ctx.problem.period, conv, self.graze_distance)
+                           self.ctx.problem.period, conv, self.graze_distance, err)
 
     @property
     def graze_distance(self) -> float:
@@ -141,10 +142,39 @@ def make_branch(ctx, infos, res, npass, params, events, stability, t_start, extr
               "floquet": "shooting-polished orbit, event-located DOP853 variational integration",
               "floquet_rtol": analyzer.integ.rtol, "version": __version__, **(extra or {})}
     stats = {"grazing_passages": npass, "steps": res.nsteps, "rejected": res.nrejected, "nfev": res.nfev,
-             **(stats_extra or {}),
+             **(stats_extra or {}), "state_error": state_error_summary(points),
              "time_continuation_s": t_cont - t_start, "time_stability_s": t_stab - t_cont,
              "time_events_s": t_ev - t_stab, "time_total_s": t_ev - t_start}
     return Branch(params, solver, points, evs, res.success, res.message, stats)
+
+
+def state_error_summary(points) -> dict:
+    """The largest a-posteriori state error (BranchPoint.state_error) over the smooth points (no impact) and
+    over the impacting ones (None where there are none or none was estimated), and how many points had only
+    the first-order estimate (the polish did not converge: near a fold) or none (stability off)."""
+    def top(pts):
+        v = [p.state_error for p in pts if np.isfinite(p.state_error)]
+        return float(max(v)) if v else None
+    smooth = [p for p in points if p.contact == "none"]
+    hit = [p for p in points if p.contact != "none"]
+    return {"smooth": top(smooth), "impacting": top(hit),
+            "first_order": sum(1 for p in points if np.isfinite(p.state_error) and not p.floquet_converged),
+            "not_estimated": sum(1 for p in points if not np.isfinite(p.state_error))}
+
+
+def state_error_words(points) -> str:
+    """The state-error summary of ``points`` in words, for a branch's message."""
+    s = state_error_summary(points)
+    if s["not_estimated"] == len(points):
+        return "state error not estimated (stability off)"
+    parts = [f"{'<=' if v is not None else 'no'} {v:.2g} {name}" if v is not None else f"no {name} points"
+             for name, v in (("smooth", s["smooth"]), ("impacting", s["impacting"]))]
+    out = ("state error (distance of the HBM state to the periodic orbit, a posteriori): " + ", ".join(parts))
+    if s["first_order"]:
+        out += f" ({s['first_order']} of {len(points)} first-order only: the polish did not converge, near folds)"
+    if s["not_estimated"]:
+        out += f" ({s['not_estimated']} not estimated)"
+    return out
 
 
 def crossing(ctx, a, b, c):

@@ -38,12 +38,20 @@ class StartState:
     point: object               # the BranchPoint picked
     index: int                  # its index among the solutions at omega (branch order)
     solutions: list = field(default_factory=list)
+    polished: bool = True       # the start is the shooting-polished orbit
+    start_residual: float = float("nan")   # its one-period residual |phi_T(y) - y| (dimensionless)
 
     def describe(self) -> str:
         p = self.point
+        if self.polished:
+            where = (f"the start is on the orbit polished by shooting (one-period residual "
+                     f"{self.start_residual:.1g})")
+        else:
+            where = "the shooting polish did not converge (near a fold): the start is off the orbit by about that"
         return (f"HBM start at omega = {self.omega:.6g}: solution {self.index} of {len(self.solutions)} "
                 f"(rms = {p.rms:.6g}, mean = {p.mean:.6g}, {'stable' if p.stable else 'UNSTABLE'}, "
-                f"max |mu| = {np.max(np.abs(p.multipliers)):.4g}), phase {self.phase:.6g}")
+                f"max |mu| = {np.max(np.abs(p.multipliers)):.4g}), phase {self.phase:.6g}; HBM state error "
+                f"{p.state_error:.2g} (distance of its HBM state to the periodic orbit, a posteriori); {where}")
 
 
 def periodic_solutions(params, omega, harmonics=DEFAULT_R, omega_range=(0.2, 2.5)):
@@ -99,4 +107,5 @@ def start_state(params, omega, phase=0.0, rule="stable-max", harmonics=DEFAULT_R
         it.reset(0.0, float(y[0]), float(y[1]), 0.0, omega)
         it.advance(ph / omega, omega, wrap_phase=False)
         y = np.array([it.x, it.v])
-    return StartState(float(y[0]), float(y[1]), ph, float(omega), s, i, sols)
+    return StartState(float(y[0]), float(y[1]), ph, float(omega), s, i, sols, bool(st.polished),
+                      float(st.shooting_residual))

@@ -340,6 +340,8 @@ def frequency_response(params: Params, omega_min: float = 0.2, omega_max: float 
                        "start_omega": tr.start},
                       breaks=breaks, stats_extra={"points_traced": tr.points_traced, "segments": segments})
     attach(ctx, br, tr, search, omega_min, omega_max, events, stability)   # the detached branches
+    if br.points:   # the accuracy each point states, over every period-one curve found
+        br.message += "; " + driver.state_error_words([q for b in br.period_one_branches() for q in b.points])
     if period_doubling_depth and stability and events:
         # The period-2n branches inside a window can be born at doublings outside it (the baseline's period-2
         # branch over 0.657-1.805 crosses [0.8, 1.0]): they are switched onto from the period-one branch over

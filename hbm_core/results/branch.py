@@ -5,8 +5,9 @@
 * ``params``: the full dimensionless parameter set (TOML key names);
 * ``solver``: harmonics, samples, tolerances, version, ...;
 * ``points``: ``{omega, mean, rms, rms_total, min_x, max_x, stable,
-  multipliers: [[re, im], [re, im]], contact: "none"|"single"|"double", period}``
-  in branch order (``rms`` = RMS of x - mean);
+  multipliers: [[re, im], [re, im]], contact: "none"|"single"|"double", period, floquet_converged,
+  graze_distance, state_error}`` in branch order (``rms`` = RMS of x - mean; ``state_error``: the
+  a-posteriori distance of the HBM state to the periodic orbit, :class:`BranchPoint`);
 * ``events``: ``{type, omega, ...}`` in branch order, ``type`` one of
   ``fold, period_doubling, neimark_sacker, contact_loss, double_sided_impact``;
 * ``detached``: period-one branches not connected to this one (isolas, high-amplitude branches), each
@@ -99,7 +100,7 @@ LANDMARK_KINDS = {k.name: k for k in (
 EVENT_TYPES = tuple(k.name for k in LANDMARK_KINDS.values() if k.type == k.name)
 CSV_COLUMNS = ("index", "omega", "mean", "rms", "rms_total", "min_x", "max_x", "stable",
                "mu1_re", "mu1_im", "mu2_re", "mu2_im", "contact", "period", "floquet_converged", "graze_distance",
-               "branch")
+               "state_error", "branch")
 
 
 def contact_state(min_x: float, max_x: float) -> str:
@@ -143,6 +144,11 @@ class BranchPoint:
         The shooting polish of the multipliers reached the integrator's accuracy.
     graze_distance : float
         Smallest distance of an extremum of x to a switching level (a small value: near grazing).
+    state_error : float
+        A-posteriori estimate of the HBM's error: the distance (max norm over x and x' = dx/dt, dimensionless)
+        of the HBM state at phase 0 to the true periodic orbit's, from the shooting polish of the Floquet
+        analysis (``hbm_core.analysis.stability``; first order where ``floquet_converged`` is False, NaN
+        where stability was not computed). Below ~1e-9 it is the period map's accuracy, not the HBM's.
 
     Examples
     --------
@@ -166,13 +172,15 @@ class BranchPoint:
     period: int = 1
     floquet_converged: bool = True   # the shooting polish reached the integrator's accuracy
     graze_distance: float = float("nan")  # nearest distance of an extremum of x to a switching level
+    state_error: float = float("nan")     # |HBM state - periodic orbit| at phase 0, a posteriori
 
     def to_dict(self, coefficients: bool = True) -> dict:
         d = {"omega": self.omega, "mean": self.mean, "rms": self.rms, "rms_total": self.rms_total,
              "min_x": self.min_x, "max_x": self.max_x, "stable": bool(self.stable),
              "multipliers": [[float(m.real), float(m.imag)] for m in self.multipliers],
              "contact": self.contact, "period": int(self.period),
-             "floquet_converged": bool(self.floquet_converged), "graze_distance": float(self.graze_distance)}
+             "floquet_converged": bool(self.floquet_converged), "graze_distance": float(self.graze_distance),
+             "state_error": float(self.state_error)}
         if coefficients:
             d["coefficients"] = [float(c) for c in self.X]
         return d
@@ -182,7 +190,8 @@ class BranchPoint:
         mu = np.array([complex(a, b) for a, b in d["multipliers"]])
         return cls(d["omega"], np.array(d.get("coefficients", [])), d["mean"], d["rms"], d["rms_total"],
                    d["min_x"], d["max_x"], mu, d["stable"], d["contact"], d.get("period", 1),
-                   d.get("floquet_converged", True), d.get("graze_distance", float("nan")))
+                   d.get("floquet_converged", True), d.get("graze_distance", float("nan")),
+                   d.get("state_error", float("nan")))
 
 
 @dataclass(slots=True)
@@ -585,7 +594,7 @@ class Branch:
                 m = list(p.multipliers) + [complex(np.nan)] * (2 - len(p.multipliers))
                 w.writerow([i, f(p.omega), f(p.mean), f(p.rms), f(p.rms_total), f(p.min_x), f(p.max_x),
                             int(p.stable), f(m[0].real), f(m[0].imag), f(m[1].real), f(m[1].imag), p.contact,
-                            int(p.period), int(p.floquet_converged), f(p.graze_distance), k]
+                            int(p.period), int(p.floquet_converged), f(p.graze_distance), f(p.state_error), k]
                            + [f(c[i]) for c in cols])
         text = buf.getvalue()
         if path is not None:

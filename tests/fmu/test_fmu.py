@@ -7,6 +7,7 @@ test_bundled_copy_runs_without_the_repo runs the bundled copy in a subprocess.
 import json
 import math
 import os
+import re
 import sys
 import textwrap
 import zipfile
@@ -89,7 +90,10 @@ def test_hbm_start_stays_on_the_orbit(unzipdir, baseline_branch, omega, rule):
     prob, X, s = hbm_orbit(baseline_branch, omega, rule)
     run = Runner(unzipdir, dict(init="hbm", omega=omega, hbm_branch=rule))
     assert run.get("init_rms") == pytest.approx(s.rms, rel=1e-9)
-    assert any("HBM start" in m for _, c, m in run.log if c == "logHBM")
+    start = [(st, m) for st, c, m in run.log if c == "logHBM" and "HBM start" in m]
+    assert start and all(st == "ok" for st, _ in start)   # a notice, never a Warning
+    said = float(re.search(r"HBM state error (\S+) ", start[-1][1]).group(1))   # the same orbit's estimate:
+    assert said == pytest.approx(s.state_error, rel=0.05) or max(said, s.state_error) < 1e-9   # (noise if smooth)
     T = 2 * np.pi / omega
     h = T / 50
     dev = []
