@@ -142,7 +142,8 @@ def build_parser():
                        "mesh orders over the HBM's order-1 response, and a waterfall",
                        description="Time integration through a speed ramp (pinion rpm at --rate rpm/s) after a "
                        "steady start, order tracking of the mesh orders of the DTE [um], the HBM frequency "
-                       "response of the same range (its folds are where the runs jump), and a waterfall.")
+                       "response of the same range (the runs jump just after its folds, by a delay that grows with the "
+                       "rate: the output says by how much), and a waterfall.")
     _si_options(u, mesh_hz=False)
     u.add_argument("--rate", type=_positive_float("--rate"), default=1000.0, metavar="RPM_PER_S",
                    help="pinion speed rate of the ramp [rpm/s]")

@@ -58,6 +58,9 @@ def cmd_runup(args):
         prog = Progress(args.quiet, "frf")
         br = frequency_response(params, lo, hi, progress=_branch_progress(prog), record=SIColumns(conv))
         prog.done()
+    from ..timedomain.runup import jump_after_fold
+    fold_rpm = [] if br is None else sorted(conv.rpm_from_omega(e.omega) for e in br.events_of("fold"))
+    jumps = [jump_after_fold(r.rpm, r.orders[:, 0], fold_rpm, r.direction) if r.orders.size else None for r in runs]
     cols = ["direction", "rpm", "mesh_hz"] + [f"dte_o{m}_um" for m in range(1, args.orders + 1)]
     lines = [",".join(cols)]
     for r in runs:
@@ -67,8 +70,10 @@ def cmd_runup(args):
     write_text(os.path.join(args.out, "runup.csv"), "\n".join(lines) + "\n")
     doc = {"gear_pair": conv.gear_pair.to_dict(), "scales": conv.scales.to_dict(), "zero": list(conv.zero),
            "rate_rpm_s": rate, "window_mesh_periods": args.window, "version": __version__,
-           "runs": [{"direction": r.direction, "rpm": r.rpm.tolist(),
-                     "orders_um": r.orders.tolist()} for r in runs]}
+           "runs": [{"direction": r.direction, "rpm": r.rpm.tolist(), "orders_um": r.orders.tolist(),
+                     "jump": None if j is None else {"rpm": j.speed, "step_rpm": j.step, "window_rpm": j.resolution,
+                                                     "after_fold_rpm": j.fold, "delay_rpm": j.delay}}
+                    for r, j in zip(runs, jumps)]}
     write_text(os.path.join(args.out, "runup.json"), json.dumps(doc, indent=1))
     files = ["runup.csv", "runup.json"]
     if br is not None:
@@ -84,13 +89,21 @@ def cmd_runup(args):
     for line in conv.summary():
         _say(args, "gear pair: " + line)
     if br is not None:
-        for e in sorted(br.events_of("fold"), key=lambda e: e.omega):
-            _say(args, f"HBM fold (a jump of a run-up or run-down) at {conv.rpm_from_omega(e.omega):.1f} rpm")
-    for r in runs:
+        for f in fold_rpm:
+            _say(args, f"HBM fold (a jump of a run-up or run-down) at {f:.1f} rpm")
+    for r, jump in zip(runs, jumps):
         d = np.abs(np.diff(r.orders[:, 0]))
         if d.size:
             i = int(np.argmax(d))
             _say(args, f"run-{r.direction}: largest step of order 1 between {r.rpm[i]:.1f} and {r.rpm[i + 1]:.1f} "
                        f"rpm ({r.orders[i, 0]:.4g} -> {r.orders[i + 1, 0]:.4g} um)")
+        if jump is not None and jump.fold is not None:
+            _say(args, f"run-{r.direction}: jumps at {jump.speed:.1f} rpm, {jump.delay:+.1f} rpm "
+                       f"({100 * jump.delay / jump.fold:+.2f} %) after the HBM fold at {jump.fold:.1f} rpm "
+                       f"(one tracking window: {jump.resolution:.1f} rpm); the run jumps after the fold by a delay "
+                       f"that grows with the rate ({rate:g} rpm/s here; docs/performance.md, \"Run-up jumps\")")
+        elif jump is not None and br is not None:
+            _say(args, f"run-{r.direction}: its largest step ({jump.speed:.1f} rpm) follows no HBM fold in the range: "
+                       "not a jump off a vanished orbit")
     _say(args, f"wrote {args.out}/" + ", ".join(files))
     return 0

@@ -245,3 +245,48 @@ def run_up(params, omega_start: float, omega_end: float, rate: float, *, settle_
     om_t = w0 + (w1 - w0) * (st - t_settle) / T
     return RunUp("up" if w1 > w0 else "down", rate, om, amps, st, om_t, sf * 2 * np.pi, spec, r.success,
                  r.message, float(periods))
+
+
+@dataclass(frozen=True, slots=True)
+class Jump:
+    """Where a run jumps (the largest step of its tracked order-1 amplitude) and the fold it jumps after.
+
+    speed : the speed where the amplitude crosses halfway across the step (the levels ``k`` windows before
+        and after it), in the units of the speeds given (omega~ or rpm)
+    step : the speed halfway between the two windows of the largest step
+    resolution : the speed covered by one tracking window there
+    fold : the fold the run passed last before the jump (None if it passed none)
+    delay : (speed - fold) in the run's direction: > 0 after the fold (None without a fold)
+    """
+
+    speed: float
+    step: float
+    resolution: float
+    fold: float | None
+    delay: float | None
+
+
+def jump_after_fold(speeds, amplitude, folds, direction: str, k: int = 3) -> Jump | None:
+    """The jump of a run (``speeds`` of its windows in run order, ``amplitude`` its order-1 amplitude) and the
+    fold of the HBM it follows (``folds``: fold speeds in the same units): the last fold passed before the
+    jump, up to one window after it (the window's averaging). A run jumps after the fold, not at it: the
+    motion needs time to leave the vanished orbit, over which the ramp moves the speed on, so the delay
+    grows with the rate (measured: docs/performance.md, "Run-up jumps"). None for fewer than 2 windows."""
+    v = np.asarray(speeds, dtype=float)
+    a = np.asarray(amplitude, dtype=float)
+    if v.size < 2:
+        return None
+    i = int(np.argmax(np.abs(np.diff(a))))
+    lo, hi = max(i - k, 0), min(i + 1 + k, a.size - 1)
+    mid = 0.5 * (a[lo] + a[hi])
+    speed = 0.5 * (v[i] + v[i + 1])
+    for j in range(lo, hi):
+        if (a[j] - mid) * (a[j + 1] - mid) <= 0.0 and a[j] != a[j + 1]:
+            speed = float(v[j] + (mid - a[j]) / (a[j + 1] - a[j]) * (v[j + 1] - v[j]))
+            break
+    res = float(abs(v[i + 1] - v[i]))
+    sgn = 1.0 if direction == "up" else -1.0
+    passed = [float(f) for f in folds if sgn * (speed - f) >= -res]
+    fold = min(passed, key=lambda f: sgn * (speed - f)) if passed else None
+    return Jump(float(speed), float(0.5 * (v[i] + v[i + 1])), res, fold,
+                None if fold is None else float(sgn * (speed - fold)))

@@ -432,6 +432,7 @@ def light_load_runs():
     br = nvh.attach(frequency_response(c.params, lo, hi), c)
     w = rate_from_rpm_per_s(2000.0, c)
     runs = {d: run_up(c.params, a, b, w).in_si(c, 2000.0) for d, (a, b) in (("up", (lo, hi)), ("down", (hi, lo)))}
+    runs["down_slow"] = run_up(c.params, hi, lo, rate_from_rpm_per_s(250.0, c)).in_si(c, 250.0)
     return c, br, runs
 
 
@@ -452,7 +453,7 @@ def test_runup_follows_the_stable_hbm_branch(light_load_runs):
     folds = _fold_rpms(c, br)
     assert len(folds) == 2
     pieces = _stable_pieces(br)
-    for d, r in runs.items():
+    for d, r in ((d, runs[d]) for d in ("up", "down")):
         assert r.success
         checked = 0
         for rpm, amp in zip(r.rpm, r.orders[:, 0]):
@@ -467,21 +468,27 @@ def test_runup_follows_the_stable_hbm_branch(light_load_runs):
         assert checked > 50
 
 
-def test_runup_jumps_at_the_folds(light_load_runs):
-    """The largest step of the tracked order-1 amplitude lies within 2 % in rpm of the HBM's fold: the upper fold
-    on the run-up (jump up), the lower fold on the run-down (jump down)."""
+def test_runup_jumps_after_the_folds_by_a_delay_that_grows_with_the_rate(light_load_runs):
+    """The largest step of the tracked order-1 amplitude follows the HBM's fold: the upper fold on the run-up
+    (jump up), the lower fold on the run-down (jump down), after it in the run's direction (the motion takes
+    time to leave the vanished orbit while the speed ramps on) and within 2 % of it at 2000 rpm/s; a run-down
+    at 250 rpm/s jumps nearer the fold than at 2000 rpm/s, by more than their windows' resolution."""
+    from hbm_core.timedomain.runup import jump_after_fold
     c, br, runs = light_load_runs
     lower, upper = _fold_rpms(c, br)
-    for d, fold, sign in (("up", upper, 1), ("down", lower, -1)):
+    jumps = {}
+    for d, fold, sign in (("up", upper, 1), ("down", lower, -1), ("down_slow", lower, -1)):
         r = runs[d]
         step = np.diff(r.orders[:, 0])
         i = int(np.argmax(np.abs(step)))
-        assert abs(0.5 * (r.rpm[i] + r.rpm[i + 1]) - fold) / fold < 0.02, (d, r.rpm[i], fold)
+        j = jumps[d] = jump_after_fold(r.rpm, r.orders[:, 0], [lower, upper], r.direction)
+        assert j.fold == fold and -j.resolution < j.delay < 0.02 * fold, (d, j, fold)
         assert np.sign(step[i]) == sign
         # a jump, not a slope: across 2 % of speed around it the amplitude changes by more than 30 %
         rc = 0.5 * (r.rpm[i] + r.rpm[i + 1])
         a0, a1 = (np.interp(rc * (1 - sign * 0.01 * k), r.rpm[::sign], r.orders[::sign, 0]) for k in (1, -1))
         assert abs(a1 - a0) > 0.3 * min(a0, a1), (d, a0, a1)
+    assert jumps["down_slow"].delay + jumps["down_slow"].resolution < jumps["down"].delay - jumps["down"].resolution
 
 
 def test_order_tracking_of_a_known_signal():
@@ -515,6 +522,10 @@ def test_cli_runup(tmp_path):
     rows = _rows(tmp_path / "o" / "runup.csv")
     assert {q["direction"] for q in rows} == {"up", "down"} and "dte_o3_um" in rows[0]
     assert "HBM fold (a jump of a run-up or run-down) at" in r.stdout
+    assert r.stdout.count("the run jumps after the fold by a delay that grows with the rate") == 2, r.stdout
+    import json
+    jumps = [run["jump"] for run in json.loads((tmp_path / "o" / "runup.json").read_text())["runs"]]
+    assert all(j["after_fold_rpm"] and j["delay_rpm"] > -j["window_rpm"] for j in jumps), jumps
     assert (tmp_path / "o" / "runup.png").stat().st_size > 20_000
     for args, words in ((["--rpm", "4000", "7000"], "runup needs --gear-pair"),
                         (["--gear-pair", "light-load"], "runup needs --rpm"),
