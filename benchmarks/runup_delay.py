@@ -37,7 +37,8 @@ def cases():
 def main():
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--rates", type=float, nargs="+", default=[125, 250, 500, 1000, 2000, 4000])
-    ap.add_argument("--window", type=int, default=2, help="mesh periods per tracking window (default 2; the CLI's is 8)")
+    ap.add_argument("--window", type=int, default=2,
+                    help="mesh periods per tracking window (default 2; the CLI's is 8)")
     a = ap.parse_args()
     print("| pair | run | fold [rpm] | " + " | ".join(f"{r:g} rpm/s" for r in a.rates) + " |")
     print("|---|---|---|" + "---|" * len(a.rates))
@@ -55,8 +56,8 @@ def main():
                 continue
             fold = j.fold
             cells.append(f"{j.delay:+.1f} ({100 * j.delay / j.fold:+.2f} %; window {j.resolution:.1f})")
-        print(f"| {name} | {d} {lo:.0f}-{hi:.0f} rpm | {fold:.1f} | " if fold else f"| {name} | {d} | - | ",
-              end="")
+        head = f"| {name} | {d} {lo:.0f}-{hi:.0f} rpm | {fold:.1f} | " if fold else f"| {name} | {d} | - | "
+        print(head, end="")
         print(" | ".join(cells) + " |", flush=True)
 
 

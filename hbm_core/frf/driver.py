@@ -101,7 +101,14 @@ def trace(ctx, u_start, omega_min, omega_max, direction, orient=None, progress=N
         # stalled: a corner at a grazing point of a discontinuity level? pass it with the gap as parameter
         pts = grazing.passage(problem, infos[-1].u, levels, tol=settings.tol,
                               u_prev=infos[-2].u if len(infos) > 1 else None)
-        if not pts or not (omega_min <= pts[-1][-1] <= omega_max):
+        if not pts:
+            g = grazing.closest_graze(problem, infos[-1].X, levels)
+            if g is not None and abs(g[0]) <= 0.02:   # passage's max_gap: it was tried and found nothing
+                res.message += (f"; at the grazing of the level x = {g[1]:g}, where the forces jump (an extremum "
+                                f"{abs(g[0]):.2g} from it): the grazing passage (the gap as parameter) found no "
+                                "solution beyond it")
+            break
+        if not (omega_min <= pts[-1][-1] <= omega_max):
             break
         key = (round(float(infos[-1].u[-1]), 9), round(float(pts[-1][-1]), 9))
         if key in seen_passages:
@@ -171,7 +178,8 @@ def state_error_words(points) -> str:
              for name, v in (("smooth", s["smooth"]), ("impacting", s["impacting"]))]
     out = ("state error (distance of the HBM state to the periodic orbit, a posteriori): " + ", ".join(parts))
     if s["first_order"]:
-        out += f" ({s['first_order']} of {len(points)} first-order only: the polish did not converge, near folds)"
+        out += (f" ({s['first_order']} of {len(points)} first-order only: the polish did not converge, near folds "
+                "or grazing)")
     if s["not_estimated"]:
         out += f" ({s['not_estimated']} not estimated)"
     return out

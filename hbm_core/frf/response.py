@@ -340,6 +340,10 @@ def frequency_response(params: Params, omega_min: float = 0.2, omega_max: float 
                        "start_omega": tr.start},
                       breaks=breaks, stats_extra={"points_traced": tr.points_traced, "segments": segments})
     attach(ctx, br, tr, search, omega_min, omega_max, events, stability)   # the detached branches
+    from .gaps import explain_gap
+    gap = explain_gap(ctx, br, tr, omega_min, omega_max)
+    if gap:
+        br.message += "; " + gap
     if br.points:   # the accuracy each point states, over every period-one curve found
         br.message += "; " + driver.state_error_words([q for b in br.period_one_branches() for q in b.points])
     if period_doubling_depth and stability and events:

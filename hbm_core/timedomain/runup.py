@@ -271,7 +271,8 @@ def jump_after_fold(speeds, amplitude, folds, direction: str, k: int = 3) -> Jum
     fold of the HBM it follows (``folds``: fold speeds in the same units): the last fold passed before the
     jump, up to one window after it (the window's averaging). A run jumps after the fold, not at it: the
     motion needs time to leave the vanished orbit, over which the ramp moves the speed on, so the delay
-    grows with the rate (measured: docs/performance.md, "Run-up jumps"). None for fewer than 2 windows."""
+    grows with the rate (measured: docs/performance.md, "Run-up jumps"). None for fewer than 2
+    windows."""
     v = np.asarray(speeds, dtype=float)
     a = np.asarray(amplitude, dtype=float)
     if v.size < 2:
