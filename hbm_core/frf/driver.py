@@ -156,16 +156,19 @@ def make_branch(ctx, infos, res, npass, params, events, stability, t_start, extr
 
 
 def state_error_summary(points) -> dict:
-    """The largest a-posteriori state error (BranchPoint.state_error) over the smooth points (no impact) and
-    over the impacting ones (None where there are none or none was estimated), and how many points had only
-    the first-order estimate (the polish did not converge: near a fold) or none (stability off)."""
+    """The largest a-posteriori state error (BranchPoint.state_error) over the smooth points (no impact), over
+    the impacting ones and over those whose polish converged (None where there are none or none was
+    estimated), and how many points had only the first-order estimate (the polish did not converge: near a
+    fold or a grazing point) and their largest, or none (stability off)."""
     def top(pts):
         v = [p.state_error for p in pts if np.isfinite(p.state_error)]
         return float(max(v)) if v else None
     smooth = [p for p in points if p.contact == "none"]
     hit = [p for p in points if p.contact != "none"]
+    first = [p for p in points if np.isfinite(p.state_error) and not p.floquet_converged]
     return {"smooth": top(smooth), "impacting": top(hit),
-            "first_order": sum(1 for p in points if np.isfinite(p.state_error) and not p.floquet_converged),
+            "converged": top([p for p in points if p.floquet_converged]),
+            "first_order": len(first), "first_order_max": top(first),
             "not_estimated": sum(1 for p in points if not np.isfinite(p.state_error))}
 
 
@@ -178,8 +181,8 @@ def state_error_words(points) -> str:
              for name, v in (("smooth", s["smooth"]), ("impacting", s["impacting"]))]
     out = ("state error (distance of the HBM state to the periodic orbit, a posteriori): " + ", ".join(parts))
     if s["first_order"]:
-        out += (f" ({s['first_order']} of {len(points)} first-order only: the polish did not converge, near folds "
-                "or grazing)")
+        out += (f" ({s['first_order']} of {len(points)} first-order only, up to {s['first_order_max']:.2g}: the polish "
+                f"did not converge, near folds or grazing; the others <= {s['converged']:.2g})")
     if s["not_estimated"]:
         out += f" ({s['not_estimated']} not estimated)"
     return out
