@@ -49,12 +49,13 @@ class PointInfo:
         X = self.X
         rms = float(np.sqrt(0.5 * np.sum(X[1:] ** 2)))  # Parseval
         if stability:
-            mu, stable, conv = self.stability.multipliers, self.stability.stable, self.stability.polished
+            st = self.stability
+            mu, stable, conv, err = st.multipliers, st.stable, st.polished, st.state_error
         else:
-            mu, stable, conv = np.full(2, np.nan + 0j), False, False
+            mu, stable, conv, err = np.full(2, np.nan + 0j), False, False, float("nan")
         return BranchPoint(self.omega, X.copy(), float(X[0]), rms, float(math.hypot(X[0], rms)),
                            self.min_x, self.max_x, mu, stable, contact_state(self.min_x, self.max_x),
-                           self.ctx.problem.period, conv, self.graze_distance)
+                           self.ctx.problem.period, conv, self.graze_distance, err)
 
     @property
     def graze_distance(self) -> float:
@@ -100,7 +101,14 @@ def trace(ctx, u_start, omega_min, omega_max, direction, orient=None, progress=N
         # stalled: a corner at a grazing point of a discontinuity level? pass it with the gap as parameter
         pts = grazing.passage(problem, infos[-1].u, levels, tol=settings.tol,
                               u_prev=infos[-2].u if len(infos) > 1 else None)
-        if not pts or not (omega_min <= pts[-1][-1] <= omega_max):
+        if not pts:
+            g = grazing.closest_graze(problem, infos[-1].X, levels)
+            if g is not None and abs(g[0]) <= 0.02:   # passage's max_gap: it was tried and found nothing
+                res.message += (f"; at the grazing of the level x = {g[1]:g}, where the forces jump (an extremum "
+                                f"{abs(g[0]):.2g} from it): the grazing passage (the gap as parameter) found no "
+                                "solution beyond it")
+            break
+        if not (omega_min <= pts[-1][-1] <= omega_max):
             break
         key = (round(float(infos[-1].u[-1]), 9), round(float(pts[-1][-1]), 9))
         if key in seen_passages:
@@ -141,10 +149,43 @@ def make_branch(ctx, infos, res, npass, params, events, stability, t_start, extr
               "floquet": "shooting-polished orbit, event-located DOP853 variational integration",
               "floquet_rtol": analyzer.integ.rtol, "version": __version__, **(extra or {})}
     stats = {"grazing_passages": npass, "steps": res.nsteps, "rejected": res.nrejected, "nfev": res.nfev,
-             **(stats_extra or {}),
+             **(stats_extra or {}), "state_error": state_error_summary(points),
              "time_continuation_s": t_cont - t_start, "time_stability_s": t_stab - t_cont,
              "time_events_s": t_ev - t_stab, "time_total_s": t_ev - t_start}
     return Branch(params, solver, points, evs, res.success, res.message, stats)
+
+
+def state_error_summary(points) -> dict:
+    """The largest a-posteriori state error (BranchPoint.state_error) over the smooth points (no impact), over
+    the impacting ones and over those whose polish converged (None where there are none or none was
+    estimated), and how many points had only the first-order estimate (the polish did not converge: near a
+    fold or a grazing point) and their largest, or none (stability off)."""
+    def top(pts):
+        v = [p.state_error for p in pts if np.isfinite(p.state_error)]
+        return float(max(v)) if v else None
+    smooth = [p for p in points if p.contact == "none"]
+    hit = [p for p in points if p.contact != "none"]
+    first = [p for p in points if np.isfinite(p.state_error) and not p.floquet_converged]
+    return {"smooth": top(smooth), "impacting": top(hit),
+            "converged": top([p for p in points if p.floquet_converged]),
+            "first_order": len(first), "first_order_max": top(first),
+            "not_estimated": sum(1 for p in points if not np.isfinite(p.state_error))}
+
+
+def state_error_words(points) -> str:
+    """The state-error summary of ``points`` in words, for a branch's message."""
+    s = state_error_summary(points)
+    if s["not_estimated"] == len(points):
+        return "state error not estimated (stability off)"
+    parts = [f"{'<=' if v is not None else 'no'} {v:.2g} {name}" if v is not None else f"no {name} points"
+             for name, v in (("smooth", s["smooth"]), ("impacting", s["impacting"]))]
+    out = ("state error (distance of the HBM state to the periodic orbit, a posteriori): " + ", ".join(parts))
+    if s["first_order"]:
+        out += (f" ({s['first_order']} of {len(points)} first-order only, up to {s['first_order_max']:.2g}: the polish "
+                f"did not converge, near folds or grazing; the others <= {s['converged']:.2g})")
+    if s["not_estimated"]:
+        out += f" ({s['not_estimated']} not estimated)"
+    return out
 
 
 def crossing(ctx, a, b, c):
