@@ -47,7 +47,14 @@ def build_cache(tmp_path_factory):
     user's own ~/.cache is not touched."""
     import os
     old = os.environ.get("HBM_CORE_BUILD_CACHE")
-    path = tmp_path_factory.mktemp("build_cache")
+    if os.environ.get("PYTEST_XDIST_WORKER"):
+        # the suite's workers (pytest-xdist, pyproject.toml's addopts) share it: the folder above each
+        # worker's basetemp is the run's; the cache writes each zip atomically, so two workers that
+        # compile at once leave one good copy
+        path = tmp_path_factory.getbasetemp().parent / "build_cache"
+        path.mkdir(exist_ok=True)
+    else:
+        path = tmp_path_factory.mktemp("build_cache")
     os.environ["HBM_CORE_BUILD_CACHE"] = str(path)
     yield path
     if old is None:

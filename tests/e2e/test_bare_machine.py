@@ -31,7 +31,7 @@ def test_the_ctrl_c_tests_pass_with_only_path_a_fresh_home_and_cold_caches(tmp_p
     home.mkdir()
     env = {"PATH": os.environ.get("PATH", "/usr/bin:/bin"), "HOME": str(home),
            "NUMBA_CACHE_DIR": str(tmp_path / "numba")}
-    r = procs.run([sys.executable, "-m", "pytest", "-q", "-p", "no:cacheprovider", "--basetemp",
+    r = procs.run([sys.executable, "-m", "pytest", "-q", "-p", "no:cacheprovider", "-n", "0", "--basetemp",
                    tmp_path / "basetemp", *COLD], cwd=ROOT, env=env, timeout=1800)
     assert r.returncode == 0, r.stdout[-6000:] + r.stderr[-2000:]
     assert f"{len(COLD)} passed" in r.stdout, r.stdout[-3000:]
