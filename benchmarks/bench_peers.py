@@ -70,9 +70,10 @@ def make_venv(path):
 class PyHarm:
     """The pyHarm worker process (peers_pyharm.py): one run per request."""
 
-    def __init__(self, py):
+    def __init__(self, py, cwd):
+        # in a folder of its own: pyHarm writes a .pyHarm folder into its working directory
         self.p = subprocess.Popen([py, os.path.join(HERE, "peers_pyharm.py")], stdin=subprocess.PIPE,
-                                  stdout=subprocess.PIPE, stderr=subprocess.DEVNULL, text=True)
+                                  stdout=subprocess.PIPE, stderr=subprocess.DEVNULL, text=True, cwd=cwd)
 
     def run(self, nh):
         self.p.stdin.write(f"{nh}\n")
@@ -113,8 +114,9 @@ def main(argv=None):
     ap.add_argument("--out")
     a = ap.parse_args(argv)
     tmp = None if a.venv else tempfile.mkdtemp(prefix="pyharm_venv_")
+    work = tempfile.mkdtemp(prefix="pyharm_run_")
     try:
-        peer = PyHarm(make_venv(a.venv or tmp))
+        peer = PyHarm(make_venv(a.venv or tmp), work)
         pyharm_version = subprocess.run([peer.p.args[0], "-c", "import importlib.metadata as m; "
                                          "print(m.version('pyharm-os'))"], capture_output=True, text=True).stdout.strip()
         p = peers_params()
@@ -160,6 +162,7 @@ def main(argv=None):
             print(f"{key:4} curves: pyHarm's {row['pyHarm']['points']} points lie within {c['max_distance']:.2e} "
                   f"(RMS {c['rms_distance']:.2e}) of hbm-core's curve (peak RMS {c['max_rms']:.4f})")
     finally:
+        shutil.rmtree(work, ignore_errors=True)
         if tmp:
             shutil.rmtree(tmp, ignore_errors=True)
 
