@@ -11,8 +11,11 @@ and the fixed data of its sampling rule (``fourier.SamplingRule``) to :func:`eva
 5. assembles S (Eq. 46, errata as in hbm.py), dS/dX (Toeplitz-Hankel products plus the Leibniz
    terms of the moving crossing phases where N jumps) and dS/domega.
 
-Written for numba's nopython mode (see _jit.py); the large products are ``np.dot`` (BLAS in both
-numba and numpy). Small copies and the rank-one Leibniz updates are element loops rather than slice
+Written for numba's nopython mode (see _jit.py). The products with the basis are element loops when
+compiled (``np.dot`` in the plain-Python fallback): numba's ``np.dot`` calls the BLAS, whose threads
+(OpenBLAS starts them above ~2^16 multiply-adds) contended with each other and with other processes on
+a loaded machine: from R = 48 (768 nodes) the evaluation cost 5-7 ms instead of ~1 ms (issue 31; the
+loops run on the calling thread only, benchmarks/bench_kernel.py). Small copies and the rank-one Leibniz updates are element loops rather than slice
 assignments and ``np.outer``: numba compiles a formatted shape-mismatch error for every array slice
 assignment and its own ``outer``, ~4 s of the first run's compilation (docs/performance.md), for
 bit-identical results. Compiled, the forces and the Jacobian assembly run element by element (no array
@@ -31,6 +34,40 @@ from ..model.equation import forces_jit as _forces
 from ..model.equation import region_flags_jit as _flags
 from ..model.equation import series_into_jit
 
+def matvec_kernel(E, X):
+    """E @ X (E of shape (m, n)): a loop on the calling thread when compiled (no BLAS threads, see the
+    module doc), np.dot in plain Python."""
+    if not HAVE_NUMBA:
+        return np.dot(E, X)
+    m, n = E.shape
+    out = np.empty(m)
+    for i in range(m):
+        acc = 0.0
+        for j in range(n):
+            acc += E[i, j] * X[j]
+        out[i] = acc
+    return out
+
+
+def tmatmul_kernel(E, V):
+    """E.T @ V (E (m, k), V (m, c), c small): a loop on the calling thread when compiled, np.dot in plain
+    Python."""
+    if not HAVE_NUMBA:
+        return np.dot(E.T, V)
+    m, k = E.shape
+    c = V.shape[1]
+    W = np.zeros((k, c))
+    for j in range(m):
+        for i in range(k):
+            e = E[j, i]
+            for l in range(c):
+                W[i, l] += e * V[j, l]
+    return W
+
+
+_matvec = jit(matvec_kernel)
+_tmatmul = jit(tmatmul_kernel)
+
 # derivative orders as numpy scalars: an int literal from compiled code compiles a specialization per value
 _D0, _D1 = np.int64(0), np.int64(1)
 
@@ -45,7 +82,7 @@ def jumps_kernel(cphi, clev, cdir, X, R, wf, period, mean, A, B, P, Tp, xsw, xsw
     n = 2 * R + 1
     E = np.empty((nc, n))
     _basis_into(E, cphi, R, _D1)
-    xp = np.dot(E, X)
+    xp = _matvec(E, X)
     s = np.empty((mean.shape[0], nc))
     series_into_jit(s, mean, A, B, period * cphi)
     jump = np.empty(nc)
@@ -66,8 +103,8 @@ _jumps = jit(jumps_kernel)
 
 def block_kernel(E, E1, s, w, X, wf, xsw, xswg, P, Tp, V):
     """Forces at one block of nodes, weighted into V (nodes, 4) = w [N_x, N_v, N_v x', N]."""
-    x = np.dot(E, X)
-    xp = np.dot(E1, X)
+    x = _matvec(E, X)
+    xp = _matvec(E1, X)
     if HAVE_NUMBA:   # compiled: node by node on scalars, no array temporaries
         for j in range(x.shape[0]):
             hi, lo, up, gp = _flags(x[j], xsw, xswg)
@@ -110,8 +147,8 @@ def evaluate_kernel(X, omega, period, R, exact, jac, has_jumps,
     w_fix = w_f
     nd = 0
     if exact:
-        xe = np.dot(E_edge, X)
-        dxe = np.dot(E1_edge, X)
+        xe = _matvec(E_edge, X)
+        dxe = _matvec(E1_edge, X)
         nc, ne = _crossings(X, R, a_ph, h, xe, dxe, levels, buf_phi, buf_lev, buf_dir, buf_ext)
         if nc:
             cphi = buf_phi[:nc].copy()
@@ -132,7 +169,7 @@ def evaluate_kernel(X, omega, period, R, exact, jac, has_jumps,
                     w_fix[i * q:(i + 1) * q] = 0.0
             nd = phi_d.shape[0]
     V = _block(Ef, E1f, s_f, w_fix, X, wf, xsw, xswg, P, Tp, np.empty((E2f.shape[0], 4)))
-    W = np.dot(E2f.T, V)
+    W = _tmatmul(E2f, V)
     if nd:
         E2d = np.empty((nd, nc2))
         _basis_into(E2d, phi_d, 2 * R, _D0)
@@ -151,7 +188,7 @@ def evaluate_kernel(X, omega, period, R, exact, jac, has_jumps,
         s_d = np.empty((mean.shape[0], nd))
         series_into_jit(s_d, mean, A, B, period * phi_d)
         Vd = _block(np.ascontiguousarray(E2d[:, :n]), E1d, s_d, w_d, X, wf, xsw, xswg, P, Tp, np.empty((nd, 4)))
-        W = W + np.dot(E2d.T, Vd)
+        W = W + _tmatmul(E2d, Vd)
     S = wf * wf * d2 * X + omega * omega * ecc + scale * W[:n, 3]
     if not jac:
         return S, np.empty((0, 0))
