@@ -50,6 +50,10 @@ def _float(name, value, valid):
 
 def real(name, value, lo=None, hi=None, *, lo_open=False, hi_open=False, finite=True) -> float:
     """``value`` as a float in the interval [lo, hi] (open ends as asked; None: unbounded)."""
+    if type(value) is float and math.isfinite(value) \
+            and (lo is None or value > lo or (value == lo and not lo_open)) \
+            and (hi is None or value < hi or (value == hi and not hi_open)):
+        return value   # the common case, without building the message (the integrator checks ~1000 a curve)
     parts = []
     if lo is not None:
         parts.append(f"{'>' if lo_open else '>='} {lo:g}")

@@ -5,6 +5,7 @@ to a window, the located landmarks, and the assembly of a Branch (Floquet and la
 
 from __future__ import annotations
 
+import functools
 import math
 import time
 
@@ -52,14 +53,29 @@ class PointInfo:
             mu, stable, conv = self.stability.multipliers, self.stability.stable, self.stability.polished
         else:
             mu, stable, conv = np.full(2, np.nan + 0j), False, False
-        return BranchPoint(self.omega, X.copy(), float(X[0]), rms, float(math.hypot(X[0], rms)),
+        X = X.copy()
+        # the graze distance is computed when it is read (a file is written, the validation asks), not
+        # for every point: it locates the orbit's extrema again (issue 31)
+        return BranchPoint(self.omega, X, float(X[0]), rms, float(math.hypot(X[0], rms)),
                            self.min_x, self.max_x, mu, stable, contact_state(self.min_x, self.max_x),
-                           self.ctx.problem.period, conv, self.graze_distance)
+                           self.ctx.problem.period, conv, functools.partial(graze_distance, self.ctx.problem, X))
 
-    @property
-    def graze_distance(self) -> float:
-        g = grazing.closest_graze(self.ctx.problem, self.X, self.ctx.problem.model.levels)
-        return abs(g[0]) if g is not None else float("nan")
+
+def graze_distance(problem, X) -> float:
+    """Smallest distance of an extremum of x (coefficients X) to a switching level of the problem's model."""
+    g = grazing.closest_graze(problem, X, problem.model.levels)
+    return abs(g[0]) if g is not None else float("nan")
+
+
+def contact_kept(problem, min_x, max_x, margin=1e-6) -> bool:
+    """The orbit stays inside one region of Eq. (31a) that has mesh contact (no switching level is
+    crossed, the mesh never separates): there the equation is linear, with one periodic solution."""
+    m = problem.model
+    r = m.region(min_x - margin)
+    if r != m.region(max_x + margin):
+        return False
+    hi, lo = m.region_flags[r][:2]
+    return bool(hi or lo)
 
 
 class Context:

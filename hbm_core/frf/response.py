@@ -64,17 +64,6 @@ class WindowTrace:
     npass: int = 0
 
 
-def _contact_kept(problem, min_x, max_x, margin=1e-6) -> bool:
-    """The orbit stays inside one region of Eq. (31a) that has mesh contact (no switching level is
-    crossed, the mesh never separates): there the equation is linear, with one periodic solution."""
-    m = problem.model
-    r = m.region(min_x - margin)
-    if r != m.region(max_x + margin):
-        return False
-    hi, lo = m.region_flags[r][:2]
-    return bool(hi or lo)
-
-
 def _anchor(ctx, omega, floor=1.0 / 32.0):
     """A start on the linear low-frequency end of the branch: the linear response (static deflection
     plus the response to e'', HBMProblem.initial_guess) corrected by Newton at omega, accepted when the
@@ -87,7 +76,7 @@ def _anchor(ctx, omega, floor=1.0 / 32.0):
         u, _, ok, _ = solve_fixed(prob.residual_u, np.append(prob.initial_guess(w), w), st.tol)
         if ok:
             lo, hi = prob.extrema(u[:-1])
-            if _contact_kept(prob, lo, hi):
+            if driver.contact_kept(prob, lo, hi):
                 return u, None
             last = f"at omega = {w:.4g} the response loses contact (min x = {lo:.4g}, max x = {hi:.4g})"
         else:

@@ -142,7 +142,9 @@ class BranchPoint:
     floquet_converged : bool
         The shooting polish of the multipliers reached the integrator's accuracy.
     graze_distance : float
-        Smallest distance of an extremum of x to a switching level (a small value: near grazing).
+        Smallest distance of an extremum of x to a switching level (a small value: near grazing). The
+        library passes a function instead, computed on first access (the extrema's phases cost ~0.2 ms a
+        point, ~10 % of a frequency response that no one reads them from; issue 31).
 
     Examples
     --------
@@ -183,6 +185,27 @@ class BranchPoint:
         return cls(d["omega"], np.array(d.get("coefficients", [])), d["mean"], d["rms"], d["rms_total"],
                    d["min_x"], d["max_x"], mu, d["stable"], d["contact"], d.get("period", 1),
                    d.get("floquet_converged", True), d.get("graze_distance", float("nan")))
+
+
+def _lazy_graze():
+    """BranchPoint.graze_distance as a property over its slot: a callable stored there (the library's
+    deferred computation) is called on first access and replaced by its value. Construction, comparison,
+    repr, pickling and to_dict all read it through the property, so a point behaves as if the float
+    were stored."""
+    slot = BranchPoint.graze_distance   # the member descriptor of the slot
+
+    def get(self):
+        v = slot.__get__(self, BranchPoint)
+        if callable(v):
+            v = float(v())
+            slot.__set__(self, v)
+        return v
+
+    BranchPoint.graze_distance = property(get, slot.__set__, doc="Smallest distance of an extremum of x to "
+                                          "a switching level (computed on first access).")
+
+
+_lazy_graze()
 
 
 @dataclass(slots=True)

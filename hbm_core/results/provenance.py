@@ -6,7 +6,7 @@ A provenance record (a dict, written as the ``provenance`` key of every JSON res
 * ``hbm_core``: the version, and ``git_commit`` when run from a checkout (``git rev-parse HEAD`` with a
   timeout; omitted when there is no git or no checkout);
 * ``python``, ``numpy``, ``scipy``, ``numba``, ``fmpy``: the versions (from the installed distributions'
-  metadata; nothing is imported; a missing one is omitted);
+  metadata, read once per process; nothing is imported; a missing one is omitted);
 * ``command``: the command line (``hbm-core ...``) when run from the CLI, and ``call``: the API call with
   its arguments;
 * in a CSV's sidecar, beside the record, ``inputs``: the parameter set and the gear pair's content (not
@@ -33,6 +33,8 @@ VOLATILE = ("started", "durations_s")
 _DISTRIBUTIONS = ("numpy", "scipy", "numba", "fmpy")
 _command: list | None = None   # set by the CLI for the duration of a command
 _commit_cache: dict = {}
+_versions_cache: dict = {}   # the distributions' versions, read once per process (issue 31: reading four
+                             # metadata files on every call cost 3-10 % of a frequency response)
 
 
 def set_command(argv) -> None:
@@ -86,11 +88,13 @@ def versions() -> dict:
     if commit:
         out["git_commit"] = commit
     out["python"] = platform.python_version()
-    for dist in _DISTRIBUTIONS:
-        try:
-            out[dist] = metadata.version(dist)
-        except metadata.PackageNotFoundError:
-            pass
+    if not _versions_cache:
+        for dist in _DISTRIBUTIONS:
+            try:
+                _versions_cache[dist] = metadata.version(dist)
+            except metadata.PackageNotFoundError:
+                _versions_cache[dist] = None
+    out.update((k, v) for k, v in _versions_cache.items() if v is not None)
     return out
 
 
