@@ -14,6 +14,9 @@ frequencies, by two kinds of seeds:
   the residual is multiplied by prod_i (||X - X_i||^-2 + 1) over the solutions X_i known at that
   frequency, so Newton cannot converge to them again. The integration seeds are always deflated.
 
+The default seeds only the frequencies where a known solution impacts (where every known solution keeps
+contact, Eq. 31a is linear along it), and its runs stop once settled on a period-one orbit.
+
 Every solution that is not on a known branch seeds a continuation (driver.trace) traced both ways from
 it until it closes on itself (an isola) or leaves the traced range. The search proves nothing: it
 records what it did (``Branch.search``: method, seeds, frequencies, budget, branches found).
@@ -24,6 +27,7 @@ from __future__ import annotations
 import time
 
 import numpy as np
+from scipy.linalg import lapack
 
 from ..analysis.continuation import ContinuationResult, solve_fixed
 from ..common.errors import ParameterError
@@ -43,10 +47,16 @@ SEARCH_MODES = ("none", "default", "thorough")
 #: twice that). Integration rtol 1e-6 (not 1e-8) and 20 Newton iterations (not 40) found the same at
 #: 3/4 of the cost. Newton from the shapes is not deflated in the default: deflated, a seed without a
 #: new solution nearby runs to maxiter (~5 ms), which doubled the search's cost.
+#: Since issue 31 the default seeds only the frequencies where a known solution impacts (``seeds_where``)
+#: and stops a run once its Poincare map has settled (``settle``, SETTLE_CHUNK); a run that has not settled
+#: on a period-one orbit seeds no Newton solve. Together they cut the default's cost by 2/3 on the
+#: peers' problem and 1/3 on Table 1, and find the same detached branches on the 108 sets of the random
+#: check and the reproducer (benchmarks/census_detached.py; docs/performance.md).
 BUDGETS = {
     "none": {"frequencies": 0, "integration_starts": 0, "integration_periods": 0, "shape_seeds": 0},
     "default": {"frequencies": 12, "integration_starts": 2, "integration_periods": 100, "integration_rtol": 1e-6,
-                "shape_seeds": 2, "deflate_shapes": False, "newton_maxiter": 20},
+                "shape_seeds": 2, "deflate_shapes": False, "newton_maxiter": 20, "settle": True,
+                "seeds_where": "impacts"},
     "thorough": {"frequencies": 20, "integration_starts": 6, "integration_periods": 200, "integration_rtol": 1e-8,
                  "shape_seeds": 8, "deflate_shapes": True, "newton_maxiter": 30},
 }
@@ -107,9 +117,8 @@ def deflated_newton(problem, X0, omega, roots, tol=1e-10, maxiter=40, shift=1.0,
         S, JX, _ = problem.residual(X, omega)
         if not np.all(np.isfinite(S)):
             return X, False, it
-        try:
-            dX = np.linalg.solve(JX, -S)
-        except np.linalg.LinAlgError:
+        dX, info = lapack.dgesv(JX, -S)[2:]   # LAPACK directly: numpy's solve adds ~8 us of checks per call
+        if info != 0:
             return X, False, it
         g = np.zeros_like(X)
         for r in roots:
@@ -142,14 +151,43 @@ def integration_starts(model, n) -> list:
     return base[:n]
 
 
-def integration_seed(integ, problem, omega, x0, v0, periods, n_fit=None):
+#: integration_seed's answer for a run that did not settle on a period-one orbit
+UNSETTLED = "unsettled"
+
+#: The runs of the search are checked every SETTLE_CHUNK mesh periods: a run whose phase-0 state (its
+#: Poincare map) converges geometrically, with the distance still to go estimated below SETTLE_TOL
+#: (relative), has settled on a period-one orbit, and is fitted there instead of after all its periods.
+#: A run that does not settle (a slow transient, a period-n or chaotic motion) runs its full length as before.
+SETTLE_CHUNK, SETTLE_TOL = 10, 1e-7
+
+
+def integration_seed(integ, problem, omega, x0, v0, periods, n_fit=None, settle=False, unsettled=None):
     """HBM coefficients fitted (least squares) to the last mesh period of a run of ``periods`` periods
-    from (x0, x') at phase 0, or None if the integration failed."""
+    from (x0, x') at phase 0 (``settle``: or of the run up to where it settled on a period-one orbit, see
+    SETTLE_CHUNK), or None if the integration failed; ``unsettled`` (with ``settle``): returned instead for
+    a run whose phase-0 state did not settle in ``periods``."""
     T = 2.0 * np.pi / omega
     integ.reset(0.0, float(x0), float(v0), 0.0, omega)
-    r = integ.advance(periods * T, omega, wrap_phase=False)
-    if not r.success:
-        return None
+    chunk = SETTLE_CHUNK if settle else periods
+    done, y_prev, step_prev = 0, None, np.inf
+    settled = False
+    while done < periods:
+        done = min(periods, done + chunk)
+        r = integ.advance(done * T, omega, wrap_phase=False)
+        if not r.success:
+            return None
+        if settle and done < periods:
+            y = integ.y[:2].copy()
+            if y_prev is not None:
+                step = float(np.max(np.abs(y - y_prev))) / (1.0 + float(np.max(np.abs(y))))
+                rho = step / step_prev if 0.0 < step_prev < np.inf else 1.0
+                if step == 0.0 or (rho < 0.5 and step * rho / (1.0 - rho) < SETTLE_TOL):
+                    settled = True
+                    break   # the map contracts: what remains of the transient is below SETTLE_TOL
+                step_prev = step
+            y_prev = y
+    if settle and not settled and unsettled is not None:
+        return unsettled
     n_fit = n_fit or 4 * problem.n
     ph = np.arange(n_fit) * (2.0 * np.pi / n_fit)
     t0 = integ.t
@@ -234,6 +272,7 @@ def search(ctx, traced, lo, hi, mode="default"):
     ``traced`` (driver.PointInfo list). Returns (list of (infos, res, npass, closed, seed record),
     search record: the budget, the seeds, and per frequency the solutions known, seeds converged, new)."""
     from ..timedomain.integrator import Integrator
+    from .driver import contact_kept
     b = BUDGETS[check_mode(mode)]
     t0 = time.perf_counter()
     prob = ctx.problem
@@ -250,12 +289,28 @@ def search(ctx, traced, lo, hi, mode="default"):
         row = {"omega": w, "known": len(known), "seeds": 0, "converged": 0, "new": 0}
         per_freq.append(row)
         seeds = []
-        for x0, v0 in integration_starts(prob.model, b["integration_starts"]):
-            X = integration_seed(integ, prob, w, x0, v0, b["integration_periods"])
-            if X is not None:
+        starts = integration_starts(prob.model, b["integration_starts"])
+        shapes = impact_shapes(prob, w, b["shape_seeds"])
+        if b.get("seeds_where") == "impacts" and known and not any(
+                isinstance(q, _Chord) or not contact_kept(prob, *prob.extrema(q)) for q in known):
+            # Every known solution at w keeps contact: Eq. (31a) is linear along it and the forcing drives
+            # no impact there. The seeds (half the cost of a default call on Table 1 and the peers' problem,
+            # none of it finding anything) are spent where a known solution impacts: the nonlinear range,
+            # where every detached branch of the random check was found (benchmarks/census_detached.py).
+            starts, shapes = [], []
+            row["skipped"] = "every known solution keeps contact"
+        for x0, v0 in starts:
+            X = integration_seed(integ, prob, w, x0, v0, b["integration_periods"], settle=b.get("settle", False),
+                                 unsettled=UNSETTLED if b.get("settle") else None)
+            if X is UNSETTLED:
+                # not (yet) a period-one motion: its last period is no period-one seed (the deflated Newton
+                # from the fit of a period-2 or chaotic motion ran to maxiter)
+                n_seeds += 1
+                row["seeds"] += 1
+            elif X is not None:
                 seeds.append(("time integration", (x0, v0), X))
         seeds += [("Newton" + (", deflated" if b.get("deflate_shapes", True) else ""), "impact shape", X)
-                  for X in impact_shapes(prob, w, b["shape_seeds"])]
+                  for X in shapes]
         for kind, start, X0 in seeds:
             n_seeds += 1
             row["seeds"] += 1
@@ -292,8 +347,9 @@ def search(ctx, traced, lo, hi, mode="default"):
     return found, record
 
 
-_METHOD = ("at each search frequency: time integration (DOP853, event-located) from high-energy starts, the "
-           "last period's Fourier coefficients corrected by deflated Newton (Farrell et al. 2016; the solutions "
+_METHOD = ("at each search frequency (default: each where a known solution impacts): time integration (DOP853, "
+           "event-located) from high-energy starts, the last period's Fourier coefficients (of a run settled on "
+           "a period-one orbit) corrected by deflated Newton (Farrell et al. 2016; the solutions "
            "known there deflated); Newton from double-sided-impact shapes (deflated in the thorough mode); each "
            "new solution traced both ways by continuation until it closes (isola) or leaves the range")
 

@@ -277,10 +277,12 @@ def test_cli_frf_search_option(repro, tmp_path, capsys):
     said = capsys.readouterr().out
     from hbm_core.frf.detached import BUDGETS
     b = BUDGETS["default"]
-    n_seeds = b["frequencies"] * (b["integration_starts"] + b["shape_seeds"])
+    doc = json.loads((out / "branch.json").read_text())
+    # the seeds tried (the default skips the frequencies where every known solution keeps contact)
+    n_seeds = sum(r["seeds"] for r in doc["search"]["per_frequency"])
+    assert 0 < n_seeds <= b["frequencies"] * (b["integration_starts"] + b["shape_seeds"])
     assert f"detached-branch search (default): {n_seeds} seeds at {b['frequencies']} frequencies, 1 branch found" in said
     assert "detached period-one branch: " in said and "an isola over omega 0.412" in said
-    doc = json.loads((out / "branch.json").read_text())
     assert len(doc["detached"]) == 1 and doc["search"]["mode"] == "default"
     assert doc["detached"][0]["origin"]["type"] == "detached"
     out2 = tmp_path / "o2"
