@@ -27,14 +27,15 @@ except ImportError:  # pragma: no cover - exercised with HBM_CORE_NO_JIT=1
     HAVE_NUMBA = False
 
 
-def jit(fn):
-    """numba.njit(cache=True) when numba is available, else the function itself."""
+def jit(fn, fastmath=False):
+    """numba.njit(cache=True) when numba is available, else the function itself. ``fastmath``: numba's
+    flags (e.g. ``{"reassoc"}``: sums may be reordered, so that a reduction loop vectorises)."""
     if not HAVE_NUMBA:
         return fn
     try:
-        return _numba.njit(cache=True)(fn)
+        return _numba.njit(cache=True, fastmath=fastmath)(fn)
     except Exception:  # pragma: no cover - unusual numba installs (read-only cache dir etc.)
-        return _numba.njit(cache=False)(fn)
+        return _numba.njit(cache=False, fastmath=fastmath)(fn)
 
 
 class CompileWatch:

@@ -50,22 +50,23 @@ def matvec_kernel(E, X):
 
 
 def tmatmul_kernel(E, V):
-    """E.T @ V (E (m, k), V (m, c), c small): a loop on the calling thread when compiled, np.dot in plain
-    Python."""
+    """E.T @ V (E (m, k), V (m, c), c small): a loop on the calling thread when compiled (accumulated as
+    (c, k), the inner loop over a row of E vectorises), np.dot in plain Python."""
     if not HAVE_NUMBA:
         return np.dot(E.T, V)
     m, k = E.shape
     c = V.shape[1]
-    W = np.zeros((k, c))
+    Wt = np.zeros((c, k))
     for j in range(m):
-        for i in range(k):
-            e = E[j, i]
-            for l in range(c):
-                W[i, l] += e * V[j, l]
-    return W
+        for l in range(c):
+            v = V[j, l]
+            for i in range(k):
+                Wt[l, i] += E[j, i] * v
+    return Wt.T.copy()
 
 
-_matvec = jit(matvec_kernel)
+# the row sums of matvec may be reordered (vectorised): round-off only, as BLAS does
+_matvec = jit(matvec_kernel, fastmath={"reassoc"})
 _tmatmul = jit(tmatmul_kernel)
 
 # derivative orders as numpy scalars: an int literal from compiled code compiles a specialization per value
