@@ -99,8 +99,9 @@ def build_parser():
     f.add_argument("--search", choices=("none", "default", "thorough"), default="default",
                    help="budget of the search for detached period-one branches (isolas, high-amplitude branches "
                         "not connected to the low-frequency end): none; default = time integration from 2 "
-                        "high-energy starts and Newton from 2 impact shapes at 12 frequencies; thorough = 6 "
-                        "starts and 8 deflated-Newton shapes at 20 frequencies")
+                        "high-energy starts and Newton from 2 impact shapes at those of 12 frequencies where a "
+                        "known solution impacts; thorough = 6 starts and 8 deflated-Newton shapes at 20 "
+                        "frequencies")
     f.add_argument("--out", required=True, metavar="DIR", help="output folder (created if needed)")
     f.add_argument("--plot", action="store_true", help="also write DIR/frf.png")
     _omega_n_option(f, needs=" (with --plot)")
