@@ -156,7 +156,7 @@ def correct(fun, u_pred, t, w, tol, max_newton):
     for it in range(1, max_newton + 1):
         F, J = fun(u)
         nfev += 1
-        if not np.all(np.isfinite(F)):
+        if not np.isfinite(F).all():
             return u, J, it, False, nfev, None
         rhs[:-1, 0] = -F
         rhs[-1, 0] = -np.dot(tw[0], u - u_pred)
@@ -166,8 +166,8 @@ def correct(fun, u_pred, t, w, tol, max_newton):
             return u, J, it, False, nfev, None
         du = sol[:, 0]
         u = u + du
-        fmax, dmax = np.max(np.abs(F)), np.max(np.abs(du))
-        scale = 1.0 + np.max(np.abs(u))
+        fmax, dmax = np.abs(F).max(), np.abs(du).max()
+        scale = 1.0 + np.abs(u).max()
         if fmax < tol and dmax < 1e3 * tol * scale:
             return u, J, it, True, nfev, _unit(sol[:, 1], w)
         if d_prev is not None and fmax < 1e-5 and dmax < 0.1 * d_prev and (dmax / d_prev) * fmax < 0.1 * tol:
@@ -183,14 +183,14 @@ def solve_fixed(fun, u0, tol=1e-10, max_newton=30):
     for _ in range(max_newton):
         F, J = fun(u)
         nfev += 1
-        if not np.all(np.isfinite(F)):
+        if not np.isfinite(F).all():
             return u, J, False, nfev
         try:
             dy = _solve(J[:, :-1], -F)
         except np.linalg.LinAlgError:
             return u, J, False, nfev
         u[:-1] += dy
-        if np.max(np.abs(F)) < tol and np.max(np.abs(dy)) < 1e3 * tol * (1.0 + np.max(np.abs(u))):
+        if np.abs(F).max() < tol and np.abs(dy).max() < 1e3 * tol * (1.0 + np.abs(u).max()):
             return u, J, True, nfev
     return u, J, False, nfev
 
@@ -256,7 +256,7 @@ def continuation(fun, u0, p_min, p_max, direction=+1, settings: ContinuationSett
         u0 = np.array(u0, dtype=float)
     except (TypeError, ValueError, OverflowError):
         raise ParameterError("u0", u0, "must be a 1-D array of finite numbers") from None
-    if u0.ndim != 1 or u0.size < 2 or not np.all(np.isfinite(u0)):
+    if u0.ndim != 1 or u0.size < 2 or not np.isfinite(u0).all():
         raise ParameterError("u0", u0, "must be a 1-D array of at least 2 finite numbers (y, p)")
     from ..common import checks
     p_min, p_max = checks.real("p_min", p_min), checks.real("p_max", p_max)

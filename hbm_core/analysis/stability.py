@@ -75,9 +75,9 @@ class StabilityAnalyzer:
             nan = np.full(2, np.nan + 0j)
             return Stability(nan, np.full((2, 2), np.nan), False, y, False, np.inf, nfev)
         r = yT - y
-        res = float(np.max(np.abs(r)))
+        res = float(np.abs(r).max())
         M_use, y_use = M, y.copy()
-        floor = 10.0 * self.integ.rtol * (1.0 + float(np.max(np.abs(y))))
+        floor = 10.0 * self.integ.rtol * (1.0 + float(np.abs(y).max()))
         for _ in range(self.max_polish):
             if res < floor:
                 break  # at the accuracy of the period map
@@ -85,19 +85,19 @@ class StabilityAnalyzer:
                 dy = np.linalg.solve(M - np.eye(2), -r)
             except np.linalg.LinAlgError:
                 break
-            if not np.all(np.isfinite(dy)) or np.max(np.abs(y + dy - y_hbm)) > self.max_correction:
+            if not np.isfinite(dy).all() or np.max(np.abs(y + dy - y_hbm)) > self.max_correction:
                 break  # near a fold (M - I singular) or no nearby periodic orbit
             yT2, M2, nf = self.period_map(y + dy, omega, periods)
             nfev += nf
             if yT2 is None:
                 break
             r2 = yT2 - (y + dy)
-            res2 = float(np.max(np.abs(r2)))
+            res2 = float(np.abs(r2).max())
             if res2 >= res:
                 break  # no progress: the noise floor of the integration
             y, r, res, M = y + dy, r2, res2, M2
             M_use, y_use = M2, y.copy()
-        polished = res < self.polish_tol * (1.0 + float(np.max(np.abs(y))))
+        polished = res < self.polish_tol * (1.0 + float(np.abs(y).max()))
         res_use = res
         mu = multipliers(M_use)
-        return Stability(mu, M_use, bool(np.max(np.abs(mu)) < 1.0), y_use, polished, res_use, nfev)
+        return Stability(mu, M_use, bool(np.abs(mu).max() < 1.0), y_use, polished, res_use, nfev)

@@ -86,7 +86,7 @@ def crossings(ctx, infos, omega, closed=False) -> list:
         u, _, ok, _ = solve_fixed(ctx.problem.residual_u, guess, ctx.settings.tol)
         exact = ok and np.max(np.abs(u - guess)) <= np.max(np.abs(b.u - a.u))
         X = u[:-1].copy() if exact else guess[:-1].view(_Chord).copy()
-        if exact and np.all(np.isfinite(X)) and not any(_same(X, q) for q in out):
+        if exact and np.isfinite(X).all() and not any(_same(X, q) for q in out):
             out.append(X)
         elif not exact:
             X.reach = float(np.max(np.abs(b.u - a.u)))
@@ -103,7 +103,7 @@ class _Chord(np.ndarray):
 def _same(X, Y, tol=1e-6) -> bool:
     if isinstance(Y, _Chord):
         return float(np.max(np.abs(np.asarray(X) - np.asarray(Y)))) <= Y.reach
-    return float(np.max(np.abs(X - Y))) < tol * (1.0 + float(np.max(np.abs(Y))))
+    return float(np.max(np.abs(X - Y))) < tol * (1.0 + float(np.abs(Y).max()))
 
 
 # -- seeds ---------------------------------------------------------------------------------------------
@@ -112,10 +112,10 @@ def deflated_newton(problem, X0, omega, roots, tol=1e-10, maxiter=40, shift=1.0,
     Eq. 3.1): its update is the Newton update of S scaled by 1 / (1 - g . dX), g the gradient of the
     log of the deflation factor. Returns (X, converged, iterations)."""
     X = np.array(X0, dtype=float)
-    cap = 2.0 * (1.0 + float(np.max(np.abs(X))))   # a bounded step: far seeds must not fly off
+    cap = 2.0 * (1.0 + float(np.abs(X).max()))   # a bounded step: far seeds must not fly off
     for it in range(1, maxiter + 1):
         S, JX, _ = problem.residual(X, omega)
-        if not np.all(np.isfinite(S)):
+        if not np.isfinite(S).all():
             return X, False, it
         dX, info = lapack.dgesv(JX, -S)[2:]   # LAPACK directly: numpy's solve adds ~8 us of checks per call
         if info != 0:
@@ -131,14 +131,14 @@ def deflated_newton(problem, X0, omega, roots, tol=1e-10, maxiter=40, shift=1.0,
         den = 1.0 - float(np.dot(g, dX))
         if den > 1e-12:  # else the plain Newton step (deflation would reverse it)
             dX = dX / den
-        m = float(np.max(np.abs(dX)))
+        m = float(np.abs(dX).max())
         if m > cap:
             dX *= cap / m
         X = X + dX
-        if np.max(np.abs(S)) < tol and m < 1e3 * tol * (1.0 + np.max(np.abs(X))):
+        if np.abs(S).max() < tol and m < 1e3 * tol * (1.0 + np.abs(X).max()):
             return X, True, it
     S = problem.residual(X, omega, jac=False)
-    return X, bool(np.max(np.abs(S)) < tol), maxiter
+    return X, bool(np.abs(S).max() < tol), maxiter
 
 
 def integration_starts(model, n) -> list:
@@ -179,7 +179,7 @@ def integration_seed(integ, problem, omega, x0, v0, periods, n_fit=None, settle=
         if settle and done < periods:
             y = integ.y[:2].copy()
             if y_prev is not None:
-                step = float(np.max(np.abs(y - y_prev))) / (1.0 + float(np.max(np.abs(y))))
+                step = float(np.max(np.abs(y - y_prev))) / (1.0 + float(np.abs(y).max()))
                 rho = step / step_prev if 0.0 < step_prev < np.inf else 1.0
                 if step == 0.0 or (rho < 0.5 and step * rho / (1.0 - rho) < SETTLE_TOL):
                     settled = True
