@@ -201,8 +201,8 @@ def _lazy_graze():
             slot.__set__(self, v)
         return v
 
-    BranchPoint.graze_distance = property(get, slot.__set__, doc="Smallest distance of an extremum of x to "
-                                          "a switching level (computed on first access).")
+    # no docstring of its own: numpydoc would then link the class's Attributes entry to an undocumented member
+    BranchPoint.graze_distance = property(get, slot.__set__)
 
 
 _lazy_graze()
