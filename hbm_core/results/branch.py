@@ -143,7 +143,9 @@ class BranchPoint:
     floquet_converged : bool
         The shooting polish of the multipliers reached the integrator's accuracy.
     graze_distance : float
-        Smallest distance of an extremum of x to a switching level (a small value: near grazing).
+        Smallest distance of an extremum of x to a switching level (a small value: near grazing). The
+        library passes a function instead, computed on first access (the extrema's phases cost ~0.2 ms a
+        point, ~10 % of a frequency response that no one reads them from).
     state_error : float
         A-posteriori estimate of the HBM's error: the distance (max norm over x and x' = dx/dt, dimensionless)
         of the HBM state at phase 0 to the true periodic orbit's, from the shooting polish of the Floquet
@@ -192,6 +194,27 @@ class BranchPoint:
                    d["min_x"], d["max_x"], mu, d["stable"], d["contact"], d.get("period", 1),
                    d.get("floquet_converged", True), d.get("graze_distance", float("nan")),
                    d.get("state_error", float("nan")))
+
+
+def _lazy_graze():
+    """BranchPoint.graze_distance as a property over its slot: a callable stored there (the library's
+    deferred computation) is called on first access and replaced by its value. Construction, comparison,
+    repr, pickling and to_dict all read it through the property, so a point behaves as if the float
+    were stored."""
+    slot = BranchPoint.graze_distance   # the member descriptor of the slot
+
+    def get(self):
+        v = slot.__get__(self, BranchPoint)
+        if callable(v):
+            v = float(v())
+            slot.__set__(self, v)
+        return v
+
+    # no docstring of its own: numpydoc would then link the class's Attributes entry to an undocumented member
+    BranchPoint.graze_distance = property(get, slot.__set__)
+
+
+_lazy_graze()
 
 
 @dataclass(slots=True)
