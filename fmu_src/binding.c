@@ -898,6 +898,15 @@ fmi2Component fmi2Instantiate(fmi2String instanceName, fmi2Type fmuType, fmi2Str
         free(S);
         return NULL;
     }
+    /* the one-time setup may compile the kernels (tens of seconds): say so, with the time it takes, before
+     * it starts (runtime.setup_notice; '' when nothing is compiled) */
+    {
+        PyObject *note = PyObject_CallMethod(runtime, "setup_notice", "y", resources);
+        const char *text = (note && PyUnicode_Check(note)) ? PyUnicode_AsUTF8(note) : NULL;
+        if (text && text[0]) logf_(S, fmi2Warning, "logStatusWarning", "fmi2Instantiate: %s", text);
+        Py_XDECREF(note);
+        PyErr_Clear();
+    }
     PyObject *py = PyObject_CallMethod(runtime, "instantiate", "syii", S->name, resources, visible ? 1 : 0,
                                        S->logging_on);
     if (!py) {

@@ -314,12 +314,12 @@ def import_bundled(name):
     return importlib.import_module(names.get(top, top) + dot + rest)
 
 
-def _setup(resources):
-    """Once per process: this build's packages importable under their digest names, and its kernels
-    compiled (or loaded from the compiled cache shipped in the FMU)."""
-    global _ready, _finder
-    if _ready:
-        return
+def _prepare(resources):
+    """Once per process: this build's packages importable under their digest names; returns the folder
+    they are imported from (their per-user copy, or resources/)."""
+    global _finder, _folder
+    if _folder is not None:
+        return _folder
     pkgs = MANIFEST["packages"]
     folder = resources
     if pkgs:
@@ -329,11 +329,60 @@ def _setup(resources):
         _setup_log.append((OK, f"using the FMU's bundled {pkgs[0]} from {folder}"))
         _setup_log.append((OK, f"the bundled {', '.join(pkgs)} are imported as {', '.join(_names().values())}: "
                                f"private to this build (another FMU or the host may have its own)"))
+    _folder = folder
+    return folder
+
+
+def _setup(resources):
+    """Once per process: this build's packages importable (_prepare), and its kernels compiled (or loaded
+    from the compiled cache shipped in the FMU)."""
+    global _ready
+    if _ready:
+        return
+    folder = _prepare(resources)
     global _compiled
     warm = MANIFEST.get("warm_up")
     if warm and _numba_note() and folder != resources:
         _compiled = _warm_up(folder, warm, resources)
     _ready = True
+
+
+_folder = None
+#: what compiling the kernels takes in an FMU host: 25-80 s on the 2-core development machine, idle to
+#: busy (docs/fmu.md "Start and speed"; docs/performance.md "A portable FMU")
+COMPILE_TIME = "25-80 s on a 2-core machine, idle to busy"
+_announced = False
+
+
+def setup_notice(resources):
+    """The Warning that the binary logs *before* the first fmi2Instantiate of a process runs the one-time
+    setup, when that setup will compile the kernels (they do not fit this numba, Python or CPU, and no
+    earlier process compiled them here): the master's user learns why the call takes long, and how long,
+    before it does. '' otherwise. Never raises (a failure here leaves the setup to say what is wrong)."""
+    global _announced
+    try:
+        if isinstance(resources, bytes):
+            resources = os.fsdecode(resources)
+        if _ready or not MANIFEST.get("warm_up") or not MANIFEST["packages"]:
+            return ""
+        folder = _prepare(resources)
+        if folder == resources:
+            return ""
+        import hashlib
+        import numba  # noqa: F401  (without numba nothing is compiled: _numba_note says what that costs)
+        tag = kernel_tag()
+        shipped = MANIFEST.get("kernels")
+        tag_id = hashlib.sha256(json.dumps(tag, sort_keys=True).encode()).hexdigest()[:16]
+        if shipped == tag or os.path.exists(os.path.join(folder, f".compiled-{tag_id}")):
+            return ""   # the shipped kernels load, or an earlier process compiled them here
+    except Exception:   # noqa: BLE001
+        return ""
+    _announced = True
+    why = (f"the FMU ships kernels for numba {shipped['numba']}, Python {shipped['python']}, CPU "
+           f"{shipped['cpu'][1]}" if shipped else "the FMU ships no compiled kernels")
+    return (f"first use of this FMU with numba {tag['numba']}, Python {tag['python']}, CPU {tag['cpu'][1]} "
+            f"({why}): compiling the numerical kernels now, once, which takes {COMPILE_TIME}; they are cached in "
+            f"{folder}, and later processes load them in about a second")
 
 
 _compiled = False
@@ -434,8 +483,10 @@ def _warm_up(folder, spec, resources=None):
         why = "" if not shipped else (f"; the FMU ships kernels for numba {shipped['numba']}, Python "
                                       f"{shipped['python']}, CPU {shipped['cpu'][1]}, this is numba {tag['numba']}, "
                                       f"Python {tag['python']}, CPU {tag['cpu'][1]}")
-        _setup_log.append((WARNING, f"first use of this FMU on this machine: compiled the numerical kernels once, "
-                                    f"in {dt:.1f} s (cached in {folder}; later processes load them from there){why}"))
+        # a Warning, unless setup_notice gave it before the compiling began (one Warning for one event)
+        _setup_log.append((OK if _announced else WARNING,
+                           f"first use of this FMU on this machine: compiled the numerical kernels once, "
+                           f"in {dt:.1f} s (cached in {folder}; later processes load them from there){why}"))
     _write_marker(marker, folder, dt)
     return True
 

@@ -221,15 +221,22 @@ def test_windows_binary_under_wine_refuses_cleanly_without_a_python(unzipdir, tm
 # ------------------------------------------------------------------------------------------- matrix
 def test_another_cpython_with_numba(master, unzipdir, vr, ref, py312, py312_cache):
     """CPython 3.12 (the FMU was built with 3.11) through HBM_CORE_PYTHON: the same binary loads its
-    libpython, the log names it, the kernels compile once for 3.12 (a Warning says why) and x(t) equals
-    the build venv's."""
+    libpython, the log names it, the kernels compile once for 3.12 and x(t) equals the build venv's.
+    The compiling is announced *before* it starts, as the one Warning, with the time it takes and why
+    (the shipped kernels are for 3.11); the measured time follows at OK level. (The first test of the
+    session's 3.12 cache folder: test files run in order on one worker, --dist loadfile.)"""
     rc, out, log, err = run_c(master, unzipdir, _run(vr), env=_env(HBM_CORE_PYTHON=py312,
                                                                    HBM_CORE_FMU_CACHE=py312_cache))
     assert rc == 0 and "run ok" in out, err[-3000:]
     used = [m for m in log if " logInit fmi2Instantiate: Python 3.12" in m]
     assert len(used) == 1 and "from HBM_CORE_PYTHON" in used[0] and "libpython3.12" in used[0], log
-    compiled = [m for m in log if "compiled the numerical kernels once" in m]
-    assert all(" warning " in m and "Python 3.11" in m for m in compiled)
+    notice = [i for i, m in enumerate(log) if "compiling the numerical kernels now" in m]
+    compiled = [i for i, m in enumerate(log) if "compiled the numerical kernels once" in m]
+    assert len(notice) == 1 and len(compiled) == 1 and notice[0] < compiled[0], log
+    n, c = log[notice[0]], log[compiled[0]]
+    assert " warning " in n and "Python 3.12" in n and "Python 3.11" in n and "25-80 s" in n, n
+    assert " ok " in c and " s (cached in" in c, c
+    assert [m for m in log if " warning " in m] == [n], log   # one Warning for one event
     _same(out, ref)
 
 
@@ -268,6 +275,8 @@ def test_the_build_venv_renamed_away_falls_to_python3_on_path(master, unzipdir, 
     assert rc == 0 and "run ok" in out, err[-3000:]
     used = [m for m in log if " logInit fmi2Instantiate: Python 3.12" in m]
     assert len(used) == 1 and "from python3 on PATH" in used[0], log
+    # the kernels compiled by the test above are loaded: nothing is compiled, and nothing announced
+    assert not [m for m in log if "compiling the numerical kernels now" in m or "compiled the numerical" in m], log
     _same(out, ref)
 
 
