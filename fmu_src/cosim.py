@@ -29,7 +29,7 @@ from hbm_core.timedomain import kernel
 from hbm_core.common import checks
 from hbm_core.common.jit import HAVE_NUMBA, jit
 from hbm_core.common.errors import ParameterError
-from hbm_core.frf.initial import start_state
+from hbm_core.frf.initial import NoStableSolution, nearest_stable_start, start_state
 from hbm_core.model.equation import E, Model, series_into_jit, mesh_force, rotation_radii
 from hbm_core.model.physical import Scales
 from hbm_core.timedomain.integrator import Integrator, MESSAGES
@@ -195,6 +195,10 @@ def output_core(kind, st, inp, y, mean, A, B, P, rflags):
 RTOL_MIN, RTOL_MAX, ATOL_MIN, ATOL_MAX = 1e-14, 0.1, 1e-100, 0.1
 
 
+#: what init = "hbm" does where no stable period-one orbit exists (GearPairCoSim.start)
+FALLBACKS = ("error", "rest", "nearest")
+
+
 def validate_tolerances(rtol, atol):
     """The integrator tolerances the co-simulation accepts (ParameterError otherwise): an rtol below
     1e-14 cannot be met in double precision, one above 0.1 is no longer an integration."""
@@ -293,16 +297,23 @@ class GearPairCoSim:
 
     # -- lifecycle ----------------------------------------------------------------------------
     def start(self, t0, omega, Tp, init="rest", x0=None, v0=0.0, phi0=0.0, rule="stable-max",
-              harmonics=24, omega_range=(0.2, 2.5)) -> str:
+              harmonics=24, omega_range=(0.2, 2.5), fallback="error") -> str:
         """Set the initial state at FMU time t0. Returns a description for the log.
 
         init: "rest" (static deflection at the mesh phase phi0), "state" (x0, v0), "hbm" (an HBM steady state, see hbm_core.frf.initial).
+        fallback: what init = "hbm" does where a stable rule finds no stable period-one orbit at the
+        frequency: "error" (NoStableSolution), "rest" (the start from rest), "nearest" (on the stable orbit
+        of the branch nearest in frequency, initial.nearest_stable_start); the description says which.
         Raises ParameterError or initial.NoSolution.
         """
+        if fallback not in FALLBACKS:
+            raise ParameterError("hbm_fallback", fallback, f"must be one of {', '.join(FALLBACKS)}")
         st = self.st
         st[STARTED] = 0.0
         st[T0] = float(t0)
         self.start_info = None
+        self.fallback = None            # the fallback taken by init = hbm ("rest", "nearest"), or None
+        self.fallback_solutions = []   # the (unstable) solutions at the frequency, hbm_fallback = rest
         w = self.dimless_omega(omega)
         T_ = self.dimless_torque(Tp)
         wname = self.frequency_name if self.physical_io else "omega"
@@ -312,25 +323,41 @@ class GearPairCoSim:
         if w < 0:
             raise ParameterError(wname, omega, "must be >= 0")
         integ = self._integ
+        fell_back = None
+        if init == "hbm":
+            if w <= 0:
+                raise ParameterError(wname, omega, "must be > 0 for init = hbm")
+            p = self.params if T_ == self.params.Tp else self.params.replace(Tp=T_)
+            try:
+                s0 = start_state(p, w, phi0, rule, harmonics, omega_range)
+            except NoStableSolution as exc:
+                if fallback == "error":
+                    raise
+                self.fallback = fallback
+                fell_back = (f"init = hbm: no stable period-one orbit at omega = {w:.6g} ({exc}); hbm_fallback = "
+                             f"{fallback}: ")
+                if fallback == "nearest":
+                    s0 = nearest_stable_start(p, w, phi0, rule, harmonics, omega_range)
+                else:
+                    init, s0 = "rest", None
+                    self.fallback_solutions = exc.solutions
+            if s0 is not None:
+                integ.reset(0.0, s0.x, s0.v, s0.phase, w)
+                self.start_info = s0
+                msg = s0.describe()
+                if fell_back:
+                    msg = (fell_back + msg + f"; it is not periodic at omega = {w:.6g}, a transient follows")
         if init == "rest":
             m = self.model if T_ == self.model.Tp else Model(self.params.replace(Tp=T_))
             x = m.static_deflection(phi0)   # the balance at the start phase: no free vibration at standstill
             integ.reset(0.0, x, 0.0, phi0, w)
-            msg = f"start at rest: static deflection x = {x:.8g} at the mesh phase {phi0:g}"
+            msg = (fell_back or "") + f"start at rest: static deflection x = {x:.8g} at the mesh phase {phi0:g}"
         elif init == "state":
             if x0 is None or not math.isfinite(x0) or not math.isfinite(v0):
                 raise ParameterError("x0, v0", (x0, v0), "must be finite for init = state")
             integ.reset(0.0, x0, v0, phi0, w)
             msg = f"start at the given state x = {x0:.8g}, v = {v0:.8g}"
-        elif init == "hbm":
-            if w <= 0:
-                raise ParameterError(wname, omega, "must be > 0 for init = hbm")
-            p = self.params if T_ == self.params.Tp else self.params.replace(Tp=T_)
-            s0 = start_state(p, w, phi0, rule, harmonics, omega_range)
-            integ.reset(0.0, s0.x, s0.v, s0.phase, w)
-            self.start_info = s0
-            msg = s0.describe()
-        else:
+        elif init != "hbm":
             raise ParameterError("init", init, 'must be "rest", "state" or "hbm"')
         st[T], st[H], st[REGION] = integ.t, integ.h, integ.region
         st[TDIV] = self.scales.torque if self.physical_io else 1.0

@@ -128,16 +128,29 @@ the upper, impacting branch);</li>
 <li><b>index</b>: solution <code>hbm_index</code> in branch order (0 is the first met coming from low frequency);
 an index beyond <code>init_solutions</code> - 1 is an error naming the valid range.</li>
 </ul>
-<p>A rule asking for a stable solution where none exists (e.g. in a period-doubling range) is an error that
-lists the solutions and their largest Floquet multiplier; so is a branch that could not be traced completely
-(the list of solutions could be incomplete).</p>
+<p>A rule asking for a stable solution where none exists (e.g. between the period doublings of the primary
+branch, omega~ = 0.84 ... 1.80 for the baseline) does what <code>hbm_fallback</code> says:</p>
+<ul>
+<li><b>error</b> (default): fmi2Error at fmi2ExitInitializationMode, listing the solutions and their largest
+Floquet multiplier;</li>
+<li><b>rest</b>: the start of <code>init = rest</code> at the starting frequency;</li>
+<li><b>nearest</b>: the stable period-one orbit of the branch (and its detached branches) nearest in frequency,
+omega', polished by shooting at omega' and entered at mesh phase phi0, run at the starting frequency: it is not
+periodic there, so a transient follows (towards whatever the motion does there, e.g. period two).
+<code>init_rms, init_mean, init_stable</code> are that orbit's (at omega'), <code>init_solutions</code> the
+number of solutions at the starting frequency.</li>
+</ul>
+<p>One notice (status OK, category <code>logHBM</code>) says which fallback was taken and why
+("init = hbm: no stable period-one orbit at omega = ...; hbm_fallback = nearest: ..."). A branch that could not
+be traced completely is an error whatever <code>hbm_fallback</code> is (the list of solutions could be
+incomplete); so are the rules <b>max</b>, <b>min</b> and <b>index</b>, which ask for no stability.</p>
 
 <h2>Choosing everything with Reals and Integers</h2>
-<p><code>units, frequency_input, init, hbm_branch</code> are Enumerations (set with fmi2SetInteger: the values
+<p><code>units, frequency_input, init, hbm_branch, hbm_fallback</code> are Enumerations (set with fmi2SetInteger: the values
 below), <code>z_p, z_g, hbm_index, hbm_harmonics</code> Integers; <code>config_file</code> is the only String and
 is optional: every parameter has a scalar variable (series to the 3rd harmonic; longer series need the file).</p>
 <p>For masters that cannot set Enumerations each has an Integer twin, <code>units_int, frequency_input_int,
-init_int, hbm_branch_int</code>: a parameter of its own (its own value reference; the FMU has no aliases, so a
+init_int, hbm_branch_int, hbm_fallback_int</code>: a parameter of its own (its own value reference; the FMU has no aliases, so a
 master that writes every start value cannot undo a choice), start 0, range 0 to the number of items. 0 follows the
 Enumeration; 1 ... n choose that item and win over the Enumeration at its start value. An Enumeration set to one
 item and its twin to another is an error at fmi2ExitInitializationMode naming both (set one of them; the twin = 0

@@ -377,16 +377,17 @@ class GearPairSlave(Fmi2Slave):
                              f"hbm_branch = index to start on solution {self.hbm_index})", status=Fmi2Status.warning,
                              category="logStatusWarning")
             msg = sim.start(self._start_time, w_in, T_in, init, self.x0, self.v0, self.phi0, rule,
-                            int(self.hbm_harmonics), (self.hbm_omega_min, self.hbm_omega_max))
+                            int(self.hbm_harmonics), (self.hbm_omega_min, self.hbm_omega_max), c["hbm_fallback"])
             st = sim.start_info
             rms = mean = 0.0
-            stable, nsol = False, 0
+            stable, nsol = False, len(sim.fallback_solutions)
             if st is not None:
                 for i, q in enumerate(st.solutions):
                     self.log(f"  solution {i}: rms {q.rms:.8g}, mean {q.mean:.8g}, "
                              f"{'stable' if q.stable else 'unstable'}, |mu| max {max(abs(m) for m in q.multipliers):.4g}",
                              category="logHBM")
                 rms, mean, stable, nsol = st.point.rms, st.point.mean, bool(st.point.stable), len(st.solutions)
+            # with a fallback taken, this one line (status OK) says which, and why
             self.log(msg, category="logHBM" if init == "hbm" else "logInit")
         except (ParameterError, NoSolution) as exc:
             self._sim = None

@@ -36,6 +36,11 @@ ENUMERATIONS = {
                   ("min", "the solution with the smallest RMS, stable or not"),
                   ("index", "solution number hbm_index in branch order (0 = the first met coming from low "
                             "frequency)")),
+    "HbmFallback": (("error", "the start fails (fmi2Error at fmi2ExitInitializationMode), naming the solutions "
+                              "there and their multipliers"),
+                    ("rest", "start at rest (as init = 'rest') at the starting frequency"),
+                    ("nearest", "start on the stable period-one orbit of the branch nearest in frequency (a "
+                                "transient follows: it is not periodic at the starting frequency)")),
     "FrequencyInput": (("pinion_speed", "the input pinion_speed [rad/s]; mesh frequency = z_p pinion_speed"),
                        ("mesh_frequency", "the input mesh_frequency [rad/s] (tooth-pass frequency)")),
 }
@@ -170,6 +175,10 @@ def _settings():
               "period-one steady state at the starting frequency, picked by hbm_branch)", "rest"),
         _enum("hbm_branch", "HbmBranch", "which HBM solution init = 'hbm' starts on: 'stable-max' (stable, largest "
               "RMS), 'stable-min', 'max', 'min', or 'index' (solution hbm_index)", "stable-max"),
+        _enum("hbm_fallback", "HbmFallback", "what init = 'hbm' does where hbm_branch = 'stable-max' or "
+              "'stable-min' finds no stable period-one orbit at the starting frequency (an unstable band): "
+              "'error', 'rest' or 'nearest' (the stable orbit of the branch nearest in frequency); one notice "
+              "(category logHBM, status OK) says which was taken", "error"),
         _param("hbm_index", "solution number for hbm_branch = 'index', in branch order (init_solutions tells how "
                "many there are); 0 ... 999999", 0, None, **int_range(0, 999_999)),
         _param("x0", "initial dynamic displacement x~ for init = 'state' (dimensionless: x / b)", 1.175),
@@ -233,10 +242,12 @@ def _io(input_starts):
         calc("omega_n", "natural frequency sqrt(k_d1 / m_ed1) (Eqs. 18c, 20-21): from k_d1, I_p, lambda_pd1 and "
              "sigma (units = physical: I_g, lambda_gd1), or config_file; dimensionless time t~ = omega_n t", "rad/s"),
         calc("gear_ratio", "z_g / z_p (pinion speed / gear speed)"),
-        calc("init_rms", "RMS of x - mean of the HBM solution started on (init = 'hbm'; else 0)"),
+        calc("init_rms", "RMS of x - mean of the HBM solution started on (init = 'hbm', also the nearest stable "
+             "orbit of hbm_fallback = 'nearest'; else 0)"),
         calc("init_mean", "mean of x of the HBM solution started on (init = 'hbm'; else 0)"),
         calc("init_stable", "whether the HBM solution started on is stable (init = 'hbm')", type="Boolean"),
-        calc("init_solutions", "number of period-one HBM solutions at the starting frequency (init = 'hbm'; else 0)",
+        calc("init_solutions", "number of period-one HBM solutions at the starting frequency (init = 'hbm', also "
+             "when a fallback was taken; else 0)",
              type="Integer"),
     ]
 
@@ -318,7 +329,7 @@ def model_interface(variables, units, twins):
     # frequency and torque in either unit system (omega_n from k_d1, I_p, lambda_pd1, sigma; torque
     # scale also b), the inputs. Not: rtol, atol (the start is computed to its own tolerance), z_g.
     # lambda_gd1: both through sigma (units = physical: I_g, lambda_gd1) and the gear torque
-    start = model + ["config_file", "units", "init", "x0", "v0", "phi0", "hbm_branch", "hbm_index",
+    start = model + ["config_file", "units", "init", "x0", "v0", "phi0", "hbm_branch", "hbm_fallback", "hbm_index",
                      "hbm_harmonics", "hbm_omega_min", "hbm_omega_max", "frequency_input", "z_p", "b", "k_d1",
                      "I_p", "lambda_pd1", "lambda_gd1"] + si_names() + inputs
     hbm = [n for n in start if n not in ("x0", "v0", "phi0")]

@@ -7,6 +7,11 @@ each corrected onto the frequency with its Floquet stability; one is
 picked by a rule; its orbit is polished by shooting (so the start is on the
 exact periodic orbit, not on the truncated series) and the state is read at the
 requested mesh phase.
+
+Where no stable period-one orbit exists at the frequency (a band between period
+doublings, say) a stable rule raises :class:`NoStableSolution`;
+:func:`nearest_stable_start` then gives the stable orbit of the branch at the
+frequency nearest to it (a fallback for run-ups that start in such a band).
 """
 
 from __future__ import annotations
@@ -29,6 +34,15 @@ class NoSolution(Exception):
     """No HBM solution satisfies the selection rule (the message says why)."""
 
 
+class NoStableSolution(NoSolution):
+    """A stable rule found no stable period-one solution at the frequency (``solutions``: those there, all
+    unstable, possibly none) on a branch traced completely: no stable period-one orbit exists there."""
+
+    def __init__(self, message, solutions=()):
+        super().__init__(message)
+        self.solutions = list(solutions)
+
+
 @dataclass(slots=True)
 class StartState:
     x: float
@@ -36,11 +50,15 @@ class StartState:
     phase: float
     omega: float
     point: object               # the BranchPoint picked
-    index: int                  # its index among the solutions at omega (branch order)
-    solutions: list = field(default_factory=list)
+    index: int                  # its index among the solutions at omega (branch order); -1: nearest_stable_start
+    solutions: list = field(default_factory=list)   # the solutions at the frequency asked for
 
     def describe(self) -> str:
         p = self.point
+        if self.index < 0:
+            return (f"HBM start on the stable orbit at omega = {self.omega:.6g}, the nearest stable period-one "
+                    f"orbit of the branch (rms = {p.rms:.6g}, mean = {p.mean:.6g}, max |mu| = "
+                    f"{np.max(np.abs(p.multipliers)):.4g}), phase {self.phase:.6g}")
         return (f"HBM start at omega = {self.omega:.6g}: solution {self.index} of {len(self.solutions)} "
                 f"(rms = {p.rms:.6g}, mean = {p.mean:.6g}, {'stable' if p.stable else 'UNSTABLE'}, "
                 f"max |mu| = {np.max(np.abs(p.multipliers)):.4g}), phase {self.phase:.6g}")
@@ -73,8 +91,8 @@ def pick(solutions, rule):
     cand = [(i, s) for i, s in enumerate(solutions) if s.stable or not rule.startswith("stable")]
     if not cand:
         desc = ", ".join(f"rms {s.rms:.4g} (max |mu| = {np.max(np.abs(s.multipliers)):.3g})" for s in solutions)
-        raise NoSolution(f"hbm_branch = {rule}: none of the {len(solutions)} period-one solutions at this "
-                         f"frequency is stable [{desc}]")
+        raise NoStableSolution(f"hbm_branch = {rule}: none of the {len(solutions)} period-one solutions at this "
+                               f"frequency is stable [{desc}]", solutions)
     key = (lambda c: c[1].rms)
     return max(cand, key=key) if rule.endswith("max") else min(cand, key=key)
 
@@ -87,10 +105,15 @@ def start_state(params, omega, phase=0.0, rule="stable-max", harmonics=DEFAULT_R
         raise NoSolution(f"the HBM branch through omega = {omega:g} was not traced completely, so the "
                          f"period-one solutions there may be incomplete ({br.message})")
     if not sols:
-        raise NoSolution(f"no period-one HBM solution found at omega = {omega:g} "
-                         f"(continuation: {br.message})")
+        cls = NoStableSolution if isinstance(rule, str) and rule in RULES else NoSolution
+        raise cls(f"no period-one HBM solution found at omega = {omega:g} (continuation: {br.message})")
     i, s = pick(sols, rule)
-    prob = problem_for(br)
+    y, ph = _polished(problem_for(br), s, omega, phase, rtol, atol)
+    return StartState(float(y[0]), float(y[1]), ph, float(omega), s, i, sols)
+
+
+def _polished(prob, s, omega, phase, rtol, atol):
+    """(x, x') on the orbit of solution ``s`` at ``omega``, polished by shooting, at mesh phase ``phase``."""
     st = StabilityAnalyzer(prob.model, rtol=rtol, atol=atol).analyze(prob.state(s.X, omega), omega)
     y = st.y0
     ph = float(np.mod(phase, 2 * np.pi))
@@ -99,4 +122,38 @@ def start_state(params, omega, phase=0.0, rule="stable-max", harmonics=DEFAULT_R
         it.reset(0.0, float(y[0]), float(y[1]), 0.0, omega)
         it.advance(ph / omega, omega, wrap_phase=False)
         y = np.array([it.x, it.v])
-    return StartState(float(y[0]), float(y[1]), ph, float(omega), s, i, sols)
+    return y, ph
+
+
+def nearest_stable_start(params, omega, phase=0.0, rule="stable-max", harmonics=DEFAULT_R,
+                         omega_range=(0.2, 2.5), rtol=1e-10, atol=1e-12) -> StartState:
+    """The start on the stable period-one orbit of the branch whose frequency is nearest to ``omega``, for
+    where none is stable at ``omega`` itself (a run-up that starts in an unstable band).
+
+    The branch (and its detached branches) over the window of :func:`start_state` is traced with stability;
+    of its stable points the one nearest in frequency is taken (``rule``'s max/min RMS among equally near
+    ones), corrected onto its own frequency omega' with its shooting stability (a point the shooting finds
+    unstable is passed over), and the state is read at ``phase`` on that orbit. It is a periodic orbit at
+    omega', not at ``omega``: at ``omega`` the motion leaves it (a transient). ``StartState.omega`` is
+    omega', ``index`` -1, ``solutions`` those at ``omega``. NoSolution if the branch holds no stable point
+    (or was not traced completely)."""
+    omega = checks.frequency("omega", omega)
+    lo = max(checks.OMEGA_MIN, min(omega_range[0], 0.5 * omega))
+    hi = max(omega_range[1], 1.5 * omega)
+    br = frequency_response(params, lo, hi, harmonics=harmonics, events=False, stability=True)
+    if not br.success:
+        raise NoSolution(f"the HBM branch through omega = {omega:g} was not traced completely, so the nearest "
+                         f"stable orbit is not known ({br.message})")
+    here = solutions_at(br, omega)
+    prob = problem_for(br)
+    an = StabilityAnalyzer(prob.model, rtol=rtol, atol=atol)
+    sign = -1.0 if isinstance(rule, str) and rule.endswith("min") else 1.0
+    cand = sorted((q for b in br.period_one_branches() for q in b.points if q.stable),
+                  key=lambda q: (abs(q.omega - omega), -sign * q.rms))
+    for q in cand:
+        if not an.analyze(prob.state(q.X, q.omega), q.omega).stable:
+            continue
+        w = float(q.omega)
+        y, ph = _polished(prob, q, w, phase, rtol, atol)
+        return StartState(float(y[0]), float(y[1]), ph, w, q, -1, here)
+    raise NoSolution(f"no stable period-one HBM orbit on the branch over omega = {lo:g} ... {hi:g}")
