@@ -427,6 +427,8 @@ class GearPairCoSim:
 
     # -- outputs ------------------------------------------------------------------------------
     def output(self, kind):
+        if kind in FLANGE_KINDS:   # the two-flange ports do nothing in coupling = speed: 0 (docs/driveline.md)
+            return 0.0
         m = self.model
         return float(output_core(kind, self.st, self.inputs, self._integ.y, m.mean, m.A, m.B, m.P, m.region_flags))
 
@@ -643,3 +645,127 @@ def warm_up():
     native_functions()
     start_state(p, 0.6)
     return True
+
+
+# ---- coupling = flanges ------------------------------------------------------------------------------
+#: output kinds of the two-flange ports (Python only: the native getters return -1 for them)
+PINION_ANGLE, PINION_SPEED, GEAR_ANGLE, GEAR_SPEED = 20, 21, 22, 23
+FLANGE_KINDS = (PINION_ANGLE, PINION_SPEED, GEAR_ANGLE, GEAR_SPEED)
+
+
+class FlangeCoSim(GearPairCoSim):
+    """coupling = flanges: the gear pair between two flanges (hbm_core.timedomain.flanges.TwoFlanges), in SI:
+    the pinion torque T_p (drive) at ``inputs[torque_slots[0]]`` and the gear torque T_g (the load, which
+    the gear drives) at ``inputs[torque_slots[1]]`` [N m], held over a step; the shafts' angles [rad] and
+    speeds [rad/s] out (output kinds FLANGE_KINDS), with the mesh outputs of speed mode. The start speed (the
+    pinion's, rad/s) is the ``omega`` of :meth:`start`. Steps run in Python (no native entry points)."""
+
+    def __init__(self, params, scales: Scales, fs, rtol: float = 1e-8, atol: float = 1e-10, inputs=None,
+                 torque_slots=(3, 5), max_steps_per_step: int = MAX_STEPS_PER_STEP):
+        from hbm_core.timedomain.flanges import TwoFlanges
+        super().__init__(params, scales, rtol=rtol, atol=atol, max_steps_per_step=max_steps_per_step,
+                         inputs=inputs, input_slots=(torque_slots[0], torque_slots[0]), physical_io=True,
+                         speed_ratio=fs.z_p, frequency_name="pinion_speed_start")
+        self.flanges = TwoFlanges(params, fs, rtol=rtol, atol=atol, max_steps=max_steps_per_step)
+        self.fs = fs
+        self.torque_slots = torque_slots
+        # the relative motion lives in the flange model's integrator and Model (its torque unbalance)
+        self._integ, self.model = self.flanges.integ, self.flanges.model
+
+    def start(self, t0, omega, Tp, *args, **kw) -> str:
+        """As GearPairCoSim.start, ``omega`` the pinion's start speed [rad/s]: the rigid body turns at it,
+        the relative motion starts as ``init`` says (init = hbm: on the orbit of the torque Tp at that speed)."""
+        msg = super().start(t0, omega, Tp, *args, **kw)
+        it = self._integ
+        self.flanges.omega, self.flanges.Phi = self.dimless_omega(omega), float(it.y[2])
+        self._phi0 = float(it.y[2])
+        return msg
+
+    def step(self, t, h, omega=None, Tp=None):
+        """Advance from FMU time t to t + h with the torque inputs held; as GearPairCoSim.step."""
+        code = self._step(float(t), float(h))
+        self.last_code = int(code)
+        if code < 0:
+            return False, self.message(code, t, h), 0
+        return True, "", 0
+
+    def _step(self, t, h):
+        st, fl = self.st, self.flanges
+        if st[STARTED] == 0.0:
+            return NOT_STARTED
+        if not (h > 0.0 and h < np.inf) or h * st[TSCALE] < MIN_STEP_SPAN * max(1.0, abs(st[T])):
+            return BAD_STEP
+        if not abs((t - st[T0]) * st[TSCALE] - st[T]) <= 1e-9 * max(1.0, abs(st[T])) * 10:
+            return BAD_TIME
+        if h * st[TSCALE] > st[MAXSPAN]:
+            return TOO_LONG
+        Tp_in, Tg_in = (float(self.inputs[i]) for i in self.torque_slots)
+        if not (math.isfinite(Tp_in) and math.isfinite(Tg_in)):
+            return BAD_INPUT
+        it = self.integ   # synchronised with st
+        work = self._bufs[0]   # the rollback copy, as step_core keeps it
+        ny = it.y.shape[0]
+        work[:ny] = it.y
+        work[ny:] = it.counters
+        t1 = (t + h - st[T0]) * st[TSCALE]
+        try:
+            r = fl.advance(t1, Tp_in / self.scales.torque, Tg_in / (self.fs.n * self.scales.torque))
+        except ParameterError:
+            return NEG_FREQ    # refused before anything changed
+        if not r.success:
+            st[KSTATUS], st[KT] = r.status, r.t_final
+            it.y[:] = work[:ny]
+            it.counters[:] = work[ny:]
+            return FAILED      # st keeps the time, step and region of the last good step
+        lv = r.crossings
+        n_imp = 0
+        if lv.shape[0]:   # impacts: entries into contact on either flank
+            n_imp = int(np.sum(((lv[:, 1] == st[LEV_PLUS]) & (lv[:, 2] > 0))
+                               | ((lv[:, 1] == st[LEV_MINUS]) & (lv[:, 2] < 0))))
+        st[T], st[H], st[REGION] = it.t, it.h, it.region
+        st[IMPACTS] += n_imp
+        ev, new = int(st[EVENTS]), 0
+        if n_imp > 0 and not ev & EV_FIRST_IMPACT:
+            new |= EV_FIRST_IMPACT
+        if it.y[0] <= -1.0 and not ev & EV_COAST_CONTACT:
+            new |= EV_COAST_CONTACT
+        if fl.omega * h * st[TSCALE] > _TWO_PI and not ev & EV_LONG_STEP:
+            new |= EV_LONG_STEP
+        st[EVENTS] = ev | new
+        return new
+
+    def message(self, code, t, h):
+        if code == NEG_FREQ:
+            return (f"the torques pinion_torque {float(self.inputs[self.torque_slots[0]])!r} N.m, gear_torque "
+                    f"{float(self.inputs[self.torque_slots[1]])!r} N.m would turn the pinion backwards within the "
+                    f"step from t = {t!r} (speed now {self.output(PINION_SPEED):.6g} rad/s): the mesh runs one way")
+        if code == BAD_INPUT:
+            return (f"non-finite input: pinion_torque {float(self.inputs[self.torque_slots[0]])!r}, gear_torque "
+                    f"{float(self.inputs[self.torque_slots[1]])!r}")
+        return super().message(code, t, h)
+
+    def mesh_period(self):
+        w = self.flanges.omega
+        return _TWO_PI / (w * float(self.st[TSCALE])) if w > 0.0 else math.inf
+
+    def output(self, kind):
+        if kind in FLANGE_KINDS:
+            return float(self.flanges.shafts()[kind - PINION_ANGLE])
+        return super().output(kind)
+
+    def get_state(self) -> dict:
+        return {**super().get_state(), "flanges": {"omega": self.flanges.omega, "Phi": self.flanges.Phi}}
+
+    def set_state(self, state: dict):
+        try:
+            fd = state["flanges"]
+            omega, Phi = float(fd["omega"]), float(fd["Phi"])
+        except (KeyError, TypeError, ValueError) as exc:
+            raise ParameterError("FMU state", "...", f"is not a state of this simulation ({exc!r})") from None
+        if not (math.isfinite(omega) and omega >= 0.0 and math.isfinite(Phi)):
+            raise ParameterError("FMU state", "...", "is not a state of this simulation (rigid-body values)")
+        super().set_state(state)
+        self.flanges.omega, self.flanges.Phi = omega, Phi
+
+    def native_context(self, vr_kind):
+        raise NotImplementedError("coupling = flanges steps in Python")

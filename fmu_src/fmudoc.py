@@ -103,6 +103,59 @@ No output depends directly on an input within a step (ModelStructure/Outputs dec
 output is a function of the state, so a loop through a shaft model (speed in, torque back) is no algebraic loop.
 The gear ratio <code>z_g / z_p</code> is the calculated parameter <code>gear_ratio</code>.</p>
 
+<h2>Driveline causality: <code>coupling</code></h2>
+<p>A structural parameter (fixed; set before fmi2ExitInitializationMode). The ports of each mode, all SI
+(units = physical; <code>coupling = flanges</code> in units = dimensionless is an fmi2Error at
+fmi2ExitInitializationMode):</p>
+<table><tr><th>mode</th><th>causality</th><th>variable</th><th>unit</th><th>meaning</th></tr>
+<tr><td rowspan="5">speed (default)</td><td>input</td><td>pinion_speed (or mesh_frequency)</td><td>rad/s</td>
+<td>the pinion shaft speed, prescribed: the rigid-body motion is the master's</td></tr>
+<tr><td>input</td><td>pinion_torque</td><td>N.m</td><td>the mean load of Eq. (31); the gear's is
+T_g = T_p lambda_gd1 / lambda_pd1</td></tr>
+<tr><td>output</td><td>pinion_mesh_torque</td><td>N.m</td><td>the mesh's torque on the pinion (against the
+drive)</td></tr>
+<tr><td>output</td><td>gear_mesh_torque</td><td>N.m</td><td>the mesh's torque on the gear (it drives the
+gear)</td></tr>
+<tr><td>output</td><td>mesh_force_N, x_m, v_m_s, dte_m</td><td>N, m, m/s, m</td><td>the mesh</td></tr>
+<tr><td rowspan="7">flanges</td><td>input</td><td>pinion_torque</td><td>N.m</td><td>the drive torque on the
+pinion flange (propshaft, engine side)</td></tr>
+<tr><td>input</td><td>gear_torque</td><td>N.m</td><td>the load torque on the gear flange (axle side): I_g
+theta_g'' = lambda_g W - T_g (Eq. 1b)</td></tr>
+<tr><td>output</td><td>pinion_angle, pinion_speed_out</td><td>rad, rad/s</td><td>the pinion flange</td></tr>
+<tr><td>output</td><td>gear_angle, gear_speed_out</td><td>rad, rad/s</td><td>the gear flange</td></tr>
+<tr><td>output</td><td>pinion_mesh_torque, gear_mesh_torque, mesh_force_N, x_m, ...</td><td></td><td>the mesh, as
+in speed mode</td></tr>
+<tr><td>parameter</td><td>pinion_speed_start</td><td>rad/s</td><td>the pinion's speed at the start (init = hbm:
+on the orbit at that speed)</td></tr>
+<tr><td>unused</td><td>pinion_speed, mesh_frequency</td><td></td><td>set away from their start values, a
+Warning</td></tr>
+</table>
+<p><b>Inertias.</b> In <b>speed</b> mode the FMU holds no rigid-body inertia: I_p and I_g only set the mesh's
+effective mass m_ed1 (Eq. 18c) of the relative motion; the neighbouring models carry the pinion and gear bodies'
+inertias with their shafts. In <b>flanges</b> mode I_p and I_g are inside: the pinion with its rigidly attached
+shaft up to the pinion flange, the gear (ring gear, and what turns rigidly with it) up to the gear flange. The
+neighbours hold everything beyond the flanges (propshaft, engine, differential and axle shafts, wheels) and must
+not count I_p or I_g again. The FMU integrates Eqs. (1a-b) as the rigid-body motion J theta_r'' = T_p - T_g / n
+(J = I_p + I_g / n^2, n = lambda_gd1 / lambda_pd1) together with the relative motion of Eq. (31a) in the
+coordinate delta = lambda_pd1 theta_p - lambda_gd1 theta_g (Eq. 16), with both torques (Eq. 18a); the mesh phase
+is z_p times the integrated rigid-body pinion angle. The flange angles and speeds are the rigid body plus each
+shaft's share of the mesh deflection: theta_p = theta_r + delta / (lambda_pd1 (1 + sigma)), theta_g = theta_r / n
+- sigma delta / (n lambda_pd1 (1 + sigma)). With balanced torques (T_g = n T_p) the speed stays constant and the
+relative motion is the HBM orbit of Eq. (31a).</p>
+<p><b>Flange compliance</b> belongs to the neighbouring shaft models: the model's shafts and bearings are rigid
+(the paper's Sect. 2) and its flanges are the rigid gear bodies' own. A shaft's torsional spring-damper has its
+own state (its twist), needs an inertia at both ends and gives a torque from the angle and speed difference across
+it: so it takes our angle and speed and returns the torque, which is the causality of the flange ports, and
+since no output of this FMU depends directly on an input there is no algebraic loop.</p>
+<p><b>Communication step.</b> The mesh itself is integrated inside the FMU with event location at any step;
+the step only samples what the flanges exchange. The flange speeds carry the mesh vibration at the mesh
+frequency z_p Omega_p and near the mesh's natural frequency omega_n (<code>omega_n</code>: 2175 rad/s, 346 Hz
+at the start values, a period of 2.9 ms); held torques over a step are a zero-order hold of a coupling whose
+stiffness is the neighbour's shaft. Use steps of at most 1/20 of the shortest of the mesh period
+2 pi / (z_p Omega_p), the mesh period 2 pi / omega_n (0.14 ms at the start values) and the period of the
+neighbouring shaft mode sqrt(k_shaft / J_neighbour); for the rigid-body motion alone (no mesh vibration wanted in
+the neighbours) the shaft mode's 1/20 suffices.</p>
+
 <h2>Start modes: <code>init</code></h2>
 <ul>
 <li><b>rest</b>: the static balance under the starting torque at the start phase phi0 (x~'' = 0 with the mesh coefficients of that phase, Eq. 31a), v = 0: a gear pair started at rest with the shaft standing still stays there.</li>
@@ -146,11 +199,11 @@ be traced completely is an error whatever <code>hbm_fallback</code> is (the list
 incomplete); so are the rules <b>max</b>, <b>min</b> and <b>index</b>, which ask for no stability.</p>
 
 <h2>Choosing everything with Reals and Integers</h2>
-<p><code>units, frequency_input, init, hbm_branch, hbm_fallback</code> are Enumerations (set with fmi2SetInteger: the values
+<p><code>units, frequency_input, init, hbm_branch, hbm_fallback, coupling</code> are Enumerations (set with fmi2SetInteger: the values
 below), <code>z_p, z_g, hbm_index, hbm_harmonics</code> Integers; <code>config_file</code> is the only String and
 is optional: every parameter has a scalar variable (series to the 3rd harmonic; longer series need the file).</p>
 <p>For masters that cannot set Enumerations each has an Integer twin, <code>units_int, frequency_input_int,
-init_int, hbm_branch_int, hbm_fallback_int</code>: a parameter of its own (its own value reference; the FMU has no aliases, so a
+init_int, hbm_branch_int, hbm_fallback_int, coupling_int</code>: a parameter of its own (its own value reference; the FMU has no aliases, so a
 master that writes every start value cannot undo a choice), start 0, range 0 to the number of items. 0 follows the
 Enumeration; 1 ... n choose that item and win over the Enumeration at its start value. An Enumeration set to one
 item and its twin to another is an error at fmi2ExitInitializationMode naming both (set one of them; the twin = 0

@@ -88,7 +88,9 @@ def physical_starts(sigma=None):
     sc = pinion_scales(_params.baseline().sigma if sigma is None else sigma, d["b"], d["k_d1"], d["I_p"],
                        d["lambda_pd1"], d["lambda_gd1"])
     return {"mesh_frequency": 0.5 * sc.omega_n, "pinion_speed": 0.5 * sc.omega_n / d["z_p"],
-            "pinion_torque": 0.1 * sc.torque}
+            "pinion_torque": 0.1 * sc.torque,
+            # balanced with the pinion's (Eq. 31e): a two-flange pair at its start values turns at a constant speed
+            "gear_torque": 0.1 * sc.torque * d["lambda_gd1"] / d["lambda_pd1"]}
 
 
 def gear_pair_start_values(gp, torque=True):

@@ -32,15 +32,16 @@ from hbm_core.frf.initial import NoSolution
 from hbm_core.model import params as _params
 from hbm_core.model.physical import PhysicalWarning, Scales, gear_pair_from_dict, pinion_scales
 from . import cosim, si
-from .cosim import GearPairCoSim
+from .cosim import FlangeCoSim, GearPairCoSim
 from .si import PHYSICAL_DEFAULTS, gear_pair_start_values, physical_starts, si_starts  # noqa: F401
-from .variables import (ENUMERATIONS, INPUTS, SERIES_HARMONICS, SHARED_SI, check_value, choices, enum_items,  # noqa: F401
+from .variables import (ENUMERATIONS, FLANGE_OUTPUTS, INPUTS, SERIES_HARMONICS, SHARED_SI, check_value, choices, enum_items,  # noqa: F401
                         fmi_variable, model_interface, series_names, si_names, si_series_names, twins, variables)
 
 _OUTPUT_KIND = {"x": cosim.X, "v": cosim.V, "phase": cosim.PHASE, "time_dimless": cosim.TIME, "dte": cosim.DTE,
                 "mesh_force": cosim.FORCE_OUT, "dte_m": cosim.DTE_M, "mesh_force_N": cosim.FORCE_N,
                 "x_m": cosim.X_M, "v_m_s": cosim.V_MS, "pinion_mesh_torque": cosim.TORQUE_P,
                 "gear_mesh_torque": cosim.TORQUE_G,
+                **dict(zip(FLANGE_OUTPUTS, cosim.FLANGE_KINDS)),
                 "contact": cosim.INT_CONTACT, "impacts": cosim.INT_IMPACTS,
                 **{n: cosim.INPUT_BASE + i for i, n in enumerate(INPUTS)}}
 # steps the master can retry (fmi2Discard); the other step failures are errors of the call
@@ -132,11 +133,13 @@ class GearPairSlave(Fmi2Slave):
         self._param_starts = {k: getattr(self, k) for k in _READBACK}
         # value reference -> kind of the native getters/setters (cosim.output_core), -1 = Python only
         self._vr_kind = np.full(len(self.vars), -1, dtype=np.int64)
-        for vr, var in self.vars.items():
-            self._vr_kind[vr] = _OUTPUT_KIND.get(var.name, -1)
+        for vr, var in self.vars.items():   # the flange ports are read in Python (cosim.FlangeCoSim.output)
+            kind = _OUTPUT_KIND.get(var.name, -1)
+            self._vr_kind[vr] = -1 if kind in cosim.FLANGE_KINDS else kind
 
     # ---- inputs: stored in self._in (the native setters write there) -----------------------------
-    omega, Tp, mesh_frequency, pinion_torque, pinion_speed = (_input_property(i) for i in range(len(INPUTS)))
+    omega, Tp, mesh_frequency, pinion_torque, pinion_speed, gear_torque = (_input_property(i)
+                                                                            for i in range(len(INPUTS)))
 
     def _register(self, v):
         """Register declaration ``v``: its start value, and how it is read and set."""
@@ -320,6 +323,14 @@ class GearPairSlave(Fmi2Slave):
         c = choices(VARIABLES, g)
         slot, name, ratio = frequency_input(c, g("z_p"))
         physical = c["units"] == "physical"
+        if c["coupling"] == "flanges":
+            from hbm_core.timedomain.flanges import FlangeScales
+            if not physical:
+                raise ParameterError("coupling", "flanges", "needs units = physical (torques in N.m, time in s): set "
+                                     "units = physical (units_int = 2)")
+            fs = FlangeScales.of({k: g(k) for k in ("b", "lambda_pd1", "lambda_gd1", "z_p", "I_p", "I_g")}, scales)
+            return FlangeCoSim(p, scales, fs, rtol=float(g("rtol")), atol=float(g("atol")),
+                               inputs=self._in if inputs is None else inputs, torque_slots=(3, 5))
         return GearPairCoSim(p, scales, rtol=float(g("rtol")), atol=float(g("atol")),
                              inputs=self._in if inputs is None else inputs, input_slots=(slot, 3 if physical else 1),
                              physical_io=physical, speed_ratio=ratio, frequency_name=name)
@@ -351,8 +362,11 @@ class GearPairSlave(Fmi2Slave):
                 self._in[3] = self._input_starts["pinion_torque"]
             p, scales = self._build_params(units)
             sim = self._new_sim(p, scales)
+            flanges = c["coupling"] == "flanges"
             slot, fname, ratio = frequency_input(c, self.z_p)
             w_in, T_in = float(self._in[slot]), float(self._in[3 if units == "physical" else 1])
+            if flanges:   # the start speed is a parameter; the torques are the inputs
+                w_in, fname, ratio = float(self.pinion_speed_start), "pinion_speed_start", float(self.z_p)
             self.log("choices: " + ", ".join(f"{n} = {c[n]}" + (f" (by {t} = {int(getattr(self, t))})"
                                                                 if int(getattr(self, t)) else "")
                                               for t, n in _TWINS.items()), category="logInit")
@@ -360,13 +374,16 @@ class GearPairSlave(Fmi2Slave):
             self.log(f"units: {units} (frequency input {fname}"
                      + (f", mesh frequency = {ratio:g} {fname}" if ratio != 1 else "")
                      + f"), scales {scales.to_dict()}", category="logInit")
-            used = {slot, 3 if units == "physical" else 1}
+            used = {3, 5} if flanges else {slot, 3 if units == "physical" else 1}
             unused = [n for i, n in enumerate(INPUTS) if i not in used and float(self._in[i]) != self._input_starts[n]]
             for n in unused:
                 self.log(f"input {n} = {float(getattr(self, n))!r} is set but not used (units = {units}"
-                         + (f", frequency_input = {c['frequency_input']}" if units == "physical" else "")
-                         + f"): the mesh frequency comes from {fname}", status=Fmi2Status.warning,
-                         category="logStatusWarning")
+                         + (f", frequency_input = {c['frequency_input']}" if units == "physical" and not flanges else "")
+                         + (", coupling = flanges: the torques pinion_torque and gear_torque drive the shafts, the "
+                            "start speed is pinion_speed_start)" if flanges else
+                            f"): the mesh frequency comes from {fname}" + (" (gear_torque is read in coupling = "
+                                                                           "flanges)" if n == "gear_torque" else "")),
+                         status=Fmi2Status.warning, category="logStatusWarning")
             rule = int(self.hbm_index) if branch == "index" else branch
             if init == "hbm":
                 self.log(f"HBM initialiser: R = {self.hbm_harmonics}, branch over "
@@ -453,7 +470,8 @@ class GearPairSlave(Fmi2Slave):
         """(step, get_real, set_real, get_integer, ctx, keep) for the binding, or None (no numba, not running,
         or HBM_CORE_FMU_NATIVE=0)."""
         s = self._sim
-        if s is None or self._mode != "running" or os.environ.get("HBM_CORE_FMU_NATIVE", "1") == "0":
+        if s is None or self._mode != "running" or os.environ.get("HBM_CORE_FMU_NATIVE", "1") == "0" \
+                or isinstance(s, FlangeCoSim):   # coupling = flanges steps in Python
             return None
         fns = cosim.native_functions()
         if fns is None:

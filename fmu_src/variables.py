@@ -41,6 +41,11 @@ ENUMERATIONS = {
                     ("rest", "start at rest (as init = 'rest') at the starting frequency"),
                     ("nearest", "start on the stable period-one orbit of the branch nearest in frequency (a "
                                 "transient follows: it is not periodic at the starting frequency)")),
+    "Coupling": (("speed", "the pinion speed (or mesh frequency) and the mean pinion torque in, the mesh torques out; "
+                          "the rigid-body motion is the master's (the inertias are the neighbours')"),
+                 ("flanges", "both flanges: pinion_torque and gear_torque in, the shafts' angles and speeds out "
+                             "(pinion_angle, pinion_speed_out, gear_angle, gear_speed_out): the FMU holds I_p and I_g "
+                             "and integrates the rigid-body motion with the mesh (units = physical)")),
     "FrequencyInput": (("pinion_speed", "the input pinion_speed [rad/s]; mesh frequency = z_p pinion_speed"),
                        ("mesh_frequency", "the input mesh_frequency [rad/s] (tooth-pass frequency)")),
 }
@@ -51,7 +56,9 @@ SHARED_SI = ("b", "k_d1", "I_p", "lambda_pd1", "lambda_gd1", "z_p", "z_g")
 PHYSICAL_SI = ("I_g", "damping_ratio", "c_d1", "c_c1", "k_c1", "lambda_pc1", "lambda_gc1")
 SI_SERIES = ("k_d", "k_c", "lambda_pd", "lambda_pc", "lambda_gd", "lambda_gc", "te")
 #: the inputs, in the order of the slave's input slots (cosim.INPUT_BASE + i)
-INPUTS = ("omega", "Tp", "mesh_frequency", "pinion_torque", "pinion_speed")
+INPUTS = ("omega", "Tp", "mesh_frequency", "pinion_torque", "pinion_speed", "gear_torque")
+#: the outputs of the two flanges (coupling = flanges; 0 in coupling = speed)
+FLANGE_OUTPUTS = ("pinion_angle", "pinion_speed_out", "gear_angle", "gear_speed_out")
 
 
 def series_names(key):
@@ -115,6 +122,10 @@ def _tolerance_check(name, v):
     return v
 
 
+def _nonnegative(name, v):
+    return checks.real(name, v, 0.0)
+
+
 def _field_check(name, v):
     return GEAR_PAIR_FIELDS[name].check(v)
 
@@ -165,7 +176,7 @@ def _si(starts):
     return out
 
 
-def _settings():
+def _settings(input_starts):
     """Choices of the start and of the integrator."""
     int_range = lambda lo, hi: dict(type="Integer", lo=lo, hi=hi)
     return [
@@ -179,8 +190,14 @@ def _settings():
               "'stable-min' finds no stable period-one orbit at the starting frequency (an unstable band): "
               "'error', 'rest' or 'nearest' (the stable orbit of the branch nearest in frequency); one notice "
               "(category logHBM, status OK) says which was taken", "error"),
+        _enum("coupling", "Coupling", "driveline causality (structural): 'speed' (pinion speed and mean torque in, "
+              "mesh torques out) or 'flanges' (pinion and gear torques in, both shafts' angles and speeds out; "
+              "units = physical)", "speed"),
         _param("hbm_index", "solution number for hbm_branch = 'index', in branch order (init_solutions tells how "
                "many there are); 0 ... 999999", 0, None, **int_range(0, 999_999)),
+        _param("pinion_speed_start", "coupling = 'flanges': the pinion's speed at the start [rad/s] (the rigid body "
+               "turns at it; init = 'hbm' starts on the orbit at this speed, mesh frequency z_p pinion_speed_start); "
+               ">= 0", input_starts["pinion_speed"], "rad/s", lo=0.0, check=_nonnegative),
         _param("x0", "initial dynamic displacement x~ for init = 'state' (dimensionless: x / b)", 1.175),
         _param("v0", "initial velocity dx~/dt~ for init = 'state' (dimensionless)", 0.0),
         _param("phi0", "initial mesh phase", 0.0, "rad"),
@@ -220,6 +237,9 @@ def _io(input_starts):
             "lambda_pd1 (static balance, Eq. 31e)", unit="N.m"),
         inp("pinion_speed", "pinion shaft speed Omega_p (used when units = 'physical' and frequency_input = "
             "'pinion_speed'): mesh frequency = z_p Omega_p", unit="rad/s"),
+        inp("gear_torque", "coupling = 'flanges': the load torque T_g on the gear shaft (from the axle; it resists "
+            "the gear's rotation as T_g in Eq. 1b); balanced with pinion_torque at T_g = T_p lambda_gd1 / lambda_pd1",
+            unit="N.m"),
         out("x", "dynamic displacement x~ = (delta - e)/b (Eq. 19)", "1"),
         out("v", "velocity dx~/dt~", "1"),
         out("dte", "dynamic transmission error delta~ = x~ + e~", "1"),
@@ -239,6 +259,13 @@ def _io(input_starts):
             "(Eqs. 1a, 31l): I_p theta_p'' = T_p - pinion_mesh_torque (it resists the drive)", "N.m"),
         out("gear_mesh_torque", "dynamic mesh torque on the gear, lambda_g(x) W = lambda_gd1 lambda~_g(x~) W "
             "(Eqs. 1b, 31m): I_g theta_g'' = gear_mesh_torque - T_g (it drives the gear)", "N.m"),
+        out("pinion_angle", "coupling = 'flanges': pinion shaft angle since the start, rigid body + its share of the "
+            "mesh deflection (docs/driveline.md; 0 in coupling = 'speed')", "rad"),
+        out("pinion_speed_out", "coupling = 'flanges': pinion shaft speed (0 in coupling = 'speed', where the speed "
+            "is the input pinion_speed)", "rad/s"),
+        out("gear_angle", "coupling = 'flanges': gear shaft angle since the start (0 in coupling = 'speed')", "rad"),
+        out("gear_speed_out", "coupling = 'flanges': gear shaft speed, the pinion's / (lambda_gd1 / lambda_pd1) plus its "
+            "share of the mesh vibration (0 in coupling = 'speed')", "rad/s"),
         calc("omega_n", "natural frequency sqrt(k_d1 / m_ed1) (Eqs. 18c, 20-21): from k_d1, I_p, lambda_pd1 and "
              "sigma (units = physical: I_g, lambda_gd1), or config_file; dimensionless time t~ = omega_n t", "rad/s"),
         calc("gear_ratio", "z_g / z_p (pinion speed / gear speed)"),
@@ -280,7 +307,7 @@ def variables(si_starts, input_starts):
                "[physical] table is refused: the SI description is the [gear_pair] table. Empty: the parameters "
                "below", "", None, type="String"),
     ]
-    body = head + _dimensionless(_params.baseline()) + _si(si_starts) + _settings() + _io(input_starts)
+    body = head + _dimensionless(_params.baseline()) + _si(si_starts) + _settings(input_starts) + _io(input_starts)
     enums = [v for v in body if v.type == "Enumeration"]
     return body + _twins(enums)
 
@@ -329,12 +356,12 @@ def model_interface(variables, units, twins):
     # frequency and torque in either unit system (omega_n from k_d1, I_p, lambda_pd1, sigma; torque
     # scale also b), the inputs. Not: rtol, atol (the start is computed to its own tolerance), z_g.
     # lambda_gd1: both through sigma (units = physical: I_g, lambda_gd1) and the gear torque
-    start = model + ["config_file", "units", "init", "x0", "v0", "phi0", "hbm_branch", "hbm_fallback", "hbm_index",
+    start = model + ["config_file", "coupling", "pinion_speed_start", "units", "init", "x0", "v0", "phi0", "hbm_branch", "hbm_fallback", "hbm_index",
                      "hbm_harmonics", "hbm_omega_min", "hbm_omega_max", "frequency_input", "z_p", "b", "k_d1",
                      "I_p", "lambda_pd1", "lambda_gd1"] + si_names() + inputs
     hbm = [n for n in start if n not in ("x0", "v0", "phi0")]
     deps = {n: start for n in ("x", "v", "dte", "mesh_force", "contact", "x_m", "v_m_s", "dte_m",
-                               "mesh_force_N", "pinion_mesh_torque")}
+                               "mesh_force_N", "pinion_mesh_torque") + FLANGE_OUTPUTS}
     deps.update({"gear_mesh_torque": start, "phase": ["phi0"],
                  "omega_n": ["config_file", "units", "sigma", "k_d1", "I_p", "lambda_pd1", "lambda_gd1", "I_g"],
                  "gear_ratio": ["config_file", "units", "z_p", "z_g"],

@@ -3,6 +3,13 @@
     x'' + 2 zeta c(x) g(x) x' + g(x)/(1+sigma) k(x) f(x)
         = T~p lambda~_p(x) + T~g lambda~_g(x) - e~''          (31a), T~g = sigma T~p (31e)
 
+The gear pair between two flanges (torques T_p in and T_g out applied independently, Eqs. 1a-b
+before the rigid-body mode is eliminated) adds one term: the relative motion is Eq. (18a) with both
+torques, T~p lambda~_p(x) + sigma T~gp lambda~_g(x), where T~gp is the gear torque referred to the pinion
+(T_g lambda_pd1 / lambda_gd1 on the scale of T~p); the packed constant ``P[_DTG]`` holds the unbalance
+T~gp - T~p, 0 for Eq. (31a) as printed (balanced torques, 31e), where the term vanishes exactly.
+:mod:`hbm_core.timedomain.flanges` integrates it with the rigid-body motion.
+
 Everything is written in terms of the mesh phase ``phi`` (= omega~ t~ for a
 constant frequency) and of *region flags*: the right-hand side is smooth
 inside each region between the switching levels, so solvers that need the
@@ -36,8 +43,8 @@ KD, KC, CD, CC, LPD, LPC, LGD, LGC, E, E_PHI, E_PHIPHI = range(11)
 N_ROWS = 11
 _MESH_KEYS = ("k_d", "k_c", "c_d", "c_c", "lambda_pd", "lambda_pc", "lambda_gd", "lambda_gc")
 
-# Indices of the packed scalar constants P.
-_ZETA, _SIGMA, _TP, _RK, _RDA, _RP, _RG = range(7)
+# Indices of the packed scalar constants P. _DTG: the gear torque's unbalance T~gp - T~p (two flanges).
+_ZETA, _SIGMA, _TP, _RK, _RDA, _RP, _RG, _DTG = range(8)
 
 
 def series_into(out, mean, A, B, phi):
@@ -97,7 +104,8 @@ def forces(s, x, v, hi, lo, up, gp, P, Tp):
     f = hi * (x - 1.0) + lo * (x + 1.0)
     kg = g * k / (1.0 + sigma)
     damp = 2.0 * P[_ZETA] * c * g
-    N = damp * v + kg * f - Tp * (lam_p + sigma * lam_g)                      # (34)-(37)
+    # (34)-(37); the unbalance P[_DTG] of two flanges (Eq. 18a with T_g given, not 31e) is 0 otherwise
+    N = damp * v + kg * f - Tp * (lam_p + sigma * lam_g) - P[_DTG] * sigma * lam_g
     return N, kg * (hi + lo), damp
 
 
@@ -157,7 +165,8 @@ class Model:
     Attributes
     ----------
     mean, A, B : series table (see ``hbm_core.model.equation.series``)
-    P : packed constants (zeta, sigma, Tp, r_k, r_da, r_p, r_g)
+    P : packed constants (zeta, sigma, Tp, r_k, r_da, r_p, r_g, gear-torque unbalance: 0, see
+        :meth:`set_torque_unbalance`)
     levels : sorted distinct switching levels of x~ (dead zone +-1, x_switch, x_switch_g)
     region_flags : (n_levels + 1, 4) flags (hi, lo, up, gp) of each region, region r
         being ``levels[r-1] <= x < levels[r]``
@@ -184,13 +193,18 @@ class Model:
         A[E_PHI], B[E_PHI] = kk * b, -kk * a
         A[E_PHIPHI], B[E_PHIPHI] = -kk**2 * a, -kk**2 * b
         self.mean, self.A, self.B = mean, A, B
-        self.P = np.array([p.zeta, p.sigma, p.Tp, p.r_k, p.r_da, p.r_p, p.r_g], dtype=float)
+        self.P = np.array([p.zeta, p.sigma, p.Tp, p.r_k, p.r_da, p.r_p, p.r_g, 0.0], dtype=float)
         self.Tp = p.Tp
         self.levels = np.unique(np.array([-1.0, 1.0, p.x_switch, p.x_switch_g]))
         reps = np.concatenate(([self.levels[0] - 1.0],
                                0.5 * (self.levels[1:] + self.levels[:-1]),
                                [self.levels[-1] + 1.0]))
         self.region_flags = np.stack(self.flags(reps), axis=1).astype(float)
+
+    def set_torque_unbalance(self, d):
+        """The gear torque referred to the pinion minus the pinion torque, T~gp - T~p (dimensionless, the
+        scale of T~p): the relative motion of two flanges loaded independently (Eq. 18a); 0 is Eq. (31a)."""
+        self.P[_DTG] = d
 
     # -- evaluation helpers (all call the kernels above) -----------------------------
     def series(self, phi):

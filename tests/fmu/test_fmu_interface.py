@@ -250,10 +250,12 @@ def test_enumerations_and_their_integer_twins(fmu_path, md):
     assert types["HbmBranch"] == [("stable-max", 1), ("stable-min", 2), ("max", 3), ("min", 4), ("index", 5)]
     assert types["Units"] == [("dimensionless", 1), ("physical", 2)]
     assert types["HbmFallback"] == [("error", 1), ("rest", 2), ("nearest", 3)]
+    assert types["Coupling"] == [("speed", 1), ("flanges", 2)]
     assert set(types) == set(ENUMERATIONS)
     by_name = {v.name: v for v in md.modelVariables}
     for name, typ in (("init", "InitMode"), ("hbm_branch", "HbmBranch"), ("units", "Units"),
-                      ("frequency_input", "FrequencyInput"), ("hbm_fallback", "HbmFallback")):
+                      ("frequency_input", "FrequencyInput"), ("hbm_fallback", "HbmFallback"),
+                      ("coupling", "Coupling")):
         v, a = by_name[name], by_name[f"{name}_int"]
         assert v.type == "Enumeration" and v.declaredType.name == typ and v.causality == "parameter"
         # the twin: an Integer parameter of its own, 0 (= as the Enumeration) ... number of items
@@ -286,7 +288,7 @@ def test_declared_min_max_are_what_the_set_calls_enforce(unzipdir, md):
     bounded = {v.name: v for v in md.modelVariables if v.min is not None or v.max is not None}
     assert set(bounded) == {"zeta", "r_k", "r_da", "z_p", "z_g", "hbm_index", "hbm_harmonics", "hbm_omega_min",
                             "hbm_omega_max", "rtol", "atol", "units_int", "frequency_input_int", "init_int",
-                            "hbm_branch_int", "hbm_fallback_int",
+                            "hbm_branch_int", "hbm_fallback_int", "coupling_int", "pinion_speed_start",
                             # the physical quantities, 1e-30 ... 1e30 (every scale a normal float)
                             "b", "k_d1", "I_p", "lambda_pd1", "lambda_gd1",
                             # and those of the SI description: 1e-30 ... 1e30, or 0 ... 1e30
