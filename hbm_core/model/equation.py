@@ -104,8 +104,9 @@ def forces(s, x, v, hi, lo, up, gp, P, Tp):
     f = hi * (x - 1.0) + lo * (x + 1.0)
     kg = g * k / (1.0 + sigma)
     damp = 2.0 * P[_ZETA] * c * g
-    # (34)-(37); the unbalance P[_DTG] of two flanges (Eq. 18a with T_g given, not 31e) is 0 otherwise
-    N = damp * v + kg * f - Tp * (lam_p + sigma * lam_g) - P[_DTG] * sigma * lam_g
+    N = damp * v + kg * f - Tp * (lam_p + sigma * lam_g)                      # (34)-(37)
+    if P[_DTG] != 0.0:   # two flanges: Eq. (18a) with T_g given, not (31e); a branch off the critical path
+        N = N - P[_DTG] * sigma * lam_g
     return N, kg * (hi + lo), damp
 
 
