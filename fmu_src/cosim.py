@@ -677,8 +677,8 @@ class FlangeCoSim(GearPairCoSim):
         the relative motion starts as ``init`` says (init = hbm: on the orbit of the torque Tp at that speed)."""
         msg = super().start(t0, omega, Tp, *args, **kw)
         it = self._integ
-        self.flanges.omega, self.flanges.Phi = self.dimless_omega(omega), float(it.y[2])
-        self._phi0 = float(it.y[2])
+        self.flanges.omega = self.dimless_omega(omega)
+        self.flanges.Phi = self.flanges.Phi0 = float(it.y[2])   # the angles count from the start
         return msg
 
     def step(self, t, h, omega=None, Tp=None):
@@ -754,18 +754,19 @@ class FlangeCoSim(GearPairCoSim):
         return super().output(kind)
 
     def get_state(self) -> dict:
-        return {**super().get_state(), "flanges": {"omega": self.flanges.omega, "Phi": self.flanges.Phi}}
+        fl = self.flanges
+        return {**super().get_state(), "flanges": {"omega": fl.omega, "Phi": fl.Phi, "Phi0": fl.Phi0}}
 
     def set_state(self, state: dict):
         try:
             fd = state["flanges"]
-            omega, Phi = float(fd["omega"]), float(fd["Phi"])
+            omega, Phi, Phi0 = float(fd["omega"]), float(fd["Phi"]), float(fd["Phi0"])
         except (KeyError, TypeError, ValueError) as exc:
             raise ParameterError("FMU state", "...", f"is not a state of this simulation ({exc!r})") from None
-        if not (math.isfinite(omega) and omega >= 0.0 and math.isfinite(Phi)):
+        if not (math.isfinite(omega) and omega >= 0.0 and math.isfinite(Phi) and math.isfinite(Phi0)):
             raise ParameterError("FMU state", "...", "is not a state of this simulation (rigid-body values)")
         super().set_state(state)
-        self.flanges.omega, self.flanges.Phi = omega, Phi
+        self.flanges.omega, self.flanges.Phi, self.flanges.Phi0 = omega, Phi, Phi0
 
     def native_context(self, vr_kind):
         raise NotImplementedError("coupling = flanges steps in Python")

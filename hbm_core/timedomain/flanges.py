@@ -90,7 +90,7 @@ class TwoFlanges:
 
     State: the relative motion (x~, x~', phi) in ``integ`` (Eq. 31a's integrator over ``model``, a Model of
     its own whose torque unbalance this class sets), the mesh frequency ``omega`` = omega~ of the rigid body
-    and its mesh phase ``Phi`` unwrapped (phi = Phi mod 2 pi). Shaft angles and speeds: :meth:`shafts`.
+    and its mesh phase ``Phi`` unwrapped (phi = Phi mod 2 pi; ``Phi0`` at the start). Shaft angles and speeds: :meth:`shafts`.
     """
 
     def __init__(self, params, fs: FlangeScales, rtol: float = 1e-8, atol: float = 1e-10,
@@ -101,7 +101,7 @@ class TwoFlanges:
         self.kappa = fs.eps * sigma / (1.0 + sigma)
         self.integ = Integrator(self.model, rtol=rtol, atol=atol, max_steps=max_steps)
         self.omega = 0.0
-        self.Phi = 0.0
+        self.Phi = self.Phi0 = 0.0      # the rigid body's mesh phase, unwrapped, and at the start
         # the two-knot frequency ramp and torque of an advance, allocated once (a co-simulation step
         # allocates nothing else)
         self._knots, self._pw, self._pT = np.zeros(2), np.zeros(2), np.zeros(2)
@@ -111,6 +111,7 @@ class TwoFlanges:
         omega = checks.real("omega", omega)
         self.integ.reset(t, x, v, phi, omega)
         self.omega, self.Phi = float(omega), float(phi)
+        self.Phi0 = self.Phi
 
     def acceleration(self, Tp, Tgp):
         """d omega~ / dt~ of the rigid body for the torques T~p and T~gp (Tgp: the gear torque referred to the
@@ -164,13 +165,14 @@ class TwoFlanges:
 
     def shafts(self):
         """(pinion angle, pinion speed, gear angle, gear speed) in rad and rad/s (the FlangeScales' omega_n and
-        z_p; angles from the start, where the rigid body's is 0 and phi = Phi0)."""
+        z_p; angles from the start, where the rigid body's is 0)."""
         fs, sigma = self.fs, self.model.params.sigma
         d, dd = self.delta()
         q = fs.eps / (1.0 + sigma)                 # mesh phase per unit of delta~ of the pinion's share
         wz = fs.omega_n / fs.z_p
-        return ((self.Phi + q * d) / fs.z_p, (self.omega + q * dd) * wz,
-                (self.Phi - sigma * q * d) / (fs.n * fs.z_p), (self.omega - sigma * q * dd) * wz / fs.n)
+        P = self.Phi - self.Phi0
+        return ((P + q * d) / fs.z_p, (self.omega + q * dd) * wz,
+                (P - sigma * q * d) / (fs.n * fs.z_p), (self.omega - sigma * q * dd) * wz / fs.n)
 
     def momentum(self):
         """I_p theta_p' + (I_g / n) theta_g' = J theta_r' [kg m^2 rad/s]: what the torques change alone."""
@@ -178,11 +180,11 @@ class TwoFlanges:
         return self.fs.I_p * wp + self.fs.I_g / self.fs.n * wg
 
     def get_state(self) -> dict:
-        return {"integ": self.integ.get_state(), "omega": self.omega, "Phi": self.Phi}
+        return {"integ": self.integ.get_state(), "omega": self.omega, "Phi": self.Phi, "Phi0": self.Phi0}
 
     def set_state(self, st: dict):
         self.integ.set_state(st["integ"])
-        self.omega, self.Phi = float(st["omega"]), float(st["Phi"])
+        self.omega, self.Phi, self.Phi0 = float(st["omega"]), float(st["Phi"]), float(st["Phi0"])
 
 
 def integrate_flanges(params, fs: FlangeScales, x0, v0, omega0, t_knots, Tp, Tgp, phi0=0.0, rtol=1e-10,
