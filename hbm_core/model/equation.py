@@ -166,8 +166,8 @@ class Model:
     Attributes
     ----------
     mean, A, B : series table (see ``hbm_core.model.equation.series``)
-    P : packed constants (zeta, sigma, Tp, r_k, r_da, r_p, r_g, gear-torque unbalance: 0, see
-        :meth:`set_torque_unbalance`)
+    P : packed constants (zeta, sigma, Tp, r_k, r_da, r_p, r_g, and the gear torque's unbalance of two
+        flanges: 0 for Eq. 31a, set by ``set_torque_unbalance``)
     levels : sorted distinct switching levels of x~ (dead zone +-1, x_switch, x_switch_g)
     region_flags : (n_levels + 1, 4) flags (hi, lo, up, gp) of each region, region r
         being ``levels[r-1] <= x < levels[r]``
