@@ -278,8 +278,26 @@ print("HGP-PREBUILD " + json.dumps({"folder": folder, "tag": tag}))
 """
 
 
-def _kernel_tag():
-    """runtime.kernel_tag() of this Python (None without numba): what the compiled kernels depend on."""
+_TAG = """
+import importlib.util, json, sys
+spec = importlib.util.spec_from_file_location("hgp_tag_runtime", sys.argv[1])
+m = importlib.util.module_from_spec(spec)
+spec.loader.exec_module(m)
+print("HGP-TAG " + json.dumps(m.kernel_tag()))
+"""
+
+
+def _kernel_tag(python=None):
+    """runtime.kernel_tag() of this Python, or of the interpreter ``python`` (a child process): what the
+    compiled kernels depend on; None without numba (or where that interpreter cannot say)."""
+    if python is not None:
+        try:
+            r = subprocess.run([python, "-c", _TAG, str(RUNTIME)], capture_output=True, text=True, timeout=120,
+                               env=_clean_env())
+        except (OSError, subprocess.TimeoutExpired):
+            return None
+        line = [ln for ln in r.stdout.splitlines() if ln.startswith("HGP-TAG ")]
+        return json.loads(line[0].split(" ", 1)[1]) if r.returncode == 0 and line else None
     spec = importlib.util.spec_from_file_location("hgp_build_runtime", RUNTIME)
     m = importlib.util.module_from_spec(spec)
     spec.loader.exec_module(m)
@@ -289,19 +307,67 @@ def _kernel_tag():
         return None
 
 
-def _compile_kernels(stage: Path, packages, digest: str) -> tuple:
-    """Compile the bundle's numba kernels once, in a fresh process, exactly as the FMU will import them
-    (runtime.prebuild); returns ({zip name: bytes} of the compiled cache, the kernel tag). The same bundle
-    built again on this machine takes them from the build's kernel cache (kernelcache.py)."""
+def _clean_env():
+    # the kernels are compiled as the FMU will import them: no PYTHON* or NUMBA_* settings of this process
+    return {k: v for k, v in os.environ.items() if not k.startswith(("PYTHON", "NUMBA_"))}
+
+
+#: the CPython versions an FMU ships kernels for, besides the build's (binding.c accepts >= 3.10)
+KERNEL_VERSIONS = ("3.10", "3.11", "3.12", "3.13")
+
+
+def kernel_pythons(explicit=(), discover=True):
+    """The other interpreters to compile kernels with: ``explicit`` (build-fmu --python), then, with
+    ``discover``, pyenv's CPython 3.10-3.13 (``$PYENV_ROOT`` or ~/.pyenv) where numba, numpy and scipy
+    import. One per Python version, none of the build's own. Returns (list of (path, tag), notes): a note
+    per interpreter passed over, with the reason."""
+    own = _kernel_tag()
+    seen = {own["python"]} if own else {f"{sys.version_info[0]}.{sys.version_info[1]}"}
+    found, notes = [], []
+    cands = [(p, True) for p in explicit]
+    if discover:
+        root = os.environ.get("PYENV_ROOT") or os.path.join(os.path.expanduser("~"), ".pyenv")
+        vers = os.path.join(root, "versions")
+        for v in sorted(os.listdir(vers)) if os.path.isdir(vers) else []:
+            if ".".join(v.split(".")[:2]) in KERNEL_VERSIONS:
+                cands.append((os.path.join(vers, v, "bin", "python3"), False))
+    for path, asked in cands:
+        if not os.path.isfile(path):
+            if asked:
+                raise BuildError(f"--python {path}: no such file")
+            continue
+        tag = _kernel_tag(path)
+        if tag is None:
+            why = f"{path}: numba, numpy or scipy does not import there"
+            if asked:
+                raise BuildError(f"--python {why} (install them with {path} -m pip install numba scipy)")
+            notes.append(why)
+        elif tag["python"] not in KERNEL_VERSIONS:
+            if asked:
+                raise BuildError(f"--python {path} is Python {tag['python']}: the FMU runs on CPython "
+                                 f"{KERNEL_VERSIONS[0]}-{KERNEL_VERSIONS[-1]}")
+        elif tag["python"] in seen:
+            if asked:
+                notes.append(f"{path}: Python {tag['python']} has its kernels already")
+        else:
+            seen.add(tag["python"])
+            found.append((path, tag))
+    return found, notes
+
+
+def _compile_kernels(stage: Path, packages, digest: str, python=None, tag=None) -> tuple:
+    """Compile the bundle's numba kernels once, in a fresh process of this Python (or of ``python``, whose
+    ``tag`` is known), exactly as the FMU will import them (runtime.prebuild); returns ({zip name: bytes} of
+    the compiled cache, the kernel tag). The same bundle built again on this machine takes them from the
+    build's kernel cache (kernelcache.py)."""
     from . import kernelcache
-    tag = _kernel_tag()
+    tag = _kernel_tag() if python is None else tag
     hit = kernelcache.load(digest, tag)
     if hit is not None:
         return hit
-    cache = stage.parent / "kernel_cache"
-    env = {k: v for k, v in os.environ.items() if not k.startswith(("PYTHON", "NUMBA_"))}
-    r = subprocess.run([sys.executable, "-c", _PREBUILD, str(stage), str(cache)], capture_output=True, text=True,
-                       env=env)
+    cache = stage.parent / ("kernel_cache" if python is None else f"kernel_cache_{tag['python']}")
+    r = subprocess.run([python or sys.executable, "-c", _PREBUILD, str(stage), str(cache)], capture_output=True,
+                       text=True, env=_clean_env())
     line = [ln for ln in r.stdout.splitlines() if ln.startswith("HGP-PREBUILD ")]
     if r.returncode != 0 or not line:
         raise BuildError(f"compiling the FMU's numerical kernels failed:\n{r.stderr[-3000:]}")
@@ -326,11 +392,12 @@ def copy_package(pkg: str, dest: Path) -> Path:
 
 
 def build_fmu(script: Path, dest: str | os.PathLike, packages=(), key: str | None = None, warm_up: str | None = None,
-              documentation=None, validate: bool = True, quiet: bool = False):
+              documentation=None, validate: bool = True, quiet: bool = False, pythons=()):
     """Build the FMU of a pythonfmu slave script with the project's binary: pythonfmu's model description
     post-processed (see :func:`postprocess`), the binding (built at install) copied, ``packages``
     (folders beside the repository root) and pythonfmu bundled in resources/, their numba kernels
-    compiled and shipped (with ``warm_up``), ``documentation(xml_bytes, interface)`` -> the HTML of
+    compiled and shipped (with ``warm_up``) for this Python and for each of ``pythons`` (``[(path, kernel
+    tag)]``, :func:`kernel_pythons`), ``documentation(xml_bytes, interface)`` -> the HTML of
     documentation/index.html. Returns (path, problems of fmpy's validation)."""
     from pythonfmu.builder import FmuBuilder
     script = Path(script)
@@ -372,7 +439,13 @@ def build_fmu(script: Path, dest: str | os.PathLike, packages=(), key: str | Non
                 f.parent.mkdir(parents=True, exist_ok=True)
                 f.write_bytes(data)
             (stage / "hgp_runtime.json").write_text(json.dumps(manifest), encoding="utf-8")
-            kernels, manifest["kernels"] = _compile_kernels(stage, packages, manifest["digest"])
+            kernels, tag = _compile_kernels(stage, packages, manifest["digest"])
+            tags = [tag] if tag else []
+            for py, ptag in pythons:   # numba's cache files name their Python (.py312.nbi): they sit side by side
+                files, got = _compile_kernels(stage, packages, manifest["digest"], python=py, tag=ptag)
+                kernels.update(f for f in files.items() if not f[0].endswith(".pyc"))
+                tags.append(got)
+            manifest["kernels"] = tags   # every kernel tag the FMU ships compiled kernels for
         # what the binary reads before Python runs: the GUID, and the Python that built the FMU (the third
         # choice of binding.c, used only if it still exists and passes the check there)
         binding_txt = f"guid={guid}\npython={os.path.abspath(sys.executable)}\n"
@@ -421,20 +494,41 @@ def _write_fmu(out, items, xml, so, dll, model_id, runtime_src, manifest, bindin
             put("documentation/index.html", documentation(xml, interface))
 
 
-def build(dest: str | os.PathLike = "dist", validate: bool = True, quiet: bool = False, ssp: bool = False):
+def build(dest: str | os.PathLike = "dist", validate: bool = True, quiet: bool = False, ssp: bool = False,
+          pythons=(), discover: bool = True):
     """Build, post-process and validate HypoidGearPair.fmu (and, with ``ssp``, HypoidGearPair.ssp beside
-    it: the FMU with a parameter set that starts it on the HBM orbit); returns (path, problems)."""
+    it: the FMU with a parameter set that starts it on the HBM orbit); returns (path, problems).
+
+    The numba kernels are compiled and shipped for this Python and for each other CPython 3.10-3.13 in
+    ``pythons`` and, with ``discover``, in pyenv, that has numba (:func:`kernel_pythons`): the first use
+    under one of them loads them instead of compiling for a minute."""
     from hbm_core import __version__
     from .fmudoc import render
+    others, notes = kernel_pythons(pythons, discover)
+    if not quiet:
+        for py, tag in others:
+            print(f"kernels also for Python {tag['python']} ({py})")
+        for n in notes:
+            print(f"no kernels for {n}")
     out, problems = build_fmu(SCRIPT, dest, PACKAGES, key=f"{PACKAGES[0]}-{__version__}",
                               warm_up="fmu_src.cosim:warm_up", documentation=render, validate=validate,
-                              quiet=quiet)
+                              quiet=quiet, pythons=others)
     if ssp:
         from .ssp import write_hbm_ssp
         path = write_hbm_ssp(out, Path(dest) / f"{out.stem}.ssp")
         if not quiet:
             print(f"built {path.resolve()} (SSP 1.0: the FMU and the parameter set hbm_start.ssv)")
     return out, problems
+
+
+def add_python_options(ap):
+    """build-fmu's and build_fmu.py's options for the interpreters the kernels are compiled with."""
+    ap.add_argument("--python", action="append", default=[], metavar="PY",
+                    help="also ship the numerical kernels compiled for this CPython 3.10-3.13 interpreter (with "
+                         "numba, numpy and scipy; repeatable); pyenv's are found without it")
+    ap.add_argument("--no-discover", action="store_true",
+                    help="do not look for pyenv's CPython 3.10-3.13 with numba (default: look, and ship kernels "
+                         "for each found)")
 
 
 def build_speed_source(dest: str | os.PathLike, validate: bool = True, quiet: bool = True):
@@ -451,10 +545,12 @@ def main(argv=None):
     ap.add_argument("--no-validate", action="store_true", help="skip fmpy's validation")
     ap.add_argument("--ssp", action="store_true", help="also write HypoidGearPair.ssp (SSP 1.0: the FMU and a "
                     "parameter set that starts it on the HBM orbit, in physical units)")
+    add_python_options(ap)
     ap.add_argument("-q", "--quiet", action="store_true")
     a = ap.parse_args(argv)
     try:
-        _, problems = build(a.out, not a.no_validate, a.quiet, ssp=a.ssp)
+        _, problems = build(a.out, not a.no_validate, a.quiet, ssp=a.ssp, pythons=a.python,
+                            discover=not a.no_discover)
     except BuildError as exc:
         print(f"build_fmu.py: error: {exc}", file=sys.stderr)
         return 2

@@ -371,15 +371,14 @@ def setup_notice(resources):
         import hashlib
         import numba  # noqa: F401  (without numba nothing is compiled: _numba_note says what that costs)
         tag = kernel_tag()
-        shipped = MANIFEST.get("kernels")
+        shipped = shipped_tags()
         tag_id = hashlib.sha256(json.dumps(tag, sort_keys=True).encode()).hexdigest()[:16]
-        if shipped == tag or os.path.exists(os.path.join(folder, f".compiled-{tag_id}")):
+        if tag in shipped or os.path.exists(os.path.join(folder, f".compiled-{tag_id}")):
             return ""   # the shipped kernels load, or an earlier process compiled them here
     except Exception:   # noqa: BLE001
         return ""
     _announced = True
-    why = (f"the FMU ships kernels for numba {shipped['numba']}, Python {shipped['python']}, CPU "
-           f"{shipped['cpu'][1]}" if shipped else "the FMU ships no compiled kernels")
+    why = (f"the FMU ships kernels for {_tags_text(shipped)}" if shipped else "the FMU ships no compiled kernels")
     return (f"first use of this FMU with numba {tag['numba']}, Python {tag['python']}, CPU {tag['cpu'][1]} "
             f"({why}): compiling the numerical kernels now, once, which takes {COMPILE_TIME}; they are cached in "
             f"{folder}, and later processes load them in about a second")
@@ -399,6 +398,17 @@ def _numba_note():
                                     f"{MANIFEST.get('no_numba_cost', 'several times slower')}; install it with: "
                                     f"{sys.executable} -m pip install numba"))
         return False
+
+
+def shipped_tags():
+    """The kernel tags (kernel_tag()) the FMU ships compiled kernels for: the build's Python first, then each
+    other CPython the build compiled them with (build-fmu --python; pyenv's)."""
+    k = MANIFEST.get("kernels")
+    return [k] if isinstance(k, dict) else [t for t in (k or []) if isinstance(t, dict)]
+
+
+def _tags_text(tags):
+    return "; ".join(f"numba {t['numba']}, Python {t['python']}, CPU {t['cpu'][1]}" for t in tags)
 
 
 def kernel_tag():
@@ -446,7 +456,7 @@ def _warm_up(folder, spec, resources=None):
                 return True
     except (OSError, ValueError, AttributeError):
         pass   # no marker, an older one, or the cache files changed since: load (or compile) them
-    shipped = MANIFEST.get("kernels")
+    shipped = shipped_tags()
     mod, fn = spec.split(":")
     t0 = time.perf_counter()
     try:
@@ -459,7 +469,7 @@ def _warm_up(folder, spec, resources=None):
                 os.remove(f)
             except OSError:
                 pass
-        restored = _restore_shipped_kernels(resources, folder) if shipped == tag else 0
+        restored = _restore_shipped_kernels(resources, folder) if tag in shipped else 0
         try:
             _reload_bundled()
             getattr(import_bundled(mod), fn)()
@@ -476,12 +486,11 @@ def _warm_up(folder, spec, resources=None):
         _write_marker(marker, folder, dt)
         return True
     dt = time.perf_counter() - t0
-    if shipped == tag:
+    if tag in shipped:
         _setup_log.append((OK, f"loaded the numerical kernels compiled at build (numba {tag['numba']}, Python "
                                f"{tag['python']}, CPU {tag['cpu'][1]}) in {dt:.1f} s"))
     else:
-        why = "" if not shipped else (f"; the FMU ships kernels for numba {shipped['numba']}, Python "
-                                      f"{shipped['python']}, CPU {shipped['cpu'][1]}, this is numba {tag['numba']}, "
+        why = "" if not shipped else (f"; the FMU ships kernels for {_tags_text(shipped)}, this is numba {tag['numba']}, "
                                       f"Python {tag['python']}, CPU {tag['cpu'][1]}")
         # a Warning, unless setup_notice gave it before the compiling began (one Warning for one event)
         _setup_log.append((OK if _announced else WARNING,

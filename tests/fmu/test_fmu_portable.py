@@ -266,6 +266,37 @@ def test_cpython_313(master, unzipdir, vr, ref_rest, py313_no_numba, tmp_path):
     _same(out, ref_rest)
 
 
+def test_an_fmu_built_with_the_kernels_of_312_loads_them_there_and_compiles_nothing(master, vr, ref, py312,
+                                                                                       tmp_path):
+    """build-fmu --python PY312: the FMU ships the kernels of both Pythons (its manifest lists both tags,
+    numba's cache files side by side); its first use under 3.12 with a fresh cache folder loads the shipped
+    kernels (OK), compiles and announces nothing, logs no Warning, and x(t) equals the build venv's."""
+    from hbm_core.cli import main
+    assert main(["build-fmu", "--out", str(tmp_path / "dist"), "--python", py312, "--no-discover", "-q"]) == 0
+    d = extract(str(tmp_path / "dist" / "HypoidGearPair.fmu"), str(tmp_path / "fmu"))
+    tags = json.load(open(os.path.join(d, "resources", "hgp_runtime.json")))["kernels"]
+    assert [t["python"] for t in tags] == [f"{sys.version_info[0]}.{sys.version_info[1]}", "3.12"], tags
+    assert glob.glob(os.path.join(d, "resources", "hbm_core", "**", "*.py312.nbi"), recursive=True)
+    rc, out, log, err = run_c(master, d, _run(vr), env=_env(HBM_CORE_PYTHON=py312, HBM_CORE_FMU_CACHE=tmp_path / "c"))
+    assert rc == 0 and "run ok" in out, err[-3000:]
+    loaded = [m for m in log if "loaded the numerical kernels compiled at build" in m]
+    assert len(loaded) == 1 and " ok " in loaded[0] and "Python 3.12" in loaded[0], log
+    assert not [m for m in log if " warning " in m or "compiling the numerical kernels now" in m
+                or "compiled the numerical kernels once" in m], log
+    _same(out, ref)
+
+
+def test_build_fmu_refuses_a_python_it_cannot_compile_with_in_one_line(py313_no_numba, tmp_path, capsys):
+    """--python that does not exist, or has no numba: exit 2, one line naming it, before any building."""
+    from hbm_core.cli import main
+    for py, words in ((str(tmp_path / "nope" / "python3"), "no such file"),
+                      (py313_no_numba, "numba, numpy or scipy does not import there")):
+        assert main(["build-fmu", "--out", str(tmp_path / "d"), "--python", py, "-q"]) == 2
+        err = capsys.readouterr().err.strip().splitlines()
+        assert len(err) == 1 and py in err[0] and words in err[0], err
+    assert not list((tmp_path / "d").glob("*.fmu"))
+
+
 def test_the_build_venv_renamed_away_falls_to_python3_on_path(master, unzipdir, vr, ref, py312, py312_cache,
                                                               tmp_path):
     """The Python recorded at build no longer exists: the FMU says so and takes python3 on PATH."""
