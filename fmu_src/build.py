@@ -329,7 +329,8 @@ def kernel_pythons(explicit=(), discover=True):
         root = os.environ.get("PYENV_ROOT") or os.path.join(os.path.expanduser("~"), ".pyenv")
         vers = os.path.join(root, "versions")
         for v in sorted(os.listdir(vers)) if os.path.isdir(vers) else []:
-            if ".".join(v.split(".")[:2]) in KERNEL_VERSIONS:
+            minor = ".".join(v.split(".")[:2])
+            if minor in KERNEL_VERSIONS and minor not in seen:
                 cands.append((os.path.join(vers, v, "bin", "python3"), False))
     for path, asked in cands:
         if not os.path.isfile(path):
