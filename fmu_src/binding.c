@@ -285,7 +285,9 @@ static const char *CHECK =
     "import sysconfig, site\n"
     "cv = sysconfig.get_config_var\n"
     "if os.name == 'nt':\n"
-    "    libs = [p for p in [os.path.join(sys.base_prefix, 'python3.dll')] if os.path.isfile(p)]\n"
+    "    v = 'python%d%d.dll' % sys.version_info[:2]\n"
+    "    libs = [os.path.join(sys.base_prefix, n) for n in (v, 'python3.dll')]\n"
+    "    libs = [p for p in libs if os.path.isfile(p)]\n"
     "else:\n"
     "    libs = [os.path.join(cv('LIBDIR') or '', n) for n in (cv('INSTSONAME'), cv('LDLIBRARY')) if n]\n"
     "    libs = [p for p in libs if '.so' in os.path.basename(p) and os.path.isfile(p)]\n"
@@ -473,10 +475,12 @@ static int start_candidate(Candidate *c) {
     hgp_setenv("PYTHONNOUSERSITE", "1");
     /* UTF-8 mode: in a C host the locale is often C (ASCII), and a Python in a folder with non-ASCII
      * characters would fail on its own paths (the check printed them in UTF-8: -X utf8). Py_InitializeEx
-     * reads the legacy flag Py_UTF8Mode, not PYTHONUTF8; Windows has UTF-8 file names anyway (and
-     * python3.dll does not export the flag). */
+     * reads the legacy flag Py_UTF8Mode, not PYTHONUTF8. Not on Windows: its file names are Unicode
+     * anyway, and UTF-8 mode there would change open()'s default encoding. */
+#ifndef _WIN32
     int *utf8_mode = (int *)hgp_sym(h, "Py_UTF8Mode");
     if (utf8_mode) *utf8_mode = 1;
+#endif
     Py_InitializeEx(0);
     restore_python_env();
     if (!Py_IsInitialized()) {

@@ -203,7 +203,7 @@ MINGW = "x86_64-w64-mingw32-gcc"
 
 def compile_win64(out) -> Path:
     """Cross-compile binding.c into a win64 DLL (mingw-w64): it needs only KERNEL32 and msvcrt, and finds
-    python3.dll (the stable ABI's) of a CPython >= 3.10 at run time."""
+    the python3X.dll of a CPython >= 3.10 at run time."""
     cc = shutil.which(MINGW)
     if not cc:
         raise BuildError(f"no {MINGW} (Debian: apt-get install mingw-w64) to build binaries/win64")

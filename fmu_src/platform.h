@@ -36,9 +36,18 @@ typedef SRWLOCK hgp_lock_t;
 static void hgp_lock(hgp_lock_t *l) { AcquireSRWLockExclusive(l); }
 static void hgp_unlock(hgp_lock_t *l) { ReleaseSRWLockExclusive(l); }
 
+/* path: the versioned python3X.dll the check names (UTF-8: the check runs with -X utf8). Not python3.dll,
+ * the stable ABI's forwarder: its exports are resolved by loading python3X.dll through the default search
+ * order, which finds it only with the Python's folder on PATH. LOAD_WITH_ALTERED_SEARCH_PATH (an absolute
+ * path) searches the DLL's own folder for its imports (vcruntime140.dll) instead of the host's; the
+ * extension modules later import python3X.dll by name and get this one, already loaded. */
 static void *hgp_load_global(const char *path, char *err, size_t n) {
-    /* python3.dll (the stable ABI's forwarder) finds python3X.dll beside itself */
-    HMODULE h = LoadLibraryExA(path, NULL, LOAD_WITH_ALTERED_SEARCH_PATH);
+    wchar_t wpath[4096];
+    if (!MultiByteToWideChar(CP_UTF8, MB_ERR_INVALID_CHARS, path, -1, wpath, 4096)) {
+        snprintf(err, n, "its path is not UTF-8 or too long (error %lu)", (unsigned long)GetLastError());
+        return NULL;
+    }
+    HMODULE h = LoadLibraryExW(wpath, NULL, LOAD_WITH_ALTERED_SEARCH_PATH);
     if (!h) snprintf(err, n, "LoadLibrary error %lu", (unsigned long)GetLastError());
     return (void *)h;
 }

@@ -6,7 +6,8 @@
  * (the Py_INCREF / PyTuple_GET_ITEM / PyUnicode_Check macros of Python.h read object layouts that differ
  * between versions and builds: here they are the functions Py_IncRef, PyTuple_GetItem and
  * PyObject_IsInstance with the exported type objects). All are in the stable ABI (Py_LIMITED_API
- * 3.10), so that on Windows they come from python3.dll, the stable ABI's forwarder. */
+ * 3.10), which every Windows python3X.dll exports too (binding.c loads that one, not the forwarder
+ * python3.dll: platform.h says why). */
 #ifndef HGP_PYAPI_H
 #define HGP_PYAPI_H
 
