@@ -76,9 +76,28 @@ def baseline_branch(baseline_params):
 
 
 @pytest.fixture(scope="session")
-def fmu_path(tmp_path_factory):
+def fmu_path(tmp_path_factory, build_cache):
     from fmu_src.build import build
-    path, problems = build(tmp_path_factory.mktemp("dist"), validate=True, quiet=True)
+    import contextlib
+    import os
+    lock = contextlib.nullcontext()
+    if os.environ.get("PYTEST_XDIST_WORKER"):
+        # one worker builds at a time: the first compiles the kernels and stores them in the shared cache, the
+        # others take them from there, so every worker's FMU ships the same kernel bytes as the cache holds
+        # (two compiles of the same sources need not be byte-identical)
+        import fcntl
+
+        @contextlib.contextmanager
+        def _held(path):
+            with open(path, "a") as fh:
+                fcntl.flock(fh, fcntl.LOCK_EX)
+                try:
+                    yield
+                finally:
+                    fcntl.flock(fh, fcntl.LOCK_UN)
+        lock = _held(build_cache.parent / "fmu_build.lock")
+    with lock:
+        path, problems = build(tmp_path_factory.mktemp("dist"), validate=True, quiet=True)
     assert problems == []
     return str(path)
 

@@ -10,6 +10,7 @@
 5. a deterministic GUID and documentation/index.html.
 """
 
+import json
 import math
 import os
 import zipfile
@@ -676,7 +677,10 @@ def test_guid_is_the_model_descriptions_and_the_same_on_every_build(fmu_path, tm
         assert a.namelist() == b.namelist()
         kern = [n for n in a.namelist() if n.endswith((".nbi", ".nbc"))]
         assert kern and all(a.read(n) == b.read(n) for n in a.namelist() if n.startswith("resources/"))
-        (entry,) = list(build_cache.glob("*.zip"))
+        # this Python's entry (the cache is shared by the session's workers, and a build with --python adds
+        # another Python's)
+        manifest = json.loads(a.read("resources/hgp_runtime.json"))
+        entry = build_cache / (kernelcache.key(manifest["digest"], manifest["kernels"][0]) + ".zip")
         with zipfile.ZipFile(entry) as c:
             cached = {n: c.read(n) for n in c.namelist() if n != "cache.json"}
         assert cached == {n: a.read(n) for n in a.namelist() if n in cached} and set(kern) <= set(cached)
