@@ -98,8 +98,36 @@ def fmu_path(tmp_path_factory, build_cache):
         lock = _held(build_cache.parent / "fmu_build.lock")
     with lock:
         path, problems = build(tmp_path_factory.mktemp("dist"), validate=True, quiet=True)
+        _keep_cache_entry(path, build_cache, tmp_path_factory.mktemp("fmu_path_cache"))
     assert problems == []
     return str(path)
+
+
+#: a kernel cache holding only the session FMU's entry (fmu_path_cache), for the test that builds it again:
+#: the shared cache keeps its 8 newest entries (fmu_src/kernelcache.py), and the suite's other builds (other
+#: sources, other Pythons) may push this one out before that test runs
+FMU_PATH_CACHE = []
+
+
+def _keep_cache_entry(fmu, cache, dest):
+    import json
+    import shutil
+    import zipfile
+    from fmu_src import kernelcache
+    with zipfile.ZipFile(fmu) as z:
+        manifest = json.loads(z.read("resources/hgp_runtime.json"))
+    name = kernelcache.key(manifest["digest"], manifest["kernels"][0]) + ".zip"
+    if (cache / name).is_file():
+        shutil.copy2(cache / name, dest / name)
+        FMU_PATH_CACHE.append(dest)
+
+
+@pytest.fixture(scope="session")
+def fmu_path_cache(fmu_path):
+    """A kernel cache folder holding exactly the entry the session FMU's kernels came from."""
+    if not FMU_PATH_CACHE:
+        pytest.fail("the session FMU's kernels are not in the build's kernel cache")
+    return FMU_PATH_CACHE[0]
 
 
 @pytest.fixture(scope="session")

@@ -10,7 +10,6 @@
 5. a deterministic GUID and documentation/index.html.
 """
 
-import json
 import math
 import os
 import zipfile
@@ -662,29 +661,30 @@ def test_mesh_force_and_torques_on_the_hbm_orbit_fmpy_and_c_master(master, unzip
 
 
 # ----------------------------------------------------------------------------- 5. GUID, documentation
-def test_guid_is_the_model_descriptions_and_the_same_on_every_build(fmu_path, tmp_path, md, build_cache):
+def test_guid_is_the_model_descriptions_and_the_same_on_every_build(fmu_path, tmp_path, md, fmu_path_cache,
+                                                                   monkeypatch):
     """A second build of the same source has the same GUID (before: uuid1, new on every build), which is
     uuid5 of the model description without guid and date; a changed description changes it. The second
     build ships the first one's compiled kernels, byte for byte, from the build's kernel cache (one entry,
-    holding exactly those files), and the same resources."""
+    holding exactly those files: the folder fmu_path_cache holds only the session FMU's entry), and the
+    same resources."""
     from fmu_src import kernelcache
     from fmu_src.build import build, model_guid
     root = _root(fmu_path)
     assert md.guid == model_guid(root)
+    monkeypatch.setenv("HBM_CORE_BUILD_CACHE", str(fmu_path_cache))
     again, problems = build(tmp_path, validate=True, quiet=True)
     assert problems == [] and read_model_description(str(again)).guid == md.guid
     with zipfile.ZipFile(fmu_path) as a, zipfile.ZipFile(again) as b:
         assert a.namelist() == b.namelist()
         kern = [n for n in a.namelist() if n.endswith((".nbi", ".nbc"))]
-        assert kern and all(a.read(n) == b.read(n) for n in a.namelist() if n.startswith("resources/"))
-        # this Python's entry (the cache is shared by the session's workers, and a build with --python adds
-        # another Python's)
-        manifest = json.loads(a.read("resources/hgp_runtime.json"))
-        entry = build_cache / (kernelcache.key(manifest["digest"], manifest["kernels"][0]) + ".zip")
+        differ = [n for n in a.namelist() if n.startswith("resources/") and a.read(n) != b.read(n)]
+        assert kern and not differ, differ
+        (entry,) = list(fmu_path_cache.glob("*.zip"))
         with zipfile.ZipFile(entry) as c:
             cached = {n: c.read(n) for n in c.namelist() if n != "cache.json"}
         assert cached == {n: a.read(n) for n in a.namelist() if n in cached} and set(kern) <= set(cached)
-    assert kernelcache.folder() == str(build_cache)
+    assert kernelcache.folder() == str(fmu_path_cache)
     root.set("generationDateAndTime", "2001-01-01T00:00:00Z")
     assert model_guid(root) == md.guid
     root.find("ModelVariables")[0].set("description", "changed")
