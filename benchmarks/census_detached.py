@@ -25,19 +25,9 @@ import numpy as np  # noqa: E402
 
 import hbm_core as hc  # noqa: E402
 
-B = hc.baseline()
-
-
-def random_params(rng):
-    """The distribution of tests/unit/frf/test_detached_branches.py (random_params there)."""
-    f = lambda: float(np.exp(rng.uniform(np.log(0.5), np.log(2.0))))  # noqa: E731
-    lp, lg = B.lambda_pd[0] * f(), B.lambda_gd[0] * f()
-    asym = rng.random() < 0.3
-    return B.replace(Tp=B.Tp * f(), zeta=B.zeta * f(), sigma=B.sigma * f(),
-                     r_k=float(np.exp(rng.uniform(np.log(0.25), np.log(4.0)))),
-                     k_d=tuple(c * f() for c in B.k_d), k_c=tuple(c * f() for c in B.k_c),
-                     lambda_pd=(lp, 0.0), lambda_pc=(lp * f() if asym else lp, 0.0),
-                     lambda_gd=(lg, 0.0), lambda_gc=(lg * f() if asym else lg, 0.0), e=(0.0, B.e[1] * f()))
+# the random check's own distribution, not a copy of it: the test module (it imports only pytest and hbm_core)
+sys.path.insert(0, os.path.join(os.path.dirname(os.path.dirname(os.path.abspath(__file__))), "tests", "unit", "frf"))
+from test_detached_branches import random_params  # noqa: E402
 
 
 def one(seed, mode):
