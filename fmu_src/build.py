@@ -324,15 +324,17 @@ def kernel_pythons(explicit=(), discover=True):
     own = _kernel_tag()
     seen = {own["python"]} if own else {f"{sys.version_info[0]}.{sys.version_info[1]}"}
     found, notes = [], []
-    cands = [(p, True) for p in explicit]
+    cands = [(p, True, None) for p in explicit]
     if discover:
         root = os.environ.get("PYENV_ROOT") or os.path.join(os.path.expanduser("~"), ".pyenv")
         vers = os.path.join(root, "versions")
         for v in sorted(os.listdir(vers)) if os.path.isdir(vers) else []:
             minor = ".".join(v.split(".")[:2])
             if minor in KERNEL_VERSIONS and minor not in seen:
-                cands.append((os.path.join(vers, v, "bin", "python3"), False))
-    for path, asked in cands:
+                cands.append((os.path.join(vers, v, "bin", "python3"), False, minor))
+    for path, asked, minor in cands:
+        if not asked and minor in seen:
+            continue    # a --python of this minor has its kernels already: pyenv's is not a candidate
         if not os.path.isfile(path):
             if asked:
                 raise BuildError(f"--python {path}: no such file")

@@ -297,6 +297,22 @@ def test_build_fmu_refuses_a_python_it_cannot_compile_with_in_one_line(py313_no_
     assert not list((tmp_path / "d").glob("*.fmu"))
 
 
+def test_a_python_given_covers_its_minor_and_pyenvs_of_it_are_not_tried(py312, tmp_path, monkeypatch):
+    """--python of a 3.12 venv with numba: kernels for 3.12 from it; a pyenv 3.12 without numba beside it is
+    not a candidate (no "no kernels for" note about a minor that has them), while a pyenv 3.10 without numba
+    still gets its note."""
+    from fmu_src.build import kernel_pythons
+    for v in ("3.12.9", "3.10.4"):
+        exe = tmp_path / "versions" / v / "bin" / "python3"
+        exe.parent.mkdir(parents=True)
+        exe.write_text("#!/bin/sh\nexit 1\n")
+        exe.chmod(0o755)
+    monkeypatch.setenv("PYENV_ROOT", str(tmp_path))
+    found, notes = kernel_pythons([py312], discover=True)
+    assert [(p, t["python"]) for p, t in found] == [(py312, "3.12")]
+    assert len(notes) == 1 and "3.10.4" in notes[0] and "does not import" in notes[0], notes
+
+
 def test_the_build_venv_renamed_away_falls_to_python3_on_path(master, unzipdir, vr, ref, py312, py312_cache,
                                                               tmp_path):
     """The Python recorded at build no longer exists: the FMU says so and takes python3 on PATH."""
