@@ -3,13 +3,16 @@ with numba on the host), the time from fmi2Instantiate to the end of the first f
 init = hbm run at omega = 0.6, in the C host (tests/fmi2_master.c, environment: PATH only) and in fmpy.
 Every run extracts the FMU to a new temporary folder, as fmpy's simulate_fmu does.
 
-    python benchmarks/bench_fmu_coldstart.py [--runs 5] [--fresh] [--fresh-home] [--python PY] [--out results.json]
+    python benchmarks/bench_fmu_coldstart.py [--runs 5] [--fresh] [--fresh-home] [--python PY ...] [--fmu F]
+                                             [--out results.json]
 
 --fresh uses a new cache folder (HBM_CORE_FMU_CACHE): the first run copies the bundle there and loads the
 kernels shipped in the FMU (or compiles them, on another numba, Python or CPU); that run's time and its
 log lines are reported separately. --fresh-home gives every C run a new, empty HOME (and no cache
 folder): each is a first use on this machine (the target: <= 5 s to the first init = hbm step).
---python runs the C host on that Python (HBM_CORE_PYTHON), e.g. a venv of another CPython.
+--python runs the C host on that Python (HBM_CORE_PYTHON), e.g. a venv of another CPython; given several
+times (with --fresh-home), the Pythons take turns in each round. --fmu times that FMU (e.g. one built with
+`hbm-core build-fmu --python PY ...`, which ships kernels for each) instead of building one.
 """
 
 import argparse
@@ -88,27 +91,39 @@ def main(argv=None):
     ap.add_argument("--runs", type=int, default=5)
     ap.add_argument("--fresh", action="store_true", help="start from an empty kernel cache (the first run compiles)")
     ap.add_argument("--fresh-home", action="store_true", help="every C run with a new empty HOME (first use)")
-    ap.add_argument("--python", help="the C host's Python (HBM_CORE_PYTHON)")
+    ap.add_argument("--python", action="append", default=[],
+                    help="the C host's Python (HBM_CORE_PYTHON); repeatable, the Pythons take turns")
+    ap.add_argument("--fmu", help="time this FMU instead of building one")
     ap.add_argument("--out")
     a = ap.parse_args(argv)
     from fmu_src.build import build
     from fmu_helpers import c_master
     tmp = tempfile.mkdtemp(prefix="bench_cold_")
-    fmu, _ = build(tmp, validate=False, quiet=True)
+    fmu = a.fmu or build(tmp, validate=False, quiet=True)[0]
     master = c_master(tmp)
     env = {"PATH": os.environ.get("PATH", "")}
     if a.fresh:
         env["HBM_CORE_FMU_CACHE"] = os.path.join(tmp, "cache")
-    if a.python:
-        env["HBM_CORE_PYTHON"] = a.python
+    if len(a.python) == 1:
+        env["HBM_CORE_PYTHON"] = a.python[0]
     if a.fresh_home:
-        homes = [tempfile.mkdtemp(prefix="home_", dir=tmp) for _ in range(a.runs + 1)]
-        runs = [c_run(master, str(fmu), dict(env, HOME=h)) for h in homes]
-        out = {"load_before": os.getloadavg()[0], "fresh_home": True, "python": a.python,
-               "c_host_fresh_home_runs_s": [r[0] for r in runs], "log_first": runs[0][1],
-               "c_host_fresh_home_median_s": statistics.median(r[0] for r in runs),
-               "c_host_fresh_home_max_s": max(r[0] for r in runs), "load_after": os.getloadavg()[0]}
+        pythons = a.python or [None]
+        runs = {py: [] for py in pythons}
+        load_before = os.getloadavg()[0]
+        for _ in range(a.runs):                       # rounds: each Python once per round
+            for py in pythons:
+                e = dict(env, HOME=tempfile.mkdtemp(prefix="home_", dir=tmp))
+                if py:
+                    e["HBM_CORE_PYTHON"] = py
+                runs[py].append(c_run(master, str(fmu), e))
+        out = {"load_before": load_before, "fresh_home": True, "fmu": a.fmu, "per_python": {
+            str(py): {"c_host_fresh_home_runs_s": [r[0] for r in rs], "log_first": rs[0][1],
+                      "c_host_fresh_home_median_s": statistics.median(r[0] for r in rs),
+                      "c_host_fresh_home_max_s": max(r[0] for r in rs)} for py, rs in runs.items()},
+               "load_after": os.getloadavg()[0]}
         return report("fmu_coldstart", out, a.out)
+    if len(a.python) > 1:
+        ap.error("several --python only with --fresh-home")
     fenv = dict(os.environ, **{k: v for k, v in env.items() if k != "PATH"})
     fenv.pop("HBM_CORE_NO_JIT", None)
     out = {"load_before": os.getloadavg()[0], "fresh_cache": a.fresh}

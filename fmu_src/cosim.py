@@ -626,10 +626,13 @@ def native_functions():
     return None if _NATIVE is None else tuple(f.address for f in _NATIVE)
 
 
-def warm_up():
-    """Compile (or load from numba's cache) every kernel the FMU uses: a start from rest, steps with
-    impacts, the outputs, the native entry points and an HBM start. Returns False when there is nothing
-    to compile (no numba)."""
+def warm_up(everything=True):
+    """Compile (or load from numba's cache) the kernels the FMU uses: a start from rest, steps with impacts,
+    the outputs and the native entry points (every run needs them), and, with ``everything``, an HBM start.
+    The runtime passes ``everything=False`` when the kernels must be compiled on this machine (none shipped
+    for its numba, Python and CPU): then only what every run needs is compiled at fmi2Instantiate, and the
+    HBM start's kernels (about half the compile time, measured in docs/performance.md) compile at the first
+    init = hbm start, in the run that needs them. Returns False when there is nothing to compile (no numba)."""
     if not HAVE_NUMBA:
         return False
     from hbm_core.model.params import baseline
@@ -643,7 +646,8 @@ def warm_up():
     for k in range(12):
         sim.output(k)
     native_functions()
-    start_state(p, 0.6)
+    if everything:
+        start_state(p, 0.6)
     return True
 
 

@@ -348,9 +348,10 @@ def _setup(resources):
 
 
 _folder = None
-#: what compiling the kernels takes in an FMU host: 25-80 s on the 2-core development machine, idle to
-#: busy (docs/fmu.md "Start and speed"; docs/performance.md "A portable FMU")
-COMPILE_TIME = "25-80 s on a 2-core machine, idle to busy"
+#: what compiling the kernels every run needs takes in an FMU host, and the HBM start's at its first use, on the
+#: 2-core development machine, idle to busy (docs/performance.md "Kernels for every CPython")
+COMPILE_TIME = "12-40 s on a 2-core machine, idle to busy"
+HBM_COMPILE_TIME = "12-40 s more"
 _announced = False
 
 
@@ -380,11 +381,13 @@ def setup_notice(resources):
     _announced = True
     why = (f"the FMU ships kernels for {_tags_text(shipped)}" if shipped else "the FMU ships no compiled kernels")
     return (f"first use of this FMU with numba {tag['numba']}, Python {tag['python']}, CPU {tag['cpu'][1]} "
-            f"({why}): compiling the numerical kernels now, once, which takes {COMPILE_TIME}; they are cached in "
-            f"{folder}, and later processes load them in about a second")
+            f"({why}): compiling the time-stepping kernels now, once, which takes {COMPILE_TIME}, and the first "
+            f"init = hbm start compiles its own ({HBM_COMPILE_TIME}); they are cached in {folder}, and later "
+            f"processes load them in about a second")
 
 
 _compiled = False
+_prebuilding = False
 
 
 def _numba_note():
@@ -458,10 +461,14 @@ def _warm_up(folder, spec, resources=None):
         pass   # no marker, an older one, or the cache files changed since: load (or compile) them
     shipped = shipped_tags()
     mod, fn = spec.split(":")
+    # shipped kernels: load them all (seconds); to be compiled here: only what every run needs now, the rest
+    # (the HBM start's) at its first use (warm_up's docstring)
+    everything = tag in shipped or _prebuilding
     t0 = time.perf_counter()
     try:
-        if getattr(import_bundled(mod), fn)() is False:
-            return False  # nothing to compile (numba disabled)
+        with _Compiles() as compiles:
+            if getattr(import_bundled(mod), fn)(everything) is False:
+                return False  # nothing to compile (numba disabled)
     except Exception as exc:
         damaged = _kernel_files(folder)
         for f in damaged:
@@ -472,7 +479,7 @@ def _warm_up(folder, spec, resources=None):
         restored = _restore_shipped_kernels(resources, folder) if tag in shipped else 0
         try:
             _reload_bundled()
-            getattr(import_bundled(mod), fn)()
+            getattr(import_bundled(mod), fn)(everything)
         except Exception as exc2:
             _setup_log.append((WARNING, f"the numerical kernels cached in {folder} cannot be loaded or compiled "
                                         f"({type(exc2).__name__}: {str(exc2)[:200]}): delete that folder and run "
@@ -489,15 +496,48 @@ def _warm_up(folder, spec, resources=None):
     if tag in shipped:
         _setup_log.append((OK, f"loaded the numerical kernels compiled at build (numba {tag['numba']}, Python "
                                f"{tag['python']}, CPU {tag['cpu'][1]}) in {dt:.1f} s"))
+    elif not compiles.count:   # compiled by an earlier process here (the marker changed with the kernels added since)
+        _setup_log.append((OK, f"loaded the numerical kernels compiled on this machine earlier (numba {tag['numba']}, "
+                               f"Python {tag['python']}, CPU {tag['cpu'][1]}; cached in {folder}) in {dt:.1f} s"))
     else:
         why = "" if not shipped else (f"; the FMU ships kernels for {_tags_text(shipped)}, this is numba {tag['numba']}, "
                                       f"Python {tag['python']}, CPU {tag['cpu'][1]}")
         # a Warning, unless setup_notice gave it before the compiling began (one Warning for one event)
         _setup_log.append((OK if _announced else WARNING,
-                           f"first use of this FMU on this machine: compiled the numerical kernels once, "
-                           f"in {dt:.1f} s (cached in {folder}; later processes load them from there){why}"))
+                           f"first use of this FMU on this machine: compiled the time-stepping kernels once, "
+                           f"in {dt:.1f} s (cached in {folder}; later processes load them from there; an init = hbm "
+                           f"start compiles its own at its first use){why}"))
     _write_marker(marker, folder, dt)
     return True
+
+
+class _Compiles:
+    """Counts numba's compilations (not its cache loads: numba signals only the first) while active."""
+
+    def __enter__(self):
+        self.count, self._listener = 0, None
+        try:
+            from numba.core import event
+        except Exception:   # noqa: BLE001 - no numba: nothing compiles
+            return self
+        outer = self
+
+        class _Listener(event.Listener):
+            def on_start(self, ev):
+                pass
+
+            def on_end(self, ev):
+                outer.count += 1
+
+        self._listener = _Listener()
+        event.register("numba:compile", self._listener)
+        return self
+
+    def __exit__(self, *exc):
+        if self._listener is not None:
+            from numba.core import event
+            event.unregister("numba:compile", self._listener)
+        return False
 
 
 def _restore_shipped_kernels(resources, folder):
@@ -541,7 +581,9 @@ def _reload_bundled():
 def prebuild(resources, cache):
     """At build (fmu_src/build.py, in a fresh process): install the bundle into cache and compile its
     kernels there; returns (the installed folder, the kernel tag)."""
+    global _prebuilding
     os.environ["HBM_CORE_FMU_CACHE"] = cache
+    _prebuilding = True    # every kernel, to be shipped
     _setup(resources)
     folder = _finder.folder if _finder else resources
     return folder, (kernel_tag() if _compiled else None)

@@ -28,6 +28,7 @@ from pythonfmu.enums import Fmi2Status
 from hbm_core import __version__
 from hbm_core.common import checks
 from hbm_core.common.errors import ParameterError, is_interrupt, show_value
+from hbm_core.common.jit import CompileWatch
 from hbm_core.frf.initial import NoSolution
 from hbm_core.model import params as _params
 from hbm_core.model.physical import PhysicalWarning, Scales, gear_pair_from_dict, pinion_scales
@@ -393,8 +394,15 @@ class GearPairSlave(Fmi2Slave):
                     self.log(f"hbm_index = {self.hbm_index} is not used: hbm_branch = {branch} (set "
                              f"hbm_branch = index to start on solution {self.hbm_index})", status=Fmi2Status.warning,
                              category="logStatusWarning")
-            msg = sim.start(self._start_time, w_in, T_in, init, self.x0, self.v0, self.phi0, rule,
-                            int(self.hbm_harmonics), (self.hbm_omega_min, self.hbm_omega_max), c["hbm_fallback"])
+            # where the kernels were compiled on this machine, an HBM start's compile at its first use
+            # (cosim.warm_up): say how many and how long, at OK level (fmi2Instantiate gave the one Warning)
+            with CompileWatch() as watch:
+                msg = sim.start(self._start_time, w_in, T_in, init, self.x0, self.v0, self.phi0, rule,
+                                int(self.hbm_harmonics), (self.hbm_omega_min, self.hbm_omega_max),
+                                c["hbm_fallback"])
+            if watch.count:
+                self.log(f"first {init} start with this numba, Python and CPU: compiled {watch.count} kernels of it "
+                         f"once, in {watch.seconds:.1f} s (cached; later processes load them)", category="logInit")
             st = sim.start_info
             rms = mean = 0.0
             stable, nsol = False, len(sim.fallback_solutions)

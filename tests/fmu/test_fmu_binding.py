@@ -60,7 +60,7 @@ def test_c_host_runs_20_times_cleanly_and_agrees_with_fmpy(master, unzipdir, vr)
         assert len(used) == 1, err[-2000:]
         folders.add(used[0].rsplit(" from ", 1)[1])
         assert "fatal" not in err
-        return sum("compiled the numerical kernels once" in ln for ln in err.splitlines())
+        return sum("compiled the time-stepping kernels once" in ln for ln in err.splitlines())
 
     # the first may compile the kernels (once per machine); the other 19 load them, two at a time
     r = procs.run(cmd, env=only_path_env(), timeout=600)

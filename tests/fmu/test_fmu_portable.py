@@ -219,24 +219,38 @@ def test_windows_binary_under_wine_refuses_cleanly_without_a_python(unzipdir, tm
 
 
 # ------------------------------------------------------------------------------------------- matrix
-def test_another_cpython_with_numba(master, unzipdir, vr, ref, py312, py312_cache):
+def test_another_cpython_with_numba(master, unzipdir, vr, ref, ref_rest, py312, py312_cache):
     """CPython 3.12 (the FMU was built with 3.11) through HBM_CORE_PYTHON: the same binary loads its
     libpython, the log names it, the kernels compile once for 3.12 and x(t) equals the build venv's.
     The compiling is announced *before* it starts, as the one Warning, with the time it takes and why
-    (the shipped kernels are for 3.11); the measured time follows at OK level. (The first test of the
-    session's 3.12 cache folder: test files run in order on one worker, --dist loadfile.)"""
-    rc, out, log, err = run_c(master, unzipdir, _run(vr), env=_env(HBM_CORE_PYTHON=py312,
-                                                                   HBM_CORE_FMU_CACHE=py312_cache))
+    (the shipped kernels are for 3.11); the measured time follows at OK level. Only what the run needs
+    compiles: a run from rest compiles the time-stepping kernels, and the first init = hbm run, in a
+    second process, the HBM start's (at OK level, no Warning: nothing is announced twice); a third process
+    compiles nothing and says it loaded them. (The first test of the session's 3.12 cache folder: test files run in order on one
+    worker, --dist loadfile.)"""
+    env = _env(HBM_CORE_PYTHON=py312, HBM_CORE_FMU_CACHE=py312_cache)
+    rc, out, log, err = run_c(master, unzipdir, _run_rest(vr), env=env)
     assert rc == 0 and "run ok" in out, err[-3000:]
     used = [m for m in log if " logInit fmi2Instantiate: Python 3.12" in m]
     assert len(used) == 1 and "from HBM_CORE_PYTHON" in used[0] and "libpython3.12" in used[0], log
-    notice = [i for i, m in enumerate(log) if "compiling the numerical kernels now" in m]
-    compiled = [i for i, m in enumerate(log) if "compiled the numerical kernels once" in m]
+    notice = [i for i, m in enumerate(log) if "compiling the time-stepping kernels now" in m]
+    compiled = [i for i, m in enumerate(log) if "compiled the time-stepping kernels once" in m]
     assert len(notice) == 1 and len(compiled) == 1 and notice[0] < compiled[0], log
     n, c = log[notice[0]], log[compiled[0]]
-    assert " warning " in n and "Python 3.12" in n and "Python 3.11" in n and "25-80 s" in n, n
+    assert " warning " in n and "Python 3.12" in n and "Python 3.11" in n and "12-40 s" in n, n
     assert " ok " in c and " s (cached in" in c, c
     assert [m for m in log if " warning " in m] == [n], log   # one Warning for one event
+    assert not [m for m in log if "start with this numba" in m], log     # from rest: no HBM kernels
+    _same(out, ref_rest)
+    rc, out, log, err = run_c(master, unzipdir, _run(vr), env=env)
+    assert rc == 0 and "run ok" in out, err[-3000:]
+    hbm = [m for m in log if "first hbm start with this numba, Python and CPU: compiled" in m]
+    assert len(hbm) == 1 and " ok " in hbm[0], log
+    assert not [m for m in log if " warning " in m], log
+    _same(out, ref)
+    rc, out, log, err = run_c(master, unzipdir, _run(vr), env=env)
+    assert rc == 0 and "run ok" in out and not [m for m in log if " once" in m or " warning " in m], log
+    assert any("loaded the numerical kernels compiled on this machine earlier" in m for m in log), log
     _same(out, ref)
 
 
@@ -281,8 +295,8 @@ def test_an_fmu_built_with_the_kernels_of_312_loads_them_there_and_compiles_noth
     assert rc == 0 and "run ok" in out, err[-3000:]
     loaded = [m for m in log if "loaded the numerical kernels compiled at build" in m]
     assert len(loaded) == 1 and " ok " in loaded[0] and "Python 3.12" in loaded[0], log
-    assert not [m for m in log if " warning " in m or "compiling the numerical kernels now" in m
-                or "compiled the numerical kernels once" in m], log
+    assert not [m for m in log if " warning " in m or "compiling the time-stepping kernels now" in m
+                or " once" in m], log
     _same(out, ref)
 
 
@@ -323,7 +337,7 @@ def test_the_build_venv_renamed_away_falls_to_python3_on_path(master, unzipdir, 
     used = [m for m in log if " logInit fmi2Instantiate: Python 3.12" in m]
     assert len(used) == 1 and "from python3 on PATH" in used[0], log
     # the kernels compiled by the test above are loaded: nothing is compiled, and nothing announced
-    assert not [m for m in log if "compiling the numerical kernels now" in m or "compiled the numerical" in m], log
+    assert not [m for m in log if "compiling the time-stepping kernels now" in m or " once" in m], log
     _same(out, ref)
 
 
@@ -335,7 +349,7 @@ def test_another_home_loads_the_shipped_kernels_in_fmpy_and_in_c(master, unzipdi
     rc, out, log, err = run_c(master, unzipdir, _run(vr), env=_env(HOME=home))
     assert rc == 0 and "run ok" in out, err[-3000:]
     assert any("loaded the numerical kernels compiled at build" in m for m in log), log
-    assert not any("compiled the numerical kernels once" in m for m in log)
+    assert not any(" once" in m for m in log), log
     assert any(str(home / ".cache" / "hbm-core" / "fmu") in m for m in log)
     _same(out, ref)
     script = textwrap.dedent(f"""
