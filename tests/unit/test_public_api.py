@@ -185,6 +185,7 @@ CASES = {
         lambda: hc.GearPair.from_mesh_data(hc.mesh_data_example()["drive"], harmonics=-1, **GP),
         lambda: hc.GearPair.from_mesh_data(hc.mesh_data_example()["drive"], copy_drive_to_coast="yes", **GP),
     ],
+    "GearPair.at_torque": [lambda: hc.GearPair(**GP).at_torque(NAN), lambda: hc.GearPair(**GP).at_torque("20")],
     "MeshTable": [lambda: hc.MeshTable([0.0, 1.0, 0.5], k=[1e8] * 3),               # not increasing
                   lambda: hc.MeshTable([0.0, 0.1, 0.2], te=[0.0, NAN, 0.0], te_kind="unloaded"),
                   lambda: hc.MeshTable([0.0, 0.1, 0.2], te=[0.0, 1e-6, 0.0]),          # loaded or unloaded?
