@@ -19,6 +19,7 @@ from .bifurcation import cmd_bifurcation
 from .build_fmu import cmd_build_fmu
 from .console import UserError
 from .frf import cmd_frf
+from .map import cmd_map
 from .options import DEFAULT_R, explicit_options, _common, _omega_n_option, _param_options, _positive_float, _range_options, _si_options
 from .outdir import _discard_if_unused, _discard_out, _made, _unlock_out
 from .progress import _run_command
@@ -213,6 +214,38 @@ def build_parser():
     d.add_argument("--out", required=True, metavar="DIR", help="output folder (created if needed)")
     _common(d)
     d.set_defaults(func=cmd_bifurcation, compiles=True)
+
+    a = sub.add_parser("map", help="rpm x torque map of an SI gear pair: the frequency response at each torque, "
+                       "a CSV and a colour map with the folds, contact losses and period doublings",
+                       description="The period-one frequency response (HBM with stability and landmarks) of the gear "
+                       "pair at each of --torques pinion torques over the --rpm window, on local processes or Dask "
+                       "(torques finished by an earlier run in DIR are reused). Writes DIR/map.csv (every point of "
+                       "every torque: branch.csv's columns with torque_Nm in front), DIR/landmarks.csv, DIR/map.json "
+                       "and DIR/map.png (a colour map of --quantity against rpm and torque: where solutions coexist "
+                       "the largest stable one; grey where none is stable).")
+    a.add_argument("--gear-pair", metavar="PAIR", required=True,
+                   help="the gear pair in SI: a TOML file with a [gear_pair] table (docs/units.md), or a preset: "
+                        "paper-4.1, truck-axle, light-load")
+    a.add_argument("--rpm", nargs=2, type=_positive_float("--rpm"), metavar=("MIN", "MAX"), required=True,
+                   help="pinion speed window [rpm]")
+    a.add_argument("--torque", nargs=2, type=_positive_float("--torque"), metavar=("MIN", "MAX"), required=True,
+                   help="pinion torque range T_p [N m]")
+    a.add_argument("--torques", type=int, default=10, metavar="N",
+                   help="torques evenly spaced from MIN to MAX, 1 ... 1000 (1: MIN = MAX)")
+    a.add_argument("--quantity", default="dte_rms_um", metavar="COLUMN",
+                   help="the colour map's quantity, an SI column: dte_rms_um, dte_pp_um, dynamic_factor, force_rms_N, "
+                        "force_max_N, mean_deflection_um, dte_o1_um ... dte_o5_um (order amplitudes), force_o1_N ... "
+                        "force_o5_N")
+    a.add_argument("--harmonics", "-R", type=int, default=None, metavar="R",
+                   help=f"harmonics R of the HBM solutions (default: {DEFAULT_R})")
+    a.add_argument("--out", required=True, metavar="DIR", help="output folder (created if needed)")
+    a.add_argument("--workers", type=int, default=1, metavar="N", help="local processes (1: serial)")
+    a.add_argument("--dask-scheduler", metavar="ADDRESS",
+                   help="run the torques on a Dask cluster, e.g. tcp://host:8786 (default: none, local)")
+    a.add_argument("--no-resume", action="store_true", help="recompute torques already in DIR/torques")
+    a.add_argument("--no-plot", action="store_true", help="write the files but not DIR/map.png")
+    _common(a)
+    a.set_defaults(func=cmd_map, compiles=True)
 
     y = sub.add_parser("study", help="the paper's studies fig3..fig7 (HBM branches, Fig. 3 with sweeps)",
                        description="Runs one of the paper's studies: fig3 (baseline HBM vs time integration), "
