@@ -37,6 +37,7 @@ _LAZY = {
     "run_up": "timedomain.runup",
     "MeshTable": "model.meshdata", "MeshFit": "model.meshdata", "read_mesh_table": "model.meshdata",
     "fit_mesh_data": "model.meshdata", "mesh_data_example": "model.meshdata",
+    "rpm_torque_map": "studies.maps", "TorqueMap": "studies.maps",
 }
 
 __all__ = ["ParameterError", *_LAZY, "__version__"]
@@ -72,3 +73,4 @@ if TYPE_CHECKING:  # pragma: no cover - for type checkers and IDEs
     from .model.physical import GearPair, gear_pair_preset, load_gear_pair
     from .timedomain.runup import run_up
     from .model.meshdata import MeshFit, MeshTable, fit_mesh_data, mesh_data_example, read_mesh_table
+    from .studies.maps import TorqueMap, rpm_torque_map

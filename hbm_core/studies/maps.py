@@ -106,6 +106,14 @@ class TorqueMap:
         Wall time of the call [s].
     provenance : dict
         How the map was made (``hbm_core.results.provenance``).
+
+    Examples
+    --------
+    >>> import hbm_core as hc
+    >>> m = hc.rpm_torque_map(hc.gear_pair_preset("light-load"), (4000.0, 4400.0), (20.0, 40.0), 2)
+    >>> rpm, T, z = m.grid("dynamic_factor", n_rpm=5)
+    >>> z.shape, T.tolist(), m.message
+    ((2, 5), [20.0, 40.0], '2 of 2 torques complete over 4000-4400 rpm')
     """
 
     gear_pair: object
@@ -303,7 +311,7 @@ def rpm_torque_map(gear_pair, rpm, torque, torques: int = 10, *, harmonics: int 
     Returns
     -------
     TorqueMap
-        The branches, the table (:attr:`TorqueMap.table`, the same rows as ``to_csv``), the landmarks and
+        The branches, the table (``TorqueMap.table``, the same rows as ``to_csv``), the landmarks and
         ``success`` / ``message`` (which torques did not complete).
 
     Raises
@@ -316,7 +324,7 @@ def rpm_torque_map(gear_pair, rpm, torque, torques: int = 10, *, harmonics: int 
     --------
     >>> import hbm_core as hc
     >>> m = hc.rpm_torque_map(hc.gear_pair_preset("light-load"), (4000.0, 4400.0), (20.0, 40.0), 2)
-    >>> m.success, sorted(set(m.table["torque_Nm"]))
+    >>> m.success, sorted(set(m.table["torque_Nm"].tolist()))
     (True, [20.0, 40.0])
     >>> sorted(m.table)[:3], m.table["dte_rms_um"].shape == m.table["rpm"].shape
     (['branch', 'contact', 'dte_o1_um'], True)

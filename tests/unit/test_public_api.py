@@ -247,6 +247,21 @@ CASES = {
         lambda: hc.run_up(P, 0.5, 0.6, 1e-3, block=0),
         lambda: hc.run_up(P, 0.5, 0.6, 1e-3, rtol=NAN),
     ],
+    "rpm_torque_map": [
+        lambda: hc.rpm_torque_map(GP, (3000.0, 4000.0), (10.0, 20.0), 2),               # a dict, not a GearPair
+        lambda: hc.rpm_torque_map(hc.GearPair(**GP), (4000.0, 3000.0), (10.0, 20.0), 2),  # MIN > MAX
+        lambda: hc.rpm_torque_map(hc.GearPair(**GP), (NAN, 4000.0), (10.0, 20.0), 2),
+        lambda: hc.rpm_torque_map(hc.GearPair(**GP), 3000.0, (10.0, 20.0), 2),           # not a pair
+        lambda: hc.rpm_torque_map(hc.GearPair(**GP), (1e-3, 4000.0), (10.0, 20.0), 2),   # below omega~ 1e-3
+        lambda: hc.rpm_torque_map(hc.GearPair(**GP), (3000.0, 4000.0), (20.0, 10.0), 2),
+        lambda: hc.rpm_torque_map(hc.GearPair(**GP), (3000.0, 4000.0), (10.0, 20.0), 1),   # 1 torque, MIN != MAX
+        lambda: hc.rpm_torque_map(hc.GearPair(**GP), (3000.0, 4000.0), (10.0, NAN), 2),
+        lambda: hc.rpm_torque_map(hc.GearPair(**GP), (3000.0, 4000.0), (10.0, 20.0), 0),
+        lambda: hc.rpm_torque_map(hc.GearPair(**GP), (3000.0, 4000.0), (10.0, 20.0), 2.5),
+        lambda: hc.rpm_torque_map(hc.GearPair(**GP), (3000.0, 4000.0), (10.0, 20.0), 2, harmonics=0),
+        lambda: hc.rpm_torque_map(hc.GearPair(**GP), (3000.0, 4000.0), (10.0, 20.0), 2, out=5),
+        lambda: hc.rpm_torque_map(hc.GearPair(**GP), (3000.0, 4000.0), (10.0, 20.0), 2, executor="dask"),
+    ],
     "Branch.array": [lambda: _branch().array("nope")],
     "Branch.events_of": [lambda: _branch().events_of("folds")],
 }
