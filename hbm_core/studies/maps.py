@@ -346,9 +346,13 @@ def rpm_torque_map(gear_pair, rpm, torque, torques: int = 10, *, harmonics: int 
     say = notify or (lambda m: warnings.warn(m, PhysicalWarning, stacklevel=3))
     with warnings.catch_warnings(record=True) as seen:
         warnings.simplefilter("always", PhysicalWarning)
+        gear_pair.at_torque(gear_pair.T_p)
+        known = {str(w.message) for w in seen}   # the pair's own warnings: given when it was made
+        del seen[:]
         pairs = [(float(T), gear_pair.at_torque(float(T))) for T in Ts]
-    for text in dict.fromkeys(str(w.message) for w in seen):   # each text once, not once per torque
-        say(text)
+    for text in dict.fromkeys(str(w.message) for w in seen):   # each new text once, not once per torque
+        if text not in known:
+            say(text)
     lo, hi = _check_rpm(rpm, pairs)
     t0, started = time.perf_counter(), provenance.now()
     cdir = None
