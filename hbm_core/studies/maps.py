@@ -362,6 +362,7 @@ def rpm_torque_map(gear_pair, rpm, torque, torques: int = 10, *, harmonics: int 
         remove_stale(cdir)
     ex = executor or SerialExecutor()
     sigs = [signature(gp, (lo, hi), harmonics) for _, gp in pairs]
+    sig_of = {T: sig for (T, _), sig in zip(pairs, sigs)}
     done, errors, futures = {}, [], {}
     count = [0]
 
@@ -386,7 +387,7 @@ def rpm_torque_map(gear_pair, rpm, torque, torques: int = 10, *, harmonics: int 
         f.exception()   # wait (an interrupt here leaves every finished torque saved)
         if errors:
             raise errors[0]
-        done[T] = dict(_record(T, f, sigs[[t for t, _ in pairs].index(T)]), reused=False)
+        done[T] = dict(_record(T, f, sig_of[T]), reused=False)
     recs, branches = [], []
     for T, _ in pairs:
         r = done[T]
@@ -394,9 +395,9 @@ def rpm_torque_map(gear_pair, rpm, torque, torques: int = 10, *, harmonics: int 
         recs.append({"torque": T, "status": r["status"], "error": r["error"], "reused": r["reused"]})
     seconds = time.perf_counter() - t0
     call["started"] = started
+    solver = {k: v for k, v in json.loads(sigs[0]).items() if k != "gear_pair"}   # the same for every torque
     prov = provenance.collect(call, {"rpm": [lo, hi], "torques_Nm": [T for T, _ in pairs], "harmonics": harmonics,
-                                     "resume": bool(resume), "executor": type(ex).__name__,
-                                     "signature": json.loads(sigs[0]) if sigs else {}},
+                                     "resume": bool(resume), "executor": type(ex).__name__, "solver": solver},
                               {"total": seconds})
     table, rows = _table(pairs, branches)
     return TorqueMap(gear_pair, (lo, hi), np.array([T for T, _ in pairs]), tuple(branches), tuple(recs), table,
