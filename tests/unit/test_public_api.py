@@ -185,6 +185,7 @@ CASES = {
         lambda: hc.GearPair.from_mesh_data(hc.mesh_data_example()["drive"], harmonics=-1, **GP),
         lambda: hc.GearPair.from_mesh_data(hc.mesh_data_example()["drive"], copy_drive_to_coast="yes", **GP),
     ],
+    "GearPair.at_torque": [lambda: hc.GearPair(**GP).at_torque(NAN), lambda: hc.GearPair(**GP).at_torque("20")],
     "MeshTable": [lambda: hc.MeshTable([0.0, 1.0, 0.5], k=[1e8] * 3),               # not increasing
                   lambda: hc.MeshTable([0.0, 0.1, 0.2], te=[0.0, NAN, 0.0], te_kind="unloaded"),
                   lambda: hc.MeshTable([0.0, 0.1, 0.2], te=[0.0, 1e-6, 0.0]),          # loaded or unloaded?
@@ -245,6 +246,21 @@ CASES = {
         lambda: hc.run_up(P, 0.5, 0.6, 1e-3, orders=20),         # >= n_per_mesh / 2
         lambda: hc.run_up(P, 0.5, 0.6, 1e-3, block=0),
         lambda: hc.run_up(P, 0.5, 0.6, 1e-3, rtol=NAN),
+    ],
+    "rpm_torque_map": [
+        lambda: hc.rpm_torque_map(GP, (3000.0, 4000.0), (10.0, 20.0), 2),               # a dict, not a GearPair
+        lambda: hc.rpm_torque_map(hc.GearPair(**GP), (4000.0, 3000.0), (10.0, 20.0), 2),  # MIN > MAX
+        lambda: hc.rpm_torque_map(hc.GearPair(**GP), (NAN, 4000.0), (10.0, 20.0), 2),
+        lambda: hc.rpm_torque_map(hc.GearPair(**GP), 3000.0, (10.0, 20.0), 2),           # not a pair
+        lambda: hc.rpm_torque_map(hc.GearPair(**GP), (1e-3, 4000.0), (10.0, 20.0), 2),   # below omega~ 1e-3
+        lambda: hc.rpm_torque_map(hc.GearPair(**GP), (3000.0, 4000.0), (20.0, 10.0), 2),
+        lambda: hc.rpm_torque_map(hc.GearPair(**GP), (3000.0, 4000.0), (10.0, 20.0), 1),   # 1 torque, MIN != MAX
+        lambda: hc.rpm_torque_map(hc.GearPair(**GP), (3000.0, 4000.0), (10.0, NAN), 2),
+        lambda: hc.rpm_torque_map(hc.GearPair(**GP), (3000.0, 4000.0), (10.0, 20.0), 0),
+        lambda: hc.rpm_torque_map(hc.GearPair(**GP), (3000.0, 4000.0), (10.0, 20.0), 2.5),
+        lambda: hc.rpm_torque_map(hc.GearPair(**GP), (3000.0, 4000.0), (10.0, 20.0), 2, harmonics=0),
+        lambda: hc.rpm_torque_map(hc.GearPair(**GP), (3000.0, 4000.0), (10.0, 20.0), 2, out=5),
+        lambda: hc.rpm_torque_map(hc.GearPair(**GP), (3000.0, 4000.0), (10.0, 20.0), 2, executor="dask"),
     ],
     "Branch.array": [lambda: _branch().array("nope")],
     "Branch.events_of": [lambda: _branch().events_of("folds")],
