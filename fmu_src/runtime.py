@@ -350,8 +350,8 @@ def _setup(resources):
 _folder = None
 #: what compiling the kernels every run needs takes in an FMU host, and the HBM start's at its first use, on the
 #: 2-core development machine, idle to busy (docs/performance.md "Kernels for every CPython")
-COMPILE_TIME = "12-40 s on a 2-core machine, idle to busy"
-HBM_COMPILE_TIME = "12-40 s more"
+COMPILE_TIME = "12-60 s on a 2-core machine, idle to busy"
+HBM_COMPILE_TIME = "12-45 s more"
 _announced = False
 
 

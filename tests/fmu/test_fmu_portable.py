@@ -237,7 +237,7 @@ def test_another_cpython_with_numba(master, unzipdir, vr, ref, ref_rest, py312, 
     compiled = [i for i, m in enumerate(log) if "compiled the time-stepping kernels once" in m]
     assert len(notice) == 1 and len(compiled) == 1 and notice[0] < compiled[0], log
     n, c = log[notice[0]], log[compiled[0]]
-    assert " warning " in n and "Python 3.12" in n and "Python 3.11" in n and "12-40 s" in n, n
+    assert " warning " in n and "Python 3.12" in n and "Python 3.11" in n and "12-60 s" in n, n
     assert " ok " in c and " s (cached in" in c, c
     assert [m for m in log if " warning " in m] == [n], log   # one Warning for one event
     assert not [m for m in log if "start with this numba" in m], log     # from rest: no HBM kernels
