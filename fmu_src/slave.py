@@ -252,8 +252,17 @@ class GearPairSlave(Fmi2Slave):
                          category="logStatusWarning")
             self.log("config_file [gear_pair]: " + "; ".join(conv.summary()), category="logInit")
             p = conv.params
+        given = tab is not None or "Tp" in data
         if path is not None:
             p = _params.from_dict(data, base=p)
+        if given:   # as pinion_torque in units = physical: the file's torque is the input's start value
+            if "Tp" not in self._touched:
+                self._in[1] = p.Tp
+                self.log(f"Tp starts at config_file {'[gear_pair] T_p' if tab is not None else 'Tp'} = {p.Tp!r} "
+                         "(dimensionless; the input was not set)", category="logInit")
+            elif p.Tp != float(self._in[1]):
+                self.log(f"config_file Tp = {p.Tp!r} (dimensionless) is not used: the pinion torque is the input Tp, "
+                         f"set to {float(self._in[1])!r}", category="logInit")
         changes = {k: getattr(self, k) for k in _params.SCALARS if k in self._touched}
         for key in _params.SERIES:
             names = series_names(key)
@@ -361,6 +370,8 @@ class GearPairSlave(Fmi2Slave):
             units, init, branch = c["units"], c["init"], c["hbm_branch"]
             if "pinion_torque" not in self._touched:   # a previous start's config_file T_p does not stay
                 self._in[3] = self._input_starts["pinion_torque"]
+            if "Tp" not in self._touched:
+                self._in[1] = self._input_starts["Tp"]
             p, scales = self._build_params(units)
             sim = self._new_sim(p, scales)
             flanges = c["coupling"] == "flanges"

@@ -602,6 +602,46 @@ def test_the_config_files_torque_is_the_start_of_pinion_torque_unless_it_is_set(
     assert np.max(np.abs(x_wins - x_100)) <= 1e-12 and np.max(np.abs(x_wins - x_file)) > 1e-7
 
 
+@pytest.mark.parametrize("host", ["c", "fmpy"])
+def test_in_dimensionless_units_the_config_files_torque_is_the_start_of_tp_unless_it_is_set(master, unzipdir, vr,
+                                                                                           tmp_path, host):
+    """units = dimensionless with a config_file that gives the torque (a [gear_pair] T_p = 250 N m, or a
+    dimensionless Tp = 0.2) and the input Tp not set: Tp starts at the file's torque (Eq. 31d's T~p of that
+    gear pair), reads it back, and the run is the same as with Tp set to it (1e-12); Tp set beside the file
+    wins, as a notice. (It was silently the input's start value 0.1.)"""
+    (tmp_path / "gp.toml").write_bytes(CONFIGS["torque250"])
+    (tmp_path / "tp.toml").write_text("Tp = 0.2\n")
+    from hbm_core.model.params import read_toml
+    gp = ph.gear_pair_from_dict(read_toml(tmp_path / "gp.toml")["gear_pair"])
+    Tp_250 = gp.dimensionless().params.Tp
+
+    def run(cfg, Tp=None):
+        cmds = ["inst", "g", "sets", vr["config_file"], str(tmp_path / cfg)]
+        if Tp is not None:
+            cmds += ["setr", vr["Tp"], Tp]
+        script = cmds + ["setup", 0, "enter", "exit", "getr", vr["Tp"], "run", 100, 0.05, vr["x"], "free"]
+        if host == "c":
+            rc, lines, logs, err = run_c(master, unzipdir, script)
+            assert rc == 0, err[-3000:]
+        else:
+            lines, logs = FmpyScript(unzipdir).run(script)
+        assert "run ok" in lines and "exit ok" in lines, lines[-5:]
+        assert not [m for m in logs if " warning " in m or " error " in m], logs
+        got = [float(ln.split()[2]) for ln in lines if ln.startswith("getr ok")]
+        return got[0], _xs(lines)[:, 1], logs
+
+    for cfg, T_file in (("gp.toml", Tp_250), ("tp.toml", 0.2)):
+        T_in, x_file, logs = run(cfg)
+        assert T_in == pytest.approx(T_file, rel=1e-15) and T_in != 0.1
+        assert any("Tp starts at config_file" in m and " ok " in m for m in logs), logs
+        T_set, x_set, _ = run(cfg, T_file)
+        assert T_set == T_file and np.max(np.abs(x_file - x_set)) <= 1e-12
+        T_wins, x_wins, logs = run(cfg, 0.1)
+        assert T_wins == 0.1 and any("is not used: the pinion torque is the input Tp" in m and " ok " in m
+                                     for m in logs), logs
+        assert np.max(np.abs(x_wins - x_file)) > 1e-7
+
+
 # ---------------------------------------------------------------- the communication step and the mesh period
 @pytest.mark.parametrize("host", ["c", "fmpy"])
 def test_a_physical_step_longer_than_a_mesh_period_is_said_once(master, unzipdir, vr, host):
