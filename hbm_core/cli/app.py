@@ -153,8 +153,13 @@ def build_parser():
     u.add_argument("--orders", type=int, default=3, metavar="N", help="mesh orders tracked (1 ... 8)")
     u.add_argument("--window", type=int, default=8, metavar="N", help="mesh periods per order-tracking window")
     u.add_argument("--no-hbm", action="store_true", help="skip the HBM frequency response under the runs")
+    u.add_argument("--period-doubling-depth", type=int, default=1, metavar="K",
+                   help="the HBM also on the period-2 ... 2^K branches from its period doublings (where the run "
+                        "leaves period one; drawn with their order 0.5; 0: period one only; default 1)")
     u.add_argument("--out", required=True, metavar="DIR", help="output folder (created if needed)")
-    u.add_argument("--plot", action="store_true", help="also write DIR/runup.png (order 1 over the HBM, waterfall)")
+    u.add_argument("--plot", action="store_true", help="also write DIR/runup.png (order 1 over the HBM, waterfall) "
+                                                       "and DIR/campbell.png (the orders, f_n and their crossings)")
+    u.add_argument("--db", action="store_true", help="order levels in runup.png in dB re 1 µm (default: µm)")
     _common(u)
     u.set_defaults(func=cmd_runup, compiles=True)
 

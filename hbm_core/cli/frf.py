@@ -55,7 +55,8 @@ def cmd_frf(args):
         from ..plotting.figures import frf_figure, save
         if conv is not None:
             from ..plotting.figures import si_frf_figure
-            fig = si_frf_figure(br, panels=args.panels, title=_frf_title(gear_pair_label(args, conv), br))
+            fig = si_frf_figure(br, panels=args.panels, title=_frf_title(gear_pair_label(args, conv), br),
+                                db=args.db)
         else:
             fig = frf_figure(br, title=_frf_title(gear_pair_label(args, conv), br), omega_n=args.omega_n)
         save(fig, os.path.join(args.out, "frf.png"))

@@ -73,7 +73,7 @@ def _omega_n_option(p, needs=""):
 OMEGA_LOOKS_PHYSICAL = 50.0
 
 
-PANELS = ("dte", "dte-pp", "force", "dynamic-factor", "orders", "force-orders")   # = plotting.figures.SI_PANELS
+PANELS = ("dte", "dte-pp", "force", "dynamic-factor", "orders", "force-orders", "half-orders")   # = plotting.figures.SI_PANELS
 
 
 def _panels(s):
@@ -94,7 +94,8 @@ def _gear_pair_fields():
 
 
 def _si_options(p, fmu_speed=False, panels=False, mesh_hz=True,
-                adds="the SI columns (rpm, mesh_hz, dte_rms_um, ..., force_o5_N) to the output files"):
+                adds="the SI columns (rpm, mesh_hz, dte_rms_um, ..., force_o5_N, the half orders dte_o0.5_um ... "
+                    "force_o4.5_N) to the output files"):
     g = p.add_argument_group("gear pair in SI units (instead of --preset/--config/--set)")
     g.add_argument("--gear-pair", metavar="PAIR",
                    help=f"the gear pair in SI: PAIR is a TOML file with a [gear_pair] table ({_gear_pair_fields()}; "
@@ -110,6 +111,9 @@ def _si_options(p, fmu_speed=False, panels=False, mesh_hz=True,
         g.add_argument("--panels", type=_panels, default=("dte", "force"), metavar="LIST",
                        help=f"panels of the SI plot (with --gear-pair and --plot), comma-separated from: "
                             f"{', '.join(PANELS)} (default: dte,force)")
+        g.add_argument("--db", action="store_true",
+                       help="the order panels (orders, force-orders, half-orders) as levels in dB re 1 µm and "
+                            "re 1 N (default: amplitudes on a log axis)")
     if fmu_speed:
         g.add_argument("--at-rpm", type=_positive_float("--at-rpm"), metavar="RPM",
                        help="pinion speed of the FMU runs (needs --gear-pair; replaces --omega)")

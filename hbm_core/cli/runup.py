@@ -60,20 +60,27 @@ def cmd_runup(args):
         from ..frf.nvh import SIColumns
         from ..frf.response import frequency_response
         prog = Progress(args.quiet, "frf")
-        br = frequency_response(params, lo, hi, progress=_branch_progress(prog), record=SIColumns(conv))
+        from ..frf.response import DEFAULT_R, check_depth
+        depth = check_depth(args.period_doubling_depth, DEFAULT_R, "--period-doubling-depth")
+        br = frequency_response(params, lo, hi, progress=_branch_progress(prog), record=SIColumns(conv),
+                                period_doubling_depth=depth)
         prog.done()
     from ..timedomain.runup import jump_after_fold
     fold_rpm = [] if br is None else sorted(conv.rpm_from_omega(e.omega) for e in br.events_of("fold"))
     jumps = [jump_after_fold(r.rpm, r.orders[:, 0], fold_rpm, r.direction) if r.orders.size else None for r in runs]
-    cols = ["direction", "rpm", "mesh_hz"] + [f"dte_o{m}_um" for m in range(1, args.orders + 1)]
+    # the whole orders, then the half orders 0.5 ... orders - 0.5 (a period-2 motion's; empty for an odd --window)
+    cols = ["direction", "rpm", "mesh_hz"] + [f"dte_o{m}_um" for m in range(1, args.orders + 1)] \
+        + [f"dte_o{m - 0.5:g}_um" for m in range(1, args.orders + 1)]
     lines = [",".join(cols)]
     for r in runs:
         for i, rpm in enumerate(r.rpm):
             lines.append(",".join([r.direction, _csv_value(rpm), _csv_value(rpm * r.hz_per_rpm)]
-                                  + [_csv_value(v) for v in r.orders[i]]))
+                                  + [_csv_value(v) for v in r.orders[i]] + [_csv_value(v) for v in r.half_orders[i]]))
     physical = {"gear_pair": conv.gear_pair.to_dict(), "scales": conv.scales.to_dict(), "zero": list(conv.zero)}
     doc = {**physical, "rate_rpm_s": rate, "window_mesh_periods": args.window, "version": __version__,
+           "f_n_hz": runs[0].f_n_hz, "rpm_at_fn": runs[0].rpm_at_fn,
            "runs": [{"direction": r.direction, "rpm": r.rpm.tolist(), "orders_um": r.orders.tolist(),
+                     "half_orders_um": [[None if v != v else v for v in row] for row in r.half_orders.tolist()],
                      "jump": None if j is None else {"rpm": j.speed, "step_rpm": j.step, "window_rpm": j.resolution,
                                                      "after_fold_rpm": j.fold, "delay_rpm": j.delay}}
                     for r, j in zip(runs, jumps)]}
@@ -93,11 +100,13 @@ def cmd_runup(args):
         br.to_csv(os.path.join(args.out, "branch.csv"))
         files += ["branch.json", "branch.csv"]
     if args.plot:
-        from ..plotting.figures import runup_figure, save
+        from ..plotting.figures import campbell_figure, runup_figure, save
         save(runup_figure(runs, br, title=f"{gear_pair_label(args, conv)}: run-up/down at {rate:g} rpm/s, "
-                          "order tracking" + (" over the HBM" if br is not None else "")),
+                          "order tracking" + (" over the HBM" if br is not None else ""), db=args.db),
              os.path.join(args.out, "runup.png"))
-        files.append("runup.png")
+        save(campbell_figure(runs[0], title=f"{gear_pair_label(args, conv)}: Campbell diagram of the "
+                             f"run-{runs[0].direction} at {rate:g} rpm/s"), os.path.join(args.out, "campbell.png"))
+        files += ["runup.png", "campbell.png"]
     for line in conv.summary():
         _say(args, "gear pair: " + line)
     if br is not None:

@@ -7,7 +7,11 @@ From one period of the orbit (an HBM branch point's coefficients, or a time-inte
   computes it (restoring + damping; the one equation of motion, not a second copy) [N];
 * the dynamic factor max W / W_static, W_static = T_p / lambda_pd1 (= k_d1 b T~p (1 + sigma));
 * the amplitudes (zero to peak) of the mesh orders 1..5 of DTE and force: the harmonics k = order x
-  period of the solution period (a period-n orbit also has sub-orders k/n, not listed).
+  period of the solution period;
+* the half orders 0.5, 1.5, ..., 4.5 of DTE and force (harmonics k = order x period, k an integer only for
+  an even period: a period-2 orbit's own orders; exactly 0 on a period-one or other odd-period orbit, which
+  has none). The quarter orders of a period-4 orbit are not columns: :func:`order_amplitudes` with
+  ``denominator=4`` gives them.
 
 The orbit is sampled uniformly (``n_per_mesh`` samples per mesh period). For an HBM point x~ is a trig
 polynomial of degree R, so its mean, RMS and order amplitudes from these samples are exact (the DFT of
@@ -34,6 +38,8 @@ from ..results.branch import Branch, BranchPoint
 
 ORDERS = 5
 N_PER_MESH = 256
+#: the half orders of the columns: 0.5, 1.5, ..., ORDERS - 0.5 (k/2 for odd k)
+HALF_ORDERS = tuple(k / 2 for k in range(1, 2 * ORDERS, 2))
 
 #: SI columns of a branch point or sweep point, in this order
 SI_COLUMNS = (("rpm", "pinion speed [rpm]"), ("mesh_hz", "mesh frequency [Hz]"),
@@ -43,7 +49,11 @@ SI_COLUMNS = (("rpm", "pinion speed [rpm]"), ("mesh_hz", "mesh frequency [Hz]"),
               ("force_max_N", "maximum mesh force [N]"),
               ("dynamic_factor", "max mesh force / static mesh force T_p / lambda_pd1 [1]")) \
     + tuple((f"dte_o{m}_um", f"amplitude of mesh order {m} of DTE [µm]") for m in range(1, ORDERS + 1)) \
-    + tuple((f"force_o{m}_N", f"amplitude of mesh order {m} of the mesh force [N]") for m in range(1, ORDERS + 1))
+    + tuple((f"force_o{m}_N", f"amplitude of mesh order {m} of the mesh force [N]") for m in range(1, ORDERS + 1)) \
+    + tuple((f"dte_o{h:g}_um", f"amplitude of mesh order {h:g} of DTE [µm] (0 unless the period is even)")
+            for h in HALF_ORDERS) \
+    + tuple((f"force_o{h:g}_N", f"amplitude of mesh order {h:g} of the mesh force [N] (0 unless the period is even)")
+            for h in HALF_ORDERS)
 COLUMN_NAMES = tuple(c for c, _ in SI_COLUMNS)
 
 
@@ -170,11 +180,14 @@ def time_history(point, params, conversion=None, n_per_mesh: int = N_PER_MESH) -
     return _from_samples(model, P * psi, x, point.omega / P * dx, float(point.omega), P, _scales_of(conversion))
 
 
-def order_amplitudes(signal, period: int, orders: int = ORDERS) -> np.ndarray:
-    """Zero-to-peak amplitudes of the mesh orders 1 ... ``orders`` of one sampled solution period.
+def order_amplitudes(signal, period: int, orders: int = ORDERS, denominator: int = 1) -> np.ndarray:
+    """Zero-to-peak amplitudes of the mesh orders m / ``denominator``, m = 1 ... ``orders``, of one sampled
+    solution period.
 
-    Order m is the harmonic m x ``period`` of the DFT over the samples (a period-n orbit spans n mesh
-    periods; its sub-orders k/n are not listed). An order at or beyond the samples' Nyquist limit is 0.
+    Order q is the harmonic q x ``period`` of the DFT over the samples (a period-n orbit spans n mesh
+    periods, so its orders are the multiples of 1/n: with ``denominator=2`` a period-2 orbit's orders 0.5,
+    1, 1.5, ...). An order whose harmonic q x ``period`` is not an integer is 0 (a period-P orbit has no
+    content there), as is an order at or beyond the samples' Nyquist limit.
 
     Parameters
     ----------
@@ -185,6 +198,8 @@ def order_amplitudes(signal, period: int, orders: int = ORDERS) -> np.ndarray:
         Mesh periods the samples span (the solution's period), 1 ... 4096.
     orders : int, optional
         Number of orders, 1 ... 64.
+    denominator : int, optional
+        The orders' denominator n, 1 ... 64: orders 1/n, 2/n, ..., ``orders``/n (default 1: whole orders).
 
     Returns
     -------
@@ -194,8 +209,8 @@ def order_amplitudes(signal, period: int, orders: int = ORDERS) -> np.ndarray:
     Raises
     ------
     ParameterError
-        If ``signal`` is not numeric, 0-dimensional, shorter than 2 samples or not finite, or ``period`` or
-        ``orders`` is not an integer in its range.
+        If ``signal`` is not numeric, 0-dimensional, shorter than 2 samples or not finite, or ``period``,
+        ``orders`` or ``denominator`` is not an integer in its range.
 
     Examples
     --------
@@ -206,6 +221,13 @@ def order_amplitudes(signal, period: int, orders: int = ORDERS) -> np.ndarray:
     >>> dte = 2.0 * np.cos(phi) + 0.5 * np.sin(2 * phi)
     >>> hc.order_amplitudes(dte, period=1, orders=3).round(12)
     array([2. , 0.5, 0. ])
+
+    Over two mesh periods (a period-2 orbit) with 0.3 µm at order 0.5: orders 0.5, 1, 1.5 and 2:
+
+    >>> phi2 = 4 * np.pi * np.arange(128) / 128
+    >>> y = 0.3 * np.cos(phi2 / 2) + 2.0 * np.cos(phi2)
+    >>> hc.order_amplitudes(y, period=2, orders=4, denominator=2).round(12)
+    array([0.3, 2. , 0. , 0. ])
     """
     try:
         complex_ = np.iscomplexobj(signal)   # float() of it would drop the imaginary part (a ComplexWarning)
@@ -224,6 +246,7 @@ def order_amplitudes(signal, period: int, orders: int = ORDERS) -> np.ndarray:
         raise ParameterError("signal", "NaN/inf", "must be finite")
     period = checks.integer("period", period, 1, 4096)
     orders = checks.integer("orders", orders, 1, 64)
+    denominator = checks.integer("denominator", denominator, 1, 64)
     n = y.shape[-1]
     scale = np.ones(y.shape[:-1])
     if np.max(np.abs(y)) > 1e300:   # samples near the float limit: the DFT of y over its largest magnitude
@@ -234,8 +257,8 @@ def order_amplitudes(signal, period: int, orders: int = ORDERS) -> np.ndarray:
     out = np.zeros(y.shape[:-1] + (orders,))
     with np.errstate(over="ignore"):
         for m in range(1, orders + 1):
-            k = m * int(period)
-            if 2 * k < n:
+            k, rest = divmod(m * int(period), denominator)
+            if rest == 0 and 2 * k < n:
                 out[..., m - 1] = 2.0 * np.abs(c[..., k]) * scale
     if not np.all(np.isfinite(out)):
         raise ParameterError("signal", "near the float limit", "has order amplitudes beyond the float range")
@@ -260,6 +283,11 @@ def metrics(h: TimeHistory, static_force: float | None = None) -> dict:
         d[f"dte_o{m}_um"] = a * um
     for m, a in enumerate(np.moveaxis(order_amplitudes(w, h.period), -1, 0), 1):
         d[f"force_o{m}_N"] = a
+    half = 2 * len(HALF_ORDERS)   # orders 0.5, 1, 1.5, ...: the odd ones are the half orders
+    for q, a in zip(HALF_ORDERS, np.moveaxis(order_amplitudes(dte, h.period, half, 2)[..., 0::2], -1, 0)):
+        d[f"dte_o{q:g}_um"] = a * um
+    for q, a in zip(HALF_ORDERS, np.moveaxis(order_amplitudes(w, h.period, half, 2)[..., 0::2], -1, 0)):
+        d[f"force_o{q:g}_N"] = a
     return {k: (float(v) if np.ndim(v) == 0 else v) for k, v in d.items()}
 
 
@@ -279,8 +307,9 @@ def branch_columns(branch, conversion, n_per_mesh: int = N_PER_MESH) -> dict:
     Per point, from one solution period of its orbit (:func:`time_history`): ``rpm`` (pinion speed [rpm]),
     ``mesh_hz`` [Hz], ``dte_rms_um``, ``dte_pp_um``, ``mean_deflection_um`` (DTE = b (x~ + e~), Eq. 16,
     in µm), ``force_rms_N``, ``force_max_N`` (mesh force W = k_d1 b W~ of Eq. 31a [N]), ``dynamic_factor``
-    (max W / (T_p / lambda_pd1) [1]), and the amplitudes of mesh orders 1 ... 5, ``dte_o1_um`` ... [µm] and
-    ``force_o1_N`` ... [N]. All points of a branch share the period and R, so the orbits are one matrix
+    (max W / (T_p / lambda_pd1) [1]), the amplitudes of mesh orders 1 ... 5, ``dte_o1_um`` ... [µm] and
+    ``force_o1_N`` ... [N], and of the half orders 0.5 ... 4.5, ``dte_o0.5_um`` ... and ``force_o0.5_N`` ...
+    (non-zero on the period-2 and period-4 branches of ``period_doubling_depth``, 0 on period one). All points of a branch share the period and R, so the orbits are one matrix
     product (points x samples) and the mesh series are evaluated once for the whole branch.
 
     Parameters

@@ -763,7 +763,16 @@ SI_PANELS = {
                "DTE mesh-order amplitude [µm]", True),
     "force-orders": (("force_o1_N", "force_o2_N", "force_o3_N", "force_o4_N", "force_o5_N"),
                      "mesh-force order amplitude [N]", True),
+    "half-orders": (("dte_o0.5_um", "dte_o1.5_um", "dte_o2.5_um"),
+                    "DTE half-order amplitude [µm] (period 2)", True),
 }
+#: the SI panels of order levels, drawn in dB with ``db=True``: panel -> (reference, its label)
+DB_PANELS = {"orders": (1e0, "DTE mesh-order level [dB re 1 µm]"),
+             "force-orders": (1e0, "mesh-force order level [dB re 1 N]"),
+             "half-orders": (1e0, "DTE half-order level [dB re 1 µm] (period 2)")}
+#: the landmarks marked on the SI curves: the jumps (folds), the contact events and the bifurcations
+#: that leave period one (period doubling, Neimark-Sacker)
+SI_EVENTS = ("fold", "contact_loss", "double_sided_impact", "period_doubling", "neimark_sacker")
 
 
 def _mesh_hz_axis(ax, hz_per_rpm):
@@ -777,12 +786,69 @@ def _hz_per_rpm(branch):
     return float(hz[0] / rpm[0]) if len(rpm) else 1.0
 
 
+def db_re(amplitude, ref=1.0):
+    """20 log10(amplitude / ref): a level in dB re ``ref`` (the amplitude's unit: µm re 1 µm, N re 1 N);
+    -inf where the amplitude is 0 (a half order of period one), drawn as a gap."""
+    a = np.asarray(amplitude, dtype=float)
+    with np.errstate(divide="ignore"):
+        return 20.0 * np.log10(a / ref)
+
+
+def _at_event(branch, e, x, y):
+    """(x, y) of an event on a branch's curve (x, y over its points), interpolated between its points."""
+    om = np.asarray([p.omega for p in branch.points])
+    if len(om) < 2:
+        return x[0], y[0]
+    k = min(int(e.index), len(om) - 2)
+    t = (e.omega - om[k]) / (om[k + 1] - om[k]) if om[k + 1] != om[k] else 0.0
+    return x[k] + t * (x[k + 1] - x[k]), y[k] + t * (y[k + 1] - y[k])
+
+
 @_figure
-def si_frf_figure(branch, panels=("dte", "force"), title=None, markers=None):
-    """An SI frequency response (``branch.columns`` from hbm_core.frf.nvh.attach) against pinion rpm with the
-    mesh frequency in Hz on top: one panel per entry of ``panels`` (keys of :data:`SI_PANELS`), stable
-    solid, unstable dashed, the branch's folds and impact onsets marked (jumps of a run-up / run-down at
-    the folds). ``markers``: optional [(rpm, value, label)] drawn on the first panel."""
+def si_frf_figure(branch, panels=("dte", "force"), title=None, markers=None, db=False):
+    """An SI frequency response (``branch.columns`` from hbm_core.frf.nvh.attach) against pinion rpm.
+
+    The mesh frequency in Hz is on top. One panel per entry of ``panels`` (keys of :data:`SI_PANELS`),
+    stable solid, unstable dashed. The period-n branches of ``period_doubling_depth`` are drawn in their
+    period's colour (``PERIOD_COLORS``), thinner. Marked on every curve: the folds (the jumps of a run-up or
+    run-down), the impact onsets, and the period doublings and Neimark-Sacker points (where the motion
+    leaves period one).
+
+    Parameters
+    ----------
+    branch : Branch
+        A frequency response with SI columns (``record=SIColumns(conversion)`` or ``nvh.attach``).
+    panels : sequence of str, optional
+        Keys of :data:`SI_PANELS`: "dte", "dte-pp", "force", "dynamic-factor", "orders",
+        "force-orders", "half-orders".
+    title : str, optional
+        The figure's title.
+    markers : list of (float, float, str), optional
+        Points (rpm, value, label) drawn on the first panel.
+    db : bool, optional
+        Order panels ("orders", "force-orders", "half-orders") as levels: dB re 1 µm, dB re 1 N.
+
+    Returns
+    -------
+    matplotlib.figure.Figure
+
+    Raises
+    ------
+    ParameterError
+        If ``branch`` has no SI columns or a panel is not a key of :data:`SI_PANELS`.
+
+    Examples
+    --------
+    >>> import hbm_core as hc
+    >>> from hbm_core.frf.nvh import SIColumns
+    >>> from hbm_core.plotting.figures import si_frf_figure
+    >>> conv = hc.gear_pair_preset("light-load").dimensionless()
+    >>> br = hc.frequency_response(conv.params, conv.omega_from_rpm(4000), conv.omega_from_rpm(6000),
+    ...                            record=SIColumns(conv, n_per_mesh=64))
+    >>> fig = si_frf_figure(br, panels=("dte", "orders"), db=True)
+    >>> fig.axes[1].get_ylabel()
+    'DTE mesh-order level [dB re 1 µm]'
+    """
     plt = _plt()
     if not getattr(branch, "columns", None) or "rpm" not in branch.columns:
         raise ParameterError("branch", "without SI columns", "needs a gear pair (hbm_core.frf.nvh.attach)")
@@ -791,30 +857,37 @@ def si_frf_figure(branch, panels=("dte", "force"), title=None, markers=None):
             raise ParameterError("panels", p, f"must be among {', '.join(SI_PANELS)}")
     fig, axs = plt.subplots(len(panels), 1, figsize=(8, 1.0 + 2.8 * len(panels)), sharex=True,
                             constrained_layout=True, squeeze=False)
-    rpm = branch.columns["rpm"]
-    om = np.asarray([p.omega for p in branch.points])
-    seen = set()
+    seen, periods = set(), set()
+    curves = [b for b in branch.all_branches() if getattr(b, "columns", None) and len(b.points)]
     for ax, panel in zip(axs[:, 0], panels):
         cols, label, log = SI_PANELS[panel]
-        for j, c in enumerate(cols):
-            y = branch.columns[c]
-            color = f"C{j}"
-            name = c.replace("_um", " [µm]").replace("_N", " [N]")
-            for a, b, s in _pieces(branch):
-                ax.plot(rpm[a:b], y[a:b], "-" if s else "--", color=color, lw=1.3,
-                        label=name if (a == 0 and len(cols) > 1) else None)
-            for e in branch.events:
-                if e.type not in ("fold", "contact_loss", "double_sided_impact"):
-                    continue
-                k = min(int(e.index), len(om) - 2)
-                t = (e.omega - om[k]) / (om[k + 1] - om[k]) if om[k + 1] != om[k] else 0.0
-                st = EVENT_STYLE[e.kind]
-                ax.plot(rpm[k] + t * (rpm[k + 1] - rpm[k]), y[k] + t * (y[k + 1] - y[k]), st.marker,
-                        ms=st.size * 0.8, color=color, mfc=color if st.filled else "none", zorder=st.zorder)
-                seen.add(e.kind)
-        if log and all(np.all(branch.columns[c] > 0) for c in cols):
-            ax.set_yscale("log")
-        ax.set_ylabel(label)
+        as_db = db and panel in DB_PANELS
+        for b in curves:
+            rpm = b.columns["rpm"]
+            sub = b.period != 1 or b is not branch
+            if b.period != 1:
+                periods.add(b.period)
+            for j, c in enumerate(cols):
+                y = db_re(b.columns[c], DB_PANELS[panel][0]) if as_db else np.asarray(b.columns[c])
+                color = PERIOD_COLORS.get(b.period, "C7") if (sub and len(cols) == 1) else f"C{j}"
+                name = c.replace("_um", " [µm]").replace("_N", " [N]")
+                for a, e, s in _pieces(b):
+                    ax.plot(rpm[a:e], y[a:e], "-" if s else "--", color=color, lw=0.9 if sub else 1.3,
+                            label=name if (a == 0 and len(cols) > 1 and b is branch) else None)
+                for ev in b.events:
+                    if ev.type not in SI_EVENTS:
+                        continue
+                    st = EVENT_STYLE[ev.kind]
+                    ex, ey = _at_event(b, ev, rpm, y)
+                    ax.plot(ex, ey, st.marker, ms=st.size * 0.8, color=color, mfc=color if st.filled else "none",
+                            zorder=st.zorder)
+                    seen.add(ev.kind)
+        if as_db:
+            ax.set_ylabel(DB_PANELS[panel][1])
+        else:
+            if log and all(np.all(b.columns[c] > 0) for b in curves for c in cols):
+                ax.set_yscale("log")
+            ax.set_ylabel(label)
         ax.grid(True, lw=0.3, alpha=0.6)
         if len(cols) > 1:
             ax.legend(fontsize=7, ncols=min(5, len(cols)), loc="best")
@@ -823,7 +896,9 @@ def si_frf_figure(branch, panels=("dte", "force"), title=None, markers=None):
             axs[0, 0].plot(r, v, "o", color="k", mfc="none", ms=7, label=lab)
     axs[-1, 0].set_xlabel("pinion speed [rpm]")
     _mesh_hz_axis(axs[0, 0], _hz_per_rpm(branch))
-    handles = _style_handles(seen)
+    from matplotlib.lines import Line2D
+    handles = _style_handles(seen) + [Line2D([], [], color=PERIOD_COLORS.get(q, "C7"), lw=0.9,
+                                             label=f"period {q} (HBM)") for q in sorted(periods)]
     fig.legend(handles=handles, loc="outside lower center", ncols=min(5, len(handles)), fontsize=8)
     if title:
         fig.suptitle(title, fontsize=10)
@@ -834,36 +909,84 @@ def si_frf_figure(branch, panels=("dte", "force"), title=None, markers=None):
 WATERFALL_RANGE_DB = 80.0
 
 
+def _draw_waterfall(fig, ax, r, label_orders=(1, 2, 3), colorbar=True):
+    """The waterfall of run ``r`` (a RunUpSI) on ``ax``: DTE spectrum against rpm and Hz in dB re 1 µm over
+    WATERFALL_RANGE_DB below its largest level (the 0 Hz row not drawn: the waterfall removes each block's
+    DC), the mesh orders ``label_orders`` as white lines (whole orders dashed, half orders dotted). Returns
+    the QuadMesh."""
+    S = np.asarray(r.spectrum)[:, 1:]
+    db = 20 * np.log10(np.maximum(S, 1e-300))
+    top = float(np.max(db))
+    mesh = ax.pcolormesh(r.spectrum_rpm, r.spectrum_hz[1:], db.T, shading="auto", cmap="magma",
+                         vmin=top - WATERFALL_RANGE_DB, vmax=top)
+    if colorbar:
+        fig.colorbar(mesh, ax=ax, label="DTE amplitude [dB re 1 µm]", location="bottom", shrink=0.6, aspect=40)
+    rpm = np.asarray(r.spectrum_rpm)
+    for m in label_orders:
+        ax.plot(rpm, m * r.hz_per_rpm * rpm, "--" if float(m).is_integer() else ":", lw=0.7, color="w")
+        ax.text(rpm[-1], m * r.hz_per_rpm * rpm[-1], f" {m:g}", color="k", fontsize=8, va="center")
+    ax.set_ylim(0, min(r.spectrum_hz[-1], (max(label_orders) + 0.6) * r.hz_per_rpm * rpm[-1]))
+    ax.set_ylabel("frequency [Hz]")
+    return mesh
+
+
+def _period_two(branch):
+    """The period-2 sub-branches of a branch that carry SI columns (with the half orders)."""
+    return [b for b in getattr(branch, "subbranches", []) if b.period == 2 and getattr(b, "columns", None)
+            and "dte_o0.5_um" in b.columns and len(b.points)]
+
+
 @_figure
-def runup_figure(runs, branch=None, title=None, order=1):
-    """Run-up / run-down order tracking against pinion rpm: the order-``order`` DTE amplitude [µm] of each run
-    (``runs``: objects with rpm, orders (n, 3) [µm], direction) over the HBM's order-``order`` FRF (stable
-    solid, unstable dashed, folds marked: where the runs jump), and a waterfall of the first run (DTE
-    spectrum against rpm and frequency, DC removed, in dB re 1 µm with a colour bar over WATERFALL_RANGE_DB,
-    the mesh orders 1-3 as lines)."""
+def runup_figure(runs, branch=None, title=None, order=1, db=False):
+    """Run-up / run-down order tracking against pinion rpm, and the waterfall of the first run.
+
+    (a) The order-``order`` DTE amplitude [µm] of each run (``runs``: RunUpSI, with rpm, orders [µm],
+    half_orders, direction) over the HBM's order-``order`` FRF (stable solid, unstable dashed, folds marked:
+    where the runs jump). Where the HBM's period-one branch doubles its period (the branch's period-2
+    sub-branches, ``period_doubling_depth`` >= 1), the period-2 branch's order ``order`` and order 0.5 are
+    drawn, with the runs' tracked order 0.5: the run leaves period one there. ``db``: levels in dB re 1 µm.
+    (b) A waterfall of the first run: DTE spectrum against rpm and frequency, DC removed, in dB re 1 µm with
+    a colour bar over WATERFALL_RANGE_DB, the mesh orders 0.5-3 as lines."""
     plt = _plt()
     fig, (a1, a2) = plt.subplots(2, 1, figsize=(8, 8.5), constrained_layout=True,
                                  gridspec_kw={"height_ratios": [1.2, 1]})
+    lv = (lambda a: db_re(a)) if db else (lambda a: np.asarray(a, dtype=float))
+    p2 = _period_two(branch) if branch is not None else []
     if branch is not None and getattr(branch, "columns", None):
         rpm = branch.columns["rpm"]
-        y = branch.columns[f"dte_o{order}_um"]
+        y = lv(branch.columns[f"dte_o{order}_um"])
         for a, b, s in _pieces(branch):
             a1.plot(rpm[a:b], y[a:b], "-" if s else "--", color="0.6" if s else "0.35", lw=3.5 if s else 1.3)
-        om = np.asarray([p.omega for p in branch.points])
-        for e in branch.events_of("fold"):
-            k = min(int(e.index), len(om) - 2)
-            t = (e.omega - om[k]) / (om[k + 1] - om[k]) if om[k + 1] != om[k] else 0.0
-            a1.plot(rpm[k] + t * (rpm[k + 1] - rpm[k]), y[k] + t * (y[k + 1] - y[k]), "v", ms=9, color="0.35",
-                    mfc="none", zorder=5)
+        for e in branch.events:
+            if e.type in ("fold", "period_doubling", "neimark_sacker"):
+                st = EVENT_STYLE[e.kind]
+                a1.plot(*_at_event(branch, e, rpm, y), st.marker, ms=9 if e.type == "fold" else 7,
+                        color="0.35", mfc="none", zorder=5)
+        c2 = PERIOD_COLORS[2]
+        for sb in p2:
+            r2 = sb.columns["rpm"]
+            for col, lw in ((f"dte_o{order}_um", 2.2), ("dte_o0.5_um", 1.6)):
+                y2 = lv(sb.columns[col])
+                for a, b, s in _pieces(sb):
+                    a1.plot(r2[a:b], y2[a:b], "-" if s else "--", color=c2 if col != "dte_o0.5_um" else "C4",
+                            lw=lw if s else 1.0, alpha=0.75)
     colors = {"up": "C3", "down": "C0"}
     for r in runs:
-        a1.plot(r.rpm, r.orders[:, order - 1], "-", lw=0.9, color=colors.get(r.direction, "C2"),
+        a1.plot(r.rpm, lv(r.orders[:, order - 1]), "-", lw=0.9, color=colors.get(r.direction, "C2"),
                 label=f"run-{r.direction} {r.rate_rpm_s:g} rpm/s, order {order}")
+        half = getattr(r, "half_orders", None)
+        if p2 and half is not None and np.size(half) and np.all(np.isfinite(half[:, 0])):
+            a1.plot(r.rpm, lv(half[:, 0]), ":", lw=1.0, color=colors.get(r.direction, "C2"),
+                    label=f"run-{r.direction}, order 0.5")
     if branch is not None:   # the HBM's legend entries only where it is drawn (not with --no-hbm)
         a1.plot([], [], "-", color="0.6", lw=3.5, label=f"HBM order {order}, stable")
         a1.plot([], [], "--", color="0.35", label=f"HBM order {order}, unstable")
         a1.plot([], [], "v", color="0.35", mfc="none", label="HBM fold (jump)")
-    a1.set_ylabel(f"DTE order {order} amplitude [µm]")
+        if p2:
+            a1.plot([], [], "s", color="0.35", mfc="none", label="HBM period doubling (the run leaves period one)")
+            a1.plot([], [], "-", color=PERIOD_COLORS[2], lw=2.2, alpha=0.75, label=f"HBM period 2, order {order}")
+            a1.plot([], [], "-", color="C4", lw=1.6, alpha=0.75, label="HBM period 2, order 0.5")
+    a1.set_ylabel(f"DTE order {order} " + ("level [dB re 1 µm]" if db else "amplitude [µm]"))
     a1.set_xlabel("pinion speed [rpm]")
     a1.grid(True, lw=0.3, alpha=0.6)
     a1.legend(fontsize=8)
@@ -871,21 +994,71 @@ def runup_figure(runs, branch=None, title=None, order=1):
         _mesh_hz_axis(a1, runs[0].hz_per_rpm)
     if runs and getattr(runs[0], "spectrum", None) is not None and np.size(runs[0].spectrum):
         r = runs[0]
-        # the 0 Hz row is not drawn (the waterfall removes each block's DC: it is 0); levels in dB re 1 µm
-        # (the spectrum is in µm) over WATERFALL_RANGE_DB below the largest
-        S = np.asarray(r.spectrum)[:, 1:]
-        db = 20 * np.log10(np.maximum(S, 1e-300))
-        top = float(np.max(db))
-        mesh = a2.pcolormesh(r.spectrum_rpm, r.spectrum_hz[1:], db.T, shading="auto", cmap="magma",
-                             vmin=top - WATERFALL_RANGE_DB, vmax=top)
-        fig.colorbar(mesh, ax=a2, label="DTE amplitude [dB re 1 µm]", location="bottom", shrink=0.6, aspect=40)
-        for m in (1, 2, 3):
-            a2.plot(r.spectrum_rpm, m * r.hz_per_rpm * np.asarray(r.spectrum_rpm), "--", lw=0.7, color="w")
-            a2.text(r.spectrum_rpm[-1], m * r.hz_per_rpm * r.spectrum_rpm[-1], f" {m}", color="k", fontsize=8,
-                    va="center")
-        a2.set_ylim(0, min(r.spectrum_hz[-1], 3.6 * r.hz_per_rpm * r.spectrum_rpm[-1]))
-        a2.set_ylabel("frequency [Hz]")
+        _draw_waterfall(fig, a2, r, (0.5, 1, 1.5, 2, 2.5, 3))
         a2.set_xlabel(f"pinion speed [rpm] (run-{r.direction})")
+    if title:
+        fig.suptitle(title, fontsize=10)
+    return fig
+
+
+#: the orders of a Campbell diagram: whole and half mesh orders
+CAMPBELL_ORDERS = (0.5, 1, 1.5, 2, 2.5, 3)
+
+
+@_figure
+def campbell_figure(run, orders=CAMPBELL_ORDERS, title=None):
+    """A Campbell diagram of a run-up (a RunUpSI): the mesh orders as lines of frequency against pinion rpm
+    over the run's waterfall (dB re 1 µm, colour bar), the mesh mode's natural frequency f_n
+    (``run.f_n_hz``, omega_n / 2 pi, Eq. 18c) as a horizontal line, and, where each order q crosses it, the
+    crossing speed rpm_at_fn / q (``run.rpm_at_fn``: the rpm whose mesh frequency is f_n) as a vertical
+    line, labelled in rpm: the speeds where order q excites the mesh resonance.
+
+    Parameters
+    ----------
+    run : RunUpSI
+        One run in SI (``run_up(...).in_si(conversion, rate)``).
+    orders : sequence of float, optional
+        The mesh orders drawn (default 0.5, 1, 1.5, 2, 2.5, 3).
+    title : str, optional
+
+    Returns
+    -------
+    matplotlib.figure.Figure
+
+    Raises
+    ------
+    ParameterError
+        If ``run`` has no waterfall or no natural frequency (a RunUpSI from ``RunUp.in_si``), or an order
+        is not positive.
+    """
+    plt = _plt()
+    if getattr(run, "spectrum", None) is None or not np.size(run.spectrum) or \
+            not np.isfinite(getattr(run, "f_n_hz", np.nan)):
+        raise ParameterError("run", "without a waterfall or f_n", "must be a run in SI with its waterfall "
+                             "(RunUp.in_si(conversion))")
+    if not orders or any(not (float(q) > 0) for q in orders):
+        raise ParameterError("orders", orders, "must be positive mesh orders")
+    fig, ax = plt.subplots(1, 1, figsize=(8, 6.0), constrained_layout=True)
+    _draw_waterfall(fig, ax, run, tuple(orders))
+    rpm = np.asarray(run.spectrum_rpm)
+    lo, hi = float(rpm.min()), float(rpm.max())
+    ax.axhline(run.f_n_hz, color="C2", lw=1.4, label=f"mesh mode f_n = {run.f_n_hz:.1f} Hz")
+    crossings = []
+    for q in orders:
+        rc = run.rpm_at_fn / float(q)
+        if lo <= rc <= hi:
+            crossings.append((q, rc))
+            ax.axvline(rc, color="C2", lw=0.9, ls="--")
+            ax.plot([rc], [run.f_n_hz], "o", ms=6, mfc="none", mec="C2", mew=1.4)
+            ax.annotate(f"order {q:g}: {rc:.0f} rpm", (rc, run.f_n_hz), xytext=(3, 6), textcoords="offset points",
+                        fontsize=8, color="w", rotation=90, va="bottom")
+    if crossings:
+        ax.plot([], [], "--", color="C2", lw=0.9, label="crossing speed of an order: rpm(f_n) / order")
+    ax.set_xlim(lo, hi)
+    ax.set_ylim(0, max(ax.get_ylim()[1], 1.15 * run.f_n_hz))
+    ax.set_xlabel(f"pinion speed [rpm] (run-{run.direction})")
+    ax.legend(fontsize=8, loc="upper left")
+    _mesh_hz_axis(ax, run.hz_per_rpm)
     if title:
         fig.suptitle(title, fontsize=10)
     return fig

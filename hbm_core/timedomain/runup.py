@@ -37,6 +37,9 @@ class RunUp:
     spectrum : (n_blocks, n_freq) DTE amplitude spectrum (x~ units) of each block
     periods : mesh periods of the ramp
     success, message : whether the integration reached the end
+    half_orders : (n_windows, n_orders) amplitudes of the half orders 0.5, 1.5, ..., n_orders - 0.5 over the
+        same windows (x~ units): a period-2 motion's own orders; NaN for an odd ``window`` (a window then
+        holds no whole period of them)
     Speed in rpm and amplitudes in µm: :meth:`in_si`.
     """
 
@@ -51,23 +54,27 @@ class RunUp:
     success: bool
     message: str
     periods: float
+    half_orders: np.ndarray | None = None
 
     def in_si(self, conversion, rate_rpm_s: float | None = None) -> "RunUpSI":
         """The run in an engineer's units: pinion rpm, DTE order amplitudes [µm], waterfall against rpm
         and frequency [Hz] (``conversion``: a hbm_core.model.physical.Conversion)."""
         b = conversion.gear_pair.b
         hz = conversion.scales.omega_n / (2 * math.pi)
+        half = None if self.half_orders is None else self.half_orders * b * 1e6
         return RunUpSI(self.direction, rate_rpm_s if rate_rpm_s is not None else math.nan,
                        conversion.rpm_from_omega(self.omega), self.orders * b * 1e6,
                        conversion.rpm_from_omega(self.spectrum_omega_t), self.spectrum_freq * hz,
                        self.spectrum * b * 1e6, float(conversion.mesh_hz_from_omega(1.0) / conversion.rpm_from_omega(1.0)),
-                       self.success, self.message)
+                       self.success, self.message, half, float(hz), float(conversion.rpm_from_omega(1.0)))
 
 
 @dataclass(slots=True)
 class RunUpSI:
     """A run in SI: rpm [rpm], orders [µm] (n_windows, n_orders), the waterfall (spectrum_rpm: block speeds,
-    spectrum_hz [Hz], spectrum [µm]), hz_per_rpm = z_p / 60 (mesh Hz per pinion rpm)."""
+    spectrum_hz [Hz], spectrum [µm]), hz_per_rpm = z_p / 60 (mesh Hz per pinion rpm), half_orders [µm]
+    (orders 0.5, 1.5, ...), f_n_hz = omega_n / (2 pi) (the mesh mode's natural frequency, Eq. 18c) and
+    rpm_at_fn: the pinion speed whose mesh frequency is f_n (order q crosses f_n at rpm_at_fn / q)."""
 
     direction: str
     rate_rpm_s: float
@@ -79,6 +86,9 @@ class RunUpSI:
     hz_per_rpm: float
     success: bool
     message: str
+    half_orders: np.ndarray | None = None
+    f_n_hz: float = math.nan
+    rpm_at_fn: float = math.nan
 
 
 def rate_from_rpm_per_s(rate_rpm_s: float, conversion) -> float:
@@ -87,18 +97,23 @@ def rate_from_rpm_per_s(rate_rpm_s: float, conversion) -> float:
     return conversion.z_p * (2 * math.pi / 60.0) * rate_rpm_s / wn**2
 
 
-def track_orders(phi, y, window: int = 8, orders: int = 3):
+def track_orders(phi, y, window: int = 8, orders: int = 3, denominator: int = 1):
     """Order tracking in the phase domain: for each window of ``window`` whole mesh periods of the phase
-    ``phi`` (increasing), the zero-to-peak amplitude of orders 1..orders of ``y``; returns (the window
-    centres' phases, (n_windows, orders) amplitudes). The integrals over phase are trapezoidal on the samples
-    (exact for the sampled trig polynomial to O(h^2))."""
+    ``phi`` (increasing), the zero-to-peak amplitude of orders 1/n, 2/n, ..., orders/n of ``y`` (n =
+    ``denominator``; 1: the whole orders 1..orders); returns (the window centres' phases, (n_windows, orders)
+    amplitudes). A window holds whole periods of the order k/n only if ``window`` is a multiple of n (an
+    order 0.5 needs an even window): otherwise ParameterError. The integrals over phase are trapezoidal on
+    the samples (exact for the sampled trig polynomial to O(h^2))."""
+    if window % denominator:
+        raise ParameterError("window", window, f"must be a multiple of {denominator} to track orders k/{denominator} "
+                             "(whole periods of each order in a window)")
     phi = np.asarray(phi, dtype=float)
     y = np.asarray(y, dtype=float)
     span = 2 * np.pi * window
     k0 = math.ceil(phi[0] / span)
     k1 = math.floor(phi[-1] / span)
     centres, amps = [], []
-    m = np.arange(1, orders + 1)[:, None]
+    m = np.arange(1, orders + 1)[:, None] / denominator
     for k in range(k0, k1):
         a, bnd = k * span, (k + 1) * span
         i0, i1 = np.searchsorted(phi, [a, bnd])
@@ -187,7 +202,8 @@ def run_up(params, omega_start: float, omega_end: float, rate: float, *, settle_
     -------
     RunUp
         ``omega`` (the speed at each tracking window's centre), ``orders`` ((n_windows, orders) zero-to-peak
-        DTE amplitudes, in units of b), the waterfall (``spectrum_t``, ``spectrum_omega_t``,
+        DTE amplitudes, in units of b), ``half_orders`` (the orders 0.5, 1.5, ... over the same windows; NaN
+        for an odd ``window``), the waterfall (``spectrum_t``, ``spectrum_omega_t``,
         ``spectrum_freq`` in units of omega_n, ``spectrum``), ``periods`` (mesh periods of the ramp),
         ``direction``, ``rate``, ``success`` and ``message`` (whether the integration reached the end).
 
@@ -257,13 +273,17 @@ def run_up(params, omega_start: float, omega_end: float, rate: float, *, settle_
     phi = y[:, 2]
     dte = model.transmission_error(phi, y[:, 0])
     c_phi, amps = track_orders(phi - phi_start, dte, window, orders)
+    if window % 2 == 0:   # orders 0.5, 1, 1.5, ...: the odd ones are the half orders
+        half = track_orders(phi - phi_start, dte, window, 2 * orders, 2)[1][:, 0::2]
+    else:
+        half = np.full_like(amps, np.nan)
     # omega at each window centre: the phase is the integral of the ramp, phi(t) - phi_start = w0 s + (w1 - w0) s^2 / (2T)
     s = np.interp(c_phi, phi - phi_start, te - t_settle)
     om = w0 + (w1 - w0) * s / T
     st, sf, spec = waterfall(te, dte, block)
     om_t = w0 + (w1 - w0) * (st - t_settle) / T
     return RunUp("up" if w1 > w0 else "down", rate, om, amps, st, om_t, sf * 2 * np.pi, spec, r.success,
-                 r.message, float(periods))
+                 r.message, float(periods), half)
 
 
 @dataclass(frozen=True, slots=True)

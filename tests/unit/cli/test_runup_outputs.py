@@ -40,6 +40,11 @@ def test_runup_files_hold_provenance_and_repeat(tmp_path):
     assert side["inputs"]["physical"]["gear_pair"] == hc.gear_pair_preset("light-load").to_dict()
     assert side["inputs"]["params"] == hc.gear_pair_preset("light-load").dimensionless().params.to_dict()
     assert docs[0]["csv"] == docs[1]["csv"]
+    head = docs[0]["csv"].splitlines()[0].split(",")
+    assert head == ["direction", "rpm", "mesh_hz", "dte_o1_um", "dte_o2_um", "dte_o0.5_um", "dte_o1.5_um"]
+    assert len(doc["runs"][0]["half_orders_um"]) == len(doc["runs"][0]["rpm"])
+    f_n = hc.gear_pair_preset("light-load").dimensionless().scales.omega_n / (2 * np.pi)
+    assert doc["f_n_hz"] == pytest.approx(f_n, rel=1e-12)
     for name in ("runup.json", "runup.csv.provenance.json"):
         assert _stable(docs[0][name]) == _stable(docs[1][name]), name
 

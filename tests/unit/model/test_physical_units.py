@@ -527,6 +527,7 @@ def test_cli_runup(tmp_path):
     jumps = [run["jump"] for run in json.loads((tmp_path / "o" / "runup.json").read_text())["runs"]]
     assert all(j["after_fold_rpm"] and j["delay_rpm"] > -j["window_rpm"] for j in jumps), jumps
     assert (tmp_path / "o" / "runup.png").stat().st_size > 20_000
+    assert (tmp_path / "o" / "campbell.png").stat().st_size > 20_000
     for args, words in ((["--rpm", "4000", "7000"], "runup needs --gear-pair"),
                         (["--gear-pair", "light-load"], "runup needs --rpm"),
                         (["--gear-pair", "light-load", "--rpm", "4000", "7000", "--rate", "1e-6"], "mesh periods")):
