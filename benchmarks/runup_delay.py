@@ -4,7 +4,7 @@ jump where the tracked order-1 DTE amplitude crosses halfway across its largest 
 (``runup.jump_after_fold``), the delay from the fold of the HBM branch over the same range.
 
 Pairs: the light-load preset over 4000-7000 rpm (up and down), and Table 1 as an SI pair (the paper's
-Section 4.1 scale quantities: b = 20 um, k_d1 = 1.2e8 N/m, I_p = 0.03 kg m^2, radii 0.026 / 0.1119 m, 10/43
+Section 4.1 scale quantities: b = 20 µm, k_d1 = 1.2e8 N/m, I_p = 0.03 kg m^2, radii 0.026 / 0.1119 m, 10/43
 teeth) over omega~ 0.7-1.0 (up: the upper fold of the primary resonance; a run-down from 1.0 has its largest
 step elsewhere, not at a fold).
 

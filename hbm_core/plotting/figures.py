@@ -250,9 +250,50 @@ def math_name(text: str) -> str:
     return re.sub(r"\b(lambda|k|r|c|e)_([a-z]*\d*)\b", sub, text)
 
 
+class _ScaledEvent:
+    """An event seen in SI: omega~ -> pinion rpm, x~ -> µm (:class:`_SIView`)."""
+
+    __slots__ = ("kind", "type", "index", "omega", "rms", "mean")
+
+    def __init__(self, e, k_w, k_x):
+        self.kind, self.type, self.index = e.kind, e.type, e.index
+        self.omega, self.rms, self.mean = e.omega * k_w, e.rms * k_x, e.mean * k_x
+
+
+class _SIView:
+    """A branch (or sweep point) seen in a gear pair's units for the dimensionless figures: its frequency
+    omega~ as pinion rpm (linear: rpm = omega~ omega_n 60 / (2 pi z_p)), x~ as µm (b x~). What frf_figure
+    draws from a branch (omega, rms, mean, stability, segments, events, sub- and detached branches), scaled;
+    the branch itself is not changed."""
+
+    def __init__(self, b, k_w, k_x):
+        self._b, self._k = b, (k_w, k_x)
+        self.omega = np.asarray(b.omega) * k_w
+        self.rms, self.mean = np.asarray(b.rms) * k_x, np.asarray(b.mean) * k_x
+        self.stable, self.stats, self.period = b.stable, getattr(b, "stats", None), b.period
+        self.events = [_ScaledEvent(e, k_w, k_x) for e in b.events]
+        self.subbranches = [_SIView(q, k_w, k_x) for q in getattr(b, "subbranches", [])]
+        self.detached = [_SIView(q, k_w, k_x) for q in getattr(b, "detached", [])]
+
+    def all_branches(self):
+        return [self] + [q for sb in self.subbranches for q in sb.all_branches()] + self.detached
+
+
+class _SIPoint:
+    __slots__ = ("omega", "rms", "mean", "direction", "period")
+
+    def __init__(self, p, k_w, k_x):
+        self.omega, self.rms, self.mean = p.omega * k_w, p.rms * k_x, p.mean * k_x
+        self.direction, self.period = p.direction, p.period
+
+
+SI_RMS_LABEL = "RMS of x - mean [µm] (dynamic displacement x = b x~)"
+SI_MEAN_LABEL = "mean of x [µm] (from the centre of the backlash)"
+
+
 @_figure
 def frf_figure(branches, labels=None, sweeps=None, omega_n=None, title=None, xlim=None, zoom=None,
-               log_rms=True, markers=(), legend_title=None):
+               log_rms=True, markers=(), legend_title=None, conversion=None):
     """Panels (a) RMS of x - mean and (b) mean over omega; with ``zoom=(w0, w1)`` (the paper's Figs. 4-7)
     (a) RMS, (b) the RMS around the primary resonance, enlarged, and (c) the mean.
 
@@ -260,10 +301,21 @@ def frf_figure(branches, labels=None, sweeps=None, omega_n=None, title=None, xli
     sweeps: time-integration SweepPoints drawn over the branches.
     markers: extra points (omega, rms, mean, style, label): style "hbm" (large open red diamond) or
     "rest" (small black dot inside it), e.g. the FMU's final state.
+    conversion: a gear pair's Conversion (``GearPair.dimensionless()``): the axes in its units, pinion rpm
+    (mesh Hz on top) and x in µm (b x~); ``xlim``, ``zoom`` and ``markers`` stay in omega~ and x~.
     """
     plt = _plt()
     if not isinstance(branches, (list, tuple)):
         branches = [branches]
+    si = conversion is not None
+    if si:   # the same figure in rpm and µm: every drawn quantity scaled once, here
+        k_w, k_x = float(conversion.rpm_from_omega(1.0)), 1e6 * float(conversion.gear_pair.b)
+        branches = [_SIView(b, k_w, k_x) for b in branches]
+        sweeps = [_SIPoint(p, k_w, k_x) for p in sweeps] if sweeps else sweeps
+        xlim = None if xlim is None else (xlim[0] * k_w, xlim[1] * k_w)
+        zoom = None if zoom is None else (zoom[0] * k_w, zoom[1] * k_w)
+        markers = [(w * k_w, r * k_x, m * k_x, st, lab) for w, r, m, st, lab in markers]
+        omega_n = None
     n = len(branches)
     if zoom is None:
         fig, (ax1, ax2) = plt.subplots(2, 1, figsize=(7.5, 9.0), constrained_layout=True)
@@ -303,9 +355,9 @@ def frf_figure(branches, labels=None, sweeps=None, omega_n=None, title=None, xli
             dict(ms=4.5, mfc="k", mec="k", zorder=8)
         for ax, y in ((ax1, r), (ax2, m)) + (((axz, r),) if axz is not None else ()):
             ax.plot([w], [y], "D" if hbm else "o", ls="none", label=lab if ax is ax1 else None, **kw)
-    ax1.set_ylabel(RMS_LABEL)
+    ax1.set_ylabel(SI_RMS_LABEL if si else RMS_LABEL)
     ax1.set_title("(a) RMS of the dynamic displacement", loc="left")
-    ax2.set_ylabel(MEAN_LABEL)
+    ax2.set_ylabel(SI_MEAN_LABEL if si else MEAN_LABEL)
     ax2.set_title(f"({'b' if axz is None else 'c'}) mean value", loc="left")
     axes = [ax1, ax2]
     if axz is not None:
@@ -317,8 +369,8 @@ def frf_figure(branches, labels=None, sweeps=None, omega_n=None, title=None, xli
         ys = ys[np.isfinite(ys) & (ys > 0)] if log_rms else ys[np.isfinite(ys)]
         if ys.size:
             axz.set_ylim(0.8 * ys.min(), 1.25 * ys.max())
-        axz.set_ylabel(RMS_LABEL)
-        axz.set_title(f"(b) primary resonance, enlarged ({lo:.3g}-{hi:.3g}"
+        axz.set_ylabel(SI_RMS_LABEL if si else RMS_LABEL)
+        axz.set_title(f"(b) primary resonance, enlarged ({lo:{'.5g' if si else '.3g'}}-{hi:{'.5g' if si else '.3g'}}{' rpm' if si else ''}"
                       f"{', widened to its folds' if (lo, hi) != tuple(zoom) else ''})", loc="left")
         axes.insert(1, axz)
     if log_rms:
@@ -326,12 +378,14 @@ def frf_figure(branches, labels=None, sweeps=None, omega_n=None, title=None, xli
         if axz is not None:
             axz.set_yscale("log")
     for ax in axes:
-        ax.set_xlabel(OMEGA_LABEL)
+        ax.set_xlabel("pinion speed [rpm]" if si else OMEGA_LABEL)
         ax.grid(True, lw=0.3, alpha=0.6)
         if xlim and ax is not axz:
             ax.set_xlim(*xlim)
         if omega_n:
             _hz_axis(ax, omega_n)
+        if si:
+            _mesh_hz_axis(ax, float(conversion.mesh_hz_from_omega(1.0)) / k_w)
     handles, labs = ax1.get_legend_handles_labels()
     if n > 1 and labels:   # each curve: its colour solid (stable) and in its own dashes (unstable)
         from matplotlib.lines import Line2D

@@ -448,12 +448,13 @@ def _write(res: StudyResult, out: str, plot: bool, gear_pair=None):
         from ..timedomain.sweeps import SweepPoint
         brs = res.branches()
         sw = [SweepPoint(**p) for p in res.sweeps] if res.sweeps else None
-        wn = gear_pair.scales.omega_n if gear_pair is not None else None   # a mesh-Hz axis on top
+        # around a gear pair: the axes in its units, pinion rpm (mesh Hz on top) and x in µm
         title = st.title + (f" (around the gear pair, z_p = {gear_pair.z_p})" if gear_pair is not None else "")
         if st.sweeps:
             fig = frf_figure([b for _, b in brs], sweeps=sw, title=title, xlim=(st.omega_min, st.omega_max),
-                             omega_n=wn)
+                             conversion=gear_pair)
         else:
             fig = frf_figure([b for _, b in brs], labels=[l.split("=")[-1] for l, _ in brs], title=title,
-                             xlim=(st.omega_min, st.omega_max), zoom=st.zoom, legend_title=st.parameter, omega_n=wn)
+                             xlim=(st.omega_min, st.omega_max), zoom=st.zoom, legend_title=st.parameter,
+                             conversion=gear_pair)
         save(fig, os.path.join(out, f"{st.name}.png"))

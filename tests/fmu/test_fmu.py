@@ -364,7 +364,7 @@ def test_physical_units_from_scale_parameters(unzipdir):
     run = Runner(unzipdir, dict(units="physical", frequency_input="mesh_frequency", b=b, k_d1=k, I_p=Ip, I_g=Ig,
                                 lambda_pd1=lp, mesh_frequency=0.9 * wn, pinion_torque=0.1 * torque_scale, init="rest"))
     assert run.get("omega_n") == pytest.approx(wn, rel=1e-14)
-    assert run.get("e3") == pytest.approx(-10e-6 / b, rel=1e-14)      # TE -10 um, in units of this b
+    assert run.get("e3") == pytest.approx(-10e-6 / b, rel=1e-14)      # TE -10 µm, in units of this b
     for _ in range(50):
         assert run.step(20.0 / wn / 50) == "ok"
     x, tdl, dte, dte_m, f, f_n = run.get("x", "time_dimless", "dte", "dte_m", "mesh_force", "mesh_force_N")

@@ -200,7 +200,7 @@ def _hand_params(gp):
 
 @pytest.mark.parametrize("name", PAIRS)
 def test_si_dte_rms_equals_the_dimensionless_path(name, branches):
-    """DTE RMS [um] at several pinion speeds: the SI API (GearPair -> solutions_at -> nvh columns) against the
+    """DTE RMS [µm] at several pinion speeds: the SI API (GearPair -> solutions_at -> nvh columns) against the
     dimensionless path by hand (Params from the equations, omega~ = z_p 2 pi rpm / 60 / omega_n, x~ + e~ of
     the HBM orbit, times b), to 1e-12, for every solution there (the detached-branch search finds a
     double-sided-impact branch of paper-4.1 beside the primary one)."""
@@ -356,7 +356,7 @@ def test_cli_dimensionless_has_no_si_columns(tmp_path):
 
 
 def test_cli_sweep_in_rpm_matches_the_hbm(tmp_path):
-    """sweep --gear-pair --rpm: time integration at nominal rpm; each period-one point's DTE RMS [um] equals
+    """sweep --gear-pair --rpm: time integration at nominal rpm; each period-one point's DTE RMS [µm] equals
     the stable HBM solution's there (1e-6: both resolve the same orbit)."""
     from hbm_core.frf.response import frequency_response, solutions_at
     r = _cli("sweep", "--gear-pair", "truck-axle", "--rpm", "2000", "4000", "--points", "3", "--direction", "up",
@@ -724,7 +724,7 @@ def test_fmu_parameters_without_effect_in_the_mode_are_errors(unzipdir, tmp_path
 def test_cli_simulate_a_gear_pair_in_si(fmu_path, tmp_path):
     """simulate FMU --gear-pair light-load --at-rpm 3000 --start init=hbm: the FMU in units = physical with the
     gear pair's SI parameters; the DTE RMS over the last 10 of its 50 mesh periods (100 samples each, the
-    defaults) equals the HBM solution's SI column at that speed (1e-6), and the plot is in um, N and s.
+    defaults) equals the HBM solution's SI column at that speed (1e-6), and the plot is in µm, N and s.
     Refused in one line, exit 2: --at-rpm without --gear-pair, --gear-pair without a speed or with units
     given, and a dimensionless parameter on top of it."""
     from hbm_core.frf.response import frequency_response, solutions_at
@@ -761,8 +761,8 @@ def test_cli_simulate_a_gear_pair_in_si(fmu_path, tmp_path):
 @pytest.mark.slow
 def test_cli_bifurcation_around_a_gear_pair(tmp_path):
     """bifurcation --gear-pair light-load --rpm: the diagram of the pair's conversion over the converted
-    range (the same Poincare samples as diagram() of the API), with rpm, mesh_hz and the samples in um
-    (1e6 b x~) as columns, the SI branch columns in the JSON, and x in um against an rpm axis in the plot."""
+    range (the same Poincare samples as diagram() of the API), with rpm, mesh_hz and the samples in µm
+    (1e6 b x~) as columns, the SI branch columns in the JSON, and x in µm against an rpm axis in the plot."""
     from hbm_core.timedomain.bifurcation import diagram
     gp = ph.light_load()
     c = gp.dimensionless()

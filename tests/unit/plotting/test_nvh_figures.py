@@ -131,3 +131,32 @@ def test_campbell_figure_draws_the_orders_f_n_and_the_crossing_speed(pd_pair):
     assert ax.get_xlabel().startswith("pinion speed [rpm]")
     with pytest.raises(hc.ParameterError, match="orders"):
         plotting.campbell_figure(ru, orders=(0.0,))
+
+
+def test_study_figure_around_a_gear_pair_in_rpm_and_um(pd_pair):
+    """frf_figure(conversion=...) (the study's plot with --gear-pair): every curve, landmark and the zoom
+    window in pinion rpm and µm (b x~), mesh Hz on top; the branches themselves unchanged."""
+    conv, br, _ = pd_pair
+    k_w, k_x = conv.rpm_from_omega(1.0), 1e6 * conv.gear_pair.b
+    om, rms = br.omega.copy(), br.rms.copy()
+    fig = plotting.frf_figure([br, br], labels=["a", "b"], conversion=conv, zoom=(0.9, 1.0),
+                              xlim=(br.omega.min(), br.omega.max()))
+    a1, az, a2 = [a for a in fig.axes if a.get_label() != "<colorbar>"][:3]
+    assert a1.get_xlabel() == "pinion speed [rpm]" and a1.get_ylabel().startswith("RMS of x - mean [µm]")
+    assert a2.get_ylabel().startswith("mean of x [µm]")
+    assert a1.get_xlim() == pytest.approx((om.min() * k_w, om.max() * k_w))
+    lo, hi = az.get_xlim()
+    assert lo <= 0.9 * k_w and hi >= 1.0 * k_w and hi < 1.2 * k_w          # the zoom window in rpm
+    a, b, _ = next(plotting._pieces(br))
+    assert any(np.allclose(ln.get_xdata(), om[a:b] * k_w) and np.allclose(ln.get_ydata(), rms[a:b] * k_x)
+               for ln in a1.get_lines())
+    (pd,) = br.events_of("period_doubling")
+    assert any(abs(ln.get_xdata()[0] - pd.omega * k_w) < 1e-9 * k_w and abs(ln.get_ydata()[0] - pd.rms * k_x) < 1e-9
+               for ln in _markers(a1, plotting.EVENT_STYLE["period_doubling"].marker))
+    assert any(ch.get_xlabel() == "mesh frequency [Hz]" for ch in a1.child_axes)
+    assert np.array_equal(br.omega, om) and np.array_equal(br.rms, rms)
+
+
+def test_the_cli_panels_are_the_figure_panels():
+    from hbm_core.cli.options import PANELS
+    assert PANELS == tuple(plotting.SI_PANELS)
