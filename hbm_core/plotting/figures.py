@@ -287,8 +287,8 @@ class _SIPoint:
         self.direction, self.period = p.direction, p.period
 
 
-SI_RMS_LABEL = "RMS of x - mean [µm] (dynamic displacement x = b x~)"
-SI_MEAN_LABEL = "mean of x [µm] (from the centre of the backlash)"
+SI_RMS_LABEL = "RMS of x - mean [µm]"   # x = b x~, the dynamic displacement
+SI_MEAN_LABEL = "mean of x [µm]"
 
 
 @_figure
