@@ -98,10 +98,39 @@ def physical_starts(sigma=None):
 
 
 def gear_pair_start_values(gp, torque=True):
-    """The FMU's start values for a GearPair in units = physical: its SI parameters (the fields it sets;
-    coast sides and damping it leaves out follow the drive side, as in GearPair), every SI series
-    coefficient (those it does not give: 0) and, with ``torque``, the input pinion_torque = T_p.
-    ParameterError for a series longer than the FMU's SERIES_HARMONICS harmonics (use config_file then)."""
+    """The FMU's start values for a gear pair in ``units = physical``.
+
+    Its SI parameters (the fields it sets; coast sides and damping it leaves out follow the drive side, as
+    in ``GearPair``), every SI series coefficient (``k_d_cos1 ... te_sin3``; those it does not give: 0)
+    and, with ``torque``, the input ``pinion_torque`` = T_p [N m]. Give them to fmpy's ``simulate_fmu`` as
+    ``start_values`` (with ``units`` as its number, 2, and the pinion speed [rad/s]).
+
+    Parameters
+    ----------
+    gp : GearPair
+        The gear pair in SI.
+    torque : bool, optional
+        Also the input ``pinion_torque`` = ``gp.T_p`` (default True).
+
+    Returns
+    -------
+    dict of str to float or str
+        FMU variable name -> start value; ``"units": "physical"``.
+
+    Raises
+    ------
+    ParameterError
+        For a series longer than the FMU's ``SERIES_HARMONICS`` harmonics (give the pair as a
+        ``config_file`` ``[gear_pair]`` table then).
+
+    Examples
+    --------
+    >>> import hbm_core as hc
+    >>> from fmu_src.si import gear_pair_start_values
+    >>> sv = gear_pair_start_values(hc.gear_pair_preset("light-load"))
+    >>> sv["units"], sv["pinion_torque"], sv["k_d_cos1"], sv["te_sin1"], sv["te_cos2"]
+    ('physical', 20.0, 8000000.0, 5e-06, 0.0)
+    """
     out = {"units": "physical"}
     for k, v in gp.to_dict().items():
         if k in SI_SERIES:

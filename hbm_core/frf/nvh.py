@@ -388,7 +388,7 @@ class SIColumns:
     the run's provenance holds what rebuilds them (the gear pair's fields, ``n_per_mesh``).
 
     ``conversion``: the gear pair's :class:`~hbm_core.model.physical.Conversion`; ``n_per_mesh``: samples
-    per mesh period of the orbit (:func:`branch_columns`)."""
+    per mesh period of the orbit (:func:`hbm_core.branch_columns`)."""
 
     conversion: Conversion
     n_per_mesh: int = N_PER_MESH
@@ -430,10 +430,43 @@ class SIColumns:
 
 
 def attach(branch, conversion, n_per_mesh: int = N_PER_MESH):
-    """Fill ``branch.columns`` (and its sub-branches') with the SI columns and ``branch.physical`` with the
-    gear pair, its scales and the excitation terms that were zero, after the run; returns the branch.
-    The same as ``frequency_response(..., record=SIColumns(conversion, n_per_mesh))`` (which records them
-    as part of the run)."""
+    """The SI columns of a branch computed without them, after the run.
+
+    Fills ``branch.columns`` (and those of its period-n and detached branches) with the columns of
+    :func:`hbm_core.branch_columns` (rpm, mesh Hz, DTE [µm], mesh force [N], the dynamic factor, the orders
+    and half orders) and ``branch.physical`` with the gear pair, its scales and the excitation terms that
+    were zero. The same as ``frequency_response(..., record=SIColumns(conversion, n_per_mesh))``, which
+    records them as part of the run (and in its provenance).
+
+    Parameters
+    ----------
+    branch : Branch
+        A frequency response of ``conversion.params``.
+    conversion : Conversion
+        The gear pair's conversion, ``GearPair.dimensionless()``.
+    n_per_mesh : int, optional
+        Samples per mesh period of each orbit, 4 ... 65536.
+
+    Returns
+    -------
+    Branch
+        ``branch`` itself, its columns filled.
+
+    Raises
+    ------
+    ParameterError
+        If ``conversion`` is not a gear pair's conversion or ``n_per_mesh`` not an integer 4 ... 65536.
+
+    Examples
+    --------
+    >>> import hbm_core as hc
+    >>> from hbm_core.frf import nvh
+    >>> conv = hc.gear_pair_preset("light-load").dimensionless()
+    >>> br = hc.frequency_response(conv.params, 0.5, 0.6, stability=False)
+    >>> br = nvh.attach(br, conv, n_per_mesh=64)
+    >>> round(float(br.columns["rpm"][0]), 3), "dte_o0.5_um" in br.columns, br.physical["gear_pair"]["z_p"]
+    (3779.72, True, 9)
+    """
     from ..results.branch import record_points
     return record_points(branch, SIColumns(conversion, n_per_mesh))
 

@@ -730,8 +730,32 @@ def dumps_gear_pair(gp: GearPair) -> str:
 
 @dataclass(frozen=True)
 class Conversion:
-    """A :class:`GearPair` in the dimensionless form: ``params`` (Eq. 31), ``scales`` (Eqs. 18-31) and
-    the speed axes. ``zero``: the excitation terms that were not given (zero)."""
+    """A gear pair in the dimensionless form of Eq. (31), with its scales and speed axes.
+
+    Made by :meth:`hbm_core.GearPair.dimensionless` (not by hand). The speeds convert linearly: mesh
+    frequency omega~ (units of omega_n) = z_p (2 pi rpm / 60) / omega_n; lengths x = b x~, forces
+    W = k_d1 b W~.
+
+    Attributes
+    ----------
+    gear_pair : GearPair
+        The SI description it was made from.
+    params : Params
+        The dimensionless parameters of Eq. (31) (what ``frequency_response`` and ``run_up`` take).
+    scales : Scales
+        The scales of Eqs. (18)-(31): ``omega_n`` [rad/s], ``m_ed1`` [kg], length b [m], force k_d1 b [N].
+    zero : tuple of str
+        The excitation terms that were not given (zero): nothing is inherited from Table 1.
+
+    Examples
+    --------
+    >>> import hbm_core as hc
+    >>> conv = hc.gear_pair_preset("light-load").dimensionless()
+    >>> round(conv.rpm_from_omega(1.0), 2), round(conv.mesh_hz_from_omega(1.0), 2)   # omega~ = 1: f_n
+    (7559.44, 1133.92)
+    >>> round(conv.omega_from_rpm(7559.44), 6), conv.static_force    # T_p / lambda_pd1 [N]
+    (1.0, 666.6666666666667)
+    """
 
     gear_pair: GearPair
     params: Params

@@ -824,6 +824,8 @@ SI_PANELS = {
 DB_PANELS = {"orders": (1e0, "DTE mesh-order level [dB re 1 µm]"),
              "force-orders": (1e0, "mesh-force order level [dB re 1 N]"),
              "half-orders": (1e0, "DTE half-order level [dB re 1 µm] (period 2)")}
+#: the range of an order panel in dB below its largest level
+ORDER_RANGE_DB = 100.0
 #: the landmarks marked on the SI curves: the jumps (folds), the contact events and the bifurcations
 #: that leave period one (period doubling, Neimark-Sacker)
 SI_EVENTS = ("fold", "contact_loss", "double_sided_impact", "period_doubling", "neimark_sacker")
@@ -862,7 +864,7 @@ def _at_event(branch, e, x, y):
 def si_frf_figure(branch, panels=("dte", "force"), title=None, markers=None, db=False):
     """An SI frequency response (``branch.columns`` from hbm_core.frf.nvh.attach) against pinion rpm.
 
-    The mesh frequency in Hz is on top. One panel per entry of ``panels`` (keys of :data:`SI_PANELS`),
+    The mesh frequency in Hz is on top. One panel per entry of ``panels`` (keys of ``SI_PANELS``),
     stable solid, unstable dashed. The period-n branches of ``period_doubling_depth`` are drawn in their
     period's colour (``PERIOD_COLORS``), thinner. Marked on every curve: the folds (the jumps of a run-up or
     run-down), the impact onsets, and the period doublings and Neimark-Sacker points (where the motion
@@ -873,7 +875,7 @@ def si_frf_figure(branch, panels=("dte", "force"), title=None, markers=None, db=
     branch : Branch
         A frequency response with SI columns (``record=SIColumns(conversion)`` or ``nvh.attach``).
     panels : sequence of str, optional
-        Keys of :data:`SI_PANELS`: "dte", "dte-pp", "force", "dynamic-factor", "orders",
+        Keys of ``SI_PANELS``: "dte", "dte-pp", "force", "dynamic-factor", "orders",
         "force-orders", "half-orders".
     title : str, optional
         The figure's title.
@@ -889,7 +891,7 @@ def si_frf_figure(branch, panels=("dte", "force"), title=None, markers=None, db=
     Raises
     ------
     ParameterError
-        If ``branch`` has no SI columns or a panel is not a key of :data:`SI_PANELS`.
+        If ``branch`` has no SI columns or a panel is not a key of ``SI_PANELS``.
 
     Examples
     --------
@@ -924,7 +926,8 @@ def si_frf_figure(branch, panels=("dte", "force"), title=None, markers=None, db=
             for j, c in enumerate(cols):
                 y = db_re(b.columns[c], DB_PANELS[panel][0]) if as_db else np.asarray(b.columns[c])
                 color = PERIOD_COLORS.get(b.period, "C7") if (sub and len(cols) == 1) else f"C{j}"
-                name = c.replace("_um", " [µm]").replace("_N", " [N]")
+                name = ("order " + c.split("_o", 1)[1].rsplit("_", 1)[0]) if as_db else \
+                    c.replace("_um", " [µm]").replace("_N", " [N]")
                 for a, e, s in _pieces(b):
                     ax.plot(rpm[a:e], y[a:e], "-" if s else "--", color=color, lw=0.9 if sub else 1.3,
                             label=name if (a == 0 and len(cols) > 1 and b is branch) else None)
@@ -936,8 +939,11 @@ def si_frf_figure(branch, panels=("dte", "force"), title=None, markers=None, db=
                     ax.plot(ex, ey, st.marker, ms=st.size * 0.8, color=color, mfc=color if st.filled else "none",
                             zorder=st.zorder)
                     seen.add(ev.kind)
-        if as_db:
+        if as_db:   # the levels within ORDER_RANGE_DB of the panel's largest (orders far below it: clipped)
             ax.set_ylabel(DB_PANELS[panel][1])
+            top = max((float(np.max(db_re(b.columns[c]))) for b in curves for c in cols), default=0.0)
+            if np.isfinite(top):
+                ax.set_ylim(bottom=max(ax.get_ylim()[0], top - ORDER_RANGE_DB), top=top + 5.0)
         else:
             if log and all(np.all(b.columns[c] > 0) for b in curves for c in cols):
                 ax.set_yscale("log")

@@ -28,19 +28,32 @@ from .integrator import Integrator, Profile
 
 @dataclass(slots=True)
 class RunUp:
-    """A run-up (``direction`` "up") or run-down ("down").
+    """A run-up (``direction`` "up") or run-down ("down"), dimensionless; in rpm and µm: :meth:`in_si`.
 
-    omega : dimensionless mesh frequency at the centre of each tracking window
-    orders : (n_windows, n_orders) zero-to-peak DTE amplitude of mesh orders 1..n, in x~ units (times b: m)
-    spectrum_t, spectrum_omega_t : the waterfall's block centres (t~) and the mesh frequency omega~ there
-    spectrum_freq : the waterfall's angular frequencies in units of omega_n
-    spectrum : (n_blocks, n_freq) DTE amplitude spectrum (x~ units) of each block
-    periods : mesh periods of the ramp
-    success, message : whether the integration reached the end
-    half_orders : (n_windows, n_orders) amplitudes of the half orders 0.5, 1.5, ..., n_orders - 0.5 over the
-        same windows (x~ units): a period-2 motion's own orders; NaN for an odd ``window`` (a window then
-        holds no whole period of them)
-    Speed in rpm and amplitudes in µm: :meth:`in_si`.
+    Attributes
+    ----------
+    direction : str
+        "up" or "down".
+    rate : float
+        abs(d omega~ / d t~) of the ramp.
+    omega : ndarray
+        Dimensionless mesh frequency at the centre of each tracking window.
+    orders : ndarray
+        (n_windows, n_orders) zero-to-peak DTE amplitudes of mesh orders 1 ... n, in x~ units (times b: m).
+    spectrum_t, spectrum_omega_t : ndarray
+        The waterfall's block centres (t~) and the mesh frequency omega~ there.
+    spectrum_freq : ndarray
+        The waterfall's angular frequencies, in units of omega_n.
+    spectrum : ndarray
+        (n_blocks, n_freq) DTE amplitude spectrum (x~ units) of each block.
+    success, message : bool, str
+        Whether the integration reached the end.
+    periods : float
+        Mesh periods of the ramp.
+    half_orders : ndarray
+        (n_windows, n_orders) amplitudes of the half orders 0.5, 1.5, ..., n_orders - 0.5 over the same
+        windows (x~ units): a period-2 motion's own orders; NaN for an odd ``window`` (a window then holds
+        no whole period of them).
     """
 
     direction: str
@@ -71,10 +84,31 @@ class RunUp:
 
 @dataclass(slots=True)
 class RunUpSI:
-    """A run in SI: rpm [rpm], orders [µm] (n_windows, n_orders), the waterfall (spectrum_rpm: block speeds,
-    spectrum_hz [Hz], spectrum [µm]), hz_per_rpm = z_p / 60 (mesh Hz per pinion rpm), half_orders [µm]
-    (orders 0.5, 1.5, ...), f_n_hz = omega_n / (2 pi) (the mesh mode's natural frequency, Eq. 18c) and
-    rpm_at_fn: the pinion speed whose mesh frequency is f_n (order q crosses f_n at rpm_at_fn / q)."""
+    """A run in SI (:meth:`RunUp.in_si`).
+
+    Attributes
+    ----------
+    direction : str
+        "up" or "down".
+    rate_rpm_s : float
+        The ramp's rate [rpm/s] (NaN if not given to ``in_si``).
+    rpm : ndarray
+        Pinion speed [rpm] at each tracking window's centre.
+    orders : ndarray
+        (n_windows, n_orders) DTE amplitudes of mesh orders 1 ... n [µm].
+    spectrum_rpm, spectrum_hz, spectrum : ndarray
+        The waterfall: block speeds [rpm], frequencies [Hz], (n_blocks, n_freq) amplitudes [µm].
+    hz_per_rpm : float
+        Mesh Hz per pinion rpm, z_p / 60.
+    success, message : bool, str
+        Whether the integration reached the end.
+    half_orders : ndarray
+        (n_windows, n_orders) DTE amplitudes of the half orders 0.5, 1.5, ... [µm].
+    f_n_hz : float
+        The mesh mode's natural frequency omega_n / (2 pi) [Hz] (Eq. 18c).
+    rpm_at_fn : float
+        The pinion speed whose mesh frequency is f_n [rpm]: order q crosses f_n at rpm_at_fn / q.
+    """
 
     direction: str
     rate_rpm_s: float

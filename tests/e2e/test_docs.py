@@ -125,8 +125,34 @@ def test_the_tutorial_page_holds_its_figures_and_output(built):
         assert text_out in text, text_out
 
 
+def test_the_si_tutorial_page_holds_its_figures_and_checks(built):
+    """The SI tutorial ran: a gear pair from mesh data, its frf against rpm, a run-up and its Campbell
+    diagram, the FMU in physical units through fmpy (its DTE RMS against the HBM's)."""
+    page = built / "tutorial" / "plot_si_tutorial.html"
+    text = page.read_text(encoding="utf-8")
+    figs = [i for i in re.findall(r'<img[^>]+src="([^"]+\.png)"', text) if "sphx_glr_plot_si_tutorial" in i]
+    assert len(figs) >= 4, figs          # frf in rpm, run-up, Campbell diagram, FMU
+    for src in figs:
+        assert (page.parent / src).is_file() and (page.parent / src).stat().st_size > 5000, src
+    for out in ("mesh harmonics kept", "folds at [4781.0, 5835.7] rpm", "after the upper fold",
+                "orders 1, 1.5, 2 cross it at 7559, 5040, 3780 rpm", "FMU DTE RMS", "Placeholder"):
+        assert out in text, out
+
+
+def test_the_si_page_and_its_api_entries_are_built(built):
+    si = (built / "si.html").read_text(encoding="utf-8")
+    assert "mesh_conventions.png" in si and "output_interval" in si and "pinion_torque" in si
+    assert "Half backlash" in si and "Placeholder" in si and "plot_si_tutorial.html" in si
+    api = (built / "api" / "si.html").read_text(encoding="utf-8")
+    for name in ("hbm_core.model.physical.Conversion", "hbm_core.frf.nvh.attach", "hbm_core.frf.nvh.SIColumns",
+                 "hbm_core.plotting.figures.si_frf_figure", "hbm_core.plotting.figures.campbell_figure",
+                 "hbm_core.timedomain.runup.RunUpSI", "fmu_src.si.gear_pair_start_values"):
+        assert f'id="{name}"' in api, name
+    assert "next section" not in (built / "units.html").read_text(encoding="utf-8")
+
+
 def test_the_guide_pages_are_built(built):
-    for page in ("guide", "cli", "units", "fmu", "validation", "performance", "reliability", "driveline"):
+    for page in ("guide", "cli", "units", "si", "fmu", "validation", "performance", "reliability", "driveline"):
         assert (built / f"{page}.html").is_file(), page
     cli = (built / "cli.html").read_text(encoding="utf-8")
     assert "<table" in cli and "bifurcation.json" in cli and "simulation.csv" in cli   # the README table

@@ -85,6 +85,9 @@ def test_order_panels_in_db_re_1_um_and_1_n(pd_pair):
     a, b, _ = next(plotting._pieces(br))
     first = [ln for ln in axs[1].get_lines() if len(ln.get_xdata()) == b - a][0]   # order 1, first piece
     assert np.allclose(first.get_ydata(), 20 * np.log10(br.columns["dte_o1_um"][a:b]))
+    top = 20 * np.log10(max(np.max(q.columns[f"dte_o{m}_um"]) for q in br.all_branches() for m in range(1, 6)))
+    assert axs[1].get_ylim()[0] >= top - plotting.ORDER_RANGE_DB - 1e-9          # the order range in dB
+    assert first.get_label() == "order 1"
     f = [ln for ln in axs[2].get_lines() if len(ln.get_xdata()) == b - a][0]
     assert np.allclose(f.get_ydata(), 20 * np.log10(br.columns["force_o1_N"][a:b]))
 
