@@ -112,12 +112,20 @@ def cmd_runup(args):
     if br is not None:
         for f in fold_rpm:
             _say(args, f"HBM fold (a jump of a run-up or run-down) at {f:.1f} rpm")
+        for e in sorted((e for e in br.events if e.type in ("period_doubling", "neimark_sacker")), key=lambda e: e.omega):
+            what = "period doubling (the motion leaves period one: order 0.5)" if e.type == "period_doubling" \
+                else "Neimark-Sacker point (the motion leaves period one: quasi-periodic)"
+            _say(args, f"HBM {what} at {conv.rpm_from_omega(e.omega):.1f} rpm")
     for r, jump in zip(runs, jumps):
         d = np.abs(np.diff(r.orders[:, 0]))
         if d.size:
             i = int(np.argmax(d))
             _say(args, f"run-{r.direction}: largest step of order 1 between {r.rpm[i]:.1f} and {r.rpm[i + 1]:.1f} "
                        f"rpm ({r.orders[i, 0]:.4g} -> {r.orders[i + 1, 0]:.4g} µm)")
+        if r.half_orders.size and np.all(np.isfinite(r.half_orders[:, 0])):
+            i = int(np.argmax(r.half_orders[:, 0]))
+            _say(args, f"run-{r.direction}: largest order 0.5 {r.half_orders[i, 0]:.4g} µm at {r.rpm[i]:.1f} rpm "
+                       f"(order 1 there: {r.orders[i, 0]:.4g} µm)")
         if jump is not None and jump.fold is not None:
             _say(args, f"run-{r.direction}: jumps at {jump.speed:.1f} rpm, {jump.delay:+.1f} rpm "
                        f"({100 * jump.delay / jump.fold:+.2f} %) after the HBM fold at {jump.fold:.1f} rpm "

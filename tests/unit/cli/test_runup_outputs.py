@@ -72,3 +72,29 @@ def test_the_runup_figure_waterfall_in_db_re_1_um_with_a_colour_bar():
         assert not any("HBM" in t for t in texts)       # no HBM legend entries without the HBM
     finally:
         figures._plt().close(fig)
+
+
+@pytest.mark.slow   # 4.7 s at load 6 (an HBM with its period-2 branch and a run)
+def test_runup_names_the_period_doubling_and_tracks_order_one_half(tmp_path, capsys):
+    """The light-load pair at 10 N m, run up through its period doubling (7063 rpm): the output names the
+    HBM's doubling in rpm and the run's largest order 0.5; runup.csv's order 0.5 is ~0 before the doubling
+    and large where the run has left period one."""
+    import csv
+    import warnings
+    from hbm_core.model import physical as ph
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", ph.PhysicalWarning)
+        gp = ph.GearPair(**(ph.light_load().to_dict() | {"T_p": 10.0}))
+    pair = tmp_path / "pair.toml"
+    pair.write_text(ph.dumps_gear_pair(gp), encoding="utf-8")
+    out = tmp_path / "o"
+    assert main(["runup", "--gear-pair", str(pair), "--rpm", "6900", "7700", "--rate", "4000", "--direction", "up",
+                 "--out", str(out)]) == 0
+    text = capsys.readouterr().out
+    assert "HBM period doubling (the motion leaves period one: order 0.5) at 7063.3 rpm" in text
+    assert "run-up: largest order 0.5" in text
+    with open(out / "runup.csv", newline="") as fh:
+        rows = list(csv.DictReader(fh))
+    before = [float(r["dte_o0.5_um"]) for r in rows if float(r["rpm"]) < 7000.0]
+    after = [float(r["dte_o0.5_um"]) for r in rows if float(r["rpm"]) > 7600.0]
+    assert before and after and max(before) < 1e-3 * float(rows[0]["dte_o1_um"]) and min(after) > 1.0
