@@ -7,6 +7,9 @@
   + 8e6 N/m cos(phi), TE_loaded = e + W / k_d with e = 5 µm sin(phi) (Eq. 30) and W = T_p / lambda_pd1
   (constant radii; hbm_core.model.meshdata: Eq. 31a at rest);
 * hbm_core/model/data/light_load_coast.csv: the coast flank's stiffness (the same as the drive's);
+* hbm_core/model/data/light_load_{drive,coast}_{10,20,40}Nm.csv: the same pair's mesh at three torques
+  (one mesh cycle each, MULTI below): the stiffness grows with the load, its variation and the TE change;
+  at 20 N m it is the preset's mesh;
 * docs/img/mesh_conventions.png: mesh phase zero, the sign of TE, loaded vs unloaded, the two flanks.
 """
 
@@ -40,6 +43,28 @@ def write_tables():
             "# flank = coast\nroll_angle [deg],k [N/m]\n")
     write_text(os.path.join(out, "light_load_coast.csv"),
                head + "".join(f"{a:.2f},{kk:.9e}\n" for a, kk in zip(theta, k)))
+
+
+#: torque [N m] -> (k_d1 [N/m], k_d cos 1 [N/m], te cos 1, sin 1 [m]) of the example at several torques
+MULTI = {10: (0.85e8, 9.0e6, (0.3e-6, 5.2e-6)), 20: (K1, DK, (0.0, E1)), 40: (1.12e8, 6.0e6, (-0.4e-6, 4.6e-6))}
+
+
+def write_multi_torque_tables():
+    from hbm_core.common.atomic import write_text
+    theta = np.arange(0.0, 360.0 / Z_P, 0.5)            # deg, one mesh cycle
+    phi = Z_P * np.radians(theta)
+    out = os.path.join(ROOT, "hbm_core", "model", "data")
+    for T, (k1, dk, (ec, es)) in MULTI.items():
+        k = k1 + dk * np.cos(phi)
+        te = ec * np.cos(phi) + es * np.sin(phi) + (T / LAMBDA_PD1) / k     # loaded: e + W / k_d
+        head = (f"# hbm-core mesh table: the light-load pair's drive flank at {T} N m (docs/generate_mesh_data.py)\n"
+                f"# flank = drive\n# te = loaded\n# torque = {T} N m\nroll_angle [deg],te [µm],k [N/m]\n")
+        write_text(os.path.join(out, f"light_load_drive_{T}Nm.csv"),
+                   head + "".join(f"{a:.2f},{t * 1e6:.9f},{kk:.9e}\n" for a, t, kk in zip(theta, te, k)))
+        head = (f"# hbm-core mesh table: the light-load pair's coast flank at {T} N m (its stiffness only)\n"
+                f"# flank = coast\n# torque = {T} N m\nroll_angle [deg],k [N/m]\n")
+        write_text(os.path.join(out, f"light_load_coast_{T}Nm.csv"),
+                   head + "".join(f"{a:.2f},{kk:.9e}\n" for a, kk in zip(theta, k)))
 
 
 def drawing(path):
@@ -101,5 +126,6 @@ def drawing(path):
 
 if __name__ == "__main__":
     write_tables()
+    write_multi_torque_tables()
     drawing(os.path.join(ROOT, "docs", "img", "mesh_conventions.png"))
-    print("wrote hbm_core/model/data/light_load_{drive,coast}.csv and docs/img/mesh_conventions.png")
+    print("wrote hbm_core/model/data/light_load_{drive,coast}[_{10,20,40}Nm].csv and docs/img/mesh_conventions.png")

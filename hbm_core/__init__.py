@@ -36,7 +36,7 @@ _LAZY = {
     "time_history": "frf.nvh", "order_amplitudes": "frf.nvh", "branch_columns": "frf.nvh",
     "run_up": "timedomain.runup",
     "MeshTable": "model.meshdata", "MeshFit": "model.meshdata", "read_mesh_table": "model.meshdata",
-    "fit_mesh_data": "model.meshdata", "mesh_data_example": "model.meshdata",
+    "fit_mesh_data": "model.meshdata", "mesh_data_example": "model.meshdata", "MeshByTorque": "model.meshdata",
 }
 
 __all__ = ["ParameterError", *_LAZY, "__version__"]
@@ -71,4 +71,4 @@ if TYPE_CHECKING:  # pragma: no cover - for type checkers and IDEs
     from .frf.nvh import branch_columns, order_amplitudes, time_history
     from .model.physical import GearPair, gear_pair_preset, load_gear_pair
     from .timedomain.runup import run_up
-    from .model.meshdata import MeshFit, MeshTable, fit_mesh_data, mesh_data_example, read_mesh_table
+    from .model.meshdata import MeshByTorque, MeshFit, MeshTable, fit_mesh_data, mesh_data_example, read_mesh_table

@@ -342,25 +342,48 @@ def _torque(src, text, n):
     return v * _TORQUE[unit]
 
 
-def mesh_data_example() -> dict:
+#: the torques [N m] of the example at several torques (``mesh_data_example(torques=True)``)
+EXAMPLE_TORQUES = (10, 20, 40)
+
+
+def mesh_data_example(torques: bool = False) -> dict:
     """The paths of the example mesh tables shipped in the package (its data: in the wheel).
 
     ``"drive"``: a loaded TE and the mesh stiffness of the drive flank at 20 N m over two mesh cycles;
     ``"coast"``: the coast flank's stiffness. They are the ``light-load`` preset's mesh as LTCA would give
     it (written by docs/generate_mesh_data.py): fitted, they give the preset's te, k_d and k_c back.
+    With ``torques``: the same pair's mesh at 10, 20 and 40 N m (one cycle each; the 20 N m mesh is the
+    preset's, the stiffness grows with the load and its variation and the TE change), a list per flank.
+
+    Parameters
+    ----------
+    torques : bool
+        False: the tables at one torque (20 N m); True: the tables at several torques.
 
     Returns
     -------
     dict
-        {"drive": path, "coast": path}, str.
+        {"drive": path, "coast": path} (str), or with ``torques`` {"drive": [paths], "coast": [paths]} in
+        increasing torque.
+
+    Raises
+    ------
+    ParameterError
+        If ``torques`` is not a bool.
 
     Examples
     --------
     >>> import os, hbm_core as hc
     >>> sorted(os.path.basename(p) for p in hc.mesh_data_example().values())
     ['light_load_coast.csv', 'light_load_drive.csv']
+    >>> [os.path.basename(p) for p in hc.mesh_data_example(torques=True)["drive"]]
+    ['light_load_drive_10Nm.csv', 'light_load_drive_20Nm.csv', 'light_load_drive_40Nm.csv']
     """
+    if not isinstance(torques, bool):
+        raise ParameterError("torques", torques, "must be True (the tables at several torques) or False")
     here = os.path.join(os.path.dirname(os.path.abspath(__file__)), "data")
+    if torques:
+        return {f: [os.path.join(here, f"light_load_{f}_{t}Nm.csv") for t in EXAMPLE_TORQUES] for f in FLANKS}
     return {f: os.path.join(here, f"light_load_{f}.csv") for f in FLANKS}
 
 
@@ -504,7 +527,8 @@ class MeshFit:
     fields : dict
         The gear-pair fields it fills, SI: ``te`` [m] (unloaded, Eq. 30), ``k_d1``, ``k_c1`` [N/m], ``k_d``,
         ``k_c`` [N/m] (cos 1, sin 1, ... of the mesh phase) and ``T_p`` [N m] (the drive table's torque),
-        as far as the tables give them.
+        as far as the tables give them; with tables at several torques ``mesh`` (a :class:`MeshByTorque`:
+        those fields at each torque) and ``T_p`` (the lowest torque, when not given) instead.
     fits : dict
         Series name -> its least-squares fit (mean, coefficients, harmonics kept of fitted, fit residual
         RMS, the largest content that is not mesh-periodic), SI.
@@ -584,10 +608,12 @@ def fit_mesh_data(drive, coast=None, *, copy_drive_to_coast=False, harmonics=Non
 
     Parameters
     ----------
-    drive : MeshTable or str or os.PathLike
-        The drive flank's table (or its CSV file).
-    coast : MeshTable or str or os.PathLike, optional
-        The coast flank's table.
+    drive : MeshTable or str or os.PathLike, or a list of them
+        The drive flank's table (or its CSV file); a list: one table per torque (each saying its torque),
+        fitted one by one into a :class:`MeshByTorque` (``fields["mesh"]``; :func:`fit_mesh_by_torque`).
+    coast : MeshTable or str or os.PathLike, or a list of them, optional
+        The coast flank's table (with several drive tables: one per drive table, in the same order, or one
+        for every torque).
     copy_drive_to_coast : bool
         Copy the drive flank's stiffness (k_d1, k_d) to the coast flank (k_c1, k_c); not with ``coast``.
     harmonics : int, optional
@@ -623,6 +649,11 @@ def fit_mesh_data(drive, coast=None, *, copy_drive_to_coast=False, harmonics=Non
     >>> round(fit.fields["k_d1"]), fit.fields["T_p"]
     (100000000, 20.0)
     """
+    if isinstance(drive, (list, tuple)):   # tables at several torques (one: as a single table)
+        if len(drive) != 1 or isinstance(coast, (list, tuple)) and len(coast) != 1:
+            return fit_mesh_by_torque(drive, coast, copy_drive_to_coast=copy_drive_to_coast, harmonics=harmonics,
+                                      tol=tol, **pair)
+        drive, coast = drive[0], (coast[0] if isinstance(coast, (list, tuple)) else coast)
     for k, v in pair.items():   # the pair's fields by the table's rules, before they are used here
         if k not in GEAR_PAIR_FIELDS:
             raise ParameterError(k, v, f"is not a field of a gear pair; valid: {', '.join(GEAR_PAIR_FIELDS)}"
@@ -725,3 +756,227 @@ def fit_mesh_data(drive, coast=None, *, copy_drive_to_coast=False, harmonics=Non
         warns.append(f"T_p = {pair['T_p']:g} N m, but the mesh data are for {torque:g} N m (the mesh is that "
                      "of the tables' load)")
     return MeshFit(out, fits, tuple(notes), tuple(warns))
+
+
+# ------------------------------------------------------------------------------------------------ several torques
+#: the fields a load-dependent mesh gives at each torque (interpolated at the pair's T_p)
+MESH_FIELDS = ("te", "k_d1", "k_d", "k_c1", "k_c")
+
+
+def torque_weights(torques, T):
+    """(i, w, side) of the interpolation rule: T between torques[i] and torques[i + 1] with weight w on
+    torques[i + 1] (the value is (1 - w) row i + w row i + 1); ``side`` is -1 below the first torque, +1 above
+    the last, 0 within (then at a table's torque w = 0 on that table: its data exactly). Outside, the end
+    table's data (w = 0 or 1): the caller refuses (``GearPair.at_torque``) or clamps and says so (the FMU).
+
+    Plain array arithmetic on a 1-D float array of increasing torques, so that numba compiles the same
+    source for the FMU's native step (one rule for the library and the FMU)."""
+    n = torques.shape[0]
+    if n == 1:
+        return 0, 0.0, (-1 if T < torques[0] else (1 if T > torques[0] else 0))
+    if T < torques[0]:
+        return 0, 0.0, -1
+    if T > torques[n - 1]:
+        return n - 2, 1.0, 1
+    if T == torques[n - 1]:
+        return n - 2, 1.0, 0
+    i = 0
+    while T >= torques[i + 1]:
+        i += 1
+    return i, (T - torques[i]) / (torques[i + 1] - torques[i]), 0
+
+
+def blend_rows(out, rows, i, w):
+    """out[j] = (1 - w) rows[i, j] + w rows[i + 1, j] (w = 0: row i exactly); numba-compilable."""
+    m = out.shape[0]
+    if w == 0.0:
+        for j in range(m):
+            out[j] = rows[i, j]
+        return out
+    for j in range(m):
+        out[j] = (1.0 - w) * rows[i, j] + w * rows[i + 1, j]
+    return out
+
+
+@dataclass(frozen=True)
+class MeshByTorque:
+    """A gear pair's mesh at several torques: the fitted fields te, k_d1, k_d, k_c1, k_c of each table,
+    interpolated at the pair's T_p.
+
+    **The interpolation rule** (docs/units.md, "Mesh data at several torques"): between neighbouring
+    torques T_i <= T <= T_i+1, every SI coefficient is linear in T: c(T) = (1 - w) c_i + w c_i+1,
+    w = (T - T_i) / (T_i+1 - T_i); at a table's torque, that table's fit exactly. The Fourier series is
+    linear in its coefficients, so this is the curves k(phi) and e(phi) interpolated linearly point by point
+    in mesh phase, whatever the harmonics kept (a series shorter than another has zeros beyond its end), and
+    a stiffness between two positive curves stays positive. The quantities interpolated are the SI
+    coefficients, not the dimensionless ratios k_d / k_d1 or e / b, which would not be linear point by
+    point. The TE interpolated is the *unloaded* TE of Eq. (30): each loaded table is converted at its own
+    torque and stiffness (minus W_s / k, Eq. 31a at rest), and the deflection at T is not interpolated but
+    made by Eq. (31a) itself from T_p and the interpolated k. Outside the tables' torques nothing is
+    extrapolated: :meth:`at` refuses (``clamp=True``: the end table's data).
+
+    Parameters
+    ----------
+    torques : sequence of float
+        The tables' torques [N m], increasing, finite (at least one).
+    fields : sequence of dict
+        One per torque: the fields {name: value} (SI, names of MESH_FIELDS: the same names at every torque).
+
+    Raises
+    ------
+    ParameterError
+        For torques not increasing or not finite, a count of field sets other than of torques, names other
+        than MESH_FIELDS or not the same at every torque, or a value the field table refuses.
+
+    Examples
+    --------
+    >>> import hbm_core as hc
+    >>> m = hc.MeshByTorque([10.0, 40.0], [dict(k_d1=0.8e8, te=[0.0, 5e-6]), dict(k_d1=1.1e8, te=[0.0, 4e-6])])
+    >>> at = m.at(20.0)                      # a third of the way: linear in each coefficient
+    >>> round(at["k_d1"] / 1e8, 12), [round(c * 1e6, 12) + 0.0 for c in at["te"]]
+    (0.9, [0.0, 4.666666666667])
+    """
+
+    torques: tuple
+    fields: tuple
+
+    def __post_init__(self):
+        try:
+            T = [float(v) for v in self.torques]
+        except (TypeError, ValueError):
+            raise ParameterError("torques", self.torques, "must be a sequence of torques [N m]") from None
+        if not T or not all(math.isfinite(v) for v in T):
+            raise ParameterError("torques", self.torques, "must be one or more finite torques [N m]")
+        for a, b in zip(T, T[1:]):
+            if not b > a:
+                raise ParameterError("torques", self.torques, f"must increase ({b:g} N m after {a:g} N m: one table "
+                                     "per torque)")
+        sets = list(self.fields) if not isinstance(self.fields, dict) else [self.fields]
+        if len(sets) != len(T):
+            raise ParameterError("fields", f"{len(sets)} sets", f"must be one set of fields per torque ({len(T)})")
+        sets = [dict(s) if not isinstance(s, dict) else s for s in sets]
+        names = [k for k in MESH_FIELDS if k in sets[0]]
+        for t, s in zip(T, sets):
+            bad = [k for k in s if k not in MESH_FIELDS]
+            if bad:
+                raise ParameterError(f"fields at {t:g} N m: {bad[0]}", s[bad[0]], "is not a field of the mesh; valid: "
+                                     + ", ".join(MESH_FIELDS))
+            if [k for k in MESH_FIELDS if k in s] != names:
+                raise ParameterError(f"fields at {t:g} N m", ", ".join(s), "must give the same fields at every torque "
+                                     f"({', '.join(names)} at {T[0]:g} N m)")
+        checked = []
+        for k in names:
+            vals = [GEAR_PAIR_FIELDS[k].check(s[k]) for s in sets]
+            if GEAR_PAIR_FIELDS[k].kind == "series":   # zeros beyond a shorter series' end
+                n = max(len(v) for v in vals)
+                n += n % 2
+                vals = [tuple(v) + (0.0,) * (n - len(v)) for v in vals]
+            checked.append((k, tuple(vals)))
+        object.__setattr__(self, "torques", tuple(T))
+        object.__setattr__(self, "fields", tuple(checked))
+
+    @property
+    def names(self) -> tuple:
+        """The fields the mesh gives (of MESH_FIELDS)."""
+        return tuple(k for k, _ in self.fields)
+
+    @property
+    def range(self) -> tuple:
+        """(lowest, highest) torque of the tables [N m]."""
+        return self.torques[0], self.torques[-1]
+
+    def rows(self):
+        """(torques, rows, layout): the torques as an array, each torque's fields as one row of floats (the
+        series' coefficients after their mean), and [(name, start, length, is_series)]: the form the rule
+        is applied to (:func:`torque_weights`, :func:`blend_rows`)."""
+        layout, cols, start = [], [], 0
+        for k, vals in self.fields:
+            series = GEAR_PAIR_FIELDS[k].kind == "series"
+            n = len(vals[0]) if series else 1
+            layout.append((k, start, n, series))
+            cols.append(np.array([list(v) if series else [v] for v in vals], dtype=float).reshape(len(vals), n))
+            start += n
+        return np.array(self.torques), np.hstack(cols) if cols else np.zeros((len(self.torques), 0)), layout
+
+    def at(self, T, clamp: bool = False) -> dict:
+        """The fields at the torque ``T`` [N m] by the rule above (series with trailing zero harmonics
+        dropped). Outside the tables' torques: ParameterError naming T_p and the range, or with ``clamp``
+        the end table's fields."""
+        T = checks.real("T_p", T)
+        torques, rows, layout = self.rows()
+        i, w, side = torque_weights(torques, T)
+        if side != 0 and not clamp:
+            lo, hi = self.range
+            raise ParameterError("T_p", T, f"is outside the torques of the mesh data, {lo:g} ... {hi:g} N m (nothing "
+                                 "is extrapolated: add a table at that torque)" if lo < hi else
+                                 f"must be the mesh data's torque {lo:g} N m")
+        v = blend_rows(np.empty(rows.shape[1]), rows, i, w)
+        out = {}
+        for k, start, n, series in layout:
+            if series:
+                c = [float(x) for x in v[start:start + n]]
+                while len(c) >= 2 and c[-1] == 0.0 and c[-2] == 0.0:
+                    del c[-2:]
+                out[k] = tuple(c)
+            else:
+                out[k] = float(v[start])
+        return out
+
+    def line(self) -> str:
+        """One line for a run's summary."""
+        return (f"mesh data at {len(self.torques)} torques, " + ", ".join(f"{t:g}" for t in self.torques)
+                + f" N m: {', '.join(self.names)} linear in T_p between them (outside: refused)")
+
+
+def _table_list(t, role):
+    """A sequence of tables (or paths), or None: a list; one table: None (not several torques)."""
+    if isinstance(t, (list, tuple)):
+        return [_table(x, f"{role}[{i}]") for i, x in enumerate(t)]
+    return None
+
+
+def fit_mesh_by_torque(drive, coast=None, *, copy_drive_to_coast=False, harmonics=None, tol=TOL,
+                       **pair) -> MeshFit:
+    """:func:`fit_mesh_data` for tables at several torques: each drive table (with the coast table of the
+    same position, or the one coast table for all) fitted as one torque; ``fields`` holds ``mesh`` (a
+    :class:`MeshByTorque`) and ``T_p`` (the lowest torque when not given)."""
+    ds = _table_list(drive, "drive")
+    if not ds:
+        raise ParameterError("drive", drive, "must be one or more mesh tables (one per torque)")
+    cs = _table_list(coast, "coast")
+    if cs is None:
+        cs = [None if coast is None else _table(coast, "coast")] * len(ds)
+    elif len(cs) != len(ds):
+        raise ParameterError("coast", f"{len(cs)} tables", f"must be one coast table per drive table ({len(ds)}), "
+                             "in the same order, or a single one for every torque")
+    for d in ds:
+        if d.torque is None:
+            raise ParameterError(f"{d.source}: torque", None, "each table of mesh data at several torques says its "
+                                 "torque ('# torque = 250 N m' in the file, torque= in a MeshTable)")
+    for d, c in zip(ds, cs):
+        if c is not None and c.torque is not None and len(set(id(x) for x in cs)) > 1 \
+                and abs(c.torque - d.torque) > 1e-9 * d.torque:
+            raise ParameterError(f"{c.source}: torque", c.torque, f"must be the torque of the drive table beside it, "
+                                 f"{d.source} ({d.torque:g} N m)")
+    order = sorted(range(len(ds)), key=lambda i: ds[i].torque)
+    T_p = pair.pop("T_p", None)
+    fits, notes, warns, sets, torques = {}, [], [], [], []
+    for i in order:
+        f = fit_mesh_data(ds[i], cs[i], copy_drive_to_coast=copy_drive_to_coast, harmonics=harmonics, tol=tol,
+                          **pair)
+        t = ds[i].torque
+        if torques and t == torques[-1]:
+            raise ParameterError(f"{ds[i].source}: torque", t, "is the torque of another drive table: one table per "
+                                 "torque")
+        torques.append(t)
+        sets.append({k: v for k, v in f.fields.items() if k != "T_p"})
+        for name, s in f.fits.items():
+            fits[f"{name} at {t:g} N m"] = dataclasses.replace(s, name=f"{name} at {t:g} N m")
+        notes += f.notes
+        warns += f.warnings
+    mesh = MeshByTorque(torques, sets)
+    out = {"mesh": mesh}
+    if T_p is None:
+        out["T_p"] = torques[0]
+        notes.append(f"T_p = {torques[0]:g} N m, the lowest torque of the mesh data (give T_p for another)")
+    return MeshFit(out, fits, tuple([mesh.line()] + notes), tuple(warns))

@@ -294,12 +294,18 @@ class GearPair:
         Rotation-radius variation by mesh harmonic [m] (default: none).
     te : sequence of float, optional
         Kinematic transmission error by mesh harmonic, zero mean [m] (Eq. 30; default: none).
+    mesh : MeshByTorque, optional
+        The mesh at several torques (:meth:`from_mesh_data` with a table per torque): te, k_d1, k_d, k_c1,
+        k_c (those it gives) are then its data interpolated at ``T_p`` (leave them out: None / empty), and
+        :meth:`at_torque` moves the pair to another torque. Not an SI field: ``to_dict`` gives the fields at
+        T_p.
 
     Raises
     ------
     ParameterError
         For a value of the wrong type, NaN or out of range, a series that is not a list of finite
-        numbers, or both (or neither) of ``damping_ratio`` and ``c_d1``.
+        numbers, or both (or neither) of ``damping_ratio`` and ``c_d1``; with ``mesh``, a ``T_p`` outside
+        its torques or a field it gives set to another value.
 
     See Also
     --------
@@ -346,12 +352,74 @@ class GearPair:
     lambda_gd: tuple = ()
     lambda_gc: tuple = ()
     te: tuple = ()
+    mesh: object = None   # MeshByTorque: the mesh at several torques, interpolated at T_p (not an SI field)
 
     def __post_init__(self):
+        if self.mesh is not None:
+            self._mesh_at_T_p()
         checked = check_fields({k: getattr(self, k) for k in GEAR_PAIR_FIELDS})   # the table's rules
         for k, v in checked.items():
             object.__setattr__(self, k, v)
         self._warn()
+
+    def _mesh_at_T_p(self):
+        """te, k_d1, k_d, k_c1, k_c (those the mesh gives) := the mesh data interpolated at T_p."""
+        from ..common.errors import ParameterError
+        from .meshdata import MeshByTorque
+        if not isinstance(self.mesh, MeshByTorque):
+            raise ParameterError("mesh", type(self.mesh).__name__, "must be a hbm_core.MeshByTorque (the mesh "
+                                 "at several torques) or None")
+        at = self.mesh.at(GEAR_PAIR_FIELDS["T_p"].check(self.T_p))
+        for k, v in at.items():
+            given = getattr(self, k)
+            if given is not None and not (isinstance(given, (tuple, list)) and not given) and not _same(given, v):
+                raise ParameterError(k, given, f"is given by the mesh data at T_p = {self.T_p:g} N m "
+                                     f"({v if not isinstance(v, tuple) else list(v)}): leave it out (to move the "
+                                     "pair to another torque: gear_pair.at_torque(T_p))")
+            object.__setattr__(self, k, v)
+
+    def at_torque(self, T_p) -> "GearPair":
+        """The gear pair at the pinion torque ``T_p`` [N m], its mesh interpolated there.
+
+        With mesh data at several torques (``mesh``), te, k_d1, k_d, k_c1, k_c are the tables' fits
+        interpolated linearly in each SI coefficient between the neighbouring torques (at a table's torque:
+        that table's fit exactly), the TE interpolated being the unloaded TE of Eq. (30) (each loaded table
+        converted at its own torque and stiffness; the deflection at T_p is Eq. 31a's own, from T_p and the
+        interpolated stiffness): :class:`MeshByTorque` and docs/units.md, "Mesh data at several torques", say
+        why. A pair with one table or none keeps its mesh: only T_p is set.
+
+        Parameters
+        ----------
+        T_p : float
+            Pinion torque [N m], within the mesh data's torques (nothing is extrapolated).
+
+        Returns
+        -------
+        GearPair
+            A new pair (this one is not changed); ``mesh`` kept.
+
+        Raises
+        ------
+        ParameterError
+            For a T_p that is not finite, or outside the mesh data's torques (naming the range).
+
+        Examples
+        --------
+        >>> import hbm_core as hc
+        >>> ex = hc.mesh_data_example(torques=True)                    # tables at 10, 20 and 40 N m
+        >>> gp = hc.GearPair.from_mesh_data(ex["drive"], ex["coast"], z_p=9, z_g=41, I_p=2e-3, I_g=0.25,
+        ...                                 lambda_pd1=0.03, lambda_gd1=0.12, b=50e-6, damping_ratio=0.05)
+        >>> gp.T_p, round(gp.k_d1 / 1e6, 3)                            # the lowest torque unless T_p is given
+        (10.0, 85.0)
+        >>> round(gp.at_torque(15.0).k_d1 / 1e6, 3)                    # half way from 85 to 100 N/µm
+        92.5
+        """
+        from dataclasses import replace
+        T = GEAR_PAIR_FIELDS["T_p"].check(T_p)
+        if self.mesh is None:
+            return replace(self, T_p=T)
+        return replace(self, T_p=T, **{k: (() if GEAR_PAIR_FIELDS[k].kind == "series" else None)
+                                       for k in self.mesh.names})
 
     # -- derived quantities ------------------------------------------------------------------
     @property
@@ -495,10 +563,12 @@ class GearPair:
 
         Parameters
         ----------
-        drive : MeshTable or str or os.PathLike
-            The drive flank's table or CSV file.
-        coast : MeshTable or str or os.PathLike, optional
-            The coast flank's table or CSV file.
+        drive : MeshTable or str or os.PathLike, or a list of them
+            The drive flank's table or CSV file; a list: one per torque (each saying its torque), and the
+            pair's mesh is their fits interpolated at ``T_p`` (``mesh``, :meth:`at_torque`).
+        coast : MeshTable or str or os.PathLike, or a list of them, optional
+            The coast flank's table or CSV file (with several drive tables: one per drive table, or one for
+            every torque).
         copy_drive_to_coast : bool
             Copy the drive flank's k_d1, k_d to k_c1, k_c (not with ``coast``).
         harmonics : int, optional
@@ -507,7 +577,7 @@ class GearPair:
             Smallest harmonic kept, as a fraction of the largest (with ``harmonics`` None).
         **fields
             The other fields of the gear pair (z_p, z_g, I_p, I_g, lambda_pd1, lambda_gd1, b, damping, ...);
-            ``T_p`` defaults to the drive table's torque.
+            ``T_p`` defaults to the drive table's torque (several: the lowest).
 
         Returns
         -------
@@ -534,13 +604,15 @@ class GearPair:
                             tol=tol, **fields)
         for text in fit.warnings:
             warnings.warn(text, PhysicalWarning, stacklevel=2)
-        return cls(**(fields | fit.fields))
+        return cls(**(_mesh_placeholders(fit.fields.get("mesh")) | fields | fit.fields))
 
     # -- I/O ----------------------------------------------------------------------------------------
     def to_dict(self) -> dict:
         """The fields that are set (None left out; series as lists)."""
         d = {}
         for f in fields(self):
+            if f.name == "mesh":   # not an SI field: the fields at T_p are its data there
+                continue
             v = getattr(self, f.name)
             if v is None or (isinstance(v, tuple) and not v):
                 continue
@@ -556,7 +628,33 @@ class GearPair:
                 continue
             shown = (", ".join(f"{c:.6g}" for c in v) or "0") if isinstance(v, tuple) else f"{v:.6g}"
             out.append(f"{k} = {shown} {f.unit}  ({f.description})")
+        if self.mesh is not None:
+            out.append(self.mesh.line() + f"; here at T_p = {self.T_p:g} N m")
         return out
+
+
+def _same(a, b) -> bool:
+    """A given field value equal to the mesh's (1e-12 relative; series compared after trailing zeros)."""
+    if isinstance(b, tuple):
+        a = list(a) if isinstance(a, (list, tuple)) else [a]
+        n = max(len(a), len(b))
+        a, b = a + [0.0] * (n - len(a)), list(b) + [0.0] * (n - len(b))
+        scale = max([abs(float(x)) for x in b] + [1e-300])
+        try:
+            return all(abs(float(x) - y) <= 1e-12 * scale for x, y in zip(a, b))
+        except (TypeError, ValueError):
+            return False
+    try:
+        return abs(float(a) - b) <= 1e-12 * abs(b)
+    except (TypeError, ValueError):
+        return False
+
+
+def _mesh_placeholders(mesh) -> dict:
+    """The fields a MeshByTorque gives, left out (None / ()), for a constructor call beside ``mesh``."""
+    if mesh is None:
+        return {}
+    return {k: (() if GEAR_PAIR_FIELDS[k].kind == "series" else None) for k in mesh.names}
 
 
 def _dimensionless_word_in_gear_pair(key, d) -> str:
@@ -574,8 +672,9 @@ def _dimensionless_word_in_gear_pair(key, d) -> str:
                    "sigma": "I_g [kg m^2] = I_p lambda_gd1^2 / (sigma lambda_pd1^2) (Eq. 31c)"}[key]
 
 
-def gear_pair_from_dict(d, name: str = "gear_pair") -> GearPair:
-    """A :class:`GearPair` from a table (TOML names = field names); unknown or missing keys are errors."""
+def gear_pair_from_dict(d, name: str = "gear_pair", mesh=None) -> GearPair:
+    """A :class:`GearPair` from a table (TOML names = field names); unknown or missing keys are errors.
+    ``mesh``: a MeshByTorque giving te, k_d1, ... (at the table's T_p)."""
     from ..common.errors import ParameterError
     if not isinstance(d, dict):
         raise ParameterError(name, d, "must be a table of key = value")
@@ -585,11 +684,13 @@ def gear_pair_from_dict(d, name: str = "gear_pair") -> GearPair:
     if unknown:
         raise ParameterError(f"{name}.{unknown[0]}", d[unknown[0]],
                              f"unknown field; valid: {', '.join(GEAR_PAIR_FIELDS)}")
-    missing = [k for k in REQUIRED if k not in d]
+    missing = [k for k in REQUIRED if k not in d and not (mesh is not None and k in mesh.names)]
     if missing:
         f = GEAR_PAIR_FIELDS[missing[0]]
         raise ParameterError(f"{name}.{f.name}", None, f"is required ({f.unit}: {f.description}); required: "
                              f"{', '.join(REQUIRED)}")
+    if mesh is not None:
+        return GearPair(**(_mesh_placeholders(mesh) | d), mesh=mesh)
     return GearPair(**d)
 
 
@@ -627,7 +728,9 @@ def load_gear_pair(path) -> GearPair:
     read through the size-limited reader of ``hbm_core.load_toml`` (a regular UTF-8 file of at most 1 MiB).
     A ``[mesh_data]`` table names mesh tables (CSV, paths relative to the TOML file): ``drive``, ``coast``,
     ``copy_drive_to_coast``, ``harmonics``; they are fitted as :meth:`GearPair.from_mesh_data` does and fill
-    te, k_d1, k_d, k_c1, k_c (and T_p, from the drive table's torque, if the table has none).
+    te, k_d1, k_d, k_c1, k_c (and T_p, from the drive table's torque, if the table has none). ``drive = [...]``
+    (and ``coast = [...]``): tables at several torques, interpolated at T_p (:meth:`GearPair.at_torque`;
+    T_p, if not given: the lowest torque).
 
     Parameters
     ----------
@@ -662,8 +765,9 @@ def load_gear_pair(path) -> GearPair:
 
 
 #: the keys of a gear-pair file's [mesh_data] table -> what they are (fit_mesh_data's arguments)
-MESH_DATA_KEYS = {"drive": "the drive flank's mesh table (CSV; a path relative to the TOML file)",
-                  "coast": "the coast flank's mesh table (CSV)",
+MESH_DATA_KEYS = {"drive": "the drive flank's mesh table (CSV; a path relative to the TOML file), or a list of "
+                           "them, one per torque",
+                  "coast": "the coast flank's mesh table (CSV), or a list, one per drive table",
                   "copy_drive_to_coast": "true: the coast flank gets the drive flank's stiffness",
                   "harmonics": "mesh harmonics kept in each series (default: by significance)"}
 
@@ -700,9 +804,13 @@ def read_gear_pair_file(path) -> tuple:
     tables = {}
     for k in ("drive", "coast"):
         if k in mesh:
-            if not isinstance(mesh[k], str):
-                raise ParameterError(f"mesh_data.{k}", mesh[k], "must be the path of a CSV file (a string)")
-            tables[k] = os.path.join(here, os.path.expanduser(mesh[k]))
+            many = isinstance(mesh[k], list)
+            paths = mesh[k] if many else [mesh[k]]
+            if not paths or not all(isinstance(v, str) for v in paths):
+                raise ParameterError(f"mesh_data.{k}", mesh[k], "must be the path of a CSV file (a string), or a "
+                                     "list of them (one per torque)")
+            paths = [os.path.join(here, os.path.expanduser(v)) for v in paths]
+            tables[k] = paths if many else paths[0]
     gp_table = data["gear_pair"]
     if not isinstance(gp_table, dict):
         raise ParameterError("gear_pair", gp_table, "must be a table of key = value")
@@ -714,7 +822,9 @@ def read_gear_pair_file(path) -> tuple:
                         harmonics=mesh.get("harmonics"), **gp_table)
     for text in fit.warnings:
         warnings.warn(text, PhysicalWarning, stacklevel=3)
-    return gear_pair_from_dict(gp_table | fit.fields), fit
+    fitted = dict(fit.fields)
+    mesh = fitted.pop("mesh", None)   # tables at several torques: interpolated at T_p
+    return gear_pair_from_dict(gp_table | fitted, mesh=mesh), fit
 
 
 def dumps_gear_pair(gp: GearPair) -> str:

@@ -65,6 +65,9 @@ def _point(**change):
 
 GP = dict(z_p=9, z_g=41, I_p=2e-3, I_g=0.25, lambda_pd1=0.03, lambda_gd1=0.12, k_d1=1e8, b=50e-6, T_p=20.0,
           damping_ratio=0.05)
+#: the example's tables at 10, 20, 40 N m and the rest of the pair (GearPair.from_mesh_data's arguments)
+_MULTI = dict(drive=hc.mesh_data_example(torques=True)["drive"], coast=hc.mesh_data_example(torques=True)["coast"],
+              **{k: v for k, v in GP.items() if k not in ("k_d1", "T_p")})
 
 
 @functools.lru_cache(maxsize=None)
@@ -185,6 +188,16 @@ CASES = {
         lambda: hc.GearPair.from_mesh_data(hc.mesh_data_example()["drive"], harmonics=-1, **GP),
         lambda: hc.GearPair.from_mesh_data(hc.mesh_data_example()["drive"], copy_drive_to_coast="yes", **GP),
     ],
+    "GearPair.at_torque": [
+        lambda: hc.gear_pair_preset("light-load").at_torque(NAN),
+        lambda: hc.gear_pair_preset("light-load").at_torque("20"),
+        lambda: hc.GearPair.from_mesh_data(**_MULTI).at_torque(5.0),               # below the tables' torques
+    ],
+    "MeshByTorque": [lambda: hc.MeshByTorque([10.0, 10.0], [{"k_d1": 1e8}] * 2),    # not increasing
+                     lambda: hc.MeshByTorque([10.0], [{"k_d1": 1e8}] * 2),          # one set per torque
+                     lambda: hc.MeshByTorque([10.0], [{"zeta": 0.1}]),              # not a mesh field
+                     lambda: hc.MeshByTorque([10.0], [{"k_d1": 1e8}]).at(11.0)],    # outside
+    "mesh_data_example": [lambda: hc.mesh_data_example(torques="yes")],
     "MeshTable": [lambda: hc.MeshTable([0.0, 1.0, 0.5], k=[1e8] * 3),               # not increasing
                   lambda: hc.MeshTable([0.0, 0.1, 0.2], te=[0.0, NAN, 0.0], te_kind="unloaded"),
                   lambda: hc.MeshTable([0.0, 0.1, 0.2], te=[0.0, 1e-6, 0.0]),          # loaded or unloaded?
@@ -262,7 +275,7 @@ def test_bad_input_is_a_parameter_error(name, k, baseline_branch):
 
 def test_every_public_function_has_bad_input_cases():
     funcs = [n for n in hc.__all__ if callable(getattr(hc, n)) and not n[0].isupper()]
-    covered = {n.split(".")[0] for n in CASES} | {"baseline", "mesh_data_example"}   # they take no argument
+    covered = {n.split(".")[0] for n in CASES} | {"baseline"}   # it takes no argument
     assert set(funcs) <= covered, sorted(set(funcs) - covered)
 
 

@@ -854,8 +854,8 @@ def test_the_field_table_is_the_gear_pairs_fields():
     and each field's FMI unit is declared."""
     import dataclasses
     from hbm_core.model.gear_fields import GEAR_PAIR_FIELDS, REQUIRED
-    names = [f.name for f in dataclasses.fields(ph.GearPair)]
-    assert sorted(names) == sorted(GEAR_PAIR_FIELDS)
+    names = [f.name for f in dataclasses.fields(ph.GearPair) if f.name != "mesh"]   # mesh: data at several
+    assert sorted(names) == sorted(GEAR_PAIR_FIELDS)                                 # torques, not a field
     assert set(REQUIRED) == {f.name for f in dataclasses.fields(ph.GearPair) if f.default is dataclasses.MISSING}
     assert {f.fmi_unit for f in GEAR_PAIR_FIELDS.values()} <= {"1", "m", "kg.m2", "N/m", "N.s/m", "N.m"}
 
