@@ -80,7 +80,7 @@ def test_between_torques_the_tables_columns_are_interpolated_point_by_point(pair
         # the check can fail: interpolating the loaded TE instead gives another e at 30 N m
         if T == 30.0:
             lo = (1 - w) * tables[i][0].te + w * tables[i + 1][0].te - (T / lp) / k
-            assert np.max(np.abs(e - (lo - lo.mean()))) > 1e-8
+            assert np.max(np.abs(e - (lo - lo.mean()))) > 3e-8        # 0.039 µm
 
 
 def test_outside_the_torques_is_refused_and_a_pair_with_one_table_only_gets_T_p(pair):
