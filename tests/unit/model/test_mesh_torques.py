@@ -164,3 +164,30 @@ def test_the_rule_is_one_function_for_the_library_and_the_fmu():
     rows = np.array([[1.0, 3.0], [2.0, 5.0], [4.0, 9.0]])
     np.testing.assert_array_equal(md.blend_rows(np.empty(2), rows, 1, 0.5), [3.0, 7.0])
     assert hc.MeshByTorque([10.0, 20.0], [{"k_d1": 1e8}, {"k_d1": 2e8}]).at(99.0, clamp=True) == {"k_d1": 2e8}
+
+
+@pytest.mark.parametrize("damping", [dict(damping_ratio=0.05), dict(c_d1=300.0)])
+def test_the_mesh_followed_on_the_reference_scales_is_the_pair_at_that_torque(damping):
+    """MeshFollower (the FMU's mesh at the current torque, on the scales of a reference torque): integrated at
+    30 N m on the 10 N m pair's scales, the motion in SI (x in m at the same times in s) is that of
+    at_torque(30) on its own scales, for a damping ratio (c_d1 then grows as sqrt(k_d1)) and for c_d1."""
+    from hbm_core.model.meshfollow import MeshFollower
+    from hbm_core.timedomain.integrator import Integrator
+    fields = {k: v for k, v in LIGHT.items() if k != "damping_ratio"} | damping
+    ref = hc.GearPair.from_mesh_data(EX["drive"], EX["coast"], T_p=10.0, **fields)
+    fol = MeshFollower(ref)
+    model = hc.Model(fol.params())
+    T, Omega = 30.0, 0.7 * ref.omega_n          # mesh frequency [rad/s]
+    assert fol.apply(model, T) == 0 and fol.apply(hc.Model(fol.params()), 45.0) == 1
+    own = ref.at_torque(T).dimensionless()
+    sc_ref, sc = ref.dimensionless().scales, own.scales
+    runs = []
+    for m, s, Tp in ((model, sc_ref, T / sc_ref.torque), (hc.Model(own.params), sc, own.params.Tp)):
+        it = Integrator(m, rtol=1e-11, atol=1e-13)
+        it.reset(0.0, x=1.5, v=0.0, phi=0.0, omega=Omega / s.omega_n)
+        t_s = np.linspace(0.0, 20 * 2 * math.pi / Omega, 41)[1:]                  # 20 mesh periods [s]
+        r = it.advance(t_s[-1] * s.omega_n, omega=Omega / s.omega_n, Tp=Tp, t_eval=t_s * s.omega_n)
+        assert r.success
+        runs.append(r.x * s.length)
+    assert np.max(np.abs(runs[0] - runs[1])) < 1e-9 * ref.b          # x [m]
+    assert abs(own.scales.omega_n / sc_ref.omega_n - 1) > 0.1          # the scales do differ
