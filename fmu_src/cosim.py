@@ -210,13 +210,17 @@ class GearPairCoSim:
     def __init__(self, params, scales: Scales | None = None, rtol: float = 1e-8, atol: float = 1e-10,
                  max_step: float = math.inf, max_steps_per_step: int = MAX_STEPS_PER_STEP, inputs=None,
                  input_slots=(0, 1), physical_io: bool | None = None, speed_ratio: float = 1.0,
-                 frequency_name: str = "mesh frequency"):
+                 frequency_name: str = "mesh frequency", mesh=None):
         """inputs: float64 array holding the frequency and torque inputs at ``input_slots`` (FMU units);
         the FMU's slave passes its own, so the native entry points read what the host set.
         ``physical_io`` (default: scales given): time in s, frequency input in rad/s, torque in N m;
         with scales but physical_io False, time and inputs stay dimensionless and the physical outputs
         are still set. The frequency input times ``speed_ratio`` is the mesh frequency (1 for the mesh
-        frequency itself, the tooth count for a shaft speed); ``frequency_name`` names it in messages."""
+        frequency itself, the tooth count for a shaft speed); ``frequency_name`` names it in messages.
+        ``mesh``: a hbm_core.model.meshfollow.MeshFollower (mesh data at several torques; physical I/O): the
+        mesh follows the torque input, held over a step like the input, clamped to the end table outside
+        the data's torques (``mesh_outside``: the first (time, torque, side) there); ``params`` must be
+        its ``params()``. Such a simulation steps in Python (no native entry points)."""
         validate_tolerances(rtol, atol)
         self.model = Model(params)
         self.params = params
@@ -254,6 +258,21 @@ class GearPairCoSim:
         self.st = st
         self.start_info = None
         self.last_code = 0
+        self.mesh = mesh
+        self.mesh_outside = None
+        if mesh is not None and not self.physical_io:
+            raise ParameterError("mesh", "several torques", "needs physical I/O (the torque input in N m)")
+
+    def follow_torque(self, T, t=None):
+        """The mesh at the torque input T [N m] (mesh data at several torques), if T changed: the library's
+        rule (MeshFollower.apply, GearPair.at_torque's interpolation); outside the data's torques the end
+        table's mesh, and the first such torque is kept in ``mesh_outside``."""
+        m = self.mesh
+        if m is None or T == m.T or not math.isfinite(T):
+            return
+        side = m.apply(self.model, T)
+        if side and self.mesh_outside is None:
+            self.mesh_outside = (self.fmu_time() if t is None else float(t), float(T), side)
 
     # -- units --------------------------------------------------------------------------------
     def dimless_time(self, t):
@@ -324,6 +343,10 @@ class GearPairCoSim:
             raise ParameterError(wname, omega, "must be >= 0")
         integ = self._integ
         fell_back = None
+        if self.mesh is not None:   # the start's model is the mesh at the start torque (params: that pair's)
+            self.mesh.T = math.nan
+            self.mesh_outside = None
+            self.follow_torque(float(Tp), t0)
         if init == "hbm":
             if w <= 0:
                 raise ParameterError(wname, omega, "must be > 0 for init = hbm")
@@ -378,10 +401,15 @@ class GearPairCoSim:
         if Tp is not None:
             self.inputs[it] = Tp
         n0 = self.st[IMPACTS]
+        if self.mesh is not None:
+            T_before = self.mesh.T
+            self.follow_torque(float(self.inputs[it]), t)
         code = step_core(self.st, self.inputs, self._integ.y, self._integ._cross_buf, self._integ.counters,
                          *self._bufs, *self._consts, float(t), float(h))
         self.last_code = int(code)
         if code < 0:
+            if self.mesh is not None and math.isfinite(T_before):   # rolled back: the mesh of the state too
+                self.follow_torque(T_before)
             return False, self.message(code, t, h), 0
         return True, "", int(self.st[IMPACTS] - n0)
 
@@ -476,7 +504,8 @@ class GearPairCoSim:
         return {"integ": {"t": float(st[T]), "y": it.y.tolist(), "h": float(st[H]), "region": int(st[REGION]),
                           "counters": it.counters.tolist()},
                 "t0": float(st[T0]), "impacts": int(st[IMPACTS]), "started": bool(st[STARTED]),
-                "events": int(st[EVENTS])}
+                "events": int(st[EVENTS]),
+                **({"mesh_T": self.mesh.T, "mesh_outside": self.mesh_outside} if self.mesh is not None else {})}
 
     def set_state(self, state: dict):
         """Restore get_state()'s dict; a malformed one is a ParameterError and changes nothing."""
@@ -500,12 +529,21 @@ class GearPairCoSim:
         st[T], st[H], st[REGION], st[T0] = t, h, region, t0
         st[IMPACTS], st[STARTED], st[EVENTS] = impacts, float(started), events
         st[TDIV] = self.scales.torque if (self.physical_io and started) else 1.0
+        if self.mesh is not None:   # the mesh of the saved torque
+            self.mesh.T = math.nan
+            T_m = state.get("mesh_T")
+            if isinstance(T_m, (int, float)) and math.isfinite(T_m):
+                self.follow_torque(float(T_m))
+            out = state.get("mesh_outside")
+            self.mesh_outside = tuple(out) if out else None
 
     # -- native entry points --------------------------------------------------------------------
     def native_context(self, vr_kind):
         """(table, keep): the pointer table the native entry points take as ctx, and the objects that must
         stay alive while it is used. vr_kind[vr] is the output or input kind of value reference vr (-1:
         not handled natively)."""
+        if self.mesh is not None:
+            raise NotImplementedError("a mesh at several torques steps in Python")
         m, it = self.model, self._integ
         vr_kind = np.ascontiguousarray(vr_kind, dtype=np.int64)
         arrays = (self.st, self.inputs, it.y, it._cross_buf, it.counters, m.mean, m.A, m.B, m.P, m.levels,
@@ -661,11 +699,11 @@ class FlangeCoSim(GearPairCoSim):
     pinion's, rad/s) is the ``omega`` of :meth:`start`. Steps run in Python (no native entry points)."""
 
     def __init__(self, params, scales: Scales, fs, rtol: float = 1e-8, atol: float = 1e-10, inputs=None,
-                 torque_slots=(3, 5), max_steps_per_step: int = MAX_STEPS_PER_STEP):
+                 torque_slots=(3, 5), max_steps_per_step: int = MAX_STEPS_PER_STEP, mesh=None):
         from hbm_core.timedomain.flanges import TwoFlanges
         super().__init__(params, scales, rtol=rtol, atol=atol, max_steps_per_step=max_steps_per_step,
                          inputs=inputs, input_slots=(torque_slots[0], torque_slots[0]), physical_io=True,
-                         speed_ratio=fs.z_p, frequency_name="pinion_speed_start")
+                         speed_ratio=fs.z_p, frequency_name="pinion_speed_start", mesh=mesh)
         self.flanges = TwoFlanges(params, fs, rtol=rtol, atol=atol, max_steps=max_steps_per_step)
         self.fs = fs
         self.torque_slots = torque_slots
@@ -703,6 +741,8 @@ class FlangeCoSim(GearPairCoSim):
         if not (math.isfinite(Tp_in) and math.isfinite(Tg_in)):
             return BAD_INPUT
         it = self.integ   # synchronised with st
+        T_before = self.mesh.T if self.mesh is not None else math.nan
+        self.follow_torque(Tp_in, t)   # the mesh at the pinion torque (mesh data at several torques)
         work = self._bufs[0]   # the rollback copy, as step_core keeps it
         ny = it.y.shape[0]
         work[:ny] = it.y
@@ -711,11 +751,15 @@ class FlangeCoSim(GearPairCoSim):
         try:
             r = fl.advance(t1, Tp_in / self.scales.torque, Tg_in / (self.fs.n * self.scales.torque))
         except ParameterError:
+            if math.isfinite(T_before):
+                self.follow_torque(T_before)
             return NEG_FREQ    # refused before anything changed
         if not r.success:
             st[KSTATUS], st[KT] = r.status, r.t_final
             it.y[:] = work[:ny]
             it.counters[:] = work[ny:]
+            if math.isfinite(T_before):
+                self.follow_torque(T_before)
             return FAILED      # st keeps the time, step and region of the last good step
         lv = r.crossings
         n_imp = 0

@@ -36,11 +36,34 @@ def read_config(path, resources):
     if "physical" in data:
         raise ParameterError("config_file [physical]", data["physical"], "no such table is read: a gear pair "
                              "in SI is a [gear_pair] table (its fields: the FMU's documentation, docs/units.md)")
-    if "mesh_data" in data:   # the CSV tables are fitted by the library, not at the FMU's initialisation
-        raise ParameterError("config_file [mesh_data]", data["mesh_data"], "the FMU reads no mesh tables: put the "
-                             "fitted fields in the [gear_pair] table (GearPair.from_mesh_data(...).to_dict(): te, "
-                             "k_d1, k_d, k_c1, k_c, T_p; docs/units.md, Mesh data)")
     return path, data
+
+
+def refuse_mesh_data(data):
+    """units = dimensionless reads no mesh tables: a [mesh_data] table is refused, saying what to do."""
+    if "mesh_data" in data:
+        raise ParameterError("config_file [mesh_data]", data["mesh_data"], "is read in units = physical only (the "
+                             "tables give the SI fields te, k_d1, k_d, k_c1, k_c; docs/units.md, Mesh data): set "
+                             "units = physical, or give the fitted fields (GearPair.from_mesh_data(...).to_dict()) "
+                             "in the [gear_pair] table")
+
+
+def mesh_parameter_names(mesh):
+    """The FMU's SI parameters that a MeshByTorque gives (k_d1, k_c1, k_d_cos1, ..., te_sin...)."""
+    out = []
+    for k in mesh.names:
+        out += si_series_names(k) if k in SI_SERIES else [k]
+    return out
+
+
+def clamped_torque(mesh, T):
+    """(T clamped into the mesh data's torques, side: -1 below, 0 within, +1 above)."""
+    lo, hi = mesh.range
+    if T < lo:
+        return lo, -1
+    if T > hi:
+        return hi, 1
+    return T, 0
 
 
 def padded(names, coeffs):
@@ -125,9 +148,15 @@ def start_fields(starts):
     return fields
 
 
-def compose(base, touched, value, T_p):
+def compose(base, touched, value, T_p, mesh=None):
     """start values + set values -> GearPair: the fields ``base`` with the SI parameters the importer set
-    (``touched``, ``value(name)``) on top. Returns (GearPair, its PhysicalWarnings' texts)."""
+    (``touched``, ``value(name)``) on top. Returns (GearPair, its PhysicalWarnings' texts). ``mesh``: the
+    mesh data at several torques of a config_file (the pair at T_p, clamped into their torques; the
+    parameters it gives are not taken from ``touched``)."""
+    if mesh is not None:
+        touched = set(touched) - set(mesh_parameter_names(mesh)) - set(mesh.names)
+        T_p = clamped_torque(mesh, T_p)[0] if math.isfinite(T_p) else mesh.range[0]
+        base = {k: v for k, v in base.items() if k not in mesh.names}
     changes = {k: value(k) for k in (*SHARED_SI, *PHYSICAL_SI) if k in touched}
     for key in SI_SERIES:
         names = si_series_names(key)
@@ -135,7 +164,7 @@ def compose(base, touched, value, T_p):
             changes[key] = overlay(base.get(key, ()), names, touched, value)
     with warnings.catch_warnings(record=True) as seen:
         warnings.simplefilter("always", PhysicalWarning)
-        gp = gear_pair_with(dict(base, T_p=T_p if math.isfinite(T_p) else 0.0), changes)
+        gp = gear_pair_with(dict(base, T_p=T_p if math.isfinite(T_p) else 0.0), changes, mesh=mesh)
     return gp, [str(w.message) for w in seen if issubclass(w.category, PhysicalWarning)]
 
 

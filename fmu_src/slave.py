@@ -48,6 +48,31 @@ _OUTPUT_KIND = {"x": cosim.X, "v": cosim.V, "phase": cosim.PHASE, "time_dimless"
 _RETRYABLE = (cosim.BAD_STEP, cosim.BAD_INPUT, cosim.NEG_FREQ, cosim.FAILED)
 _STATE_FORMAT = 3
 
+def _mesh_state(mesh):
+    """The mesh data at several torques of a simulation (GearPair at the reference torque, its MeshByTorque)
+    as plain data for the FMU state, or None."""
+    if mesh is None:
+        return None
+    gp = mesh[0]
+    return {"gear_pair": gp.to_dict(), "torques": list(gp.mesh.torques),
+            "fields": [{k: (list(v[i]) if isinstance(v[i], tuple) else v[i]) for k, v in gp.mesh.fields}
+                       for i in range(len(gp.mesh.torques))]}
+
+
+def _mesh_from_state(d, p):
+    """(GearPair, MeshFollower) of _mesh_state's data (the follower's switching levels: those of p)."""
+    if d is None:
+        return None
+    from hbm_core.model.meshdata import MeshByTorque
+    from hbm_core.model.meshfollow import MeshFollower
+    from hbm_core.model.physical import gear_pair_with
+    mesh = MeshByTorque(d["torques"], d["fields"])
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", PhysicalWarning)
+        gp = gear_pair_with({k: v for k, v in d["gear_pair"].items() if k not in mesh.names}, {}, mesh=mesh)
+    return gp, MeshFollower(gp, x_switch=p.x_switch, x_switch_g=p.x_switch_g)
+
+
 #: the FMU's variables, in value-reference order (fmu_src/variables.py)
 VARIABLES = variables({**PHYSICAL_DEFAULTS, **si_starts()}, dict(omega=0.5, Tp=0.1, **physical_starts()))
 #: unit of every Real variable (post-processed into modelDescription.xml by the build)
@@ -127,6 +152,8 @@ class GearPairSlave(Fmi2Slave):
         self._start_time = 0.0
         self._p = None                    # the effective parameters and scales of the simulation
         self._scales_used = None
+        self._mesh = None                 # config_file mesh data at several torques: (GearPair, MeshFollower)
+        self._mesh_logged = False         # the torque outside the mesh data's torques: said once per start
         for v in VARIABLES:
             self._register(v)
         self._input_starts = {n: float(getattr(self, n)) for n in INPUTS}
@@ -231,12 +258,21 @@ class GearPairSlave(Fmi2Slave):
         baseline <- config_file (parameters of Eq. 31, or a [gear_pair] table alone) <- the dimensionless
         parameters set."""
         path, data = si.read_config(self.config_file, self.resources) if self.config_file else (None, {})
+        self._mesh = None
         if units == "physical":
-            conv = self._physical_gear_pair(path, data).dimensionless()
+            gp = self._physical_gear_pair(path, data)
+            conv = gp.dimensionless()
             self.log("gear pair (SI): " + "; ".join(conv.summary()), category="logInit")
-            p = conv.params.replace(x_switch=float(self.x_switch), x_switch_g=float(self.x_switch_g))
+            switch = dict(x_switch=float(self.x_switch), x_switch_g=float(self.x_switch_g))
+            p = conv.params.replace(**switch)
+            if gp.mesh is not None:   # the mesh follows pinion_torque: the library's rule (model/meshfollow.py)
+                from hbm_core.model.meshfollow import MeshFollower
+                follower = MeshFollower(gp, **switch)
+                p = follower.params()
+                self._mesh = (gp, follower)
             self._read_back(p, units, conv.gear_pair)
             return p, conv.scales
+        si.refuse_mesh_data(data)
         p, conv = _params.baseline(), None
         tab = data.pop("gear_pair", None)
         if tab is not None:   # the SI description: the whole parameter set and its scales
@@ -271,15 +307,21 @@ class GearPairSlave(Fmi2Slave):
         values, with the SI parameters the importer set on top (si.compose: the library's rules). Its
         PhysicalWarnings are logged with status Warning."""
         touched, starts = self._touched, self._param_starts
+        mesh = None
         if path is not None:
             tab = data.pop("gear_pair", None)
+            mesh_tab = data.pop("mesh_data", None)
             if tab is None or data:
                 raise ParameterError("config_file", path, "with units = physical must hold one [gear_pair] table "
-                                     "(the SI description: z_p, z_g, I_p, I_g, ..., te) and nothing else"
+                                     "(the SI description: z_p, z_g, I_p, I_g, ..., te; and a [mesh_data] table) and "
+                                     "nothing else"
                                      + (f"; {', '.join(sorted(data))} are for units = dimensionless" if data else ""))
-            with warnings.catch_warnings():
-                warnings.simplefilter("ignore", PhysicalWarning)   # logged once, for the gear pair in use
-                base = gear_pair_from_dict(tab, "config_file [gear_pair]").to_dict()
+            if mesh_tab is not None:   # mesh tables (CSV, relative to the config_file): fitted by the library
+                base, mesh = self._mesh_data_gear_pair(path)
+            else:
+                with warnings.catch_warnings():
+                    warnings.simplefilter("ignore", PhysicalWarning)   # logged once, for the gear pair in use
+                    base = gear_pair_from_dict(tab, "config_file [gear_pair]").to_dict()
             T_file = base.pop("T_p")
             if "pinion_torque" not in touched:   # the table's torque is the input's start value (it reads back)
                 self._in[3] = T_file
@@ -299,10 +341,62 @@ class GearPairSlave(Fmi2Slave):
                          f"excitation for the Table 2 gear pair ({', '.join(f'{n} = {starts[n]:.4g}' for n in kept)}): "
                          "set each (0 for none), or give a config_file [gear_pair] table, where a term not given "
                          "is zero", category="logInit")
-        gp, warned = si.compose(base, touched, lambda n: getattr(self, n), float(self._in[3]))
+        gp, warned = si.compose(base, touched, lambda n: getattr(self, n), float(self._in[3]), mesh=mesh)
         for text in warned:
             self.log(f"gear pair: {text}", status=Fmi2Status.warning, category="logStatusWarning")
+        if mesh is not None:
+            self._mesh_parameters_unset(gp, mesh)
+            self._mesh_logged = False
+            T_in = float(self._in[3])
+            self.log(f"mesh: config_file mesh data at the torques {', '.join(f'{t:g}' for t in mesh.torques)} N.m; "
+                     f"the mesh follows pinion_torque (linear in each coefficient between neighbouring torques, held "
+                     f"over a step), starting at {gp.T_p:g} N.m", category="logInit")
+            if math.isfinite(T_in) and si.clamped_torque(mesh, T_in)[1]:
+                self._log_mesh_outside(T_in, None, mesh.range)
         return gp
+
+    def _mesh_data_gear_pair(self, path):
+        """(fields with T_p, MeshByTorque or None) of a config_file with a [mesh_data] table: the library's
+        read_gear_pair_file (tables relative to the file, fitted; PhysicalWarnings logged with status
+        Warning). One table: its fitted fields (a fixed mesh)."""
+        from hbm_core.model.physical import read_gear_pair_file
+        with warnings.catch_warnings(record=True) as seen:
+            warnings.simplefilter("always", PhysicalWarning)
+            gp_file, fit = read_gear_pair_file(path)
+        for line in fit.summary():
+            self.log(f"config_file [mesh_data]: {line}", category="logInit")
+        for text in fit.warnings:   # the pair's own (usual ranges) are logged once by _physical_gear_pair
+            self.log(f"config_file [mesh_data]: {text}", status=Fmi2Status.warning, category="logStatusWarning")
+        return gp_file.to_dict(), gp_file.mesh
+
+    def _mesh_parameters_unset(self, gp, mesh):
+        """The SI parameters the mesh data give (k_d1, k_c1, k_d_cos1, ..., te_...) are not the importer's:
+        one set to a value other than its start value and the value in use is refused; the others read back
+        the value in use (at the start torque)."""
+        names = si.mesh_parameter_names(mesh)
+        in_use = dict(si.si_values(gp), **{k: float(getattr(gp, k)) for k in SHARED_SI})
+        for n in names:
+            if n not in self._touched:
+                continue
+            v = getattr(self, n)
+            if v != self._param_starts[n] and not math.isclose(v, in_use.get(n, math.nan), rel_tol=1e-12):
+                raise ParameterError(n, v, "is given by the config_file's mesh data at several torques (the tables' "
+                                     "fits, interpolated at pinion_torque): leave it unset, or change the tables")
+        self._touched -= set(names)
+
+    def _log_mesh_outside(self, T, t, torque_range):
+        """Once per start: the torque is outside the mesh data's torques, the end table's mesh is used."""
+        if self._mesh_logged:
+            return
+        self._mesh_logged = True
+        lo, hi = torque_range
+        end = lo if T < lo else hi
+        when = "at the start" if t is None else f"at t = {t:.10g} s"
+        # a notice, status OK: the behaviour is the documented one (docs/fmu.md, Status), the run is right for
+        # the end table's mesh, and a driveline that starts from 0 N.m would stop every strict master
+        self.log(f"pinion_torque = {T:g} N.m {when} is outside the torques of the mesh data, {lo:g} ... {hi:g} "
+                 f"N.m: the mesh is the {end:g} N.m table's (clamped, nothing extrapolated) while the torque stays "
+                 "outside (said once)", category="logEvents")
 
     def _read_back(self, p, units, gp):
         """Every parameter reads back the value in use, also when it came from config_file: the dimensionless
@@ -317,8 +411,9 @@ class GearPairSlave(Fmi2Slave):
             if k not in keep:
                 setattr(self, k, v)
 
-    def _new_sim(self, p, scales, inputs=None, values=None):
-        """The simulation for the parameters (``values``: those of a saved state instead of the instance's)."""
+    def _new_sim(self, p, scales, inputs=None, values=None, mesh=None):
+        """The simulation for the parameters (``values``: those of a saved state instead of the instance's;
+        ``mesh``: a MeshFollower, mesh data at several torques)."""
         g = (lambda n: values[n]) if values is not None else (lambda n: getattr(self, n))
         c = choices(VARIABLES, g)
         slot, name, ratio = frequency_input(c, g("z_p"))
@@ -330,10 +425,10 @@ class GearPairSlave(Fmi2Slave):
                                      "units = physical (units_int = 2)")
             fs = FlangeScales.of({k: g(k) for k in ("b", "lambda_pd1", "lambda_gd1", "z_p", "I_p", "I_g")}, scales)
             return FlangeCoSim(p, scales, fs, rtol=float(g("rtol")), atol=float(g("atol")),
-                               inputs=self._in if inputs is None else inputs, torque_slots=(3, 5))
+                               inputs=self._in if inputs is None else inputs, torque_slots=(3, 5), mesh=mesh)
         return GearPairCoSim(p, scales, rtol=float(g("rtol")), atol=float(g("atol")),
                              inputs=self._in if inputs is None else inputs, input_slots=(slot, 3 if physical else 1),
-                             physical_io=physical, speed_ratio=ratio, frequency_name=name)
+                             physical_io=physical, speed_ratio=ratio, frequency_name=name, mesh=mesh)
 
     def _start(self):
         """_start_checked, with the numerical warnings (numpy RuntimeWarnings of an overflow) caught: they go
@@ -361,7 +456,7 @@ class GearPairSlave(Fmi2Slave):
             if "pinion_torque" not in self._touched:   # a previous start's config_file T_p does not stay
                 self._in[3] = self._input_starts["pinion_torque"]
             p, scales = self._build_params(units)
-            sim = self._new_sim(p, scales)
+            sim = self._new_sim(p, scales, mesh=self._mesh[1] if self._mesh else None)
             flanges = c["coupling"] == "flanges"
             slot, fname, ratio = frequency_input(c, self.z_p)
             w_in, T_in = float(self._in[slot]), float(self._in[3 if units == "physical" else 1])
@@ -441,6 +536,8 @@ class GearPairSlave(Fmi2Slave):
             raise FmiError(msg)
         if code > 0:
             self.after_native_step(code, current_time, step_size)
+        if s.mesh_outside is not None and not self._mesh_logged:
+            self._log_mesh_outside(s.mesh_outside[1], s.mesh_outside[0], (s.mesh.torques[0], s.mesh.torques[-1]))
         return True
 
     def after_native_step(self, code, current_time, step_size):
@@ -471,8 +568,8 @@ class GearPairSlave(Fmi2Slave):
         or HBM_CORE_FMU_NATIVE=0)."""
         s = self._sim
         if s is None or self._mode != "running" or os.environ.get("HBM_CORE_FMU_NATIVE", "1") == "0" \
-                or isinstance(s, FlangeCoSim):   # coupling = flanges steps in Python
-            return None
+                or isinstance(s, FlangeCoSim) or s.mesh is not None:   # coupling = flanges, a mesh at several
+            return None                                               # torques: steps in Python
         fns = cosim.native_functions()
         if fns is None:
             return None
@@ -488,6 +585,7 @@ class GearPairSlave(Fmi2Slave):
                 "mode": self._mode, "touched": sorted(self._touched), "start_time": self._start_time,
                 "params": self._p.to_dict() if self._p is not None else None,
                 "scales": self._scales_used.to_dict() if self._scales_used is not None else None,
+                "mesh": _mesh_state(self._mesh), "mesh_logged": self._mesh_logged,
                 "sim": s.get_state() if s is not None else None}
 
     def _set_fmu_state(self, state):
@@ -511,12 +609,14 @@ class GearPairSlave(Fmi2Slave):
         by_name = {v.name: v for v in self.vars.values() if v.causality != Fmi2Causality.output}
         if set(values) != set(by_name):
             raise bad("its variables are not this FMU's")
-        sim = p = scales = None
+        sim = p = scales = mesh = None
         try:
             if simst is not None:
                 p = _params.from_dict(pd, base=_params.baseline())
                 scales = Scales(**sd) if sd is not None else None
-                sim = self._new_sim(p, scales, inputs=np.zeros(len(INPUTS)), values=values)
+                mesh = _mesh_from_state(state.get("mesh"), p)
+                sim = self._new_sim(p, scales, inputs=np.zeros(len(INPUTS)), values=values,
+                                    mesh=mesh[1] if mesh else None)
                 sim.set_state(simst)
         except (ParameterError, TypeError, ValueError, KeyError) as exc:
             raise bad(str(exc)) from None
@@ -531,5 +631,6 @@ class GearPairSlave(Fmi2Slave):
         if sim is not None:
             sim.inputs = self._in
         self._sim, self._p, self._scales_used = sim, p, scales
+        self._mesh, self._mesh_logged = mesh, bool(state.get("mesh_logged", False))
         self._mode, self._touched, self._start_time = mode, touched, start_time
         self._dirty = sim is None

@@ -694,13 +694,15 @@ def gear_pair_from_dict(d, name: str = "gear_pair", mesh=None) -> GearPair:
     return GearPair(**d)
 
 
-def gear_pair_with(base: dict, changes: dict) -> GearPair:
+def gear_pair_with(base: dict, changes: dict, mesh=None) -> GearPair:
     """The :class:`GearPair` of the fields ``base`` with ``changes`` on top (each a dict field -> value).
 
     A damping given in ``changes`` (``damping_ratio`` or ``c_d1``, the fields of a ``one_of`` pair in
     GEAR_PAIR_FIELDS) replaces the base's damping with the fields that go with it (``c_c1``); any other
     field replaces the base's value. The pair then obeys the same rules as any GearPair: ``c_c1`` set
-    beside a damping ratio is refused as ``GearPair(..., damping_ratio=..., c_c1=...)`` is.
+    beside a damping ratio is refused as ``GearPair(..., damping_ratio=..., c_c1=...)`` is. ``mesh``: a
+    MeshByTorque giving te, k_d1, ... at the pair's T_p (those fields then left out of ``base`` and
+    ``changes``).
 
     Examples
     --------
@@ -718,6 +720,8 @@ def gear_pair_with(base: dict, changes: dict) -> GearPair:
             for g in group:
                 d.pop(g, None)
     d.update(changes)
+    if mesh is not None:
+        return GearPair(**(d | _mesh_placeholders(mesh)), mesh=mesh)
     return GearPair(**d)
 
 

@@ -303,8 +303,9 @@ def test_physical_units_follow_the_converter(unzipdir, tmp_path):
     """units = physical with a config_file [gear_pair] table (no excitation, damping as c_d1, c_c1): time
     in s, mesh frequency in rad/s, torque in N.m, DTE in m, force in N, and x the dimensionless integration
     of the table's conversion. A [physical] table (SI means, dimensionless series) is refused in either
-    unit mode, naming [gear_pair]: the one SI input format; so is a [mesh_data] table (the FMU fits no
-    mesh tables), saying what to give instead."""
+    unit mode, naming [gear_pair]: the one SI input format. A [mesh_data] table is read in units = physical
+    (a missing table is named) and refused in units = dimensionless, saying what to give instead
+    (tests/fmu/test_fmu_mesh_torques.py runs one)."""
     from hbm_core.model.physical import GearPair, dumps_gear_pair
     phys = dict(I_p=0.03, I_g=0.08, lambda_pd1=0.026, lambda_pc1=0.026, lambda_gd1=0.1119, lambda_gc1=0.1119,
                 k_d1=1.2e8, k_c1=1.2e8, c_d1=400.0, c_c1=400.0, b=20e-6, T_p=0.5)
@@ -336,12 +337,13 @@ def test_physical_units_follow_the_converter(unzipdir, tmp_path):
     run = Runner(unzipdir, dict(config_file=str(old)), init=False)     # nor in units = dimensionless
     assert run.initialize() == "error" and any("[physical]" in m and "[gear_pair]" in m for m in run.errors())
     run.free()
-    mesh = tmp_path / "mesh.toml"       # mesh tables are fitted by the library: refused, saying what to give
+    mesh = tmp_path / "mesh.toml"       # mesh tables, fitted by the library: in units = physical only
     mesh.write_text(dumps_gear_pair(gp) + '\n[mesh_data]\ndrive = "drive.csv"\n', encoding="utf-8")
-    for units in ("physical", "dimensionless"):
+    for units, needles in (("physical", ("drive.csv", "readable")),
+                           ("dimensionless", ("config_file [mesh_data]", "units = physical", "from_mesh_data"))):
         run = Runner(unzipdir, dict(units=units, config_file=str(mesh)), init=False)
         assert run.initialize() == "error"
-        assert any("config_file [mesh_data]" in m and "from_mesh_data" in m for m in run.errors()), run.errors()
+        assert any(all(n in m for n in needles) for m in run.errors()), run.errors()
         run.free()
 
 

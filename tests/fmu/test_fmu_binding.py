@@ -176,6 +176,11 @@ CONFIGS = {
     "torque250": _gear_pair_toml(T_p=250.0),
     "torque100": _gear_pair_toml(T_p=100.0),
     "damping05": _gear_pair_toml(damping_ratio=0.5),   # outside the usual 0.005 ... 0.2
+    # the light-load pair's mesh data at 10, 20, 40 N m (the package's example tables, absolute paths)
+    "mesh_torques": ("[gear_pair]\nz_p = 9\nz_g = 41\nI_p = 2e-3\nI_g = 0.25\nlambda_pd1 = 0.03\nlambda_gd1 = 0.12\n"
+                     "b = 50e-6\ndamping_ratio = 0.05\n\n[mesh_data]\n"
+                     + "".join(f"{f} = [{', '.join(repr(p) for p in ps)}]\n"
+                               for f, ps in hc.mesh_data_example(torques=True).items())).encode(),
 }
 
 
@@ -338,6 +343,11 @@ def _status_rows(vr, cfg):
         "geti ok 1")
     row("step", "fmi2DoStep", "StepComplete", "h 0.1", ["step", 0.1], "step ok")
     row("step-zero", "fmi2DoStep", "StepComplete", "h 0", ["step", 0], "step discard", "must be a finite number > 0")
+    row("step-physical-torque-outside-the-mesh-data", "fmi2DoStep", "InitializationMode",
+        "units physical, config_file mesh data at 10 ... 40 N m, pinion_torque 50: clamped, a notice", phys
+        + ["sets", vr["config_file"], cfg["mesh_torques"], "setr", vr["pinion_torque"], 50, "exit", "step", 1e-4,
+           "setr", vr["pinion_torque"], 5, "step", 1e-4], "step ok",
+        "pinion_torque = 50 N.m at the start is outside the torques of the mesh data, 10 ... 40 N.m")
     row("step-physical-longer-than-a-mesh-period", "fmi2DoStep", "InitializationMode",
         "units physical, h 0.01 s (1.7 mesh periods at the start values): a notice", phys + ["exit", "step", 0.01],
         "step ok", "is longer than one mesh period 0.0057768 s")
