@@ -302,7 +302,9 @@ def variables(si_starts, input_starts):
               "outputs come in both: dimensionless x, v, dte, mesh_force and SI x_m, v_m_s, dte_m, mesh_force_N, "
               "pinion_mesh_torque, gear_mesh_torque", "dimensionless"),
         _param("config_file", "optional TOML file. units = physical: one [gear_pair] table (the SI description: z_p, "
-               "z_g, I_p, I_g, ..., te; a term not given is zero), the SI parameters set go on top. units = "
+               "z_g, I_p, I_g, ..., te; a term not given is zero) and optionally a [mesh_data] table (mesh tables, CSV "
+               "relative to the file; a table per torque: the mesh follows pinion_torque), the SI parameters set go "
+               "on top. units = "
                "dimensionless: parameters of Eq. (31) (any series length), or a [gear_pair] table alone. A "
                "[physical] table is refused: the SI description is the [gear_pair] table. Empty: the parameters "
                "below", "", None, type="String"),

@@ -610,7 +610,8 @@ def fit_mesh_data(drive, coast=None, *, copy_drive_to_coast=False, harmonics=Non
     ----------
     drive : MeshTable or str or os.PathLike, or a list of them
         The drive flank's table (or its CSV file); a list: one table per torque (each saying its torque),
-        fitted one by one into a :class:`MeshByTorque` (``fields["mesh"]``; :func:`fit_mesh_by_torque`).
+        fitted one by one into a :class:`MeshByTorque` (``fields["mesh"]``;
+        ``hbm_core.model.meshdata.fit_mesh_by_torque``).
     coast : MeshTable or str or os.PathLike, or a list of them, optional
         The coast flank's table (with several drive tables: one per drive table, in the same order, or one
         for every torque).
@@ -787,14 +788,11 @@ def torque_weights(torques, T):
 
 
 def blend_rows(out, rows, i, w):
-    """out[j] = (1 - w) rows[i, j] + w rows[i + 1, j] (w = 0: row i exactly); numba-compilable."""
-    m = out.shape[0]
+    """out = (1 - w) rows[i] + w rows[i + 1] (w = 0: row i exactly); array arithmetic, numba-compilable."""
     if w == 0.0:
-        for j in range(m):
-            out[j] = rows[i, j]
+        out[:] = rows[i]
         return out
-    for j in range(m):
-        out[j] = (1.0 - w) * rows[i, j] + w * rows[i + 1, j]
+    out[:] = (1.0 - w) * rows[i] + w * rows[i + 1]
     return out
 
 

@@ -69,6 +69,9 @@ class MeshFollower:
             rows.append(np.concatenate([mean[list(ROWS)], A[list(ROWS)].ravel(), B[list(ROWS)].ravel()]))
         self.rows = np.array(rows)
         self._buf = np.empty(self.rows.shape[1])
+        n, K = len(ROWS), self.K
+        self._idx = np.array(ROWS)
+        self._views = (self._buf[:n], self._buf[n: n + n * K].reshape(n, K), self._buf[n + n * K:].reshape(n, K))
         self.T = math.nan   # the torque last applied
 
     def _pad(self, a):
@@ -89,12 +92,11 @@ class MeshFollower:
         place; returns the side (-1, 0, +1: below, within, above the tables' torques; outside, the end
         table's mesh)."""
         i, w, side = torque_weights(self.torques, float(T))
-        v = blend_rows(self._buf, self.rows, i, w)
-        n, K = len(ROWS), self.K
-        idx = list(ROWS)
-        model.mean[idx] = v[:n]
-        model.A[idx] = v[n: n + n * K].reshape(n, K)
-        model.B[idx] = v[n + n * K:].reshape(n, K)
+        blend_rows(self._buf, self.rows, i, w)
+        mean, A, B = self._views
+        model.mean[self._idx] = mean
+        model.A[self._idx] = A
+        model.B[self._idx] = B
         model.P[_RK] = 1.0                                     # folded into the coast rows
         model.P[_ZETA] = self.zeta_ref * (math.sqrt(model.mean[KD]) if self.ratio else 1.0)   # r zeta_T
         self.T = float(T)
