@@ -606,35 +606,6 @@ class GearPair:
             warnings.warn(text, PhysicalWarning, stacklevel=2)
         return cls(**(_mesh_placeholders(fit.fields.get("mesh")) | fields | fit.fields))
 
-    def at_torque(self, T_p) -> "GearPair":
-        """The gear pair at pinion torque ``T_p`` [N m]: this pair with T_p replaced (the mesh stiffness and
-        TE series as they are: this pair holds its mesh data at one torque). The new pair is checked and
-        warned about as any GearPair.
-
-        Parameters
-        ----------
-        T_p : float
-            Pinion torque [N m], finite.
-
-        Returns
-        -------
-        GearPair
-
-        Raises
-        ------
-        ParameterError
-            If ``T_p`` is not a finite number.
-
-        Examples
-        --------
-        >>> import hbm_core as hc
-        >>> gp = hc.gear_pair_preset("light-load").at_torque(50.0)
-        >>> gp.T_p, gp.k_d1 == hc.gear_pair_preset("light-load").k_d1
-        (50.0, True)
-        """
-        from dataclasses import replace
-        return replace(self, T_p=T_p)
-
     # -- I/O ----------------------------------------------------------------------------------------
     def to_dict(self) -> dict:
         """The fields that are set (None left out; series as lists)."""
