@@ -75,10 +75,27 @@ fig = runup_figure([ru], br, title=f"run-up at {rate:g} rpm/s over the HBM")
 fig = campbell_figure(ru, title="Campbell diagram of the run-up")
 
 # %%
-# rpm x torque maps and meshes at several torques
-# -----------------------------------------------
-# **Placeholder.** The map over rpm and torque (``hbm-core map``) and gear pairs that carry their mesh
-# data at several torques are added here when they are merged.
+# Meshes at several torques, and an rpm x torque map
+# --------------------------------------------------
+# Mesh stiffness and TE depend on the load. ``mesh_data_example(torques=True)`` holds the same pair's
+# tables at 10, 20 and 40 N m; :meth:`hbm_core.GearPair.from_mesh_data` takes one table per torque, and
+# :meth:`hbm_core.GearPair.at_torque` gives the pair at any torque between them, its mesh interpolated
+# linearly in each SI coefficient (:doc:`../units`, "Mesh data at several torques").
+# :func:`hbm_core.rpm_torque_map` computes the frequency response at each torque (here three, over a narrow
+# window to keep the tutorial quick) and its table; the map at a torque is the frequency response of the pair
+# at that torque. :func:`hbm_core.plotting.mapfig.map_figure` draws DTE RMS over rpm and torque with the
+# folds and contact-loss points on it.
+from hbm_core.plotting.mapfig import map_figure
+
+ext = hc.mesh_data_example(torques=True)
+gp3 = hc.GearPair.from_mesh_data(ext["drive"], ext["coast"], **pair)
+print(f"mesh data at {gp3.mesh.range[0]:g} ... {gp3.mesh.range[1]:g} N m; k_d1 at 10, 15, 40 N m: "
+      + ", ".join(f"{gp3.at_torque(T).k_d1 / 1e6:.2f}" for T in (10.0, 15.0, 40.0)) + " N/µm")
+m = hc.rpm_torque_map(gp3, (4000.0, 7000.0), (10.0, 40.0), 3)
+print(m.message)
+rpm_g, T_g, z = m.grid("dte_rms_um")
+fig = map_figure(rpm_g, T_g, z, m.landmarks, "DTE RMS [µm]", title="light-load pair: DTE RMS over rpm and torque",
+                 z_p=gp3.z_p)
 
 # %%
 # The FMU in physical units, through fmpy

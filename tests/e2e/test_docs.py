@@ -142,7 +142,8 @@ def test_the_si_tutorial_page_holds_its_figures_and_checks(built):
 def test_the_si_page_and_its_api_entries_are_built(built):
     si = (built / "si.html").read_text(encoding="utf-8")
     assert "mesh_conventions.png" in si and "output_interval" in si and "pinion_torque" in si
-    assert "Half backlash" in si and "Placeholder" in si and "plot_si_tutorial.html" in si
+    assert "Half backlash" in si and "maps.html" in si and "plot_si_tutorial.html" in si
+    assert "units.html#mesh-data-at-several-torques" in si
     api = (built / "api" / "si.html").read_text(encoding="utf-8")
     for name in ("hbm_core.model.physical.Conversion", "hbm_core.frf.nvh.attach", "hbm_core.frf.nvh.SIColumns",
                  "hbm_core.plotting.figures.si_frf_figure", "hbm_core.plotting.figures.campbell_figure",
