@@ -39,9 +39,11 @@ BINDING = HERE / "binding.c"
 RUNTIME = HERE / "runtime.py"
 PACKAGES = ("hbm_core", "fmu_src")
 #: what the FMU does not bundle: the command line and the plots (hbm_core), the binding's sources and this
-#: build (fmu_src); the FMU's Python needs only the library and the slave's package
+#: build, the driveline example's C FMUs and SSP (fmu_src); the FMU's Python needs only the library and the
+#: slave's package
 BUNDLE_IGNORE = {"hbm_core": ("cli", "plotting"),
-                 "fmu_src": ("*.c", "*.h", "build.py", "kernelcache.py", "install_binding.py", "archive.py")}
+                 "fmu_src": ("*.c", "*.h", "build.py", "kernelcache.py", "install_binding.py", "archive.py",
+                             "driveline", "driveline.py")}
 
 # unit name -> SI base-unit exponents
 UNIT_DEFS = {
