@@ -301,9 +301,9 @@ def run_libcosim(ssp, step_ns: int, n_steps: int, observe: dict) -> dict:
         raise RuntimeError("libcosim: the simulation failed")
     out = {}
     for key, (s, vr) in refs.items():
-        steps, t_ns, vals = obs.time_series_real_samples(s, vr, 1, n_steps)
+        t_ns, _, vals = obs.time_series_real_samples(s, vr, 1, n_steps)
         out[key] = np.array(vals)
-        out["t"] = np.array(t_ns) * 1e-9
+        out["t"] = np.array(t_ns) / 1e9
     return out
 
 
@@ -334,7 +334,7 @@ class FmpySystem:
                         fmu.setInteger([ref], [int(p.value)])
             self.comps[el.name], self.vr[el.name] = fmu, {k: r for k, (r, _) in vr.items()}
         self.conns = [(c.startElement, c.startConnector, c.endElement, c.endConnector) for c in ssd.system.connections]
-        self.t = 0.0
+        self.t, self.k = 0.0, 0
 
     def get(self, comp, name):
         return self.comps[comp].getReal([self.vr[comp][name]])[0]
@@ -348,8 +348,9 @@ class FmpySystem:
             self.comps[b].setReal([self.vr[b][i]], [x])
 
     def initialize(self):
-        """As libcosim's fixed-step algorithm: in Initialization Mode, one iteration per component of (set the
-        pending inputs, read the outputs); the last outputs read are the first step's inputs."""
+        """As libcosim's fixed-step algorithm (src/cosim/algorithm/fixed_step_algorithm.cpp, initialize): in
+        Initialization Mode one iteration per component of (set the pending inputs, read the outputs), then
+        set the last ones and exit Initialization Mode; the first step reads the outputs again."""
         for f in self.comps.values():
             f.setupExperiment(startTime=0.0)
             f.enterInitializationMode()
@@ -357,16 +358,21 @@ class FmpySystem:
         for _ in self.comps:
             self._apply()
             self._read()
+        self._apply()
         for f in self.comps.values():
             f.exitInitializationMode()
 
     def step(self, h):
-        """Read every output, set the inputs, step every FMU from t to t + h (Jacobi)."""
+        """Read every output, set the inputs, step every FMU from t to t + h (Jacobi). Times as libcosim's:
+        integer nanoseconds, t = ns / 1e9, the step t_next - t (src/cosim/time.hpp, to_double_duration)."""
         self._read()
         self._apply()
+        ns = round(h * 1e9)
+        t1 = (self.k + 1) * ns / 1e9
         for f in self.comps.values():
-            f.doStep(currentCommunicationPoint=self.t, communicationStepSize=h)
-        self.t += h
+            f.doStep(currentCommunicationPoint=self.t, communicationStepSize=t1 - self.t)
+        self.k += 1
+        self.t = t1
 
     def free(self):
         for f in self.comps.values():
@@ -388,7 +394,7 @@ def run_fmpy(ssp, step: float, n_steps: int, observe: dict, initial: bool = Fals
             for k in range(1, n_steps + 1):
                 s.step(step)
                 rows.append([s.get(c, n) for c, ns in observe.items() for n in ns])
-                ts.append(k * step)
+                ts.append(s.t)
         finally:
             s.free()
     a = np.array(rows)

@@ -44,13 +44,16 @@ def runs(fmu_path, c_fmus, tmp_path_factory):
 
 @pytest.fixture(scope="module")
 def reference(runs):
-    """The monolithic integration from the co-simulation's start, sampled at every step of dt / 2."""
+    """The monolithic integration from the co-simulation's start (the steady start with x~ as the gear FMU
+    started: the master's initialisation iterations set its torque), sampled at every step of dt / 2."""
+    out, _ = runs
     dl, speed, torque = fd.example()
-    start = fd.steady_start(dl, speed, torque)
+    steady = fd.steady_start(dl, speed, torque)
+    start = dataclasses.replace(steady, x=float(out[STEPS[0]][1]["gear", "x"][0]))
     params, fs = fd.gear_pair_model()
     h = STEPS[-1]
     ts = h * np.arange(int(round(T_END / h)) + 1)
-    return integrate_driveline(params, fs, dl, start, T_END, ts), start
+    return integrate_driveline(params, fs, dl, start, T_END, ts), steady
 
 
 def test_the_c_fmus_are_plain_c_fmi2_cosimulation_fmus(c_fmus, tmp_path):
@@ -88,34 +91,35 @@ def test_the_ssp_sets_the_structural_coupling_through_its_integer_twin(runs):
     assert int(values["units_int"].value) == 2 and int(values["init_int"].value) == 1            # physical, rest
 
 
-def _errors(samples, ref, every, first):
-    """Max deviations from the reference of the engine and vehicle speeds and both shaft torques."""
-    idx = np.arange(first, ref.t.size, every)[: samples["engine", "w"].size]
-    return np.array([np.max(np.abs(samples[k][-idx.size:] - r[idx])) for k, r in (
+def _errors(samples, ref, every):
+    """Max deviations from the reference of the engine and vehicle speeds and both shaft torques over steps
+    1 ... n (the reference sampled ``every`` steps of dt / 2)."""
+    return np.array([np.max(np.abs(samples[k][-ref.t[every::every].size:] - r[every::every])) for k, r in (
         (("engine", "w"), ref.omega_e), (("vehicle", "w"), ref.omega_v), (("propshaft", "tau"), ref.T_prop),
         (("axle", "tau"), ref.T_axle))])
 
 
 def test_libcosim_and_fmpy_converge_to_the_monolithic_reference_at_first_order(runs, reference):
-    """fmpy starts where the reference does (the steady start: x~ the static deflection under the propshaft
-    torque); both masters' errors in the speeds and shaft torques halve with the step (order 1: Jacobi with
-    held torques), and are small against what they measure."""
+    """The fmpy loop is libcosim's fixed-step scheme (its initialisation iterations, its nanosecond times):
+    the same numbers bit for bit. The gear pair starts within 1e-3 of the steady start's x~ (five
+    initialisation iterations of the propshaft torque); the errors in the speeds and shaft torques halve
+    with the step (order 1: Jacobi with held torques) and are small against what they measure."""
     out, _ = runs
-    ref, start = reference
+    ref, steady = reference
+    for h in STEPS:
+        lc, fm = out[h]
+        for key in OBSERVE.items():
+            for k in [(key[0], n) for n in key[1]]:
+                assert np.array_equal(lc[k], fm[k][1:]), (h, k)
+        assert np.array_equal(lc["t"], fm["t"][1:])
     fm0 = out[STEPS[0]][1]
-    assert fm0["gear", "x"][0] == pytest.approx(start.x, abs=1e-12)
-    assert fm0["engine", "w"][0] == start.omega_e and fm0["vehicle", "w"][0] == start.omega_v
-    for master in (0, 1):
-        e = [_errors(out[h][master], ref, int(round(h / STEPS[-1])), int(round(h / STEPS[-1])) if master == 0 else 0)
-             for h in STEPS]
-        order = np.log2(e[0] / e[1])
-        assert np.all((order > 0.8) & (order < 1.3)), (master, e, order)
-        # speeds within 1e-4 of 150 rad/s and 35 rad/s, torques within 2 % of 30 and 129 N m at dt / 2
-        assert np.all(e[1] < [0.015, 0.001, 0.6, 2.6]), (master, e[1])
-    # the two masters run the same scheme: they differ by their initialisation, an effect that halves too
-    d = [max(np.max(np.abs(out[h][0][k] - out[h][1][k][1:])) for k in (("engine", "w"), ("vehicle", "w")))
-         for h in STEPS]
-    assert d[1] < 0.6 * d[0]
+    assert fm0["gear", "x"][0] == pytest.approx(steady.x, abs=1e-3)
+    assert fm0["engine", "w"][0] == steady.omega_e and fm0["vehicle", "w"][0] == steady.omega_v
+    e = [_errors(out[h][0], ref, int(round(h / STEPS[-1]))) for h in STEPS]
+    order = np.log2(e[0] / e[1])
+    assert np.all((order > 0.8) & (order < 1.3)), (e, order)
+    # at dt / 2: speeds within 1e-4 of 150 and 35 rad/s, torques within 2 % of 30 and 129 N m
+    assert np.all(e[1] < [0.015, 0.0035, 0.6, 2.6]), e[1]
 
 
 def test_energy_balance_over_the_run_up(runs, reference):
@@ -139,3 +143,25 @@ def test_energy_balance_over_the_run_up(runs, reference):
                - s["propshaft", "dissipated"] - s["axle", "dissipated"])
         miss.append(abs(bal[-1] - E["E_mesh"][-1]))
     assert miss[1] < 0.8 * miss[0] and miss[0] < 2e-5 * E["W_drive"][-1], miss
+
+
+def test_docs_driveline_ssp_example_runs_as_written(fmu_path, tmp_path):
+    """docs/driveline.md's `py` example, from a scratch folder with the gear FMU in dist/: it builds the C
+    FMUs, writes the SSP, runs it in libcosim and through fmpy, and prints what the page shows (both equal)."""
+    import os
+    import shutil
+    import sys
+    from pathlib import Path
+    import procs
+    root = Path(__file__).resolve().parents[2]
+    text = (root / "docs" / "driveline.md").read_text(encoding="utf-8")
+    (block,) = re.findall(r"^```py\n(.*?)^```", text, re.S | re.M)
+    (tmp_path / "dist").mkdir()
+    shutil.copy(fmu_path, tmp_path / "dist" / "HypoidGearPair.fmu")
+    r = procs.run([sys.executable, "-c", block], cwd=tmp_path, env=dict(os.environ, PYTHONPATH=str(root)),
+                  timeout=600)
+    assert r.returncode == 0, r.stderr[-3000:]
+    m = re.search(r"engine speed after 0.1 s: ([\d.]+) rad/s in libcosim, ([\d.]+) rad/s in fmpy", r.stdout)
+    assert m and m.group(1) == m.group(2), r.stdout
+    assert m.group(0) in text
+    assert 150.0 < float(m.group(1)) < 160.0          # the run-up under the 15 N m excess
