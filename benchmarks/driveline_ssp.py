@@ -75,15 +75,17 @@ def main(argv=None):
         prev = e
 
     # 2. the run-up: libcosim and fmpy at 100 us, energy
-    t_end, h = 0.4, 1e-4
+    t_end, h = 0.3, 1e-4
     n = int(round(t_end / h))
     ssp = fd.write_driveline_ssp(os.path.join(a.out, "Driveline.ssp"), gear, c, dl, speed, torque, h, t_end)
     cpu = time.process_time()
     lc = fd.run_libcosim(ssp, int(round(h * 1e9)), n, OBSERVE)
     cpu_lc = time.process_time() - cpu
+    print(f"run-up: libcosim done ({cpu_lc:.1f} s CPU)", flush=True)
     cpu = time.process_time()
     fm = fd.run_fmpy(ssp, h, n, OBSERVE, initial=True)
     cpu_fm = time.process_time() - cpu
+    print(f"run-up: fmpy done ({cpu_fm:.1f} s CPU)", flush=True)
     cpu = time.process_time()
     ref = integrate_driveline(params, fs, dl, start, t_end, fm["t"])
     assert all(np.array_equal(lc[k], fm[k][1:]) for k in lc), "libcosim and the fmpy loop differ"

@@ -291,7 +291,9 @@ def integrate_driveline(params, fs: FlangeScales, dl: Driveline, start: Drivelin
         if n_ev > max_events:
             raise RuntimeError(f"integrate_driveline: more than {max_events} switching events by t = {t1}")
         t0, y = t1, sol.y[:, -1].copy()
-        y[4] = levels[hit]
+        # on the level, one ulp inside the new region: an event function that starts at exactly 0 would
+        # fire again at once (scipy counts 0 -> 0 as a crossing) and the restart would not advance
+        y[4] = np.nextafter(levels[hit], np.inf if a.region > hit else -np.inf)
     return _run(a, ts, out, n_ev)
 
 
