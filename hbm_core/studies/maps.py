@@ -327,7 +327,7 @@ def rpm_torque_map(gear_pair, rpm, torque, torques: int = 10, *, harmonics: int 
     >>> m.success, sorted(set(m.table["torque_Nm"].tolist()))
     (True, [20.0, 40.0])
     >>> sorted(m.table)[:3], m.table["dte_rms_um"].shape == m.table["rpm"].shape
-    (['branch', 'contact', 'dte_o1_um'], True)
+    (['branch', 'contact', 'dte_o0.5_um'], True)
     """
     arguments = dict(locals())
     from ..hbm.problem import DEFAULT_R
