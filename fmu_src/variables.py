@@ -57,8 +57,43 @@ PHYSICAL_SI = ("I_g", "damping_ratio", "c_d1", "c_c1", "k_c1", "lambda_pc1", "la
 SI_SERIES = ("k_d", "k_c", "lambda_pd", "lambda_pc", "lambda_gd", "lambda_gc", "te")
 #: the inputs, in the order of the slave's input slots (cosim.INPUT_BASE + i)
 INPUTS = ("omega", "Tp", "mesh_frequency", "pinion_torque", "pinion_speed", "gear_torque")
-#: the outputs of the two flanges (coupling = flanges; 0 in coupling = speed)
-FLANGE_OUTPUTS = ("pinion_angle", "pinion_speed_out", "gear_angle", "gear_speed_out")
+#: the driveline ports of each coupling mode (units = physical): {mode: {variable: its role in that mode}}, in
+#: the order the FMU's documentation lists them. The causality and unit of each are the variable's own (below);
+#: the mesh outputs MESH_PORTS are ports of both modes. The documentation's port table (fmudoc.py) and the
+#: CLI's simulate columns come from here.
+COUPLING_PORTS = {
+    "speed": {
+        "pinion_speed": "the pinion shaft speed, prescribed (frequency_input = pinion_speed, the default): the "
+                        "rigid-body motion is the master's; mesh frequency = z_p pinion_speed",
+        "mesh_frequency": "the mesh frequency instead, with frequency_input = mesh_frequency",
+        "pinion_torque": "the mean load of Eq. (31); the gear's is T_g = T_p lambda_gd1 / lambda_pd1 (Eq. 31e)",
+        "pinion_mesh_torque": "the mesh's torque on the pinion, against the drive (Eq. 1a)",
+        "gear_mesh_torque": "the mesh's torque on the gear, which it drives (Eq. 1b)",
+    },
+    "flanges": {
+        "pinion_speed_start": "the pinion's speed at the start (the rigid body turns at it; init = hbm: on the "
+                              "orbit at that speed)",
+        "pinion_torque": "the drive torque on the pinion flange (propshaft, engine side)",
+        "gear_torque": "the load torque on the gear flange (axle side): I_g theta_g'' = lambda_g W - T_g (Eq. 1b)",
+        "pinion_angle": "the pinion flange's angle since the start",
+        "pinion_speed_out": "the pinion flange's speed",
+        "gear_angle": "the gear flange's angle since the start",
+        "gear_speed_out": "the gear flange's speed",
+        "pinion_mesh_torque": "the mesh's torque on the pinion, inside the FMU (Eq. 1a)",
+        "gear_mesh_torque": "the mesh's torque on the gear, inside the FMU (Eq. 1b)",
+    },
+}
+#: the mesh's outputs, ports of both coupling modes
+MESH_PORTS = {
+    "mesh_force_N": "the dynamic mesh force W (restoring + damping)",
+    "x_m": "the dynamic displacement b x~",
+    "v_m_s": "its velocity",
+    "dte_m": "the dynamic transmission error",
+}
+#: the outputs of the two flanges, in the order of their native slots (cosim.FLANGE_KINDS): the ports of
+#: coupling = flanges that are not ports of speed mode, not inputs and not its start parameter (0 in speed mode)
+FLANGE_OUTPUTS = tuple(n for n in COUPLING_PORTS["flanges"]
+                       if n not in COUPLING_PORTS["speed"] and n not in INPUTS and n != "pinion_speed_start")
 
 
 def series_names(key):

@@ -715,6 +715,63 @@ def test_documentation_lists_every_variable_with_unit_start_and_meaning(fmu_path
         assert section in doc, section
 
 
+def _documented_ports(fmu_path):
+    """{mode: {variable: (causality, unit)}} and {mode: [inputs not read]} of the documentation's port table."""
+    import html
+    import re
+    with zipfile.ZipFile(fmu_path) as z:
+        doc = z.read("documentation/index.html").decode()
+    table = doc.split('<table class="ports">')[1].split("</table>")[0]
+    ports, unused, mode = {}, {}, None
+    for row in re.findall(r'<tr class="(port|unused)">(.*?)</tr>', table, re.S):
+        cells = [html.unescape(re.sub(r"<.*?>", "", c)) for c in re.findall(r"<td[^>]*>(.*?)</td>", row[1], re.S)]
+        if 'rowspan' in row[1]:
+            mode, cells = cells[0].split()[0], cells[1:]
+        if row[0] == "unused":
+            unused[mode] = [n.strip() for n in cells[1].split(",")]
+        else:
+            ports.setdefault(mode, {})[cells[1]] = (cells[0], cells[2])
+    return ports, unused
+
+
+def test_documentation_lists_the_ports_of_each_coupling_mode_as_the_model_description_declares(fmu_path, md):
+    """The port table of documentation/index.html (generated from fmu_src/variables.py's COUPLING_PORTS) against
+    modelDescription.xml: each port's causality and unit, every physical input and every flange output placed,
+    the flange outputs (0 in speed mode, as their descriptions say) in flanges mode only."""
+    ports, unused = _documented_ports(fmu_path)
+    assert set(ports) == {"speed", "flanges", "both"}
+    decl = {v.name: (v.causality, v.unit or "") for v in md.modelVariables}
+    for mode, rows in ports.items():
+        for name, (causality, unit) in rows.items():
+            assert decl[name] == (causality, unit), (mode, name)
+    physical_inputs = {n for n, (c, u) in decl.items() if c == "input" and u != "1"}
+    for mode in ("speed", "flanges"):   # each input of units = physical is read or listed as not read
+        read = {n for n, (c, _) in ports[mode].items() if c == "input"}
+        assert read | set(unused[mode]) == physical_inputs and not read & set(unused[mode]), mode
+    flange_outputs = {v.name for v in md.modelVariables if v.causality == "output" and "0 in coupling = 'speed'"
+                      in v.description}
+    assert flange_outputs == {"pinion_angle", "pinion_speed_out", "gear_angle", "gear_speed_out"}
+    assert flange_outputs <= set(ports["flanges"]) and not flange_outputs & (set(ports["speed"]) | set(ports["both"]))
+    si_outputs = {n for n, (c, u) in decl.items() if c == "output" and u not in ("", "1", "rad")} | flange_outputs
+    assert si_outputs <= set(ports["speed"]) | set(ports["flanges"]) | set(ports["both"])
+
+
+@pytest.mark.parametrize("mode", ["speed", "flanges"])
+def test_the_inputs_documented_as_not_read_are_warned_and_the_ports_are_not(fmu_path, unzipdir, mode):
+    """What the port table says a mode reads is what the FMU reads: each input it lists as not read, set away from
+    its start value, is named in a Warning at initialisation; the mode's own inputs set so are not."""
+    ports, unused = _documented_ports(fmu_path)
+    own = [n for n, (c, _) in ports[mode].items() if c == "input" and n != "mesh_frequency"]  # frequency_input's
+    starts = {v.name: float(v.start) for v in read_model_description(unzipdir).modelVariables if v.causality == "input"}
+    r = Runner(unzipdir, dict(units="physical", coupling=mode, **{n: 1.25 * starts[n] + 1.0 for n in unused[mode] + own}))
+    warn = r.messages("warning")
+    r.free()
+    for n in unused[mode]:
+        assert any(f"input {n} = " in m and "is set but not used" in m for m in warn), (n, warn)
+    for n in own:
+        assert not any(f"input {n} = " in m for m in warn), (n, warn)
+
+
 @pytest.mark.parametrize("given", [dict(c_c1=100.0), dict(damping_ratio=0.05, c_d1=100.0)])
 def test_the_fmu_refuses_a_pair_the_library_refuses_with_its_message(unzipdir, given):
     """units = physical composes start values + set values -> GearPair, so a damping the library refuses
