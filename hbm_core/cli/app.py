@@ -188,7 +188,20 @@ def build_parser():
                         "truck-axle, light-load) or a TOML file with a [gear_pair] table; --start values go on top")
     g.add_argument("--at-rpm", type=_positive_float("--at-rpm"), metavar="RPM",
                    help="pinion speed [rpm] (with --gear-pair, which needs it or --start pinion_speed=RAD_PER_S): the "
-                        "input pinion_speed, constant")
+                        "input pinion_speed, constant; with --coupling flanges the start speed pinion_speed_start")
+    g.add_argument("--coupling", choices=("speed", "flanges"), default="speed",
+                   help="the FMU's driveline causality: speed (the pinion speed in, the mesh torques out) or flanges "
+                        "(both flange torques in, both shafts' angles and speeds out: the FMU holds I_p and I_g and "
+                        "integrates the rigid-body motion; needs --gear-pair). The CSV gets the flange columns "
+                        "pinion_torque, gear_torque [N.m], pinion_angle, gear_angle [rad], pinion_speed_out, "
+                        "gear_speed_out [rad/s]")
+    g.add_argument("--pinion-torque", type=_positive_float("--pinion-torque"), metavar="N_M",
+                   help="pinion torque [N.m], constant: the input pinion_torque (the mean load in speed mode, the "
+                        "drive torque on the pinion flange in flanges mode; needs --gear-pair) (default: the gear "
+                        "pair's T_p)")
+    g.add_argument("--gear-torque", type=_positive_float("--gear-torque"), metavar="N_M",
+                   help="--coupling flanges: the load torque on the gear flange [N.m], constant: the input gear_torque "
+                        "(default: the balance T_p lambda_gd1 / lambda_pd1 of the pinion torque, a constant speed)")
     m.add_argument("--out", required=True, metavar="DIR", help="output folder (created if needed)")
     m.add_argument("--no-plot", action="store_true", help="write the CSV only, not DIR/simulation.png")
     _common(m)

@@ -96,3 +96,75 @@ def test_run_lists_only_the_files_it_wrote_and_names_the_changed_parameters(tmp_
     assert "fmu_rest.csv" in files and "fmu_hbm.csv" in files.split("not written")[1]
     assert "fmu_hbm.csv" not in files.split("not written")[0]
     assert not (tmp_path / "fmu_hbm.csv").exists() and (tmp_path / "fmu_rest.csv").exists()
+
+
+# ------------------------------------------------------------------ simulate in both coupling modes
+@pytest.fixture(scope="module")
+def coupling_runs(fmu_path, tmp_path_factory):
+    """simulate of the truck-axle pair at 3000 rpm from rest: speed mode, flanges mode with the default (balanced)
+    gear torque, and flanges mode with a gear torque below the balance (the rigid body accelerates)."""
+    import numpy as np
+    d = tmp_path_factory.mktemp("coupling")
+    common = ["--gear-pair", "truck-axle", "--at-rpm", "3000", "--stop-time", "0.01", "--step", "2e-5", "--no-plot",
+              "-q"]
+    runs = {}
+    for name, extra in (("speed", []), ("balanced", ["--coupling", "flanges"]),
+                        ("step", ["--coupling", "flanges", "--pinion-torque", "650", "--gear-torque", "2000"])):
+        r = run("simulate", fmu_path, *common, *extra, "--out", d / name)
+        assert r.returncode == 0, r.stderr
+        runs[name] = np.genfromtxt(d / name / "simulation.csv", delimiter=",", names=True)
+    return runs
+
+
+def test_simulate_flanges_with_balanced_torques_is_speed_mode_and_the_torques_move_the_shafts_as_eq_1(coupling_runs):
+    """--coupling flanges writes the flange torques, angles and speeds. With the default gear torque (the balance
+    T_p lambda_gd1 / lambda_pd1) the mesh motion is speed mode's at --at-rpm; with other torques the flange columns
+    obey the rigid-body equation of Eqs. (1a-b): I_p w_p + (I_g / n) w_g = J w0 + (T_p - T_g / n) t and the same
+    for the angles, integrated once more."""
+    import math
+    import numpy as np
+    from hbm_core.model.physical import gear_pair_preset
+    gp = gear_pair_preset("truck-axle")
+    n = gp.lambda_gd1 / gp.lambda_pd1
+    J, w0 = gp.I_p + gp.I_g / n**2, 3000 * 2 * math.pi / 60
+    speed, bal, step = coupling_runs["speed"], coupling_runs["balanced"], coupling_runs["step"]
+    flange = {"pinion_torque", "gear_torque", "pinion_angle", "pinion_speed_out", "gear_angle", "gear_speed_out"}
+    assert flange <= set(bal.dtype.names) and flange <= set(step.dtype.names)
+    assert not flange & set(speed.dtype.names) - {"pinion_torque"}   # speed mode: no zero flange columns
+    assert np.all(bal["pinion_torque"] == gp.T_p) and np.allclose(bal["gear_torque"], gp.T_p * n, rtol=1e-15)
+    assert np.all(step["pinion_torque"] == 650.0) and np.all(step["gear_torque"] == 2000.0)
+    assert np.array_equal(bal["time"], speed["time"]) and np.max(np.abs(bal["x"] - speed["x"])) < 1e-9
+    for r, dT in ((bal, 0.0), (step, 650.0 - 2000.0 / n)):
+        t = r["time"]
+        L = gp.I_p * r["pinion_speed_out"] + gp.I_g / n * r["gear_speed_out"]
+        A = gp.I_p * r["pinion_angle"] + gp.I_g / n * r["gear_angle"]
+        assert np.max(np.abs(L - (J * w0 + dT * t))) < 1e-9 * J * w0
+        assert np.max(np.abs(A - (J * w0 * t + dT * t**2 / 2))) < 1e-9 * J * w0 * t[-1]
+    assert step["pinion_speed_out"][-1] - w0 == pytest.approx(dT / J * step["time"][-1], rel=0.05)  # + vibration
+
+
+@pytest.mark.parametrize("extra,needle", [
+    (["--coupling", "flanges"], "--coupling flanges needs --gear-pair PAIR"),
+    (["--pinion-torque", "600"], "--pinion-torque needs --gear-pair PAIR"),
+    (["--coupling", "sped"], "--coupling = 'sped' is invalid: must be one of speed, flanges (did you mean"),
+    (["--gear-pair", "truck-axle", "--at-rpm", "3000", "--gear-torque", "5"], "--gear-torque is the gear flange's load "
+                                                                             "of --coupling flanges"),
+    (["--gear-pair", "truck-axle", "--at-rpm", "3000", "--coupling", "flanges", "--gear-torque", "nan"],
+     "--gear-torque nan N.m is invalid: a torque must be a finite number [N.m]"),
+    (["--gear-pair", "truck-axle", "--at-rpm", "3000", "--start", "coupling=flanges"], "leave --start coupling out"),
+    (["--gear-pair", "truck-axle", "--coupling", "flanges", "--start", "pinion_speed=300"],
+     "--coupling flanges does not read --start pinion_speed"),
+    (["--gear-pair", "truck-axle", "--coupling", "flanges"], "needs the speed: --at-rpm RPM (or --start "
+                                                             "pinion_speed_start=RAD_PER_S)"),
+    (["--gear-pair", "truck-axle", "--at-rpm", "3000", "--pinion-torque", "1", "--start", "pinion_torque=2"],
+     "--pinion-torque and --start pinion_torque both give the pinion torque"),
+    (["--gear-pair", "truck-axle", "--at-rpm", "3000", "--coupling", "flanges", "--gear-torque", "1", "--input",
+      "TORQUES"], "--gear-torque and the --input column gear_torque both give the input gear_torque"),
+])
+def test_simulate_coupling_options_refuse_bad_input_in_one_line(fmu_path, tmp_path, extra, needle, capsys):
+    extra = list(extra)
+    if "TORQUES" in extra:
+        (tmp_path / "in.csv").write_text("time,gear_torque\n0,1\n")
+        extra[extra.index("TORQUES")] = tmp_path / "in.csv"
+    code, err = main_err(["simulate", fmu_path, *extra, "--out", tmp_path / "o"], capsys)
+    assert code == 2 and needle in one_line(err)
