@@ -45,8 +45,12 @@ MAX_STEPS_PER_STEP = 2_000_000
 
 # ---- slots of the state vector ``st`` (float64) -----------------------------------------------------
 (T, H, REGION, T0, TSCALE, IW, IT, WDIV, TDIV, IMPACTS, RTOL, ATOL, MAXSTEP, MAXSTEPS, LEV_PLUS, LEV_MINUS,
- STARTED, EVENTS, MAXSPAN, KSTATUS, KT, PHYSICAL, LENGTH, FORCE, OMEGA_N, LAMP, LAMG) = range(27)
-N_ST = 27
+ STARTED, EVENTS, MAXSPAN, KSTATUS, KT, PHYSICAL, LENGTH, FORCE, OMEGA_N, LAMP, LAMG,
+ # coupling = flanges (FlangeCoSim): the rigid body's mesh frequency omega~ and unwrapped mesh phase (now and at
+ # the start), kappa of d omega~ / dt~ = kappa (T~p - T~gp), the torque scale and n times it, the gear torque's
+ # input slot and the slot of Model.P that set_torque_unbalance writes
+ FL_OMEGA, FL_PHI, FL_PHI0, FL_KAPPA, FL_TQ, FL_NTQ, IT2, FL_DTG) = range(35)
+N_ST = 35
 
 # ---- step codes: 0 done; > 0 done with events (bits, each reported once); < 0 not done, state unchanged
 #: EV_LONG_STEP: a step longer than one mesh period 2 pi / omega~ (the outputs are sampled below the mesh
@@ -643,12 +647,129 @@ def warm_up():
     for k in range(12):
         sim.output(k)
     native_functions()
+    native_flange_functions()
     start_state(p, 0.6)
     return True
 
 
 # ---- coupling = flanges ------------------------------------------------------------------------------
-#: output kinds of the two-flange ports (Python only: the native getters return -1 for them)
+@jit
+def flange_step_core(st, inp, y, cross, counters, work, knots, pw, pT, no_eval, no_out, no_ext, no_pc, mean, A, B,
+                     P, levels, rflags, t, h):
+    """One communication step of coupling = flanges, compiled: FlangeCoSim._step (the checks, the rollback,
+    impacts and events) around hbm_core.timedomain.flanges.TwoFlanges.advance (the rigid body's frequency ramp
+    under the held torques, exact, and the relative motion by the kernel with that two-knot ramp), operation for
+    operation, on the state vector (the rigid body in st[FL_OMEGA], st[FL_PHI]); knots, pw, pT hold two knots.
+    Returns as step_core."""
+    if st[STARTED] == 0.0:
+        return NOT_STARTED
+    if not (h > 0.0 and h < np.inf) or h * st[TSCALE] < MIN_STEP_SPAN * max(1.0, abs(st[T])):
+        return BAD_STEP
+    if not abs((t - st[T0]) * st[TSCALE] - st[T]) <= 1e-9 * max(1.0, abs(st[T])) * 10:
+        return BAD_TIME
+    if h * st[TSCALE] > st[MAXSPAN]:
+        return TOO_LONG
+    Tp_in, Tg_in = inp[int(st[IT])], inp[int(st[IT2])]
+    if not (np.isfinite(Tp_in) and np.isfinite(Tg_in)):
+        return BAD_INPUT
+    ny = y.shape[0]
+    for i in range(ny):
+        work[i] = y[i]
+    for i in range(3):
+        work[ny + i] = counters[i]
+    t1 = (t + h - st[T0]) * st[TSCALE]
+    # TwoFlanges.advance(t1, T~p, T~gp)
+    Tp, Tgp = Tp_in / st[FL_TQ], Tg_in / st[FL_NTQ]
+    t0 = st[T]
+    a = st[FL_KAPPA] * (Tp - Tgp)
+    w0, dt = st[FL_OMEGA], t1 - t0
+    w1 = w0 + a * dt
+    if not (w1 >= 0.0) or not dt > 0.0:
+        return NEG_FREQ
+    P[int(st[FL_DTG])] = Tgp - Tp
+    knots[0], knots[1], pw[0], pw[1], pT[0], pT[1] = t0, t1, w0, w1, Tp, Tp
+    if not 0.0 <= y[2] < _TWO_PI:
+        y[2] = y[2] % _TWO_PI
+    y[3] = 0.0
+    y[4] = 0.0
+    ip, im = st[LEV_PLUS], st[LEV_MINUS]
+    n_imp = 0
+    tk, hk, reg = t0, st[H], int(st[REGION])
+    while True:
+        status, tk, hk, reg, n_out, n_c, n_e, n_p = kernel.integrate_kernel(
+            mean, A, B, P, levels, rflags, knots, pw, pT, y, tk, t1, hk, reg, st[RTOL], st[ATOL], st[MAXSTEP],
+            int(st[MAXSTEPS]), no_eval, no_out, cross, no_ext, no_pc, 0.0, counters)
+        for k in range(n_c):  # impacts: entries into contact on either flank
+            if (cross[k, 1] == ip and cross[k, 2] > 0.0) or (cross[k, 1] == im and cross[k, 2] < 0.0):
+                n_imp += 1
+        if status != kernel.BUFFER_FULL:
+            break
+    if status != kernel.OK:
+        st[KSTATUS], st[KT] = status, tk
+        for i in range(ny):
+            y[i] = work[i]
+        for i in range(3):
+            counters[i] = np.int64(work[ny + i])
+        return FAILED      # st keeps the time, step and region of the last good step
+    st[FL_OMEGA] = w1
+    st[FL_PHI] += (w0 + 0.5 * a * dt) * dt   # the exact phase of the linear ramp
+    st[T], st[H], st[REGION] = tk, hk, reg
+    st[IMPACTS] += n_imp
+    ev, new = int(st[EVENTS]), 0
+    if n_imp > 0 and not ev & EV_FIRST_IMPACT:
+        new |= EV_FIRST_IMPACT
+    if y[0] <= -1.0 and not ev & EV_COAST_CONTACT:
+        new |= EV_COAST_CONTACT
+    if w1 * h * st[TSCALE] > _TWO_PI and not ev & EV_LONG_STEP:
+        new |= EV_LONG_STEP
+    st[EVENTS] = ev | new
+    return new
+
+
+def _native_flange_step(tab, t, h):
+    d = carray(tab[0], (10,), np.int64)
+    st = carray(tab[1], (d[0],), np.float64)
+    inp = carray(tab[2], (d[1],), np.float64)
+    y = carray(tab[3], (d[2],), np.float64)
+    cross = carray(tab[4], (d[3], 5), np.float64)
+    counters = carray(tab[5], (3,), np.int64)
+    mean = carray(tab[6], (d[4],), np.float64)
+    A = carray(tab[7], (d[4], d[5]), np.float64)
+    B = carray(tab[8], (d[4], d[5]), np.float64)
+    P = carray(tab[9], (d[6],), np.float64)
+    levels = carray(tab[10], (d[7],), np.float64)
+    rflags = carray(tab[11], (d[8], 4), np.float64)
+    work = carray(tab[13], (d[2] + 3,), np.float64)
+    knots = carray(tab[14], (2,), np.float64)
+    pw = carray(tab[15], (2,), np.float64)
+    pT = carray(tab[16], (2,), np.float64)
+    no_eval = carray(tab[17], (0,), np.float64)
+    no_out = carray(tab[18], (0, d[2]), np.float64)
+    no_ext = carray(tab[19], (0, 2), np.float64)
+    no_pc = carray(tab[20], (0, 1 + d[2]), np.float64)
+    return flange_step_core(st, inp, y, cross, counters, work, knots, pw, pT, no_eval, no_out, no_ext, no_pc, mean,
+                            A, B, P, levels, rflags, t, h)
+
+
+_NATIVE_FLANGE_STEP = None
+
+
+def native_flange_functions():
+    """As :func:`native_functions` for coupling = flanges: the step is :func:`flange_step_core`'s; the getters
+    and setter are speed mode's (the flange outputs are read in Python: their value references map to -1)."""
+    global _NATIVE_FLANGE_STEP
+    fns = native_functions()
+    if fns is None:
+        return None
+    if _NATIVE_FLANGE_STEP is None:
+        import numba
+        from numba import types
+        _NATIVE_FLANGE_STEP = numba.cfunc(types.int32(types.CPointer(types.voidptr), types.float64, types.float64),
+                                          cache=True)(_native_flange_step)
+    return (_NATIVE_FLANGE_STEP.address, *fns[1:])
+
+
+#: output kinds of the two-flange ports (read in Python: the native getters return -1 for them)
 PINION_ANGLE, PINION_SPEED, GEAR_ANGLE, GEAR_SPEED = 20, 21, 22, 23
 FLANGE_KINDS = (PINION_ANGLE, PINION_SPEED, GEAR_ANGLE, GEAR_SPEED)
 
@@ -658,7 +779,8 @@ class FlangeCoSim(GearPairCoSim):
     the pinion torque T_p (drive) at ``inputs[torque_slots[0]]`` and the gear torque T_g (the load, which
     the gear drives) at ``inputs[torque_slots[1]]`` [N m], held over a step; the shafts' angles [rad] and
     speeds [rad/s] out (output kinds FLANGE_KINDS), with the mesh outputs of speed mode. The start speed (the
-    pinion's, rad/s) is the ``omega`` of :meth:`start`. Steps run in Python (no native entry points)."""
+    pinion's, rad/s) is the ``omega`` of :meth:`start`. :meth:`step` runs the flange model's step in Python; the
+    FMU's binary calls the compiled :func:`flange_step_core` instead (:func:`native_flange_functions`)."""
 
     def __init__(self, params, scales: Scales, fs, rtol: float = 1e-8, atol: float = 1e-10, inputs=None,
                  torque_slots=(3, 5), max_steps_per_step: int = MAX_STEPS_PER_STEP):
@@ -666,11 +788,32 @@ class FlangeCoSim(GearPairCoSim):
         super().__init__(params, scales, rtol=rtol, atol=atol, max_steps_per_step=max_steps_per_step,
                          inputs=inputs, input_slots=(torque_slots[0], torque_slots[0]), physical_io=True,
                          speed_ratio=fs.z_p, frequency_name="pinion_speed_start")
-        self.flanges = TwoFlanges(params, fs, rtol=rtol, atol=atol, max_steps=max_steps_per_step)
+        fl = self.flanges = TwoFlanges(params, fs, rtol=rtol, atol=atol, max_steps=max_steps_per_step)
         self.fs = fs
         self.torque_slots = torque_slots
         # the relative motion lives in the flange model's integrator and Model (its torque unbalance)
-        self._integ, self.model = self.flanges.integ, self.flanges.model
+        self._integ, self.model = fl.integ, fl.model
+        # the native step's view: its constants in st, the two-knot profile arrays the flange model advances with
+        st, P = self.st, fl.model.P
+        before = P.copy()
+        fl.model.set_torque_unbalance(1.0)
+        dtg = int(np.flatnonzero(P != before)[0])   # the slot of the unbalance (a private index of the model)
+        P[:] = before
+        st[FL_KAPPA], st[FL_TQ], st[FL_NTQ], st[IT2], st[FL_DTG] = fl.kappa, scales.torque, fs.n * scales.torque, \
+            torque_slots[1], dtg
+        self._bufs = (self._bufs[0], fl._knots, fl._pw, fl._pT, *self._bufs[4:])
+        self._push()
+
+    # the rigid body's state is st[FL_OMEGA, FL_PHI, FL_PHI0] (the native step advances it there); the flange
+    # model (the Python step, the shaft outputs) gets it before and gives it back after each use
+    def _pull(self):
+        fl, st = self.flanges, self.st
+        fl.omega, fl.Phi, fl.Phi0 = float(st[FL_OMEGA]), float(st[FL_PHI]), float(st[FL_PHI0])
+        return fl
+
+    def _push(self):
+        fl, st = self.flanges, self.st
+        st[FL_OMEGA], st[FL_PHI], st[FL_PHI0] = fl.omega, fl.Phi, fl.Phi0
 
     def start(self, t0, omega, Tp, *args, **kw) -> str:
         """As GearPairCoSim.start, ``omega`` the pinion's start speed [rad/s]: the rigid body turns at it,
@@ -679,6 +822,7 @@ class FlangeCoSim(GearPairCoSim):
         it = self._integ
         self.flanges.omega = self.dimless_omega(omega)
         self.flanges.Phi = self.flanges.Phi0 = float(it.y[2])   # the angles count from the start
+        self._push()
         return msg
 
     def step(self, t, h, omega=None, Tp=None):
@@ -690,7 +834,7 @@ class FlangeCoSim(GearPairCoSim):
         return True, "", 0
 
     def _step(self, t, h):
-        st, fl = self.st, self.flanges
+        st, fl = self.st, self._pull()
         if st[STARTED] == 0.0:
             return NOT_STARTED
         if not (h > 0.0 and h < np.inf) or h * st[TSCALE] < MIN_STEP_SPAN * max(1.0, abs(st[T])):
@@ -732,6 +876,7 @@ class FlangeCoSim(GearPairCoSim):
         if fl.omega * h * st[TSCALE] > _TWO_PI and not ev & EV_LONG_STEP:
             new |= EV_LONG_STEP
         st[EVENTS] = ev | new
+        self._push()
         return new
 
     def message(self, code, t, h):
@@ -745,16 +890,16 @@ class FlangeCoSim(GearPairCoSim):
         return super().message(code, t, h)
 
     def mesh_period(self):
-        w = self.flanges.omega
+        w = float(self.st[FL_OMEGA])
         return _TWO_PI / (w * float(self.st[TSCALE])) if w > 0.0 else math.inf
 
     def output(self, kind):
         if kind in FLANGE_KINDS:
-            return float(self.flanges.shafts()[kind - PINION_ANGLE])
+            return float(self._pull().shafts()[kind - PINION_ANGLE])
         return super().output(kind)
 
     def get_state(self) -> dict:
-        fl = self.flanges
+        fl = self._pull()
         return {**super().get_state(), "flanges": {"omega": fl.omega, "Phi": fl.Phi, "Phi0": fl.Phi0}}
 
     def set_state(self, state: dict):
@@ -767,6 +912,4 @@ class FlangeCoSim(GearPairCoSim):
             raise ParameterError("FMU state", "...", "is not a state of this simulation (rigid-body values)")
         super().set_state(state)
         self.flanges.omega, self.flanges.Phi, self.flanges.Phi0 = omega, Phi, Phi0
-
-    def native_context(self, vr_kind):
-        raise NotImplementedError("coupling = flanges steps in Python")
+        self._push()

@@ -470,10 +470,9 @@ class GearPairSlave(Fmi2Slave):
         """(step, get_real, set_real, get_integer, ctx, keep) for the binding, or None (no numba, not running,
         or HBM_CORE_FMU_NATIVE=0)."""
         s = self._sim
-        if s is None or self._mode != "running" or os.environ.get("HBM_CORE_FMU_NATIVE", "1") == "0" \
-                or isinstance(s, FlangeCoSim):   # coupling = flanges steps in Python
+        if s is None or self._mode != "running" or os.environ.get("HBM_CORE_FMU_NATIVE", "1") == "0":
             return None
-        fns = cosim.native_functions()
+        fns = cosim.native_flange_functions() if isinstance(s, FlangeCoSim) else cosim.native_functions()
         if fns is None:
             return None
         table, keep = s.native_context(self._vr_kind)

@@ -9,7 +9,7 @@ import numpy as np
 import pytest
 
 from fmu_src.si import PHYSICAL_DEFAULTS
-from fmu_helpers import FmpyScript, Runner, run_c
+from fmu_helpers import FmpyScript, Runner, only_path_env, run_c
 from test_fmu import hbm_orbit
 
 D = PHYSICAL_DEFAULTS
@@ -91,17 +91,18 @@ def test_flanges_in_a_strict_c_master_and_in_fmpy(master, unzipdir, vr):
               "setr", vr["gear_torque"], 0.1 * tq * N, "setup", 0, "enter", "exit",
               "runv", 20, h, out, "getstate", "runv", 10, h, out, "setstate", "stepat", 20 * h, h, "runv", 9, h, out,
               "setr", vr["pinion_torque"], "nan", "step", h, "setr", vr["pinion_torque"], 0.1 * tq,
-              "setr", vr["gear_torque"], 1e9, "step", h, "setr", vr["gear_torque"], 0.1 * tq * N, "step", h, "free",
+              "setr", vr["gear_torque"], 1e9, "step", h, "setr", vr["gear_torque"], 0.1 * tq * N, "step", h,
+              "setr", vr["pinion_torque"], 0.13 * tq, "runv", 20, h, out, "free",   # a torque step
               "inst", "d", "seti", vr["coupling_int"], 2, "setup", 0, "enter", "exit", "free"]
     rc, lines, logs, err = run_c(master, unzipdir, script)
     assert rc == 0, err[-2000:]
     st = [ln for ln in lines if not ln.startswith("v ")]
     assert st[st.index("exit ok"):st.index("free done")] == [
         "exit ok", "runv ok", "getstate ok", "runv ok", "setstate ok", "stepat ok", "runv ok", "setr ok", "step discard",
-        "setr ok", "setr ok", "step discard", "setr ok", "step ok"], st
+        "setr ok", "setr ok", "step discard", "setr ok", "step ok", "setr ok", "runv ok"], st
     assert st[-2:] == ["exit error", "free done"]
     rows = np.array([[float(v) for v in ln.split()[1:]] for ln in lines if ln.startswith("v ")])
-    assert rows.shape == (39, 7) and np.array_equal(rows[21:30, 1:], rows[30:39, 1:])   # restored: bit for bit
+    assert rows.shape == (59, 7) and np.array_equal(rows[21:30, 1:], rows[30:39, 1:])   # restored: bit for bit
     first = logs.index(next(ln for ln in logs if " g " in ln))
     assert not [ln for ln in logs[first:] if " g " in ln and ln.split()[2] not in ("ok", "discard")]
     assert any("would turn the pinion backwards" in ln for ln in logs)
@@ -113,3 +114,12 @@ def test_flanges_in_a_strict_c_master_and_in_fmpy(master, unzipdir, vr):
     frows = np.array([[float(v) for v in ln.split()[1:]] for ln in fm if ln.startswith("v ")])
     assert np.max(np.abs(frows[:, 1:] - rows[:, 1:]), axis=0).tolist() == [0.0] * 6   # the same code: bit for bit
     assert math.isfinite(rows[-1, -1])
+    # the binary steps natively (cosim.flange_step_core); without its native entry points it steps the flange
+    # model in Python (TwoFlanges.advance): the same numbers, bit for bit, also after the torque step
+    rc, plines, _, err = run_c(master, unzipdir, script, env={**only_path_env(), "HBM_CORE_FMU_NATIVE": "0"})
+    assert rc == 0, err[-2000:]
+    prows = np.array([[float(v) for v in ln.split()[1:]] for ln in plines if ln.startswith("v ")])
+    assert np.array_equal(prows, rows)
+    I_g = D["I_p"] * N ** 2 / 0.75                            # the start values: sigma = 0.75 (Eq. 18c)
+    L = D["I_p"] * rows[:, 2] + I_g / N * rows[:, 3]          # the torque step: dL/dt = T_p - T_g / n
+    assert L[-1] - L[38] == pytest.approx(0.03 * tq * 20 * h, rel=1e-9)    # the 20 steps of the last runv
