@@ -30,7 +30,7 @@ from hbm_core.common import checks
 from hbm_core.common.jit import HAVE_NUMBA, jit
 from hbm_core.common.errors import ParameterError
 from hbm_core.frf.initial import NoStableSolution, nearest_stable_start, start_state
-from hbm_core.model.equation import E, Model, series_into_jit, mesh_force, rotation_radii
+from hbm_core.model.equation import E, E_PHI, Model, series_into_jit, mesh_force, rotation_radii
 from hbm_core.model.physical import Scales
 from hbm_core.timedomain.integrator import Integrator, MESSAGES
 
@@ -49,8 +49,10 @@ MAX_STEPS_PER_STEP = 2_000_000
  # coupling = flanges (FlangeCoSim): the rigid body's mesh frequency omega~ and unwrapped mesh phase (now and at
  # the start), kappa of d omega~ / dt~ = kappa (T~p - T~gp), the torque scale and n times it, the gear torque's
  # input slot and the slot of Model.P that set_torque_unbalance writes
- FL_OMEGA, FL_PHI, FL_PHI0, FL_KAPPA, FL_TQ, FL_NTQ, IT2, FL_DTG) = range(35)
-N_ST = 35
+ FL_OMEGA, FL_PHI, FL_PHI0, FL_KAPPA, FL_TQ, FL_NTQ, IT2, FL_DTG,
+ # and for the shafts' angles and speeds (TwoFlanges.shafts): eps / (1 + sigma), omega_n / z_p, z_p, n, sigma
+ FL_Q, FL_WZ, FL_ZP, FL_N, FL_SIGMA) = range(40)
+N_ST = 40
 
 # ---- step codes: 0 done; > 0 done with events (bits, each reported once); < 0 not done, state unchanged
 #: EV_LONG_STEP: a step longer than one mesh period 2 pi / omega~ (the outputs are sampled below the mesh
@@ -726,6 +728,52 @@ def flange_step_core(st, inp, y, cross, counters, work, knots, pw, pT, no_eval, 
     return new
 
 
+@jit
+def flange_output_core(kind, st, inp, y, mean, A, B, P, rflags):
+    """output_core of coupling = flanges: also the shafts' angles [rad] and speeds [rad/s] (FLANGE_KINDS), as
+    hbm_core.timedomain.flanges.TwoFlanges.shafts computes them, from the state vector."""
+    if kind < PINION_ANGLE or kind > GEAR_SPEED:
+        return output_core(kind, st, inp, y, mean, A, B, P, rflags)
+    phi = np.empty(1)
+    phi[0] = y[2]
+    s = series_into_jit(np.empty((mean.shape[0], 1)), mean, A, B, phi)
+    w = st[FL_OMEGA]
+    d, dd = y[0] + s[E, 0], y[1] + s[E_PHI, 0] * w    # TwoFlanges.delta: delta~ and its rate
+    q, sigma, zp, n = st[FL_Q], st[FL_SIGMA], st[FL_ZP], st[FL_N]
+    Pr = st[FL_PHI] - st[FL_PHI0]
+    if kind == PINION_ANGLE:
+        return (Pr + q * d) / zp
+    if kind == PINION_SPEED:
+        return (w + q * dd) * st[FL_WZ]
+    if kind == GEAR_ANGLE:
+        return (Pr - sigma * q * d) / (n * zp)
+    return (w - sigma * q * dd) * st[FL_WZ] / n
+
+
+def _native_flange_get_real(tab, vr, n, out):
+    d = carray(tab[0], (10,), np.int64)
+    st = carray(tab[1], (d[0],), np.float64)
+    if st[STARTED] == 0.0:
+        return -1
+    kinds = carray(tab[12], (d[9],), np.int64)
+    for i in range(n):
+        if vr[i] >= d[9]:
+            return -1
+        k = kinds[vr[i]]
+        if k < 0 or (k >= INT_CONTACT and k < INPUT_BASE):
+            return -1
+    inp = carray(tab[2], (d[1],), np.float64)
+    y = carray(tab[3], (d[2],), np.float64)
+    mean = carray(tab[6], (d[4],), np.float64)
+    A = carray(tab[7], (d[4], d[5]), np.float64)
+    B = carray(tab[8], (d[4], d[5]), np.float64)
+    P = carray(tab[9], (d[6],), np.float64)
+    rflags = carray(tab[11], (d[8], 4), np.float64)
+    for i in range(n):
+        out[i] = flange_output_core(kinds[vr[i]], st, inp, y, mean, A, B, P, rflags)
+    return 0
+
+
 def _native_flange_step(tab, t, h):
     d = carray(tab[0], (10,), np.int64)
     st = carray(tab[1], (d[0],), np.float64)
@@ -751,25 +799,29 @@ def _native_flange_step(tab, t, h):
                             A, B, P, levels, rflags, t, h)
 
 
-_NATIVE_FLANGE_STEP = None
+_NATIVE_FLANGE = None
 
 
 def native_flange_functions():
-    """As :func:`native_functions` for coupling = flanges: the step is :func:`flange_step_core`'s; the getters
-    and setter are speed mode's (the flange outputs are read in Python: their value references map to -1)."""
-    global _NATIVE_FLANGE_STEP
+    """As :func:`native_functions` for coupling = flanges: the step is :func:`flange_step_core`'s, get_real
+    :func:`flange_output_core`'s (the flange outputs too: the slave maps their value references to
+    FLANGE_KINDS for a FlangeCoSim); set_real and get_integer are speed mode's."""
+    global _NATIVE_FLANGE
     fns = native_functions()
     if fns is None:
         return None
-    if _NATIVE_FLANGE_STEP is None:
+    if _NATIVE_FLANGE is None:
         import numba
         from numba import types
-        _NATIVE_FLANGE_STEP = numba.cfunc(types.int32(types.CPointer(types.voidptr), types.float64, types.float64),
-                                          cache=True)(_native_flange_step)
-    return (_NATIVE_FLANGE_STEP.address, *fns[1:])
+        ctx = types.CPointer(types.voidptr)
+        _NATIVE_FLANGE = (
+            numba.cfunc(types.int32(ctx, types.float64, types.float64), cache=True)(_native_flange_step),
+            numba.cfunc(types.int32(ctx, types.CPointer(types.uint32), types.int64, types.CPointer(types.float64)),
+                        cache=True)(_native_flange_get_real))
+    return (_NATIVE_FLANGE[0].address, _NATIVE_FLANGE[1].address, *fns[2:])
 
 
-#: output kinds of the two-flange ports (read in Python: the native getters return -1 for them)
+#: output kinds of the two-flange ports (flange_output_core; in speed mode they are 0, read in Python)
 PINION_ANGLE, PINION_SPEED, GEAR_ANGLE, GEAR_SPEED = 20, 21, 22, 23
 FLANGE_KINDS = (PINION_ANGLE, PINION_SPEED, GEAR_ANGLE, GEAR_SPEED)
 
@@ -801,6 +853,9 @@ class FlangeCoSim(GearPairCoSim):
         P[:] = before
         st[FL_KAPPA], st[FL_TQ], st[FL_NTQ], st[IT2], st[FL_DTG] = fl.kappa, scales.torque, fs.n * scales.torque, \
             torque_slots[1], dtg
+        sigma = fl.model.params.sigma
+        st[FL_Q], st[FL_WZ], st[FL_ZP], st[FL_N], st[FL_SIGMA] = fs.eps / (1.0 + sigma), fs.omega_n / fs.z_p, \
+            fs.z_p, fs.n, sigma
         self._bufs = (self._bufs[0], fl._knots, fl._pw, fl._pT, *self._bufs[4:])
         self._push()
 
@@ -894,8 +949,10 @@ class FlangeCoSim(GearPairCoSim):
         return _TWO_PI / (w * float(self.st[TSCALE])) if w > 0.0 else math.inf
 
     def output(self, kind):
-        if kind in FLANGE_KINDS:
-            return float(self._pull().shafts()[kind - PINION_ANGLE])
+        if kind in FLANGE_KINDS:   # TwoFlanges.shafts, compiled: what the native getter gives
+            m = self.model
+            return float(flange_output_core(kind, self.st, self.inputs, self._integ.y, m.mean, m.A, m.B, m.P,
+                                            m.region_flags))
         return super().output(kind)
 
     def get_state(self) -> dict:

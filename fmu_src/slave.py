@@ -133,9 +133,13 @@ class GearPairSlave(Fmi2Slave):
         self._param_starts = {k: getattr(self, k) for k in _READBACK}
         # value reference -> kind of the native getters/setters (cosim.output_core), -1 = Python only
         self._vr_kind = np.full(len(self.vars), -1, dtype=np.int64)
-        for vr, var in self.vars.items():   # the flange ports are read in Python (cosim.FlangeCoSim.output)
+        # the flange ports natively in coupling = flanges only (cosim.flange_output_core); in speed mode, where
+        # they are 0, in Python
+        self._vr_kind_flanges = np.full(len(self.vars), -1, dtype=np.int64)
+        for vr, var in self.vars.items():
             kind = _OUTPUT_KIND.get(var.name, -1)
             self._vr_kind[vr] = -1 if kind in cosim.FLANGE_KINDS else kind
+            self._vr_kind_flanges[vr] = kind
 
     # ---- inputs: stored in self._in (the native setters write there) -----------------------------
     omega, Tp, mesh_frequency, pinion_torque, pinion_speed, gear_torque = (_input_property(i)
@@ -475,7 +479,7 @@ class GearPairSlave(Fmi2Slave):
         fns = cosim.native_flange_functions() if isinstance(s, FlangeCoSim) else cosim.native_functions()
         if fns is None:
             return None
-        table, keep = s.native_context(self._vr_kind)
+        table, keep = s.native_context(self._vr_kind_flanges if isinstance(s, FlangeCoSim) else self._vr_kind)
         return (*fns, int(table.ctypes.data), keep)
 
     # ---- FMU state: variables, effective parameters, and the integrator's whole state ----------------
