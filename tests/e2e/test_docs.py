@@ -127,15 +127,17 @@ def test_the_tutorial_page_holds_its_figures_and_output(built):
 
 def test_the_si_tutorial_page_holds_its_figures_and_checks(built):
     """The SI tutorial ran: a gear pair from mesh data, its frf against rpm, a run-up and its Campbell
-    diagram, the FMU in physical units through fmpy (its DTE RMS against the HBM's)."""
+    diagram, meshes at several torques and an rpm x torque map, the FMU in physical units through fmpy (its
+    DTE RMS against the HBM's)."""
     page = built / "tutorial" / "plot_si_tutorial.html"
     text = page.read_text(encoding="utf-8")
     figs = [i for i in re.findall(r'<img[^>]+src="([^"]+\.png)"', text) if "sphx_glr_plot_si_tutorial" in i]
-    assert len(figs) >= 4, figs          # frf in rpm, run-up, Campbell diagram, FMU
+    assert len(figs) >= 5, figs          # frf in rpm, run-up, Campbell diagram, map, FMU
     for src in figs:
         assert (page.parent / src).is_file() and (page.parent / src).stat().st_size > 5000, src
     for out in ("mesh harmonics kept", "folds at [4781.0, 5835.7] rpm", "after the upper fold",
-                "orders 1, 1.5, 2 cross it at 7559, 5040, 3780 rpm", "FMU DTE RMS", "Placeholder"):
+                "orders 1, 1.5, 2 cross it at 7559, 5040, 3780 rpm", "FMU DTE RMS",
+                "k_d1 at 10, 15, 40 N m: 85.00, 92.50, 112.00 N/µm", "3 of 3 torques complete over 4000-7000 rpm"):
         assert out in text, out
 
 
