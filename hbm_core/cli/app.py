@@ -19,7 +19,7 @@ from .bifurcation import cmd_bifurcation
 from .build_fmu import cmd_build_fmu
 from .console import UserError
 from .frf import cmd_frf
-from .options import DEFAULT_R, explicit_options, _common, _omega_n_option, _param_options, _positive_float, _range_options, _si_options
+from .options import DEFAULT_R, DEFAULT_STATE_TOL, explicit_options, _common, _omega_n_option, _param_options, _positive_float, _range_options, _si_options
 from .outdir import _discard_if_unused, _discard_out, _made, _unlock_out
 from .progress import _run_command
 from .run import cmd_run
@@ -96,6 +96,10 @@ def build_parser():
     f.add_argument("--period-doubling-depth", type=int, default=0, metavar="K",
                    help="switch at every period doubling onto the period-2 branch, and so on to period 2^K "
                         "(0: period one only)")
+    f.add_argument("--state-tol", default=f"{DEFAULT_STATE_TOL:g}", metavar="TOL",
+                   help="tolerance on every point's state error (distance of the HBM state to the periodic orbit, "
+                        "dimensionless): R is doubled, up to 4 R, where a point exceeds it; 'off': every point at "
+                        f"--harmonics (default: {DEFAULT_STATE_TOL:g})")
     f.add_argument("--search", choices=("none", "default", "thorough"), default="default",
                    help="budget of the search for detached period-one branches (isolas, high-amplitude branches "
                         "not connected to the low-frequency end): none; default = time integration from 2 "
