@@ -230,6 +230,9 @@ def build_parser():
                    help="run the curves on a Dask cluster, e.g. tcp://host:8786 (default: none, local)")
     y.add_argument("--harmonics", "-R", type=int, default=None, metavar="R",
                    help=f"harmonics R of the HBM solutions (default: {DEFAULT_R})")
+    y.add_argument("--state-tol", default=f"{DEFAULT_STATE_TOL:g}", metavar="TOL",
+                   help="tolerance on every point's state error, as for frf: R doubled, up to 4 R, where a point "
+                        f"exceeds it; 'off': every point at --harmonics (default: {DEFAULT_STATE_TOL:g})")
     y.add_argument("--no-resume", action="store_true", help="recompute curves already in DIR/curves")
     y.add_argument("--gear-pair", metavar="PAIR",
                    help="run the study around this SI gear pair instead of Table 1's baseline (a preset: paper-4.1, "

@@ -160,8 +160,8 @@ def lift(a, b):
     return (a, q) if hi is a else (q, b)
 
 
-def words(points, tol, top) -> str:
-    """What the tolerance did over ``points`` (BranchPoints), for a branch's message."""
+def words(points, tol, base, top) -> str:
+    """What the tolerance did over ``points`` (BranchPoints, asked R ``base``, bound ``top``), in words."""
     if tol is None:
         return ""
     if points and all(p.state_tol_met is None for p in points):
@@ -169,7 +169,6 @@ def words(points, tol, top) -> str:
     by = {}
     for p in points:
         by[p.harmonics] = by.get(p.harmonics, 0) + 1
-    base = min(by) if by else 0
     raised = ", ".join(f"{by[R]} at R = {R}" for R in sorted(by) if R != base)
     out = f"state_tol = {tol:.2g}: " + (f"R raised from {base} where the state error exceeded it ({raised})"
                                         if raised else f"every point within it at R = {base}")

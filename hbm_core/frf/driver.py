@@ -134,7 +134,8 @@ def trace(ctx, u_start, omega_min, omega_max, direction, orient=None, progress=N
             break
         key = (round(float(infos[-1].u[-1]), 9), round(float(pts[-1][-1]), 9))
         if key in seen_passages:
-            res.message += " (the branch returned to a grazing corner it had passed: a closed loop)"
+            res.message += (f" (the continuation came back to the grazing corner at omega = {key[0]:.6g} that it had "
+                            "passed before, and stopped there rather than go round again)")
             break
         seen_passages.add(key)
         npass += 1

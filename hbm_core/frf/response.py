@@ -176,8 +176,13 @@ def trace_window(ctx, omega_min, omega_max, progress=None) -> WindowTrace:
                        f"{out.end:.6g}, below {win}: {back or res.message}; no part of the window is covered")
     else:
         where = "inside the window" if omega_min <= out.end <= omega_max else "outside the window"
+        reach = max(q.omega for q in traced) if traced else out.end
+        # the last point is where the continuation stopped; where it had gone further before (it turned back
+        # at a fold or a grazing corner), the words say so rather than suggest the branch ends lower
+        after = (f" after it had reached omega = {reach:.6g}" if reach > out.end + 1e-9 * max(1.0, abs(reach))
+                 else "")
         out.message = (f"not covered: the branch beyond omega = {out.end:.6g} ({where}), where the continuation "
-                       f"stopped: {back or res.message}; {win} is covered along the branch from omega = "
+                       f"stopped{after}: {back or res.message}; {win} is covered along the branch from omega = "
                        f"{out.start:.4g} up to there{segs}")
     return out
 
@@ -355,7 +360,7 @@ def frequency_response(params: Params, omega_min: float = 0.2, omega_max: float 
         pts = [q for b in ones for q in b.points]
         br.message += "; " + driver.state_error_words(pts)
         if ctx.state_tol is not None:
-            br.message += "; " + adaptive.words(pts, ctx.state_tol, adaptive.bound(problem))
+            br.message += "; " + adaptive.words(pts, ctx.state_tol, problem.R, adaptive.bound(problem))
             if any(q.state_tol_met is False for q in pts):
                 br.success = False   # success claims the tolerance: it was not met everywhere
     if period_doubling_depth and stability and events:

@@ -82,3 +82,16 @@ def test_a_gap_with_solutions_inside_says_where_newton_converged(baseline_branch
     words = explain_gap(ctx, host, tr, 0.2, 2.5)
     assert words.startswith(f"between the primary branch's end at omega = {a.omega:.6g}")
     assert "Newton from the chord converged at omega = " in words and "gap between" not in words
+
+
+@pytest.mark.slow
+def test_at_R_48_the_message_names_where_the_points_end():
+    """The primary's words at R = 48 (fixed): a helper saw "the branch beyond omega = 0.367687" and "(... a closed
+    loop)" there while the points reached 0.4885; the message must name the end the points reach, and the gap."""
+    br = hc.frequency_response(hc.baseline().replace(**GAP_SET), 0.2, 2.5, harmonics=48, state_tol=None)
+    m = br.message
+    end = br.points[-1].omega
+    assert 0.4885 < end < 0.4886 and max(br.omega) == end
+    assert m.startswith(f"not covered: the branch beyond omega = {end:.6g} (inside the window)"), m[:200]
+    assert "came back to the grazing corner" not in m and "after it had reached" not in m
+    assert f"gap between omega = {end:.6g} and " in m
