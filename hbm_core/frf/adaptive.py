@@ -21,6 +21,8 @@ the higher R of the two.
 
 from __future__ import annotations
 
+import dataclasses
+
 import numpy as np
 
 from ..analysis.continuation import correct, solve_fixed, unit_tangent
@@ -117,6 +119,16 @@ def resolve(levels, info, R):
     t = unit_tangent(J, t0 if t0 is not None else np.eye(u.size)[-1], np.ones(u.size))
     new = type(info)(ctx, u, J, t, tau=info.tau)
     new.corner = info.corner
+    st = info.stability
+    if st.polished and u[-1] == info.u[-1]:
+        # the same omega, and the polish of the coarser point converged onto a periodic orbit (to the period
+        # map's accuracy): where the finer HBM state lands near it (within half the coarser one's distance: the
+        # HBM converging onto that orbit), its multipliers are this orbit's and the state error is the distance
+        # to its state, without a second polish. Otherwise (near a grazing the coarse polish can find another
+        # orbit nearby: seen on a random set, 5e-4 against a true 2.6e-5) the finer state is polished afresh
+        d = float(np.max(np.abs(prob.state(new.X, new.omega) - st.y0)))
+        if d <= 0.5 * st.state_error:
+            new._stab = dataclasses.replace(st, state_error=d)
     return new
 
 

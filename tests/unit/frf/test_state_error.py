@@ -136,10 +136,9 @@ def test_state_error_on_random_sets_is_within_3_of_independent_shooting(baseline
     check_within_3(problem_for(baseline_branch), [q for w in (0.466, 0.6, 0.983, 1.3)
                                                   for q in hc.solutions_at(baseline_branch, w) if q.contact != "none"])
     fixed = hc.frequency_response(hc.baseline(), 0.2, 2.5, search="none", events=False, state_tol=None)
-    # the table's: single impact, stable (0.807); double impact, unstable (0.466); double, stable, RMS 3.87 (0.983)
-    at24 = [q for w, c, st in ((0.807, "single", True), (0.466, "double", False), (0.983, "double", True))
-            for q in hc.solutions_at(fixed, w) if q.contact == c and q.stable == st]
-    assert len(at24) == 3 and {q.harmonics for q in at24} == {24} and max(q.state_error for q in at24) > 1e-4
+    # the six impacting orbits (0.466: two, 0.807: three, 0.983: one), 4e-5 ... 5e-4 off at R = 24
+    at24 = [q for w in (0.466, 0.807, 0.983) for q in hc.solutions_at(fixed, w) if q.contact != "none"]
+    assert len(at24) == 6 and {q.harmonics for q in at24} == {24} and max(q.state_error for q in at24) > 1e-4
     check_within_3(problem_for(fixed), at24, tol=None)
     for p in random_sets(4):
         br = hc.frequency_response(p, 0.3, 1.6, search="none", events=False)
