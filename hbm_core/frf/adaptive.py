@@ -176,8 +176,6 @@ def words(points, tol, base, top) -> str:
     """What the tolerance did over ``points`` (BranchPoints, asked R ``base``, bound ``top``), in words."""
     if tol is None:
         return ""
-    if points and all(p.state_tol_met is None for p in points):
-        return f"state_tol = {tol:.2g} not applied (no stability, so no state error): every point at its R"
     by = {}
     for p in points:
         by[p.harmonics] = by.get(p.harmonics, 0) + 1

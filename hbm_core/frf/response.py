@@ -268,7 +268,8 @@ def frequency_response(params: Params, omega_min: float = 0.2, omega_max: float 
         exceeding ``hbm_core.common.checks.MAX_HARMONICS``); a point still above it at that bound is flagged
         (``state_tol_met`` False) and then ``success`` is False and ``message`` says where.
         ``None`` (or ``"off"``): every point at ``harmonics`` (today's fixed-R speed; ``state_tol_met`` None).
-        Needs ``stability`` (the estimate comes from the Floquet polish). Period-2^K branches keep their R.
+        Needs ``stability`` (the estimate comes from the Floquet polish): without it the tolerance is not
+        applied (the message says so). Period-2^K branches keep their R.
 
     Returns
     -------
@@ -332,7 +333,9 @@ def frequency_response(params: Params, omega_min: float = 0.2, omega_max: float 
     t_start = time.perf_counter()
     problem = HBMProblem(params, R=harmonics, n_samples=n_samples, aft=aft)
     analyzer = StabilityAnalyzer(problem.model)
-    ctx = Context(problem, analyzer, settings, state_tol)   # make_branch applies it where there is stability
+    # the tolerance needs the state error, i.e. stability; without it every point (and every solution that
+    # solutions_at corrects on this branch) stays at the asked R, and the message says so
+    ctx = Context(problem, analyzer, settings, state_tol if stability else None)
     tr = trace_window(ctx, float(omega_min), float(omega_max), progress)
     infos, breaks = tr.infos, tr.breaks
     if direction == "down":
@@ -359,6 +362,9 @@ def frequency_response(params: Params, omega_min: float = 0.2, omega_max: float 
     if br.points:   # the accuracy each point states, over every period-one curve found
         pts = [q for b in ones for q in b.points]
         br.message += "; " + driver.state_error_words(pts)
+        if state_tol is not None and not stability:
+            br.message += (f"; state_tol = {state_tol:.2g} not applied (stability off, so no state error): every "
+                           f"point at R = {problem.R}")
         if ctx.state_tol is not None:
             br.message += "; " + adaptive.words(pts, ctx.state_tol, problem.R, adaptive.bound(problem))
             if any(q.state_tol_met is False for q in pts):
@@ -435,8 +441,8 @@ def solutions_at(branch: Branch, omega: float, problem: HBMProblem | None = None
 
     Each is corrected exactly onto omega (Newton from the coefficients interpolated between the two points
     around it, with the higher R of the two, ``BranchPoint.harmonics``) and given its Floquet stability and
-    state error; where the branch was computed with a ``state_tol`` and the error exceeds it, R is doubled
-    as in :func:`frequency_response`. Where the branch folds, there are several. Their ``X`` have the
+    state error; where the branch was computed with a ``state_tol`` (and stability) and the error exceeds it,
+    R is doubled as in :func:`frequency_response`. Where the branch folds, there are several. Their ``X`` have the
     branch's length (``problem_for(branch)`` evaluates them).
 
     Parameters

@@ -215,7 +215,10 @@ def test_hbm_start_over_a_window_sees_every_solution(baseline_branch, omega):
     assert br.success, br.message
     ref = sorted(s.rms for s in solutions_at(baseline_branch, omega))
     assert len(ref) == (3 if omega < 0.83 else 1)
-    assert sorted(s.rms for s in sols) == pytest.approx(ref, rel=1e-9)
+    # the start's branch has no stability, so its solutions stay at R = 24, while the full curve's are raised
+    # to the state tolerance (R = 48 where impacting): the same orbits, their RMS within the R = 24 HBM's error
+    assert sorted(s.rms for s in sols) == pytest.approx(ref, rel=1e-6)
+    assert all(s.harmonics == 24 for s in sols)
 
 
 # --------------------------------------------------------------------------------------------- property
@@ -241,7 +244,9 @@ def test_any_window_on_any_parameter_set_has_the_full_curves_solutions(f, asym, 
     b = min(2.5, a + width)
     full = hc.frequency_response(p, 0.2, 2.5, stability=False)
     assume(full.success)             # a stalled full curve is no reference (its failure is reported, tested above)
-    br = hc.frequency_response(p, a, b)
+    # the same R on both sides (the reference has no stability, so no state tolerance): the window's logic,
+    # not the adaptive harmonics (those: the baseline's windows above, with the tolerance on both sides)
+    br = hc.frequency_response(p, a, b, state_tol=None)
     assert br.success, br.message
     assert br.omega.min() == a and br.omega.max() == b
     folds = np.concatenate((turning_omegas(full), turning_omegas(br)))
