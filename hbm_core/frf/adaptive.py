@@ -181,7 +181,7 @@ def words(points, tol, base, top) -> str:
         by[p.harmonics] = by.get(p.harmonics, 0) + 1
     raised = ", ".join(f"{by[R]} at R = {R}" for R in sorted(by) if R != base)
     out = f"state_tol = {tol:.2g}: " + (f"R raised from {base} where the state error exceeded it ({raised})"
-                                        if raised else f"every point within it at R = {base}")
+                                        if raised else f"no point raised (every point at R = {base})")
     bad = [p for p in points if p.state_tol_met is False]
     if bad:
         w = sorted(p.omega for p in bad)
@@ -190,7 +190,7 @@ def words(points, tol, base, top) -> str:
                 f"bound {top} or its Newton not converging there")
     nan = sum(1 for p in points if p.state_tol_met is None)
     if nan:
-        out += f"; {nan} point{'s' if nan > 1 else ''} not estimated (no stability)"
+        out += f"; {nan} point{'s' if nan > 1 else ''} without a state error (its period map failed): not checked"
     return out
 
 

@@ -266,10 +266,12 @@ def frequency_response(params: Params, omega_min: float = 0.2, omega_max: float 
         HBM state to the true periodic orbit, max norm over x and dx/dt, dimensionless), 1e-12 ... 1;
         default 1e-4. A point above it is solved again at 2R, then 4R (``harmonics`` is the R asked, not
         exceeding ``hbm_core.common.checks.MAX_HARMONICS``); a point still above it at that bound is flagged
-        (``state_tol_met`` False) and then ``success`` is False and ``message`` says where.
+        (``state_tol_met`` False) and then ``success`` is False and ``message`` says where
+        (``stats["state_tol"]``: ``covered``, the window covered, and ``met``, the tolerance, apart).
         ``None`` (or ``"off"``): every point at ``harmonics`` (today's fixed-R speed; ``state_tol_met`` None).
-        Needs ``stability`` (the estimate comes from the Floquet polish): without it the tolerance is not
-        applied (the message says so). Period-2^K branches keep their R.
+        Needs ``stability`` (the estimate comes from the Floquet polish): without it the points stay at
+        ``harmonics`` (the message says so), and :func:`solutions_at` still applies it to the solutions it
+        returns. Period-2^K branches keep their R.
 
     Returns
     -------
@@ -333,9 +335,9 @@ def frequency_response(params: Params, omega_min: float = 0.2, omega_max: float 
     t_start = time.perf_counter()
     problem = HBMProblem(params, R=harmonics, n_samples=n_samples, aft=aft)
     analyzer = StabilityAnalyzer(problem.model)
-    # the tolerance needs the state error, i.e. stability; without it every point (and every solution that
-    # solutions_at corrects on this branch) stays at the asked R, and the message says so
-    ctx = Context(problem, analyzer, settings, state_tol if stability else None)
+    # make_branch applies the tolerance where there is stability (the state error); without it the points stay
+    # at the asked R, but solutions_at, which always computes stability, still applies it (solver["state_tol"])
+    ctx = Context(problem, analyzer, settings, state_tol)
     tr = trace_window(ctx, float(omega_min), float(omega_max), progress)
     infos, breaks = tr.infos, tr.breaks
     if direction == "down":
@@ -363,11 +365,14 @@ def frequency_response(params: Params, omega_min: float = 0.2, omega_max: float 
         pts = [q for b in ones for q in b.points]
         br.message += "; " + driver.state_error_words(pts)
         if state_tol is not None and not stability:
-            br.message += (f"; state_tol = {state_tol:.2g} not applied (stability off, so no state error): every "
-                           f"point at R = {problem.R}")
-        if ctx.state_tol is not None:
+            br.message += (f"; state_tol = {state_tol:.2g} not applied to the points (stability off, so no state "
+                           f"error): every point at R = {problem.R} (solutions_at applies it to its solutions)")
+        elif state_tol is not None:
             br.message += "; " + adaptive.words(pts, ctx.state_tol, problem.R, adaptive.bound(problem))
-            if any(q.state_tol_met is False for q in pts):
+            met = not any(q.state_tol_met is False for q in pts)
+            st = br.stats.setdefault("state_tol", {"tol": state_tol})
+            st["covered"], st["met"] = bool(br.success), met   # coverage and tolerance apart (studies.runner)
+            if not met:
                 br.success = False   # success claims the tolerance: it was not met everywhere
     if period_doubling_depth and stability and events:
         # The period-2n branches inside a window can be born at doublings outside it (the baseline's period-2
@@ -441,8 +446,8 @@ def solutions_at(branch: Branch, omega: float, problem: HBMProblem | None = None
 
     Each is corrected exactly onto omega (Newton from the coefficients interpolated between the two points
     around it, with the higher R of the two, ``BranchPoint.harmonics``) and given its Floquet stability and
-    state error; where the branch was computed with a ``state_tol`` (and stability) and the error exceeds it,
-    R is doubled as in :func:`frequency_response`. Where the branch folds, there are several. Their ``X`` have the
+    state error; where the branch was computed with a ``state_tol`` (with or without stability) and the error
+    exceeds it, R is doubled as in :func:`frequency_response`. Where the branch folds, there are several. Their ``X`` have the
     branch's length (``problem_for(branch)`` evaluates them).
 
     Parameters

@@ -89,10 +89,13 @@ def test_off_is_the_fixed_R_branch_and_a_tolerance_not_met_is_flagged():
     assert bad and all(q.harmonics == 96 and q.state_error > 1e-8 for q in bad)
     assert not tight.success and f"NOT met at {len(bad)} point" in tight.message
     assert np.max(np.abs(tight.rms - off.rms)) < 1e-5     # RMS converges faster than the state
-    # without stability there is no state error: the tolerance is not applied, and the message says so
+    # without stability there is no state error: the points stay at R = 24 and the message says so; solutions_at
+    # (stability always) applies the tolerance to its solutions, as on the branch with stability
     nostab = hc.frequency_response(p, 0.95, 1.0, search="none", events=False, stability=False)
-    assert nostab.success and "state_tol = 0.0001 not applied" in nostab.message
-    assert {s.harmonics for s in hc.solutions_at(nostab, 0.97)} == {24}
+    assert nostab.success and "state_tol = 0.0001 not applied to the points" in nostab.message
+    assert set(nostab.array("harmonics")) == {24}
+    sols = hc.solutions_at(nostab, 0.97)
+    assert sols and all(s.state_tol_met for s in sols)
 
 
 def test_the_cli_refuses_a_bad_tolerance_in_one_line(tmp_path, capsys):

@@ -215,10 +215,7 @@ def test_hbm_start_over_a_window_sees_every_solution(baseline_branch, omega):
     assert br.success, br.message
     ref = sorted(s.rms for s in solutions_at(baseline_branch, omega))
     assert len(ref) == (3 if omega < 0.83 else 1)
-    # the start's branch has no stability, so its solutions stay at R = 24, while the full curve's are raised
-    # to the state tolerance (R = 48 where impacting): the same orbits, their RMS within the R = 24 HBM's error
-    assert sorted(s.rms for s in sols) == pytest.approx(ref, rel=1e-6)
-    assert all(s.harmonics == 24 for s in sols)
+    assert sorted(s.rms for s in sols) == pytest.approx(ref, rel=1e-9)
 
 
 # --------------------------------------------------------------------------------------------- property
