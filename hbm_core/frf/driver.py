@@ -63,6 +63,18 @@ class PointInfo:
                            err)
 
 
+def analyze_all(ctx, infos):
+    """The stability of every point of ``infos`` not yet analysed, in one compiled call (the same numbers as
+    each point's own :attr:`PointInfo.stability`: StabilityAnalyzer.analyze_many)."""
+    todo = [i for i in infos if i._stab is None]
+    if not todo:
+        return
+    p = ctx.problem
+    ys = np.array([p.state(i.X, i.omega) for i in todo])
+    for info, st in zip(todo, ctx.analyzer.analyze_many(ys, [i.omega for i in todo], periods=p.period)):
+        info._stab = st
+
+
 def graze_distance(problem, X) -> float:
     """Smallest distance of an extremum of x (coefficients X) to a switching level of the problem's model."""
     g = grazing.closest_graze(problem, X, problem.model.levels)
@@ -155,6 +167,8 @@ def make_branch(ctx, infos, res, npass, params, events, stability, t_start, extr
     between them): no landmark is looked for there."""
     problem, settings, analyzer = ctx.problem, ctx.settings, ctx.analyzer
     t_cont = time.perf_counter()
+    if stability:
+        analyze_all(ctx, infos)
     points = [info.point(stability) for info in infos]
     t_stab = time.perf_counter()
     evs = locate_events(ctx, infos, breaks) if (events and stability and len(infos) > 1) else []
