@@ -12,9 +12,10 @@ import time
 import numpy as np
 
 from .. import __version__
-from ..analysis import grazing
+from ..analysis import grazing, hbm_step
 from ..analysis.continuation import continuation, correct, solve_fixed, unit_tangent
 from ..analysis.landmarks import locate, sign_changes, test_values
+from ..hbm.problem import HBMProblem
 from ..model.equation import jump_levels
 from ..results.branch import Branch, BranchPoint, Event, contact_state
 
@@ -27,14 +28,28 @@ class PointInfo:
     else None.
     """
 
-    __slots__ = ("ctx", "u", "J", "tangent", "X", "omega", "min_x", "max_x", "corner", "tau", "_stab")
+    __slots__ = ("ctx", "u", "J", "tangent", "X", "omega", "_ext", "corner", "tau", "_stab")
 
     def __init__(self, ctx, u, J, tangent, tau: float | None = None):
         self.ctx, self.u, self.J, self.tangent = ctx, u, J, tangent
         self.X, self.omega = u[:-1], float(u[-1])
-        self.min_x, self.max_x = ctx.problem.extrema(self.X)
+        self._ext = None
         self.corner, self.tau = False, tau
         self._stab = None
+
+    # the extrema are located when first read: the trial points of a landmark's bisection on a multiplier
+    # or a fold need none (the same numbers whenever they are located: a function of X alone)
+    @property
+    def min_x(self) -> float:
+        if self._ext is None:
+            self._ext = self.ctx.problem.extrema(self.X)
+        return self._ext[0]
+
+    @property
+    def max_x(self) -> float:
+        if self._ext is None:
+            self._ext = self.ctx.problem.extrema(self.X)
+        return self._ext[1]
 
     @property
     def stability(self):
@@ -81,6 +96,12 @@ def graze_distance(problem, X) -> float:
     return abs(g[0]) if g is not None else float("nan")
 
 
+def compiled_corrector(problem):
+    """The compiled corrector of the problem (analysis.hbm_step) where it is an HBMProblem, else None: another
+    problem is corrected through its residual_u."""
+    return hbm_step.corrector(problem) if isinstance(problem, HBMProblem) else None
+
+
 def contact_kept(problem, min_x, max_x, margin=1e-6) -> bool:
     """The orbit stays inside one region of Eq. (31a) that has mesh contact (no switching level is
     crossed, the mesh never separates): there the equation is linear, with one periodic solution."""
@@ -118,12 +139,13 @@ def trace(ctx, u_start, omega_min, omega_max, direction, orient=None, progress=N
             progress(float(u[-1]), len(infos))
 
     levels = jump_levels(problem.model)
+    compiled = compiled_corrector(problem)
     seen_passages = set()
     nsteps = nrej = nfev = npass = 0
     while True:
         res = continuation(problem.residual_u, u_start, omega_min, omega_max,
                            +1 if direction == "up" else -1, settings, on_point, orientation=orient, stop=stop,
-                           dp_max=dp_max)
+                           dp_max=dp_max, compiled=compiled)
         nsteps, nrej, nfev = nsteps + res.nsteps, nrej + res.nrejected, nfev + res.nfev
         if res.success or levels.size == 0 or not infos or npass >= settings.max_steps // 50:
             break
@@ -284,6 +306,7 @@ def locate_events(ctx, infos, breaks=()) -> list:
     locate each."""
     prob, st = ctx.problem, ctx.settings
     tests = [test_values(i) for i in infos]
+    compiled = compiled_corrector(prob)
     w = np.ones(infos[0].u.size) if infos else None
     out = []
     breaks = set(breaks)
@@ -299,7 +322,7 @@ def locate_events(ctx, infos, breaks=()) -> list:
 
         def evaluate(tau, a=a, chord=chord, d=d):
             up = a.u + tau * chord
-            u, J, _, ok, _, t = correct(prob.residual_u, up, d, w, st.tol, 2 * st.max_newton)
+            u, J, _, ok, _, t = correct(prob.residual_u, up, d, w, st.tol, 2 * st.max_newton, compiled)
             if not ok:
                 return None
             return PointInfo(ctx, u, J, t, tau=tau)  # tangent oriented from a to b

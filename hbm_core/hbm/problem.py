@@ -162,6 +162,7 @@ class HBMProblem(PeriodicProblem):
         self.nfev = 0
         self.njev = 0
         self._exact_rule = None
+        self._kernel_args = None
         self._cache = {}
         from ..model.equation import jump_levels
         self.has_jumps = jump_levels(model).size > 0   # else the Leibniz terms vanish
@@ -215,6 +216,13 @@ class HBMProblem(PeriodicProblem):
         self.njev += bool(jac)
         S, J = aft.evaluate(self, u[:-1], u[-1], jac)
         return (S, J) if jac else S
+
+    def kernel_args(self) -> tuple:
+        """The fixed arguments of the compiled residual (aft.kernel_args, made once): the data of
+        aft.residual_u_kernel, for compiled callers (analysis.hbm_step)."""
+        if self._kernel_args is None:
+            self._kernel_args = aft.kernel_args(self)
+        return self._kernel_args
 
     # ------------------------------------------------------------------ orbit
     def orbit(self, X, phi, deriv: int = 0):
