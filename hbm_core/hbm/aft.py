@@ -269,11 +269,11 @@ def evaluate(problem, X, omega, jac=True):
                      *problem.kernel_data)
 
 
-def residual_u_kernel(u, d):
+def residual_u_kernel(u, d, jac):
     """(S, J) at u = [X, omega] for the fixed data ``d`` of a problem (:func:`kernel_args`): the compiled
-    counterpart of HBMProblem.residual_u, for compiled callers (analysis.continuation's corrector)."""
+    counterpart of HBMProblem.residual_u, for compiled callers (analysis.hbm_step); ``jac`` False: J empty."""
     n = u.shape[0] - 1
-    return _evaluate(u[:n].copy(), u[n], d[0], d[1], d[2], True, d[3], d[4], d[5], d[6], d[7], d[8], d[9], d[10],
+    return _evaluate(u[:n].copy(), u[n], d[0], d[1], d[2], jac, d[3], d[4], d[5], d[6], d[7], d[8], d[9], d[10],
                      d[11], d[12], d[13], d[14], d[15], d[16], d[17], d[18], d[19], d[20], d[21], d[22], d[23],
                      d[24], d[25], d[26], d[27], d[28], d[29], d[30], d[31], d[32], d[33])
 
