@@ -231,9 +231,9 @@ def continuation(fun, u0, p_min, p_max, direction=+1, settings: ContinuationSett
         ``dp_max(p) -> float``: the largest change of p per step from a point at p (default: the
         settings' constant ``dp_max``).
     compiled : callable, optional
-        A compiled corrector of the same problem (see :func:`correct`; e.g. ``analysis.hbm_step.corrector``
-        for an HBMProblem): each step's corrector is then one compiled call. ``fun`` is still used for the
-        rest (the start, the end on a bound).
+        A compiled corrector of the same problem, called as ``analysis.continuation.correct`` is and with
+        its returns (e.g. ``analysis.hbm_step.corrector`` for an HBMProblem): each step's corrector is then
+        one compiled call. ``fun`` is still used for the rest (the start, the end on a bound).
 
     Returns
     -------
