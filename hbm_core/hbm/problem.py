@@ -163,6 +163,7 @@ class HBMProblem(PeriodicProblem):
         self.njev = 0
         self._exact_rule = None
         self._kernel_args = None
+        self._basis0 = None
         self._cache = {}
         from ..model.equation import jump_levels
         self.has_jumps = jump_levels(model).size > 0   # else the Leibniz terms vanish
@@ -233,6 +234,11 @@ class HBMProblem(PeriodicProblem):
     def state(self, X, omega, phi: float = 0.0) -> np.ndarray:
         """(x, dx/dt) of the HBM orbit at mesh phase phi (dt = dphi / omega; X in harmonics of omega/period)."""
         psi = phi / self.period
+        if psi == 0.0:   # every branch point's Floquet start: the basis at phase 0 made once
+            if self._basis0 is None:
+                self._basis0 = (fourier.basis(0.0, self.R), fourier.basis(0.0, self.R, 1))
+            X = np.asarray(X)
+            return np.array([(self._basis0[0] @ X)[0], omega / self.period * (self._basis0[1] @ X)[0]])
         return np.array([self.orbit(X, psi)[0], omega / self.period * self.orbit(X, psi, 1)[0]])
 
     def extremum_phases(self, X):
@@ -243,11 +249,8 @@ class HBMProblem(PeriodicProblem):
 
     def extrema(self, X):
         """(min x, max x) over the period: x at the located roots of x' and at the cell edges."""
-        X = np.asarray(X, dtype=float)
         rule = self.rule if self.aft == "exact" else self._exact_rule_get()
-        ph = np.concatenate((rule.cell_edges, self.extremum_phases(X)))
-        vals = fourier.trig_poly(ph, X, self.R)[0]
-        return float(vals.min()), float(vals.max())
+        return rule.extrema_range(X)   # one compiled call (every traced point asks)
 
     def initial_guess(self, omega: float) -> np.ndarray:
         """Static deflection plus the linear response to e'' on the contact side."""
