@@ -23,7 +23,7 @@ import hbm_core as hc  # noqa: E402
 
 #: the compiled kernels (numba dispatchers called from Python), by function name
 KERNELS = ("evaluate_kernel", "integrate_kernel", "shoot_kernel", "correct_kernel", "deflated_newton_kernel",
-           "trig_poly_into", "extrema_kernel", "series_into", "basis_into")
+           "trig_poly_into", "extrema_kernel", "extrema_range_kernel", "series_into", "basis_into")
 
 
 def main(search="none"):
