@@ -5,8 +5,9 @@
 The baseline 0.2-2.5 with stability and landmarks (search "none" unless given): process CPU per call (3
 calls after a warm-up, one BLAS thread), minus the time spent inside the compiled kernels (their own time
 under cProfile on the CPU clock: a compiled call has no Python inside it, so its profiled time is its
-time), over the points traced. An estimate: the profiler's own overhead lands on the Python side of the
-profiled run only, which is why the kernels' time is subtracted from the unprofiled call.
+time), over the points traced. An estimate, the difference of two measurements (noisy on a loaded
+machine); the profiled call minus its kernels, also printed, is an upper bound (the profiler's own
+overhead lands on the Python side).
 """
 
 import os
@@ -39,14 +40,17 @@ def main(search="none"):
         hc.frequency_response(p, 0.2, 2.5, search=search)
     pr.disable()
     ker = {}
-    for (_, _, name), v in pstats.Stats(pr).stats.items():
+    stats = pstats.Stats(pr)
+    prof = stats.total_tt / 3
+    for (_, _, name), v in stats.stats.items():
         if name in KERNELS:
             ker[name] = ker.get(name, 0.0) + v[2] / 3
     k = sum(ker.values())
     n = br.stats.get("points_traced", len(br.points))
     print(f"hbm_core from {os.path.dirname(hc.__file__)}, search {search}: CPU per call {cpu:.4f} s, in compiled "
           f"kernels {k:.4f} s ({', '.join(f'{a} {b:.4f}' for a, b in sorted(ker.items()))}), {n} points traced: "
-          f"Python per traced point {(cpu - k) / n * 1e3:.3f} ms")
+          f"Python per traced point {(cpu - k) / n * 1e3:.3f} ms; upper bound (the profiled call minus its kernels, "
+          f"the profiler's overhead included) {(prof - k) / n * 1e3:.3f} ms")
 
 
 if __name__ == "__main__":
