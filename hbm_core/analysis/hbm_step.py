@@ -11,8 +11,8 @@ numbers are the same bit for bit (tests/unit/analysis/test_compiled_corrector.py
 the generic (F, J) contract for any problem; the frequency-response driver passes :func:`corrector` where
 the problem is an HBMProblem.
 
-And the deflated Newton of the detached-branch search (frf.detached.deflated_newton), the same way: one
-compiled call per seed instead of up to 20 Python iterations.
+The search's deflated Newton (frf.detached.deflated_newton) is not compiled: done the same way it was
+bit-identical but saved ~2 % of a default call for 12.5 s more of the one-time compilation (issue 31).
 """
 
 from __future__ import annotations
@@ -100,64 +100,3 @@ def corrector(problem):
 
     return compiled
 
-
-def deflated_newton_kernel(data, X0, omega, roots, tol, maxiter, shift, power):
-    """frf.detached.deflated_newton for the HBM residual with the data ``data`` (the known solutions
-    ``roots`` as rows): the same iteration and library calls. Returns (X, converged, iterations)."""
-    n = X0.shape[0]
-    u = np.empty(n + 1)
-    X = X0.copy()
-    cap = 2.0 * (1.0 + _amax(X))   # a bounded step: far seeds must not fly off
-    JX = np.empty((n, n))
-    for it in range(1, maxiter + 1):
-        u[:n] = X
-        u[n] = omega
-        S, J = residual_u_compiled(u, data, True)
-        if not np.isfinite(S).all():
-            return X, False, it
-        for i in range(n):
-            for j in range(n):
-                JX[i, j] = J[i, j]
-        if not np.isfinite(JX).all():
-            return X, False, it   # (scipy's dgesv gives NaN there and the next residual fails)
-        try:
-            dX = np.linalg.solve(JX, -S)
-        except Exception:   # singular: dgesv info > 0
-            return X, False, it
-        g = np.zeros(n)
-        for k in range(roots.shape[0]):
-            d = X - roots[k]
-            q = np.dot(d, d)
-            if q == 0.0:
-                return X, False, it
-            qp = q ** (-0.5 * power)
-            g += (-power * qp / q) * d / (qp + shift)
-        den = 1.0 - np.dot(g, dX)
-        if den > 1e-12:  # else the plain Newton step (deflation would reverse it)
-            dX = dX / den
-        m = _amax(dX)
-        if m > cap:
-            dX *= cap / m
-        X = X + dX
-        if _amax(S) < tol and m < 1e3 * tol * (1.0 + _amax(X)):
-            return X, True, it
-    u[:n] = X
-    u[n] = omega
-    S = residual_u_compiled(u, data, False)[0]
-    return X, _amax(S) < tol, maxiter
-
-
-_deflated = jit(deflated_newton_kernel)
-
-
-def deflated_newton(problem, X0, omega, roots, tol, maxiter, shift, power):
-    """The compiled deflated Newton (see frf.detached.deflated_newton) of an HBMProblem, or None without
-    numba."""
-    if not HAVE_NUMBA:
-        return None
-    R = np.zeros((len(roots), problem.n))
-    for k, r in enumerate(roots):
-        R[k] = np.asarray(r)
-    X, ok, it = _deflated(problem.kernel_args(), np.array(X0, dtype=float), float(omega), R, float(tol),
-                          int(maxiter), float(shift), int(power))
-    return X, bool(ok), int(it)

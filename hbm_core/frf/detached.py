@@ -29,11 +29,9 @@ import time
 import numpy as np
 from scipy.linalg import lapack
 
-from ..analysis import hbm_step
 from ..analysis.continuation import ContinuationResult, solve_fixed
 from ..common.errors import ParameterError
 from ..hbm.fourier import basis
-from ..hbm.problem import HBMProblem
 
 SEARCH_MODES = ("none", "default", "thorough")
 
@@ -112,12 +110,7 @@ def _same(X, Y, tol=1e-6) -> bool:
 def deflated_newton(problem, X0, omega, roots, tol=1e-10, maxiter=40, shift=1.0, power=2):
     """Newton on the deflated residual prod_i (||X - r_i||^-p + shift) S(X, omega) (Farrell et al. 2016,
     Eq. 3.1): its update is the Newton update of S scaled by 1 / (1 - g . dX), g the gradient of the
-    log of the deflation factor. Returns (X, converged, iterations). For an HBMProblem one compiled call
-    (analysis.hbm_step.deflated_newton: the same iteration, the same numbers)."""
-    if isinstance(problem, HBMProblem):
-        out = hbm_step.deflated_newton(problem, X0, omega, roots, tol, maxiter, shift, power)
-        if out is not None:
-            return out
+    log of the deflation factor. Returns (X, converged, iterations)."""
     X = np.array(X0, dtype=float)
     cap = 2.0 * (1.0 + float(np.abs(X).max()))   # a bounded step: far seeds must not fly off
     for it in range(1, maxiter + 1):

@@ -43,32 +43,3 @@ def test_compiled_corrector_is_the_python_corrector(baseline_branch):
                 n_fail += 1
     assert n_ok >= len(pts) and n_fail >= 1
 
-
-class _PythonOnly:
-    """The problem seen through its residual alone: frf.detached.deflated_newton takes its Python path."""
-
-    def __init__(self, prob):
-        self.prob = prob
-
-    def residual(self, X, omega, jac=True):
-        return self.prob.residual(X, omega, jac)
-
-
-@pytest.mark.skipif(not HAVE_NUMBA, reason="the compiled Newton exists only with numba")
-def test_compiled_deflated_newton_is_the_python_one(baseline_branch):
-    """The search's deflated Newton compiled (analysis.hbm_step.deflated_newton): the same iterates bit for bit
-    from the search's impact shapes (converging onto the primary branch, or not in the iterations allowed),
-    with and without the known solution deflated."""
-    from hbm_core.frf.detached import deflated_newton, impact_shapes
-    br = baseline_branch
-    prob = HBMProblem(br.params, R=br.solver["harmonics"])
-    outcomes = set()
-    for w in (0.5, 0.62, 1.3):
-        known = [min(br.points, key=lambda p: abs(p.omega - w)).X]
-        for X0 in impact_shapes(prob, w, 3):
-            for roots in ([], known):
-                a = deflated_newton(_PythonOnly(prob), X0, w, roots, 1e-10, 20)
-                b = deflated_newton(prob, X0, w, roots, 1e-10, 20)
-                assert a[1:] == b[1:] and np.array_equal(a[0], b[0])
-                outcomes.add(a[1])
-    assert outcomes == {True, False}
