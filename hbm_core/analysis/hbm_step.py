@@ -89,7 +89,9 @@ _correct = jit(correct_kernel)
 
 def corrector(problem):
     """The compiled corrector of an HBMProblem for continuation.correct's ``compiled`` (None without numba:
-    the Python corrector is as fast as the plain-Python kernels allow)."""
+    the Python corrector is as fast as the plain-Python kernels allow). Its residual evaluations are not
+    counted in the problem's ``nfev`` (they do not pass through residual_u); the corrector returns them,
+    and the continuation's ``nfev`` counts them as before."""
     if not HAVE_NUMBA:
         return None
     data = problem.kernel_args()
