@@ -65,8 +65,7 @@ def rerun(sidecar, out=None, progress=None) -> Branch:
                             n_samples=s["samples"], aft=s["aft"], direction=s["direction"],
                             settings=ContinuationSettings(**s["continuation"]), events=s["events"],
                             stability=s["stability"], period_doubling_depth=s["period_doubling_depth"],
-                            progress=progress, search=s["search"], record=record,
-                            state_tol=s.get("state_tol"))   # absent: written before adaptive harmonics, fixed R
+                            progress=progress, search=s["search"], record=record)
     if out is not None:
         os.makedirs(out, exist_ok=True)
         br.to_json(os.path.join(out, "branch.json"))
