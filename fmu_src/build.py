@@ -397,13 +397,15 @@ def copy_package(pkg: str, dest: Path) -> Path:
 
 
 def build_fmu(script: Path, dest: str | os.PathLike, packages=(), key: str | None = None, warm_up: str | None = None,
-              documentation=None, validate: bool = True, quiet: bool = False, pythons=()):
+              documentation=None, validate: bool = True, quiet: bool = False, pythons=(), resource_files=None):
     """Build the FMU of a pythonfmu slave script with the project's binary: pythonfmu's model description
     post-processed (see :func:`postprocess`), the binding (built at install) copied, ``packages``
     (folders beside the repository root) and pythonfmu bundled in resources/, their numba kernels
     compiled and shipped (with ``warm_up``) for this Python and for each of ``pythons`` (``[(path, kernel
     tag)]``, :func:`kernel_pythons`), ``documentation(xml_bytes, interface)`` -> the HTML of
-    documentation/index.html. Returns (path, problems of fmpy's validation)."""
+    documentation/index.html; ``resource_files``: {name: bytes}, data files of resources/ (pythonfmu's instance
+    that writes the model description sees them in its resources folder, as the FMU's instances do). Returns
+    (path, problems of fmpy's validation)."""
     from pythonfmu.builder import FmuBuilder
     script = Path(script)
     dest = Path(dest)
@@ -412,6 +414,10 @@ def build_fmu(script: Path, dest: str | os.PathLike, packages=(), key: str | Non
     with tempfile.TemporaryDirectory(prefix="hgp_build_") as tmp:
         tmp = Path(tmp)
         project = [copy_package(pkg, tmp) for pkg in packages]   # what pythonfmu bundles in resources/
+        for name, data in (resource_files or {}).items():
+            (tmp / "resource_files").mkdir(exist_ok=True)
+            (tmp / "resource_files" / name).write_bytes(data)
+            project.append(tmp / "resource_files" / name)
         # pythonfmu's builder bundles its own *.py files as resources/pythonfmu: imported as this build's
         # private copy too, so that the FMU needs only numpy and scipy (and numba) where it runs
         packages = tuple(packages) + ("pythonfmu",)
@@ -500,15 +506,29 @@ def _write_fmu(out, items, xml, so, dll, model_id, runtime_src, manifest, bindin
 
 
 def build(dest: str | os.PathLike = "dist", validate: bool = True, quiet: bool = False, ssp: bool = False,
-          pythons=(), discover: bool = True):
+          pythons=(), discover: bool = True, starts=()):
     """Build, post-process and validate HypoidGearPair.fmu (and, with ``ssp``, HypoidGearPair.ssp beside
     it: the FMU with a parameter set that starts it on the HBM orbit); returns (path, problems).
 
     The numba kernels are compiled and shipped for this Python and for each other CPython 3.10-3.13 in
     ``pythons`` and, with ``discover``, in pyenv, that has numba (:func:`kernel_pythons`): the first use
-    under one of them loads them instead of compiling for a minute."""
+    under one of them loads them instead of compiling for a minute.
+
+    ``starts``: ``NAME=VALUE`` texts (build-fmu --start): the FMU's start values of those parameters and
+    inputs, checked as its set calls check them and by starting it there (a ParameterError names what is
+    wrong); the model description, the documentation and the slave's own defaults all have them, so a
+    master that sets nothing (FMUChecker) runs the FMU as configured."""
     from hbm_core import __version__
     from .fmudoc import render
+    files = None
+    if starts:
+        from .slave import BUILD_STARTS, VARIABLES, check_starts
+        from .variables import start_values
+        given = start_values(VARIABLES, starts)
+        files = {BUILD_STARTS: (json.dumps(given, indent=1) + "\n").encode()}
+        with tempfile.TemporaryDirectory(prefix="hgp_starts_") as res:
+            Path(res, BUILD_STARTS).write_bytes(files[BUILD_STARTS])
+            check_starts(res)
     others, notes = kernel_pythons(pythons, discover)
     if not quiet:
         for py, tag in others:
@@ -517,7 +537,9 @@ def build(dest: str | os.PathLike = "dist", validate: bool = True, quiet: bool =
             print(f"no kernels for {n}")
     out, problems = build_fmu(SCRIPT, dest, PACKAGES, key=f"{PACKAGES[0]}-{__version__}",
                               warm_up="fmu_src.cosim:warm_up", documentation=render, validate=validate,
-                              quiet=quiet, pythons=others)
+                              quiet=quiet, pythons=others, resource_files=files)
+    if starts and not quiet:
+        print("start values: " + ", ".join(f"{k} = {v}" for k, v in given.items()))
     if ssp:
         from .ssp import write_hbm_ssp
         path = write_hbm_ssp(out, Path(dest) / f"{out.stem}.ssp")
@@ -526,14 +548,18 @@ def build(dest: str | os.PathLike = "dist", validate: bool = True, quiet: bool =
     return out, problems
 
 
-def add_python_options(ap):
-    """build-fmu's and build_fmu.py's options for the interpreters the kernels are compiled with."""
+def add_build_options(ap):
+    """build-fmu's and build_fmu.py's options: the interpreters the kernels are compiled with, the start values."""
     ap.add_argument("--python", action="append", default=[], metavar="PY",
                     help="also ship the numerical kernels compiled for this CPython 3.10-3.13 interpreter (with "
                          "numba, numpy and scipy; repeatable); pyenv's are found without it")
     ap.add_argument("--no-discover", action="store_true",
                     help="do not look for pyenv's CPython 3.10-3.13 with numba (default: look, and ship kernels "
                          "for each found)")
+    ap.add_argument("--start", action="append", default=[], metavar="NAME=VALUE",
+                    help="the FMU's start value of a parameter or input (repeatable), e.g. --start units=physical "
+                         "--start coupling=flanges --start init=hbm: a master that sets nothing runs it so; checked "
+                         "as the FMU checks it, and by starting the FMU at the build (default: the FMU's own)")
 
 
 def build_speed_source(dest: str | os.PathLike, validate: bool = True, quiet: bool = True):
@@ -550,12 +576,15 @@ def main(argv=None):
     ap.add_argument("--no-validate", action="store_true", help="skip fmpy's validation")
     ap.add_argument("--ssp", action="store_true", help="also write HypoidGearPair.ssp (SSP 1.0: the FMU and a "
                     "parameter set that starts it on the HBM orbit, in physical units)")
-    add_python_options(ap)
+    add_build_options(ap)
     ap.add_argument("-q", "--quiet", action="store_true")
     a = ap.parse_args(argv)
     try:
         _, problems = build(a.out, not a.no_validate, a.quiet, ssp=a.ssp, pythons=a.python,
-                            discover=not a.no_discover)
+                            discover=not a.no_discover, starts=a.start)
+    except ValueError as exc:   # hbm_core.ParameterError (a bad --start): one line
+        print(f"build_fmu.py: error: {exc}", file=sys.stderr)
+        return 2
     except BuildError as exc:
         print(f"build_fmu.py: error: {exc}", file=sys.stderr)
         return 2

@@ -36,7 +36,8 @@ from . import cosim, si
 from .cosim import FlangeCoSim, GearPairCoSim
 from .si import PHYSICAL_DEFAULTS, gear_pair_start_values, physical_starts, si_starts  # noqa: F401
 from .variables import (ENUMERATIONS, FLANGE_OUTPUTS, INPUTS, SERIES_HARMONICS, SHARED_SI, check_value, choices, enum_items,  # noqa: F401
-                        fmi_variable, model_interface, series_names, si_names, si_series_names, twins, variables)
+                        fmi_variable, model_interface, series_names, si_names, si_series_names, twins, variables,
+                        with_starts)
 
 _OUTPUT_KIND = {"x": cosim.X, "v": cosim.V, "phase": cosim.PHASE, "time_dimless": cosim.TIME, "dte": cosim.DTE,
                 "mesh_force": cosim.FORCE_OUT, "dte_m": cosim.DTE_M, "mesh_force_N": cosim.FORCE_N,
@@ -74,8 +75,30 @@ def _mesh_from_state(d, p):
     return gp, MeshFollower(gp, x_switch=p.x_switch, x_switch_g=p.x_switch_g)
 
 
-#: the FMU's variables, in value-reference order (fmu_src/variables.py)
+#: the FMU's variables, in value-reference order (fmu_src/variables.py), with the declarations' start values
 VARIABLES = variables({**PHYSICAL_DEFAULTS, **si_starts()}, dict(omega=0.5, Tp=0.1, **physical_starts()))
+#: the start values the FMU was built with (build-fmu --start: {name: value}), a file of its resources/ folder
+#: (data, not code: the bundled packages, their digest and their compiled kernels are those of any build)
+BUILD_STARTS = "hgp_starts.json"
+
+
+def build_starts(resources):
+    """{name: start value} of the FMU whose resources folder is ``resources`` (BUILD_STARTS), or {}."""
+    f = os.path.join(resources, BUILD_STARTS) if resources else None
+    if not f or not os.path.isfile(f):
+        return {}
+    with open(f, encoding="utf-8") as fh:
+        return json.load(fh)
+
+
+def default_experiment(variables):
+    """The DefaultExperiment in the time of the start value of ``units``: dimensionless, 300 (about 40 mesh
+    periods of the baseline at omega~ = 0.5) in steps of 0.05; physical, 0.5 s in steps of 0.1 ms (about 170 mesh
+    periods of 2.9 ms at the SI start values, 29 steps each)."""
+    units = next(v.start for v in variables if v.name == "units")
+    if units == "physical":
+        return DefaultExperiment(start_time=0.0, stop_time=0.5, step_size=1e-4, tolerance=1e-8)
+    return DefaultExperiment(start_time=0.0, stop_time=300.0, step_size=0.05, tolerance=1e-8)
 #: unit of every Real variable (post-processed into modelDescription.xml by the build)
 UNITS = {v.name: v.unit for v in VARIABLES if v.type == "Real"}
 _TWINS = twins(VARIABLES)                                # Integer twin -> its Enumeration
@@ -128,11 +151,11 @@ class GearPairSlave(Fmi2Slave):
                    "time-varying asymmetric mesh stiffness, damping and rotation radii; event-located "
                    "DOP853; optional start on an HBM steady state. Driveline ports (units = physical): pinion "
                    "speed and torque in, mesh force and the mesh torques on pinion and gear out (Eqs. 1a-b, "
-                   "31l-m). DefaultExperiment in dimensionless time (units = dimensionless); see "
-                   "documentation/index.html")
+                   "31l-m). DefaultExperiment in the time of the start value of units (dimensionless unless built "
+                   "with --start units=physical); see documentation/index.html")
     version = __version__
     license = "MIT"
-    default_experiment = DefaultExperiment(start_time=0.0, stop_time=300.0, step_size=0.05, tolerance=1e-8)
+    default_experiment = default_experiment(VARIABLES)
     log_categories = {
         "logStatusWarning": "Messages with status Warning",
         "logStatusDiscard": "Messages with status Discard (a step the master can retry; the state is unchanged)",
@@ -147,6 +170,10 @@ class GearPairSlave(Fmi2Slave):
         self._in = np.zeros(len(INPUTS))  # the inputs, shared with the simulation's native step
         self._dirty = True                 # knowns changed since the simulation was started
         super().__init__(**kwargs)
+        # the declarations with this FMU's start values; the model description pythonfmu makes at the build is
+        # of an instance whose resources folder holds them too
+        self._variables = with_starts(VARIABLES, build_starts(self.resources))
+        self.default_experiment = default_experiment(self._variables)
         self._mode = "instantiated"       # instantiated -> initialization -> running -> terminated
         self._touched = set()             # parameters set by the importer
         self._sim = None
@@ -155,7 +182,7 @@ class GearPairSlave(Fmi2Slave):
         self._scales_used = None
         self._mesh = None                 # config_file mesh data at several torques: (GearPair, MeshFollower)
         self._mesh_logged = False         # the torque outside the mesh data's torques: said once per start
-        for v in VARIABLES:
+        for v in self._variables:
             self._register(v)
         self._input_starts = {n: float(getattr(self, n)) for n in INPUTS}
         self._param_starts = {k: getattr(self, k) for k in _READBACK}
@@ -188,7 +215,7 @@ class GearPairSlave(Fmi2Slave):
         setattr(self, n, v.start)
         getter = None
         if v.type == "Enumeration":
-            items = enum_items(VARIABLES, n)
+            items = enum_items(self._variables, n)
             getter = lambda: items.index(getattr(self, n)) + 1   # noqa: E731
         self.register_variable(fmi_variable(v, getter=getter, setter=self._setter(v)))
 
@@ -201,7 +228,7 @@ class GearPairSlave(Fmi2Slave):
             except (TypeError, ValueError, OverflowError) as exc:
                 raise FmiError(f"parameter {decl.name}: bad value {show_value(value)} ({exc})") from None
             try:
-                v = check_value(decl, v, VARIABLES)   # its own range; combinations at fmi2ExitInitializationMode
+                v = check_value(decl, v, self._variables)   # its own range; combinations at fmi2ExitInitializationMode
             except ParameterError as exc:
                 raise FmiError(f"parameter {exc}") from None
             setattr(self, decl.name, v)
@@ -228,6 +255,16 @@ class GearPairSlave(Fmi2Slave):
         return s.output(_OUTPUT_KIND[name])
 
     # ---- what the build writes into the model description -------------------------------------
+    def to_xml(self, *args, **kwargs):
+        """pythonfmu's model description, with this instance's DefaultExperiment (pythonfmu 0.7 takes the
+        class's: the one of the declarations' start values, not of the build's --start units)."""
+        root = super().to_xml(*args, **kwargs)
+        ex, de = root.find("DefaultExperiment"), self.default_experiment
+        for key, value in (("startTime", de.start_time), ("stopTime", de.stop_time), ("stepSize", de.step_size),
+                           ("tolerance", de.tolerance)):
+            ex.set(key, str(value))
+        return root
+
     def model_interface(self):
         """Units, enumeration types and the dependencies of ModelStructure (names), for the build."""
         return model_interface([(v.name, v.causality) for v in self.vars.values()], UNITS, _TWINS)
@@ -429,7 +466,7 @@ class GearPairSlave(Fmi2Slave):
         """The simulation for the parameters (``values``: those of a saved state instead of the instance's;
         ``mesh``: a MeshFollower, mesh data at several torques)."""
         g = (lambda n: values[n]) if values is not None else (lambda n: getattr(self, n))
-        c = choices(VARIABLES, g)
+        c = choices(self._variables, g)
         slot, name, ratio = frequency_input(c, g("z_p"))
         physical = c["units"] == "physical"
         if c["coupling"] == "flanges":
@@ -465,7 +502,7 @@ class GearPairSlave(Fmi2Slave):
             if not self.hbm_omega_min < self.hbm_omega_max:
                 raise ParameterError("hbm_omega_min, hbm_omega_max", (self.hbm_omega_min, self.hbm_omega_max),
                                      "must satisfy hbm_omega_min < hbm_omega_max")
-            c = choices(VARIABLES, lambda n: getattr(self, n))
+            c = choices(self._variables, lambda n: getattr(self, n))
             units, init, branch = c["units"], c["init"], c["hbm_branch"]
             if "pinion_torque" not in self._touched:   # a previous start's config_file T_p does not stay
                 self._in[3] = self._input_starts["pinion_torque"]
@@ -657,3 +694,17 @@ class GearPairSlave(Fmi2Slave):
         self._mesh, self._mesh_logged = mesh, bool(state.get("mesh_logged", False))
         self._mode, self._touched, self._start_time = mode, touched, start_time
         self._dirty = sim is None
+
+
+def check_starts(resources):
+    """Start the slave as a master that sets nothing starts the FMU whose resources folder ``resources`` holds
+    BUILD_STARTS: a combination that cannot start (coupling = flanges in units = dimensionless, init = hbm where
+    there is no solution) is a ParameterError at the build, not an fmi2Error on the user's machine."""
+    inst = GearPairSlave(instance_name="start-values", resources=str(resources))
+    inst.setup_experiment(0.0)
+    inst.enter_initialization_mode()
+    try:
+        inst.exit_initialization_mode()
+    except (FmiError, ParameterError) as exc:
+        given = ", ".join(f"{k}={v}" for k, v in build_starts(resources).items())
+        raise ParameterError("--start", given, f"the FMU does not start at these start values: {exc}") from None

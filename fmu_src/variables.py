@@ -8,7 +8,7 @@ The slave (fmu_src/slave.py) registers them in a loop; the parameters of Eq. (31
 
 from __future__ import annotations
 
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from typing import Callable
 
 from pythonfmu import Boolean, Fmi2Causality, Fmi2Initial, Fmi2Variability, Integer, Real, String
@@ -378,6 +378,41 @@ def choices(variables, get):
                                  f"contradict each other: set one of them; {twin} = 0 follows {name}")
         out[name] = items[k - 1]
     return out
+
+
+def start_values(variables, assignments):
+    """{name: start value} of ``assignments`` (``NAME=VALUE`` texts, as ``build-fmu --start`` takes them): a
+    parameter or an input of ``variables``, its value checked as the FMU's set call checks it (an Enumeration by
+    item name or number: ``coupling=flanges``, ``coupling=2``). Combinations are checked by starting the FMU
+    (fmu_src.build). ParameterError naming the variable and its range."""
+    by_name = {v.name: v for v in variables}
+    tw = twins(variables)
+    out = {}
+    for text in assignments:
+        name, sep, raw = (s.strip() for s in str(text).partition("="))
+        decl = by_name.get(name)
+        if not sep or decl is None or decl.causality not in ("parameter", "input"):
+            raise ParameterError("--start", text, "must be NAME=VALUE, NAME a parameter or an input of the FMU (its "
+                                 "documentation/index.html lists them)")
+        if name == "config_file":   # a path of the build machine would not travel with the FMU
+            raise ParameterError("--start", text, "config_file is a path on the machine that runs the FMU: give "
+                                 "the gear pair's SI parameters with --start, or set config_file in the master")
+        if name in tw:
+            raise ParameterError("--start", text, f"set the Enumeration {tw[name]} itself ({tw[name]}=ITEM)")
+        items = enum_items(variables, name) if decl.type == "Enumeration" else None
+        try:
+            v = (items.index(raw) + 1 if raw in items else int(raw)) if items else \
+                int(raw) if decl.type == "Integer" else float(raw) if decl.type == "Real" else raw
+        except ValueError:
+            raise ParameterError(name, raw, "must be " + (" or ".join(items) if items else f"a number ({decl.type})")) \
+                from None
+        out[name] = check_value(decl, v, variables) if decl.causality == "parameter" else checks.real(name, v)
+    return out
+
+
+def with_starts(variables, starts):
+    """``variables`` with the start values ``starts`` ({name: value}, :func:`start_values`) in place of theirs."""
+    return [replace(v, start=starts[v.name]) if v.name in starts else v for v in variables]
 
 
 def model_interface(variables, units, twins):

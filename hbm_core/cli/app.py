@@ -170,8 +170,8 @@ def build_parser():
     b.add_argument("--out", default="dist", metavar="DIR", help="output folder (created if needed)")
     b.add_argument("--ssp", action="store_true", help="also write DIR/HypoidGearPair.ssp (SSP 1.0: the FMU and a "
                    "parameter set that starts it on the HBM orbit, in physical units)")
-    from fmu_src.build import add_python_options   # declared once, for build_fmu.py too (stdlib imports only)
-    add_python_options(b)
+    from fmu_src.build import add_build_options   # declared once, for build_fmu.py too (stdlib imports only)
+    add_build_options(b)
     _common(b)
     b.set_defaults(func=cmd_build_fmu)
 

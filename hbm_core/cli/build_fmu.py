@@ -59,5 +59,5 @@ def cmd_build_fmu(args):
     from .outdir import _prepare_out
     _prepare_out(args.out)   # the folder's lock: a second build-fmu into it is refused, naming the first
     path, problems = _fmu_build()(args.out, validate=True, quiet=args.quiet, ssp=args.ssp, pythons=args.python,
-                                  discover=not args.no_discover)
+                                  discover=not args.no_discover, starts=args.start)
     return 1 if problems else 0

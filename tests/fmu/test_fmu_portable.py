@@ -46,6 +46,18 @@ def _run_rest(vr, n=20):
             "getr", vr["zeta"], "run", n, 0.05, vr["x"], "free"]
 
 
+def _run_flanges(vr, n=200):
+    """coupling = flanges (units = physical) from rest at the start values: n steps of 0.1 ms (~35 per mesh
+    period), x and both shafts' speeds and the gear angle after each."""
+    out = ",".join(str(vr[k]) for k in ("x", "pinion_speed_out", "gear_angle", "gear_speed_out"))
+    return ["inst", "g", "seti", vr["units"], vr["units=physical"], "seti", vr["coupling"], vr["coupling=flanges"],
+            "setup", 0, "enter", "exit", "runv", n, 1e-4, out, "free"]
+
+
+def _vs(lines):
+    return np.array([[float(t) for t in ln.split()[1:]] for ln in lines if ln.startswith("v ")])
+
+
 def _env(**kw):
     env = {"PATH": "/usr/bin:/bin"}
     env.update({k: str(v) for k, v in kw.items()})
@@ -278,6 +290,35 @@ def test_cpython_313(master, unzipdir, vr, ref_rest, py313_no_numba, tmp_path):
     assert rc == 0 and "run ok" in out, err[-3000:]
     assert any(" logInit fmi2Instantiate: Python 3.13" in m and "libpython3.13" in m for m in log), log
     _same(out, ref_rest)
+
+
+@pytest.fixture(scope="module")
+def ref_flanges(master, unzipdir, vr, tmp_path_factory):
+    """The build venv's run of coupling = flanges (_run_flanges)."""
+    rc, out, log, err = run_c(master, unzipdir, _run_flanges(vr),
+                              env=_env(HBM_CORE_FMU_CACHE=tmp_path_factory.mktemp("refcache_flanges")))
+    assert rc == 0 and "runv ok" in out, err[-3000:]
+    v = _vs(out)
+    assert v.shape == (200, 5) and np.all(v[:, 2] > 50)   # the rigid body turns (flange ports are 0 in speed mode)
+    return v
+
+
+@pytest.mark.parametrize("cell", ["py312", "py310_no_numba"])
+def test_flanges_mode_in_another_cpython(cell, master, unzipdir, vr, ref_flanges, py312_cache, tmp_path, request):
+    """coupling = flanges, both flanges' speeds and angles out, under CPython 3.12 with numba (its native flanges
+    step compiled there) and 3.10 without (the step in plain Python): equal to the build venv's run to 1e-12, with
+    no Error."""
+    py = request.getfixturevalue(cell)
+    cache = py312_cache if cell == "py312" else tmp_path / "c"
+    rc, out, log, err = run_c(master, unzipdir, _run_flanges(vr), env=_env(HBM_CORE_PYTHON=py,
+                                                                             HBM_CORE_FMU_CACHE=cache))
+    assert rc == 0 and "runv ok" in out, err[-3000:]
+    assert any(f" logInit fmi2Instantiate: Python 3.{12 if cell == 'py312' else 10}" in m for m in log), log
+    assert not [m for m in log if " error " in m], log
+    v = _vs(out)
+    ref = ref_flanges
+    assert v.shape == ref.shape and np.array_equal(v[:, 0], ref[:, 0])
+    assert np.max(np.abs(v[:, 1:] - ref[:, 1:]) / np.maximum(1.0, np.abs(ref[:, 1:]))) <= 1e-12
 
 
 def test_an_fmu_built_with_the_kernels_of_312_loads_them_there_and_compiles_nothing(master, vr, ref, py312,
