@@ -151,8 +151,8 @@ class GearPairSlave(Fmi2Slave):
                    "time-varying asymmetric mesh stiffness, damping and rotation radii; event-located "
                    "DOP853; optional start on an HBM steady state. Driveline ports (units = physical): pinion "
                    "speed and torque in, mesh force and the mesh torques on pinion and gear out (Eqs. 1a-b, "
-                   "31l-m). DefaultExperiment in the time of the start value of units (dimensionless unless built "
-                   "with --start units=physical); see documentation/index.html")
+                   "31l-m). DefaultExperiment in dimensionless time (in s for an FMU built with --start "
+                   "units=physical); see documentation/index.html")
     version = __version__
     license = "MIT"
     default_experiment = default_experiment(VARIABLES)
