@@ -52,11 +52,20 @@ SEARCH_MODES = ("none", "default", "thorough")
 #: on a period-one orbit seeds no Newton solve. Together they cut the default's cost by 2/3 on the
 #: peers' problem and 1/3 on Table 1, and find the same detached branches on the 108 sets of the random
 #: check and the reproducer (benchmarks/census_detached.py; docs/performance.md).
+#: Issue 31 made the first pass cheaper again (``first_pass``, ``stop_near_known``, ``newton_give_up``; see
+#: integration_seed and deflated_newton): on the 108 sets of the census a run that moves by more than 1 % every
+#: period over periods 31-40 never settled on a new orbit (the 17 runs that reached a detached branch all
+#: moved by < 1e-3 a period from period 21 on); a run within 1 % of a known solution never reached a detached
+#: one (the nearest such run passed 4 % away); of the 26 shape solves that reached a detached branch the slowest
+#: had its residual at 0.05 of the seed's after 10 iterations, while 2/3 of the solves that failed stayed above
+#: 1/4 of it up to iteration 20.
 BUDGETS = {
     "none": {"frequencies": 0, "integration_starts": 0, "integration_periods": 0, "shape_seeds": 0},
     "default": {"frequencies": 12, "integration_starts": 2, "integration_periods": 100, "integration_rtol": 1e-6,
                 "shape_seeds": 2, "deflate_shapes": False, "newton_maxiter": 20, "settle": True,
-                "seeds_where": "impacts"},
+                "seeds_where": "impacts", "first_pass": {"periods": 40, "moves_over": 1e-2},
+                "stop_near_known": 1e-2, "newton_stop_near_known": 1e-2, "shapes_only_off_known": True,
+                "newton_give_up": {"iterations": 10, "residual_over": 0.25}},
     "thorough": {"frequencies": 20, "integration_starts": 6, "integration_periods": 200, "integration_rtol": 1e-8,
                  "shape_seeds": 8, "deflate_shapes": True, "newton_maxiter": 30},
 }
@@ -69,17 +78,21 @@ def check_mode(search) -> str:
 
 
 # -- known solutions at one frequency ----------------------------------------------------------------
+def crossings_pairs(infos, omega, closed=False) -> list:
+    """The neighbour pairs of ``infos`` that straddle omega (one solution each)."""
+    n = len(infos)
+    pairs = [(i, i + 1) for i in range(n - 1)] + ([(n - 1, 0)] if closed and n > 2 else [])
+    return [(i, j) for i, j in pairs if (infos[i].omega - omega) * (infos[j].omega - omega) <= 0.0
+            and infos[i].omega != infos[j].omega]
+
+
 def crossings(ctx, infos, omega, closed=False) -> list:
     """Solutions X of the traced points ``infos`` at ``omega``: Newton from the chord of every pair of
     neighbours that straddles omega (where Newton fails, the chord's coefficients as a _Chord: a
     solution within the chord's length of them counts as known, not new)."""
     out = []
-    n = len(infos)
-    pairs = [(i, i + 1) for i in range(n - 1)] + ([(n - 1, 0)] if closed and n > 2 else [])
-    for i, j in pairs:
+    for i, j in crossings_pairs(infos, omega, closed):
         a, b = infos[i], infos[j]
-        if not ((a.omega - omega) * (b.omega - omega) <= 0.0 and a.omega != b.omega):
-            continue
         s = (omega - a.omega) / (b.omega - a.omega)
         guess = a.u + s * (b.u - a.u)
         guess[-1] = omega
@@ -107,38 +120,61 @@ def _same(X, Y, tol=1e-6) -> bool:
 
 
 # -- seeds ---------------------------------------------------------------------------------------------
-def deflated_newton(problem, X0, omega, roots, tol=1e-10, maxiter=40, shift=1.0, power=2):
+def deflated_newton(problem, X0, omega, roots, tol=1e-10, maxiter=40, shift=1.0, power=2, stop_near=(),
+                    near_tol=1e-3, give_up=None):
     """Newton on the deflated residual prod_i (||X - r_i||^-p + shift) S(X, omega) (Farrell et al. 2016,
     Eq. 3.1): its update is the Newton update of S scaled by 1 / (1 - g . dX), g the gradient of the
-    log of the deflation factor. Returns (X, converged, iterations)."""
+    log of the deflation factor. Returns (X, converged, iterations, why), why one of "converged", "known",
+    "no progress", "failed".
+
+    ``stop_near``: solutions known at omega; the iteration stops ("known", not converged) once it is
+    within ``near_tol`` (relative) of one of them and its update lands 10 x closer to it (Newton's
+    quadratic convergence onto that solution: its last iterations would only polish a known solution).
+    ``give_up`` = (k, f): stop ("no progress") after k iterations if no residual so far was below f times
+    the seed's (measured: docs/performance.md)."""
     X = np.array(X0, dtype=float)
     cap = 2.0 * (1.0 + float(np.abs(X).max()))   # a bounded step: far seeds must not fly off
+    near = [(q, near_tol * (1.0 + float(np.abs(q).max()))) for q in stop_near if not isinstance(q, _Chord)]
+    r0 = r_min = None
     for it in range(1, maxiter + 1):
         S, JX, _ = problem.residual(X, omega)
         if not np.isfinite(S).all():
-            return X, False, it
+            return X, False, it, "failed"
+        r = float(np.abs(S).max())
+        if r0 is None:
+            r0 = r_min = r
+        r_min = min(r_min, r)
+        if give_up is not None and it > give_up[0] and r_min > give_up[1] * r0:
+            return X, False, it, "no progress"
         dX, info = lapack.dgesv(JX, -S)[2:]   # LAPACK directly: numpy's solve adds ~8 us of checks per call
         if info != 0:
-            return X, False, it
-        g = np.zeros_like(X)
-        for r in roots:
-            d = X - r
-            q = float(np.dot(d, d))
-            if q == 0.0:
-                return X, False, it
-            qp = q ** (-0.5 * power)
-            g += (-power * qp / q) * d / (qp + shift)
-        den = 1.0 - float(np.dot(g, dX))
-        if den > 1e-12:  # else the plain Newton step (deflation would reverse it)
-            dX = dX / den
+            return X, False, it, "failed"
+        if roots:
+            g = np.zeros_like(X)
+            for q in roots:
+                d = X - q
+                qq = float(np.dot(d, d))
+                if qq == 0.0:
+                    return X, False, it, "failed"
+                qp = qq ** (-0.5 * power)
+                g += (-power * qp / qq) * d / (qp + shift)
+            den = 1.0 - float(np.dot(g, dX))
+            if den > 1e-12:  # else the plain Newton step (deflation would reverse it)
+                dX = dX / den
         m = float(np.abs(dX).max())
         if m > cap:
             dX *= cap / m
-        X = X + dX
-        if np.abs(S).max() < tol and m < 1e3 * tol * (1.0 + np.abs(X).max()):
-            return X, True, it
+        X_new = X + dX
+        for q, tq in near:
+            e = float(np.abs(X - q).max())
+            if e < tq and float(np.abs(X_new - q).max()) < 0.1 * e:
+                return X_new, False, it, "known"
+        X = X_new
+        if r < tol and m < 1e3 * tol * (1.0 + np.abs(X).max()):
+            return X, True, it, "converged"
     S = problem.residual(X, omega, jac=False)
-    return X, bool(np.abs(S).max() < tol), maxiter
+    ok = bool(np.abs(S).max() < tol)
+    return X, ok, maxiter, "converged" if ok else "failed"
 
 
 def integration_starts(model, n) -> list:
@@ -151,43 +187,94 @@ def integration_starts(model, n) -> list:
     return base[:n]
 
 
-#: integration_seed's answer for a run that did not settle on a period-one orbit
-UNSETTLED = "unsettled"
+#: integration_seed's answers for a run that gives no period-one seed: it did not settle on a period-one orbit
+#: in its periods, it was stopped after the first pass (not approaching a period-one orbit), or it was stopped
+#: near a known stable solution
+UNSETTLED, NOT_APPROACHING, NEAR_KNOWN = "unsettled", "not approaching", "near known"
 
-#: The runs of the search are checked every SETTLE_CHUNK mesh periods: a run whose phase-0 state (its
-#: Poincare map) converges geometrically, with the distance still to go estimated below SETTLE_TOL
-#: (relative), has settled on a period-one orbit, and is fitted there instead of after all its periods.
-#: A run that does not settle (a slow transient, a period-n or chaotic motion) runs its full length as before.
-SETTLE_CHUNK, SETTLE_TOL = 10, 1e-7
+#: The runs of the default search are checked every SETTLE_CHUNK mesh periods on their phase-0 states y_k (the
+#: Poincare map, logged every period). A run has settled on a period-one orbit when its 10-period step
+#: |y_k - y_(k-10)| contracts (ratio rho < 1/2 to the 10 periods before) with the distance still to go,
+#: estimated by step rho / (1 - rho), below SETTLE_TOL (relative), and its one-period step is no larger
+#: (else it settled on a period-2 or period-5 orbit: their 10-period step vanishes too; the fit of such a
+#: run sent a Newton solve to maxiter); it is fitted there instead of after all its periods. A run that does
+#: not settle (a slow transient, a period-n or chaotic motion) runs its full length unless stopped by the
+#: first pass or near a known solution (``integration_seed``).
+SETTLE_CHUNK, SETTLE_TOL = 5, 1e-7
 
 
-def integration_seed(integ, problem, omega, x0, v0, periods, n_fit=None, settle=False, unsettled=None):
+def _rel(a, b) -> float:
+    """max |a - b| / (1 + max |a|) of two states (x, x') (plain floats: numpy's reductions cost ~5 us each)."""
+    a0, a1 = float(a[0]), float(a[1])
+    return max(abs(a0 - float(b[0])), abs(a1 - float(b[1]))) / (1.0 + max(abs(a0), abs(a1)))
+
+
+def integration_seed(integ, problem, omega, x0, v0, periods, n_fit=None, settle=False, unsettled=None,
+                     first_pass=None, near=None):
     """HBM coefficients fitted (least squares) to the last mesh period of a run of ``periods`` periods
     from (x0, x') at phase 0 (``settle``: or of the run up to where it settled on a period-one orbit, see
     SETTLE_CHUNK), or None if the integration failed; ``unsettled`` (with ``settle``): returned instead for
-    a run whose phase-0 state did not settle in ``periods``."""
+    a run whose phase-0 state did not settle in ``periods``. With ``settle`` also:
+
+    * ``first_pass`` = (k, s): a run whose phase-0 state moved by more than s (relative) in every one of
+      the periods k - 9 ... k is stopped after k periods (NOT_APPROACHING): it is not near a period-one
+      orbit, and to settle within ``periods`` it would have to be caught by one and contract fast;
+    * ``near`` = (states, tol, stable): a run whose phase-0 state is within tol (relative to the known
+      state) of one of the phase-0 states of the known solutions, closer in each of its last two periods,
+      is stopped (NEAR_KNOWN) if ``stable(i)`` says that known solution i is stable (the run converges to it).
+
+    Returns (answer, periods run)."""
     T = 2.0 * np.pi / omega
     integ.reset(0.0, float(x0), float(v0), 0.0, omega)
-    chunk = SETTLE_CHUNK if settle else periods
-    done, y_prev, step_prev = 0, None, np.inf
-    settled = False
-    while done < periods:
-        done = min(periods, done + chunk)
-        r = integ.advance(done * T, omega, wrap_phase=False)
+    if not settle:
+        r = integ.advance(periods * T, omega, wrap_phase=False)
         if not r.success:
-            return None
-        if settle and done < periods:
-            y = integ.y[:2].copy()
-            if y_prev is not None:
-                step = float(np.max(np.abs(y - y_prev))) / (1.0 + float(np.abs(y).max()))
-                rho = step / step_prev if 0.0 < step_prev < np.inf else 1.0
-                if step == 0.0 or (rho < 0.5 and step * rho / (1.0 - rho) < SETTLE_TOL):
-                    settled = True
-                    break   # the map contracts: what remains of the transient is below SETTLE_TOL
-                step_prev = step
-            y_prev = y
-    if settle and not settled and unsettled is not None:
-        return unsettled
+            return None, periods
+        return _fit_period(integ, problem, omega, n_fit), periods
+    Y = np.empty((periods + 1, 2))   # the phase-0 states y_k, k periods from the start
+    Y[0] = x0, v0
+    if near is not None:
+        states, tol, stable = near
+        Q = np.array(states, dtype=float).reshape(-1, 2)
+        q_scale = 1.0 + np.abs(Q).max(axis=1) if len(Q) else np.zeros(0)
+        dist, which = np.full(periods + 1, np.inf), np.full(periods + 1, -1)
+    done = 0
+    while done < periods:
+        n = min(SETTLE_CHUNK, periods - done)
+        # the states at the ends of the chunk's periods (dense output), the last one the chunk's end
+        r = integ.advance((done + n) * T, omega, t_eval=np.arange(done + 1, done + n) * T, wrap_phase=False)
+        if not r.success:
+            return None, done + n
+        Y[done + 1:done + n] = r.y_eval[:, :2]
+        Y[done + n] = integ.y[:2]
+        a, done = done + 1, done + n
+        if near is not None and len(Q):
+            D = np.abs(Y[a:done + 1, None, :] - Q[None, :, :]).max(axis=2) / q_scale
+            which[a:done + 1] = D.argmin(axis=1)
+            dist[a:done + 1] = D.min(axis=1)
+            i = which[done]
+            if dist[done] < tol and which[done - 1] == which[done - 2] == i \
+                    and dist[done] < dist[done - 1] < dist[done - 2] and stable(int(i)):
+                return NEAR_KNOWN, done
+        if done >= 20 and done < periods:
+            step, prev = _rel(Y[done], Y[done - 10]), _rel(Y[done - 10], Y[done - 20])
+            rho = step / prev if prev > 0.0 else 1.0
+            if (step == 0.0 or (rho < 0.5 and step * rho / (1.0 - rho) < SETTLE_TOL)) \
+                    and _rel(Y[done], Y[done - 1]) <= 2.0 * step + SETTLE_TOL:
+                return _fit_period(integ, problem, omega, n_fit), done  # the map contracts: what remains is below SETTLE_TOL
+        if first_pass is not None and done == first_pass[0] and done < periods:
+            Z = Y[done - 10:done + 1]
+            moved = np.abs(np.diff(Z, axis=0)).max(axis=1) / (1.0 + np.abs(Z[1:]).max(axis=1))
+            if moved.min() > first_pass[1]:
+                return NOT_APPROACHING, done
+    if unsettled is not None:
+        return unsettled, done
+    return _fit_period(integ, problem, omega, n_fit), done
+
+
+def _fit_period(integ, problem, omega, n_fit=None):
+    """The HBM coefficients of the next mesh period of the run (from phase 0), or None."""
+    T = 2.0 * np.pi / omega
     n_fit = n_fit or 4 * problem.n
     ph = np.arange(n_fit) * (2.0 * np.pi / n_fit)
     t0 = integ.t
@@ -267,10 +354,25 @@ def search_frequencies(lo, hi, n) -> np.ndarray:
     return np.geomspace(lo, hi, n + 2)[1:-1]
 
 
+def _contact_kept_between(ctx, infos, omega, closed=False):
+    """True if at omega the branch ``infos`` has a crossing and every neighbour pair that straddles omega keeps
+    contact at both ends (driver.contact_kept): the solutions between them keep it too (a trace steps
+    through grazing: a graze between two points in contact would be a located grazing point between them),
+    so they need no Newton solve to tell."""
+    from .driver import contact_kept
+    pairs = crossings_pairs(infos, omega, closed)
+    for i, j in pairs:
+        a, b = infos[i], infos[j]
+        if not (contact_kept(ctx.problem, a.min_x, a.max_x) and contact_kept(ctx.problem, b.min_x, b.max_x)):
+            return False
+    return bool(pairs)
+
+
 def search(ctx, traced, lo, hi, mode="default"):
     """Detached branches of S(X, omega) = 0 over [lo, hi], apart from the traced primary points
     ``traced`` (driver.PointInfo list). Returns (list of (infos, res, npass, closed, seed record),
-    search record: the budget, the seeds, and per frequency the solutions known, seeds converged, new)."""
+    search record: the budget, the seeds, what became of them, and per frequency the solutions known,
+    seeds converged, new)."""
     from ..timedomain.integrator import Integrator
     from .driver import contact_kept
     b = BUDGETS[check_mode(mode)]
@@ -279,18 +381,37 @@ def search(ctx, traced, lo, hi, mode="default"):
     freqs = search_frequencies(lo, hi, b["frequencies"])
     rtol = b.get("integration_rtol", 1e-8)
     integ = Integrator(prob.model, rtol=rtol, atol=1e-2 * rtol) if b["integration_starts"] else None
+    settle = b.get("settle", False)
+    fp = b.get("first_pass")
+    first_pass = (fp["periods"], fp["moves_over"]) if fp else None
+    gu = b.get("newton_give_up")
+    give_up = (gu["iterations"], gu["residual_over"]) if gu else None
+    near_tol = b.get("stop_near_known")
+    newton_near = b.get("newton_stop_near_known")
+    all_starts = integration_starts(prob.model, b["integration_starts"])
+    all_shapes = impact_shapes(prob, 1.0, b["shape_seeds"])   # the shapes do not depend on omega
     found, per_freq = [], []
     n_seeds = n_conv = n_new = 0
+    runs = {"settled": 0, "near a known stable solution": 0, "not approaching a period-one orbit": 0,
+            "unsettled": 0, "failed": 0}
+    newton = {"converged": 0, "onto a known solution": 0, "no progress": 0, "failed": 0}
+    periods_run = shapes_skipped = 0
     for w in freqs:
         w = float(w)
+        row = {"omega": w, "known": 0, "seeds": 0, "converged": 0, "new": 0}
+        per_freq.append(row)
+        if b.get("seeds_where") == "impacts" and _contact_kept_between(ctx, traced, w) and all(
+                _contact_kept_between(ctx, f[0], w, f[3]) for f in found):
+            # (the cheap form of the test below: from the traced points, no Newton solve)
+            row["known"] = len(crossings_pairs(traced, w)) + sum(len(crossings_pairs(f[0], w, f[3])) for f in found)
+            row["skipped"] = "every known solution keeps contact"
+            continue
         known = crossings(ctx, traced, w)
         for f in found:
             known += crossings(ctx, f[0], w, f[3])
-        row = {"omega": w, "known": len(known), "seeds": 0, "converged": 0, "new": 0}
-        per_freq.append(row)
+        row["known"] = len(known)
         seeds = []
-        starts = integration_starts(prob.model, b["integration_starts"])
-        shapes = impact_shapes(prob, w, b["shape_seeds"])
+        starts, shapes = all_starts, all_shapes
         if b.get("seeds_where") == "impacts" and known and not any(
                 isinstance(q, _Chord) or not contact_kept(prob, *prob.extrema(q)) for q in known):
             # Every known solution at w keeps contact: Eq. (31a) is linear along it and the forcing drives
@@ -299,19 +420,47 @@ def search(ctx, traced, lo, hi, mode="default"):
             # where every detached branch of the random check was found (benchmarks/census_detached.py).
             starts, shapes = [], []
             row["skipped"] = "every known solution keeps contact"
+        near = None
+        if near_tol and starts:
+            sols = [q for q in known if not isinstance(q, _Chord)]
+            states = [prob.state(q, w) for q in sols]
+            verdict = {}
+
+            def stable(i, states=states, verdict=verdict, w=w):
+                """The known solution i is stable: the multipliers of its period map (the variational
+                equations from its HBM state) inside the unit circle, with a margin (computed once)."""
+                if i not in verdict:
+                    _, M, _ = ctx.analyzer.period_map(states[i], w)
+                    verdict[i] = M is not None and float(np.abs(np.linalg.eigvals(M)).max()) < STABLE_MARGIN
+                return verdict[i]
+            near = (states, near_tol, stable)
         for x0, v0 in starts:
-            X = integration_seed(integ, prob, w, x0, v0, b["integration_periods"], settle=b.get("settle", False),
-                                 unsettled=UNSETTLED if b.get("settle") else None)
-            if X is UNSETTLED:
-                # not (yet) a period-one motion: its last period is no period-one seed (the deflated Newton
-                # from the fit of a period-2 or chaotic motion ran to maxiter)
+            X, k = integration_seed(integ, prob, w, x0, v0, b["integration_periods"], settle=settle,
+                                    unsettled=UNSETTLED if settle else None, first_pass=first_pass, near=near)
+            periods_run += k
+            if X is None:
+                runs["failed"] += 1
+            elif isinstance(X, str):
+                # not a period-one seed: not (yet) settled (the deflated Newton from the fit of a period-2 or
+                # chaotic motion ran to maxiter), not approaching a period-one orbit, or onto a known one
+                runs[{UNSETTLED: "unsettled", NOT_APPROACHING: "not approaching a period-one orbit",
+                      NEAR_KNOWN: "near a known stable solution"}[X]] += 1
                 n_seeds += 1
                 row["seeds"] += 1
-            elif X is not None:
+            else:
+                runs["settled"] += 1
                 seeds.append(("time integration", (x0, v0), X))
         seeds += [("Newton" + (", deflated" if b.get("deflate_shapes", True) else ""), "impact shape", X)
                   for X in shapes]
+        shape_on_known = False
         for kind, start, X0 in seeds:
+            if shape_on_known and start == "impact shape":
+                # the first shape converged onto a known solution: the next ones (smaller, or of other phases)
+                # are spent only where it did not (on the census, no detached branch was found by a later shape
+                # at a frequency where an earlier one converged onto a known solution)
+                row["shapes_skipped"] = row.get("shapes_skipped", 0) + 1
+                shapes_skipped += 1
+                continue
             n_seeds += 1
             row["seeds"] += 1
             if kind == "time integration" and any(_same(X0, q, 1e-4) for q in known):
@@ -319,13 +468,22 @@ def search(ctx, traced, lo, hi, mode="default"):
             # deflation keeps Newton off the known solutions, but from a seed with no new solution nearby it
             # then runs to maxiter (~5 ms): the default deflates only the integration seeds
             deflate = kind == "time integration" or kind.endswith("deflated")
-            X, ok, _ = deflated_newton(prob, X0, w, known if deflate else [], ctx.settings.tol,
-                                       b.get("newton_maxiter", 40))
+            # the default stops a shape's (undeflated) Newton once it is seen to converge onto a known solution,
+            # or gives it up when it makes no progress (``newton_stop_near_known``, ``newton_give_up``)
+            X, ok, _, why = deflated_newton(prob, X0, w, known if deflate else [], ctx.settings.tol,
+                                            b.get("newton_maxiter", 40),
+                                            stop_near=known if newton_near and not deflate else (),
+                                            near_tol=newton_near or 0.0, give_up=None if deflate else give_up)
+            newton[_NEWTON_WORDS[why]] += 1
+            if why == "known" and start == "impact shape" and b.get("shapes_only_off_known"):
+                shape_on_known = True
             if not ok:
                 continue
             n_conv += 1
             row["converged"] += 1
             if any(_same(X, q) for q in known):
+                if start == "impact shape" and b.get("shapes_only_off_known"):
+                    shape_on_known = True
                 continue
             n_new += 1
             row["new"] += 1
@@ -339,19 +497,30 @@ def search(ctx, traced, lo, hi, mode="default"):
                 known.append(X)
     record = {"mode": mode, "method": _METHOD, "budget": dict(b), "range": [float(lo), float(hi)],
               "frequencies": [float(w) for w in freqs],
-              "integration_starts": [list(q) for q in integration_starts(prob.model, b["integration_starts"])],
-              "shapes": [[float(np.hypot(X[1], X[2])), float(np.arctan2(X[2], X[1]))]
-                         for X in impact_shapes(prob, 1.0, b["shape_seeds"])],
+              "integration_starts": [list(q) for q in all_starts],
+              "shapes": [[float(np.hypot(X[1], X[2])), float(np.arctan2(X[2], X[1]))] for X in all_shapes],
               "seeds": n_seeds, "seeds_converged": n_conv, "new_solutions": n_new, "branches_found": len(found),
+              "runs": runs, "periods_integrated": periods_run, "newton": newton, "shapes_skipped": shapes_skipped,
               "per_frequency": per_freq, "time_s": time.perf_counter() - t0}
     return found, record
+
+
+_NEWTON_WORDS = {"converged": "converged", "known": "onto a known solution", "no progress": "no progress",
+                 "failed": "failed"}
+
+#: a known solution counts as stable (a run near it stops there) if its multipliers are below this in modulus
+STABLE_MARGIN = 0.95
 
 
 _METHOD = ("at each search frequency (default: each where a known solution impacts): time integration (DOP853, "
            "event-located) from high-energy starts, the last period's Fourier coefficients (of a run settled on "
            "a period-one orbit) corrected by deflated Newton (Farrell et al. 2016; the solutions "
            "known there deflated); Newton from double-sided-impact shapes (deflated in the thorough mode); each "
-           "new solution traced both ways by continuation until it closes (isola) or leaves the range")
+           "new solution traced both ways by continuation until it closes (isola) or leaves the range. The default "
+           "stops a run after 40 periods if its phase-0 state still moved by more than 1 % every period, and a run "
+           "within 1 % of a known stable solution and closing in on it; it stops a shape's Newton once it converges "
+           "onto a known solution, and gives it up if after 10 iterations its residual never fell below 1/4 of "
+           "the seed's (the record's runs and newton count each outcome)")
 
 
 def attach(ctx, br, tr, mode, omega_min, omega_max, events=True, stability=True):
