@@ -15,7 +15,10 @@ frequencies, by two kinds of seeds:
   frequency, so Newton cannot converge to them again. The integration seeds are always deflated.
 
 The default seeds only the frequencies where a known solution impacts (where every known solution keeps
-contact, Eq. 31a is linear along it), and its runs stop once settled on a period-one orbit.
+contact, Eq. 31a is linear along it); its runs stop once settled on a period-one orbit, once near a known
+stable solution, or after a first pass of 30 periods if they are not approaching a period-one orbit; its
+shape Newton solves stop once converging onto a known solution or when they make no progress, and the
+second shape is tried only where the first did not reach a known solution (``BUDGETS``).
 
 Every solution that is not on a known branch seeds a continuation (driver.trace) traced both ways from
 it until it closes on itself (an isola) or leaves the traced range. The search proves nothing: it
@@ -52,18 +55,21 @@ SEARCH_MODES = ("none", "default", "thorough")
 #: on a period-one orbit seeds no Newton solve. Together they cut the default's cost by 2/3 on the
 #: peers' problem and 1/3 on Table 1, and find the same detached branches on the 108 sets of the random
 #: check and the reproducer (benchmarks/census_detached.py; docs/performance.md).
-#: Issue 31 made the first pass cheaper again (``first_pass``, ``stop_near_known``, ``newton_give_up``; see
-#: integration_seed and deflated_newton): on the 108 sets of the census a run that moves by more than 1 % every
-#: period over periods 31-40 never settled on a new orbit (the 17 runs that reached a detached branch all
-#: moved by < 1e-3 a period from period 21 on); a run within 1 % of a known solution never reached a detached
-#: one (the nearest such run passed 4 % away); of the 26 shape solves that reached a detached branch the slowest
-#: had its residual at 0.05 of the seed's after 10 iterations, while 2/3 of the solves that failed stayed above
-#: 1/4 of it up to iteration 20.
+#: Issue 31 made the first pass cheaper again (``first_pass``, ``stop_near_known``, ``newton_stop_near_known``,
+#: ``shapes_only_off_known``, ``newton_give_up``; see integration_seed, deflated_newton and search), measured on
+#: every seed of the 108 census sets: the 17 runs that reached a detached branch moved by < 7e-4 a period over
+#: periods 21-30 (the first pass stops a run that moved by > 1e-2 in each of them; a run contracting
+#: geometrically from its start that does would need more than the 100 periods to settle); none came within
+#: 4 % of a known solution (a run within 1 % of a known stable one, closing in, is stopped); no detached branch
+#: was found by a second shape where the first converged onto a known solution (494 frequencies had both on
+#: known ones); of the 26 shape solves that reached a detached branch the slowest had its residual at 0.052 of
+#: the seed's after 10 iterations, while 330 of the 667 that failed stayed above 1/4 of it (they ran to
+#: iteration 20).
 BUDGETS = {
     "none": {"frequencies": 0, "integration_starts": 0, "integration_periods": 0, "shape_seeds": 0},
     "default": {"frequencies": 12, "integration_starts": 2, "integration_periods": 100, "integration_rtol": 1e-6,
                 "shape_seeds": 2, "deflate_shapes": False, "newton_maxiter": 20, "settle": True,
-                "seeds_where": "impacts", "first_pass": {"periods": 40, "moves_over": 1e-2},
+                "seeds_where": "impacts", "first_pass": {"periods": 30, "moves_over": 1e-2},
                 "stop_near_known": 1e-2, "newton_stop_near_known": 1e-2, "shapes_only_off_known": True,
                 "newton_give_up": {"iterations": 10, "residual_over": 0.25}},
     "thorough": {"frequencies": 20, "integration_starts": 6, "integration_periods": 200, "integration_rtol": 1e-8,
@@ -93,9 +99,7 @@ def crossings(ctx, infos, omega, closed=False) -> list:
     out = []
     for i, j in crossings_pairs(infos, omega, closed):
         a, b = infos[i], infos[j]
-        s = (omega - a.omega) / (b.omega - a.omega)
-        guess = a.u + s * (b.u - a.u)
-        guess[-1] = omega
+        guess = _hermite(a, b, omega)
         u, _, ok, _ = solve_fixed(ctx.problem.residual_u, guess, ctx.settings.tol)
         exact = ok and np.max(np.abs(u - guess)) <= np.max(np.abs(b.u - a.u))
         X = u[:-1].copy() if exact else guess[:-1].view(_Chord).copy()
@@ -105,6 +109,41 @@ def crossings(ctx, infos, omega, closed=False) -> list:
             X.reach = float(np.max(np.abs(b.u - a.u)))
             out.append(X)
     return out
+
+
+def _hermite(a, b, omega):
+    """The point at omega between the traced neighbours a and b: on the cubic Hermite curve through them
+    with their unit tangents (error ~ step^4 instead of the chord's step^2: Newton from it needs one
+    iteration less), or on the chord where a tangent is missing or does not point from a to b."""
+    chord = b.u - a.u
+    s = (omega - a.omega) / (b.omega - a.omega)
+    ta, tb = a.tangent, b.tangent
+    h = float(np.sqrt(np.dot(chord, chord)))
+    if ta is not None and tb is not None and h > 0.0 and np.dot(ta, chord) > 0.0 and np.dot(tb, chord) > 0.0:
+        # omega(sigma) = a.omega + h ta_w H10 + (b.omega - a.omega) H01 + h tb_w H11 (Hermite basis)
+        c0, c1 = a.omega, h * float(ta[-1])
+        d_om, e1 = b.omega - a.omega, h * float(tb[-1])
+        # omega(sigma) = c0 + c1 sigma + (3 d - 2 c1 - e1) sigma^2 + (c1 + e1 - 2 d) sigma^3
+        q2, q3 = 3.0 * d_om - 2.0 * c1 - e1, c1 + e1 - 2.0 * d_om
+        sg = s
+        for _ in range(8):
+            f = c0 + sg * (c1 + sg * (q2 + sg * q3)) - omega
+            df = c1 + sg * (2.0 * q2 + 3.0 * sg * q3)
+            if df == 0.0:
+                break
+            step = f / df
+            sg -= step
+            if abs(step) < 1e-14:
+                break
+        if 0.0 <= sg <= 1.0:
+            s2, s3 = sg * sg, sg * sg * sg
+            guess = ((2 * s3 - 3 * s2 + 1) * a.u + (s3 - 2 * s2 + sg) * h * ta + (-2 * s3 + 3 * s2) * b.u
+                     + (s3 - s2) * h * tb)
+            guess[-1] = omega
+            return guess
+    guess = a.u + s * chord
+    guess[-1] = omega
+    return guess
 
 
 class _Chord(np.ndarray):
@@ -195,8 +234,8 @@ UNSETTLED, NOT_APPROACHING, NEAR_KNOWN = "unsettled", "not approaching", "near k
 #: The runs of the default search are checked every SETTLE_CHUNK mesh periods on their phase-0 states y_k (the
 #: Poincare map, logged every period). A run has settled on a period-one orbit when its 10-period step
 #: |y_k - y_(k-10)| contracts (ratio rho < 1/2 to the 10 periods before) with the distance still to go,
-#: estimated by step rho / (1 - rho), below SETTLE_TOL (relative), and its one-period step is no larger
-#: (else it settled on a period-2 or period-5 orbit: their 10-period step vanishes too; the fit of such a
+#: estimated by step rho / (1 - rho), below SETTLE_TOL (relative), and its one-period step is at most twice
+#: that (else it settled on a period-2 or period-5 orbit: their 10-period step vanishes too; the fit of such a
 #: run sent a Newton solve to maxiter); it is fitted there instead of after all its periods. A run that does
 #: not settle (a slow transient, a period-n or chaotic motion) runs its full length unless stopped by the
 #: first pass or near a known solution (``integration_seed``).
@@ -241,11 +280,16 @@ def integration_seed(integ, problem, omega, x0, v0, periods, n_fit=None, settle=
     done = 0
     while done < periods:
         n = min(SETTLE_CHUNK, periods - done)
-        # the states at the ends of the chunk's periods (dense output), the last one the chunk's end
-        r = integ.advance((done + n) * T, omega, t_eval=np.arange(done + 1, done + n) * T, wrap_phase=False)
+        # the states at the ends of the chunk's periods: the phase-0 log inside the chunk (~6 us a call less
+        # than t_eval's dense output), the chunk's end; a log that misses one leaves them unknown (NaN: no test
+        # below passes on them)
+        t_start = integ.t
+        r = integ.advance((done + n) * T, omega, wrap_phase=False, poincare=True)
         if not r.success:
             return None, done + n
-        Y[done + 1:done + n] = r.y_eval[:, :2]
+        pc = r.poincare
+        pc = pc[(pc[:, 0] > t_start + 0.5 * T) & (pc[:, 0] < integ.t - 0.5 * T)]
+        Y[done + 1:done + n] = pc[:, 1:3] if len(pc) == n - 1 else np.nan
         Y[done + n] = integ.y[:2]
         a, done = done + 1, done + n
         if near is not None and len(Q):
@@ -517,10 +561,12 @@ _METHOD = ("at each search frequency (default: each where a known solution impac
            "a period-one orbit) corrected by deflated Newton (Farrell et al. 2016; the solutions "
            "known there deflated); Newton from double-sided-impact shapes (deflated in the thorough mode); each "
            "new solution traced both ways by continuation until it closes (isola) or leaves the range. The default "
-           "stops a run after 40 periods if its phase-0 state still moved by more than 1 % every period, and a run "
+           "stops a run after 30 periods if its phase-0 state still moved by more than 1 % in each of the last 10, "
+           "and a run "
            "within 1 % of a known stable solution and closing in on it; it stops a shape's Newton once it converges "
-           "onto a known solution, and gives it up if after 10 iterations its residual never fell below 1/4 of "
-           "the seed's (the record's runs and newton count each outcome)")
+           "onto a known solution, gives it up if after 10 iterations its residual never fell below 1/4 of the "
+           "seed's, and tries the second shape only where the first did not converge onto a known solution (the "
+           "record's runs, newton and shapes_skipped count each outcome)")
 
 
 def attach(ctx, br, tr, mode, omega_min, omega_max, events=True, stability=True):
