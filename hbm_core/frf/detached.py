@@ -425,6 +425,9 @@ def search(ctx, traced, lo, hi, mode="default"):
     freqs = search_frequencies(lo, hi, b["frequencies"])
     rtol = b.get("integration_rtol", 1e-8)
     integ = Integrator(prob.model, rtol=rtol, atol=1e-2 * rtol) if b["integration_starts"] else None
+    # the known solutions' monodromy (a run near one stops if it is stable), at the runs' tolerance: the
+    # multipliers are compared with STABLE_MARGIN, not reported
+    var = Integrator(prob.model, rtol=rtol, atol=1e-2 * rtol, variational=True) if b.get("stop_near_known") else None
     settle = b.get("settle", False)
     fp = b.get("first_pass")
     first_pass = (fp["periods"], fp["moves_over"]) if fp else None
@@ -474,8 +477,9 @@ def search(ctx, traced, lo, hi, mode="default"):
                 """The known solution i is stable: the multipliers of its period map (the variational
                 equations from its HBM state) inside the unit circle, with a margin (computed once)."""
                 if i not in verdict:
-                    _, M, _ = ctx.analyzer.period_map(states[i], w)
-                    verdict[i] = M is not None and float(np.abs(np.linalg.eigvals(M)).max()) < STABLE_MARGIN
+                    var.reset(0.0, float(states[i][0]), float(states[i][1]), 0.0, w)
+                    ok = var.advance(2.0 * np.pi / w, w, wrap_phase=False).success
+                    verdict[i] = ok and float(np.abs(np.linalg.eigvals(var.monodromy)).max()) < STABLE_MARGIN
                 return verdict[i]
             near = (states, near_tol, stable)
         for x0, v0 in starts:
