@@ -127,6 +127,15 @@ def test_search_record_and_summary(repro_branch):
     assert len(s["shapes"]) == s["budget"]["shape_seeds"]
     assert sum(r["seeds"] for r in s["per_frequency"]) == s["seeds"]
     assert sum(r["new"] for r in s["per_frequency"]) == s["new_solutions"] == 1
+    # every seed of the budget at the seeded frequencies is accounted for: tried (a seed), or a run whose
+    # integration failed, or a shape not tried because the first converged onto a known solution
+    b = s["budget"]
+    seeded = [r for r in s["per_frequency"] if "skipped" not in r]
+    assert sum(s["runs"].values()) == len(seeded) * b["integration_starts"]
+    assert s["seeds"] + s["runs"]["failed"] + s["shapes_skipped"] == len(seeded) * (b["integration_starts"]
+                                                                                    + b["shape_seeds"])
+    assert sum(r.get("shapes_skipped", 0) for r in seeded) == s["shapes_skipped"]
+    assert s["runs"]["settled"] >= 1 and s["newton"]["converged"] >= 1   # the isola's seed
     assert "time integration" in s["method"] and "deflated Newton" in s["method"]
     m = repro_branch.message
     assert m.startswith("primary branch complete over [0.2, 2.5]")
@@ -186,6 +195,24 @@ def test_baseline_loses_nothing(baseline_params, baseline_branch):
     assert np.allclose(on.omega, off.omega, rtol=0, atol=1e-10) and np.allclose(on.rms, off.rms, rtol=0, atol=1e-10)
     assert [e.type for e in on.events] == [e.type for e in off.events]
     assert np.allclose([e.omega for e in on.events], [e.omega for e in off.events], rtol=0, atol=1e-10)
+
+
+def test_a_run_on_a_period_two_orbit_is_no_period_one_seed(baseline_params):
+    """Table 1 at omega = 0.946 from the search's first start: time integration settles on a period-2 orbit
+    (its phase-0 state repeats every second period, not every period). Its 10-period step vanishes, but the
+    search must not fit it as a period-one orbit (a Newton solve from such a fit runs to maxiter)."""
+    from hbm_core.frf.detached import UNSETTLED, integration_seed
+    w, T = 0.946, 2 * np.pi / 0.946
+    it = Integrator(baseline_params, rtol=1e-6, atol=1e-8)
+    it.reset(0.0, -2.0, 2.0, 0.0, w)
+    y = []
+    for k in (200, 201, 202):
+        assert it.advance(k * T, w, wrap_phase=False).success
+        y.append(it.y[:2].copy())
+    assert np.abs(y[2] - y[0]).max() < 1e-5 and np.abs(y[1] - y[0]).max() > 1.0   # period 2
+    X, periods = integration_seed(it, HBMProblem(baseline_params), w, -2.0, 2.0, 100, settle=True,
+                                  unsettled=UNSETTLED)
+    assert X is UNSETTLED and periods == 100
 
 
 def test_bad_search_mode_is_a_parameter_error(baseline_params):
