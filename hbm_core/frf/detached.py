@@ -70,7 +70,7 @@ BUDGETS = {
     "default": {"frequencies": 12, "integration_starts": 2, "integration_periods": 100, "integration_rtol": 1e-6,
                 "shape_seeds": 2, "deflate_shapes": False, "newton_maxiter": 20, "settle": True,
                 "seeds_where": "impacts", "first_pass": {"periods": 30, "moves_over": 1e-2},
-                "stop_near_known": 1e-2, "newton_stop_near_known": 1e-2, "shapes_only_off_known": True,
+                "stop_near_known": 1e-2, "newton_stop_near_known": 1e-2, "shapes_only_off_known": True, "lazy_known": True,
                 "newton_give_up": {"iterations": 10, "residual_over": 0.25}},
     "thorough": {"frequencies": 20, "integration_starts": 6, "integration_periods": 200, "integration_rtol": 1e-8,
                  "shape_seeds": 8, "deflate_shapes": True, "newton_maxiter": 30},
@@ -412,6 +412,15 @@ def _contact_kept_between(ctx, infos, omega, closed=False):
     return bool(pairs)
 
 
+def _impacts_between(ctx, infos, omega, closed=False):
+    """True if a neighbour pair of ``infos`` that straddles omega impacts at both ends (neither keeps contact,
+    driver.contact_kept): the solution between them impacts."""
+    from .driver import contact_kept
+    p = ctx.problem
+    return any(not contact_kept(p, infos[i].min_x, infos[i].max_x) and not contact_kept(p, infos[j].min_x, infos[j].max_x)
+               for i, j in crossings_pairs(infos, omega, closed))
+
+
 def search(ctx, traced, lo, hi, mode="default"):
     """Detached branches of S(X, omega) = 0 over [lo, hi], apart from the traced primary points
     ``traced`` (driver.PointInfo list). Returns (list of (infos, res, npass, closed, seed record),
@@ -453,14 +462,28 @@ def search(ctx, traced, lo, hi, mode="default"):
             row["known"] = len(crossings_pairs(traced, w)) + sum(len(crossings_pairs(f[0], w, f[3])) for f in found)
             row["skipped"] = "every known solution keeps contact"
             continue
-        known = crossings(ctx, traced, w)
-        for f in found:
-            known += crossings(ctx, f[0], w, f[3])
-        row["known"] = len(known)
+        branches = [(traced, False)] + [(f[0], f[3]) for f in found]
+        holder = [None]   # the known solutions at w (Newton from the traced neighbours), solved when needed
+
+        def exact_known(holder=holder, branches=branches, w=w):
+            if holder[0] is None:
+                holder[0] = [q for infos, closed in branches for q in crossings(ctx, infos, w, closed)]
+            return holder[0]
+        approx = None
+        if b.get("lazy_known") and any(_impacts_between(ctx, infos, w, closed) for infos, closed in branches):
+            # a known solution impacts (both traced neighbours of one do): w is seeded. Its known solutions
+            # are solved only when a seed needs them to 1e-6 (a run settled, a Newton converged); until then
+            # the runs and the shapes' Newton compare with the cubic Hermite points between the neighbours
+            # (within ~1e-4 of them: the comparisons there are to 1e-2)
+            approx = [_hermite(infos[i], infos[j], w)[:-1] for infos, closed in branches
+                      for i, j in crossings_pairs(infos, w, closed)]
+            row["known"] = len(approx)
+        else:
+            row["known"] = len(exact_known())
         seeds = []
         starts, shapes = all_starts, all_shapes
-        if b.get("seeds_where") == "impacts" and known and not any(
-                isinstance(q, _Chord) or not contact_kept(prob, *prob.extrema(q)) for q in known):
+        if approx is None and b.get("seeds_where") == "impacts" and exact_known() and not any(
+                isinstance(q, _Chord) or not contact_kept(prob, *prob.extrema(q)) for q in exact_known()):
             # Every known solution at w keeps contact: Eq. (31a) is linear along it and the forcing drives
             # no impact there. The seeds (half the cost of a default call on Table 1 and the peers' problem,
             # none of it finding anything) are spent where a known solution impacts: the nonlinear range,
@@ -468,8 +491,10 @@ def search(ctx, traced, lo, hi, mode="default"):
             starts, shapes = [], []
             row["skipped"] = "every known solution keeps contact"
         near = None
+        if approx is None:
+            approx = exact_known()
         if near_tol and starts:
-            sols = [q for q in known if not isinstance(q, _Chord)]
+            sols = [q for q in approx if not isinstance(q, _Chord)]
             states = [prob.state(q, w) for q in sols]
             verdict = {}
 
@@ -511,16 +536,16 @@ def search(ctx, traced, lo, hi, mode="default"):
                 continue
             n_seeds += 1
             row["seeds"] += 1
-            if kind == "time integration" and any(_same(X0, q, 1e-4) for q in known):
+            if kind == "time integration" and any(_same(X0, q, 1e-4) for q in exact_known()):
                 continue   # the run settled on a known orbit
             # deflation keeps Newton off the known solutions, but from a seed with no new solution nearby it
             # then runs to maxiter (~5 ms): the default deflates only the integration seeds
             deflate = kind == "time integration" or kind.endswith("deflated")
             # the default stops a shape's (undeflated) Newton once it is seen to converge onto a known solution,
             # or gives it up when it makes no progress (``newton_stop_near_known``, ``newton_give_up``)
-            X, ok, _, why = deflated_newton(prob, X0, w, known if deflate else [], ctx.settings.tol,
+            X, ok, _, why = deflated_newton(prob, X0, w, exact_known() if deflate else [], ctx.settings.tol,
                                             b.get("newton_maxiter", 40),
-                                            stop_near=known if newton_near and not deflate else (),
+                                            stop_near=approx if newton_near and not deflate else (),
                                             near_tol=newton_near or 0.0, give_up=None if deflate else give_up)
             newton[_NEWTON_WORDS[why]] += 1
             if why == "known" and start == "impact shape" and b.get("shapes_only_off_known"):
@@ -529,6 +554,7 @@ def search(ctx, traced, lo, hi, mode="default"):
                 continue
             n_conv += 1
             row["converged"] += 1
+            known = exact_known()
             if any(_same(X, q) for q in known):
                 if start == "impact shape" and b.get("shapes_only_off_known"):
                     shape_on_known = True
@@ -543,6 +569,7 @@ def search(ctx, traced, lo, hi, mode="default"):
             known += crossings(ctx, infos, w, closed)
             if not any(_same(X, q) for q in known):
                 known.append(X)
+            approx = known   # the later shapes stop near the new branch's solutions too
     record = {"mode": mode, "method": _METHOD, "budget": dict(b), "range": [float(lo), float(hi)],
               "frequencies": [float(w) for w in freqs],
               "integration_starts": [list(q) for q in all_starts],
