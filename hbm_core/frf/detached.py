@@ -56,7 +56,8 @@ SEARCH_MODES = ("none", "default", "thorough")
 #: peers' problem and 1/3 on Table 1, and find the same detached branches on the 108 sets of the random
 #: check and the reproducer (benchmarks/census_detached.py; docs/performance.md).
 #: Issue 31 made the first pass cheaper again (``first_pass``, ``stop_near_known``, ``newton_stop_near_known``,
-#: ``shapes_only_off_known``, ``newton_give_up``; see integration_seed, deflated_newton and search), measured on
+#: ``shapes_only_off_known``, ``newton_give_up``, ``lazy_known``: the known solutions solved by Newton only when a
+#: seed needs them to 1e-6; see integration_seed, deflated_newton and search), measured on
 #: every seed of the 108 census sets: the 17 runs that reached a detached branch moved by < 7e-4 a period over
 #: periods 21-30 (the first pass stops a run that moved by > 1e-2 in each of them; a run contracting
 #: geometrically from its start that does would need more than the 100 periods to settle); none came within
