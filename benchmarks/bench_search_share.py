@@ -4,7 +4,9 @@
 
 Share = (CPU of the default call - CPU of the same call with ``search="none"``) / CPU of the default call,
 each the minimum over the rounds, on process CPU time (``time.process_time``), one BLAS thread
-(OPENBLAS_NUM_THREADS=1 etc., set before numpy loads). The problems: the built-in baseline (Table 1) over
+(OPENBLAS_NUM_THREADS=1 etc., set before numpy loads); also the search's own CPU (``hbm_core.frf.detached.search``
+timed inside the default call, minimum over the rounds) and its ratio to the none call, less noisy on a loaded
+machine than the difference. The problems: the built-in baseline (Table 1) over
 0.2-2.5 at R = 24 with stability and landmarks, and the peers' 1-DOF clearance problem of bench_peers.py
 over 0.3-2.0 at H10 and H20. Each call is warmed up once (numba compilation, caches).
 
@@ -40,19 +42,40 @@ def _problem(name):
     return peers_params(), WMIN, WMAX, {"harmonics": int(name.split("H")[1])}
 
 
+_SEARCH_CPU = [0.0]
+
+
+def _timed_search():
+    """Wrap hbm_core.frf.detached.search (the search proper, without tracing the primary branch) with a
+    process-CPU clock: its own cost, beside the difference of the two calls."""
+    from hbm_core.frf import detached
+    inner = detached.search
+
+    def search(*a, **k):
+        c = time.process_time()
+        try:
+            return inner(*a, **k)
+        finally:
+            _SEARCH_CPU[0] += time.process_time() - c
+    detached.search = search
+
+
 def run(name, search):
-    """CPU seconds of one call; the search's record (seeds, frequencies) and the message's search part."""
+    """CPU seconds of one call and of the search inside it; the search's seeds and the message's search part."""
     import hbm_core as hc
     p, lo, hi, kw = _problem(name)
+    _SEARCH_CPU[0] = 0.0
     c = time.process_time()
     br = hc.frequency_response(p, lo, hi, search=search, **kw)
     cpu = time.process_time() - c
     said = [s for s in br.message.split("; ") if s.startswith("detached-branch search")]
-    return {"cpu": cpu, "seeds": br.search.get("seeds"), "branches": len(br.detached), "said": said[0] if said else ""}
+    return {"cpu": cpu, "search_cpu": _SEARCH_CPU[0], "seeds": br.search.get("seeds"), "branches": len(br.detached),
+            "said": said[0] if said else ""}
 
 
 def worker():
     """Line protocol: 'problem|search' -> one JSON line; an empty line ends."""
+    _timed_search()
     for line in sys.stdin:
         line = line.strip()
         if not line:
@@ -90,6 +113,9 @@ class Tree:
 class Here:
     name, commit = "this checkout", ""
 
+    def __init__(self):
+        _timed_search()
+
     def run(self, name, search):
         return run(name, search)
 
@@ -109,6 +135,7 @@ def main(argv=None):
         return worker()
     trees = [Tree(*t.split("=", 1)) for t in a.tree] or [Here()]
     cpu = {(t.name, pr, s): [] for t in trees for pr in a.problems for s in ("none", "default")}
+    search_cpu = {(t.name, pr): [] for t in trees for pr in a.problems}
     said = {}
     load0 = os.getloadavg()
     try:
@@ -124,6 +151,7 @@ def main(argv=None):
                         cpu[(t.name, pr, s)].append(r["cpu"])
                         if s == "default":
                             said[(t.name, pr)] = r["said"]
+                            search_cpu[(t.name, pr)].append(r["search_cpu"])
     finally:
         for t in trees:
             t.close()
@@ -132,18 +160,21 @@ def main(argv=None):
     for t in trees:
         for pr in a.problems:
             n, d = min(cpu[(t.name, pr, "none")]), min(cpu[(t.name, pr, "default")])
+            sc = min(search_cpu[(t.name, pr)])
             rows[f"{t.name}/{pr}"] = {"tree": t.name, "commit": t.commit, "problem": pr, "cpu_none_s": n,
-                                      "cpu_default_s": d, "search_share": (d - n) / d,
+                                      "cpu_default_s": d, "search_share": (d - n) / d, "search_cpu_s": sc,
+                                      "search_cpu_over_none": sc / n, "search_cpu_all": search_cpu[(t.name, pr)],
                                       "cpu_none_all": cpu[(t.name, pr, "none")],
                                       "cpu_default_all": cpu[(t.name, pr, "default")], "message": said[(t.name, pr)]}
     sys.path.insert(0, HERE)
     from common import report
     out = report("search_share", {"rounds": a.rounds, "rows": rows, "loadavg_before": load0, "loadavg_after": load1},
                  a.out)
-    print(f"\n{'tree':14} {'problem':10} {'none CPU s':>10} {'default CPU s':>13} {'search share':>12}")
+    print(f"\n{'tree':14} {'problem':10} {'none CPU s':>10} {'default CPU s':>13} {'search share':>12} "
+          f"{'search CPU s':>12} {'/ none':>7}")
     for r in out["rows"].values():
         print(f"{r['tree']:14} {r['problem']:10} {r['cpu_none_s']:10.3f} {r['cpu_default_s']:13.3f} "
-              f"{100 * r['search_share']:11.1f} %")
+              f"{100 * r['search_share']:11.1f} % {r['search_cpu_s']:12.4f} {100 * r['search_cpu_over_none']:6.1f} %")
     print(f"load average {load0[0]:.1f} before, {load1[0]:.1f} after")
 
 
