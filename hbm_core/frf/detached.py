@@ -71,7 +71,8 @@ BUDGETS = {
     "default": {"frequencies": 12, "integration_starts": 2, "integration_periods": 100, "integration_rtol": 1e-6,
                 "shape_seeds": 2, "deflate_shapes": False, "newton_maxiter": 20, "settle": True,
                 "seeds_where": "impacts", "first_pass": {"periods": 30, "moves_over": 1e-2},
-                "stop_near_known": 1e-2, "newton_stop_near_known": 1e-2, "shapes_only_off_known": True, "lazy_known": True,
+                "stop_near_known": 1e-2, "newton_stop_near_known": 1e-2, "shapes_only_off_known": True,
+                "lazy_known": True,
                 "newton_give_up": {"iterations": 10, "residual_over": 0.25}},
     "thorough": {"frequencies": 20, "integration_starts": 6, "integration_periods": 200, "integration_rtol": 1e-8,
                  "shape_seeds": 8, "deflate_shapes": True, "newton_maxiter": 30},
@@ -306,7 +307,8 @@ def integration_seed(integ, problem, omega, x0, v0, periods, n_fit=None, settle=
             rho = step / prev if prev > 0.0 else 1.0
             if (step == 0.0 or (rho < 0.5 and step * rho / (1.0 - rho) < SETTLE_TOL)) \
                     and _rel(Y[done], Y[done - 1]) <= 2.0 * step + SETTLE_TOL:
-                return _fit_period(integ, problem, omega, n_fit), done  # the map contracts: what remains is below SETTLE_TOL
+                # the map contracts: what remains of the transient is below SETTLE_TOL
+                return _fit_period(integ, problem, omega, n_fit), done
         if first_pass is not None and done == first_pass[0] and done < periods:
             Z = Y[done - 10:done + 1]
             moved = np.abs(np.diff(Z, axis=0)).max(axis=1) / (1.0 + np.abs(Z[1:]).max(axis=1))
@@ -418,7 +420,8 @@ def _impacts_between(ctx, infos, omega, closed=False):
     driver.contact_kept): the solution between them impacts."""
     from .driver import contact_kept
     p = ctx.problem
-    return any(not contact_kept(p, infos[i].min_x, infos[i].max_x) and not contact_kept(p, infos[j].min_x, infos[j].max_x)
+    return any(not contact_kept(p, infos[i].min_x, infos[i].max_x)
+               and not contact_kept(p, infos[j].min_x, infos[j].max_x)
                for i, j in crossings_pairs(infos, omega, closed))
 
 
