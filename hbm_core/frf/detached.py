@@ -258,8 +258,9 @@ def integration_seed(integ, problem, omega, x0, v0, periods, n_fit=None, settle=
     a run whose phase-0 state did not settle in ``periods``. With ``settle`` also:
 
     * ``first_pass`` = (k, s): a run whose phase-0 state moved by more than s (relative) in every one of
-      the periods k - 9 ... k is stopped after k periods (NOT_APPROACHING): it is not near a period-one
-      orbit, and to settle within ``periods`` it would have to be caught by one and contract fast;
+      its last 10 periods at k periods (the first check at or after k) is stopped there (NOT_APPROACHING):
+      it is not near a period-one orbit, and to settle within ``periods`` it would have to be caught by one
+      and contract fast;
     * ``near`` = (states, tol, stable): a run whose phase-0 state is within tol (relative to the known
       state) of one of the phase-0 states of the known solutions, closer in each of its last two periods,
       is stopped (NEAR_KNOWN) if ``stable(i)`` says that known solution i is stable (the run converges to it).
@@ -282,7 +283,7 @@ def integration_seed(integ, problem, omega, x0, v0, periods, n_fit=None, settle=
     done = 0
     while done < periods:
         n = min(SETTLE_CHUNK, periods - done)
-        # the states at the ends of the chunk's periods: the phase-0 log inside the chunk (~6 us a call less
+        # the states at the ends of the chunk's periods: the phase-0 log inside the chunk (~25 us a call less
         # than t_eval's dense output), the chunk's end; a log that misses one leaves them unknown (NaN: no test
         # below passes on them)
         t_start = integ.t
@@ -309,7 +310,7 @@ def integration_seed(integ, problem, omega, x0, v0, periods, n_fit=None, settle=
                     and _rel(Y[done], Y[done - 1]) <= 2.0 * step + SETTLE_TOL:
                 # the map contracts: what remains of the transient is below SETTLE_TOL
                 return _fit_period(integ, problem, omega, n_fit), done
-        if first_pass is not None and done == first_pass[0] and done < periods:
+        if first_pass is not None and done - n < first_pass[0] <= done < periods:   # once, at its end
             Z = Y[done - 10:done + 1]
             moved = np.abs(np.diff(Z, axis=0)).max(axis=1) / (1.0 + np.abs(Z[1:]).max(axis=1))
             if moved.min() > first_pass[1]:
