@@ -20,7 +20,7 @@ from .build_fmu import cmd_build_fmu
 from .console import UserError
 from .frf import cmd_frf
 from .map import cmd_map
-from .options import DEFAULT_R, explicit_options, _common, _omega_n_option, _param_options, _positive_float, _range_options, _si_options
+from .options import DEFAULT_R, DEFAULT_STATE_TOL, explicit_options, _common, _omega_n_option, _param_options, _positive_float, _range_options, _si_options
 from .outdir import _discard_if_unused, _discard_out, _made, _unlock_out
 from .progress import _run_command
 from .run import cmd_run
@@ -97,6 +97,10 @@ def build_parser():
     f.add_argument("--period-doubling-depth", type=int, default=0, metavar="K",
                    help="switch at every period doubling onto the period-2 branch, and so on to period 2^K "
                         "(0: period one only)")
+    f.add_argument("--state-tol", default=f"{DEFAULT_STATE_TOL:g}", metavar="TOL",
+                   help="tolerance on every point's state error (distance of the HBM state to the periodic orbit, "
+                        "dimensionless): R is doubled, up to 4 R, where a point exceeds it; 'off': every point at "
+                        f"--harmonics (default: {DEFAULT_STATE_TOL:g})")
     f.add_argument("--search", choices=("none", "default", "thorough"), default="default",
                    help="budget of the search for detached period-one branches (isolas, high-amplitude branches "
                         "not connected to the low-frequency end): none; default = time integration from 2 "
@@ -277,6 +281,9 @@ def build_parser():
                    help="run the curves on a Dask cluster, e.g. tcp://host:8786 (default: none, local)")
     y.add_argument("--harmonics", "-R", type=int, default=None, metavar="R",
                    help=f"harmonics R of the HBM solutions (default: {DEFAULT_R})")
+    y.add_argument("--state-tol", default=f"{DEFAULT_STATE_TOL:g}", metavar="TOL",
+                   help="tolerance on every point's state error, as for frf: R doubled, up to 4 R, where a point "
+                        f"exceeds it; 'off': every point at --harmonics (default: {DEFAULT_STATE_TOL:g})")
     y.add_argument("--no-resume", action="store_true", help="recompute curves already in DIR/curves")
     y.add_argument("--gear-pair", metavar="PAIR",
                    help="run the study around this SI gear pair instead of Table 1's baseline (a preset: paper-4.1, "

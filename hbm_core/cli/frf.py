@@ -35,6 +35,8 @@ def cmd_frf(args):
     checks.integer("--period-doubling-depth", args.period_doubling_depth, 0, 4)
     from ..frf.response import check_depth
     check_depth(args.period_doubling_depth, args.harmonics, "--period-doubling-depth")
+    from ..frf.adaptive import check_state_tol
+    state_tol = check_state_tol(args.state_tol, "--state-tol")
     settings = ContinuationSettings(ds_max=args.ds_max, dp_max=args.dp_max)
     _prepare_out(args.out)
     prog = Progress(args.quiet, "frf")
@@ -46,7 +48,8 @@ def cmd_frf(args):
     br = frequency_response(params, args.omega_min, args.omega_max, harmonics=args.harmonics,
                             n_samples=args.samples, aft=args.aft, direction=args.direction,
                             settings=settings, period_doubling_depth=args.period_doubling_depth,
-                            progress=_branch_progress(prog), search=args.search, record=record)
+                            progress=_branch_progress(prog), search=args.search, record=record,
+                            state_tol=state_tol)
     wall = time.perf_counter() - t0
     prog.done()
     br.to_json(os.path.join(args.out, "branch.json"))
@@ -85,4 +88,5 @@ def _frf_title(preset, br, extra=""):
     periods = sorted({sb.period for sb in br.subbranches})
     what = "period-one HBM" if not periods else \
         "HBM, period one and period " + ", ".join(str(q) for q in periods) + " (period doubling)"
-    return f"{preset}: {what} (R = {br.solver['harmonics']}){extra}"
+    R, top = br.solver["harmonics"], br.solver.get("harmonics_max", br.solver["harmonics"])
+    return f"{preset}: {what} (R = {R}{f'-{top}' if top != R else ''}){extra}"

@@ -48,6 +48,7 @@ def _positive_float(name):
 
 
 DEFAULT_R = 24   # = hbm.DEFAULT_R, written here so that --help imports no numerics (tests/test_cli_help.py)
+DEFAULT_STATE_TOL = 1e-4   # = frf.adaptive.DEFAULT_STATE_TOL, for the same reason
 
 
 _OMEGA = "dimensionless mesh frequency omega~ = mesh frequency / omega_n"

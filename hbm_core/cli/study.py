@@ -25,6 +25,8 @@ def cmd_study(args):
     if args.gear_pair is not None:   # the study around an SI gear pair instead of Table 1's baseline
         from .options import load_gear_pair_arg
         conv = load_gear_pair_arg(args.gear_pair).dimensionless()
+    from ..frf.adaptive import check_state_tol
+    state_tol = check_state_tol(args.state_tol, "--state-tol")
     _prepare_out(args.out)
     ex, close = studies.make_executor(args.workers, args.dask_scheduler)
     prog = Progress(args.quiet, f"study {args.name}")
@@ -36,7 +38,8 @@ def cmd_study(args):
         prog.say(args, f"  {k}/{n} {label} ({time.perf_counter() - t0:.1f} s)")
     try:
         results = studies.run_many(names, args.out, ex, harmonics=args.harmonics, resume=not args.no_resume,
-                                   progress=progress, subdirs=args.name == "all", gear_pair=conv)
+                                   progress=progress, subdirs=args.name == "all", gear_pair=conv,
+                                   state_tol=state_tol)
     except BaseException:
         close(abort=True)  # Ctrl-C or an error: the workers are stopped, not waited for
         raise

@@ -42,6 +42,7 @@ def check(params, omega_min=0.2, omega_max=2.5, R=None, **kw) -> ConvergenceRepo
     """Run the branch at R and 2R and compare the landmarks."""
     from ..hbm.problem import DEFAULT_R
     R = R or DEFAULT_R
+    kw.setdefault("state_tol", None)   # R against 2R everywhere: no adaptive harmonics in between
     a = frequency_response(params, omega_min, omega_max, harmonics=R, **kw)
     b = frequency_response(params, omega_min, omega_max, harmonics=2 * R, **kw)
     return compare_landmarks(a, b)

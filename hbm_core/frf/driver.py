@@ -12,6 +12,7 @@ import time
 import numpy as np
 
 from .. import __version__
+from . import adaptive
 from ..analysis import grazing
 from ..analysis.continuation import continuation, correct, solve_fixed, unit_tangent
 from ..analysis.landmarks import locate, sign_changes, test_values
@@ -46,7 +47,9 @@ class PointInfo:
             self._stab = self.ctx.analyzer.analyze(y0, self.omega, periods=p.period)
         return self._stab
 
-    def point(self, stability: bool = True) -> BranchPoint:
+    def point(self, stability: bool = True, R: int | None = None) -> BranchPoint:
+        """The BranchPoint of this solution; ``R``: its coefficients padded with zeros to R harmonics (a
+        branch whose points have different R stores them all at its highest, adaptive.pad)."""
         X = self.X
         rms = float(np.sqrt(0.5 * np.sum(X[1:] ** 2)))  # Parseval
         if stability:
@@ -54,13 +57,13 @@ class PointInfo:
             mu, stable, conv, err = st.multipliers, st.stable, st.polished, st.state_error
         else:
             mu, stable, conv, err = np.full(2, np.nan + 0j), False, False, float("nan")
-        X = X.copy()
+        X = X.copy() if R is None else adaptive.pad(X, R)
         # the graze distance is computed when it is read (a file is written, the validation asks), not
         # for every point: it locates the orbit's extrema again
         return BranchPoint(self.omega, X, float(X[0]), rms, float(math.hypot(X[0], rms)),
                            self.min_x, self.max_x, mu, stable, contact_state(self.min_x, self.max_x),
-                           self.ctx.problem.period, conv, functools.partial(graze_distance, self.ctx.problem, X),
-                           err)
+                           self.ctx.problem.period, conv, functools.partial(graze_distance, self.ctx.problem, self.X.copy()),
+                           err, self.ctx.problem.R)
 
 
 def graze_distance(problem, X) -> float:
@@ -82,12 +85,14 @@ def contact_kept(problem, min_x, max_x, margin=1e-6) -> bool:
 
 class Context:
     """What the tracing needs: the problem (a :class:`~hbm_core.hbm.contract.PeriodicProblem`), the
-    stability analyser of its model and the continuation settings."""
+    stability analyser of its model, the continuation settings and the tolerance on every point's state
+    error (``state_tol``, adaptive.refine in make_branch; None: every point at the problem's R)."""
 
-    __slots__ = ("problem", "analyzer", "settings")
+    __slots__ = ("problem", "analyzer", "settings", "state_tol")
 
-    def __init__(self, problem, analyzer, settings):
+    def __init__(self, problem, analyzer, settings, state_tol=None):
         self.problem, self.analyzer, self.settings = problem, analyzer, settings
+        self.state_tol = state_tol
 
 
 def trace(ctx, u_start, omega_min, omega_max, direction, orient=None, progress=None, stop=None, dp_max=None):
@@ -129,7 +134,8 @@ def trace(ctx, u_start, omega_min, omega_max, direction, orient=None, progress=N
             break
         key = (round(float(infos[-1].u[-1]), 9), round(float(pts[-1][-1]), 9))
         if key in seen_passages:
-            res.message += " (the branch returned to a grazing corner it had passed: a closed loop)"
+            res.message += (f" (the continuation came back to the grazing corner at omega = {key[0]:.6g} that it had "
+                            "passed before, and stopped there rather than go round again)")
             break
         seen_passages.add(key)
         npass += 1
@@ -155,7 +161,15 @@ def make_branch(ctx, infos, res, npass, params, events, stability, t_start, extr
     between them): no landmark is looked for there."""
     problem, settings, analyzer = ctx.problem, ctx.settings, ctx.analyzer
     t_cont = time.perf_counter()
-    points = [info.point(stability) for info in infos]
+    tol = ctx.state_tol if stability else None
+    refined = None
+    if tol is not None and infos:   # R raised where a point's state error exceeds the tolerance
+        infos, refined = adaptive.refine(ctx, infos, tol)
+    top = max((q.ctx.problem.R for q in infos), default=problem.R)
+    points = [info.point(stability, top if top != info.ctx.problem.R else None) for info in infos]
+    if tol is not None:
+        for p in points:
+            p.state_tol_met = bool(p.state_error <= tol) if np.isfinite(p.state_error) else None
     t_stab = time.perf_counter()
     evs = locate_events(ctx, infos, breaks) if (events and stability and len(infos) > 1) else []
     t_ev = time.perf_counter()
@@ -164,9 +178,13 @@ def make_branch(ctx, infos, res, npass, params, events, stability, t_start, extr
               "gauss_nodes": problem.rule.q, "newton_tol": settings.tol, "ds_max": settings.ds_max,
               "dp_max": settings.dp_max,
               "floquet": "shooting-polished orbit, event-located DOP853 variational integration",
-              "floquet_rtol": analyzer.integ.rtol, "version": __version__, **(extra or {})}
+              "floquet_rtol": analyzer.integ.rtol, "version": __version__,
+              "harmonics_max": top, "samples_max": (refined["samples_by_harmonics"][str(top)] if refined
+                                                    else problem.n_samples),
+              "state_tol": ctx.state_tol, **(extra or {})}
     stats = {"grazing_passages": npass, "steps": res.nsteps, "rejected": res.nrejected, "nfev": res.nfev,
              **(stats_extra or {}), "state_error": state_error_summary(points),
+             **({"state_tol": {k: v for k, v in refined.items() if k != "samples_by_harmonics"}} if refined else {}),
              "time_continuation_s": t_cont - t_start, "time_stability_s": t_stab - t_cont,
              "time_events_s": t_ev - t_stab, "time_total_s": t_ev - t_start}
     return Branch(params, solver, points, evs, res.success, res.message, stats)
@@ -268,27 +286,30 @@ def segments(breaks, n):
 def locate_events(ctx, infos, breaks=()) -> list:
     """Find sign changes of the test functions between consecutive points (not across ``breaks``) and
     locate each."""
-    prob, st = ctx.problem, ctx.settings
+    st = ctx.settings
     tests = [test_values(i) for i in infos]
-    w = np.ones(infos[0].u.size) if infos else None
     out = []
     breaks = set(breaks)
     for i in range(len(infos) - 1):
         if i in breaks:
             continue
-        a, b = infos[i], infos[i + 1]
         kinds = sign_changes(tests[i], tests[i + 1])
         if not kinds:
             continue
+        # between two points of different R (adaptive harmonics) the landmark is located with the higher
+        a, b = adaptive.lift(infos[i], infos[i + 1])
+        pctx = a.ctx
+        prob = pctx.problem
+        w = np.ones(a.u.size)
         chord = b.u - a.u
         d = chord / np.linalg.norm(chord)
 
-        def evaluate(tau, a=a, chord=chord, d=d):
+        def evaluate(tau, a=a, chord=chord, d=d, prob=prob, pctx=pctx, w=w):
             up = a.u + tau * chord
             u, J, _, ok, _, t = correct(prob.residual_u, up, d, w, st.tol, 2 * st.max_newton)
             if not ok:
                 return None
-            return PointInfo(ctx, u, J, t, tau=tau)  # tangent oriented from a to b
+            return PointInfo(pctx, u, J, t, tau=tau)  # tangent oriented from a to b
 
         found = []
         for kind in kinds:
@@ -302,7 +323,7 @@ def locate_events(ctx, infos, breaks=()) -> list:
                 uc = grazing.corner_between(prob, a.u, b.u, jump_levels(prob.model), st.tol)
                 if uc is not None:
                     _, Jc = prob.residual_u(uc)
-                    corner = PointInfo(ctx, uc, Jc, unit_tangent(Jc, chord, w))
+                    corner = PointInfo(pctx, uc, Jc, unit_tangent(Jc, chord, w))
             if not ok and corner is not None:
                 # the sign change is at the corner of a grazing point: the event is that point
                 X, rms = corner.X, float(np.sqrt(0.5 * np.sum(corner.X[1:] ** 2)))

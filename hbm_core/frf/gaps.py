@@ -17,6 +17,7 @@ import numpy as np
 from ..analysis import grazing
 from ..hbm.problem import newton
 from ..model.equation import jump_levels
+from .adaptive import pad
 
 #: frequencies inside the gap at which Newton is tried (from the chord and from either end)
 N_TRIES = 4
@@ -43,11 +44,12 @@ def explain_gap(ctx, br, tr, omega_min, omega_max) -> str | None:
     if b.omega == a.omega:
         return None
     prob = ctx.problem
+    bX = pad(b.X, prob.R)   # a detached point may hold more harmonics (adaptive R): the asked R's part
     lo, hi = sorted((a.omega, b.omega))
     found, shot = [], []
     for w in np.linspace(lo, hi, N_TRIES + 2)[1:-1]:
         s = (w - a.omega) / (b.omega - a.omega)
-        starts = (a.X + s * (b.X - a.X), a.X, b.X)
+        starts = (a.X + s * (bX - a.X), a.X, bX)
         for X0 in starts:
             r = newton(prob, X0, float(w), tol=ctx.settings.tol)
             if r.success and np.all(np.isfinite(r.X)):
@@ -72,7 +74,7 @@ def explain_gap(ctx, br, tr, omega_min, omega_max) -> str | None:
              "either end")
     levels = jump_levels(prob.model)
     ga = grazing.closest_graze(prob, a.X, levels) if levels.size else None
-    gb = grazing.closest_graze(prob, b.X, levels) if levels.size else None
+    gb = grazing.closest_graze(prob, bX, levels) if levels.size else None
     if ga is not None and gb is not None and max(abs(ga[0]), abs(gb[0])) < 1e-3:
         words += (f"; both ends are grazing points of the level x = {ga[1]:g}, where the forces jump (an extremum "
                   f"{abs(ga[0]):.1g} and {abs(gb[0]):.1g} from it): the period map is not smooth there (the time "

@@ -65,7 +65,8 @@ def rerun(sidecar, out=None, progress=None) -> Branch:
                             n_samples=s["samples"], aft=s["aft"], direction=s["direction"],
                             settings=ContinuationSettings(**s["continuation"]), events=s["events"],
                             stability=s["stability"], period_doubling_depth=s["period_doubling_depth"],
-                            progress=progress, search=s["search"], record=record)
+                            progress=progress, search=s["search"], record=record,
+                            state_tol=s.get("state_tol"))   # absent: written before adaptive harmonics, fixed R
     if out is not None:
         os.makedirs(out, exist_ok=True)
         br.to_json(os.path.join(out, "branch.json"))

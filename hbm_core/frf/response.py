@@ -22,6 +22,8 @@ from ..results import provenance
 from ..results.branch import Branch, PointRecord, record_points
 from . import driver
 from .perioddoubling import period_doubling_branches
+from . import adaptive
+from .adaptive import DEFAULT_STATE_TOL, check_state_tol, harmonics_of
 from .driver import Context, PointInfo
 
 
@@ -174,8 +176,13 @@ def trace_window(ctx, omega_min, omega_max, progress=None) -> WindowTrace:
                        f"{out.end:.6g}, below {win}: {back or res.message}; no part of the window is covered")
     else:
         where = "inside the window" if omega_min <= out.end <= omega_max else "outside the window"
+        reach = max(q.omega for q in traced) if traced else out.end
+        # the last point is where the continuation stopped; where it had gone further before (it turned back
+        # at a fold or a grazing corner), the words say so rather than suggest the branch ends lower
+        after = (f" after it had reached omega = {reach:.6g}" if reach > out.end + 1e-9 * max(1.0, abs(reach))
+                 else "")
         out.message = (f"not covered: the branch beyond omega = {out.end:.6g} ({where}), where the continuation "
-                       f"stopped: {back or res.message}; {win} is covered along the branch from omega = "
+                       f"stopped{after}: {back or res.message}; {win} is covered along the branch from omega = "
                        f"{out.start:.4g} up to there{segs}")
     return out
 
@@ -200,13 +207,17 @@ def frequency_response(params: Params, omega_min: float = 0.2, omega_max: float 
                        harmonics: int = DEFAULT_R, n_samples: int | None = None, aft: str = "exact",
                        direction: str = "up", settings: ContinuationSettings | None = None,
                        events: bool = True, stability: bool = True, period_doubling_depth: int = 0,
-                       progress=None, search: str = "default", record=None) -> Branch:
+                       progress=None, search: str = "default", record=None,
+                       state_tol: float | None = DEFAULT_STATE_TOL) -> Branch:
     """Period-one branch inside [omega_min, omega_max] with Floquet stability and located landmarks.
 
     Multi-term harmonic balance (``harmonics`` harmonics, alternating frequency-time scheme with the
     contact/separation crossings located exactly) and pseudo-arclength continuation through folds and
     grazing corners; Floquet multipliers at every point (polished by shooting); folds, period doublings,
-    Neimark-Sacker points, contact loss and double-sided impact located by bisection.
+    Neimark-Sacker points, contact loss and double-sided impact located by bisection. Where a point's
+    a-posteriori state error exceeds ``state_tol``, that point is solved again with R doubled (up to 4 R,
+    ``hbm_core.frf.adaptive``): every point says its R (``BranchPoint.harmonics``) and whether it meets the
+    tolerance (``BranchPoint.state_tol_met``).
 
     Any window gives every solution of the branch inside it, wherever it starts: the branch is traced from
     its linear low-frequency end over 0.2-2.5 joined with the window, and clipped to it. ``success`` is
@@ -250,6 +261,17 @@ def frequency_response(params: Params, omega_min: float = 0.2, omega_max: float 
         Extra columns of every point, computed as part of the run (``hbm_core.results.branch.PointRecord``,
         e.g. the SI columns of a gear pair, ``hbm_core.frf.nvh.SIColumns(conv)``): into ``Branch.columns``
         of the branch and of its sub- and detached branches, its settings into the provenance.
+    state_tol : float or None, optional
+        Tolerance on every period-one point's state error (``BranchPoint.state_error``: the distance of the
+        HBM state to the true periodic orbit, max norm over x and dx/dt, dimensionless), 1e-12 ... 1;
+        default 1e-4. A point above it is solved again at 2R, then 4R (``harmonics`` is the R asked, not
+        exceeding ``hbm_core.common.checks.MAX_HARMONICS``); a point still above it at that bound is flagged
+        (``state_tol_met`` False) and then ``success`` is False and ``message`` says where
+        (``stats["state_tol"]``: ``covered``, the window covered, and ``met``, the tolerance, apart).
+        ``None`` (or ``"off"``): every point at ``harmonics`` (today's fixed-R speed; ``state_tol_met`` None).
+        Needs ``stability`` (the estimate comes from the Floquet polish): without it the points stay at
+        ``harmonics`` (the message says so), and :func:`solutions_at` still applies it to the solutions it
+        returns. Period-2^K branches keep their R.
 
     Returns
     -------
@@ -261,7 +283,8 @@ def frequency_response(params: Params, omega_min: float = 0.2, omega_max: float 
     ------
     ParameterError
         For a parameter of the wrong type, NaN or out of range (the window, ``harmonics``,
-        ``n_samples``, ``aft``, ``direction``, ``period_doubling_depth``, ``settings``, ``record``).
+        ``n_samples``, ``aft``, ``direction``, ``period_doubling_depth``, ``settings``, ``record``,
+        ``state_tol``).
 
     See Also
     --------
@@ -307,11 +330,14 @@ def frequency_response(params: Params, omega_min: float = 0.2, omega_max: float 
             or not 0 <= period_doubling_depth <= 4:
         raise ParameterError("period_doubling_depth", period_doubling_depth, "must be an integer 0 ... 4")
     check_depth(period_doubling_depth, harmonics)
+    state_tol = check_state_tol(state_tol)
     settings = settings or ContinuationSettings()
     t_start = time.perf_counter()
     problem = HBMProblem(params, R=harmonics, n_samples=n_samples, aft=aft)
     analyzer = StabilityAnalyzer(problem.model)
-    ctx = Context(problem, analyzer, settings)
+    # make_branch applies the tolerance where there is stability (the state error); without it the points stay
+    # at the asked R, but solutions_at, which always computes stability, still applies it (solver["state_tol"])
+    ctx = Context(problem, analyzer, settings, state_tol)
     tr = trace_window(ctx, float(omega_min), float(omega_max), progress)
     infos, breaks = tr.infos, tr.breaks
     if direction == "down":
@@ -333,8 +359,21 @@ def frequency_response(params: Params, omega_min: float = 0.2, omega_max: float 
     gap = explain_gap(ctx, br, tr, omega_min, omega_max)
     if gap:
         br.message += "; " + gap
+    ones = br.period_one_branches()
+    adaptive.common_length(ones)     # one problem_for evaluates every point (X padded to the highest R)
     if br.points:   # the accuracy each point states, over every period-one curve found
-        br.message += "; " + driver.state_error_words([q for b in br.period_one_branches() for q in b.points])
+        pts = [q for b in ones for q in b.points]
+        br.message += "; " + driver.state_error_words(pts)
+        if state_tol is not None and not stability:
+            br.message += (f"; state_tol = {state_tol:.2g} not applied to the points (stability off, so no state "
+                           f"error): every point at R = {problem.R} (solutions_at applies it to its solutions)")
+        elif state_tol is not None:
+            br.message += "; " + adaptive.words(pts, ctx.state_tol, problem.R, adaptive.bound(problem))
+            met = not any(q.state_tol_met is False for q in pts)
+            st = br.stats.setdefault("state_tol", {"tol": state_tol})
+            st["covered"], st["met"] = bool(br.success), met   # coverage and tolerance apart (studies.runner)
+            if not met:
+                br.success = False   # success claims the tolerance: it was not met everywhere
     if period_doubling_depth and stability and events:
         # The period-2n branches inside a window can be born at doublings outside it (the baseline's period-2
         # branch over 0.657-1.805 crosses [0.8, 1.0]): they are switched onto from the period-one branch over
@@ -342,24 +381,27 @@ def frequency_response(params: Params, omega_min: float = 0.2, omega_max: float 
         lo, hi = min(omega_min, REFERENCE_RANGE[0]), max(omega_max, REFERENCE_RANGE[1])
         parent = br if (lo, hi) == (omega_min, omega_max) else frequency_response(
             params, lo, hi, harmonics=harmonics, n_samples=n_samples, aft=aft, settings=settings,
-            progress=progress, search="none")
+            progress=progress, search="none", state_tol=None)   # its period doublings only: at the asked R
         br.subbranches = period_doubling_branches(ctx, parent, period_doubling_depth, lo, hi, progress,
                                                   window=(omega_min, omega_max))
     from dataclasses import asdict
     br.provenance = provenance.collect(_call, {**br.solver, "continuation": asdict(settings), "events": events,
                                               "stability": stability,
                                               "period_doubling_depth": period_doubling_depth,
-                                              "search": search})
+                                              "search": search, "state_tol": state_tol})
     if record is not None:
         record_points(br, record)
     return br
 
 
 def problem_for(branch: Branch) -> HBMProblem:
-    """The HBM problem a branch was computed with (same harmonics, samples, AFT and period).
+    """The HBM problem of a branch's points (its highest R, ``solver["harmonics_max"]``, with its samples;
+    the branch's AFT and period).
 
     Its :meth:`~hbm_core.HBMProblem.orbit` gives the time history of a point from its coefficients:
-    x(phi) = ``problem_for(br).orbit(point.X, phi)`` at mesh phases phi = omega t.
+    x(phi) = ``problem_for(br).orbit(point.X, phi)`` at mesh phases phi = omega t. With adaptive harmonics
+    (``state_tol``) a point solved with fewer harmonics (``point.harmonics``) has zeros above them, so the
+    same problem evaluates every point.
 
     Parameters
     ----------
@@ -386,8 +428,15 @@ def problem_for(branch: Branch) -> HBMProblem:
     if not isinstance(branch, Branch):
         raise ParameterError("branch", type(branch).__name__, "must be a hbm_core.Branch")
     s = branch.solver
-    return HBMProblem(branch.params, R=s["harmonics"], n_samples=s["samples"], aft=s.get("aft", "exact"),
+    return HBMProblem(branch.params, R=s.get("harmonics_max", s["harmonics"]),
+                      n_samples=s.get("samples_max", s["samples"]), aft=s.get("aft", "exact"),
                       period=s.get("period", 1))
+
+
+def _distance(X, Y) -> float:
+    """max |X - Y| of two coefficient vectors, the shorter padded with zeros (adaptive.pad)."""
+    R = max(harmonics_of(X), harmonics_of(Y))
+    return float(np.max(np.abs(adaptive.pad(X, R) - adaptive.pad(Y, R))))
 
 
 def solutions_at(branch: Branch, omega: float, problem: HBMProblem | None = None,
@@ -396,7 +445,10 @@ def solutions_at(branch: Branch, omega: float, problem: HBMProblem | None = None
     order (the primary branch first).
 
     Each is corrected exactly onto omega (Newton from the coefficients interpolated between the two points
-    around it) and given its Floquet stability. Where the branch folds, there are several.
+    around it, with the higher R of the two, ``BranchPoint.harmonics``) and given its Floquet stability and
+    state error; where the branch was computed with a ``state_tol`` (with or without stability) and the error
+    exceeds it, R is doubled as in :func:`frequency_response`. Where the branch folds, there are several. Their ``X`` have the
+    branch's length (``problem_for(branch)`` evaluates them).
 
     Parameters
     ----------
@@ -405,7 +457,7 @@ def solutions_at(branch: Branch, omega: float, problem: HBMProblem | None = None
     omega : float
         Dimensionless mesh frequency inside the branch's window.
     problem : HBMProblem, optional
-        The branch's problem (default :func:`problem_for` of it).
+        The branch's problem (default :func:`problem_for` of it); used for the solutions at its R.
     analyzer : optional
         The stability analyser (default: one for the branch's model).
     tol : float, optional
@@ -441,9 +493,17 @@ def solutions_at(branch: Branch, omega: float, problem: HBMProblem | None = None
     if lo is not None and hi is not None and not (lo - 1e-12 * abs(lo) <= omega <= hi + 1e-12 * abs(hi)):
         raise ParameterError("omega", omega, f"is outside the branch's window [{lo:g}, {hi:g}] (compute the "
                                              "frequency response over a window that contains it)")
-    problem = problem or problem_for(branch)
+    top = problem_for(branch) if problem is None or problem.R != branch.solver.get("harmonics_max", problem.R) \
+        else problem
+    problem = problem or top
     analyzer = analyzer or StabilityAnalyzer(problem.model)
-    ctx = Context(problem, analyzer, None)
+    s_tol = branch.solver.get("state_tol")
+    base_R = int(branch.solver["harmonics"])
+    base = problem if problem.R == base_R else HBMProblem(
+        branch.params, R=base_R, n_samples=branch.solver["samples"], aft=problem.aft, period=problem.period)
+    settings = ContinuationSettings(tol=min(tol, ContinuationSettings().tol))   # the refinement's Newton
+    levels = adaptive.Levels(Context(base, analyzer, settings, s_tol))
+    levels.by_R.setdefault(problem.R, Context(problem, analyzer, settings, s_tol))
     out = []
     pairs = [(p, q) for b in branch.period_one_branches()   # detached too
              for p, q in zip(b.points[:-1], b.points[1:])]
@@ -451,10 +511,30 @@ def solutions_at(branch: Branch, omega: float, problem: HBMProblem | None = None
         if not ((a.omega - omega) * (b.omega - omega) <= 0.0 and a.omega != b.omega):
             continue
         s = (omega - a.omega) / (b.omega - a.omega)
-        r = newton(problem, a.X + s * (b.X - a.X), omega, tol=tol)
+        R = max(a.harmonics or top.R, b.harmonics or top.R)   # 0: a file without it, at the branch's R
+        # with a tolerance, each solution's R follows from its own state error, as the branch's points' did
+        # (from the asked R up), not from its neighbours': the same solution from two branches (a window and
+        # the full curve) has the same R; the pair's R if Newton does not converge at the asked one
+        r = None
+        for R_try in ((base_R, R) if s_tol is not None and R != base_R else (R,)):
+            ctx = levels.get(R_try)
+            r = newton(ctx.problem, adaptive.pad(a.X + s * (b.X - a.X), R_try), omega, tol=tol)
+            if r.success:
+                break
         if not r.success:
             continue
-        if any(np.max(np.abs(r.X - q.X)) < 1e-7 for q in out):
+        info = PointInfo(ctx, np.append(r.X, omega), None, None)
+        if s_tol is not None:
+            while info.stability.state_error > s_tol and info.ctx.problem.R < adaptive.bound(base):
+                q = adaptive.resolve(levels, info, 2 * info.ctx.problem.R)
+                if q is None:
+                    break
+                info = q
+        # the branch's length (problem_for(branch) evaluates it), longer where it was raised beyond the branch
+        pt = info.point(R=top.R if info.ctx.problem.R < top.R else None)
+        if any(_distance(pt.X, q.X) < 1e-7 for q in out):
             continue  # the same solution reached from both sides of a point
-        out.append(PointInfo(ctx, np.append(r.X, omega), None, None).point())
+        if s_tol is not None and np.isfinite(pt.state_error):   # solutions_at always has stability
+            pt.state_tol_met = bool(pt.state_error <= s_tol)
+        out.append(pt)
     return out

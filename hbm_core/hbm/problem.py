@@ -219,8 +219,11 @@ class HBMProblem(PeriodicProblem):
     # ------------------------------------------------------------------ orbit
     def orbit(self, X, phi, deriv: int = 0):
         """x (or its ``deriv``-th derivative with respect to the phase) of the coefficients ``X`` at the
-        phases ``phi`` (array; rad of the basis' period: for a period-one problem the mesh phase omega t)."""
-        return fourier.basis(phi, self.R, deriv) @ np.asarray(X)
+        phases ``phi`` (array; rad of the basis' period: for a period-one problem the mesh phase omega t).
+        ``X`` may hold another number of harmonics than the problem (2R' + 1 coefficients: a solution
+        solved again with more harmonics, frf.adaptive): its own are evaluated."""
+        X = np.asarray(X)
+        return fourier.basis(phi, (X.shape[0] - 1) // 2, deriv) @ X
 
     def state(self, X, omega, phi: float = 0.0) -> np.ndarray:
         """(x, dx/dt) of the HBM orbit at mesh phase phi (dt = dphi / omega; X in harmonics of omega/period)."""

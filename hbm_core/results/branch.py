@@ -6,8 +6,10 @@
 * ``solver``: harmonics, samples, tolerances, version, ...;
 * ``points``: ``{omega, mean, rms, rms_total, min_x, max_x, stable,
   multipliers: [[re, im], [re, im]], contact: "none"|"single"|"double", period, floquet_converged,
-  graze_distance, state_error}`` in branch order (``rms`` = RMS of x - mean; ``state_error``: the
-  a-posteriori distance of the HBM state to the periodic orbit, :class:`BranchPoint`);
+  graze_distance, state_error, harmonics, state_tol_met}`` in branch order (``rms`` = RMS of x - mean;
+  ``state_error``: the a-posteriori distance of the HBM state to the periodic orbit; ``harmonics``: the R
+  the point was solved with; ``state_tol_met``: its state error within the run's ``state_tol``, null
+  without one; :class:`BranchPoint`);
 * ``events``: ``{type, omega, ...}`` in branch order, ``type`` one of
   ``fold, period_doubling, neimark_sacker, contact_loss, double_sided_impact``;
 * ``detached``: period-one branches not connected to this one (isolas, high-amplitude branches), each
@@ -100,7 +102,7 @@ LANDMARK_KINDS = {k.name: k for k in (
 EVENT_TYPES = tuple(k.name for k in LANDMARK_KINDS.values() if k.type == k.name)
 CSV_COLUMNS = ("index", "omega", "mean", "rms", "rms_total", "min_x", "max_x", "stable",
                "mu1_re", "mu1_im", "mu2_re", "mu2_im", "contact", "period", "floquet_converged", "graze_distance",
-               "state_error", "branch")
+               "state_error", "harmonics", "state_tol_met", "branch")
 
 
 def contact_state(min_x: float, max_x: float) -> str:
@@ -123,7 +125,9 @@ class BranchPoint:
         Mesh frequency (units of omega_n).
     X : ndarray, shape (2R + 1,)
         Fourier coefficients of x (mean, then cos/sin pairs of harmonics 1..R of the branch's period);
-        ``problem_for(branch).orbit(X, phi)`` gives x at the mesh phases ``phi``.
+        ``problem_for(branch).orbit(X, phi)`` gives x at the mesh phases ``phi``. Every point of a branch
+        has the same length (R = ``branch.solver["harmonics_max"]``, the highest R of any point): a point
+        solved with fewer harmonics (``harmonics``) has zeros above them.
     mean : float
         Mean of x (half backlashes).
     rms : float
@@ -151,6 +155,12 @@ class BranchPoint:
         of the HBM state at phase 0 to the true periodic orbit's, from the shooting polish of the Floquet
         analysis (``hbm_core.analysis.stability``; first order where ``floquet_converged`` is False, NaN
         where stability was not computed). Below ~1e-9 it is the period map's accuracy, not the HBM's.
+    harmonics : int
+        The number of harmonics R this point was solved with (``frequency_response(..., state_tol=...)``
+        raises it where the state error exceeds the tolerance; 0: not known, a file written before).
+    state_tol_met : bool or None
+        ``state_error <= state_tol`` of the run; False where R reached its bound (or the refinement did not
+        converge) with the error still above it: the point is flagged; None without a tolerance.
 
     Examples
     --------
@@ -175,6 +185,8 @@ class BranchPoint:
     floquet_converged: bool = True   # the shooting polish reached the integrator's accuracy
     graze_distance: float = float("nan")  # nearest distance of an extremum of x to a switching level
     state_error: float = float("nan")     # |HBM state - periodic orbit| at phase 0, a posteriori
+    harmonics: int = 0                    # R this point was solved with (0: not known)
+    state_tol_met: bool | None = None     # state_error <= the run's state_tol (None: no tolerance)
 
     def to_dict(self, coefficients: bool = True) -> dict:
         d = {"omega": self.omega, "mean": self.mean, "rms": self.rms, "rms_total": self.rms_total,
@@ -182,7 +194,8 @@ class BranchPoint:
              "multipliers": [[float(m.real), float(m.imag)] for m in self.multipliers],
              "contact": self.contact, "period": int(self.period),
              "floquet_converged": bool(self.floquet_converged), "graze_distance": float(self.graze_distance),
-             "state_error": float(self.state_error)}
+             "state_error": float(self.state_error), "harmonics": int(self.harmonics),
+             "state_tol_met": None if self.state_tol_met is None else bool(self.state_tol_met)}
         if coefficients:
             d["coefficients"] = [float(c) for c in self.X]
         return d
@@ -193,7 +206,7 @@ class BranchPoint:
         return cls(d["omega"], np.array(d.get("coefficients", [])), d["mean"], d["rms"], d["rms_total"],
                    d["min_x"], d["max_x"], mu, d["stable"], d["contact"], d.get("period", 1),
                    d.get("floquet_converged", True), d.get("graze_distance", float("nan")),
-                   d.get("state_error", float("nan")))
+                   d.get("state_error", float("nan")), d.get("harmonics", 0), d.get("state_tol_met"))
 
 
 def _lazy_graze():
@@ -617,7 +630,8 @@ class Branch:
                 m = list(p.multipliers) + [complex(np.nan)] * (2 - len(p.multipliers))
                 w.writerow([i, f(p.omega), f(p.mean), f(p.rms), f(p.rms_total), f(p.min_x), f(p.max_x),
                             int(p.stable), f(m[0].real), f(m[0].imag), f(m[1].real), f(m[1].imag), p.contact,
-                            int(p.period), int(p.floquet_converged), f(p.graze_distance), f(p.state_error), k]
+                            int(p.period), int(p.floquet_converged), f(p.graze_distance), f(p.state_error), int(p.harmonics),
+                            "" if p.state_tol_met is None else int(p.state_tol_met), k]
                            + [f(c[i]) for c in cols])
         text = buf.getvalue()
         if path is not None:

@@ -80,27 +80,34 @@ def get(name: str) -> Study:
 
 
 # -- the work units (top level: picklable) ---------------------------------------------------------
-def signature(harmonics=None, base=None) -> str:
-    """What a cached curve depends on besides its changes: solver settings, version and, for a study around
-    a gear pair (``base``: its parameter set of Eq. 31), that parameter set."""
+def signature(harmonics=None, base=None, state_tol="default") -> str:
+    """What a cached curve depends on besides its changes: solver settings (with the tolerance of the adaptive
+    harmonics, ``state_tol``), version and, for a study around a gear pair (``base``: its parameter set of
+    Eq. 31), that parameter set."""
     from ..analysis.continuation import ContinuationSettings
     from ..hbm.problem import DEFAULT_R
     import dataclasses
+    if isinstance(state_tol, str) and state_tol == "default":
+        from ..frf.adaptive import DEFAULT_STATE_TOL as state_tol
     d = {"version": __version__, "harmonics": harmonics or DEFAULT_R,
          "continuation": dataclasses.asdict(ContinuationSettings()),
-         "detached_search": "default"}   # curves cached before it lack it
+         "detached_search": "default",   # curves cached before it lack it
+         "state_tol": state_tol}         # and this: curves cached at a fixed R are computed again
     if base:
         d["base"] = base
     return json.dumps(d, sort_keys=True)
 
 
-def compute_curve(changes: dict, omega_min: float, omega_max: float, harmonics: int | None = None) -> dict:
+def compute_curve(changes: dict, omega_min: float, omega_max: float, harmonics: int | None = None,
+                  state_tol="default") -> dict:
     """One branch with stability and landmarks, as the branch.json dictionary (``changes`` against Table 1;
-    a study around a gear pair passes its whole parameter set with the curve's changes on top)."""
+    a study around a gear pair passes its whole parameter set with the curve's changes on top; ``state_tol``:
+    frequency_response's, "default" its default)."""
     from ..frf.response import frequency_response
     from ..hbm.problem import DEFAULT_R
     p = baseline().replace(**changes)
-    br = frequency_response(p, omega_min, omega_max, harmonics=harmonics or DEFAULT_R)
+    kw = {} if isinstance(state_tol, str) and state_tol == "default" else {"state_tol": state_tol}
+    br = frequency_response(p, omega_min, omega_max, harmonics=harmonics or DEFAULT_R, **kw)
     d = br.to_dict()
     d.pop("provenance", None)   # the study's document has one record for all its curves (_write)
     return d
@@ -237,10 +244,11 @@ def _adopt_old_name(folder, label, ext, prefix=""):
 
 
 def run(name: str, out: str, executor: Executor | None = None, harmonics: int | None = None,
-        resume: bool = True, progress=None, plot: bool = True, notify=None, gear_pair=None) -> StudyResult:
+        resume: bool = True, progress=None, plot: bool = True, notify=None, gear_pair=None,
+        state_tol="default") -> StudyResult:
     """Compute a study into ``out`` (see the module docstring). Returns the StudyResult."""
     return run_many([name], out, executor, harmonics, resume, progress, plot, subdirs=False, notify=notify,
-                    gear_pair=gear_pair)[0]
+                    gear_pair=gear_pair, state_tol=state_tol)[0]
 
 
 def _warn(message: str):
@@ -294,7 +302,7 @@ def _check_sweep(sig):
 
 def run_many(names, out: str, executor: Executor | None = None, harmonics: int | None = None,
              resume: bool = True, progress=None, plot: bool = True, subdirs: bool = True, notify=None,
-             gear_pair=None) -> list:
+             gear_pair=None, state_tol="default") -> list:
     """Several studies at once: every curve is submitted before any is collected, so an executor with
     several workers stays busy across studies. With ``subdirs`` each study goes to ``out/<name>``.
     ``notify(message)`` hears of cached files that are damaged and recomputed (default: stderr).
@@ -302,7 +310,13 @@ def run_many(names, out: str, executor: Executor | None = None, harmonics: int |
     ``gear_pair`` (a hbm_core.model.physical.Conversion, ``GearPair.dimensionless()``): the study around
     that gear pair instead of Table 1's baseline. Each curve is the pair's parameter set of Eq. (31) with
     the curve's (dimensionless) changes on top, e.g. fig7's r_k; the CSVs gain the SI columns (rpm, DTE in
-    µm, force in N, ...) and the study's document records the gear pair."""
+    µm, force in N, ...) and the study's document records the gear pair.
+
+    ``state_tol``: the tolerance of frequency_response's adaptive harmonics for every curve ("default": its
+    default, 1e-4; None or "off": every point at ``harmonics``)."""
+    from ..frf.adaptive import DEFAULT_STATE_TOL, check_state_tol
+    state_tol = DEFAULT_STATE_TOL if isinstance(state_tol, str) and state_tol == "default" \
+        else check_state_tol(state_tol)
     if harmonics is not None:
         harmonics = checks.integer("harmonics", harmonics, 1, checks.MAX_HARMONICS)
     notify = notify or _warn
@@ -316,19 +330,19 @@ def run_many(names, out: str, executor: Executor | None = None, harmonics: int |
         if progress:
             progress(count[0], total, label)
     pend = [_submit(st, os.path.join(out, st.name) if subdirs else out, ex, harmonics, resume, notify, tick,
-                    gear_pair) for st in studies_]
+                    gear_pair, state_tol) for st in studies_]
     return [_collect(p, plot) for p in pend]
 
 
 def _submit(st: Study, out: str, ex: Executor, harmonics, resume, notify, tick=lambda label: None,
-            gear_pair=None) -> dict:
+            gear_pair=None, state_tol=None) -> dict:
     cdir = os.path.join(out, "curves")
     os.makedirs(cdir, exist_ok=True)
     for folder in (out, cdir):
         remove_stale(folder)  # temporary files of a run that was killed
     futures, records, errors = {}, {}, []
     base = _jsonable(gear_pair.params.to_dict()) if gear_pair is not None else {}
-    sig = signature(harmonics, base)
+    sig = signature(harmonics, base, state_tol)
     for c in st.curves:
         _adopt_old_name(cdir, c.label, ".json")
         path = os.path.join(cdir, _slug(c.label) + ".json")
@@ -337,7 +351,7 @@ def _submit(st: Study, out: str, ex: Executor, harmonics, resume, notify, tick=l
             records[c.label] = rec
             tick(c.label + " (reused)")
             continue
-        f = ex.submit(compute_curve, {**base, **c.changes}, st.omega_min, st.omega_max, harmonics)
+        f = ex.submit(compute_curve, {**base, **c.changes}, st.omega_min, st.omega_max, harmonics, state_tol)
         # saved the moment it finishes (an interrupted study keeps every finished curve)
         f.add_done_callback(_saver(c, cdir, sig, tick, errors))
         futures[c.label] = f
@@ -380,7 +394,11 @@ def _record(c: Curve, f: Future, sig: str) -> dict:
     except Exception as exc:  # reported with its parameters, not lost
         rec = {"label": c.label, "changes": _jsonable(c.changes), "status": "failed",
                "error": f"{type(exc).__name__}: {exc}", "signature": sig, "branch": None}
-    if rec["status"] == "ok" and not rec["branch"].get("success", True):
+    # a curve that covers its range but misses the state tolerance at some points (flagged, state_tol_met
+    # False; its message says where) is a complete curve of the study: its RMS converge much faster
+    st = (rec["branch"] or {}).get("stats", {}).get("state_tol", {}) if rec["status"] == "ok" else {}
+    if rec["status"] == "ok" and not rec["branch"].get("success", True) and not (st.get("covered") and
+                                                                                 not st.get("met")):
         rec["status"] = "incomplete"
         rec["error"] = rec["branch"].get("message", "")
     return rec

@@ -28,7 +28,8 @@ def hbm_vs_time_integration(branch_dict: dict, mu_max: float = 0.98, max_periods
     contact pattern)."""
     br = Branch.from_dict(branch_dict)
     s = br.solver
-    prob = HBMProblem(br.params, R=s["harmonics"], n_samples=s["samples"], aft=s.get("aft", "exact"))
+    prob = HBMProblem(br.params, R=s.get("harmonics_max", s["harmonics"]),   # every point's length
+                      n_samples=s.get("samples_max", s["samples"]), aft=s.get("aft", "exact"))
     it = Integrator(prob.model, rtol=1e-10, atol=1e-12)
     rows = []
     excluded = {"floquet_not_converged": 0, "grazing": 0}

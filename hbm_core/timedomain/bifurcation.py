@@ -103,9 +103,9 @@ def hbm_poincare(branch) -> list:
     """(omega, [x at phase 0 of each of the n mesh periods], stable) of every point of a period-n branch."""
     from ..hbm.fourier import trig_poly
     n = branch.period
-    R = branch.solver["harmonics"]
     out = []
     for p in branch.points:
         psi = 2 * np.pi * np.arange(n) / n
+        R = (len(p.X) - 1) // 2   # the point's own harmonics (adaptive R: the branch's highest)
         out.append((p.omega, list(map(float, trig_poly(psi, p.X, R)[0])), bool(p.stable)))
     return out

@@ -104,6 +104,9 @@ CASES = {
         lambda: hc.frequency_response(P, 0.2, 2.5, direction=np.array(["up", "down"])),
         lambda: hc.frequency_response(P, 0.2, 2.5, settings={"ds": 0.1}),
         lambda: hc.frequency_response(None, 0.2, 2.5),
+        lambda: hc.frequency_response(P, 0.2, 2.5, state_tol=0.0),
+        lambda: hc.frequency_response(P, 0.2, 2.5, state_tol="tight"),
+        lambda: hc.frequency_response(P, 0.2, 2.5, state_tol=NAN),
     ],
     "solutions_at": [
         lambda: hc.solutions_at(None, 0.6),

@@ -111,6 +111,17 @@ def test_default_harmonics_shown_in_help_is_the_solver_default():
     assert cli.DEFAULT_R == DEFAULT_R
 
 
+def test_default_state_tol_shown_in_help_is_the_library_default():
+    from hbm_core.cli.options import DEFAULT_STATE_TOL
+    from hbm_core.frf.adaptive import DEFAULT_STATE_TOL as lib
+    from hbm_core.frf.response import frequency_response
+    import inspect
+    assert DEFAULT_STATE_TOL == lib == inspect.signature(frequency_response).parameters["state_tol"].default
+    act = next(a for a in cli.build_parser()._subparsers._group_actions[0].choices["frf"]._actions
+               if "--state-tol" in a.option_strings)
+    assert f"default: {lib:g}" in act.help and float(act.default) == lib
+
+
 def test_help_and_import_load_no_numerics():
     """`hbm-core --help` and `import hbm_core` import no numpy/scipy/numba/matplotlib/fmpy/dask (they cost
     0.6 s at every start: benchmarks/bench_startup.py); the names of the package are still there."""

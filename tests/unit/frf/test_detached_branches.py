@@ -8,6 +8,7 @@ import numpy as np
 import pytest
 
 import hbm_core as hc
+from hbm_core.frf.adaptive import pad
 from hbm_core.common.errors import ParameterError
 from hbm_core.frf.response import frequency_response, solutions_at
 from hbm_core.hbm.fourier import basis
@@ -236,7 +237,14 @@ def test_random_sets_time_integration_finds_no_period_one_attractor_the_response
             X[0] *= 0.5
             nr = newton(prob, X, w)
             assert nr.success, (seed, w, rms)
-            assert any(np.max(np.abs(nr.X - s.X)) < 1e-6 for s in sols), (seed, w, rms, [s.rms for s in sols])
+            # each solution at its own R (solutions_at raises R to the state tolerance): Newton there from the
+            # attractor's coefficients
+            near = []
+            for s in sols:
+                ps = prob if s.harmonics in (0, prob.R) else HBMProblem(p, R=s.harmonics)
+                ns = nr if ps is prob else newton(ps, pad(nr.X, ps.R), w)
+                near.append(ns.success and np.max(np.abs(ns.X - pad(s.X, ps.R))) < 1e-6)
+            assert any(near), (seed, w, rms, [s.rms for s in sols])
 
 
 # -- the FMU's HBM start chooses among all branches ----------------------------------------------------

@@ -82,3 +82,42 @@ def test_a_gap_with_solutions_inside_says_where_newton_converged(baseline_branch
     words = explain_gap(ctx, host, tr, 0.2, 2.5)
     assert words.startswith(f"between the primary branch's end at omega = {a.omega:.6g}")
     assert "Newton from the chord converged at omega = " in words and "gap between" not in words
+
+
+@pytest.mark.slow
+def test_at_R_48_the_message_names_where_the_points_end():
+    """The primary's words at R = 48 (fixed): a helper saw "the branch beyond omega = 0.367687" and "(... a closed
+    loop)" there while the points reached 0.4885; the message must name the end the points reach, and the gap."""
+    br = hc.frequency_response(hc.baseline().replace(**GAP_SET), 0.2, 2.5, harmonics=48, state_tol=None)
+    m = br.message
+    end = br.points[-1].omega
+    assert 0.4885 < end < 0.4886 and max(br.omega) == end
+    assert m.startswith(f"not covered: the branch beyond omega = {end:.6g} (inside the window)"), m[:200]
+    assert "came back to the grazing corner" not in m and "after it had reached" not in m
+    assert f"gap between omega = {end:.6g} and " in m
+
+
+def test_a_trace_that_turned_back_says_how_far_it_had_reached(baseline_branch, monkeypatch):
+    """What a helper saw at R = 48 on an earlier version of this set: the continuation went up to 0.4885, came
+    back down through a grazing corner it had passed and stopped at 0.367687, and the message said only "the
+    branch beyond omega = 0.367687" (and "a closed loop"). Its words now say where the continuation had reached
+    before it stopped (a trace made by hand from the baseline's points: up to 0.48, back down to 0.37)."""
+    from hbm_core.analysis.continuation import ContinuationResult, ContinuationSettings
+    from hbm_core.analysis.stability import StabilityAnalyzer
+    from hbm_core.frf import response
+    from hbm_core.frf.adaptive import pad
+    from hbm_core.frf.driver import Context, PointInfo
+    prob = hc.HBMProblem(hc.baseline())
+    ctx = Context(prob, StabilityAnalyzer(prob.model), ContinuationSettings())
+    pts = [q for q in baseline_branch.points if q.harmonics == 24]
+    up = [q for q in pts if q.omega <= 0.48 and pts.index(q) < 60]
+    down = [q for q in reversed(up) if q.omega >= 0.37]
+    infos = [PointInfo(ctx, np.append(pad(q.X, 24), q.omega), None, None) for q in up + down[1:]]
+    res = ContinuationResult(success=False, message="step size below ds_min = 1e-07 at p = 0.37 (corrector did not "
+                             "converge)", nsteps=len(infos), nrejected=0, nfev=0)
+    monkeypatch.setattr(response.driver, "trace", lambda *a, **k: (infos, res, 0))
+    tr = response.trace_window(ctx, 0.2, 2.5)
+    top = max(q.omega for q in infos)
+    assert top > 0.45 and infos[-1].omega < 0.38
+    assert tr.message.startswith(f"not covered: the branch beyond omega = {infos[-1].omega:.6g} (inside the window), "
+                                 f"where the continuation stopped after it had reached omega = {top:.6g}: "), tr.message

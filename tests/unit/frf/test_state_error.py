@@ -16,6 +16,7 @@ import pytest
 from scipy.integrate import solve_ivp
 
 import hbm_core as hc
+from hbm_core.frf.adaptive import DEFAULT_STATE_TOL
 from hbm_core.frf.response import problem_for
 from hbm_core.model.equation import excitation
 
@@ -73,10 +74,14 @@ def true_distance(prob, q):
     return float(np.max(np.abs(shoot(prob.model, y, q.omega) - y)))
 
 
-def check_within_3(prob, points):
+def check_within_3(prob, points, tol=DEFAULT_STATE_TOL):
+    """The estimate within 3 of the true distance; with a tolerance (the branches' default), the true distance
+    within it (issue 32's check of the adaptive harmonics: the shooting decides, not the estimate)."""
     for q in points:
         true = true_distance(prob, q)
         assert 1e-9 < true and true / 3 <= q.state_error <= 3 * true, (q.omega, q.contact, q.state_error, true)
+        if tol is not None:
+            assert q.state_tol_met and true <= tol, (q.omega, q.contact, q.harmonics, q.state_error, true)
 
 
 @pytest.fixture(scope="module")
@@ -125,9 +130,16 @@ def random_sets(n, seed=32):
 def test_state_error_on_random_sets_is_within_3_of_independent_shooting(baseline_branch):
     """Three orbits on each of four random sets, impacting, away from folds (|mu - 1| > 0.1: there the period
     map's fixed point is ill-conditioned for both): 1e-7 ... 7e-4 off, the estimate within 3 of it; and the
-    baseline's other impacting orbits at 0.466, 0.6, 0.983 and 1.3."""
+    baseline's other impacting orbits at 0.466, 0.6, 0.983 and 1.3; with the default state_tol every one of
+    them is within it of the shooting. The issue's orbits at R = 24 (state_tol off), 1e-4 ... 6e-4 off, the
+    estimate within 3 of that too."""
     check_within_3(problem_for(baseline_branch), [q for w in (0.466, 0.6, 0.983, 1.3)
                                                   for q in hc.solutions_at(baseline_branch, w) if q.contact != "none"])
+    fixed = hc.frequency_response(hc.baseline(), 0.2, 2.5, search="none", events=False, state_tol=None)
+    # the issue's six impacting orbits (0.466: two, 0.807: three, 0.983: one), 4e-5 ... 5e-4 off at R = 24
+    at24 = [q for w in (0.466, 0.807, 0.983) for q in hc.solutions_at(fixed, w) if q.contact != "none"]
+    assert len(at24) == 6 and {q.harmonics for q in at24} == {24} and max(q.state_error for q in at24) > 1e-4
+    check_within_3(problem_for(fixed), at24, tol=None)
     for p in random_sets(4):
         br = hc.frequency_response(p, 0.3, 1.6, search="none", events=False)
         pts = [q for q in br.points if q.contact != "none" and q.floquet_converged

@@ -241,7 +241,9 @@ def test_any_window_on_any_parameter_set_has_the_full_curves_solutions(f, asym, 
     b = min(2.5, a + width)
     full = hc.frequency_response(p, 0.2, 2.5, stability=False)
     assume(full.success)             # a stalled full curve is no reference (its failure is reported, tested above)
-    br = hc.frequency_response(p, a, b)
+    # the same R on both sides (the reference has no stability, so no state tolerance): the window's logic,
+    # not the adaptive harmonics (those: the baseline's windows above, with the tolerance on both sides)
+    br = hc.frequency_response(p, a, b, state_tol=None)
     assert br.success, br.message
     assert br.omega.min() == a and br.omega.max() == b
     folds = np.concatenate((turning_omegas(full), turning_omegas(br)))

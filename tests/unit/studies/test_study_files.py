@@ -53,3 +53,16 @@ def test_a_study_on_a_full_disk_is_one_line_without_callback_tracebacks(tmp_path
     err = capsys.readouterr().err
     assert "exception calling callback" not in err + caplog.text and "Traceback" not in err, err
     assert len(err.strip().splitlines()) == 1 and "No space left on device" in err, err
+
+
+def test_a_curve_missing_only_the_state_tolerance_is_complete_one_not_covered_is_not():
+    """r_p = r_g = 0.85 of fig5 covers its range but one point (a grazing at 0.4907) stays at 2.9e-4 at R = 96:
+    success is False (the tolerance was not met), yet the study's curve is complete; a curve not covered stays
+    incomplete."""
+    from concurrent.futures import Future
+    from hbm_core.studies import runner
+    c = runner.get("fig5").curves[0]
+    for covered, status in ((True, "ok"), (False, "incomplete")):
+        f = Future()
+        f.set_result({"success": False, "message": "m", "stats": {"state_tol": {"covered": covered, "met": False}}})
+        assert runner._record(c, f, "S")["status"] == status
