@@ -43,9 +43,12 @@ def test_continuation_terminates_and_every_point_solves_the_hbm(d):
     br = hc.frequency_response(p, 0.35, 1.0, settings=cs)
     assert br.stats["steps"] + br.stats["rejected"] <= cs.max_steps * 3  # bounded (restarts after passages)
     assert br.success or br.message  # a result, or a clear reason
-    prob = HBMProblem(p)
-    for q in br.points:
-        assert np.max(np.abs(prob.residual(q.X, q.omega, jac=False))) < 1e-9
+    probs = {}
+    for q in br.points:   # each point solves the HBM at its own R (adaptive harmonics: X padded to the top R)
+        R = q.harmonics or br.solver["harmonics"]
+        prob = probs.setdefault(R, HBMProblem(p, R=R))
+        assert not np.any(np.asarray(q.X)[2 * R + 1:])
+        assert np.max(np.abs(prob.residual(np.asarray(q.X)[:2 * R + 1], q.omega, jac=False))) < 1e-9
         vals = [q.omega, q.mean, q.rms, q.rms_total, q.min_x, q.max_x]
         assert all(math.isfinite(v) for v in vals)
         assert np.all(np.isfinite(q.multipliers))
