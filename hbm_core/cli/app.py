@@ -2,7 +2,9 @@
 
 Exit codes: 0 success; 1 a computation that ran but did not succeed (e.g. the
 continuation stalled; the partial result is still written); 2 bad input, with
-one line on stderr naming the problem.
+one line on stderr naming the problem. A frequency response that covers its
+window but misses --state-tol at some points is a success (exit 0): those
+points are flagged (state_tol_met 0) and named in the output.
 """
 
 from __future__ import annotations

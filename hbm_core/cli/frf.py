@@ -6,7 +6,7 @@ import os
 import time
 
 from ..common.errors import ParameterError
-from .console import _fail, _n, _plain, _say
+from .console import _fail, _n, _plain, _say, _state_tol_line
 from .options import gear_pair_from_args, gear_pair_label
 from .outdir import _prepare_out
 from .progress import Progress, _branch_progress, _compile_note, _compiled
@@ -78,6 +78,9 @@ def cmd_frf(args):
         _say(args, f"detached period-one branch: {len(db.points)} points ({_plain(db.message)})")
     if br.subbranches:
         _say(args, f"{_n(len(br.subbranches), 'period-doubling sub-branch', 'period-doubling sub-branches')} in {wall - t1:.2f} s; total {wall:.2f} s")
+    line = _state_tol_line(br)
+    if line:
+        _say(args, line)
     _say(args, f"wrote {args.out}/branch.json, branch.csv" + (", frf.png" if args.plot else ""))
     if not br.success:
         _fail(f"the frequency response did not complete: {br.message}")

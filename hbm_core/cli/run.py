@@ -7,7 +7,7 @@ import time
 
 from ..common.errors import ParameterError
 from .build_fmu import _BackgroundBuild
-from .console import _fail, _n, _plain, _say
+from .console import _fail, _n, _plain, _say, _state_tol_line
 from .csvout import _records_csv
 from .frf import _frf_title
 from .options import gear_pair_from_args, gear_pair_label
@@ -142,6 +142,8 @@ def cmd_run(args):
     from ..results import provenance
     write_text(os.path.join(args.out, "summary.md"), text + "\n" + provenance.markdown(br.provenance))
     _say(args, text)
+    if _state_tol_line(br):
+        _say(args, _state_tol_line(br))
     if not br.success:
         _fail(f"the frequency response did not complete: {br.message}")
     return 0 if br.success and not problems and not failed else 1

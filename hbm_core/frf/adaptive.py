@@ -182,16 +182,37 @@ def words(points, tol, base, top) -> str:
     raised = ", ".join(f"{by[R]} at R = {R}" for R in sorted(by) if R != base)
     out = f"state_tol = {tol:.2g}: " + (f"R raised from {base} where the state error exceeded it ({raised})"
                                         if raised else f"no point raised (every point at R = {base})")
-    bad = [p for p in points if p.state_tol_met is False]
+    return out + unmet_words(points, f"with R at its bound {top} or its Newton not converging there")
+
+
+def unmet_words(points, why: str) -> str:
+    """"; NOT met at N points (where, by how much) ``why``" for the points of ``points`` flagged
+    (``state_tol_met`` False), and how many were not checked (no state error); "" where there are none."""
+    out = ""
+    bad = sorted((p for p in points if p.state_tol_met is False), key=lambda p: p.omega)
     if bad:
-        w = sorted(p.omega for p in bad)
-        out += (f"; NOT met at {len(bad)} point{'s' if len(bad) > 1 else ''} (state_tol_met False, omega "
-                f"{w[0]:.6g}-{w[-1]:.6g}, state error up to {max(p.state_error for p in bad):.2g}) with R at its "
-                f"bound {top} or its Newton not converging there")
+        where = (", ".join(f"{p.omega:.6g} (state error {p.state_error:.2g})" for p in bad) if len(bad) <= 4 else
+                 f"{bad[0].omega:.6g}-{bad[-1].omega:.6g}, state error up to {max(p.state_error for p in bad):.2g}")
+        out += (f"; NOT met at {len(bad)} point{'s' if len(bad) > 1 else ''} (state_tol_met False; omega "
+                f"{where}) {why}")
     nan = sum(1 for p in points if p.state_tol_met is None)
     if nan:
         out += f"; {nan} point{'s' if nan > 1 else ''} without a state error (its period map failed): not checked"
     return out
+
+
+def check_points(branch, tol) -> None:
+    """Flag each point of ``branch`` (a period-2^K sub-branch, whose R is not raised) against ``tol``
+    (``state_tol_met``; None without a state error), record it in ``stats["state_tol"]`` and say it in the
+    branch's message."""
+    for p in branch.points:
+        p.state_tol_met = bool(p.state_error <= tol) if np.isfinite(p.state_error) else None
+    met = not any(p.state_tol_met is False for p in branch.points)
+    branch.stats["state_tol"] = {"tol": float(tol), "met": met, "raised": False}
+    if branch.points:
+        branch.message += (f"; state_tol = {tol:.2g}: checked, not raised (period-{branch.period} branches keep "
+                           f"R = {branch.solver['harmonics']})"
+                           + unmet_words(branch.points, "at that R"))
 
 
 def common_length(branches) -> None:

@@ -221,7 +221,8 @@ def frequency_response(params: Params, omega_min: float = 0.2, omega_max: float 
 
     Any window gives every solution of the branch inside it, wherever it starts: the branch is traced from
     its linear low-frequency end over 0.2-2.5 joined with the window, and clipped to it. ``success`` is
-    True only if the whole window was covered, else ``message`` says what was not. Where the branch leaves
+    True only if the whole window was covered, else ``message`` says what was not; whether every point met
+    ``state_tol`` is ``Branch.state_tol_met``, separately. Where the branch leaves
     the window and comes back, the points form segments (``stats["segments"]``, index ranges; no landmark is
     looked for between segments).
 
@@ -266,12 +267,15 @@ def frequency_response(params: Params, omega_min: float = 0.2, omega_max: float 
         HBM state to the true periodic orbit, max norm over x and dx/dt, dimensionless), 1e-12 ... 1;
         default 1e-4. A point above it is solved again at 2R, then 4R (``harmonics`` is the R asked, not
         exceeding ``hbm_core.common.checks.MAX_HARMONICS``); a point still above it at that bound is flagged
-        (``state_tol_met`` False) and then ``success`` is False and ``message`` says where
-        (``stats["state_tol"]``: ``covered``, the window covered, and ``met``, the tolerance, apart).
+        (``state_tol_met`` False) and ``message`` names it (where, and its state error). The tolerance is a
+        verdict of its own, ``Branch.state_tol_met`` (also ``stats["state_tol"]["met"]``), apart from
+        ``success``, which stays coverage: such a point is reported, not missed (typically a grazing orbit,
+        whose HBM converges slowest). Period-2^K sub-branches keep their R; their points are checked
+        against the tolerance (``state_tol_met``) and count in ``Branch.state_tol_met``.
         ``None`` (or ``"off"``): every point at ``harmonics`` (today's fixed-R speed; ``state_tol_met`` None).
         Needs ``stability`` (the estimate comes from the Floquet polish): without it the points stay at
         ``harmonics`` (the message says so), and :func:`solutions_at` still applies it to the solutions it
-        returns. Period-2^K branches keep their R.
+        returns.
 
     Returns
     -------
@@ -369,11 +373,6 @@ def frequency_response(params: Params, omega_min: float = 0.2, omega_max: float 
                            f"error): every point at R = {problem.R} (solutions_at applies it to its solutions)")
         elif state_tol is not None:
             br.message += "; " + adaptive.words(pts, ctx.state_tol, problem.R, adaptive.bound(problem))
-            met = not any(q.state_tol_met is False for q in pts)
-            st = br.stats.setdefault("state_tol", {"tol": state_tol})
-            st["covered"], st["met"] = bool(br.success), met   # coverage and tolerance apart (studies.runner)
-            if not met:
-                br.success = False   # success claims the tolerance: it was not met everywhere
     if period_doubling_depth and stability and events:
         # The period-2n branches inside a window can be born at doublings outside it (the baseline's period-2
         # branch over 0.657-1.805 crosses [0.8, 1.0]): they are switched onto from the period-one branch over
@@ -384,6 +383,17 @@ def frequency_response(params: Params, omega_min: float = 0.2, omega_max: float 
             progress=progress, search="none", state_tol=None)   # its period doublings only: at the asked R
         br.subbranches = period_doubling_branches(ctx, parent, period_doubling_depth, lo, hi, progress,
                                                   window=(omega_min, omega_max))
+        if state_tol is not None:   # their R stays 2^K R: each point is checked against the tolerance, not raised
+            for sb in br.subbranches:
+                adaptive.check_points(sb, state_tol)
+            n = sum(p.state_tol_met is False for sb in br.subbranches for p in sb.points)
+            if n:
+                br.message += (f"; state_tol = {state_tol:.2g} NOT met at {n} point{'s' if n > 1 else ''} of the "
+                               "period-doubling sub-branches (their R is not raised; each one's message says where)")
+    if state_tol is not None and stability and br.points:
+        # success is coverage (nothing missed); the tolerance is a separate verdict (Branch.state_tol_met):
+        # a point left above it at the bound is reported (state_tol_met False, named in the message), not missed
+        br.stats.setdefault("state_tol", {"tol": state_tol})["met"] = bool(br.state_tol_met)
     from dataclasses import asdict
     br.provenance = provenance.collect(_call, {**br.solver, "continuation": asdict(settings), "events": events,
                                               "stability": stability,

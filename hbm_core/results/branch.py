@@ -105,6 +105,11 @@ CSV_COLUMNS = ("index", "omega", "mean", "rms", "rms_total", "min_x", "max_x", "
                "state_error", "harmonics", "state_tol_met", "branch")
 
 
+def _flag(v) -> str | int:
+    """A bool or None as a plain CSV number: 1, 0, or nan (not checked: no tolerance or no state error)."""
+    return "nan" if v is None else int(v)
+
+
 def contact_state(min_x: float, max_x: float) -> str:
     """'none': never leaves one flank (or never touches); 'single': leaves the drive flank without
     reaching the coast flank (single-sided impact); 'double': reaches both (double-sided impact)."""
@@ -324,7 +329,8 @@ class Branch:
     events : list of Event
         The located landmarks in branch order.
     success : bool
-        True if the whole window was covered.
+        True if the whole window was covered (nothing missed). It does not depend on the tolerance of the
+        adaptive harmonics: see ``state_tol_met``.
     message : str
         What was covered, or what was not and why.
     stats : dict
@@ -454,6 +460,17 @@ class Branch:
         return [e for e in self.events if e.type == kind]
 
     # -- I/O ------------------------------------------------------------------------------
+    @property
+    def state_tol_met(self) -> bool | None:
+        """Whether every point of the branch, its sub-branches and its detached branches meets the run's
+        ``state_tol`` (``BranchPoint.state_tol_met`` not False anywhere); None where no point was checked (no
+        tolerance, or no stability). A separate verdict from ``success`` (coverage): a point left above the
+        tolerance with R at its bound is reported (flagged, named in ``message``), not missed."""
+        flags = [p.state_tol_met for b in self.all_branches() for p in b.points]
+        if all(f is None for f in flags):
+            return None
+        return not any(f is False for f in flags)
+
     @property
     def period(self) -> int:
         """The period of the branch's solutions in mesh periods (1, 2, 4, ...)."""
@@ -601,7 +618,9 @@ class Branch:
         One row per point of this branch (``branch`` 0) and of each period-n sub-branch (``branch`` k =
         the k-th entry of ``subbranches`` + ``detached`` in branch.json), with its ``period``; plain numbers. The
         columns are ``hbm_core.results.branch.CSV_COLUMNS``. With ``path``, the provenance goes into a sidecar
-        ``<path>.provenance.json`` (so the CSV stays plain for csv, numpy and pandas readers).
+        ``<path>.provenance.json`` (so the CSV stays plain for csv, numpy and pandas readers). Every column
+        but ``contact`` is a number: ``state_tol_met`` is 1, 0, or nan where nothing was checked (no
+        tolerance, or no state error: stability off).
 
         Parameters
         ----------
@@ -631,7 +650,7 @@ class Branch:
                 w.writerow([i, f(p.omega), f(p.mean), f(p.rms), f(p.rms_total), f(p.min_x), f(p.max_x),
                             int(p.stable), f(m[0].real), f(m[0].imag), f(m[1].real), f(m[1].imag), p.contact,
                             int(p.period), int(p.floquet_converged), f(p.graze_distance), f(p.state_error), int(p.harmonics),
-                            "" if p.state_tol_met is None else int(p.state_tol_met), k]
+                            _flag(p.state_tol_met), k]
                            + [f(c[i]) for c in cols])
         text = buf.getvalue()
         if path is not None:

@@ -394,11 +394,9 @@ def _record(c: Curve, f: Future, sig: str) -> dict:
     except Exception as exc:  # reported with its parameters, not lost
         rec = {"label": c.label, "changes": _jsonable(c.changes), "status": "failed",
                "error": f"{type(exc).__name__}: {exc}", "signature": sig, "branch": None}
-    # a curve that covers its range but misses the state tolerance at some points (flagged, state_tol_met
-    # False; its message says where) is a complete curve of the study: its RMS converge much faster
-    st = (rec["branch"] or {}).get("stats", {}).get("state_tol", {}) if rec["status"] == "ok" else {}
-    if rec["status"] == "ok" and not rec["branch"].get("success", True) and not (st.get("covered") and
-                                                                                 not st.get("met")):
+    # success is coverage: a curve that misses the state tolerance at some points (flagged, state_tol_met
+    # False, stats["state_tol"]["met"] False; its message says where) is a complete curve of the study
+    if rec["status"] == "ok" and not rec["branch"].get("success", True):
         rec["status"] = "incomplete"
         rec["error"] = rec["branch"].get("message", "")
     return rec

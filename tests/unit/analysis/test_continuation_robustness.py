@@ -17,9 +17,12 @@ def test_full_range_without_stalling(kw):
     assert br.success, br.message
     w = br.omega
     assert w[0] == pytest.approx(0.2) and w[-1] == pytest.approx(2.5)
-    prob = HBMProblem(p, R=br.solver["harmonics"])
-    for pt in br.points:
-        assert np.max(np.abs(prob.residual(pt.X, pt.omega, jac=False))) < 1e-9
+    probs = {}
+    for pt in br.points:   # each point solves the HBM at its own R (adaptive harmonics: X padded to the top R)
+        R = pt.harmonics
+        prob = probs.setdefault(R, HBMProblem(p, R=R))
+        assert R >= br.solver["harmonics"] and not np.any(pt.X[2 * R + 1:])
+        assert np.max(np.abs(prob.residual(pt.X[:2 * R + 1], pt.omega, jac=False))) < 1e-9
     # every located landmark is flagged as located
     assert all(e.located for e in br.events), [e for e in br.events if not e.located]
     if "r_p" in kw:

@@ -35,8 +35,10 @@ def test_the_gap_of_a_pure_cosine_is_its_closed_form():
 @pytest.fixture(scope="module")
 def corner():
     """Branch points that bracket the contact-loss corner (min x 1e-7 or more from the level on either side:
-    the traced branch also holds the grazing orbit itself), the one before, the problem and its levels."""
-    br = hc.frequency_response(P, 0.45, 0.52)
+    the traced branch also holds the grazing orbit itself), the one before, the problem and its levels. At a
+    fixed R = 24 (state_tol off): these tests locate the corner of the R = 24 HBM between two of its points,
+    which adaptive harmonics would give different R."""
+    br = hc.frequency_response(P, 0.45, 0.52, state_tol=None)
     assert br.success, br.message
     prob = HBMProblem(P, R=br.solver["harmonics"])
     levels = jump_levels(prob.model)

@@ -9,7 +9,7 @@ import pytest
 
 from hbm_core.analysis import landmarks
 from hbm_core.analysis.landmarks import locate, sign_changes
-from hbm_core.hbm.problem import HBMProblem
+from hbm_core.hbm.problem import HBMProblem, newton
 from hbm_core.results.branch import EVENT_TYPES
 
 
@@ -92,7 +92,6 @@ def test_the_baseline_folds_are_omega_extremes_with_a_multiplier_at_plus_1(basel
     folds = [e for e in br.events if e.type == "fold"]
     assert len(folds) >= 2 and all(e.located for e in folds)
     w = br.omega
-    prob = HBMProblem(br.params, R=br.solver["harmonics"])
     for e in folds:
         i = e.index
         wa, wb = w[i], w[i + 1]
@@ -106,10 +105,16 @@ def test_the_baseline_folds_are_omega_extremes_with_a_multiplier_at_plus_1(basel
         # HBM's fold is the truncated series', so 1.0000372-1.06 on this branch), the other well inside
         mu = np.sort_complex(np.asarray(e.multipliers))
         assert abs(mu[-1].imag) < 1e-12 and 0.99 < mu[-1].real < 1.1 and abs(mu[0]) < 0.6, mu
+        # J_X at the fold against J_X at the point before it, both at the fold's R (adaptive harmonics locate a
+        # landmark with the higher R of the two points around it; the point is solved again at that R if its
+        # own is lower, so both are solutions of the same truncated problem)
         X = e.info.X
+        prob = HBMProblem(br.params, R=(X.size - 1) // 2)
         JX = prob.residual(X, e.omega)[1]
         s = np.linalg.svd(JX, compute_uv=False)
-        sa = np.linalg.svd(prob.residual(br.points[i].X, wa)[1], compute_uv=False)
+        ra = newton(prob, br.points[i].X[:prob.n], wa, tol=1e-12)
+        assert ra.success
+        sa = np.linalg.svd(prob.residual(ra.X, wa)[1], compute_uv=False)
         assert s[-1] / s[0] < 1e-3 * sa[-1] / sa[0], (s[-1] / s[0], sa[-1] / sa[0])
 
 

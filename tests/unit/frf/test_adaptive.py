@@ -70,16 +70,19 @@ def test_solutions_at_between_points_of_different_R_and_after_a_file(baseline_br
     assert [s.rms for s in hc.solutions_at(again, w)] == pytest.approx([s.rms for s in sols], rel=1e-12)
     rows = [r for r in csv.DictReader(io.StringIO(br.to_csv())) if r["branch"] == "0"]
     assert [int(r["harmonics"]) for r in rows] == list(br.array("harmonics"))
+    assert br.state_tol_met is True and br.stats["state_tol"]["met"] is True
     assert {r["state_tol_met"] for r in rows} == {"1"}
 
 
 def test_off_is_the_fixed_R_branch_and_a_tolerance_not_met_is_flagged():
     """state_tol=None: every point at R = 24 (today's branch); a tolerance the bound R = 96 cannot meet (1e-8 on
-    double-impact orbits): those points are flagged, success is False and the message says where."""
+    double-impact orbits): those points are flagged, the branch's state_tol_met is False and the message says
+    where, while success (the window covered, nothing missed) stays True."""
     p = hc.baseline()
     off = hc.frequency_response(p, 0.8, 0.82, search="none", events=False, state_tol=None)
     assert off.success and set(off.array("harmonics")) == {24} and off.solver["harmonics_max"] == 24
     assert all(q.state_tol_met is None for q in off.points) and "state_tol" not in off.message
+    assert off.state_tol_met is None and "state_tol" not in off.stats
     assert max(off.array("state_error")) > 1e-4          # at R = 24 these orbits are off by more than that
     off = hc.frequency_response(p, 0.95, 1.0, search="none", events=False, state_tol="off")
     assert off.solver["harmonics_max"] == 24 and off.solver["state_tol"] is None
@@ -87,7 +90,10 @@ def test_off_is_the_fixed_R_branch_and_a_tolerance_not_met_is_flagged():
     assert list(tight.omega) == list(off.omega)           # the same points, each solved again at its omega
     bad = [q for q in tight.points if q.state_tol_met is False]
     assert bad and all(q.harmonics == 96 and q.state_error > 1e-8 for q in bad)
-    assert not tight.success and f"NOT met at {len(bad)} point" in tight.message
+    assert tight.success and tight.state_tol_met is False and tight.stats["state_tol"]["met"] is False
+    assert f"NOT met at {len(bad)} point" in tight.message
+    assert f"{bad[0].omega:.6g}" in tight.message         # where (and by how much)
+    assert hc.Branch.from_dict(json.loads(tight.to_json())).state_tol_met is False
     assert np.max(np.abs(tight.rms - off.rms)) < 1e-5     # RMS converges faster than the state
     # without stability there is no state error: the points stay at R = 24 and the message says so; solutions_at
     # (stability always) applies the tolerance to its solutions, as on the branch with stability

@@ -210,7 +210,6 @@ def test_si_dte_rms_equals_the_dimensionless_path(name, branches):
     c, br = branches[name]
     gp = c.gear_pair
     hp, wn = _hand_params(gp)
-    prob = HBMProblem(hp)
     rpm_max = c.rpm_from_omega(1.5)
     for rpm in (0.25 * rpm_max, 0.4 * rpm_max, 0.95 * rpm_max):
         sols = solutions_at(br, c.omega_from_rpm(rpm))
@@ -218,7 +217,11 @@ def test_si_dte_rms_equals_the_dimensionless_path(name, branches):
         for sol in sols:
             si = nvh.point_columns(sol, br.params, c)
             w = gp.z_p * 2 * math.pi * rpm / 60 / wn
-            r = newton(prob, sol.X, w, tol=1e-13)
+            # by hand at the solution's own R (adaptive harmonics raise it where its state error asks; its X has
+            # the branch's length, zeros above that R)
+            prob = HBMProblem(hp, R=sol.harmonics)
+            assert not np.any(sol.X[prob.n:])
+            r = newton(prob, sol.X[:prob.n], w, tol=1e-13)
             assert r.success
             phi = 2 * np.pi * np.arange(512) / 512
             te = sum(e * (np.cos if j % 2 == 0 else np.sin)((j // 2 + 1) * phi) for j, e in enumerate(hp.e))

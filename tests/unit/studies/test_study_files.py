@@ -57,12 +57,12 @@ def test_a_study_on_a_full_disk_is_one_line_without_callback_tracebacks(tmp_path
 
 def test_a_curve_missing_only_the_state_tolerance_is_complete_one_not_covered_is_not():
     """r_p = r_g = 0.85 of fig5 covers its range but one point (a grazing at 0.4907) stays at 2.9e-4 at R = 96:
-    success is False (the tolerance was not met), yet the study's curve is complete; a curve not covered stays
-    incomplete."""
+    success (coverage) is True and stats["state_tol"]["met"] False, so the study's curve is complete; a curve
+    not covered (success False) is incomplete whatever its tolerance."""
     from concurrent.futures import Future
     from hbm_core.studies import runner
     c = runner.get("fig5").curves[0]
-    for covered, status in ((True, "ok"), (False, "incomplete")):
+    for success, met, status in ((True, False, "ok"), (False, True, "incomplete"), (False, False, "incomplete")):
         f = Future()
-        f.set_result({"success": False, "message": "m", "stats": {"state_tol": {"covered": covered, "met": False}}})
+        f.set_result({"success": success, "message": "m", "stats": {"state_tol": {"tol": 1e-4, "met": met}}})
         assert runner._record(c, f, "S")["status"] == status
