@@ -23,6 +23,19 @@ def test_full_range_without_stalling(kw):
         prob = probs.setdefault(R, HBMProblem(p, R=R))
         assert R >= br.solver["harmonics"] and not np.any(pt.X[2 * R + 1:])
         assert np.max(np.abs(prob.residual(pt.X[:2 * R + 1], pt.omega, jac=False))) < 1e-9
+    # success is coverage; the tolerance is checked point by point: a point is flagged exactly where its state
+    # error exceeds it, only with R at its bound (or the refinement's Newton failing there), and named
+    tol = br.solver["state_tol"]
+    for pt in br.points:
+        assert pt.state_tol_met is (pt.state_error <= tol) or (pt.state_tol_met is None and np.isnan(pt.state_error))
+    st = br.stats["state_tol"]
+    for i in st["flagged"]:
+        assert br.points[i].harmonics == st["bound"] or i in st["not_converged"]
+    bad = sorted(q.omega for b in br.period_one_branches() for q in b.points if q.state_tol_met is False)
+    assert all(br.points[i].state_tol_met is False for i in st["flagged"])
+    if bad:   # where: the lowest and highest flagged frequencies (each one where there are few)
+        assert f"{bad[0]:.6g}" in br.message and f"{bad[-1]:.6g}" in br.message
+    assert br.state_tol_met is (not bad)
     # every located landmark is flagged as located
     assert all(e.located for e in br.events), [e for e in br.events if not e.located]
     if "r_p" in kw:

@@ -110,3 +110,28 @@ def test_the_cli_refuses_a_bad_tolerance_in_one_line(tmp_path, capsys):
     err = capsys.readouterr().err.strip()
     assert "--state-tol" in err and "\n" not in err
     assert main(["frf", "--state-tol", "loose", "--out", str(tmp_path / "o2"), "-q"]) == 2
+
+
+def test_the_cli_exits_0_where_the_window_is_covered_and_names_the_points_above_the_tolerance(tmp_path, capsys):
+    """success is coverage: a tolerance R = 96 cannot meet on impacting orbits (1e-8) leaves the response
+    complete (exit 0), every point flagged in branch.csv where its state error exceeds it, and a line naming
+    them; --state-tol off checks nothing (nan)."""
+    from hbm_core.cli import main
+    out = tmp_path / "o"
+    assert main(["frf", "--omega-min", "0.96", "--omega-max", "0.99", "--search", "none", "--state-tol", "1e-8",
+                 "--out", str(out)]) == 0
+    said = capsys.readouterr().out
+    assert "state tolerance 1e-08 NOT met at" in said
+    doc = json.loads((out / "branch.json").read_text())
+    assert doc["success"] and doc["stats"]["state_tol"]["met"] is False
+    rows = list(csv.DictReader(open(out / "branch.csv")))
+    assert rows and {r["state_tol_met"] for r in rows} <= {"0", "1"}
+    for r in rows:
+        above = float(r["state_error"]) > 1e-8
+        assert r["state_tol_met"] == ("0" if above else "1")
+        assert not above or int(r["harmonics"]) == 96      # flagged only with R at its bound
+    assert f"{float(rows[0]['omega']):.6g}" in said
+    assert main(["frf", "--omega-min", "0.96", "--omega-max", "0.97", "--search", "none", "--state-tol", "off",
+                 "--out", str(tmp_path / "off"), "-q"]) == 0
+    rows = list(csv.DictReader(open(tmp_path / "off" / "branch.csv")))
+    assert {r["state_tol_met"] for r in rows} == {"nan"} and {r["harmonics"] for r in rows} == {"24"}
