@@ -39,7 +39,7 @@ def _state_tol_line(br) -> str | None:
         return None
     bad = sorted((p for b in br.all_branches() for p in b.points if p.state_tol_met is False), key=lambda p: p.omega)
     tol = br.stats.get("state_tol", {}).get("tol", br.solver.get("state_tol"))
-    where = ", ".join(f"{p.omega:.6g} ({p.state_error:.2g}, R = {p.harmonics})" for p in bad[:4])
+    where = ", ".join(f"{p.omega:.6g} ({p.state_error:.4g}, R = {p.harmonics})" for p in bad[:4])
     return (f"state tolerance {tol:g} NOT met at {_n(len(bad), 'point')} (omega (state error, R): {where}"
             f"{', ...' if len(bad) > 4 else ''}): flagged state_tol_met = 0 in branch.csv; the response is "
             "complete, these points are less accurate than asked")

@@ -191,7 +191,7 @@ def unmet_words(points, why: str) -> str:
     out = ""
     bad = sorted((p for p in points if p.state_tol_met is False), key=lambda p: p.omega)
     if bad:
-        where = (", ".join(f"{p.omega:.6g} (state error {p.state_error:.2g})" for p in bad) if len(bad) <= 4 else
+        where = (", ".join(f"{p.omega:.6g} (state error {p.state_error:.4g})" for p in bad) if len(bad) <= 4 else
                  f"{bad[0].omega:.6g}-{bad[-1].omega:.6g}, state error up to {max(p.state_error for p in bad):.2g}")
         out += (f"; NOT met at {len(bad)} point{'s' if len(bad) > 1 else ''} (state_tol_met False; omega "
                 f"{where}) {why}")

@@ -1,6 +1,7 @@
 """Beyond period one: period-n HBM, branch switching at period doubling, and the bifurcation diagram."""
 
 import json
+import re
 
 import numpy as np
 import pytest
@@ -42,7 +43,7 @@ def test_period_two_branches_start_at_the_period_doublings(deep_branch):
         assert 0 < odd_norm(X2, R2) < 0.2 * max(odd_norm(q.X, R2) for q in b.points)
         # and it ends where it rejoins the period-one branch at another doubling
         assert b.message.startswith("rejoined the period-1 branch")
-        end = float(b.message.rsplit("=", 1)[1])
+        end = float(re.search(r"period doubling near omega = ([-+0-9.e]+)", b.message).group(1))
         assert min(abs(end - q.omega) for q in pd1 if q is not e) < 1e-3
         # every point solves the period-2 HBM equations
         p2prob = HBMProblem(br.params, R=R2, period=2)
