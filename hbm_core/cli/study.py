@@ -52,14 +52,25 @@ def cmd_study(args):
         n = res.study.name
         where = os.path.join(args.out, n) if args.name == "all" else args.out
         _say(args, f"{n}: {len(res.curves)} curves; wrote {where}/{n}.json, {n}.png and a CSV per curve")
-        note = _coincide_note(res)
-        if note:
-            _say(args, f"{n}: note: {note}")
+        for note in (_coincide_note(res), _state_tol_note(res)):
+            if note:
+                _say(args, f"{n}: note: {note}")
         for c in res.failed:
             failed += 1
             print(f"hbm-core: curve {c['label']} ({c['changes']}) {c['status']}: {c['error']}", file=sys.stderr)
     _say(args, f"{sum(len(r.curves) for r in results)} curves in {time.perf_counter() - t0:.1f} s")
     return 0 if not failed else 1
+
+
+def _state_tol_note(res):
+    """A line naming the curves that are complete but miss the state tolerance at some points (reported, not
+    a failure: success is coverage), else ''."""
+    bad = [(label, sum(p.state_tol_met is False for x in b.all_branches() for p in x.points))
+           for label, b in res.branches() if b.state_tol_met is False]
+    if not bad:
+        return ""
+    return ("state tolerance not met at some points of " + ", ".join(f"{label} ({k})" for label, k in bad)
+            + ": flagged (state_tol_met 0) in their CSVs and named in their messages; the curves are complete")
 
 
 def _coincide_note(res):

@@ -66,3 +66,21 @@ def test_a_curve_missing_only_the_state_tolerance_is_complete_one_not_covered_is
         f = Future()
         f.set_result({"success": success, "message": "m", "stats": {"state_tol": {"tol": 1e-4, "met": met}}})
         assert runner._record(c, f, "S")["status"] == status
+
+
+def test_the_study_command_names_the_curves_that_miss_the_state_tolerance():
+    """A complete curve with points above the tolerance (1e-8, which R = 96 cannot meet on these impacting
+    orbits) is named in a note with its count of flagged points; a curve that meets it is not."""
+    import hbm_core as hc
+    from hbm_core.cli.study import _state_tol_note
+    from hbm_core.studies import runner
+    p = hc.baseline()
+    tight = hc.frequency_response(p, 0.96, 0.97, search="none", events=False, state_tol=1e-8)
+    fine = hc.frequency_response(p, 0.96, 0.97, search="none", events=False)
+    assert tight.success and tight.state_tol_met is False and fine.state_tol_met is True
+    res = runner.StudyResult(runner.get("fig5"), curves=[
+        {"label": "tight", "status": "ok", "branch": tight.to_dict()},
+        {"label": "fine", "status": "ok", "branch": fine.to_dict()}])
+    note = _state_tol_note(res)
+    assert f"tight ({sum(q.state_tol_met is False for q in tight.points)})" in note and "fine" not in note
+    assert _state_tol_note(runner.StudyResult(runner.get("fig5"), curves=res.curves[1:])) == ""
