@@ -8,7 +8,8 @@ OPENBLAS_NUM_THREADS=1; each process warms the kernels first. The baseline: the 
 default search, best of ``--repeat``. The census: the sets of benchmarks/census_detached.py (the distribution
 of tests/unit/frf/test_detached_branches.py's random check, seeds ``range(*census)``), the full curve with
 stability, landmarks and the default search, once each; their CPU time summed. Also recorded: the points by
-R, the points flagged (tolerance not met at R = 96), the largest state error and success, per set.
+R, the points flagged (tolerance not met at R = 96), the largest state error, success (coverage) and
+state_tol_met, per set.
 """
 
 import argparse
@@ -46,7 +47,7 @@ def one(p, n):
         by[str(q.harmonics)] = by.get(str(q.harmonics), 0) + 1
     err = [q.state_error for q in pts if np.isfinite(q.state_error)]
     return {"cpu": best, "points": len(pts), "by_R": by, "flagged": sum(q.state_tol_met is False for q in pts),
-            "max_state_error": max(err) if err else None, "success": br.success}
+            "max_state_error": max(err) if err else None, "success": br.success, "state_tol_met": br.state_tol_met}
 
 out = {"baseline": one(hc.baseline(), repeat), "census": []}
 for s in seeds:
@@ -89,7 +90,8 @@ def main():
     print(f"default, last round: baseline points by R {d['baseline']['by_R']}, flagged {d['baseline']['flagged']}; "
           f"census points by R {dict(sorted(by.items(), key=lambda kv: int(kv[0])))}, sets with flagged points "
           f"{sum(1 for x in cen if x['flagged'])} ({sum(x['flagged'] for x in cen)} points), success "
-          f"{sum(x['success'] for x in cen)}/{len(cen)} (off: {sum(x['success'] for x in rounds[-1]['off']['census'])})")
+          f"{sum(x['success'] for x in cen)}/{len(cen)} (off: {sum(x['success'] for x in rounds[-1]['off']['census'])}), "
+          f"state_tol_met {sum(x['state_tol_met'] is True for x in cen)}/{len(cen)}")
     if a.out:
         with open(a.out, "w") as fh:
             json.dump(rounds, fh, indent=1)
