@@ -152,7 +152,7 @@ def nearest_stable_start(params, omega, phase=0.0, rule="stable-max", harmonics=
     lo = max(checks.OMEGA_MIN, min(omega_range[0], 0.5 * omega))
     hi = max(omega_range[1], 1.5 * omega)
     # at the asked R (state_tol off): the start is the polished orbit of the point picked, whatever the HBM's
-    # error, and success then means coverage alone
+    # error, so raising R would cost time without moving it; success is coverage either way
     br = frequency_response(params, lo, hi, harmonics=harmonics, events=False, stability=True, state_tol=None)
     if not br.success:
         raise NoSolution(f"the HBM branch through omega = {omega:g} was not traced completely, so the nearest "
