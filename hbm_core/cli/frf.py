@@ -6,7 +6,7 @@ import os
 import time
 
 from ..common.errors import ParameterError
-from .console import _fail, _n, _plain, _say
+from .console import _fail, _n, _plain, _say, _state_tol_line
 from .options import gear_pair_from_args, gear_pair_label
 from .outdir import _prepare_out
 from .progress import Progress, _branch_progress, _compile_note, _compiled
@@ -35,6 +35,8 @@ def cmd_frf(args):
     checks.integer("--period-doubling-depth", args.period_doubling_depth, 0, 4)
     from ..frf.response import check_depth
     check_depth(args.period_doubling_depth, args.harmonics, "--period-doubling-depth")
+    from ..frf.adaptive import check_state_tol
+    state_tol = check_state_tol(args.state_tol, "--state-tol")
     settings = ContinuationSettings(ds_max=args.ds_max, dp_max=args.dp_max)
     _prepare_out(args.out)
     prog = Progress(args.quiet, "frf")
@@ -46,7 +48,8 @@ def cmd_frf(args):
     br = frequency_response(params, args.omega_min, args.omega_max, harmonics=args.harmonics,
                             n_samples=args.samples, aft=args.aft, direction=args.direction,
                             settings=settings, period_doubling_depth=args.period_doubling_depth,
-                            progress=_branch_progress(prog), search=args.search, record=record)
+                            progress=_branch_progress(prog), search=args.search, record=record,
+                            state_tol=state_tol)
     wall = time.perf_counter() - t0
     prog.done()
     br.to_json(os.path.join(args.out, "branch.json"))
@@ -75,6 +78,9 @@ def cmd_frf(args):
         _say(args, f"detached period-one branch: {len(db.points)} points ({_plain(db.message)})")
     if br.subbranches:
         _say(args, f"{_n(len(br.subbranches), 'period-doubling sub-branch', 'period-doubling sub-branches')} in {wall - t1:.2f} s; total {wall:.2f} s")
+    line = _state_tol_line(br)
+    if line:
+        _say(args, line)
     _say(args, f"wrote {args.out}/branch.json, branch.csv" + (", frf.png" if args.plot else ""))
     if not br.success:
         _fail(f"the frequency response did not complete: {br.message}")
@@ -85,4 +91,5 @@ def _frf_title(preset, br, extra=""):
     periods = sorted({sb.period for sb in br.subbranches})
     what = "period-one HBM" if not periods else \
         "HBM, period one and period " + ", ".join(str(q) for q in periods) + " (period doubling)"
-    return f"{preset}: {what} (R = {br.solver['harmonics']}){extra}"
+    R, top = br.solver["harmonics"], br.solver.get("harmonics_max", br.solver["harmonics"])
+    return f"{preset}: {what} (R = {R}{f'-{top}' if top != R else ''}){extra}"

@@ -6,8 +6,10 @@
 * ``solver``: harmonics, samples, tolerances, version, ...;
 * ``points``: ``{omega, mean, rms, rms_total, min_x, max_x, stable,
   multipliers: [[re, im], [re, im]], contact: "none"|"single"|"double", period, floquet_converged,
-  graze_distance, state_error}`` in branch order (``rms`` = RMS of x - mean; ``state_error``: the
-  a-posteriori distance of the HBM state to the periodic orbit, :class:`BranchPoint`);
+  graze_distance, state_error, harmonics, state_tol_met}`` in branch order (``rms`` = RMS of x - mean;
+  ``state_error``: the a-posteriori distance of the HBM state to the periodic orbit; ``harmonics``: the R
+  the point was solved with; ``state_tol_met``: its state error within the run's ``state_tol``, null
+  without one; :class:`BranchPoint`);
 * ``events``: ``{type, omega, ...}`` in branch order, ``type`` one of
   ``fold, period_doubling, neimark_sacker, contact_loss, double_sided_impact``;
 * ``detached``: period-one branches not connected to this one (isolas, high-amplitude branches), each
@@ -100,7 +102,12 @@ LANDMARK_KINDS = {k.name: k for k in (
 EVENT_TYPES = tuple(k.name for k in LANDMARK_KINDS.values() if k.type == k.name)
 CSV_COLUMNS = ("index", "omega", "mean", "rms", "rms_total", "min_x", "max_x", "stable",
                "mu1_re", "mu1_im", "mu2_re", "mu2_im", "contact", "period", "floquet_converged", "graze_distance",
-               "state_error", "branch")
+               "state_error", "harmonics", "state_tol_met", "branch")
+
+
+def _flag(v) -> str | int:
+    """A bool or None as a plain CSV number: 1, 0, or nan (not checked: no tolerance or no state error)."""
+    return "nan" if v is None else int(v)
 
 
 def contact_state(min_x: float, max_x: float) -> str:
@@ -123,7 +130,9 @@ class BranchPoint:
         Mesh frequency (units of omega_n).
     X : ndarray, shape (2R + 1,)
         Fourier coefficients of x (mean, then cos/sin pairs of harmonics 1..R of the branch's period);
-        ``problem_for(branch).orbit(X, phi)`` gives x at the mesh phases ``phi``.
+        ``problem_for(branch).orbit(X, phi)`` gives x at the mesh phases ``phi``. Every point of a branch
+        has the same length (R = ``branch.solver["harmonics_max"]``, the highest R of any point): a point
+        solved with fewer harmonics (``harmonics``) has zeros above them.
     mean : float
         Mean of x (half backlashes).
     rms : float
@@ -151,6 +160,12 @@ class BranchPoint:
         of the HBM state at phase 0 to the true periodic orbit's, from the shooting polish of the Floquet
         analysis (``hbm_core.analysis.stability``; first order where ``floquet_converged`` is False, NaN
         where stability was not computed). Below ~1e-9 it is the period map's accuracy, not the HBM's.
+    harmonics : int
+        The number of harmonics R this point was solved with (``frequency_response(..., state_tol=...)``
+        raises it where the state error exceeds the tolerance; 0: not known, a file written before).
+    state_tol_met : bool or None
+        ``state_error <= state_tol`` of the run; False where R reached its bound (or the refinement did not
+        converge) with the error still above it: the point is flagged; None without a tolerance.
 
     Examples
     --------
@@ -175,6 +190,8 @@ class BranchPoint:
     floquet_converged: bool = True   # the shooting polish reached the integrator's accuracy
     graze_distance: float = float("nan")  # nearest distance of an extremum of x to a switching level
     state_error: float = float("nan")     # |HBM state - periodic orbit| at phase 0, a posteriori
+    harmonics: int = 0                    # R this point was solved with (0: not known)
+    state_tol_met: bool | None = None     # state_error <= the run's state_tol (None: no tolerance)
 
     def to_dict(self, coefficients: bool = True) -> dict:
         d = {"omega": self.omega, "mean": self.mean, "rms": self.rms, "rms_total": self.rms_total,
@@ -182,7 +199,8 @@ class BranchPoint:
              "multipliers": [[float(m.real), float(m.imag)] for m in self.multipliers],
              "contact": self.contact, "period": int(self.period),
              "floquet_converged": bool(self.floquet_converged), "graze_distance": float(self.graze_distance),
-             "state_error": float(self.state_error)}
+             "state_error": float(self.state_error), "harmonics": int(self.harmonics),
+             "state_tol_met": None if self.state_tol_met is None else bool(self.state_tol_met)}
         if coefficients:
             d["coefficients"] = [float(c) for c in self.X]
         return d
@@ -193,7 +211,7 @@ class BranchPoint:
         return cls(d["omega"], np.array(d.get("coefficients", [])), d["mean"], d["rms"], d["rms_total"],
                    d["min_x"], d["max_x"], mu, d["stable"], d["contact"], d.get("period", 1),
                    d.get("floquet_converged", True), d.get("graze_distance", float("nan")),
-                   d.get("state_error", float("nan")))
+                   d.get("state_error", float("nan")), d.get("harmonics", 0), d.get("state_tol_met"))
 
 
 def _lazy_graze():
@@ -311,7 +329,8 @@ class Branch:
     events : list of Event
         The located landmarks in branch order.
     success : bool
-        True if the whole window was covered.
+        True if the whole window was covered (nothing missed). It does not depend on the tolerance of the
+        adaptive harmonics: see ``state_tol_met``.
     message : str
         What was covered, or what was not and why.
     stats : dict
@@ -441,6 +460,17 @@ class Branch:
         return [e for e in self.events if e.type == kind]
 
     # -- I/O ------------------------------------------------------------------------------
+    @property
+    def state_tol_met(self) -> bool | None:
+        """Whether every point of the branch, its sub-branches and its detached branches meets the run's
+        ``state_tol`` (``BranchPoint.state_tol_met`` not False anywhere); None where no point was checked (no
+        tolerance, or no stability). A separate verdict from ``success`` (coverage): a point left above the
+        tolerance with R at its bound is reported (flagged, named in ``message``), not missed."""
+        flags = [p.state_tol_met for b in self.all_branches() for p in b.points]
+        if all(f is None for f in flags):
+            return None
+        return not any(f is False for f in flags)
+
     @property
     def period(self) -> int:
         """The period of the branch's solutions in mesh periods (1, 2, 4, ...)."""
@@ -588,7 +618,9 @@ class Branch:
         One row per point of this branch (``branch`` 0) and of each period-n sub-branch (``branch`` k =
         the k-th entry of ``subbranches`` + ``detached`` in branch.json), with its ``period``; plain numbers. The
         columns are ``hbm_core.results.branch.CSV_COLUMNS``. With ``path``, the provenance goes into a sidecar
-        ``<path>.provenance.json`` (so the CSV stays plain for csv, numpy and pandas readers).
+        ``<path>.provenance.json`` (so the CSV stays plain for csv, numpy and pandas readers). Every column
+        but ``contact`` is a number: ``state_tol_met`` is 1, 0, or nan where nothing was checked (no
+        tolerance, or no state error: stability off).
 
         Parameters
         ----------
@@ -617,7 +649,8 @@ class Branch:
                 m = list(p.multipliers) + [complex(np.nan)] * (2 - len(p.multipliers))
                 w.writerow([i, f(p.omega), f(p.mean), f(p.rms), f(p.rms_total), f(p.min_x), f(p.max_x),
                             int(p.stable), f(m[0].real), f(m[0].imag), f(m[1].real), f(m[1].imag), p.contact,
-                            int(p.period), int(p.floquet_converged), f(p.graze_distance), f(p.state_error), k]
+                            int(p.period), int(p.floquet_converged), f(p.graze_distance), f(p.state_error), int(p.harmonics),
+                            _flag(p.state_tol_met), k]
                            + [f(c[i]) for c in cols])
         text = buf.getvalue()
         if path is not None:
