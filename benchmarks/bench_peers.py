@@ -59,8 +59,10 @@ def peers_params():
 def make_venv(path):
     """A venv with pyharm-os at ``path`` (made once; reused if it imports pyHarm)."""
     py = os.path.join(path, "bin", "python")
-    if os.path.exists(py) and subprocess.run([py, "-c", "import pyHarm"], capture_output=True).returncode == 0:
-        return py
+    if os.path.exists(py):
+        with tempfile.TemporaryDirectory() as tmp:   # importing pyHarm writes a .pyHarm folder into the cwd
+            if subprocess.run([py, "-c", "import pyHarm"], capture_output=True, cwd=tmp).returncode == 0:
+                return py
     print(f"making a venv with pyharm-os in {path} (a few minutes) ...", file=sys.stderr, flush=True)
     subprocess.run([sys.executable, "-m", "venv", path], check=True)
     subprocess.run([py, "-m", "pip", "install", "-q", "pyharm-os"], check=True)

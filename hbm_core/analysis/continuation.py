@@ -136,8 +136,12 @@ def unit_tangent(J, t_prev, w):
     return _unit(_solve(A, rhs), w)
 
 
-def correct(fun, u_pred, t, w, tol, max_newton):
+def correct(fun, u_pred, t, w, tol, max_newton, compiled=None):
     """Newton on [F(u); (w t).(u - u_pred)] = 0. Returns (u, J, nit, ok, nfev, tangent).
+
+    ``compiled``: a compiled corrector of the same problem, ``compiled(u_pred, t, w, tol, max_newton)`` with
+    these returns and this iteration (e.g. analysis.hbm_step.corrector for an HBMProblem): it is called
+    instead, and ``fun`` is not.
 
     Converged when |F| < tol with an update of the size of the tolerance, or when the residual after
     the update, estimated from the observed contraction theta = |du_k| / |du_(k-1)| as theta |F_k|
@@ -146,6 +150,8 @@ def correct(fun, u_pred, t, w, tol, max_newton):
     oriented along t: the bordered matrix of the last update is the tangent's, so one factorisation
     gives both.
     """
+    if compiled is not None:
+        return compiled(u_pred, t, w, tol, max_newton)
     u = u_pred.copy()
     nfev = 0
     d_prev = None
@@ -196,7 +202,7 @@ def solve_fixed(fun, u0, tol=1e-10, max_newton=30):
 
 
 def continuation(fun, u0, p_min, p_max, direction=+1, settings: ContinuationSettings | None = None,
-                 on_point=None, orientation=None, stop=None, dp_max=None) -> ContinuationResult:
+                 on_point=None, orientation=None, stop=None, dp_max=None, compiled=None) -> ContinuationResult:
     """Pseudo-arclength continuation of F(u) = 0, u = (y, p), for any (F, J).
 
     Follows the solution curve through ``u0`` from p = u0[-1] in ``direction`` until p leaves
@@ -224,6 +230,10 @@ def continuation(fun, u0, p_min, p_max, direction=+1, settings: ContinuationSett
     dp_max : callable, optional
         ``dp_max(p) -> float``: the largest change of p per step from a point at p (default: the
         settings' constant ``dp_max``).
+    compiled : callable, optional
+        A compiled corrector of the same problem, called as ``analysis.continuation.correct`` is and with
+        its returns (e.g. ``analysis.hbm_step.corrector`` for an HBMProblem): each step's corrector is then
+        one compiled call. ``fun`` is still used for the rest (the start, the end on a bound).
 
     Returns
     -------
@@ -294,7 +304,7 @@ def continuation(fun, u0, p_min, p_max, direction=+1, settings: ContinuationSett
         if abs(t[-1]) * ds > dp:
             ds = max(st.ds_min, dp / abs(t[-1]))
         u_new, J_new, nit, ok, nf, t_new = correct(fun, u + ds * t + 0.5 * ds * ds * kappa, t, w, st.tol,
-                                                   st.max_newton)
+                                                   st.max_newton, compiled)
         res.nfev += nf
         if ok:
             cos_turn = np.dot(t_new * w, t)

@@ -13,9 +13,10 @@ import numpy as np
 
 from .. import __version__
 from . import adaptive
-from ..analysis import grazing
+from ..analysis import grazing, hbm_step
 from ..analysis.continuation import continuation, correct, solve_fixed, unit_tangent
 from ..analysis.landmarks import locate, sign_changes, test_values
+from ..hbm.problem import HBMProblem
 from ..model.equation import jump_levels
 from ..results.branch import Branch, BranchPoint, Event, contact_state
 
@@ -28,14 +29,28 @@ class PointInfo:
     else None.
     """
 
-    __slots__ = ("ctx", "u", "J", "tangent", "X", "omega", "min_x", "max_x", "corner", "tau", "_stab")
+    __slots__ = ("ctx", "u", "J", "tangent", "X", "omega", "_ext", "corner", "tau", "_stab")
 
     def __init__(self, ctx, u, J, tangent, tau: float | None = None):
         self.ctx, self.u, self.J, self.tangent = ctx, u, J, tangent
         self.X, self.omega = u[:-1], float(u[-1])
-        self.min_x, self.max_x = ctx.problem.extrema(self.X)
+        self._ext = None
         self.corner, self.tau = False, tau
         self._stab = None
+
+    # the extrema are located when first read: the trial points of a landmark's bisection on a multiplier
+    # or a fold need none (the same numbers whenever they are located: a function of X alone)
+    @property
+    def min_x(self) -> float:
+        if self._ext is None:
+            self._ext = self.ctx.problem.extrema(self.X)
+        return self._ext[0]
+
+    @property
+    def max_x(self) -> float:
+        if self._ext is None:
+            self._ext = self.ctx.problem.extrema(self.X)
+        return self._ext[1]
 
     @property
     def stability(self):
@@ -66,10 +81,28 @@ class PointInfo:
                            err, self.ctx.problem.R)
 
 
+def analyze_all(ctx, infos):
+    """The stability of every point of ``infos`` not yet analysed, in one compiled call (the same numbers as
+    each point's own :attr:`PointInfo.stability`: StabilityAnalyzer.analyze_many)."""
+    todo = [i for i in infos if i._stab is None]
+    if not todo:
+        return
+    p = ctx.problem
+    ys = np.array([p.state(i.X, i.omega) for i in todo])
+    for info, st in zip(todo, ctx.analyzer.analyze_many(ys, [i.omega for i in todo], periods=p.period)):
+        info._stab = st
+
+
 def graze_distance(problem, X) -> float:
     """Smallest distance of an extremum of x (coefficients X) to a switching level of the problem's model."""
     g = grazing.closest_graze(problem, X, problem.model.levels)
     return abs(g[0]) if g is not None else float("nan")
+
+
+def compiled_corrector(problem):
+    """The compiled corrector of the problem (analysis.hbm_step) where it is an HBMProblem, else None: another
+    problem is corrected through its residual_u."""
+    return hbm_step.corrector(problem) if isinstance(problem, HBMProblem) else None
 
 
 def contact_kept(problem, min_x, max_x, margin=1e-6) -> bool:
@@ -111,12 +144,13 @@ def trace(ctx, u_start, omega_min, omega_max, direction, orient=None, progress=N
             progress(float(u[-1]), len(infos))
 
     levels = jump_levels(problem.model)
+    compiled = compiled_corrector(problem)
     seen_passages = set()
     nsteps = nrej = nfev = npass = 0
     while True:
         res = continuation(problem.residual_u, u_start, omega_min, omega_max,
                            +1 if direction == "up" else -1, settings, on_point, orientation=orient, stop=stop,
-                           dp_max=dp_max)
+                           dp_max=dp_max, compiled=compiled)
         nsteps, nrej, nfev = nsteps + res.nsteps, nrej + res.nrejected, nfev + res.nfev
         if res.success or levels.size == 0 or not infos or npass >= settings.max_steps // 50:
             break
@@ -163,6 +197,8 @@ def make_branch(ctx, infos, res, npass, params, events, stability, t_start, extr
     t_cont = time.perf_counter()
     tol = ctx.state_tol if stability else None
     refined = None
+    if stability:   # the base points' stability in one compiled call (refine reads it)
+        analyze_all(ctx, infos)
     if tol is not None and infos:   # R raised where a point's state error exceeds the tolerance
         infos, refined = adaptive.refine(ctx, infos, tol)
     top = max((q.ctx.problem.R for q in infos), default=problem.R)
@@ -301,12 +337,13 @@ def locate_events(ctx, infos, breaks=()) -> list:
         pctx = a.ctx
         prob = pctx.problem
         w = np.ones(a.u.size)
+        compiled = compiled_corrector(prob)
         chord = b.u - a.u
         d = chord / np.linalg.norm(chord)
 
-        def evaluate(tau, a=a, chord=chord, d=d, prob=prob, pctx=pctx, w=w):
+        def evaluate(tau, a=a, chord=chord, d=d, prob=prob, pctx=pctx, w=w, compiled=compiled):
             up = a.u + tau * chord
-            u, J, _, ok, _, t = correct(prob.residual_u, up, d, w, st.tol, 2 * st.max_newton)
+            u, J, _, ok, _, t = correct(prob.residual_u, up, d, w, st.tol, 2 * st.max_newton, compiled)
             if not ok:
                 return None
             return PointInfo(pctx, u, J, t, tau=tau)  # tangent oriented from a to b

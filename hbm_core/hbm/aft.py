@@ -267,3 +267,24 @@ def evaluate(problem, X, omega, jac=True):
                      rule.kind == "exact", jac, problem.has_jumps, *d,
                      m.mean, m.A, m.B, m.P, float(m.Tp), float(m.params.x_switch), float(m.params.x_switch_g),
                      *problem.kernel_data)
+
+
+def residual_u_kernel(u, d, jac):
+    """(S, J) at u = [X, omega] for the fixed data ``d`` of a problem (:func:`kernel_args`): the compiled
+    counterpart of HBMProblem.residual_u, for compiled callers (analysis.hbm_step); ``jac`` False: J empty."""
+    n = u.shape[0] - 1
+    return _evaluate(u[:n].copy(), u[n], d[0], d[1], d[2], jac, d[3], d[4], d[5], d[6], d[7], d[8], d[9], d[10],
+                     d[11], d[12], d[13], d[14], d[15], d[16], d[17], d[18], d[19], d[20], d[21], d[22], d[23],
+                     d[24], d[25], d[26], d[27], d[28], d[29], d[30], d[31], d[32], d[33])
+
+
+residual_u_compiled = jit(residual_u_kernel)   # called from analysis.hbm_step
+
+
+def kernel_args(problem) -> tuple:
+    """The fixed arguments of :func:`evaluate` for ``problem``, as one tuple (the residual's data for
+    :func:`residual_u_kernel`), in the order evaluate passes them."""
+    rule, m = problem.rule, problem.model
+    return (float(problem.period), problem.R, rule.kind == "exact", problem.has_jumps, *rule.kernel_data,
+            m.mean, m.A, m.B, m.P, float(m.Tp), float(m.params.x_switch), float(m.params.x_switch_g),
+            *problem.kernel_data)

@@ -277,6 +277,15 @@ class SamplingRule:
         n = _extrema(X, self.R, a_ph, a_ph[1] - a_ph[0], dxe, out)
         return out[:n]
 
+    def extrema_range(self, X):
+        """(min x, max x) over the period (a crossing-located rule): x at the cell edges and at the roots of
+        x' (:meth:`extrema`), in one compiled call."""
+        X = np.ascontiguousarray(X, dtype=float)
+        a_ph = self._a_ph
+        lo, hi = _extrema_range(X, self.R, a_ph, a_ph[1] - a_ph[0], self.E1_edge @ X, np.zeros(a_ph.size + 1),
+                                self.cell_edges)
+        return float(lo), float(hi)
+
 
 def _trig_eval(X, R, phi, deriv):
     """(d^deriv x / dphi^deriv, d^(deriv+1) x / dphi^(deriv+1)) at one phase (angle-addition recurrence)."""
@@ -417,12 +426,31 @@ def extrema_kernel(X, R, a_ph, h, dxe, out):
     return n
 
 
+def extrema_range_kernel(X, R, a_ph, h, dxe, out, edges):
+    """(min x, max x) over the period: x at the cell edges ``edges`` and at the local extrema located by
+    extrema_kernel (HBMProblem.extrema in one call: the same values, the same min and max)."""
+    n = _extrema(X, R, a_ph, h, dxe, out)
+    ne = edges.shape[0]
+    lo = np.inf
+    hi = -np.inf
+    for k in range(ne + n):
+        v = _trig_eval(X, R, edges[k] if k < ne else out[k - ne], _D0)[0]
+        if v != v:
+            return v, v   # NaN, as numpy's min and max give it
+        if v < lo:
+            lo = v
+        if v > hi:
+            hi = v
+    return lo, hi
+
+
 _trig_eval = jit(_trig_eval)
 _refine = jit(_refine)
 _hermite1 = jit(_hermite1)
 _guess = jit(_guess)
 _crossings = jit(crossing_kernel)
 _extrema = jit(extrema_kernel)
+_extrema_range = jit(extrema_range_kernel)
 
 
 def split_kernel(cphi, M, h, a_ph, gx, gw):

@@ -162,6 +162,8 @@ class HBMProblem(PeriodicProblem):
         self.nfev = 0
         self.njev = 0
         self._exact_rule = None
+        self._kernel_args = None
+        self._basis0 = None
         self._cache = {}
         from ..model.equation import jump_levels
         self.has_jumps = jump_levels(model).size > 0   # else the Leibniz terms vanish
@@ -216,6 +218,13 @@ class HBMProblem(PeriodicProblem):
         S, J = aft.evaluate(self, u[:-1], u[-1], jac)
         return (S, J) if jac else S
 
+    def kernel_args(self) -> tuple:
+        """The fixed arguments of the compiled residual (aft.kernel_args, made once): the data of
+        aft.residual_u_kernel, for compiled callers (analysis.hbm_step)."""
+        if self._kernel_args is None:
+            self._kernel_args = aft.kernel_args(self)
+        return self._kernel_args
+
     # ------------------------------------------------------------------ orbit
     def orbit(self, X, phi, deriv: int = 0):
         """x (or its ``deriv``-th derivative with respect to the phase) of the coefficients ``X`` at the
@@ -228,6 +237,11 @@ class HBMProblem(PeriodicProblem):
     def state(self, X, omega, phi: float = 0.0) -> np.ndarray:
         """(x, dx/dt) of the HBM orbit at mesh phase phi (dt = dphi / omega; X in harmonics of omega/period)."""
         psi = phi / self.period
+        if psi == 0.0:   # every branch point's Floquet start: the basis at phase 0 made once
+            if self._basis0 is None:
+                self._basis0 = (fourier.basis(0.0, self.R), fourier.basis(0.0, self.R, 1))
+            X = np.asarray(X)
+            return np.array([(self._basis0[0] @ X)[0], omega / self.period * (self._basis0[1] @ X)[0]])
         return np.array([self.orbit(X, psi)[0], omega / self.period * self.orbit(X, psi, 1)[0]])
 
     def extremum_phases(self, X):
@@ -238,11 +252,8 @@ class HBMProblem(PeriodicProblem):
 
     def extrema(self, X):
         """(min x, max x) over the period: x at the located roots of x' and at the cell edges."""
-        X = np.asarray(X, dtype=float)
         rule = self.rule if self.aft == "exact" else self._exact_rule_get()
-        ph = np.concatenate((rule.cell_edges, self.extremum_phases(X)))
-        vals = fourier.trig_poly(ph, X, self.R)[0]
-        return float(vals.min()), float(vals.max())
+        return rule.extrema_range(X)   # one compiled call (every traced point asks)
 
     def initial_guess(self, omega: float) -> np.ndarray:
         """Static deflection plus the linear response to e'' on the contact side."""
