@@ -237,10 +237,12 @@ class HBMProblem(PeriodicProblem):
     def state(self, X, omega, phi: float = 0.0) -> np.ndarray:
         """(x, dx/dt) of the HBM orbit at mesh phase phi (dt = dphi / omega; X in harmonics of omega/period)."""
         psi = phi / self.period
-        if psi == 0.0:   # every branch point's Floquet start: the basis at phase 0 made once
+        X = np.asarray(X)
+        # every branch point's Floquet start: the basis at phase 0 made once (for this problem's R; an X of
+        # another R, a point solved again with more harmonics by frf.adaptive, is evaluated with its own)
+        if psi == 0.0 and X.shape[0] == 2 * self.R + 1:
             if self._basis0 is None:
                 self._basis0 = (fourier.basis(0.0, self.R), fourier.basis(0.0, self.R, 1))
-            X = np.asarray(X)
             return np.array([(self._basis0[0] @ X)[0], omega / self.period * (self._basis0[1] @ X)[0]])
         return np.array([self.orbit(X, psi)[0], omega / self.period * self.orbit(X, psi, 1)[0]])
 
