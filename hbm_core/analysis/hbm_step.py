@@ -91,12 +91,21 @@ def corrector(problem):
     """The compiled corrector of an HBMProblem for continuation.correct's ``compiled`` (None without numba:
     the Python corrector is as fast as the plain-Python kernels allow). Its residual evaluations are not
     counted in the problem's ``nfev`` (they do not pass through residual_u); the corrector returns them,
-    and the continuation's ``nfev`` counts them as before."""
+    and the continuation's ``nfev`` counts them as before.
+
+    It corrects points of the problem's own R only: a u of another size is refused (ValueError). A branch
+    whose points have different R (frf.adaptive) uses one corrector per R, the corrector of each point's
+    own problem; numba compiles the kernel once for every R (R and the sampling are arguments)."""
     if not HAVE_NUMBA:
         return None
     data = problem.kernel_args()
+    n1 = problem.n + 1
 
     def compiled(u_pred, t, w, tol, max_newton):
+        if u_pred.shape[0] != n1:
+            # a point of another R (frf.adaptive raises R point by point) has its own problem and corrector
+            raise ValueError(f"the compiled corrector of R = {problem.R} harmonics was given a u of "
+                             f"{(u_pred.shape[0] - 2) // 2} harmonics")
         u, J, nit, status, nfev, tan = _correct(data, u_pred, t, w, float(tol), int(max_newton))
         return u, J, nit, status == 1, nfev, (tan if status == 1 else None)
 

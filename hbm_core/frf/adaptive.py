@@ -25,6 +25,7 @@ import dataclasses
 
 import numpy as np
 
+from ..analysis import hbm_step
 from ..analysis.continuation import correct, solve_fixed, unit_tangent
 from ..common import checks
 from ..common.errors import ParameterError
@@ -113,7 +114,8 @@ def resolve(levels, info, R):
     u, J, ok, _ = solve_fixed(prob.residual_u, u0, st.tol)
     if not (ok and np.all(np.isfinite(u)) and np.max(np.abs(u - u0)) <= reach) and t0 is not None:
         # at (or next to) a fold the fixed-omega Jacobian is singular: correct along the tangent instead
-        u, J, _, ok, _, _ = correct(prob.residual_u, u0, t0, np.ones(u0.size), st.tol, 2 * st.max_newton)
+        u, J, _, ok, _, _ = correct(prob.residual_u, u0, t0, np.ones(u0.size), st.tol, 2 * st.max_newton,
+                                    hbm_step.corrector(prob))
     if not (ok and np.all(np.isfinite(u)) and np.max(np.abs(u - u0)) <= reach):
         return None
     t = unit_tangent(J, t0 if t0 is not None else np.eye(u.size)[-1], np.ones(u.size))
@@ -132,23 +134,31 @@ def resolve(levels, info, R):
     return new
 
 
-def refine(ctx, infos, tol):
+def refine(ctx, infos, tol, analyze=None):
     """The points ``infos`` with each one above ``tol`` solved again at 2R, 4R, ... until its state error is
     within it or R reaches :func:`bound`. Returns (infos, record): ``record`` counts the points by their
-    final R, and lists the indices left above the tolerance (``flagged``) and why."""
+    final R, and lists the indices left above the tolerance (``flagged``) and why.
+
+    The points are raised one doubling at a time, all of them together: ``analyze(ctx, points)`` (e.g.
+    driver.analyze_all, one compiled call) gives the stability of every point solved again at that doubling
+    before their errors are read. A point's solution and analysis depend on it alone, so the result is that
+    of raising each point in turn (``analyze`` None: each point analysed on its own when it is read)."""
     levels = Levels(ctx)
     top = bound(ctx.problem)
     out = list(infos)
     failed = set()
-    for i, info in enumerate(out):
-        cur = info
-        while cur.stability.state_error > tol and cur.ctx.problem.R < top:
-            new = resolve(levels, cur, 2 * cur.ctx.problem.R)
+    todo = [i for i, q in enumerate(out) if q.stability.state_error > tol and q.ctx.problem.R < top]
+    while todo:
+        for i in todo:
+            new = resolve(levels, out[i], 2 * out[i].ctx.problem.R)
             if new is None:
                 failed.add(i)
-                break
-            cur = new
-        out[i] = cur
+            else:
+                out[i] = new
+        todo = [i for i in todo if i not in failed]
+        if analyze is not None:
+            analyze(ctx, [out[i] for i in todo])
+        todo = [i for i in todo if out[i].stability.state_error > tol and out[i].ctx.problem.R < top]
     flagged = [i for i, q in enumerate(out) if q.stability.state_error > tol]
     counts = {}
     for q in out:

@@ -83,13 +83,14 @@ class PointInfo:
 
 def analyze_all(ctx, infos):
     """The stability of every point of ``infos`` not yet analysed, in one compiled call (the same numbers as
-    each point's own :attr:`PointInfo.stability`: StabilityAnalyzer.analyze_many)."""
+    each point's own :attr:`PointInfo.stability`: StabilityAnalyzer.analyze_many). The points may have
+    different R (frf.adaptive): each one's HBM state is taken with its own problem; the period maps do not
+    depend on R (the model and the analyser are the branch's, ``ctx``'s)."""
     todo = [i for i in infos if i._stab is None]
     if not todo:
         return
-    p = ctx.problem
-    ys = np.array([p.state(i.X, i.omega) for i in todo])
-    for info, st in zip(todo, ctx.analyzer.analyze_many(ys, [i.omega for i in todo], periods=p.period)):
+    ys = np.array([i.ctx.problem.state(i.X, i.omega) for i in todo])
+    for info, st in zip(todo, ctx.analyzer.analyze_many(ys, [i.omega for i in todo], periods=ctx.problem.period)):
         info._stab = st
 
 
@@ -200,7 +201,7 @@ def make_branch(ctx, infos, res, npass, params, events, stability, t_start, extr
     if stability:   # the base points' stability in one compiled call (refine reads it)
         analyze_all(ctx, infos)
     if tol is not None and infos:   # R raised where a point's state error exceeds the tolerance
-        infos, refined = adaptive.refine(ctx, infos, tol)
+        infos, refined = adaptive.refine(ctx, infos, tol, analyze_all)
     top = max((q.ctx.problem.R for q in infos), default=problem.R)
     points = [info.point(stability, top if top != info.ctx.problem.R else None) for info in infos]
     if tol is not None:

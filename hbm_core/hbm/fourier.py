@@ -281,6 +281,8 @@ class SamplingRule:
         """(min x, max x) over the period (a crossing-located rule): x at the cell edges and at the roots of
         x' (:meth:`extrema`), in one compiled call."""
         X = np.ascontiguousarray(X, dtype=float)
+        if X.shape[0] != 2 * self.R + 1:   # an X of another R (frf.adaptive) has the rule of its own R
+            raise ValueError(f"extrema_range of the rule of R = {self.R} harmonics was given {X.shape[0]} coefficients")
         a_ph = self._a_ph
         lo, hi = _extrema_range(X, self.R, a_ph, a_ph[1] - a_ph[0], self.E1_edge @ X, np.zeros(a_ph.size + 1),
                                 self.cell_edges)

@@ -1,6 +1,7 @@
 """The compiled batch of period maps (StabilityAnalyzer.analyze_many) is the point-by-point analysis: each
 point's result does not depend on the others in the batch, and its monodromy and end state are those of the
-Python integrator (Integrator.reset + advance with the variational matrix) from the same state."""
+Python integrator (Integrator.reset + advance with the variational matrix) from the same state. The points are
+the baseline's at R = 24 and at the R the adaptive harmonics raised them to, each state from its own R."""
 
 import numpy as np
 
@@ -11,9 +12,13 @@ from hbm_core.timedomain.integrator import Integrator
 
 def test_batch_equals_single_points_and_the_integrator(baseline_branch):
     br = baseline_branch
-    prob = HBMProblem(br.params, R=br.solver["harmonics"])
-    pts = br.points[::12]
-    ys = np.array([prob.state(p.X, p.omega) for p in pts])
+    s0 = br.solver
+    base = s0["harmonics"]
+    pts = br.points[::12] + [p for p in br.points if p.harmonics > base][::10]
+    assert {p.harmonics for p in pts} >= {base, 2 * base, 4 * base}
+    probs = {R: HBMProblem(br.params, R=R, n_samples=s0["samples"] * R // base) for R in {p.harmonics for p in pts}}
+    ys = np.array([probs[p.harmonics].state(p.X[:2 * p.harmonics + 1], p.omega) for p in pts])
+    prob = probs[base]
     ws = np.array([p.omega for p in pts])
     an = StabilityAnalyzer(prob.model)
     order = np.random.default_rng(1).permutation(len(pts))
