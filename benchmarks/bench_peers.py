@@ -1,6 +1,6 @@
 """hbm-core against pyHarm-os, the best Python peer, on the same 1-DOF clearance problem.
 
-    python benchmarks/bench_peers.py [--rounds 3] [--nh 10 20] [--venv DIR] [--out results.json]
+    python benchmarks/bench_peers.py [--rounds 3] [--nh 10 20] [--venv DIR] [--state-tol off] [--out results.json]
 
 The problem: x'' + 2 zeta x' + f(x) = F0 + A omega^2 cos(omega t), f(x) = x - 1 (x > 1), 0 (|x| <= 1),
 x + 1 (x < -1), zeta = 0.05, F0 = 0.1, A = 0.02, omega 0.3-2.0, H = 10 and 20 harmonics. In Eq. (31a),
@@ -11,7 +11,8 @@ pyHarm (``peers_pyharm.py``, its input as the steering measured it: arc-length c
 predictor, acceptance step sizer, scipy root, ds_max 0.02, 16 H time samples; no stability) runs in a
 worker process of a throwaway venv made here (``pip install pyharm-os``; ``--venv DIR`` keeps and reuses
 one). hbm-core runs in this process with its defaults, in three configurations: stability + default
-detached-branch search (what a user gets), stability without the search, neither.
+detached-branch search (what a user gets), stability without the search, neither. ``--state-tol off``:
+every point at the fixed H, like pyHarm (the default: hbm-core's default tolerance, adaptive harmonics).
 
 Both on process CPU time (``time.process_time`` inside each process), one BLAS thread
 (OPENBLAS_NUM_THREADS=1 etc., set before numpy loads, inherited by the worker), each after a warm-up run,
@@ -113,8 +114,10 @@ def main(argv=None):
     ap.add_argument("--rounds", type=int, default=3)
     ap.add_argument("--nh", type=int, nargs="+", default=[10, 20])
     ap.add_argument("--venv", default=None, help="keep pyHarm's venv here and reuse it (default: a temporary one)")
+    ap.add_argument("--state-tol", default=None, help='"off": fixed H, like pyHarm (default: the library default)')
     ap.add_argument("--out")
     a = ap.parse_args(argv)
+    configs = {k: dict(v, **({} if a.state_tol is None else {"state_tol": a.state_tol})) for k, v in CONFIGS.items()}
     tmp = None if a.venv else tempfile.mkdtemp(prefix="pyharm_venv_")
     work = tempfile.mkdtemp(prefix="pyharm_run_")
     try:
@@ -127,14 +130,14 @@ def main(argv=None):
         load0 = os.getloadavg()
         for nh in a.nh:   # warm-up: imports, numba compilation, caches
             peer.run(nh)
-            for cfg in CONFIGS.values():
+            for cfg in configs.values():
                 hbm_run(p, nh, cfg)
         for rnd in range(a.rounds):
             for nh in a.nh:
                 r = peer.run(nh)
                 cpu[(nh, "pyHarm")].append(r["cpu"])
                 curves[(nh, "pyHarm")] = r
-                for name, cfg in CONFIGS.items():
+                for name, cfg in configs.items():
                     c, _, br = hbm_run(p, nh, cfg)
                     cpu[(nh, name)].append(c)
                     curves[(nh, name)] = br
@@ -153,8 +156,8 @@ def main(argv=None):
                 t = min(cpu[(nh, name)])
                 row[name] = {"cpu_s_min": t, "cpu_s_all": cpu[(nh, name)], "ratio_pyharm_over_hbm_core": t_peer / t}
             rows[f"H{nh}"] = row
-        out = report("peers", {"pyharm_os": pyharm_version, "rounds": a.rounds, "rows": rows,
-                               "loadavg_before": load0, "loadavg_after": os.getloadavg()}, a.out)
+        out = report("peers", {"pyharm_os": pyharm_version, "rounds": a.rounds, "state_tol": a.state_tol,
+                               "rows": rows, "loadavg_before": load0, "loadavg_after": os.getloadavg()}, a.out)
         print(f"\n{'':4} {'configuration':28} {'hbm-core CPU s':>15} {'pyHarm CPU s':>13} {'ratio':>7}")
         for key, row in out["rows"].items():
             for name in CONFIGS:
