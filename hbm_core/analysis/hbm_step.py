@@ -49,8 +49,11 @@ def correct_kernel(data, u_pred, t, w, tol, max_newton):
     nfev = 0
     d_prev = -1.0
     J = np.empty((n, n1))
+    # jac as a bool variable, not the constant True: numba types a constant argument Literal[bool](True) and
+    # compiled the whole AFT residual a second time for it (~9 s of CPU of a fresh install's first run)
+    jac = n1 > 0
     for it in range(1, max_newton + 1):
-        F, J = residual_u_compiled(u, data, True)
+        F, J = residual_u_compiled(u, data, jac)
         nfev += 1
         if not np.isfinite(F).all():
             return u, J, it, 0, nfev, tw
