@@ -100,8 +100,9 @@ def main(argv=None):
         builds = {"baseline": (a.baseline, os.path.join(os.path.dirname(a.baseline), "hbm-core")), **builds}
     work = tempfile.mkdtemp(prefix="hbm_bench_startup_")
     out = lambda name: os.path.join(work, name)  # noqa: E731
-    for py, hbm in builds.values():
-        _run([hbm, "frf", "--out", out("warmup"), "-q"])   # fill the numba caches for the warm rows
+    for py, hbm in builds.values():   # fill the numba caches for the warm rows, and the FMU build's kernel
+        _run([hbm, "frf", "--out", out("warmup"), "-q"])   # cache for `run` (its FMU's kernels compile at
+        _run([hbm, "run", "--out", out("warmup_run"), "-q"])   # build once per source digest)
     floor = out("floor_kernel.py")   # numba caches only functions defined in a file
     with open(floor, "w") as fh:
         fh.write(FLOOR)

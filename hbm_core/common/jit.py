@@ -3,7 +3,7 @@
 The kernels are plain Python written for numba's nopython mode. numba is a dependency of
 hbm-core: it compiles each kernel on first use and caches the machine code on disk
 (``__pycache__`` next to the source, or ``NUMBA_CACHE_DIR``), so only the first run after an
-install or an update compiles (about 10-15 s for a frequency response; benchmarks/bench_startup.py).
+install or an update compiles (about 35 s for a frequency response on the idle 2-core machine; benchmarks/bench_startup.py).
 Without numba, or with ``HBM_CORE_NO_JIT=1``, the same source runs as Python: identical results,
 slower. The equation of motion itself (``model.forces``) is compiled from the one definition in
 model.py, not rewritten.
