@@ -21,3 +21,11 @@ def main(argv=None):
         for sig, handler in old.items():
             signal.signal(sig, handler)
     return run(argv)
+
+
+def console():
+    """The ``hbm-core`` program (``python -m hbm_core.cli`` too): :func:`main` in a process of its own, which
+    may therefore be ended promptly after an interrupt (signals.exit_promptly)."""
+    from .signals import CONSOLE
+    CONSOLE.append(True)
+    return main()

@@ -11,6 +11,7 @@ from ..common.errors import ParameterError
 from .console import UserError, _fail, _n, _say
 from .outdir import _prepare_out
 from .progress import Progress
+from .signals import exit_promptly
 
 
 def _refuse(opt, values, why):
@@ -55,8 +56,9 @@ def cmd_map(args):
         m = maps.rpm_torque_map(gp, tuple(args.rpm), tuple(args.torque), args.torques, harmonics=args.harmonics,
                                 executor=ex, out=args.out, resume=not args.no_resume, progress=progress,
                                 notify=lambda msg: print(f"hbm-core: {msg}", file=sys.stderr))
-    except BaseException:
+    except BaseException as exc:
         close(abort=True)   # Ctrl-C or an error: the workers are stopped; the finished torques are saved
+        exit_promptly(exc)
         raise
     else:
         close()

@@ -2,8 +2,10 @@
 
 from __future__ import annotations
 
+import os
 import signal
 import sys
+import threading
 
 from ..common.errors import is_interrupt
 
@@ -50,3 +52,31 @@ def _interrupted(exc) -> int:
         print("hbm-core: terminated (SIGTERM)" if term else "hbm-core: interrupted", file=sys.stderr)
         return 143 if term else 130
     return 0
+
+
+#: set by the console entry (hbm_core.cli.console), never by main() called inside another program: only the
+#: command's own process may be ended by exit_promptly
+CONSOLE = []
+#: seconds a command may still take to exit after it stopped its worker pool on an interrupt or error
+EXIT_GRACE_S = 15.0
+
+
+def exit_promptly(exc):
+    """After a worker pool was stopped on ``exc`` (an interrupt, or an error): the command's process ends within
+    EXIT_GRACE_S s even if the pool's threads hang at interpreter exit (concurrent.futures joins its manager
+    thread there, with no timeout, and a killed worker can leave it waiting). A daemon timer; it does nothing in
+    a normal exit, which comes first, nor where main() runs inside another program."""
+    if not CONSOLE:
+        return
+    code = 143 if isinstance(exc, Terminated) else 130 if is_interrupt(exc) or _signalled else 1
+
+    def _end():
+        for f in (sys.stdout, sys.stderr):
+            try:
+                f.flush()
+            except (OSError, ValueError):
+                pass
+        os._exit(code)
+    t = threading.Timer(EXIT_GRACE_S, _end)
+    t.daemon = True
+    t.start()

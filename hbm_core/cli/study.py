@@ -10,6 +10,7 @@ from ..common.errors import ParameterError
 from .console import _say
 from .outdir import _prepare_out
 from .progress import Progress
+from .signals import exit_promptly
 
 
 def cmd_study(args):
@@ -40,8 +41,9 @@ def cmd_study(args):
         results = studies.run_many(names, args.out, ex, harmonics=args.harmonics, resume=not args.no_resume,
                                    progress=progress, subdirs=args.name == "all", gear_pair=conv,
                                    state_tol=state_tol)
-    except BaseException:
+    except BaseException as exc:
         close(abort=True)  # Ctrl-C or an error: the workers are stopped, not waited for
+        exit_promptly(exc)
         raise
     else:
         close()

@@ -184,12 +184,12 @@ def _close_pool(ex, abort: bool):
         ex.shutdown(cancel_futures=True)
         return
     procs = list((getattr(ex, "_processes", None) or {}).values())
-    ex.shutdown(wait=False, cancel_futures=True)
-    for pr in procs:
+    for pr in procs:   # first: a pool thread blocked on a worker's pipe is freed by its end
         try:
             pr.kill()
         except (OSError, ValueError):  # gone already
             pass
+    ex.shutdown(wait=False, cancel_futures=True)
     for pr in procs:
         pr.join(10)
 
