@@ -182,6 +182,18 @@ def pytest_configure(config):
     for sig in (signal.SIGTERM, signal.SIGHUP):
         if signal.getsignal(sig) == signal.SIG_DFL:
             signal.signal(sig, procs.kill_all_groups)
+    # Hypothesis keeps its example database and constants cache in .hypothesis/ of the working folder, the
+    # checkout: the suite writes only into temporary folders (each process its own, removed at exit)
+    try:
+        import atexit
+        import shutil
+        import tempfile
+        from hypothesis.configuration import set_hypothesis_home_dir
+    except ImportError:
+        return
+    home = tempfile.mkdtemp(prefix="hbm-core-hypothesis-")
+    set_hypothesis_home_dir(home)
+    atexit.register(shutil.rmtree, home, True)
 
 
 @pytest.fixture(scope="session", autouse=True)
